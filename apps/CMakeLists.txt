@@ -1,0 +1,1 @@
+# Executables land here.

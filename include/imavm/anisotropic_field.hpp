@@ -1,0 +1,169 @@
+#pragma once
+/// @file anisotropic_field.hpp
+/// Anisotropic generalized distance field, Eq. (13a)-(13b), and the repulsion F_env of Eq. (15).
+///
+/// D_i(x) = sqrt((x - p_i)^T A (x - p_i)), A = R(theta_h) diag(1/lambda_long^2, 1/lambda_lat^2)
+/// R(theta_h)^T. lambda_long, lambda_lat are dimensionless scalings of the Euclidean metric: with
+/// lambda_long = 1.5 a point straight ahead at 1.8 m is "as close" as a point abeam at 1.2 m.
+///
+/// Heading theta_h: for an omnidirectional robot that translates without turning, the field is
+/// elongated along the direction of travel (the commanded velocity), not the body yaw; see
+/// HeadingTracker and docs/equations.md.
+///
+/// Repulsion: U_rep = sum_i w_i eta/2 (1/D_i - 1/rho_0)^2 over the points with D_i < rho_0 (the
+/// cut-off), and F_env = -grad U_rep = sum_i w_i eta (1/D_i - 1/rho_0) / D_i^2 grad D_i. For an
+/// isotropic metric |grad D_i| = 1 and this is Eq. (15) with n_i = grad D_i; for an anisotropic one
+/// we keep the paper's first equality F_env = -grad U_rep exact (checked by finite differences).
+///
+/// Point weights w_i (an addition to Eq. (15)): a literal sum over points grows with the scan's
+/// resolution (a 1080-beam LiDAR would feel three times the force of a 360-beam one, and every
+/// gain downstream - K_h, lambda_c - would change meaning). Each point therefore stands for the
+/// length of boundary it samples: w_i = ds_i / reference_length, ds_i = half the distance to each
+/// neighbour in scan order, each half capped at spacing_cap / 2 (a neighbour further away is
+/// another surface). With reference_length = 1 m, F_env is a repulsion per metre of boundary.
+
+#include <cmath>
+#include <cstddef>
+#include <limits>
+
+#include "imavm/scan.hpp"
+
+namespace imavm {
+
+template <typename S = double>
+struct AnisotropicFieldParams {
+  S eta = S(2.0);               ///< eta, repulsion gain (Table 1) [N m^2 per point], > 0.
+  S rho_0 = S(1.2);             ///< rho_0, influence radius (Table 1) [m], > 0.
+  S lambda_long = S(1.5);       ///< Longitudinal sensitivity scaling (Eq. (13a)), >= lambda_lat.
+  S lambda_lat = S(1.0);        ///< Lateral sensitivity scaling (Eq. (13a)), > 0.
+  S d_floor = S(0.05);          ///< Smallest D_i used in Eq. (15) [m], in (0, rho_0): bounds the force.
+  S reference_length = S(1.0);  ///< Boundary length that weighs as one point of Eq. (15) [m], > 0.
+  S spacing_cap = S(0.1);       ///< Largest neighbour spacing counted as one surface [m], > 0.
+
+  void validate() const {
+    const char* o = "AnisotropicFieldParams";
+    check_positive(o, "eta", eta);
+    check_positive(o, "rho_0", rho_0, "m");
+    check_positive(o, "lambda_lat", lambda_lat);
+    check_range(o, "lambda_long", lambda_long, lambda_lat, std::numeric_limits<S>::infinity(), false, true,
+                "(must be >= lambda_lat)");
+    check_range(o, "d_floor", d_floor, S(0), rho_0, true, true, "m");
+    check_positive(o, "reference_length", reference_length, "m");
+    check_positive(o, "spacing_cap", spacing_cap, "m");
+  }
+};
+
+/// The field at one position.
+template <typename S = double>
+struct FieldSample {
+  Vec2<S> F_env_W = Vec2<S>::Zero();             ///< Eq. (15), world frame.
+  Vec2<S> n_W = Vec2<S>::UnitX();                ///< Unit normal used by the modulation (see field()).
+  S U = S(0);                                    ///< U_rep.
+  S D_min = std::numeric_limits<S>::infinity();  ///< min_i D_i (anisotropic distance) [m].
+  std::size_t nearest = 0;                       ///< Index of the point achieving D_min.
+  std::size_t contributors = 0;                  ///< Points with D_i < rho_0.
+  bool has_obstacle() const { return contributors > 0; }
+};
+
+/// Metric matrix A of Eq. (13a) for heading theta_h.
+template <typename S>
+Mat2<S> field_metric(const AnisotropicFieldParams<S>& p, S theta_h) {
+  const Mat2<S> R = rotation(theta_h);
+  const Vec2<S> d(S(1) / (p.lambda_long * p.lambda_long), S(1) / (p.lambda_lat * p.lambda_lat));
+  return R * d.asDiagonal() * R.transpose();
+}
+
+/// Eq. (13a): D_i(x).
+template <typename S>
+S anisotropic_distance(const Mat2<S>& A, const Vec2<S>& x, const Vec2<S>& p_i) {
+  const Vec2<S> d = x - p_i;
+  return std::sqrt(d.dot(A * d));
+}
+
+/// grad D_i = A (x - p_i) / D_i; Eq. (13b) normalises it.
+template <typename S>
+Vec2<S> anisotropic_distance_gradient(const Mat2<S>& A, const Vec2<S>& x, const Vec2<S>& p_i) {
+  const Vec2<S> d = x - p_i;
+  const Vec2<S> Ad = A * d;
+  const S D = std::sqrt(d.dot(Ad));
+  return D > S(0) ? Vec2<S>(Ad / D) : Vec2<S>::Zero();
+}
+
+/// w_i of the file comment for point i of the ordered set pts[0..n).
+template <typename S>
+S point_weight(const AnisotropicFieldParams<S>& p, const Vec2<S>* pts, std::size_t n, std::size_t i) {
+  const S half_cap = S(0.5) * p.spacing_cap;
+  const S prev = i > 0 ? std::min(S(0.5) * (pts[i] - pts[i - 1]).norm(), half_cap) : half_cap;
+  const S next = i + 1 < n ? std::min(S(0.5) * (pts[i + 1] - pts[i]).norm(), half_cap) : half_cap;
+  return (prev + next) / p.reference_length;
+}
+
+/// Evaluates Eq. (15) over `pts` (ordered along the boundary, as a scan gives them) at x with
+/// heading theta_h.
+///
+/// The normal n_W used by the modulation is the direction of the aggregate repulsion F_env (smooth
+/// in x, equal to the wall normal for a straight wall and dominated by the nearest points close to
+/// the boundary). Where the aggregate cancels (|F_env| below 1e-9 of its terms' sum, e.g. on the
+/// centre line of a corridor) the nearest point's normalised gradient (13b) is used instead.
+template <typename S>
+FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, nd<S> theta_h,
+                     const nd<Vec2<S>>* pts, std::size_t n) {
+  FieldSample<S> out;
+  const Mat2<S> A = field_metric(p, theta_h);
+  const S inv_rho = S(1) / p.rho_0;
+  S magnitude_sum = S(0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2<S> d = x - pts[i];
+    const Vec2<S> Ad = A * d;
+    const S D_true = std::sqrt(d.dot(Ad));
+    if (D_true < out.D_min) {
+      out.D_min = D_true;
+      out.nearest = i;
+    }
+    if (!(D_true < p.rho_0)) continue;
+    ++out.contributors;
+    const S D = D_true > p.d_floor ? D_true : p.d_floor;
+    const S a = S(1) / D - inv_rho;
+    const S w = point_weight(p, pts, n, i);
+    out.U += S(0.5) * w * p.eta * a * a;
+    const S gain = w * p.eta * a / (D * D);
+    // grad D = A d / D (evaluated at the true distance; direction kept when floored)
+    const Vec2<S> grad = D_true > S(0) ? Vec2<S>(Ad / D_true) : Vec2<S>::Zero();
+    out.F_env_W += gain * grad;
+    magnitude_sum += gain * grad.norm();
+  }
+  const S fn = out.F_env_W.norm();
+  if (out.contributors > 0 && fn > S(1e-9) * magnitude_sum) {
+    out.n_W = out.F_env_W / fn;
+  } else if (n > 0) {
+    const Vec2<S> g = anisotropic_distance_gradient(A, x, pts[out.nearest]);
+    const S gn = g.norm();
+    if (gn > S(0)) out.n_W = g / gn;
+  }
+  return out;
+}
+
+/// Tracks the heading theta_h of the field: the direction of the commanded world-frame velocity
+/// while its speed exceeds `min_speed`, else the last such direction (initially the body yaw).
+template <typename S = double>
+class HeadingTracker {
+ public:
+  explicit HeadingTracker(S min_speed = S(0.05)) : min_speed_(min_speed) {}
+  void reset(S body_yaw) {
+    heading_ = body_yaw;
+    initialised_ = true;
+  }
+  S update(const Vec2<S>& v_cmd_W, S body_yaw) {
+    if (!initialised_) reset(body_yaw);
+    if (v_cmd_W.allFinite() && v_cmd_W.norm() > min_speed_) heading_ = std::atan2(v_cmd_W.y(), v_cmd_W.x());
+    return heading_;
+  }
+  S heading() const { return heading_; }
+
+ private:
+  S min_speed_;
+  S heading_ = S(0);
+  bool initialised_ = false;
+};
+
+}  // namespace imavm

@@ -1,0 +1,198 @@
+#pragma once
+/// @file deadlock.hpp
+/// Deadlock indices: geometric entrapment Omega (Eq. (23)), kinematic stagnation (Eqs. (24)-(25)),
+/// interaction conflict (Eqs. (27)-(30)), the composite D_lock (Eq. (31)), and the escape
+/// supervisor (Eq. (32) with an explicit exit rule).
+
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+#include "imavm/scan.hpp"
+
+namespace imavm {
+
+template <typename S = double>
+struct DeadlockParams {
+  S r_max = S(2.5);          ///< R_max of Eq. (23) [m], > 0: obstacles beyond it do not count.
+  S t_w = S(1.0);            ///< T_w of Eq. (24) [s], > 0.
+  S epsilon = S(0.01);       ///< epsilon of Eq. (24) [m], > 0.
+  S k_s = S(5.0);            ///< k_s of Eq. (25), > 0: lambda_stag = exp(-k_s eta_motion).
+  S min_intent = S(0.05);    ///< Commanded speed [m/s] below which the operator is "not asking":
+                             ///< no conflict, and stagnation is gated off.
+  S d_th = S(0.5);           ///< D_th (Table 1), in (0, 1).
+  S t_trig = S(1.5);         ///< T_trig (Table 1) [s], >= 0.
+  S d_exit = S(0.25);        ///< Leave ESCAPE only once D_lock < d_exit ... [0, d_th].
+  S t_exit_hold = S(0.5);    ///< ... held for this long [s] ...
+  S exit_distance = S(0.5);  ///< ... and after travelling this far from the entry point [m]
+                             ///< (Fig. 6 shows a 0.5 m retreat).
+  S t_escape_max = S(8.0);   ///< ESCAPE ends after this long in any case [s], > 0.
+
+  void validate() const {
+    const char* o = "DeadlockParams";
+    check_positive(o, "r_max", r_max, "m");
+    check_positive(o, "t_w", t_w, "s");
+    check_positive(o, "epsilon", epsilon, "m");
+    check_positive(o, "k_s", k_s);
+    check_non_negative(o, "min_intent", min_intent, "m/s");
+    check_range(o, "d_th", d_th, S(0), S(1), true, true);
+    check_non_negative(o, "t_trig", t_trig, "s");
+    check_range(o, "d_exit", d_exit, S(0), d_th, false, false);
+    check_non_negative(o, "t_exit_hold", t_exit_hold, "s");
+    check_non_negative(o, "exit_distance", exit_distance, "m");
+    check_positive(o, "t_escape_max", t_escape_max, "s");
+  }
+};
+
+/// sigma(.) of Eq. (23): the smoothstep 3x^2 - 2x^3 of x clamped to [0, 1] (0 at R_max, 1 at
+/// contact, zero slope at both ends so that noise near R_max and near contact is flattened).
+template <typename S>
+S entrapment_weight(S x) {
+  x = clamp(x, S(0), S(1));
+  return x * x * (S(3) - S(2) * x);
+}
+
+/// Eq. (23): Omega = 1/N sum_i sigma((R_max - d_i) / R_max), d_i clipped to [0, R_max].
+/// Omega -> 1 for a closed ring close around the robot, 0 for an empty scan.
+template <typename S>
+S entrapment_index(const ScanView<S>& scan, S r_max) {
+  if (scan.count == 0) return S(0);
+  S sum = S(0);
+  for (std::size_t i = 0; i < scan.count; ++i) {
+    const S d = std::min(scan.clipped(i), r_max);
+    sum += entrapment_weight((r_max - d) / r_max);
+  }
+  return sum / S(scan.count);
+}
+
+/// Eqs. (27)-(30): lambda_conflict from the commanded and the actual velocity (same frame).
+/// x = v_cmd . v_out / |v_cmd|^2, x_in = clamp(x, 0, 1), gamma = 1 + sin(pi/2 x_in),
+/// lambda = (1 + cos(pi x_in^gamma)) / 2: 1 when stuck (x_in = 0), 0 when compliant (x_in = 1),
+/// monotone in between. Without intent (|v_cmd| < min_intent) there is no conflict: 0.
+template <typename S>
+S conflict_index(const Vec2<S>& v_cmd, const Vec2<S>& v_out, S min_intent) {
+  if (!v_cmd.allFinite() || !v_out.allFinite()) return S(0);  // unusable: no conflict claimed
+  const S c2 = v_cmd.squaredNorm();
+  if (!(c2 > min_intent * min_intent)) return S(0);
+  const S x_in = clamp(v_cmd.dot(v_out) / c2, S(0), S(1));
+  const S gamma = S(1) + std::sin(pi<S>() / S(2) * x_in);
+  return (S(1) + std::cos(pi<S>() * std::pow(x_in, gamma))) / S(2);
+}
+
+/// Eq. (31).
+template <typename S>
+S deadlock_index(S omega, S lambda_stagnation, S lambda_conflict) {
+  return omega * lambda_stagnation * lambda_conflict;
+}
+
+/// Eqs. (24)-(25) over a sliding window of T_w, sampled at a fixed control period dt.
+/// eta_motion = |P(t) - P(t - T_w)| / (int |v_cmd| dt + epsilon), lambda = exp(-k_s eta_motion),
+/// multiplied by the intent gate g = L / (L + epsilon) with L = int |v_cmd| dt, so that a robot
+/// standing still because nobody asks it to move is not "stagnating" (the paper's reading: "when
+/// the operator provides continuous input but the robot displacement is minimal").
+template <typename S = double>
+class StagnationMonitor {
+ public:
+  StagnationMonitor(const DeadlockParams<S>& p, S dt)
+      : k_s_(p.k_s), eps_(p.epsilon), n_(window_samples(p.t_w, dt)), pos_(n_ + 1), len_(n_ + 1) {}
+
+  void reset() {
+    count_ = 0;
+    head_ = 0;
+    eta_ = S(0);
+    lambda_ = S(0);
+  }
+
+  /// Adds one control-period sample: position P(t) [m] and commanded path length |v_cmd| dt [m].
+  S update(const Vec2<S>& P, S commanded_length) {
+    if (!P.allFinite() || !std::isfinite(commanded_length)) return lambda_;
+    pos_[head_] = P;
+    len_[head_] = commanded_length;
+    head_ = (head_ + 1) % pos_.size();
+    if (count_ < pos_.size()) ++count_;
+    // Oldest sample in the window: P(t - T_w); the path commanded since then: the newest count-1.
+    const std::size_t oldest = (head_ + pos_.size() - count_) % pos_.size();
+    S L = S(0);
+    for (std::size_t i = 1; i < count_; ++i) L += len_[(oldest + i) % pos_.size()];
+    const std::size_t newest = (head_ + pos_.size() - 1) % pos_.size();
+    const S disp = (pos_[newest] - pos_[oldest]).norm();
+    eta_ = disp / (L + eps_);
+    lambda_ = std::exp(-k_s_ * eta_) * (L / (L + eps_));
+    return lambda_;
+  }
+  S eta_motion() const { return eta_; }
+  S lambda() const { return lambda_; }
+
+  static std::size_t window_samples(S t_w, S dt) {
+    if (!(dt > S(0))) throw Error("StagnationMonitor: control period dt must be > 0");
+    const auto n = static_cast<std::size_t>(std::lround(t_w / dt));
+    return n < 1 ? 1 : n;
+  }
+
+ private:
+  S k_s_, eps_;
+  std::size_t n_;
+  std::vector<Vec2<S>> pos_;
+  std::vector<S> len_;
+  std::size_t head_ = 0, count_ = 0;
+  S eta_ = S(0), lambda_ = S(0);
+};
+
+/// Control mode of the leader (Section 3.4).
+enum class Mode : int { assist = 0, escape = 1 };
+
+/// Eq. (32) read as "D_lock > D_th continuously for T_trig" (an integral of an indicator over a
+/// window of length T_trig cannot exceed T_trig, so the literal form never fires). Exit rule (the
+/// paper says only "until D_lock returns to a normal level"): after at least exit_distance of travel
+/// from the entry point, once D_lock < d_exit has held for t_exit_hold; or after t_escape_max.
+/// Re-entry again needs a full T_trig above D_th, so the mode cannot chatter.
+template <typename S = double>
+class EscapeSupervisor {
+ public:
+  explicit EscapeSupervisor(const DeadlockParams<S>& p = {}) : p_(p) { p_.validate(); }
+
+  void reset() {
+    mode_ = Mode::assist;
+    above_ = below_ = in_escape_ = S(0);
+    activations_ = 0;
+  }
+
+  /// Advances by dt with the current index and position. Returns true on the step that enters
+  /// ESCAPE (the moment of Eq. (37)'s integral reset).
+  bool update(S d_lock, S dt, const Vec2<S>& P) {
+    if (!std::isfinite(d_lock)) d_lock = S(0);
+    if (mode_ == Mode::assist) {
+      above_ = d_lock > p_.d_th ? above_ + dt : S(0);
+      if (above_ >= p_.t_trig - S(1e-9) && d_lock > p_.d_th) {
+        mode_ = Mode::escape;
+        entry_ = P;
+        in_escape_ = below_ = above_ = S(0);
+        ++activations_;
+        return true;
+      }
+      return false;
+    }
+    in_escape_ += dt;
+    below_ = d_lock < p_.d_exit ? below_ + dt : S(0);
+    const bool travelled = (P - entry_).norm() >= p_.exit_distance;
+    if ((travelled && below_ >= p_.t_exit_hold) || in_escape_ >= p_.t_escape_max) {
+      mode_ = Mode::assist;
+      above_ = below_ = S(0);
+    }
+    return false;
+  }
+
+  Mode mode() const { return mode_; }
+  int activations() const { return activations_; }
+  S time_above() const { return above_; }
+  const Vec2<S>& entry_point() const { return entry_; }
+
+ private:
+  DeadlockParams<S> p_;
+  Mode mode_ = Mode::assist;
+  S above_ = S(0), below_ = S(0), in_escape_ = S(0);
+  Vec2<S> entry_ = Vec2<S>::Zero();
+  int activations_ = 0;
+};
+
+}  // namespace imavm

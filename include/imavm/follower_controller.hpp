@@ -1,0 +1,160 @@
+#pragma once
+/// @file follower_controller.hpp
+/// A follower's controller: at the formation rate (20 Hz) the formation reference through the
+/// modulation (Eqs. (16)-(18), (51)-(53)); at the torque rate the ANFTSMC (Eqs. (54)-(59)) on
+/// that reference. step_formation() and step_torque() neither allocate nor throw; unusable input
+/// yields a zero reference (the robot brakes) and a negative status.
+
+#include <cstddef>
+
+#include "imavm/formation.hpp"
+#include "imavm/modulation.hpp"
+#include "imavm/strategy.hpp"
+#include "imavm/velocity_tracker.hpp"
+#include "imavm/virtual_linking.hpp"
+
+namespace imavm {
+
+template <typename S = double>
+struct FollowerParams {
+  Strategy strategy = Strategy::imavm;
+  Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
+  AnisotropicFieldParams<S> field{};
+  VirtualLinkingParams<S> linking{};
+  ModulationParams<S> modulation{};
+  FormationParams<S> formation{};
+  VelocityTrackerParams<S> tracker{};
+  MecanumParams<S> robot{};
+  S dt = S(0.05);     ///< Formation period [s], > 0.
+  S k_apf = S(0.05);  ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
+  std::size_t max_beams = 4096;
+  std::size_t max_points = 16384;
+
+  void validate() const {
+    if (!offset.allFinite())
+      throw Error("FollowerParams.offset is out of range: allowed finite [x, y] in metres");
+    field.validate();
+    linking.validate();
+    modulation.validate();
+    formation.validate();
+    tracker.validate();
+    robot.validate();
+    check_positive("FollowerParams", "dt", dt, "s");
+    check_non_negative("FollowerParams", "k_apf", k_apf, "m/s");
+    if (max_beams == 0 || max_points < max_beams)
+      throw Error("FollowerParams.max_points = " + std::to_string(max_points) +
+                  " is out of range: allowed [max_beams, inf) with max_beams > 0");
+  }
+};
+
+/// What the follower knows of the leader (over the formation network).
+template <typename S = double>
+struct LeaderState {
+  Pose2<S> pose{};
+  Vec2<S> v_W = Vec2<S>::Zero();  ///< v_L of Eq. (17), world frame.
+  S omega = S(0);                 ///< omega_L [rad/s].
+  S sigma = S(1);                 ///< Current formation scaling.
+};
+
+template <typename S = double>
+struct FollowerInput {
+  ScanView<S> scan{};
+  Pose2<S> pose{};
+  LeaderState<S> leader{};
+};
+
+template <typename S = double>
+struct FollowerOutput {
+  Status status = Status::ok;
+  Vec2<S> p_d_W = Vec2<S>::Zero();     ///< Eq. (16).
+  Vec2<S> e_p_W = Vec2<S>::Zero();     ///< p_id - p_i.
+  Vec2<S> v_ff_W = Vec2<S>::Zero();    ///< Eq. (17).
+  Vec2<S> v_raw_W = Vec2<S>::Zero();   ///< Eq. (52).
+  Vec2<S> v_safe_W = Vec2<S>::Zero();  ///< Eq. (53).
+  S k_p_star = S(0);                   ///< Eq. (51).
+  int k_chi = 1;
+  FieldSample<S> field{};
+  ModulationFrame<S> modulation{};
+};
+
+template <typename S = double>
+class FollowerController {
+ public:
+  explicit FollowerController(const FollowerParams<S>& p = {})
+      : p_((p.validate(), p)),
+        points_(p.max_beams),
+        augmented_(p.max_points),
+        chirality_(p.modulation),
+        tracker_(p.tracker, p.robot) {}
+
+  void reset(const Pose2<S>& pose) {
+    heading_ = HeadingTracker<S>();
+    heading_.reset(pose.theta);
+    chirality_.reset();
+    tracker_.reset(pose.theta);
+  }
+
+  /// Formation-rate step: Eqs. (16)-(18), (51)-(53). Sets the torque loop's reference.
+  FollowerOutput<S> step_formation(const FollowerInput<S>& in) {
+    FollowerOutput<S> o;
+    o.k_chi = chirality_.k_chi();
+    const LeaderState<S>& L = in.leader;
+    if (!in.pose.p_W.allFinite() || !std::isfinite(in.pose.theta) || !L.pose.p_W.allFinite() ||
+        !std::isfinite(L.pose.theta) || !L.v_W.allFinite() || !std::isfinite(L.omega) ||
+        !std::isfinite(L.sigma)) {
+      return safe(o, Status::non_finite_input);
+    }
+    if (in.scan.count > p_.max_beams) return safe(o, Status::invalid_input);
+    Status st = scan_to_points(in.scan, in.pose, points_);
+    if (!is_ok(st)) return safe(o, st);
+    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_));
+
+    const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
+    o.p_d_W = desired_position(L.pose.p_W, L.pose.theta, sigma, p_.offset);
+    o.e_p_W = o.p_d_W - in.pose.p_W;
+    o.v_ff_W = feedforward_velocity(L.v_W, L.omega, L.pose.theta, sigma, p_.offset);
+    const S theta_h = heading_.update(Vec2<S>(o.v_ff_W + p_.formation.k_p * o.e_p_W), in.pose.theta);
+    o.field = field(p_.field, in.pose.p_W, theta_h, augmented_.data(), augmented_.size());
+    if (p_.strategy == Strategy::apf) {
+      o.k_p_star = p_.formation.k_p;
+      o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
+      o.v_safe_W = apf_velocity(o.v_raw_W, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
+    } else {
+      o.k_p_star = compliant_gain(p_.formation, o.field.F_env_W);
+      o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
+      const bool chiral = p_.strategy == Strategy::imavm;
+      if (chiral) o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
+      o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
+                                       chiral ? ModulationVariant::chiral : ModulationVariant::symmetric);
+      o.v_safe_W = o.modulation.M * o.v_raw_W;
+    }
+    o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
+    tracker_.set_reference(o.v_safe_W, L.pose.theta);
+    o.status = st;
+    return o;
+  }
+
+  /// Torque-rate step (ANFTSMC) with the measured pose and generalized velocity.
+  TorqueOutput<S> step_torque(const Vec3<S>& q, const Vec3<S>& qdot) { return tracker_.step(q, qdot); }
+
+  /// Eq. (37), called when the leader enters ESCAPE.
+  void reset_integral() { tracker_.reset_integral(); }
+
+  const FollowerParams<S>& params() const { return p_; }
+  const VelocityTracker<S>& tracker() const { return tracker_; }
+
+ private:
+  FollowerOutput<S>& safe(FollowerOutput<S>& o, Status st) {
+    o.status = st;
+    tracker_.set_reference(Vec2<S>::Zero(), std::numeric_limits<S>::quiet_NaN());
+    return o;
+  }
+
+  FollowerParams<S> p_;
+  PointBuffer<S> points_, augmented_;
+  HeadingTracker<S> heading_{};
+  ChiralitySelector<S> chirality_;
+  VelocityTracker<S> tracker_;
+};
+
+}  // namespace imavm

@@ -1,0 +1,106 @@
+#pragma once
+/// @file formation.hpp
+/// Leader-follower formation geometry with lateral compression: desired positions (Eq. (16)),
+/// feedforward (Eq. (17)), nominal reference (Eq. (18)), passage-width scaling sigma
+/// (Eqs. (48)-(50)) and the compliant gain (Eqs. (51)-(52)).
+
+#include <cmath>
+#include <cstddef>
+
+#include "imavm/scan.hpp"
+
+namespace imavm {
+
+template <typename S = double>
+struct FormationParams {
+  S k_p = S(1.5);                           ///< k_p of Eq. (18) (Table 2) [1/s], > 0.
+  S lambda_c = S(2.0);                      ///< lambda_c of Eq. (51) [1/N], >= 0.
+  S d_off = S(0.2);                         ///< d_off of Eq. (49) [m], >= 0.
+  S w_nom = S(1.6);                         ///< w_nom of Eq. (49) (Table 2) [m], > 0.
+  S sigma_min = S(0.35);                    ///< sigma_min of Eq. (49), in (0, 1].
+  S beta = S(0.3);                          ///< beta of Eq. (50) per formation step, in (0, 1].
+  S sector_center = S(1.5707963267948966);  ///< Centre of the left sector of Eq. (48) [rad]; the
+                                            ///< right sector is its mirror. In (0, pi).
+  S sector_half_width = S(0.5236);          ///< Half width of each lateral sector [rad], in (0, pi/2].
+  S max_speed = S(1.2);                     ///< Saturation of v_raw [m/s], > 0.
+
+  void validate() const {
+    const char* o = "FormationParams";
+    check_positive(o, "k_p", k_p, "1/s");
+    check_non_negative(o, "lambda_c", lambda_c, "1/N");
+    check_non_negative(o, "d_off", d_off, "m");
+    check_positive(o, "w_nom", w_nom, "m");
+    check_range(o, "sigma_min", sigma_min, S(0), S(1), true, false);
+    check_range(o, "beta", beta, S(0), S(1), true, false);
+    check_range(o, "sector_center", sector_center, S(0), pi<S>(), true, true, "rad");
+    check_range(o, "sector_half_width", sector_half_width, S(0), pi<S>() / S(2), true, false, "rad");
+    check_positive(o, "max_speed", max_speed, "m/s");
+  }
+};
+
+/// Eq. (16): p_id = p_L + R(theta_L) Lambda l_i0, Lambda = diag(1, sigma) (lateral only).
+template <typename S>
+Vec2<S> desired_position(const Vec2<S>& p_L, S theta_L, S sigma, const Vec2<S>& l_i0) {
+  return p_L + rotation(theta_L) * Vec2<S>(l_i0.x(), sigma * l_i0.y());
+}
+
+/// Eq. (17) (with the paper's typo i_i0 read as l_i0): v_ff = v_L + omega_L S R(theta_L) Lambda l_i0,
+/// S = [0 -1; 1 0]. v_L is the leader's world-frame velocity.
+template <typename S>
+Vec2<S> feedforward_velocity(const Vec2<S>& v_L_W, S omega_L, S theta_L, S sigma, const Vec2<S>& l_i0) {
+  const Vec2<S> r = rotation(theta_L) * Vec2<S>(l_i0.x(), sigma * l_i0.y());
+  return v_L_W + omega_L * Vec2<S>(-r.y(), r.x());
+}
+
+/// Eq. (51): k_p* = k_p / (1 + lambda_c |R_i|).
+template <typename S>
+S compliant_gain(const FormationParams<S>& p, const nd<Vec2<S>>& R_i) {
+  return p.k_p / (S(1) + p.lambda_c * R_i.norm());
+}
+
+/// Eqs. (18)/(52): v_raw = v_ff + k (p_id - p_i), with k = k_p (18) or k_p* (52); saturated at
+/// max_speed keeping the direction.
+template <typename S>
+Vec2<S> raw_reference(const FormationParams<S>& p, const Vec2<S>& v_ff, const Vec2<S>& p_id,
+                      const Vec2<S>& p_i, S k) {
+  return saturate_norm(Vec2<S>(v_ff + k * (p_id - p_i)), p.max_speed);
+}
+
+/// Eq. (48): w_obs = min(R_left) + min(R_right) over the lateral sectors (beams within
+/// sector_half_width of +-sector_center). A sector with no beam counts as range_max.
+template <typename S>
+S passage_width(const ScanView<S>& scan, const FormationParams<S>& p) {
+  S left = scan.range_max, right = scan.range_max;
+  for (std::size_t i = 0; i < scan.count; ++i) {
+    const S a = wrap_angle(scan.angle(i));
+    const S r = scan.clipped(i);
+    if (std::abs(a - p.sector_center) <= p.sector_half_width) left = std::min(left, r);
+    if (std::abs(a + p.sector_center) <= p.sector_half_width) right = std::min(right, r);
+  }
+  return left + right;
+}
+
+/// Eq. (49): sigma_raw = sat((w_obs - d_off) / w_nom) to [sigma_min, 1].
+template <typename S>
+S sigma_raw(const FormationParams<S>& p, S w_obs) {
+  return clamp((w_obs - p.d_off) / p.w_nom, p.sigma_min, S(1));
+}
+
+/// Eqs. (49)-(50) as a stateful filter at the formation rate (sigma starts at 1).
+template <typename S = double>
+class FormationScaler {
+ public:
+  explicit FormationScaler(const FormationParams<S>& p = {}) : p_(p) { p_.validate(); }
+  void reset() { sigma_ = S(1); }
+  S update(S w_obs) {
+    if (std::isfinite(w_obs)) sigma_ = (S(1) - p_.beta) * sigma_ + p_.beta * sigma_raw(p_, w_obs);
+    return sigma_;
+  }
+  S sigma() const { return sigma_; }
+
+ private:
+  FormationParams<S> p_;
+  S sigma_ = S(1);
+};
+
+}  // namespace imavm

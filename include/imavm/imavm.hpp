@@ -1,0 +1,30 @@
+#pragma once
+/// @file imavm.hpp
+/// Umbrella header: the whole numeric core of imavm. Include the single headers instead to keep
+/// compile times down.
+
+#include "imavm/anftsmc.hpp"
+#include "imavm/anisotropic_field.hpp"
+#include "imavm/arbitration.hpp"
+#include "imavm/common.hpp"
+#include "imavm/damping_injection.hpp"
+#include "imavm/deadlock.hpp"
+#include "imavm/delay_line.hpp"
+#include "imavm/error.hpp"
+#include "imavm/follower_controller.hpp"
+#include "imavm/formation.hpp"
+#include "imavm/free_flux.hpp"
+#include "imavm/haptic_feedback.hpp"
+#include "imavm/leader_controller.hpp"
+#include "imavm/master_device.hpp"
+#include "imavm/mecanum.hpp"
+#include "imavm/modulation.hpp"
+#include "imavm/passivity_observer.hpp"
+#include "imavm/scan.hpp"
+#include "imavm/smith_predictor.hpp"
+#include "imavm/strategy.hpp"
+#include "imavm/teleop_mapping.hpp"
+#include "imavm/tracking_differentiator.hpp"
+#include "imavm/velocity_tracker.hpp"
+#include "imavm/version.hpp"
+#include "imavm/virtual_linking.hpp"

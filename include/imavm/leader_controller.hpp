@@ -1,0 +1,209 @@
+#pragma once
+/// @file leader_controller.hpp
+/// The leader's shared controller at the formation rate (20 Hz): scan + delayed operator command +
+/// odometry -> leader reference v_L (Eq. (39)), mode, deadlock indices, haptic force and the
+/// formation scaling sigma. Pipeline, in order:
+///   scan -> points -> virtual linking (14) -> anisotropic field (13, 15)
+///   -> Omega (23), stagnation (24-25), conflict (27-30), D_lock (31), escape supervisor (32)
+///   -> escape heading (33-36) -> chirality (19) -> modulation (20-22) -> arbitration (38-39)
+///   -> haptics (40-44); sigma (48-50) from the same scan.
+/// In ESCAPE the indices are measured against the escape reference (the operator is masked, so
+/// "conflict" is between the robot and the reference it is given), and v_esc is passed through the
+/// modulation too, so that Theorem 2 holds for the leader in both modes.
+///
+/// step() does not allocate and does not throw; an unusable input yields v_L = 0, zero force and
+/// a negative status.
+
+#include <cstddef>
+
+#include "imavm/arbitration.hpp"
+#include "imavm/deadlock.hpp"
+#include "imavm/formation.hpp"
+#include "imavm/free_flux.hpp"
+#include "imavm/haptic_feedback.hpp"
+#include "imavm/modulation.hpp"
+#include "imavm/strategy.hpp"
+#include "imavm/virtual_linking.hpp"
+
+namespace imavm {
+
+template <typename S = double>
+struct LeaderParams {
+  Strategy strategy = Strategy::imavm;
+  AnisotropicFieldParams<S> field{};
+  VirtualLinkingParams<S> linking{};
+  ModulationParams<S> modulation{};
+  DeadlockParams<S> deadlock{};
+  EscapeParams<S> escape{};
+  ArbitrationParams<S> arbitration{};
+  HapticFeedbackParams<S> haptic{};
+  FormationParams<S> formation{};
+  S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
+  S max_speed = S(1.2);            ///< Saturation of |v_L| [m/s], > 0.
+  S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
+  std::size_t max_beams = 4096;    ///< Largest scan accepted.
+  std::size_t max_points = 16384;  ///< Capacity of the augmented point set.
+
+  void validate() const {
+    field.validate();
+    linking.validate();
+    modulation.validate();
+    deadlock.validate();
+    escape.validate();
+    arbitration.validate();
+    haptic.validate();
+    formation.validate();
+    check_positive("LeaderParams", "dt", dt, "s");
+    check_positive("LeaderParams", "max_speed", max_speed, "m/s");
+    check_non_negative("LeaderParams", "k_apf", k_apf, "m/s");
+    if (max_beams == 0 || max_points < max_beams)
+      throw Error("LeaderParams.max_points = " + std::to_string(max_points) +
+                  " is out of range: allowed [max_beams, inf) with max_beams > 0");
+  }
+};
+
+template <typename S = double>
+struct LeaderInput {
+  ScanView<S> scan{};                 ///< Leader LiDAR scan (body frame angles).
+  Vec2<S> v_cmd_B = Vec2<S>::Zero();  ///< Delayed operator command v_cmd (Eq. (12)), body frame.
+  Pose2<S> pose{};                    ///< Odometry pose.
+  Vec2<S> v_W = Vec2<S>::Zero();      ///< Measured planar velocity, world frame.
+};
+
+template <typename S = double>
+struct LeaderOutput {
+  Status status = Status::ok;
+  Mode mode = Mode::assist;
+  bool escape_entered = false;      ///< True on the step that entered ESCAPE (Eq. (37)).
+  Vec2<S> v_L_W = Vec2<S>::Zero();  ///< Eq. (39), world frame.
+  Vec2<S> v_cmd_W = Vec2<S>::Zero();
+  Vec2<S> v_vortex_W = Vec2<S>::Zero();  ///< Eq. (22).
+  Vec2<S> v_esc_W = Vec2<S>::Zero();     ///< Eq. (36).
+  S theta_esc = S(0);                    ///< Eq. (34) [rad].
+  int k_chi = 1;
+  S omega = S(0), lambda_stagnation = S(0), lambda_conflict = S(0), D_lock = S(0), alpha = S(0);
+  S sigma = S(1), w_obs = S(0);
+  FieldSample<S> field{};
+  ModulationFrame<S> modulation{};
+  HapticOutput<S> haptic{};
+};
+
+template <typename S = double>
+class LeaderController {
+ public:
+  explicit LeaderController(const LeaderParams<S>& p = {})
+      : p_((p.validate(), p)),
+        points_(p.max_beams),
+        augmented_(p.max_points),
+        chirality_(p.modulation),
+        stagnation_(p.deadlock, p.dt),
+        supervisor_(p.deadlock),
+        arbitrator_(p.arbitration),
+        haptic_(p.haptic),
+        scaler_(p.formation) {}
+
+  void reset() {
+    heading_ = HeadingTracker<S>();
+    chirality_.reset();
+    stagnation_.reset();
+    supervisor_.reset();
+    arbitrator_.reset();
+    haptic_.reset();
+    scaler_.reset();
+  }
+
+  LeaderOutput<S> step(const LeaderInput<S>& in) {
+    LeaderOutput<S> o;
+    o.mode = supervisor_.mode();
+    o.k_chi = chirality_.k_chi();
+    o.sigma = scaler_.sigma();
+    if (!in.v_cmd_B.allFinite() || !in.pose.p_W.allFinite() || !std::isfinite(in.pose.theta) ||
+        !in.v_W.allFinite()) {
+      o.status = Status::non_finite_input;
+      return o;
+    }
+    if (in.scan.count > p_.max_beams) {
+      o.status = Status::invalid_input;
+      return o;
+    }
+    Status st = scan_to_points(in.scan, in.pose, points_);
+    if (!is_ok(st)) {
+      o.status = st;
+      return o;
+    }
+    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_));
+
+    const Vec2<S>& x = in.pose.p_W;
+    o.v_cmd_W = rotation(in.pose.theta) * in.v_cmd_B;
+    const S theta_h = heading_.update(o.v_cmd_W, in.pose.theta);
+    o.field = field(p_.field, x, theta_h, augmented_.data(), augmented_.size());
+
+    // escape heading (Eqs. (33)-(36)); evaluated every step so that it can be logged
+    const FluxHeading<S> flux = max_flux_heading(in.scan, p_.escape, in.pose.theta);
+    o.theta_esc = flux.theta_esc_W;
+    o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
+
+    // deadlock indices against the reference the robot is asked to follow
+    const bool escape = p_.strategy == Strategy::imavm && supervisor_.mode() == Mode::escape;
+    const Vec2<S> intent = escape ? o.v_esc_W : o.v_cmd_W;
+    o.omega = entrapment_index(in.scan, p_.deadlock.r_max);
+    o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
+    o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
+    o.D_lock = deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict);
+    if (p_.strategy == Strategy::imavm) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
+    o.mode = p_.strategy == Strategy::imavm ? supervisor_.mode() : Mode::assist;
+
+    const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
+    switch (p_.strategy) {
+      case Strategy::imavm: {
+        o.k_chi = chirality_.update(o.field.n_W, v_in, o.field.has_obstacle());
+        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::chiral);
+        const Vec2<S> v_mod = o.modulation.M * v_in;
+        o.v_vortex_W = o.mode == Mode::assist ? v_mod : Vec2<S>(o.modulation.M * o.v_cmd_W);
+        o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, o.mode, p_.dt);
+        o.v_L_W = arbitrator_.reference(o.mode, v_mod, v_mod);
+        o.haptic = haptic_.update(o.mode, o.field.F_env_W, o.v_esc_W, in.pose.theta);
+        break;
+      }
+      case Strategy::modulation: {
+        o.k_chi = chirality_.k_chi();  // fixed side
+        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::symmetric);
+        o.v_vortex_W = o.modulation.M * v_in;
+        o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, Mode::assist, p_.dt);
+        o.v_L_W = o.v_vortex_W;
+        o.haptic = haptic_.update(Mode::assist, o.field.F_env_W, o.v_esc_W, in.pose.theta);
+        break;
+      }
+      case Strategy::apf: {
+        o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, Mode::assist, p_.dt);
+        o.v_L_W = apf_velocity(o.v_cmd_W, o.field.F_env_W, p_.k_apf, p_.max_speed);
+        o.v_vortex_W = o.v_L_W;
+        o.haptic = haptic_.update_raw(o.field.F_env_W, in.pose.theta);
+        break;
+      }
+    }
+    o.v_L_W = saturate_norm(o.v_L_W, p_.max_speed);
+    o.w_obs = passage_width(in.scan, p_.formation);
+    o.sigma = scaler_.update(o.w_obs);
+    o.status = st;
+    return o;
+  }
+
+  const LeaderParams<S>& params() const { return p_; }
+  int escape_activations() const { return supervisor_.activations(); }
+  /// The augmented point set of the last step (P_aug), for logging and plots.
+  const PointBuffer<S>& augmented_points() const { return augmented_; }
+
+ private:
+  LeaderParams<S> p_;
+  PointBuffer<S> points_, augmented_;
+  HeadingTracker<S> heading_{};
+  ChiralitySelector<S> chirality_;
+  StagnationMonitor<S> stagnation_;
+  EscapeSupervisor<S> supervisor_;
+  Arbitrator<S> arbitrator_;
+  HapticFeedback<S> haptic_;
+  FormationScaler<S> scaler_;
+};
+
+}  // namespace imavm

@@ -1,0 +1,140 @@
+#pragma once
+/// @file modulation.hpp
+/// Intent-mediated asymmetric vortex modulation: chirality with hysteresis (Eq. (19)), chiral
+/// tangent (Eq. (20)), modulation matrix (Eq. (21)) and the modulated velocity (Eqs. (22), (53)).
+///
+/// Matrix. M = E Lambda E^-1 with E = [r_chi, t_chi], Lambda = diag(lambda_n, lambda_t):
+///  - t_chi = k_chi e_z x n = k_chi (-n_y, n_x), the tangent on the side the operator leans to
+///    (t_chi . v_cmd = |(n x v_cmd) . e_z| > 0 once k_chi has switched). Eq. (20) as printed,
+///    n x (k e_z) = k (n_y, -n_x), combined with Eq. (19) would turn the detour *against* the
+///    intent; we keep (19) and flip the order of the cross product in (20).
+///  - r_chi = cos(phi) n + sin(phi) t_chi, the normal tilted towards the chiral side by
+///    phi = phi_max w(h). This is what makes M asymmetric: with E orthonormal (phi = 0) M is
+///    symmetric and a command pointing straight at a symmetric obstacle is only damped, which
+///    leaves a stationary point on the boundary (Khansari-Zadeh & Billard 2012). The tilt maps the
+///    approaching normal component into tangential motion.
+///  Closed form: M = lambda_n n n^T + lambda_t t t^T + (lambda_n - lambda_t) tan(phi) t n^T.
+///  Since n is orthogonal to t, n^T M = lambda_n n^T for every phi, which is what Theorem 2 (Eqs. (69)-(74))
+///  uses.
+///
+/// Eigenvalue schedules (the paper gives none). With h = D_min - r_safe the clearance beyond the
+/// safety radius and s = clamp(h / (rho_0 - r_safe), 0, 1), the weight w = (1 - s)^2 is 1 on the
+/// boundary, 0 from rho_0 on (C^1 there):
+///   lambda_n = 1 - w   (0 on the boundary, 1 far away)
+///   lambda_t = 1 + kappa_t w   (> 1 near, 1 far away)
+/// so M = I exactly outside the influence radius. Tail effect off: when the command leaves the
+/// obstacle (n . v >= 0) lambda_n = 1 and phi = 0 (nothing damps or deflects a retreat); both
+/// changes multiply n . v, so the modulated velocity stays continuous in v.
+
+#include <cmath>
+
+#include "imavm/anisotropic_field.hpp"
+
+namespace imavm {
+
+/// Which modulation to build.
+enum class ModulationVariant {
+  chiral,     ///< IM-AVM: asymmetric (tilted) matrix on the operator's side.
+  symmetric,  ///< Baseline: orthonormal E (Khansari-Zadeh & Billard 2012), fixed tangent side.
+};
+
+template <typename S = double>
+struct ModulationParams {
+  S rho_0 = S(1.2);          ///< Influence radius [m] (Table 1); M = I for D_min >= rho_0. > r_safe.
+  S r_safe = S(0.45);        ///< Safety radius [m]: the boundary dS is D_min = r_safe (footprint
+                             ///< radius plus margin). >= 0.
+  S kappa_t = S(0.6);        ///< Tangential gain: lambda_t = 1 + kappa_t on the boundary. >= 0.
+  S phi_max = S(0.7854);     ///< Chiral tilt on the boundary [rad], in [0, 1.4] (tan(phi) <= 5.8).
+  S delta_hyst = S(0.15);    ///< delta_hyst of Eq. (19) (Table 1), on the normalised command, [0, 1).
+  int initial_k_chi = 1;     ///< k_chi before the operator first leans to a side: +1 or -1.
+  bool tail_effect = false;  ///< true: damp the normal component also when moving away.
+
+  void validate() const {
+    const char* o = "ModulationParams";
+    check_positive(o, "rho_0", rho_0, "m");
+    check_range(o, "r_safe", r_safe, S(0), rho_0, false, true, "m (must be < rho_0)");
+    check_non_negative(o, "kappa_t", kappa_t);
+    check_range(o, "phi_max", phi_max, S(0), S(1.4), false, false, "rad");
+    check_range(o, "delta_hyst", delta_hyst, S(0), S(1), false, true);
+    if (initial_k_chi != 1 && initial_k_chi != -1)
+      throw Error("ModulationParams.initial_k_chi = " + std::to_string(initial_k_chi) +
+                  " is out of range: allowed -1 or 1");
+  }
+};
+
+/// M and its ingredients at one position for one command.
+template <typename S = double>
+struct ModulationFrame {
+  Mat2<S> M = Mat2<S>::Identity();
+  Vec2<S> n = Vec2<S>::UnitX();  ///< Unit normal (away from the obstacles).
+  Vec2<S> t = Vec2<S>::UnitY();  ///< Chiral unit tangent t_chi.
+  S lambda_n = S(1);
+  S lambda_t = S(1);
+  S phi = S(0);                              ///< Tilt of r_chi [rad].
+  S weight = S(0);                           ///< w(h) in [0, 1].
+  S h = std::numeric_limits<S>::infinity();  ///< Clearance D_min - r_safe [m].
+};
+
+/// Eq. (20) (order of the cross product fixed, see file comment): t_chi = k e_z x n.
+template <typename S>
+Vec2<S> chiral_tangent(const Vec2<S>& n, int k_chi) {
+  return S(k_chi) * Vec2<S>(-n.y(), n.x());
+}
+
+/// The schedule weight w(h), 1 on the boundary and 0 from rho_0 on.
+template <typename S>
+S modulation_weight(const ModulationParams<S>& p, S D_min) {
+  const S h = D_min - p.r_safe;
+  const S s = clamp(h / (p.rho_0 - p.r_safe), S(0), S(1));
+  return (S(1) - s) * (S(1) - s);
+}
+
+/// Eq. (21) for command v_in (v_in only decides the tail-effect rule).
+template <typename S>
+ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSample<S>& f, int k_chi,
+                                     const Vec2<S>& v_in,
+                                     ModulationVariant variant = ModulationVariant::chiral) {
+  ModulationFrame<S> m;
+  m.n = f.n_W;
+  m.t = chiral_tangent(m.n, k_chi);
+  m.h = f.D_min - p.r_safe;
+  if (!f.has_obstacle() || !(f.D_min < p.rho_0)) return m;  // M = I
+  m.weight = modulation_weight(p, f.D_min);
+  m.lambda_n = S(1) - m.weight;
+  m.lambda_t = S(1) + p.kappa_t * m.weight;
+  m.phi = variant == ModulationVariant::chiral ? p.phi_max * m.weight : S(0);
+  if (!p.tail_effect && m.n.dot(v_in) >= S(0)) {
+    m.lambda_n = S(1);
+    m.phi = S(0);
+  }
+  m.M = m.lambda_n * m.n * m.n.transpose() + m.lambda_t * m.t * m.t.transpose() +
+        (m.lambda_n - m.lambda_t) * std::tan(m.phi) * m.t * m.n.transpose();
+  return m;
+}
+
+/// Eq. (19): the chirality factor with hysteresis. The cross product uses the normalised command,
+/// so delta_hyst compares the sine of the angle between n and v_cmd (dimensionless). k_chi only
+/// changes while an obstacle is in range and the command is non-zero.
+template <typename S = double>
+class ChiralitySelector {
+ public:
+  explicit ChiralitySelector(const ModulationParams<S>& p = {}) : delta_(p.delta_hyst), k0_(p.initial_k_chi) {
+    k_ = k0_;
+  }
+  void reset() { k_ = k0_; }
+  int update(const Vec2<S>& n, const Vec2<S>& v_cmd, bool obstacle_in_range) {
+    const S speed = v_cmd.norm();
+    if (!obstacle_in_range || !(speed > S(1e-6)) || !n.allFinite()) return k_;
+    const S c = cross2(n, Vec2<S>(v_cmd / speed));
+    if (std::abs(c) > delta_) k_ = c > S(0) ? 1 : -1;
+    return k_;
+  }
+  int k_chi() const { return k_; }
+
+ private:
+  S delta_;
+  int k0_;
+  int k_ = 1;
+};
+
+}  // namespace imavm

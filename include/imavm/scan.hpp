@@ -1,0 +1,94 @@
+#pragma once
+/// @file scan.hpp
+/// A planar range scan (the LiDAR input of Eqs. (14), (23), (33), (48)) and the conversion of its
+/// returns to obstacle points in the world frame.
+///
+/// Range conventions: +inf or any value >= range_max means "no return" (free up to range_max);
+/// NaN or a negative value is an invalid measurement and makes the scan unusable (the controllers
+/// then output their safe stop).
+
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+#include "imavm/common.hpp"
+
+namespace imavm {
+
+/// Non-owning view of one scan. Beam i points at angle angle_min + i * angle_increment in the
+/// body frame B (counter-clockwise from the robot's x axis).
+template <typename S = double>
+struct ScanView {
+  const S* ranges = nullptr;
+  std::size_t count = 0;
+  S angle_min = S(0);        ///< [rad]
+  S angle_increment = S(0);  ///< [rad], > 0
+  S range_max = S(5);        ///< [m], > 0
+
+  /// True when the beams cover the full circle, so that beam count-1 neighbours beam 0.
+  bool is_full_circle() const {
+    return count > 1 && std::abs(S(count) * angle_increment - S(2) * pi<S>()) <= S(0.5) * angle_increment;
+  }
+  S angle(std::size_t i) const { return angle_min + S(i) * angle_increment; }
+  /// Range clipped to [0, range_max] with "no return" mapped to range_max.
+  S clipped(std::size_t i) const {
+    const S r = ranges[i];
+    return r >= range_max ? range_max : r;
+  }
+};
+
+/// Checks a scan: Status::ok, Status::non_finite_input (a NaN beam), Status::invalid_input (null
+/// data, zero beams, non-positive increment or range_max, a negative range).
+template <typename S>
+Status check_scan(const ScanView<S>& scan) {
+  if (scan.ranges == nullptr || scan.count == 0 || !(scan.angle_increment > S(0)) ||
+      !(scan.range_max > S(0)) || !std::isfinite(scan.angle_min) || !std::isfinite(scan.range_max)) {
+    return Status::invalid_input;
+  }
+  for (std::size_t i = 0; i < scan.count; ++i) {
+    const S r = scan.ranges[i];
+    if (std::isnan(r)) return Status::non_finite_input;
+    if (r < S(0)) return Status::invalid_input;
+  }
+  return Status::ok;
+}
+
+/// A fixed-capacity, ordered set of 2-D points. Memory is reserved once; push() never
+/// allocates and reports false when full.
+template <typename S = double>
+class PointBuffer {
+ public:
+  explicit PointBuffer(std::size_t capacity = 0) { pts_.reserve(capacity); }
+  void clear() { pts_.clear(); }
+  bool push(const Vec2<S>& p) {
+    if (pts_.size() == pts_.capacity()) return false;
+    pts_.push_back(p);
+    return true;
+  }
+  std::size_t size() const { return pts_.size(); }
+  std::size_t capacity() const { return pts_.capacity(); }
+  bool empty() const { return pts_.empty(); }
+  const Vec2<S>& operator[](std::size_t i) const { return pts_[i]; }
+  const Vec2<S>* data() const { return pts_.data(); }
+
+ private:
+  std::vector<Vec2<S>> pts_;
+};
+
+/// Converts the returns of `scan`, taken at `pose`, to world-frame points in beam order.
+/// Returns Status::truncated when `out` filled up.
+template <typename S>
+Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer<S>& out) {
+  out.clear();
+  const Status st = check_scan(scan);
+  if (!is_ok(st)) return st;
+  for (std::size_t i = 0; i < scan.count; ++i) {
+    const S r = scan.ranges[i];
+    if (!(r < scan.range_max)) continue;  // no return
+    const S a = pose.theta + scan.angle(i);
+    if (!out.push(pose.p_W + r * Vec2<S>(std::cos(a), std::sin(a)))) return Status::truncated;
+  }
+  return Status::ok;
+}
+
+}  // namespace imavm

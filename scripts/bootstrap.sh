@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages imavm's build needs. Idempotent: when every package is already
+# present it makes no apt call. Works as root or through sudo.
+#
+#   scripts/bootstrap.sh [COMPONENT...]     COMPONENT: core tests bench sim apps plots all (default: all)
+#
+# Exit codes: 0 all present or installed, 1 installation failed, 2 bad usage.
+set -euo pipefail
+
+declare -A pkgs=(
+  [core]="build-essential cmake ninja-build pkg-config libeigen3-dev"
+  [tests]="libgtest-dev libgmock-dev"
+  [bench]="libbenchmark-dev"
+  [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev"
+  [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev"
+  [plots]="python3-matplotlib python3-numpy"
+)
+order="core tests bench sim apps plots"
+
+usage() { sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; }
+
+components=()
+for arg in "$@"; do
+  case "$arg" in
+    -h|--help) usage; exit 0 ;;
+    all) read -r -a components <<<"$order" ;;
+    core|tests|bench|sim|apps|plots) components+=("$arg") ;;
+    *) echo "bootstrap: unknown component '$arg' (allowed: $order all)" >&2; exit 2 ;;
+  esac
+done
+[ ${#components[@]} -gt 0 ] || read -r -a components <<<"$order"
+
+wanted=()
+for c in "${components[@]}"; do for p in ${pkgs[$c]}; do wanted+=("$p"); done; done
+
+missing=()
+for p in $(printf '%s\n' "${wanted[@]}" | sort -u); do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "bootstrap: all ${#wanted[@]} packages for [${components[*]}] are installed"
+  exit 0
+fi
+
+if [ "$(id -u)" -eq 0 ]; then
+  sudo_cmd=()
+elif command -v sudo >/dev/null 2>&1; then
+  sudo_cmd=(sudo)
+else
+  echo "bootstrap: missing packages (${missing[*]}) and neither root nor sudo is available" >&2
+  exit 1
+fi
+
+echo "bootstrap: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "bootstrap: done"

@@ -1,0 +1,1 @@
+# The simulator (issue: ODE multi-Mecanum simulator) lands here.

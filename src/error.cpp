@@ -1,0 +1,2 @@
+// Anchors the Error vtable in the library.
+#include "imavm/error.hpp"

@@ -1,0 +1,39 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One binary for the whole core: a test file per header (tests/<header>_test.cpp).
+add_executable(imavm_core_tests
+  test_main.cpp
+  mecanum_test.cpp
+  teleop_mapping_test.cpp
+  delay_line_test.cpp
+  anisotropic_field_test.cpp
+  virtual_linking_test.cpp
+  modulation_test.cpp
+  deadlock_test.cpp
+  free_flux_test.cpp
+  arbitration_test.cpp
+  haptic_feedback_test.cpp
+  smith_predictor_test.cpp
+  formation_test.cpp
+  tracking_differentiator_test.cpp
+  anftsmc_test.cpp
+  controllers_test.cpp
+  robustness_test.cpp
+  allocation_test.cpp)
+target_link_libraries(imavm_core_tests PRIVATE imavm::core GTest::gtest imavm_warnings_basic)
+gtest_discover_tests(imavm_core_tests DISCOVERY_TIMEOUT 60)
+
+# Consumer test: install imavm to a temporary prefix, build tests/consumer against it with
+# find_package(imavm CONFIG REQUIRED), run it.
+add_test(NAME consumer_find_package
+  COMMAND ${CMAKE_COMMAND}
+    -DIMAVM_BINARY_DIR=${PROJECT_BINARY_DIR}
+    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -DBUILD_TYPE=$<CONFIG>
+    "-DCXX_FLAGS=${CMAKE_CXX_FLAGS}"
+    "-DLINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 300 LABELS "integration")

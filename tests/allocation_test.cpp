@@ -1,0 +1,97 @@
+// Zero heap allocations per real-time step, shown with a counting global allocator: the
+// controllers, the torque loop and the master chain run thousands of steps after construction
+// and the allocation counter must not move.
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "imavm/imavm.hpp"
+#include "test_util.hpp"
+
+// The replacement operators below pair malloc with free by design.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  const std::size_t al = static_cast<std::size_t>(a);
+  if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace imavm::test {
+namespace {
+
+TEST(Allocation, CounterSeesAllocations) {
+  const long before = g_allocations.load();
+  auto* v = new std::vector<int>(100);
+  delete v;
+  EXPECT_GE(g_allocations.load() - before, 2);  // the counter works
+}
+
+TEST(Allocation, RealTimeStepsDoNotAllocate) {
+  const World trap = World::u_trap(2.0, 0.8, 2.0);
+  std::vector<Scan> scans;
+  for (int i = 0; i < 20; ++i) scans.push_back(make_scan(trap, pose(0.05 * i, 0.0)));
+  LeaderController<double> leader;
+  FollowerController<double> follower;
+  follower.reset(pose(-1, 0.8));
+  const double dt = 1e-3;
+  MasterDeviceParams<double> mp;
+  MasterDevice<double> dev(mp);
+  SmithPredictor<double> smith(SmithPredictorParams<double>{}, mp, dt);
+  DampingInjection<double> inj(DampingInjectionParams<double>{}, mp);
+  PassivityObserver<double> obs(mp);
+  TeleopMapping<double> map;
+  DelayLine<V2> line(1000);
+
+  const long before = g_allocations.load();
+  for (int k = 0; k < 2000; ++k) {
+    const Scan& sc = scans[std::size_t(k % 20)];
+    LeaderInput<double> in;
+    in.scan = sc.view();
+    in.pose = pose(0.05 * (k % 20), 0.0);
+    in.v_cmd_B = V2(0.5, k % 100 < 10 ? 0.25 : 0.0);
+    in.v_W = V2(0.1, 0.0);
+    const auto lo = leader.step(in);
+    FollowerInput<double> fi;
+    fi.scan = sc.view();
+    fi.pose = pose(-1, 0.8);
+    fi.leader.pose = in.pose;
+    fi.leader.v_W = lo.v_L_W;
+    fi.leader.sigma = lo.sigma;
+    follower.step_formation(fi);
+    follower.step_torque(Vec3<double>(-1, 0.8, 0), Vec3<double>(0.1, 0, 0));
+    // master chain at 1 kHz
+    const double t = k * dt;
+    line.push(t, map.map_task(dev.x()));
+    const V2 v_cmd = line.read(t, 0.1);
+    (void)v_cmd;
+    const V2 f_h(0.5, 0.0);
+    const V2 F = smith.step(f_h, lo.haptic.F_final_B, lo.mode, 0.2);
+    const auto& c = inj.step(F, dev.xdot(), f_h, 0.2, dt);
+    dev.step(f_h, c.F, c.b, dt);
+    obs.update(dev.xdot(), f_h, c.F, c.b, dt);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+}  // namespace
+}  // namespace imavm::test

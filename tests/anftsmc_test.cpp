@@ -1,0 +1,126 @@
+#include "imavm/anftsmc.hpp"
+
+#include "imavm/velocity_tracker.hpp"
+#include "test_util.hpp"
+
+namespace imavm::test {
+namespace {
+
+using V3 = Vec3<double>;
+
+struct LoopRun {
+  double t_reach = -1;  // first time |s| <= Phi
+  double tv = 0;        // total variation of tau
+  double max_tau = 0;
+  double final_e = 0;
+  double final_s = 0;
+  double V0 = 0;
+  double delta_hat = 0;
+};
+
+// Closed loop of the ANFTSMC with the plant of Eq. (6) (exact nominal model) and a bounded,
+// smoothly rotating disturbance |tau_d| = d_max.
+LoopRun run(const AnftsmcParams<double>& p, double d_max, double seconds, const V3& e0) {
+  MecanumParams<double> rp;
+  MecanumDynamics<double> dyn(rp);
+  Anftsmc<double> c(p, dyn);
+  const double dt = 1e-3;
+  V3 q = V3::Zero(), qd = e0;  // reference is zero: e = qdot
+  LoopRun r;
+  r.V0 = 0.5 * e0.dot(dyn.M() * e0) + d_max * d_max / (2 * p.mu);
+  V3 prev = V3::Zero();
+  for (int k = 0; k < int(seconds / dt); ++k) {
+    const double t = k * dt;
+    const V3 tau = c.step(q, qd, V3::Zero(), V3::Zero(), dt);
+    if (k > 0) r.tv += (tau - prev).cwiseAbs().sum();
+    prev = tau;
+    r.max_tau = std::max(r.max_tau, tau.cwiseAbs().maxCoeff());
+    if (r.t_reach < 0 && c.s().norm() <= p.Phi) r.t_reach = t;
+    const V3 tau_d = d_max * V3(std::cos(0.5 * t), std::sin(0.5 * t), 0.0);
+    qd += dt * dyn.acceleration(q, qd, tau, tau_d);
+    q += dt * qd;
+  }
+  r.final_e = qd.norm();
+  r.final_s = c.s().norm();
+  r.delta_hat = c.delta_hat();
+  return r;
+}
+
+TEST(Anftsmc, ExponentMustSatisfyTheFiniteTimeCondition) {
+  AnftsmcParams<double> p;
+  EXPECT_LT(p.rho(), 1.0);
+  EXPECT_GT((1 + p.rho()) / 2, 0.5);
+  p.p = 6;
+  p.q = 5;  // Table 2 as printed: rho = 1.2 > 1 breaks Eq. (84)
+  EXPECT_THROW(p.validate(), Error);
+}
+
+// Lemma 1 with dV/dt + kappa V^(1/2) <= 0, kappa = eta sqrt(2 / lambda_max(M)) (Eq. (80)):
+// T_r <= V(0)^(1/2) / (kappa / 2).
+TEST(Anftsmc, ReachesTheBoundaryLayerWithinTheLemma1Bound) {
+  AnftsmcParams<double> p;
+  MecanumParams<double> rp;
+  const double d_max = 1.0;
+  const LoopRun r = run(p, d_max, 20.0, V3(0.5, 0.0, 0.0));
+  const double kappa = p.eta * std::sqrt(2.0 / rp.mass);
+  const double bound = std::sqrt(r.V0) / (kappa / 2);
+  ASSERT_GE(r.t_reach, 0.0) << "never reached the boundary layer";
+  EXPECT_LE(r.t_reach, bound);
+  EXPECT_LE(r.final_s, 2 * p.Phi);  // stays near the layer (UUB)
+  EXPECT_LT(r.final_e, 0.05);       // velocity error converged
+  EXPECT_GE(r.delta_hat, 0.0);
+  EXPECT_LE(r.delta_hat, p.delta_max);
+}
+
+TEST(Anftsmc, BoundaryLayerRemovesChattering) {
+  AnftsmcParams<double> smooth;
+  AnftsmcParams<double> sign = smooth;
+  sign.Phi = 1e-6;  // practically sgn(s)
+  const LoopRun a = run(smooth, 1.0, 10.0, V3(0.5, -0.3, 0.1));
+  const LoopRun b = run(sign, 1.0, 10.0, V3(0.5, -0.3, 0.1));
+  // smooth: total variation a few times the torque range (plus the slowly rotating disturbance)
+  EXPECT_LT(a.tv, 10 * a.max_tau + 10.0);
+  // signum version chatters: an order of magnitude more variation
+  EXPECT_GT(b.tv, 10 * a.tv);
+}
+
+TEST(Anftsmc, ErrorDecaysWithTheRederivedSigns) {
+  AnftsmcParams<double> p;
+  const V3 e0(0.5, 0.5, 0.2);
+  const LoopRun r = run(p, 0.0, 5.0, e0);
+  EXPECT_LT(r.final_e, 0.01 * e0.norm());  // with the printed +c1 e the error would grow
+}
+
+TEST(Anftsmc, IntegralResetEquation37) {
+  AnftsmcParams<double> p;
+  MecanumDynamics<double> dyn{MecanumParams<double>{}};
+  Anftsmc<double> c(p, dyn);
+  for (int k = 0; k < 100; ++k) c.step(V3::Zero(), V3(0.3, 0, 0), V3::Zero(), V3::Zero(), 1e-3);
+  EXPECT_GT(c.integral().norm(), 0.0);
+  c.reset_integral();
+  EXPECT_EQ(c.integral(), V3::Zero());
+}
+
+TEST(VelocityTracker, TracksAStepReferenceOnTheDynamicModel) {
+  VelocityTrackerParams<double> tp;
+  MecanumParams<double> rp;
+  VelocityTracker<double> vt(tp, rp);
+  MecanumDynamics<double> dyn(rp);
+  vt.reset(0.0);
+  vt.set_reference(V2(0.5, 0.2), 0.0);
+  V3 q = V3::Zero(), qd = V3::Zero();
+  for (int k = 0; k < 4000; ++k) {
+    const auto o = vt.step(q, qd);
+    ASSERT_TRUE(is_ok(o.status));
+    EXPECT_LE(o.tau_wheels.cwiseAbs().maxCoeff(), rp.max_wheel_torque + 1e-12);
+    const V3 tau_B = body_force(rp, o.tau_wheels);
+    qd += 1e-3 * dyn.acceleration(q, qd, V3(rotation3(q(2)) * tau_B), V3::Zero());
+    q += 1e-3 * qd;
+  }
+  EXPECT_NEAR(qd(0), 0.5, 0.01);
+  EXPECT_NEAR(qd(1), 0.2, 0.01);
+  EXPECT_NEAR(q(2), 0.0, 0.01);
+}
+
+}  // namespace
+}  // namespace imavm::test

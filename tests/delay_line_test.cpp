@@ -1,0 +1,61 @@
+#include "imavm/delay_line.hpp"
+
+#include "test_util.hpp"
+
+namespace imavm::test {
+namespace {
+
+TEST(DelayLine, ConstantDelayShiftsTheSignal) {
+  DelayLine<double> line(1000);
+  const double dt = 1e-3, T = 0.05;
+  for (int k = 0; k < 500; ++k) {
+    const double t = k * dt;
+    line.push(t, std::sin(t));
+    double stamp = 0;
+    const double y = line.read(t, T, &stamp);
+    if (t >= T) {
+      EXPECT_NEAR(stamp, t - T, 1e-9);
+      EXPECT_NEAR(y, std::sin(t - T), 1e-9);
+    } else {
+      EXPECT_EQ(y, 0.0);  // initial value before the first sample aged enough
+    }
+  }
+}
+
+TEST(DelayLine, TimeVaryingDelayNeverRunsBackwards) {
+  DelayLine<double> line(2000);
+  const double dt = 1e-3;
+  double last_stamp = -1e9;
+  for (int k = 0; k < 1500; ++k) {
+    const double t = k * dt;
+    line.push(t, t);
+    // delay swings 0.3 s -> 0 s in 0.1 s: dT/dt = -3 < -1 would make t - T(t) run backwards
+    const double T = 0.15 + 0.15 * std::cos(2 * kPi * t / 0.2);
+    double stamp = 0;
+    const double y = line.read(t, T, &stamp);
+    if (k > 400) {
+      EXPECT_GE(stamp, last_stamp);
+      EXPECT_EQ(y, stamp);
+      // either the newest sample old enough, or (delay shrinking too fast) the last output held
+      EXPECT_TRUE(stamp <= t - T + 1e-12 || stamp == last_stamp) << "t=" << t << " T=" << T;
+    }
+    last_stamp = stamp;
+  }
+}
+
+TEST(DelayLine, KeepsOnlyCapacitySamples) {
+  DelayLine<int> line(10, -1);
+  for (int k = 0; k < 100; ++k) line.push(k * 1.0, k);
+  EXPECT_EQ(line.size(), 10u);
+  EXPECT_EQ(line.read(99.0, 5.0), 94);
+  // older than the buffer holds: the oldest available, never an invented value
+  DelayLine<int> line2(10, -1);
+  for (int k = 0; k < 100; ++k) line2.push(k * 1.0, k);
+  EXPECT_EQ(line2.read(99.0, 50.0), -1);
+  EXPECT_FALSE(line2.push(50.0, 7));  // stamps must not go back
+}
+
+TEST(DelayLine, RejectsTinyCapacity) { EXPECT_THROW(DelayLine<double>(1), Error); }
+
+}  // namespace
+}  // namespace imavm::test

@@ -1,0 +1,72 @@
+#include "imavm/free_flux.hpp"
+
+#include "test_util.hpp"
+
+namespace imavm::test {
+namespace {
+
+// Ranges over 360 beams: `deep` inside the given angular intervals [deg, body frame], `wall`
+// elsewhere.
+Scan openings(std::vector<std::pair<double, double>> deg, double deep, double wall) {
+  Scan s;
+  s.range_max = 5.0;
+  s.angle_increment = 2 * kPi / 360;
+  s.angle_min = -kPi;
+  s.ranges.assign(360, wall);
+  for (int i = 0; i < 360; ++i) {
+    const double a = (s.angle_min + i * s.angle_increment) * 180 / kPi;
+    for (auto [lo, hi] : deg) {
+      const bool in = lo <= hi ? (a >= lo && a <= hi) : (a >= lo || a <= hi);
+      if (in) s.ranges[std::size_t(i)] = deep;
+    }
+  }
+  return s;
+}
+
+TEST(FreeFlux, PicksTheWidestDeepOpening) {
+  EscapeParams<double> p;
+  // a narrow deep gap at 90 deg (10 deg wide), a wide deep opening at -45 deg (60 deg wide),
+  // and a wide but shallow one at 160 deg
+  Scan s = openings({{85, 95}, {-75, -15}}, 5.0, 0.5);
+  for (int i = 0; i < 360; ++i) {
+    const double a = (s.angle_min + i * s.angle_increment) * 180 / kPi;
+    if (a > 130 && a < 179) s.ranges[std::size_t(i)] = 1.0;
+  }
+  const auto h = max_flux_heading(s.view(), p, 0.0);
+  EXPECT_NEAR(h.theta_esc_W, -45 * kPi / 180, 2 * kPi / 180);
+  EXPECT_NEAR(h.u_esc_W.norm(), 1.0, 1e-12);
+}
+
+TEST(FreeFlux, OpeningAcrossPlusMinusPiScoresWhole) {
+  EscapeParams<double> p;
+  // the opening spans 150..180 and -180..-150 (60 deg centred on the back); a 40 deg one at 0
+  Scan s = openings({{150, -150}, {-20, 20}}, 5.0, 0.5);
+  const auto h = max_flux_heading(s.view(), p, 0.0);
+  EXPECT_NEAR(std::abs(h.theta_esc_W), kPi, 2 * kPi / 180);
+  // rotated robot: the heading is in the world frame (Eq. (34))
+  const auto g = max_flux_heading(s.view(), p, kPi / 2);
+  EXPECT_NEAR(wrap_angle(g.theta_esc_W - (-kPi / 2)), 0.0, 2 * kPi / 180);
+}
+
+TEST(FreeFlux, LimitedFieldOfViewCountsOutsideAsBlocked) {
+  EscapeParams<double> p;
+  Scan s;
+  s.range_max = 5.0;
+  s.angle_increment = kPi / 180;
+  s.angle_min = -kPi / 2;
+  s.ranges.assign(181, 0.5);
+  for (int i = 0; i < 30; ++i) s.ranges[std::size_t(i)] = 5.0;    // open at the right edge
+  for (int i = 80; i < 120; ++i) s.ranges[std::size_t(i)] = 5.0;  // open ahead, wider
+  const auto h = max_flux_heading(s.view(), p, 0.0);
+  EXPECT_NEAR(h.theta_esc_W, s.angle_min + 99.5 * s.angle_increment, 2 * kPi / 180);
+}
+
+TEST(FreeFlux, EscapeVelocityEquation36) {
+  EscapeParams<double> p;
+  const V2 v = escape_velocity(p, V2(0, 1));
+  EXPECT_NEAR(v.y(), p.eta_boost * p.v_base, 1e-15);
+  EXPECT_EQ(v.x(), 0.0);
+}
+
+}  // namespace
+}  // namespace imavm::test

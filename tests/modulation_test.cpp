@@ -1,0 +1,173 @@
+#include "imavm/modulation.hpp"
+
+#include "imavm/strategy.hpp"
+#include "test_util.hpp"
+
+namespace imavm::test {
+namespace {
+
+using MP = ModulationParams<double>;
+
+FieldSample<double> sample(double D_min, V2 n) {
+  FieldSample<double> f;
+  f.D_min = D_min;
+  f.n_W = n.normalized();
+  f.contributors = 1;
+  return f;
+}
+
+TEST(Modulation, IdentityFarFromObstacles) {
+  MP p;
+  for (double D : {p.rho_0, p.rho_0 + 0.01, 10.0}) {
+    const auto m = modulation_matrix(p, sample(D, V2(1, 2)), 1, V2(-1, 0));
+    EXPECT_EQ(m.M, Mat2<double>::Identity());
+  }
+  FieldSample<double> none;  // no obstacle at all
+  EXPECT_EQ(modulation_matrix(p, none, 1, V2(1, 0)).M, Mat2<double>::Identity());
+  // and continuity: just inside the radius M is close to I
+  const auto near = modulation_matrix(p, sample(p.rho_0 - 1e-4, V2(1, 0)), 1, V2(-1, 0));
+  EXPECT_LT((near.M - Mat2<double>::Identity()).norm(), 1e-6);
+}
+
+// Theorem 2: n^T M v = 0 on the boundary for any v (the matrix itself, tail effect kept on), and
+// with the default tail-effect-off rule n^T M v = 0 approaching and = n^T v >= 0 leaving.
+TEST(Modulation, ZeroNormalVelocityOnTheBoundary) {
+  MP on;
+  on.tail_effect = true;
+  MP off;
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 2000; ++i) {
+    const V2 n = V2(u(rng), u(rng)).normalized();
+    const V2 v(u(rng), u(rng));
+    const int k = u(rng) > 0 ? 1 : -1;
+    const auto m1 = modulation_matrix(on, sample(on.r_safe, n), k, v);
+    EXPECT_NEAR(n.dot(m1.M * v), 0.0, 1e-12);
+    const auto m2 = modulation_matrix(off, sample(off.r_safe, n), k, v);
+    if (n.dot(v) < 0) {
+      EXPECT_NEAR(n.dot(m2.M * v), 0.0, 1e-12);
+    } else {
+      EXPECT_NEAR(n.dot(m2.M * v), n.dot(v), 1e-12);  // Nagumo: D' >= 0
+    }
+  }
+}
+
+TEST(Modulation, ClosedFormEqualsEigenDecomposition) {
+  MP p;
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 500; ++i) {
+    const V2 n = V2(u(rng), u(rng)).normalized();
+    const double D = p.r_safe + (p.rho_0 - p.r_safe) * (0.5 + 0.5 * u(rng));
+    const int k = u(rng) > 0 ? 1 : -1;
+    const V2 v_in = -n + 0.3 * V2(u(rng), u(rng));  // approaching
+    if (n.dot(v_in) >= 0) continue;
+    const auto m = modulation_matrix(p, sample(D, n), k, v_in);
+    const V2 t = chiral_tangent(n, k);
+    const V2 r = std::cos(m.phi) * n + std::sin(m.phi) * t;
+    Mat2<double> E;
+    E << r, t;
+    const Mat2<double> M = E * Vec2<double>(m.lambda_n, m.lambda_t).asDiagonal() * E.inverse();
+    EXPECT_EIGEN_NEAR(m.M, M, 1e-10);
+    EXPECT_EIGEN_NEAR((m.M * r), (m.lambda_n * r), 1e-10);  // eigenpairs of Eq. (21)
+    EXPECT_EIGEN_NEAR((m.M * t), (m.lambda_t * t), 1e-10);
+  }
+}
+
+TEST(Modulation, EigenvalueSchedulesSatisfyTheorem2Requirements) {
+  MP p;
+  double prev_n = -1, prev_t = 1e9;
+  for (int i = 0; i <= 100; ++i) {
+    const double D = p.r_safe + (p.rho_0 - p.r_safe) * i / 100.0;
+    const auto m = modulation_matrix(p, sample(D, V2(1, 0)), 1, V2(-1, 0));
+    EXPECT_GE(m.lambda_n, prev_n);  // lambda_n rises from 0 to 1
+    EXPECT_LE(m.lambda_t, prev_t);  // lambda_t falls from 1 + kappa_t to 1
+    EXPECT_GE(m.lambda_t, 1.0);
+    prev_n = m.lambda_n;
+    prev_t = m.lambda_t;
+    if (i == 0) {
+      EXPECT_EQ(m.lambda_n, 0.0);
+      EXPECT_NEAR(m.lambda_t, 1 + p.kappa_t, 1e-12);
+    }
+    if (i < 100) {
+      EXPECT_GT(m.lambda_t, 1.0);
+    }
+  }
+  EXPECT_NEAR(prev_n, 1.0, 1e-12);
+  EXPECT_NEAR(prev_t, 1.0, 1e-12);
+}
+
+TEST(Modulation, SymmetricVariantIsSymmetricAndChiralIsNot) {
+  MP p;
+  const auto f = sample(0.6, V2(-1, 0.2));
+  const auto s = modulation_matrix(p, f, 1, V2(1, 0), ModulationVariant::symmetric);
+  EXPECT_EIGEN_NEAR(s.M, Mat2<double>(s.M.transpose()), 1e-14);
+  const auto c = modulation_matrix(p, f, 1, V2(1, 0), ModulationVariant::chiral);
+  EXPECT_GT((c.M - c.M.transpose()).norm(), 1e-3);
+}
+
+// A symmetric obstacle (a wall segment centred on the x axis) and a command straight at it: along
+// the approach the APF field v_cmd + k F_env has a zero (a stationary point), the vortex field
+// M v_cmd has none; its lowest speed stays a clear fraction of the command.
+TEST(Modulation, VortexFieldHasNoStationaryPointWhereApfHasOne) {
+  AnisotropicFieldParams<double> fp;
+  MP mp;
+  std::vector<V2> wall;
+  for (int i = -30; i <= 30; ++i) wall.emplace_back(2.0, 0.02 * i);
+  const V2 v_cmd(0.5, 0.0);
+  double apf_prev = 1, min_vortex = 1e9;
+  bool apf_zero = false;
+  for (double x = 0.0; x < 2.0 - mp.r_safe; x += 0.001) {
+    for (double y : {0.0, 0.01, -0.01}) {
+      const auto f = field(fp, V2(x, y), 0.0, wall.data(), wall.size());
+      const V2 apf = apf_velocity(v_cmd, f.F_env_W, 0.05, 10.0);
+      if (y == 0.0) {
+        if (apf_prev > 0 && apf.x() <= 0) apf_zero = true;
+        apf_prev = apf.x();
+      }
+      const auto m = modulation_matrix(mp, f, 1, v_cmd);
+      min_vortex = std::min(min_vortex, (m.M * v_cmd).norm());
+    }
+  }
+  EXPECT_TRUE(apf_zero);
+  EXPECT_GT(min_vortex, 0.2);
+}
+
+TEST(Chirality, HysteresisHoldsBelowDeltaAndFollowsIntentAbove) {
+  MP p;
+  ChiralitySelector<double> c(p);
+  const V2 n(-1, 0);  // obstacle ahead
+  EXPECT_EQ(c.k_chi(), p.initial_k_chi);
+  // |cross| below delta_hyst for any sign: no flip
+  for (double lat : {0.05, -0.05, 0.07, -0.07}) {
+    EXPECT_EQ(c.update(n, V2(0.5, lat), true), p.initial_k_chi);
+  }
+  // lean left strongly: the tangent turns left (t . v_cmd > 0)
+  const V2 left(0.5, 0.25);
+  const int k = c.update(n, left, true);
+  EXPECT_GT(chiral_tangent(n, k).dot(left), 0.0);
+  EXPECT_GT(chiral_tangent(n, k).y(), 0.0);
+  // back to straight: k held
+  EXPECT_EQ(c.update(n, V2(0.5, 0.0), true), k);
+  const V2 right(0.5, -0.25);
+  const int k2 = c.update(n, right, true);
+  EXPECT_EQ(k2, -k);
+  EXPECT_LT(chiral_tangent(n, k2).y(), 0.0);
+  // no obstacle or no command: held
+  EXPECT_EQ(c.update(n, left, false), k2);
+  EXPECT_EQ(c.update(n, V2::Zero(), true), k2);
+}
+
+TEST(Chirality, NeverFlipsUnderNoiseBelowThreshold) {
+  MP p;
+  ChiralitySelector<double> c(p);
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> ang(-0.9 * std::asin(p.delta_hyst), 0.9 * std::asin(p.delta_hyst));
+  for (int i = 0; i < 10000; ++i) {
+    const double a = ang(rng);
+    ASSERT_EQ(c.update(V2(-1, 0), V2(std::cos(a), -std::sin(a)), true), p.initial_k_chi);
+  }
+}
+
+}  // namespace
+}  // namespace imavm::test
