@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "imavm/imavm.hpp"
-#include "test_util.hpp"
+#include "scan_fixtures.hpp"
 
 namespace {
 using namespace imavm;

@@ -112,28 +112,42 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
   const Mat2<S> A = field_metric(p, theta_h);
   const S inv_rho = S(1) / p.rho_0;
   S magnitude_sum = S(0);
+  const S rho2 = p.rho_0 * p.rho_0;
+  const S half_cap = S(0.5) * p.spacing_cap, inv_ref = S(1) / p.reference_length;
+  std::size_t last_i = std::numeric_limits<std::size_t>::max() - 1;
+  S last_seg_next = S(0);
+  S D2_min = std::numeric_limits<S>::infinity();
   for (std::size_t i = 0; i < n; ++i) {
     const Vec2<S> d = x - pts[i];
     const Vec2<S> Ad = A * d;
-    const S D_true = std::sqrt(d.dot(Ad));
-    if (D_true < out.D_min) {
-      out.D_min = D_true;
+    const S D2 = d.dot(Ad);
+    if (D2 < D2_min) {
+      D2_min = D2;
       out.nearest = i;
     }
-    if (!(D_true < p.rho_0)) continue;
+    if (!(D2 < rho2)) continue;
     ++out.contributors;
+    const S D_true = std::sqrt(D2);
     const S D = D_true > p.d_floor ? D_true : p.d_floor;
-    const S a = S(1) / D - inv_rho;
-    const S w = point_weight(p, pts, n, i);
+    const S inv_D = S(1) / D;
+    const S a = inv_D - inv_rho;
+    // w_i: the segment to the previous point is remembered from the previous contributor
+    const S seg_prev =
+        (i > 0) ? (i - 1 == last_i ? last_seg_next : S(0.5) * (pts[i] - pts[i - 1]).norm()) : half_cap;
+    const S seg_next = (i + 1 < n) ? S(0.5) * (pts[i + 1] - pts[i]).norm() : half_cap;
+    last_i = i;
+    last_seg_next = seg_next;
+    const S w = (std::min(seg_prev, half_cap) + std::min(seg_next, half_cap)) * inv_ref;
     out.U += S(0.5) * w * p.eta * a * a;
-    const S gain = w * p.eta * a / (D * D);
-    // grad D = A d / D (evaluated at the true distance; direction kept when floored)
+    const S gain = w * p.eta * a * inv_D * inv_D;
+    // grad D = A d / D (at the true distance; the direction is kept when floored)
     const Vec2<S> grad = D_true > S(0) ? Vec2<S>(Ad / D_true) : Vec2<S>::Zero();
     out.F_env_W += gain * grad;
-    magnitude_sum += gain * grad.norm();
+    magnitude_sum += gain;  // |grad D| >= 1 / lambda_long: scale for the cancellation test
   }
+  out.D_min = std::sqrt(D2_min);
   const S fn = out.F_env_W.norm();
-  if (out.contributors > 0 && fn > S(1e-9) * magnitude_sum) {
+  if (out.contributors > 0 && fn > S(1e-9) * magnitude_sum / p.lambda_long) {
     out.n_W = out.F_env_W / fn;
   } else if (n > 0) {
     const Vec2<S> g = anisotropic_distance_gradient(A, x, pts[out.nearest]);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <vector>
 
 #include "imavm/scan.hpp"
 
@@ -38,42 +39,49 @@ struct FluxHeading {
 /// spanning +-pi scores whole); otherwise beams outside the field of view count as 0 (unknown =
 /// blocked). Among equal maxima (a plateau of openings wider than the window) the centre of the
 /// longest run is taken, so the heading points at the middle of the widest deep opening.
+///
+/// `work` must hold scan.count values (the flux of every beam); it lets the function run without
+/// allocating. The overload without it allocates and is meant for tools and tests.
 template <typename S>
-FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& p, S robot_yaw) {
+FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& p, S robot_yaw, S* work) {
   FluxHeading<S> out;
   const std::size_t n = scan.count;
-  if (n == 0) return out;
+  if (n == 0 || work == nullptr) return out;
   const bool wrap = scan.is_full_circle();
-  auto r_hat = [&](long i) -> S {
-    if (wrap)
-      i = ((i % long(n)) + long(n)) % long(n);
-    else if (i < 0 || i >= long(n))
-      return S(0);
-    return std::min(scan.clipped(std::size_t(i)), p.r_view);
-  };
+  const long N = static_cast<long>(n);
   long half = static_cast<long>(std::lround(p.window / scan.angle_increment / S(2)));
-  if (wrap && 2 * half + 1 > long(n)) half = (long(n) - 1) / 2;
-  // sliding sum
+  if (2 * half + 1 > N) half = (N - 1) / 2;
+  // r^ of Eq. (33) at any index; no modulo on the hot path (|i| < 2N)
+  auto r_hat = [&](long i) -> S {
+    if (i < 0) {
+      if (!wrap) return S(0);
+      i += N;
+    } else if (i >= N) {
+      if (!wrap) return S(0);
+      i -= N;
+    }
+    const S r = scan.ranges[static_cast<std::size_t>(i)];
+    return r < p.r_view ? r : p.r_view;  // clip(r, 0, R_view); "no return" counts as R_view
+  };
   S F = S(0);
   for (long j = -half; j <= half; ++j) F += r_hat(j);
   S best = F;
-  const S tol = S(1e-9) * (S(2 * half + 1) * p.r_view);
-  // first pass: the maximum
-  S Fk = F;
-  for (long k = 1; k < long(n); ++k) {
-    Fk += r_hat(k + half) - r_hat(k - 1 - half);
-    if (Fk > best) best = Fk;
+  work[0] = F;
+  for (long k = 1; k < N; ++k) {
+    F += r_hat(k + half) - r_hat(k - 1 - half);
+    work[k] = F;
+    if (F > best) best = F;
   }
-  // second pass: longest run of near-maximal k (with wrap-around), take its centre
-  long best_start = 0, best_len = 0, run_start = -1, run_len = 0;
-  Fk = F;
-  const long passes = wrap ? 2 * long(n) : long(n);
+  // longest run of near-maximal k (wrapping around a full circle), take its centre
+  const S tol = S(1e-9) * (S(2 * half + 1) * p.r_view);
+  long best_start = 0, best_len = 0, run_start = 0, run_len = 0;
+  const long passes = wrap ? 2 * N : N;
   for (long k = 0; k < passes; ++k) {
-    if (k > 0) Fk += r_hat(k + half) - r_hat(k - 1 - half);
+    const S Fk = work[k < N ? k : k - N];
     if (Fk >= best - tol) {
       if (run_len == 0) run_start = k;
       ++run_len;
-      if (run_len > best_len && run_len <= long(n)) {
+      if (run_len > best_len && run_len <= N) {
         best_len = run_len;
         best_start = run_start;
       }
@@ -81,12 +89,19 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
       run_len = 0;
     }
   }
-  const long k_mid = (best_start + (best_len - 1) / 2) % long(n);
-  out.k_max = std::size_t(k_mid);
+  long k_mid = best_start + (best_len - 1) / 2;
+  if (k_mid >= N) k_mid -= N;
+  out.k_max = static_cast<std::size_t>(k_mid);
   out.flux = best;
   out.theta_esc_W = wrap_angle(scan.angle(out.k_max) + robot_yaw);
   out.u_esc_W = Vec2<S>(std::cos(out.theta_esc_W), std::sin(out.theta_esc_W));
   return out;
+}
+
+template <typename S>
+FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& p, S robot_yaw) {
+  std::vector<S> work(scan.count);
+  return max_flux_heading(scan, p, robot_yaw, work.data());
 }
 
 /// Eq. (36): v_esc = eta_boost v_base u_esc.

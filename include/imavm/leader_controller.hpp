@@ -15,6 +15,7 @@
 /// a negative status.
 
 #include <cstddef>
+#include <vector>
 
 #include "imavm/arbitration.hpp"
 #include "imavm/deadlock.hpp"
@@ -95,6 +96,7 @@ class LeaderController {
       : p_((p.validate(), p)),
         points_(p.max_beams),
         augmented_(p.max_points),
+        flux_work_(p.max_beams),
         chirality_(p.modulation),
         stagnation_(p.deadlock, p.dt),
         supervisor_(p.deadlock),
@@ -139,7 +141,7 @@ class LeaderController {
     o.field = field(p_.field, x, theta_h, augmented_.data(), augmented_.size());
 
     // escape heading (Eqs. (33)-(36)); evaluated every step so that it can be logged
-    const FluxHeading<S> flux = max_flux_heading(in.scan, p_.escape, in.pose.theta);
+    const FluxHeading<S> flux = max_flux_heading(in.scan, p_.escape, in.pose.theta, flux_work_.data());
     o.theta_esc = flux.theta_esc_W;
     o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
 
@@ -197,6 +199,7 @@ class LeaderController {
  private:
   LeaderParams<S> p_;
   PointBuffer<S> points_, augmented_;
+  std::vector<S> flux_work_;
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   StagnationMonitor<S> stagnation_;

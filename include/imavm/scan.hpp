@@ -80,15 +80,33 @@ class PointBuffer {
 template <typename S>
 Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer<S>& out) {
   out.clear();
-  const Status st = check_scan(scan);
-  if (!is_ok(st)) return st;
-  for (std::size_t i = 0; i < scan.count; ++i) {
-    const S r = scan.ranges[i];
-    if (!(r < scan.range_max)) continue;  // no return
-    const S a = pose.theta + scan.angle(i);
-    if (!out.push(pose.p_W + r * Vec2<S>(std::cos(a), std::sin(a)))) return Status::truncated;
+  if (scan.ranges == nullptr || scan.count == 0 || !(scan.angle_increment > S(0)) ||
+      !(scan.range_max > S(0)) || !std::isfinite(scan.angle_min) || !std::isfinite(scan.range_max)) {
+    return Status::invalid_input;
   }
-  return Status::ok;
+  // beam directions by rotation recurrence (one sincos per 64 beams, not per beam)
+  const S a0 = pose.theta + scan.angle_min;
+  const S ci = std::cos(scan.angle_increment), si = std::sin(scan.angle_increment);
+  S c = S(1), s = S(0);
+  Status st = Status::ok;
+  for (std::size_t i = 0; i < scan.count; ++i) {
+    if (i % 64 == 0) {  // re-anchor to bound the recurrence's rounding drift
+      const S a = a0 + S(i) * scan.angle_increment;
+      c = std::cos(a);
+      s = std::sin(a);
+    }
+    const S r = scan.ranges[i];
+    if (!(r >= S(0))) {  // NaN or negative: the whole scan is unusable
+      out.clear();
+      return std::isnan(r) ? Status::non_finite_input : Status::invalid_input;
+    }
+    if (r < scan.range_max && st == Status::ok && !out.push(pose.p_W + r * Vec2<S>(c, s)))
+      st = Status::truncated;
+    const S c_next = c * ci - s * si;
+    s = s * ci + c * si;
+    c = c_next;
+  }
+  return st;
 }
 
 }  // namespace imavm

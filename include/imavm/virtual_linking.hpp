@@ -43,8 +43,9 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     if (!has_next) continue;
     const Vec2<S>& b = in[(j + 1) % n];
     const Vec2<S> d = b - a;
-    const S len = d.norm();
-    if (!(len < p.w_safe) || !(len > p.delta_res)) continue;
+    const S len2 = d.squaredNorm();
+    if (!(len2 < p.w_safe * p.w_safe) || !(len2 > p.delta_res * p.delta_res)) continue;
+    const S len = std::sqrt(len2);
     const int n_step = static_cast<int>(std::ceil(len / p.delta_res));
     for (int k = 1; k < n_step; ++k) {
       if (!out.push(a + (S(k) / S(n_step)) * d)) return Status::truncated;
