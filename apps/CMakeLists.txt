@@ -1,1 +1,6 @@
-# Executables land here.
+if(TARGET imavm_sim)
+  add_executable(imavm_sim_app imavm_sim.cpp)
+  set_target_properties(imavm_sim_app PROPERTIES OUTPUT_NAME imavm_sim)
+  target_link_libraries(imavm_sim_app PRIVATE imavm::sim imavm_warnings_basic)
+  install(TARGETS imavm_sim_app RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

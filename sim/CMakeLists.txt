@@ -1,1 +1,22 @@
-# The simulator (issue: ODE multi-Mecanum simulator) lands here.
+# The ODE multi-Mecanum simulator (libimavm_sim) and its scenario loader.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+find_package(fcl 0.7 REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+add_library(imavm_sim STATIC
+  scenario.cpp
+  sim_params.cpp
+  robot_model.cpp
+  physics_world.cpp
+  clearance.cpp
+  runner.cpp)
+add_library(imavm::sim ALIAS imavm_sim)
+target_include_directories(imavm_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(imavm_sim
+  PUBLIC imavm::core yaml-cpp
+  PRIVATE PkgConfig::ODE fcl urdfdom::urdfdom_model $<BUILD_INTERFACE:imavm_warnings_basic>)
+target_compile_definitions(imavm_sim PRIVATE
+  IMAVM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  IMAVM_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imavm")

@@ -38,12 +38,12 @@ TEST(Formation, CompliantGainEquation51) {
 TEST(Formation, PassageWidthAndSigmaInACorridor) {
   FP p;
   World corridor;
-  corridor.segments.push_back({{-5, 0.6}, {5, 0.6}});
-  corridor.segments.push_back({{-5, -0.6}, {5, -0.6}});
+  corridor.segments.push_back({{-5, 0.9}, {5, 0.9}});
+  corridor.segments.push_back({{-5, -0.9}, {5, -0.9}});
   const auto s = make_scan(corridor, pose(0, 0.1));
   const double w = passage_width(s.view(), p);
-  EXPECT_NEAR(w, 1.2, 1e-9);
-  EXPECT_NEAR(sigma_raw(p, w), (1.2 - p.d_off) / p.w_nom, 1e-9);
+  EXPECT_NEAR(w, 1.8, 1e-9);
+  EXPECT_NEAR(sigma_raw(p, w), (1.8 - p.d_off) / p.w_nom, 1e-9);
   EXPECT_EQ(sigma_raw(p, 0.1), p.sigma_min);
   EXPECT_EQ(sigma_raw(p, 10.0), 1.0);
   // Eq. (50): geometric approach at rate beta, inside [sigma_min, 1], and back to 1 after

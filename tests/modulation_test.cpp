@@ -158,6 +158,21 @@ TEST(Chirality, HysteresisHoldsBelowDeltaAndFollowsIntentAbove) {
   EXPECT_EQ(c.update(n, V2::Zero(), true), k2);
 }
 
+// Sliding along a wall towards its end, the normal rotates; a straight command must not read as a
+// lean to the other side.
+TEST(Chirality, RotatingNormalWithAStraightCommandKeepsTheSide) {
+  MP p;
+  ChiralitySelector<double> c(p);
+  ASSERT_EQ(c.update(V2(-1, 0), V2(0.5, 0.0), true), p.initial_k_chi);  // engaged head-on
+  for (int i = 0; i <= 60; ++i) {
+    const double a = kPi + (i - 30) * kPi / 180;  // the normal swings +-30 deg around -x
+    ASSERT_EQ(c.update(V2(std::cos(a), std::sin(a)), V2(0.5, 0.0), true), p.initial_k_chi) << i;
+  }
+  // leaving the obstacle releases the reference: a new obstacle is judged afresh
+  c.update(V2(-1, 0), V2(0.5, 0), false);
+  EXPECT_EQ(c.update(V2(0, 1), V2(0.5, 0.0), true), -p.initial_k_chi);
+}
+
 TEST(Chirality, NeverFlipsUnderNoiseBelowThreshold) {
   MP p;
   ChiralitySelector<double> c(p);

@@ -20,7 +20,13 @@ struct FollowerParams {
   Strategy strategy = Strategy::imavm;
   Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
   AnisotropicFieldParams<S> field{};
-  VirtualLinkingParams<S> linking{};
+  /// Pockets narrower than the formation are closed for the followers too, so that a follower on
+  /// the far side of a U-shaped obstacle goes around it with the formation, not into it.
+  VirtualLinkingParams<S> linking = [] {
+    VirtualLinkingParams<S> l;
+    l.pocket_width = S(2.6);
+    return l;
+  }();
   ModulationParams<S> modulation{};
   FormationParams<S> formation{};
   VelocityTrackerParams<S> tracker{};
@@ -107,7 +113,7 @@ class FollowerController {
     if (in.scan.count > p_.max_beams) return safe(o, Status::invalid_input);
     Status st = scan_to_points(in.scan, in.pose, points_);
     if (!is_ok(st)) return safe(o, st);
-    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_));
+    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_, in.pose.p_W));
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
     o.p_d_W = desired_position(L.pose.p_W, L.pose.theta, sigma, p_.offset);
@@ -120,7 +126,12 @@ class FollowerController {
       o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
       o.v_safe_W = apf_velocity(o.v_raw_W, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
     } else {
-      o.k_p_star = compliant_gain(p_.formation, o.field.F_env_W);
+      // Eq. (51) relaxes the pull *into* the obstacles; a correction that leads away from them
+      // (e_p . n >= 0) keeps the full gain, otherwise a follower pressed against a wall could
+      // never be pulled off it (k_p* -> 0 exactly where the correction is needed).
+      o.k_p_star = o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle()
+                       ? p_.formation.k_p
+                       : compliant_gain(p_.formation, o.field.F_env_W);
       o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
       const bool chiral = p_.strategy == Strategy::imavm;
       if (chiral) o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());

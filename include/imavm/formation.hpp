@@ -13,12 +13,13 @@ namespace imavm {
 
 template <typename S = double>
 struct FormationParams {
-  S k_p = S(1.5);                           ///< k_p of Eq. (18) (Table 2) [1/s], > 0.
-  S lambda_c = S(2.0);                      ///< lambda_c of Eq. (51) [1/N], >= 0.
-  S d_off = S(0.2);                         ///< d_off of Eq. (49) [m], >= 0.
-  S w_nom = S(1.6);                         ///< w_nom of Eq. (49) (Table 2) [m], > 0.
-  S sigma_min = S(0.35);                    ///< sigma_min of Eq. (49), in (0, 1].
-  S beta = S(0.3);                          ///< beta of Eq. (50) per formation step, in (0, 1].
+  S k_p = S(1.5);         ///< k_p of Eq. (18) (Table 2) [1/s], > 0.
+  S lambda_c = S(2.0);    ///< lambda_c of Eq. (51) [1/N], >= 0.
+  S d_off = S(0.8);       ///< d_off of Eq. (49) [m], >= 0: twice r_safe, so a compressed slot stays
+                          ///< outside the safety boundary (the paper's 0.2 m is for its chassis).
+  S w_nom = S(1.6);       ///< w_nom of Eq. (49) (Table 2) [m], > 0.
+  S sigma_min = S(0.35);  ///< sigma_min of Eq. (49), in (0, 1].
+  S beta = S(0.3);        ///< beta of Eq. (50) per formation step, in (0, 1].
   S sector_center = S(1.5707963267948966);  ///< Centre of the left sector of Eq. (48) [rad]; the
                                             ///< right sector is its mirror. In (0, pi).
   S sector_half_width = S(0.5236);          ///< Half width of each lateral sector [rad], in (0, pi/2].

@@ -32,7 +32,13 @@ template <typename S = double>
 struct LeaderParams {
   Strategy strategy = Strategy::imavm;
   AnisotropicFieldParams<S> field{};
-  VirtualLinkingParams<S> linking{};
+  /// The leader closes pockets narrower than the formation (Section 2.3.1's formation-level
+  /// envelope): nominal width 1.6 m plus a chassis and margins.
+  VirtualLinkingParams<S> linking = [] {
+    VirtualLinkingParams<S> l;
+    l.pocket_width = S(2.6);
+    return l;
+  }();
   ModulationParams<S> modulation{};
   DeadlockParams<S> deadlock{};
   EscapeParams<S> escape{};
@@ -133,7 +139,7 @@ class LeaderController {
       o.status = st;
       return o;
     }
-    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_));
+    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_, in.pose.p_W));
 
     const Vec2<S>& x = in.pose.p_W;
     o.v_cmd_W = rotation(in.pose.theta) * in.v_cmd_B;

@@ -41,7 +41,7 @@ enum class ModulationVariant {
 template <typename S = double>
 struct ModulationParams {
   S rho_0 = S(1.2);          ///< Influence radius [m] (Table 1); M = I for D_min >= rho_0. > r_safe.
-  S r_safe = S(0.45);        ///< Safety radius [m]: the boundary dS is D_min = r_safe (footprint
+  S r_safe = S(0.40);        ///< Safety radius [m]: the boundary dS is D_min = r_safe (footprint
                              ///< radius plus margin). >= 0.
   S kappa_t = S(0.6);        ///< Tangential gain: lambda_t = 1 + kappa_t on the boundary. >= 0.
   S phi_max = S(0.7854);     ///< Chiral tilt on the boundary [rad], in [0, 1.4] (tan(phi) <= 5.8).
@@ -115,17 +115,35 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
 /// Eq. (19): the chirality factor with hysteresis. The cross product uses the normalised command,
 /// so delta_hyst compares the sine of the angle between n and v_cmd (dimensionless). k_chi only
 /// changes while an obstacle is in range and the command is non-zero.
+///
+/// Reference normal: the cross product is taken with the normal the obstacle had when it came into
+/// range (held until no obstacle is in range), not the instantaneous one. Sliding along a wall the
+/// normal rotates by tens of degrees at its ends; with the instantaneous normal a straight command
+/// would then read as a lean to the other side and k_chi would flip back and forth (the detour
+/// oscillates). Holding the engagement normal keeps Eq. (19) a test of the operator's intent, which
+/// is what the paper asks of it ("inheriting the topological detour direction").
 template <typename S = double>
 class ChiralitySelector {
  public:
   explicit ChiralitySelector(const ModulationParams<S>& p = {}) : delta_(p.delta_hyst), k0_(p.initial_k_chi) {
     k_ = k0_;
   }
-  void reset() { k_ = k0_; }
+  void reset() {
+    k_ = k0_;
+    engaged_ = false;
+  }
   int update(const Vec2<S>& n, const Vec2<S>& v_cmd, bool obstacle_in_range) {
+    if (!obstacle_in_range || !n.allFinite()) {
+      engaged_ = false;
+      return k_;
+    }
+    if (!engaged_) {
+      n_ref_ = n;
+      engaged_ = true;
+    }
     const S speed = v_cmd.norm();
-    if (!obstacle_in_range || !(speed > S(1e-6)) || !n.allFinite()) return k_;
-    const S c = cross2(n, Vec2<S>(v_cmd / speed));
+    if (!(speed > S(1e-6)) || !v_cmd.allFinite()) return k_;
+    const S c = cross2(n_ref_, Vec2<S>(v_cmd / speed));
     if (std::abs(c) > delta_) k_ = c > S(0) ? 1 : -1;
     return k_;
   }
@@ -135,6 +153,8 @@ class ChiralitySelector {
   S delta_;
   int k0_;
   int k_ = 1;
+  bool engaged_ = false;
+  Vec2<S> n_ref_ = Vec2<S>::UnitX();
 };
 
 }  // namespace imavm

@@ -7,7 +7,16 @@
 /// "Adjacent" means consecutive in scan order (consecutive returns, whatever number of
 /// no-return beams lies between them), and the last point neighbours the first when the scan is a
 /// full circle.
-
+///
+/// Pocket closing (an extension, off by default; the controllers turn it on): a concave pocket
+/// whose mouth is narrower than pocket_width (a U-shaped trap the formation cannot pass) and whose
+/// walls form one closed chain of returns (no see-through gap, so not a corridor) is closed across
+/// its mouth. Candidates are the points where a chain of returns starts or the range has a local
+/// minimum (the pocket's lips, seen from the sensor); from each, the last return k within
+/// max_lookahead points that lies within pocket_width of p_j, with some return in between deeper
+/// than both by pocket_depth, is joined to p_j like an Eq. (14) gap. This is what lets the leader's
+/// "perceptual envelope encompass the formation-level physical footprint" (Section 2.3.1): a mouth
+/// wider than one robot but narrower than the formation is not a passage.
 #include <cmath>
 #include <cstddef>
 
@@ -17,14 +26,19 @@ namespace imavm {
 
 template <typename S = double>
 struct VirtualLinkingParams {
-  S w_safe = S(0.8);      ///< W_safe [m]: gaps narrower than this are closed. > 0. Choose it above
-                          ///< the chassis diameter plus a margin.
-  S delta_res = S(0.05);  ///< delta_res [m]: spacing of the virtual points, in (0, w_safe].
+  S w_safe = S(0.8);                ///< W_safe [m]: gaps narrower than this are closed. > 0. Choose it above
+                                    ///< the chassis diameter plus a margin.
+  S delta_res = S(0.05);            ///< delta_res [m]: spacing of the virtual points, in (0, w_safe].
+  S pocket_width = S(0);            ///< Close pockets with a mouth narrower than this [m]; 0 = off. >= 0.
+  S pocket_depth = S(0.3);          ///< Range jump that opens a pocket [m], > 0.
+  std::size_t max_lookahead = 200;  ///< Points scanned for a pocket's far side.
 
   void validate() const {
     const char* o = "VirtualLinkingParams";
     check_positive(o, "w_safe", w_safe, "m");
     check_range(o, "delta_res", delta_res, S(0), w_safe, true, false, "m");
+    check_non_negative(o, "pocket_width", pocket_width, "m");
+    check_positive(o, "pocket_depth", pocket_depth, "m");
   }
 };
 
@@ -32,23 +46,54 @@ struct VirtualLinkingParams {
 /// successor) to `out` and returns Status::truncated if `out` filled up. N_step = ceil(d /
 /// delta_res) sub-intervals; the k = N_step point is p_{j+1} itself and is not duplicated.
 template <typename S>
-Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p,
-                   PointBuffer<S>& out) {
+Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p, PointBuffer<S>& out,
+                   const Vec2<S>& sensor = Vec2<S>::Zero()) {
   out.clear();
   const std::size_t n = in.size();
+  auto bridge = [&](const Vec2<S>& a, const Vec2<S>& b, S min_len) -> bool {
+    const Vec2<S> d = b - a;
+    const S len2 = d.squaredNorm();
+    if (!(len2 > min_len * min_len)) return true;
+    const S len = std::sqrt(len2);
+    const int n_step = static_cast<int>(std::ceil(len / p.delta_res));
+    for (int k = 1; k < n_step; ++k)
+      if (!out.push(a + (S(k) / S(n_step)) * d)) return false;
+    return true;
+  };
+  const S pw2 = p.pocket_width * p.pocket_width;
+  std::size_t bridged_to = 0;  // a candidate inside an already closed pocket is skipped
   for (std::size_t j = 0; j < n; ++j) {
     const Vec2<S>& a = in[j];
     if (!out.push(a)) return Status::truncated;
     const bool has_next = (j + 1 < n) || (wrap && n > 2);
     if (!has_next) continue;
     const Vec2<S>& b = in[(j + 1) % n];
-    const Vec2<S> d = b - a;
-    const S len2 = d.squaredNorm();
-    if (!(len2 < p.w_safe * p.w_safe) || !(len2 > p.delta_res * p.delta_res)) continue;
-    const S len = std::sqrt(len2);
-    const int n_step = static_cast<int>(std::ceil(len / p.delta_res));
-    for (int k = 1; k < n_step; ++k) {
-      if (!out.push(a + (S(k) / S(n_step)) * d)) return Status::truncated;
+    const S len2 = (b - a).squaredNorm();
+    if (len2 < p.w_safe * p.w_safe && !bridge(a, b, p.delta_res)) return Status::truncated;
+    // pocket closing from the lips of a pocket (chain start or local range minimum)
+    if (p.pocket_width > S(0) && j + 2 < n) {
+      const S ra = (a - sensor).norm();
+      const bool chain_start = j == 0 || (in[j - 1] - a).squaredNorm() >= p.w_safe * p.w_safe;
+      const bool local_min = j > 0 && (in[j - 1] - sensor).norm() >= ra && (b - sensor).norm() > ra;
+      if ((chain_start || local_min) && j >= bridged_to) {
+        const std::size_t last = std::min(n - 1, j + p.max_lookahead);
+        S deepest = S(0);
+        std::size_t best = 0;
+        for (std::size_t k = j + 1; k <= last; ++k) {
+          const Vec2<S>& c = in[k];
+          // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening)
+          // ends the search
+          if ((c - in[k - 1]).squaredNorm() >= p.w_safe * p.w_safe) break;
+          const S rc = (c - sensor).norm();
+          if (k > j + 1 && (c - a).squaredNorm() < pw2 && deepest > std::max(ra, rc) + p.pocket_depth)
+            best = k;
+          deepest = std::max(deepest, rc);
+        }
+        if (best > 0) {
+          if (!bridge(a, in[best], p.delta_res)) return Status::truncated;
+          bridged_to = best;
+        }
+      }
     }
   }
   return Status::ok;

@@ -1,0 +1,172 @@
+#!/usr/bin/python3
+"""Turns an imavm_sim run directory into PNG panels.
+
+    scripts/plot_run.py RUN_DIR [RUN_DIR...]      writes RUN_DIR/plots/*.png
+
+Panels (as in the paper's Section 5): trajectory with obstacles and robot footprints; longitudinal
+and lateral velocity (operator intent against the delayed, mapped command and the leader reference);
+longitudinal and lateral master force; lambda_stagnation, lambda_conflict, D_lock and alpha with
+ESCAPE shaded; sigma; leader velocity tracking error; follower formation errors.
+Uses Debian's python3-matplotlib and python3-numpy (run with /usr/bin/python3).
+"""
+import csv
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import yaml_lite  # noqa: E402
+
+
+def load_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    head, data = rows[0], np.array(rows[1:], dtype=float)
+    return {h: data[:, i] for i, h in enumerate(head)}
+
+
+def footprint(ax, x, y, th, color, length=0.5, width=0.4):
+    c, s = math.cos(th), math.sin(th)
+    pts = [(-length / 2, -width / 2), (length / 2, -width / 2), (length / 2, width / 2), (-length / 2, width / 2)]
+    xs = [x + c * px - s * py for px, py in pts] + [x + c * pts[0][0] - s * pts[0][1]]
+    ys = [y + s * px + c * py for px, py in pts] + [y + s * pts[0][0] + c * pts[0][1]]
+    ax.plot(xs, ys, color=color, lw=0.8)
+
+
+def draw_obstacles(ax, scenario):
+    for o in scenario.get("world", {}).get("obstacles", []) or []:
+        t = o["type"]
+        if t == "box":
+            cx, cy = o["center"]
+            sx, sy = o["size"]
+            yaw = o.get("yaw", 0.0)
+            c, s = math.cos(yaw), math.sin(yaw)
+            pts = [(-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2)]
+            ax.fill([cx + c * a - s * b for a, b in pts], [cy + s * a + c * b for a, b in pts], color="0.5")
+        elif t == "cylinder":
+            ax.add_patch(plt.Circle(o["center"], o["radius"], color="0.5"))
+        else:
+            p = np.array(o["points"], dtype=float)
+            ax.plot(p[:, 0], p[:, 1], color="0.4", lw=max(1.0, 40 * o.get("thickness", 0.15)), solid_capstyle="projecting")
+
+
+def shade_escape(ax, t, mode):
+    on = mode > 0.5
+    i = 0
+    while i < len(t):
+        if on[i]:
+            j = i
+            while j < len(t) and on[j]:
+                j += 1
+            ax.axvspan(t[i], t[min(j, len(t) - 1)], color="tab:red", alpha=0.15, lw=0)
+            i = j
+        else:
+            i += 1
+
+
+def plot_run(run):
+    s = load_csv(os.path.join(run, "signals.csv"))
+    scenario = yaml_lite.load(os.path.join(run, "scenario.yaml"))
+    out = os.path.join(run, "plots")
+    os.makedirs(out, exist_ok=True)
+    t = s["t"]
+    robots = ["leader"] + sorted({k.split("_")[0] for k in s if k.startswith("f") and k.endswith("_x") and k[1].isdigit()})
+    colors = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink"]
+    written = []
+
+    fig, ax = plt.subplots(figsize=(9, 6))
+    draw_obstacles(ax, scenario)
+    for r, col in zip(robots, colors):
+        ax.plot(s[r + "_x"], s[r + "_y"], color=col, lw=1.4, label=r)
+        for k in np.linspace(0, len(t) - 1, 8).astype(int):
+            footprint(ax, s[r + "_x"][k], s[r + "_y"][k], s[r + "_theta"][k], col)
+    g = scenario.get("goal")
+    if g:
+        ax.add_patch(plt.Circle(g["position"], g["radius"], fill=False, ls="--", color="k"))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{scenario.get('name')} ({scenario.get('controller')}): trajectory")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    written.append(save(fig, out, "trajectory.png"))
+
+    fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for ax, comp, lab in ((axs[0], "long", "longitudinal"), (axs[1], "lat", "lateral")):
+        ax.plot(t, s["intent_" + comp], label="operator intent")
+        ax.plot(t, s["cmd_" + comp], "--", label="mapped command (delayed)")
+        ax.set_ylabel(f"{lab} velocity [m/s]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axs[1].set_xlabel("t [s]")
+    written.append(save(fig, out, "velocity.png"))
+
+    fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for ax, c, lab in ((axs[0], "x", "longitudinal"), (axs[1], "y", "lateral")):
+        ax.plot(t, s["F_master_" + c], label="master force f_m")
+        ax.plot(t, s["F_avoid_" + c], ":", label="F_avoid")
+        ax.plot(t, s["F_guide_" + c], "-.", label="F_guide")
+        shade_escape(ax, t, s["mode"])
+        ax.set_ylabel(f"{lab} force [N]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axs[1].set_xlabel("t [s]")
+    written.append(save(fig, out, "force.png"))
+
+    fig, axs = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    for ax, key, lab in zip(axs, ["lambda_stagnation", "lambda_conflict", "D_lock", "alpha"],
+                            ["λ_stagnation [-]", "λ_conflict [-]", "D_lock [-]", "α [-]"]):
+        ax.plot(t, s[key])
+        shade_escape(ax, t, s["mode"])
+        ax.set_ylabel(lab)
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(alpha=0.3)
+    axs[2].axhline(float(scenario.get("params", {}).get("deadlock", {}).get("d_th", 0.5)), color="k", ls="--", lw=0.8)
+    axs[-1].set_xlabel("t [s] (ESCAPE shaded)")
+    written.append(save(fig, out, "indices.png"))
+
+    fig, axs = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    axs[0].plot(t, s["sigma"])
+    axs[0].set_ylabel("σ [-]")
+    axs[1].plot(t, s["leader_err_x"], label="x")
+    axs[1].plot(t, s["leader_err_y"], label="y")
+    axs[1].set_ylabel("leader v - v_L [m/s]")
+    axs[1].legend(fontsize=8)
+    for r, col in zip(robots[1:], colors[1:]):
+        axs[2].plot(t, s[r + "_formation_err"], color=col, label=r)
+    axs[2].set_ylabel("formation error [m]")
+    axs[2].legend(fontsize=8)
+    axs[2].set_xlabel("t [s]")
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    written.append(save(fig, out, "formation.png"))
+    return written
+
+
+def save(fig, out, name):
+    path = os.path.join(out, name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main(argv):
+    if len(argv) < 2 or argv[1] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if len(argv) >= 2 else 2
+    for run in argv[1:]:
+        if not os.path.exists(os.path.join(run, "signals.csv")):
+            print(f"plot_run: {run}: no signals.csv (is it an imavm_sim run directory?)", file=sys.stderr)
+            return 2
+        for p in plot_run(run):
+            print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

@@ -1,0 +1,80 @@
+#pragma once
+/// @file physics_world.hpp
+/// The ODE world of a scenario: static obstacles (box, cylinder, wall segments as boxes), Mecanum
+/// robots as planar rigid bodies (dPlane2D) driven through the wheel model, contacts between robots
+/// and obstacles and among robots, and a 2-D LiDAR per robot cast with ODE ray geoms.
+
+#include <ode/ode.h>
+
+#include <cstddef>
+#include <random>
+#include <vector>
+
+#include "imavm/mecanum.hpp"
+#include "imavm_sim/robot_model.hpp"
+#include "imavm_sim/scenario.hpp"
+
+namespace imavm::sim {
+
+using V3 = Vec3<double>;
+using V4 = Vec4<double>;
+
+struct LidarSpec {
+  int beams = 360;
+  double range = 5.0;
+  double noise = 0.0;  ///< std dev [m]
+};
+
+/// Friction and disturbance of the simulated platform (what the controller does not model).
+struct PlantSpec {
+  double coulomb = 0.02;  ///< Coulomb friction as a fraction of the weight (per axis, smoothed)
+  double load = 0.0;      ///< Extra mass as a fraction of the nominal mass
+};
+
+class PhysicsWorld {
+ public:
+  PhysicsWorld(const Scenario& sc, const RobotModel& robot, const PlantSpec& plant);
+  ~PhysicsWorld();
+  PhysicsWorld(const PhysicsWorld&) = delete;
+  PhysicsWorld& operator=(const PhysicsWorld&) = delete;
+
+  std::size_t add_robot(const Pose2<double>& pose);
+  std::size_t robot_count() const { return robots_.size(); }
+
+  /// Applies wheel torques [N m] (after the motor's torque-speed limit) plus the platform's
+  /// viscous and Coulomb friction and a body-frame disturbance tau_d_B [N, N, N m] for the next step.
+  void apply(std::size_t i, const V4& tau_wheels, const V3& tau_d_B);
+  /// Collisions and one dWorldQuickStep.
+  void step(double dt);
+
+  V3 pose(std::size_t i) const;      ///< [x, y, theta] in W
+  V3 velocity(std::size_t i) const;  ///< [xdot, ydot, thetadot] in W
+  /// True when robot i touched an obstacle (or another robot) during the last step.
+  bool touched(std::size_t i) const { return robots_[i].touched; }
+
+  /// Casts the LiDAR of robot i: beams over [-pi, pi) in its body frame; "no return" = +inf.
+  void scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& rng, std::vector<double>& ranges);
+
+  const RobotModel& robot_model() const { return model_; }
+
+ private:
+  struct Robot {
+    dBodyID body = nullptr;
+    dGeomID geom = nullptr;
+    bool touched = false;
+  };
+  static void near_callback(void* data, dGeomID a, dGeomID b);
+  static void ray_callback(void* data, dGeomID a, dGeomID b);
+
+  RobotModel model_;
+  PlantSpec plant_;
+  dWorldID world_ = nullptr;
+  dSpaceID space_ = nullptr;         ///< robots and obstacles
+  dSpaceID static_space_ = nullptr;  ///< obstacles only (for the rays)
+  dJointGroupID contacts_ = nullptr;
+  dGeomID ray_ = nullptr;
+  std::vector<Robot> robots_;
+  double ray_best_ = 0;
+};
+
+}  // namespace imavm::sim

@@ -1,0 +1,49 @@
+#pragma once
+/// @file runner.hpp
+/// One closed-loop run of a scenario: operator model -> virtual haptic device (Eq. (10)) with the
+/// Smith predictor and damping injection at the physics rate -> delayed channel (Eq. (12)) ->
+/// leader and formation control at the control rate -> ANFTSMC torque loop at the physics rate ->
+/// ODE. Writes DIR/NAME/{signals.csv, summary.json, scenario.yaml} atomically (a temporary
+/// directory renamed at the end), so a failed run leaves nothing half-written.
+
+#include <functional>
+#include <string>
+
+#include "imavm_sim/scenario.hpp"
+
+namespace imavm::sim {
+
+struct RunSummary {
+  std::string scenario, controller;
+  bool success = false;
+  double time_to_goal_s = -1;  ///< < 0: not reached
+  int collisions = 0;
+  double min_clearance_m = 0;
+  double formation_rms_m = 0;
+  int escape_activations = 0;
+  double max_haptic_force_n = 0;
+  double operator_lateral_effort = 0;
+  double mean_speed_mps = 0;
+  double sim_time_s = 0;
+  double wall_time_s = 0;
+  double real_time_factor = 0;
+  double sigma_min = 1;
+  double min_passivity_margin_j = 0;
+  double max_rtt_s = 0;
+  std::string output_dir;
+};
+
+struct RunOptions {
+  std::string out_dir = "out";
+  bool write = true;  ///< false: run only (benchmarks)
+  /// Called at most ~50 times per run with the fraction done, for a progress bar.
+  std::function<void(double)> progress;
+};
+
+/// Runs the scenario; throws InputError (bad URDF) or imavm::Error (internal failure).
+RunSummary run_scenario(const Scenario& sc, const RunOptions& opt);
+
+/// summary.json text (keys in a fixed order; the timing keys last).
+std::string summary_json(const RunSummary& s);
+
+}  // namespace imavm::sim

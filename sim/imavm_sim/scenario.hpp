@@ -1,0 +1,78 @@
+#pragma once
+/// @file scenario.hpp
+/// A simulation scenario (the YAML contract of imavm_sim) and its strict loader: unknown keys,
+/// wrong types and out-of-range values are InputErrors naming the file, line, column, key path and
+/// the allowed values. Absent keys keep their documented defaults.
+
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "imavm/common.hpp"
+#include "imavm/strategy.hpp"
+#include "imavm_sim/sim_params.hpp"
+
+namespace imavm::sim {
+
+using V2 = Vec2<double>;
+
+struct Obstacle {
+  enum class Type { box, cylinder, wall } type = Type::box;
+  V2 center = V2::Zero();
+  V2 size = V2(1.0, 1.0);   ///< box: [x, y] extent [m]
+  double yaw = 0.0;         ///< box [rad]
+  double radius = 0.5;      ///< cylinder [m]
+  std::vector<V2> points;   ///< wall polyline [m]
+  double thickness = 0.15;  ///< wall [m]
+};
+
+struct OperatorCommand {
+  double t = 0.0;     ///< from this time on [s]
+  V2 v = V2::Zero();  ///< body-frame intent [v_long, v_lat] [m/s]
+};
+
+struct OperatorSpec {
+  enum class Type { script, goal } type = Type::script;
+  std::vector<OperatorCommand> commands{{0.0, V2(0.5, 0.0)}};
+  V2 goal = V2::Zero();
+  double speed = 0.5;          ///< goal operator: cruise speed [m/s]
+  double reaction_time = 0.3;  ///< goal operator [s]
+  double noise = 0.02;         ///< goal operator: std dev of the intent [m/s]
+  double force_yield = 0.3;    ///< goal operator: lateral intent per newton felt [m/s/N]
+};
+
+struct Scenario {
+  std::string file;  ///< path it was read from
+  std::string name;
+  double duration = 60.0;
+  std::uint64_t seed = 1;
+  std::string robot;  ///< resolved URDF path
+  Pose2<double> leader_pose{};
+  std::vector<V2> follower_offsets{V2(-1.0, 0.8), V2(-1.0, -0.8)};
+  std::vector<Obstacle> obstacles;
+  OperatorSpec op;
+  bool has_goal = false;
+  V2 goal = V2::Zero();
+  double goal_radius = 0.6;
+  Strategy controller = Strategy::imavm;
+  double forward_delay = 0.05, backward_delay = 0.05, jitter = 0.0, loss = 0.0;
+  double dist_force = 0.5, dist_torque = 0.05, load = 0.0;
+  int lidar_beams = 360;
+  double lidar_range = 5.0, lidar_noise = 0.01, lidar_rate = 20.0;
+  double physics_rate = 1000.0, control_rate = 20.0;
+  SimParams params;     ///< defaults (config/params/default.yaml) + the scenario's overrides
+  YAML::Node resolved;  ///< every key with its value, for DIR/NAME/scenario.yaml
+};
+
+/// Loads `path`, applies the "KEY=VALUE" overrides (as --set gives them), validates everything.
+/// `params_file` is the defaults file (config/params/default.yaml). Throws InputError.
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
+                       const std::string& params_file);
+
+/// Where imavm looks for config/ and urdf/: IMAVM_DATA_DIR from the environment, else the
+/// installed share directory, else the source tree.
+std::string data_dir();
+
+}  // namespace imavm::sim

@@ -1,0 +1,71 @@
+#include "imavm_sim/robot_model.hpp"
+
+#include <urdf_parser/urdf_parser.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "imavm_sim/input_error.hpp"
+
+namespace imavm::sim {
+
+namespace {
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw InputError(file + ": " + what);
+}
+}  // namespace
+
+RobotModel load_robot_model(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(path, "cannot read the robot description (URDF)");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const urdf::ModelInterfaceSharedPtr m = urdf::parseURDF(ss.str());
+  if (!m) fail(path, "not a valid URDF (urdfdom could not parse it)");
+  RobotModel r;
+  r.name = m->getName();
+  const auto base = m->getLink("base_link");
+  if (!base) fail(path, "link 'base_link' is missing");
+  if (!base->inertial) fail(path, "base_link has no <inertial>");
+  r.params.mass = base->inertial->mass;
+  r.params.inertia_z = base->inertial->izz;
+  if (!base->collision || !base->collision->geometry ||
+      base->collision->geometry->type != urdf::Geometry::BOX)
+    fail(path, "base_link needs a <collision> <box> (the footprint)");
+  const auto* box = static_cast<const urdf::Box*>(base->collision->geometry.get());
+  r.length = box->dim.x;
+  r.width = box->dim.y;
+  r.height = box->dim.z;
+  r.params.footprint_radius = 0.5 * std::hypot(r.length, r.width);
+  const char* wheels[4] = {"wheel_fl_joint", "wheel_fr_joint", "wheel_rl_joint", "wheel_rr_joint"};
+  double lx = 0, ly = 0, radius = -1, effort = -1, velocity = -1;
+  for (const char* w : wheels) {
+    const auto j = m->getJoint(w);
+    if (!j) fail(path, std::string("joint '") + w + "' is missing (expected wheel_fl/fr/rl/rr_joint)");
+    const auto& p = j->parent_to_joint_origin_transform.position;
+    lx += std::abs(p.x) / 4;
+    ly += std::abs(p.y) / 4;
+    const auto child = m->getLink(j->child_link_name);
+    if (!child || !child->collision || !child->collision->geometry ||
+        child->collision->geometry->type != urdf::Geometry::CYLINDER)
+      fail(path, std::string("the wheel of '") + w + "' needs a <collision> <cylinder>");
+    radius = static_cast<const urdf::Cylinder*>(child->collision->geometry.get())->radius;
+    if (!j->limits) fail(path, std::string("joint '") + w + "' needs <limit effort=... velocity=...>");
+    effort = j->limits->effort;
+    velocity = j->limits->velocity;
+  }
+  r.params.l_x = lx;
+  r.params.l_y = ly;
+  r.params.wheel_radius = radius;
+  r.params.max_wheel_torque = effort;
+  r.params.max_wheel_speed = velocity;
+  try {
+    r.params.validate();
+  } catch (const Error& e) {
+    fail(path, std::string("invalid robot: ") + e.what());
+  }
+  return r;
+}
+
+}  // namespace imavm::sim

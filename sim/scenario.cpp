@@ -1,0 +1,503 @@
+#include "imavm_sim/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include "imavm_sim/input_error.hpp"
+#include "imavm_sim/robot_model.hpp"
+
+namespace fs = std::filesystem;
+
+namespace imavm::sim {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// Reads nodes of one file, reporting errors with file:line:column and the key path.
+struct Reader {
+  std::string file;
+
+  std::string where(const YAML::Node& n) const {
+    const YAML::Mark m = n.Mark();
+    if (m.line < 0) return file + ": (from --set)";
+    return file + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
+  }
+  [[noreturn]] void fail(const YAML::Node& n, const std::string& path, const std::string& msg) const {
+    throw InputError(where(n) + ": " + (path.empty() ? std::string("(top level)") : path) + ": " + msg);
+  }
+
+  void map(const YAML::Node& n, const std::string& path, std::initializer_list<const char*> allowed) const {
+    if (!n.IsMap()) fail(n, path, "expected a mapping");
+    for (const auto& kv : n) {
+      const std::string k = kv.first.as<std::string>();
+      if (std::find_if(allowed.begin(), allowed.end(), [&](const char* a) { return k == a; }) ==
+          allowed.end()) {
+        std::string list;
+        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+        fail(kv.first, join(path, k), "unknown key '" + k + "' (allowed: " + list + ")");
+      }
+    }
+  }
+  static std::string join(const std::string& a, const std::string& b) { return a.empty() ? b : a + "." + b; }
+
+  double number(const YAML::Node& n, const std::string& path, double lo, double hi, bool lo_open,
+                bool hi_open, const std::string& unit = "") const {
+    if (!n.IsScalar()) fail(n, path, "expected a number");
+    double v = 0;
+    try {
+      v = n.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(n, path, "expected a number, got '" + n.Scalar() + "'");
+    }
+    const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+    if (!ok) {
+      std::ostringstream os;
+      os << n.Scalar() << " is out of range (allowed: " << (lo_open ? "(" : "[") << lo << ", " << hi
+         << (hi_open ? ")" : "]") << (unit.empty() ? "" : " " + unit) << ")";
+      fail(n, path, os.str());
+    }
+    return v;
+  }
+  long integer(const YAML::Node& n, const std::string& path, long lo, long hi) const {
+    const double v = number(n, path, double(lo), double(hi), false, false);
+    if (v != std::floor(v)) fail(n, path, "expected an integer, got '" + n.Scalar() + "'");
+    return long(v);
+  }
+  V2 vec2(const YAML::Node& n, const std::string& path, double bound = 1e4) const {
+    if (!n.IsSequence() || n.size() != 2) fail(n, path, "expected [x, y] (two numbers)");
+    return V2(number(n[0], path + "[0]", -bound, bound, false, false),
+              number(n[1], path + "[1]", -bound, bound, false, false));
+  }
+  std::string text(const YAML::Node& n, const std::string& path) const {
+    if (!n.IsScalar()) fail(n, path, "expected a string");
+    return n.Scalar();
+  }
+  std::string choice(const YAML::Node& n, const std::string& path,
+                     std::initializer_list<const char*> allowed) const {
+    const std::string s = text(n, path);
+    for (const char* a : allowed)
+      if (s == a) return s;
+    std::string list;
+    for (const char* a : allowed) list += (list.empty() ? "" : " | ") + std::string(a);
+    fail(n, path, "'" + s + "' is not allowed (allowed: " + list + ")");
+  }
+};
+
+YAML::Node load_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot read the file");
+  try {
+    return YAML::Load(in);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
+                     ": malformed YAML: " + e.msg);
+  }
+}
+
+/// Applies "a.b[2].c=VALUE" to root. The value is parsed as YAML (so lists work: v=[0.5,0]).
+void apply_override(YAML::Node& root, const std::string& spec) {
+  const auto eq = spec.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("--set " + spec + ": expected KEY=VALUE (e.g. --set duration=30)");
+  const std::string key = spec.substr(0, eq), value = spec.substr(eq + 1);
+  YAML::Node parsed;
+  try {
+    parsed = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    throw InputError("--set " + spec + ": the value is not valid YAML: " + e.msg);
+  }
+  YAML::Node cur;
+  cur.reset(root);
+  std::string done;
+  std::size_t pos = 0;
+  while (pos <= key.size()) {
+    std::size_t dot = key.find('.', pos);
+    if (dot == std::string::npos) dot = key.size();
+    std::string seg = key.substr(pos, dot - pos);
+    std::vector<long> idx;
+    const auto br = seg.find('[');
+    if (br != std::string::npos) {
+      std::string rest = seg.substr(br);
+      seg = seg.substr(0, br);
+      while (!rest.empty()) {
+        const auto close = rest.find(']');
+        if (rest[0] != '[' || close == std::string::npos)
+          throw InputError("--set " + spec + ": malformed index in '" + key + "'");
+        try {
+          idx.push_back(std::stol(rest.substr(1, close - 1)));
+        } catch (const std::exception&) {
+          throw InputError("--set " + spec + ": malformed index in '" + key + "'");
+        }
+        rest = rest.substr(close + 1);
+      }
+    }
+    if (seg.empty()) throw InputError("--set " + spec + ": empty key segment in '" + key + "'");
+    const bool last = dot == key.size();
+    if (!cur.IsMap() && !cur.IsNull())
+      throw InputError("--set " + spec + ": '" + done + "' is not a mapping");
+    done = done.empty() ? seg : done + "." + seg;
+    if (last && idx.empty()) {
+      cur[seg] = parsed;
+      return;
+    }
+    if (idx.empty() && (!cur[seg] || cur[seg].IsNull())) cur[seg] = YAML::Node(YAML::NodeType::Map);
+    YAML::Node next = cur[seg];
+    cur.reset(next);
+    for (std::size_t i = 0; i < idx.size(); ++i) {
+      if (!cur.IsSequence() || idx[i] < 0 || std::size_t(idx[i]) >= cur.size())
+        throw InputError("--set " + spec + ": '" + done + "' has no element [" + std::to_string(idx[i]) +
+                         "]");
+      done += "[" + std::to_string(idx[i]) + "]";
+      if (last && i + 1 == idx.size()) {
+        cur[std::size_t(idx[i])] = parsed;
+        return;
+      }
+      YAML::Node el = cur[std::size_t(idx[i])];
+      cur.reset(el);
+    }
+    pos = dot + 1;
+  }
+}
+
+/// Flattens nested parameter maps into "a.b" keys and applies them.
+void apply_params(const Reader& r, const YAML::Node& n, const std::string& prefix, const std::string& path,
+                  SimParams& sp) {
+  if (!n.IsMap()) r.fail(n, path, "expected a mapping of parameter groups (see config/params/default.yaml)");
+  for (const auto& kv : n) {
+    const std::string k = kv.first.as<std::string>();
+    const std::string key = prefix.empty() ? k : prefix + "." + k;
+    const std::string p = Reader::join(path, k);
+    if (kv.second.IsMap()) {
+      apply_params(r, kv.second, key, p, sp);
+      continue;
+    }
+    const auto& b = param_bindings();
+    const auto it = std::find_if(b.begin(), b.end(), [&](const ParamBinding& x) { return x.key == key; });
+    if (it == b.end())
+      r.fail(kv.first, p, "unknown parameter '" + key + "' (see config/params/default.yaml)");
+    it->ref(sp) = r.number(kv.second, p, -1e9, 1e9, false, false, it->unit);
+  }
+}
+
+Obstacle read_obstacle(const Reader& r, const YAML::Node& n, const std::string& p) {
+  if (!n.IsMap()) r.fail(n, p, "expected a mapping with a 'type'");
+  if (!n["type"]) r.fail(n, p, "missing key 'type' (allowed: box | cylinder | wall)");
+  Obstacle o;
+  const std::string t = r.choice(n["type"], p + ".type", {"box", "cylinder", "wall"});
+  if (t == "box") {
+    r.map(n, p, {"type", "center", "size", "yaw"});
+    o.type = Obstacle::Type::box;
+    if (!n["center"] || !n["size"]) r.fail(n, p, "a box needs 'center' and 'size'");
+    o.center = r.vec2(n["center"], p + ".center");
+    const YAML::Node s = n["size"];
+    if (!s.IsSequence() || s.size() != 2) r.fail(s, p + ".size", "expected [x, y] (two numbers)");
+    o.size = V2(r.number(s[0], p + ".size[0]", 0, 1e3, true, false, "m"),
+                r.number(s[1], p + ".size[1]", 0, 1e3, true, false, "m"));
+    if (n["yaw"]) o.yaw = r.number(n["yaw"], p + ".yaw", -10, 10, false, false, "rad");
+  } else if (t == "cylinder") {
+    r.map(n, p, {"type", "center", "radius"});
+    o.type = Obstacle::Type::cylinder;
+    if (!n["center"] || !n["radius"]) r.fail(n, p, "a cylinder needs 'center' and 'radius'");
+    o.center = r.vec2(n["center"], p + ".center");
+    o.radius = r.number(n["radius"], p + ".radius", 0, 1e3, true, false, "m");
+  } else {
+    r.map(n, p, {"type", "points", "thickness"});
+    o.type = Obstacle::Type::wall;
+    const YAML::Node pts = n["points"];
+    if (!pts || !pts.IsSequence() || pts.size() < 2)
+      r.fail(pts ? pts : n, p + ".points", "a wall needs 'points': at least two [x, y]");
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      o.points.push_back(r.vec2(pts[i], p + ".points[" + std::to_string(i) + "]"));
+    for (std::size_t i = 1; i < o.points.size(); ++i)
+      if ((o.points[i] - o.points[i - 1]).norm() < 1e-6)
+        r.fail(pts[i], p + ".points[" + std::to_string(i) + "]",
+               "repeats the previous point (zero-length segment)");
+    if (n["thickness"]) o.thickness = r.number(n["thickness"], p + ".thickness", 0, 10, true, false, "m");
+  }
+  return o;
+}
+
+YAML::Node v2node(const V2& v) {
+  YAML::Node n;
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  n.push_back(v.x());
+  n.push_back(v.y());
+  return n;
+}
+
+YAML::Node resolved_tree(const Scenario& s) {
+  YAML::Node n;
+  n["name"] = s.name;
+  n["duration"] = s.duration;
+  n["seed"] = s.seed;
+  n["robot"] = s.robot;
+  YAML::Node pose;
+  pose.SetStyle(YAML::EmitterStyle::Flow);
+  pose.push_back(s.leader_pose.p_W.x());
+  pose.push_back(s.leader_pose.p_W.y());
+  pose.push_back(s.leader_pose.theta);
+  n["formation"]["leader"]["pose"] = pose;
+  n["formation"]["followers"] = YAML::Node(YAML::NodeType::Sequence);
+  for (const auto& f : s.follower_offsets) {
+    YAML::Node e;
+    e["offset"] = v2node(f);
+    n["formation"]["followers"].push_back(e);
+  }
+  n["world"]["obstacles"] = YAML::Node(YAML::NodeType::Sequence);
+  for (const auto& o : s.obstacles) {
+    YAML::Node e;
+    if (o.type == Obstacle::Type::box) {
+      e["type"] = "box";
+      e["center"] = v2node(o.center);
+      e["size"] = v2node(o.size);
+      e["yaw"] = o.yaw;
+    } else if (o.type == Obstacle::Type::cylinder) {
+      e["type"] = "cylinder";
+      e["center"] = v2node(o.center);
+      e["radius"] = o.radius;
+    } else {
+      e["type"] = "wall";
+      for (const auto& p : o.points) e["points"].push_back(v2node(p));
+      e["thickness"] = o.thickness;
+    }
+    n["world"]["obstacles"].push_back(e);
+  }
+  YAML::Node op;
+  if (s.op.type == OperatorSpec::Type::script) {
+    op["type"] = "script";
+    for (const auto& c : s.op.commands) {
+      YAML::Node e;
+      e["t"] = c.t;
+      e["v"] = v2node(c.v);
+      op["commands"].push_back(e);
+    }
+  } else {
+    op["type"] = "goal";
+    op["goal"] = v2node(s.op.goal);
+    op["speed"] = s.op.speed;
+    op["reaction_time"] = s.op.reaction_time;
+    op["noise"] = s.op.noise;
+    op["force_yield"] = s.op.force_yield;
+  }
+  n["operator"] = op;
+  if (s.has_goal) {
+    n["goal"]["position"] = v2node(s.goal);
+    n["goal"]["radius"] = s.goal_radius;
+  }
+  n["controller"] = to_string(s.controller);
+  n["channel"]["forward_delay"] = s.forward_delay;
+  n["channel"]["backward_delay"] = s.backward_delay;
+  n["channel"]["jitter"] = s.jitter;
+  n["channel"]["loss"] = s.loss;
+  n["disturbance"]["force"] = s.dist_force;
+  n["disturbance"]["torque"] = s.dist_torque;
+  n["disturbance"]["load"] = s.load;
+  n["sensors"]["lidar"]["beams"] = s.lidar_beams;
+  n["sensors"]["lidar"]["range"] = s.lidar_range;
+  n["sensors"]["lidar"]["noise"] = s.lidar_noise;
+  n["sensors"]["lidar"]["rate"] = s.lidar_rate;
+  n["rates"]["physics"] = s.physics_rate;
+  n["rates"]["control"] = s.control_rate;
+  SimParams sp = s.params;
+  for (const auto& b : param_bindings()) {
+    const auto dot = b.key.find('.');
+    n["params"][b.key.substr(0, dot)][b.key.substr(dot + 1)] = b.ref(sp);
+  }
+  return n;
+}
+
+}  // namespace
+
+std::string data_dir() {
+  if (const char* env = std::getenv("IMAVM_DATA_DIR")) return env;
+#ifdef IMAVM_INSTALL_DATA_DIR
+  if (fs::exists(fs::path(IMAVM_INSTALL_DATA_DIR) / "config")) return IMAVM_INSTALL_DATA_DIR;
+#endif
+#ifdef IMAVM_SOURCE_DIR
+  return IMAVM_SOURCE_DIR;
+#else
+  return ".";
+#endif
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
+                       const std::string& params_file) {
+  Scenario s;
+  s.file = path;
+  YAML::Node root = load_file(path);
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  for (const auto& o : overrides) apply_override(root, o);
+  const Reader r{path};
+  r.map(root, "",
+        {"name", "duration", "seed", "robot", "formation", "world", "operator", "goal", "controller",
+         "channel", "disturbance", "sensors", "rates", "params"});
+
+  // defaults of every parameter, then the scenario's overrides
+  {
+    const YAML::Node d = load_file(params_file);
+    const Reader pr{params_file};
+    if (!d.IsNull()) apply_params(pr, d, "", "", s.params);
+  }
+
+  s.name = root["name"] ? r.text(root["name"], "name") : fs::path(path).stem().string();
+  if (s.name.empty() || s.name.find('/') != std::string::npos || s.name == "." || s.name == "..")
+    r.fail(root["name"], "name", "must be a non-empty file name without '/'");
+  if (root["duration"]) s.duration = r.number(root["duration"], "duration", 0, 1e5, true, false, "s");
+  if (root["seed"]) s.seed = std::uint64_t(r.integer(root["seed"], "seed", 0, 4294967295L));
+  const fs::path base = fs::path(path).parent_path();
+  if (root["robot"]) {
+    const fs::path rp(r.text(root["robot"], "robot"));
+    s.robot = (rp.is_absolute() ? rp : base / rp).lexically_normal().string();
+    if (!fs::exists(s.robot)) r.fail(root["robot"], "robot", "file '" + s.robot + "' does not exist");
+  } else {
+    s.robot = (fs::path(data_dir()) / "urdf" / "mecanum.urdf").string();
+  }
+  (void)load_robot_model(s.robot);  // a bad URDF is bad input: report it before anything runs
+
+  if (const YAML::Node f = root["formation"]) {
+    r.map(f, "formation", {"leader", "followers"});
+    if (const YAML::Node l = f["leader"]) {
+      r.map(l, "formation.leader", {"pose"});
+      if (const YAML::Node p = l["pose"]) {
+        if (!p.IsSequence() || p.size() != 3) r.fail(p, "formation.leader.pose", "expected [x, y, yaw]");
+        s.leader_pose.p_W = V2(r.number(p[0], "formation.leader.pose[0]", -1e4, 1e4, false, false, "m"),
+                               r.number(p[1], "formation.leader.pose[1]", -1e4, 1e4, false, false, "m"));
+        s.leader_pose.theta = r.number(p[2], "formation.leader.pose[2]", -10, 10, false, false, "rad");
+      }
+    }
+    if (const YAML::Node fs_ = f["followers"]) {
+      if (!fs_.IsSequence()) r.fail(fs_, "formation.followers", "expected a list of {offset: [x, y]}");
+      if (fs_.size() > 16) r.fail(fs_, "formation.followers", "at most 16 followers");
+      s.follower_offsets.clear();
+      for (std::size_t i = 0; i < fs_.size(); ++i) {
+        const std::string p = "formation.followers[" + std::to_string(i) + "]";
+        r.map(fs_[i], p, {"offset"});
+        if (!fs_[i]["offset"]) r.fail(fs_[i], p, "missing key 'offset'");
+        const V2 o = r.vec2(fs_[i]["offset"], p + ".offset", 50);
+        if (o.norm() < 0.5)
+          r.fail(fs_[i]["offset"], p + ".offset",
+                 "closer than 0.5 m to the leader (the robots would overlap)");
+        s.follower_offsets.push_back(o);
+      }
+    }
+  }
+  if (const YAML::Node w = root["world"]) {
+    r.map(w, "world", {"obstacles"});
+    if (const YAML::Node obs = w["obstacles"]) {
+      if (!obs.IsSequence()) r.fail(obs, "world.obstacles", "expected a list of obstacles");
+      for (std::size_t i = 0; i < obs.size(); ++i)
+        s.obstacles.push_back(read_obstacle(r, obs[i], "world.obstacles[" + std::to_string(i) + "]"));
+    }
+  }
+  if (const YAML::Node o = root["operator"]) {
+    if (!o.IsMap()) r.fail(o, "operator", "expected a mapping");
+    const std::string t = o["type"] ? r.choice(o["type"], "operator.type", {"script", "goal"}) : "script";
+    if (t == "script") {
+      r.map(o, "operator", {"type", "commands"});
+      if (const YAML::Node c = o["commands"]) {
+        if (!c.IsSequence() || c.size() == 0)
+          r.fail(c, "operator.commands", "expected a non-empty list of {t, v}");
+        s.op.commands.clear();
+        for (std::size_t i = 0; i < c.size(); ++i) {
+          const std::string p = "operator.commands[" + std::to_string(i) + "]";
+          r.map(c[i], p, {"t", "v"});
+          if (!c[i]["t"] || !c[i]["v"]) r.fail(c[i], p, "each command needs 't' and 'v'");
+          OperatorCommand cmd;
+          cmd.t = r.number(c[i]["t"], p + ".t", 0, 1e5, false, false, "s");
+          cmd.v = r.vec2(c[i]["v"], p + ".v", 2.0);
+          if (!s.op.commands.empty() && cmd.t < s.op.commands.back().t)
+            r.fail(c[i]["t"], p + ".t",
+                   "times must not decrease (previous command at t = " +
+                       std::to_string(s.op.commands.back().t) + " s)");
+          s.op.commands.push_back(cmd);
+        }
+      }
+    } else {
+      r.map(o, "operator", {"type", "goal", "speed", "reaction_time", "noise", "force_yield"});
+      s.op.type = OperatorSpec::Type::goal;
+      if (!o["goal"]) r.fail(o, "operator", "a goal operator needs 'goal: [x, y]'");
+      s.op.goal = r.vec2(o["goal"], "operator.goal");
+      if (o["speed"]) s.op.speed = r.number(o["speed"], "operator.speed", 0, 2, true, false, "m/s");
+      if (o["reaction_time"])
+        s.op.reaction_time = r.number(o["reaction_time"], "operator.reaction_time", 0, 5, false, false, "s");
+      if (o["noise"]) s.op.noise = r.number(o["noise"], "operator.noise", 0, 1, false, false, "m/s");
+      if (o["force_yield"])
+        s.op.force_yield = r.number(o["force_yield"], "operator.force_yield", 0, 10, false, false, "m/s/N");
+    }
+  }
+  if (const YAML::Node g = root["goal"]) {
+    r.map(g, "goal", {"position", "radius"});
+    if (!g["position"]) r.fail(g, "goal", "missing key 'position'");
+    s.has_goal = true;
+    s.goal = r.vec2(g["position"], "goal.position");
+    if (g["radius"]) s.goal_radius = r.number(g["radius"], "goal.radius", 0, 100, true, false, "m");
+  }
+  if (root["controller"]) {
+    const std::string c = r.choice(root["controller"], "controller", {"imavm", "apf", "modulation"});
+    parse_strategy(c.c_str(), s.controller);
+  }
+  if (const YAML::Node c = root["channel"]) {
+    r.map(c, "channel", {"forward_delay", "backward_delay", "jitter", "loss"});
+    if (c["forward_delay"])
+      s.forward_delay = r.number(c["forward_delay"], "channel.forward_delay", 0, 1, false, false, "s");
+    if (c["backward_delay"])
+      s.backward_delay = r.number(c["backward_delay"], "channel.backward_delay", 0, 1, false, false, "s");
+    if (c["jitter"]) s.jitter = r.number(c["jitter"], "channel.jitter", 0, 0.5, false, false, "s");
+    if (c["loss"]) s.loss = r.number(c["loss"], "channel.loss", 0, 1, false, true);
+  }
+  if (const YAML::Node d = root["disturbance"]) {
+    r.map(d, "disturbance", {"force", "torque", "load"});
+    if (d["force"]) s.dist_force = r.number(d["force"], "disturbance.force", 0, 100, false, false, "N");
+    if (d["torque"]) s.dist_torque = r.number(d["torque"], "disturbance.torque", 0, 100, false, false, "N m");
+    if (d["load"])
+      s.load = r.number(d["load"], "disturbance.load", -0.5, 2, true, false, "(fraction of the mass)");
+  }
+  if (const YAML::Node rt = root["rates"]) {
+    r.map(rt, "rates", {"physics", "control"});
+    if (rt["physics"])
+      s.physics_rate = r.number(rt["physics"], "rates.physics", 100, 10000, false, false, "Hz");
+    if (rt["control"])
+      s.control_rate = r.number(rt["control"], "rates.control", 1, s.physics_rate, false, false, "Hz");
+    const double ratio = s.physics_rate / s.control_rate;
+    if (std::abs(ratio - std::round(ratio)) > 1e-9)
+      r.fail(rt, "rates", "physics / control must be an integer (got " + std::to_string(ratio) + ")");
+  }
+  s.lidar_rate = s.control_rate;
+  if (const YAML::Node se = root["sensors"]) {
+    r.map(se, "sensors", {"lidar"});
+    if (const YAML::Node l = se["lidar"]) {
+      r.map(l, "sensors.lidar", {"beams", "range", "noise", "rate"});
+      if (l["beams"]) s.lidar_beams = int(r.integer(l["beams"], "sensors.lidar.beams", 8, 4096));
+      if (l["range"]) s.lidar_range = r.number(l["range"], "sensors.lidar.range", 0, 50, true, false, "m");
+      if (l["noise"]) s.lidar_noise = r.number(l["noise"], "sensors.lidar.noise", 0, 1, false, false, "m");
+      if (l["rate"])
+        s.lidar_rate = r.number(l["rate"], "sensors.lidar.rate", 0, s.control_rate, true, false,
+                                "Hz (at most the control rate)");
+    }
+  }
+  if (const YAML::Node p = root["params"]) {
+    if (!p.IsNull()) apply_params(r, p, "", "params", s.params);
+  }
+  s.params.leader.strategy = s.controller;
+  s.params.follower.strategy = s.controller;
+  s.params.leader.dt = 1.0 / s.control_rate;
+  s.params.tracker.dt = 1.0 / s.physics_rate;
+  try {
+    s.params.finalize();
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {
+    r.fail(root["params"] ? root["params"] : root, "params", e.what());
+  }
+  s.resolved = resolved_tree(s);
+  return s;
+}
+
+}  // namespace imavm::sim
