@@ -29,8 +29,8 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
     : model_(robot), plant_(plant) {
   init_ode_once();
   world_ = dWorldCreate();
-  dWorldSetGravity(world_, 0, 0, 0);  // planar: weight enters through the friction model
-  dWorldSetQuickStepNumIterations(world_, 20);
+  dWorldSetGravity(world_, 0, 0, 0);            // planar: weight enters through the friction model
+  dWorldSetQuickStepNumIterations(world_, 10);  // contacts are rare; the plane joints converge fast
   space_ = dHashSpaceCreate(nullptr);
   static_space_ = dHashSpaceCreate(nullptr);
   dSpaceSetCleanup(static_space_, 0);  // static geoms are destroyed through space_

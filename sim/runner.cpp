@@ -388,6 +388,7 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
       std::ofstream js(tmp_dir / "summary.json");
       js << summary_json(sum);
       YAML::Emitter e;
+      e.SetDoublePrecision(12);  // 0.3, not 0.29999999999999999
       e << sc.resolved;
       std::ofstream ys(tmp_dir / "scenario.yaml");
       ys << "# resolved scenario: every key with the value this run used\n" << e.c_str() << "\n";

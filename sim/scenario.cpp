@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -232,6 +233,24 @@ YAML::Node v2node(const V2& v) {
   return n;
 }
 
+/// yaml-cpp stores doubles with 17 significant digits (0.29999999999999999); rewrite every
+/// numeric scalar with 12, which round-trips every value a scenario can hold.
+void tidy_numbers(YAML::Node n) {
+  if (n.IsScalar()) {
+    const std::string& v = n.Scalar();
+    char* end = nullptr;
+    const double d = std::strtod(v.c_str(), &end);
+    if (!v.empty() && end && *end == '\0' && v.find_first_of(".eE") != std::string::npos) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.12g", d);
+      n = std::string(buf);
+    }
+    return;
+  }
+  if (n.IsSequence() || n.IsMap())
+    for (auto it = n.begin(); it != n.end(); ++it) tidy_numbers(n.IsMap() ? it->second : *it);
+}
+
 YAML::Node resolved_tree(const Scenario& s) {
   YAML::Node n;
   n["name"] = s.name;
@@ -310,6 +329,7 @@ YAML::Node resolved_tree(const Scenario& s) {
     const auto dot = b.key.find('.');
     n["params"][b.key.substr(0, dot)][b.key.substr(dot + 1)] = b.ref(sp);
   }
+  tidy_numbers(n);
   return n;
 }
 

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <vector>
 
 #include "imavm/common.hpp"
@@ -58,11 +59,19 @@ Status check_scan(const ScanView<S>& scan) {
 template <typename S = double>
 class PointBuffer {
  public:
-  explicit PointBuffer(std::size_t capacity = 0) { pts_.reserve(capacity); }
-  void clear() { pts_.clear(); }
-  bool push(const Vec2<S>& p) {
+  explicit PointBuffer(std::size_t capacity = 0) {
+    pts_.reserve(capacity);
+    ranges_.reserve(capacity);
+  }
+  void clear() {
+    pts_.clear();
+    ranges_.clear();
+  }
+  /// Appends p; `range` is its distance from the sensor when known (scan returns), else NaN.
+  bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN()) {
     if (pts_.size() == pts_.capacity()) return false;
     pts_.push_back(p);
+    ranges_.push_back(range);
     return true;
   }
   std::size_t size() const { return pts_.size(); }
@@ -70,9 +79,12 @@ class PointBuffer {
   bool empty() const { return pts_.empty(); }
   const Vec2<S>& operator[](std::size_t i) const { return pts_[i]; }
   const Vec2<S>* data() const { return pts_.data(); }
+  /// Distance of point i from the sensor as pushed (NaN when unknown).
+  S range(std::size_t i) const { return ranges_[i]; }
 
  private:
   std::vector<Vec2<S>> pts_;
+  std::vector<S> ranges_;
 };
 
 /// Converts the returns of `scan`, taken at `pose`, to world-frame points in beam order.

@@ -60,7 +60,11 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       if (!out.push(a + (S(k) / S(n_step)) * d)) return false;
     return true;
   };
-  const S pw2 = p.pocket_width * p.pocket_width;
+  const S pw2 = p.pocket_width * p.pocket_width, w2 = p.w_safe * p.w_safe;
+  auto range_of = [&](std::size_t i) {  // from the scan when known, else measured
+    const S r = in.range(i);
+    return std::isnan(r) ? (in[i] - sensor).norm() : r;
+  };
   std::size_t bridged_to = 0;  // a candidate inside an already closed pocket is skipped
   for (std::size_t j = 0; j < n; ++j) {
     const Vec2<S>& a = in[j];
@@ -69,12 +73,12 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     if (!has_next) continue;
     const Vec2<S>& b = in[(j + 1) % n];
     const S len2 = (b - a).squaredNorm();
-    if (len2 < p.w_safe * p.w_safe && !bridge(a, b, p.delta_res)) return Status::truncated;
+    if (len2 < w2 && !bridge(a, b, p.delta_res)) return Status::truncated;
     // pocket closing from the lips of a pocket (chain start or local range minimum)
     if (p.pocket_width > S(0) && j + 2 < n) {
-      const S ra = (a - sensor).norm();
-      const bool chain_start = j == 0 || (in[j - 1] - a).squaredNorm() >= p.w_safe * p.w_safe;
-      const bool local_min = j > 0 && (in[j - 1] - sensor).norm() >= ra && (b - sensor).norm() > ra;
+      const S ra = range_of(j);
+      const bool chain_start = j == 0 || (in[j - 1] - a).squaredNorm() >= w2;
+      const bool local_min = j > 0 && range_of(j - 1) >= ra && range_of(j + 1) > ra;
       if ((chain_start || local_min) && j >= bridged_to) {
         const std::size_t last = std::min(n - 1, j + p.max_lookahead);
         S deepest = S(0);
@@ -83,11 +87,11 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
           const Vec2<S>& c = in[k];
           // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening)
           // ends the search
-          if ((c - in[k - 1]).squaredNorm() >= p.w_safe * p.w_safe) break;
-          const S rc = (c - sensor).norm();
-          if (k > j + 1 && (c - a).squaredNorm() < pw2 && deepest > std::max(ra, rc) + p.pocket_depth)
+          if ((c - in[k - 1]).squaredNorm() >= w2) break;
+          const S rc = range_of(k);
+          if (k > j + 1 && deepest > std::max(ra, rc) + p.pocket_depth && (c - a).squaredNorm() < pw2)
             best = k;
-          deepest = std::max(deepest, rc);
+          if (rc > deepest) deepest = rc;
         }
         if (best > 0) {
           if (!bridge(a, in[best], p.delta_res)) return Status::truncated;

@@ -1,0 +1,75 @@
+// Real-time factor of the simulator and the cost of everything beyond ODE stepping.
+//   build/release/bench/imavm_bench_sim [SCENARIO.yaml]     (default: config/scenarios/corridor.yaml)
+// Prints, each the median of 5 runs measured in this one process:
+//   full run with logging (the imavm_sim path), full run without writing files, and a bare ODE loop
+//   of the same world and robots (collisions + dWorldQuickStep with constant wheel torques), and
+//   their ratio.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "imavm_sim/physics_world.hpp"
+#include "imavm_sim/robot_model.hpp"
+#include "imavm_sim/runner.hpp"
+#include "imavm_sim/scenario.hpp"
+
+using namespace imavm::sim;
+using clk = std::chrono::steady_clock;
+
+static double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+int main(int argc, char** argv) {
+  const std::string src = IMAVM_BENCH_SOURCE_DIR;
+  const std::string file = argc > 1 ? argv[1] : src + "/config/scenarios/corridor.yaml";
+  Scenario sc = load_scenario(file, {"goal.radius=0.01"},
+                              src + "/config/params/default.yaml");  // run the full duration
+  const RobotModel model = load_robot_model(sc.robot);
+  const std::string tmp = (std::filesystem::temp_directory_path() / "imavm_bench_sim").string();
+  std::vector<double> full, nolog, bare;
+  double sim_time = 0;
+  for (int rep = 0; rep < 5; ++rep) {
+    RunOptions o;
+    o.out_dir = tmp;
+    auto t0 = clk::now();
+    const RunSummary s = run_scenario(sc, o);
+    full.push_back(std::chrono::duration<double>(clk::now() - t0).count());
+    sim_time = s.sim_time_s;
+    o.write = false;
+    t0 = clk::now();
+    run_scenario(sc, o);
+    nolog.push_back(std::chrono::duration<double>(clk::now() - t0).count());
+    // bare ODE loop: same world, same robots, same number of physics steps
+    t0 = clk::now();
+    {
+      PhysicsWorld w(sc, model, PlantSpec{});
+      w.add_robot(sc.leader_pose);
+      for (const auto& off : sc.follower_offsets) {
+        imavm::Pose2<double> p;
+        p.p_W = imavm::desired_position(sc.leader_pose.p_W, sc.leader_pose.theta, 1.0, off);
+        w.add_robot(p);
+      }
+      const long steps = long(sim_time * sc.physics_rate);
+      const V4 tau = V4::Constant(0.2);
+      for (long k = 0; k < steps; ++k) {
+        for (std::size_t i = 0; i < w.robot_count(); ++i) w.apply(i, tau, V3::Zero());
+        w.step(1.0 / sc.physics_rate);
+      }
+    }
+    bare.push_back(std::chrono::duration<double>(clk::now() - t0).count());
+  }
+  std::filesystem::remove_all(tmp);
+  const double f = median(full), n = median(nolog), b = median(bare);
+  std::printf("scenario %s: %zu robots, %.0f s simulated at %.0f Hz physics, %d LiDAR beams\n",
+              sc.name.c_str(), 1 + sc.follower_offsets.size(), sim_time, sc.physics_rate, sc.lidar_beams);
+  std::printf("full run (with logging):   %8.3f s wall  real-time factor %6.1fx\n", f, sim_time / f);
+  std::printf("full run (no files):       %8.3f s wall  real-time factor %6.1fx\n", n, sim_time / n);
+  std::printf("bare ODE loop, same world: %8.3f s wall  real-time factor %6.1fx\n", b, sim_time / b);
+  std::printf("full / bare ODE:           %8.2fx\n", f / b);
+  return 0;
+}

@@ -1,0 +1,235 @@
+// Closed-loop scenario outcomes in the real ODE simulator, determinism, and the command-line
+// contract of imavm_sim (bad input -> exit 2, a message naming file, line, key and range, nothing
+// written). Runs real processes and real files.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "imavm_sim/runner.hpp"
+#include "imavm_sim/scenario.hpp"
+
+namespace fs = std::filesystem;
+using namespace imavm::sim;
+
+namespace {
+
+const std::string kSource = IMAVM_TEST_SOURCE_DIR;
+const std::string kParams = kSource + "/config/params/default.yaml";
+
+fs::path scratch(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("imavm_sim_test_" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+RunSummary run(const std::string& scenario, const std::vector<std::string>& sets, const fs::path& out) {
+  const Scenario sc = load_scenario(kSource + "/config/scenarios/" + scenario, sets, kParams);
+  RunOptions opt;
+  opt.out_dir = out.string();
+  return run_scenario(sc, opt);
+}
+
+/// Last value of a column of signals.csv.
+std::vector<double> column(const fs::path& csv, const std::string& name) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> head;
+  std::stringstream hs(line);
+  for (std::string h; std::getline(hs, h, ',');) head.push_back(h);
+  const auto it = std::find(head.begin(), head.end(), name);
+  EXPECT_NE(it, head.end()) << name;
+  const std::size_t c = std::size_t(it - head.begin());
+  std::vector<double> v;
+  while (std::getline(in, line)) {
+    std::stringstream ls(line);
+    std::string cell;
+    for (std::size_t i = 0; i <= c; ++i) std::getline(ls, cell, ',');
+    v.push_back(std::stod(cell));
+  }
+  return v;
+}
+
+struct Proc {
+  int code;
+  std::string out;
+};
+Proc sh(const std::string& cmd) {
+  Proc p{0, ""};
+  FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
+  std::array<char, 512> buf{};
+  while (std::fgets(buf.data(), int(buf.size()), f)) p.out += buf.data();
+  const int st = ::pclose(f);
+  p.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return p;
+}
+
+}  // namespace
+
+// Section 5.2: a symmetric U-trap straight ahead. IM-AVM passes it with one transient lateral
+// intent and no collision; the APF baseline does not reach the goal in the same time.
+TEST(Scenario, UTrapImavmPassesApfDoesNot) {
+  const fs::path out = scratch("u_trap");
+  const RunSummary im = run("u_trap.yaml", {}, out / "imavm");
+  EXPECT_TRUE(im.success);
+  EXPECT_EQ(im.collisions, 0);
+  EXPECT_GT(im.min_clearance_m, 0.05);
+  const RunSummary apf = run("u_trap.yaml", {"controller=apf"}, out / "apf");
+  EXPECT_FALSE(apf.success);
+  EXPECT_DOUBLE_EQ(apf.sim_time_s, 90.0);  // ran the whole duration without reaching it
+}
+
+// Section 5.3: a corridor narrower than the formation's footprint. sigma drops below 1 inside,
+// stays in [sigma_min, 1], and returns to 1 after; no collision.
+TEST(Scenario, CorridorCompressesAndRecovers) {
+  const fs::path out = scratch("corridor");
+  const RunSummary s = run("corridor.yaml", {}, out);
+  EXPECT_TRUE(s.success);
+  EXPECT_EQ(s.collisions, 0);
+  const auto sigma = column(out / "corridor" / "signals.csv", "sigma");
+  const auto x = column(out / "corridor" / "signals.csv", "leader_x");
+  double inside = 1.0;
+  for (std::size_t i = 0; i < sigma.size(); ++i) {
+    EXPECT_GE(sigma[i], 0.35 - 1e-12);
+    EXPECT_LE(sigma[i], 1.0 + 1e-12);
+    if (x[i] > 6.0 && x[i] < 9.0) inside = std::min(inside, sigma[i]);
+  }
+  EXPECT_LT(inside, 0.8);
+  EXPECT_GT(sigma.back(), 0.99);  // recovered after the corridor
+}
+
+// The same scenario and seed give byte-identical signals and resolved scenario; the summary
+// differs only in its two wall-clock keys.
+TEST(Scenario, DeterministicOutputs) {
+  const fs::path out = scratch("determinism");
+  run("corridor.yaml", {"duration=12"}, out / "a");
+  run("corridor.yaml", {"duration=12"}, out / "b");
+  EXPECT_EQ(slurp(out / "a/corridor/signals.csv"), slurp(out / "b/corridor/signals.csv"));
+  EXPECT_EQ(slurp(out / "a/corridor/scenario.yaml"), slurp(out / "b/corridor/scenario.yaml"));
+  auto strip = [](std::string s) {
+    std::stringstream in(s), o;
+    for (std::string l; std::getline(in, l);)
+      if (l.find("wall_time_s") == std::string::npos && l.find("real_time_factor") == std::string::npos)
+        o << l << '\n';
+    return o.str();
+  };
+  EXPECT_EQ(strip(slurp(out / "a/corridor/summary.json")), strip(slurp(out / "b/corridor/summary.json")));
+  EXPECT_GT(slurp(out / "a/corridor/signals.csv").size(), 10000u);
+}
+
+// Each malformed scenario: exit code 2, the message it must give, nothing written.
+struct Bad {
+  const char* name;
+  const char* yaml;
+  const char* message;
+};
+const Bad kBad[] = {
+    {"unknown_top_key", "duration: 10\ncontroler: imavm\n",
+     "bad.yaml:2:1: controler: unknown key 'controler' (allowed: name, duration"},
+    {"negative_duration", "duration: -5\n",
+     "bad.yaml:1:11: duration: -5 is out of range (allowed: (0, 100000] s)"},
+    {"duration_not_number", "duration: fast\n", "duration: expected a number, got 'fast'"},
+    {"malformed_yaml", "duration: [10\n", "bad.yaml:2:1: malformed YAML"},
+    {"negative_radius", "world:\n  obstacles:\n    - {type: cylinder, center: [1, 2], radius: -0.3}\n",
+     "bad.yaml:3:48: world.obstacles[0].radius: -0.3 is out of range (allowed: (0, 1000] m)"},
+    {"unknown_obstacle_type", "world:\n  obstacles:\n    - {type: sphere, center: [1, 2]}\n",
+     "world.obstacles[0].type: 'sphere' is not allowed (allowed: box | cylinder | wall)"},
+    {"box_unknown_key",
+     "world:\n  obstacles:\n    - {type: box, center: [1, 2], size: [1, 1], colour: red}\n",
+     "world.obstacles[0].colour: unknown key 'colour' (allowed: type, center, size, yaw)"},
+    {"wall_one_point", "world:\n  obstacles:\n    - {type: wall, points: [[0, 0]]}\n",
+     "world.obstacles[0].points: a wall needs 'points': at least two [x, y]"},
+    {"center_three_numbers", "world:\n  obstacles:\n    - {type: cylinder, center: [1, 2, 3], radius: 1}\n",
+     "world.obstacles[0].center: expected [x, y] (two numbers)"},
+    {"bad_controller", "controller: magic\n",
+     "controller: 'magic' is not allowed (allowed: imavm | apf | modulation)"},
+    {"loss_one", "channel: {loss: 1.0}\n", "channel.loss: 1.0 is out of range (allowed: [0, 1))"},
+    {"delay_too_long", "channel: {forward_delay: 2.5}\n",
+     "channel.forward_delay: 2.5 is out of range (allowed: [0, 1] s)"},
+    {"beams_fraction", "sensors: {lidar: {beams: 100.5}}\n",
+     "sensors.lidar.beams: expected an integer, got '100.5'"},
+    {"commands_decreasing",
+     "operator:\n  type: script\n  commands:\n    - {t: 5, v: [0.5, 0]}\n    - {t: 2, v: [0.5, 0]}\n",
+     "operator.commands[1].t: times must not decrease"},
+    {"goal_operator_without_goal", "operator: {type: goal, speed: 0.5}\n",
+     "operator: a goal operator needs 'goal: [x, y]'"},
+    {"unknown_param", "params: {field: {etta: 2.0}}\n", "params.field.etta: unknown parameter 'field.etta'"},
+    {"param_out_of_range", "params: {modulation: {r_safe: 5.0}}\n",
+     "params: ModulationParams.r_safe = 5 is out of range"},
+    {"follower_on_leader", "formation:\n  followers:\n    - {offset: [0.1, 0.0]}\n",
+     "formation.followers[0].offset: closer than 0.5 m to the leader"},
+    {"missing_robot", "robot: no_such.urdf\n", "robot: file '"},
+    {"rates_ratio", "rates: {physics: 1000, control: 30}\n", "rates: physics / control must be an integer"},
+};
+
+TEST(Cli, MalformedScenariosGiveAClearErrorExit2AndWriteNothing) {
+  const fs::path dir = scratch("malformed");
+  int checked = 0;
+  for (const Bad& b : kBad) {
+    const fs::path f = dir / b.name / "bad.yaml";
+    fs::create_directories(f.parent_path());
+    std::ofstream(f) << b.yaml;
+    const fs::path out = dir / b.name / "out";
+    const Proc p = sh(std::string(IMAVM_SIM_EXE) + " --quiet --out " + out.string() + " " + f.string());
+    EXPECT_EQ(p.code, 2) << b.name << ": " << p.out;
+    EXPECT_NE(p.out.find(b.message), std::string::npos) << b.name << ": got\n"
+                                                        << p.out << "expected\n"
+                                                        << b.message;
+    EXPECT_FALSE(fs::exists(out)) << b.name << ": wrote output";
+    ++checked;
+  }
+  EXPECT_GE(checked, 15);
+}
+
+TEST(Cli, BadUrdfIsBadInput) {
+  const fs::path dir = scratch("urdf");
+  std::ofstream(dir / "robot.urdf") << "<robot name='x'><link name='base_link'/></robot>";
+  std::ofstream(dir / "s.yaml") << "robot: robot.urdf\nduration: 1\n";
+  const Proc p = sh(std::string(IMAVM_SIM_EXE) + " --quiet --out " + (dir / "out").string() + " " +
+                    (dir / "s.yaml").string());
+  EXPECT_EQ(p.code, 2);
+  EXPECT_NE(p.out.find("robot.urdf: base_link has no <inertial>"), std::string::npos) << p.out;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(Cli, SetOverridesAndOptions) {
+  const fs::path dir = scratch("cli");
+  const std::string sc = kSource + "/config/scenarios/corridor.yaml";
+  Proc p = sh(std::string(IMAVM_SIM_EXE) + " --quiet --out " + dir.string() +
+              " --set duration=2 --set name=short " + "--set operator.commands[0].v=[0.3,0.0] " + sc);
+  ASSERT_EQ(p.code, 0) << p.out;
+  const std::string resolved = slurp(dir / "short" / "scenario.yaml");
+  EXPECT_NE(resolved.find("duration: 2"), std::string::npos);
+  EXPECT_NE(resolved.find("v: [0.3, 0]"), std::string::npos) << resolved;
+  EXPECT_TRUE(fs::exists(dir / "short" / "signals.csv"));
+  p = sh(std::string(IMAVM_SIM_EXE) + " --set operator.commands[4].t=1 " + sc);
+  EXPECT_EQ(p.code, 2);
+  EXPECT_NE(p.out.find("'operator.commands' has no element [4]"), std::string::npos) << p.out;
+  p = sh(std::string(IMAVM_SIM_EXE) + " --frobnicate " + sc);
+  EXPECT_EQ(p.code, 2);
+  EXPECT_NE(p.out.find("unknown option '--frobnicate'"), std::string::npos);
+  p = sh(std::string(IMAVM_SIM_EXE) + " --help");
+  EXPECT_EQ(p.code, 0);
+  EXPECT_NE(p.out.find("usage: imavm_sim"), std::string::npos);
+}
+
+// config/params/default.yaml is the built-in defaults, key for key.
+TEST(Cli, DefaultParamsFileMatchesTheCode) {
+  const Proc p = sh(std::string(IMAVM_SIM_EXE) + " --print-params");
+  ASSERT_EQ(p.code, 0);
+  EXPECT_EQ(p.out, slurp(kParams)) << "regenerate: imavm_sim --print-params > config/params/default.yaml";
+}
