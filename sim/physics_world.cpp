@@ -179,9 +179,9 @@ void PhysicsWorld::scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& r
   const V3 q = pose(i);
   dGeomRaySetLength(ray_, spec.range);
   std::normal_distribution<double> noise(0.0, 1.0);
-  const double inc = 2 * 3.14159265358979323846 / spec.beams;
+  const double inc = spec.fov / spec.beams;
   for (int k = 0; k < spec.beams; ++k) {
-    const double a = q(2) - 3.14159265358979323846 + k * inc;
+    const double a = q(2) - 0.5 * spec.fov + k * inc;
     dGeomRaySet(ray_, q(0), q(1), 0.0, std::cos(a), std::sin(a), 0.0);
     ray_best_ = std::numeric_limits<double>::infinity();
     dSpaceCollide2(ray_, reinterpret_cast<dGeomID>(static_space_), this, &PhysicsWorld::ray_callback);

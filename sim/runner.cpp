@@ -180,11 +180,12 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
   sum.controller = to_string(sc.controller);
   sum.min_clearance_m = std::numeric_limits<double>::infinity();
   std::vector<std::vector<double>> ranges(n);
-  std::vector<V3> poses(n), vels(n);
+  std::vector<V3> poses(n), vels(n), odom_p(n), odom_v(n);
   std::vector<bool> in_collision(n, false);
   std::vector<double> f_err(n, 0.0);
   std::vector<V3> f_tau(n, V3::Zero());
-  LidarSpec lidar{sc.lidar_beams, sc.lidar_range, sc.lidar_noise};
+  LidarSpec lidar{sc.lidar_beams, sc.lidar_range, sc.lidar_noise, sc.lidar_fov};
+  const double beam_inc = sc.lidar_fov / sc.lidar_beams, beam_min = -0.5 * sc.lidar_fov;
   LeaderOutput<double> lo;
   Feedback fb_master;
   double rtt = sc.forward_delay + sc.backward_delay;
@@ -237,12 +238,12 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
         // leader (their poses are on the formation network and the formation geometry keeps them
         // apart); followers do see each other, so a compressed formation keeps its members apart.
         // Robot-robot contact is monitored by the clearance metrics either way.
-        const double inc = 2 * pi<double>() / sc.lidar_beams, rr = model.params.footprint_radius + 0.05;
+        const double rr = model.params.footprint_radius + 0.05;
         for (std::size_t i = 0; i < n; ++i) {
           for (std::size_t b = 0; b < ranges[i].size(); ++b) {
             const double r = ranges[i][b];
             if (!std::isfinite(r)) continue;
-            const double a = poses[i](2) - pi<double>() + double(b) * inc;
+            const double a = poses[i](2) + beam_min + double(b) * beam_inc;
             const V2 hit = poses[i].head<2>() + r * V2(std::cos(a), std::sin(a));
             for (std::size_t j = 0; j < n; ++j)
               if (j != i && (i == 0 || j == 0) && (hit - poses[j].head<2>()).norm() < rr)
@@ -251,14 +252,24 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
         }
       }
       auto view = [&](std::size_t i) {
-        const double inc = 2 * pi<double>() / sc.lidar_beams;
-        return ScanView<double>{ranges[i].data(), ranges[i].size(), -pi<double>(), inc, sc.lidar_range};
+        return ScanView<double>{ranges[i].data(), ranges[i].size(), beam_min, beam_inc, sc.lidar_range};
       };
+      // odometry as the controllers see it (optional noise); the truth stays in poses/vels
+      for (std::size_t i = 0; i < n; ++i) {
+        odom_p[i] = poses[i];
+        odom_v[i] = vels[i];
+        if (sc.odom_noise > 0)
+          odom_p[i] +=
+              V3(sc.odom_noise * gauss(rng), sc.odom_noise * gauss(rng), 0.1 * sc.odom_noise * gauss(rng));
+        if (sc.odom_vel_noise > 0)
+          odom_v[i] += V3(sc.odom_vel_noise * gauss(rng), sc.odom_vel_noise * gauss(rng), 0.0);
+      }
       LeaderInput<double> li;
       li.scan = view(0);
       li.v_cmd_B = v_cmd;
-      li.pose = leader_pose;
-      li.v_W = vels[0].head<2>();
+      li.pose.p_W = odom_p[0].head<2>();
+      li.pose.theta = odom_p[0](2);
+      li.v_W = odom_v[0].head<2>();
       lo = leader.step(li);
       if (!is_ok(lo.status))
         throw Error(std::string("leader controller rejected its input: ") + to_string(lo.status));
@@ -270,19 +281,19 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
       if (lo.mode == Mode::escape && prev_mode == Mode::assist) ++sum.escape_activations;
       prev_mode = lo.mode;
       LeaderState<double> ls;
-      ls.pose = leader_pose;
+      ls.pose = li.pose;
       ls.v_W = lo.v_L_W;
-      ls.omega = vels[0](2);
+      ls.omega = odom_v[0](2);
       ls.sigma = lo.sigma;
       for (std::size_t i = 0; i < n_f; ++i) {
         FollowerInput<double> fi;
         fi.scan = view(1 + i);
-        fi.pose.p_W = poses[1 + i].head<2>();
-        fi.pose.theta = poses[1 + i](2);
+        fi.pose.p_W = odom_p[1 + i].head<2>();
+        fi.pose.theta = odom_p[1 + i](2);
         fi.leader = ls;
         const auto fo = followers[i].step_formation(fi);
         const V2 pd = desired_position(leader_pose.p_W, leader_pose.theta, lo.sigma, sc.follower_offsets[i]);
-        f_err[1 + i] = (pd - fi.pose.p_W).norm();
+        f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();  // true formation error
         formation_sq += f_err[1 + i] * f_err[1 + i];
         ++formation_samples;
         (void)fo;

@@ -322,6 +322,9 @@ YAML::Node resolved_tree(const Scenario& s) {
   n["sensors"]["lidar"]["range"] = s.lidar_range;
   n["sensors"]["lidar"]["noise"] = s.lidar_noise;
   n["sensors"]["lidar"]["rate"] = s.lidar_rate;
+  n["sensors"]["lidar"]["fov"] = s.lidar_fov;
+  n["sensors"]["odometry"]["noise"] = s.odom_noise;
+  n["sensors"]["odometry"]["velocity_noise"] = s.odom_vel_noise;
   n["rates"]["physics"] = s.physics_rate;
   n["rates"]["control"] = s.control_rate;
   SimParams sp = s.params;
@@ -491,9 +494,19 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   }
   s.lidar_rate = s.control_rate;
   if (const YAML::Node se = root["sensors"]) {
-    r.map(se, "sensors", {"lidar"});
+    r.map(se, "sensors", {"lidar", "odometry"});
+    if (const YAML::Node od = se["odometry"]) {
+      r.map(od, "sensors.odometry", {"noise", "velocity_noise"});
+      if (od["noise"])
+        s.odom_noise = r.number(od["noise"], "sensors.odometry.noise", 0, 1, false, false, "m");
+      if (od["velocity_noise"])
+        s.odom_vel_noise =
+            r.number(od["velocity_noise"], "sensors.odometry.velocity_noise", 0, 1, false, false, "m/s");
+    }
     if (const YAML::Node l = se["lidar"]) {
-      r.map(l, "sensors.lidar", {"beams", "range", "noise", "rate"});
+      r.map(l, "sensors.lidar", {"beams", "range", "noise", "rate", "fov"});
+      if (l["fov"])
+        s.lidar_fov = r.number(l["fov"], "sensors.lidar.fov", 0.1, 2 * pi<double>(), false, false, "rad");
       if (l["beams"]) s.lidar_beams = int(r.integer(l["beams"], "sensors.lidar.beams", 8, 4096));
       if (l["range"]) s.lidar_range = r.number(l["range"], "sensors.lidar.range", 0, 50, true, false, "m");
       if (l["noise"]) s.lidar_noise = r.number(l["noise"], "sensors.lidar.noise", 0, 1, false, false, "m");

@@ -22,7 +22,8 @@ using V4 = Vec4<double>;
 struct LidarSpec {
   int beams = 360;
   double range = 5.0;
-  double noise = 0.0;  ///< std dev [m]
+  double noise = 0.0;                       ///< std dev [m]
+  double fov = 2 * 3.14159265358979323846;  ///< beams over [-fov/2, fov/2) in the body frame [rad]
 };
 
 /// Friction and disturbance of the simulated platform (what the controller does not model).
@@ -52,7 +53,7 @@ class PhysicsWorld {
   /// True when robot i touched an obstacle (or another robot) during the last step.
   bool touched(std::size_t i) const { return robots_[i].touched; }
 
-  /// Casts the LiDAR of robot i: beams over [-pi, pi) in its body frame; "no return" = +inf.
+  /// Casts the LiDAR of robot i: beams over [-fov/2, fov/2) in its body frame; "no return" = +inf.
   void scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& rng, std::vector<double>& ranges);
 
   const RobotModel& robot_model() const { return model_; }

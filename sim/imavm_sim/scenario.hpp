@@ -61,6 +61,8 @@ struct Scenario {
   double dist_force = 0.5, dist_torque = 0.05, load = 0.0;
   int lidar_beams = 360;
   double lidar_range = 5.0, lidar_noise = 0.01, lidar_rate = 20.0;
+  double lidar_fov = 2 * 3.14159265358979323846;  ///< centred on the body x axis [rad]
+  double odom_noise = 0.0, odom_vel_noise = 0.0;  ///< std dev of odometry position [m] and velocity [m/s]
   double physics_rate = 1000.0, control_rate = 20.0;
   SimParams params;     ///< defaults (config/params/default.yaml) + the scenario's overrides
   YAML::Node resolved;  ///< every key with its value, for DIR/NAME/scenario.yaml

@@ -3,6 +3,7 @@
 // written). Runs real processes and real files.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -78,6 +79,16 @@ Proc sh(const std::string& cmd) {
   return p;
 }
 
+/// Removes this process's scratch directories at the end.
+class ScratchCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(fs::temp_directory_path() / ("imavm_sim_test_" + std::to_string(::getpid())), ec);
+  }
+};
+const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+
 }  // namespace
 
 // Section 5.2: a symmetric U-trap straight ahead. IM-AVM passes it with one transient lateral
@@ -91,6 +102,21 @@ TEST(Scenario, UTrapImavmPassesApfDoesNot) {
   const RunSummary apf = run("u_trap.yaml", {"controller=apf"}, out / "apf");
   EXPECT_FALSE(apf.success);
   EXPECT_DOUBLE_EQ(apf.sim_time_s, 90.0);  // ran the whole duration without reaching it
+}
+
+// The same trap with a 270-degree LiDAR, noisy odometry and a slow, jittery, lossy channel
+// (300 ms each way): still no collision, and the operator port stays passive.
+TEST(Scenario, UTrapWithLimitedSensingAndDelay) {
+  const fs::path out = scratch("u_trap_hard");
+  const RunSummary s = run(
+      "u_trap.yaml",
+      {"sensors.lidar.fov=4.712", "sensors.odometry.noise=0.01", "sensors.odometry.velocity_noise=0.02",
+       "channel.forward_delay=0.3", "channel.backward_delay=0.3", "channel.jitter=0.05", "channel.loss=0.1"},
+      out);
+  EXPECT_TRUE(s.success);
+  EXPECT_EQ(s.collisions, 0);
+  EXPECT_GT(s.max_rtt_s, 0.6);  // the RTT is measured from echoed stamps
+  EXPECT_GE(s.min_passivity_margin_j, -1e-9);
 }
 
 // Section 5.3: a corridor narrower than the formation's footprint. sigma drops below 1 inside,
