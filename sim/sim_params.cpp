@@ -46,6 +46,8 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("modulation.phi_max", "rad", s.leader.modulation.phi_max),
       IMAVM_P("modulation.delta_hyst", "", s.leader.modulation.delta_hyst),
       IMAVM_P("deadlock.r_max", "m", s.leader.deadlock.r_max),
+      IMAVM_P("deadlock.omega_window", "rad", s.leader.deadlock.omega_window),
+      IMAVM_P("deadlock.omega_saturation", "", s.leader.deadlock.omega_saturation),
       IMAVM_P("deadlock.t_w", "s", s.leader.deadlock.t_w),
       IMAVM_P("deadlock.epsilon", "m", s.leader.deadlock.epsilon),
       IMAVM_P("deadlock.k_s", "", s.leader.deadlock.k_s),

@@ -10,13 +10,13 @@ using DP = DeadlockParams<double>;
 TEST(Entrapment, ClosedRingGivesOneEmptyScanGivesZero) {
   DP p;
   const auto ring = make_scan(World::ring(V2::Zero(), 0.05), pose(0, 0));
-  EXPECT_GT(entrapment_index(ring.view(), p.r_max), 0.99);
+  EXPECT_GT(entrapment_index(ring.view(), p), 0.99);
   const auto empty = make_scan(World{}, pose(0, 0));
-  EXPECT_EQ(entrapment_index(empty.view(), p.r_max), 0.0);
+  EXPECT_EQ(entrapment_index(empty.view(), p), 0.0);
   // monotone in the ring radius
   double prev = 2;
-  for (double r : {0.3, 0.6, 1.0, 1.5, 2.0, 2.4}) {
-    const double om = entrapment_index(make_scan(World::ring(V2::Zero(), r), pose(0, 0)).view(), p.r_max);
+  for (double r : {1.3, 1.6, 1.9, 2.2, 2.4}) {
+    const double om = entrapment_index(make_scan(World::ring(V2::Zero(), r), pose(0, 0)).view(), p);
     EXPECT_LT(om, prev);
     prev = om;
   }
@@ -28,7 +28,13 @@ TEST(Entrapment, UTrapScoresHigherThanAWall) {
   World wall;
   wall.segments.push_back({{1.0, -3}, {1.0, 3}});
   const auto w = make_scan(wall, pose(0.2, 0));
-  EXPECT_GT(entrapment_index(trap.view(), p.r_max), entrapment_index(w.view(), p.r_max) + 0.1);
+  EXPECT_GT(entrapment_index(trap.view(), p), entrapment_index(w.view(), p) + 0.1);
+  // inside a U facing its back wall the way ahead is enclosed: Omega high enough for D_lock to
+  // pass D_th; facing the open mouth it is low
+  const auto deep = make_scan(World::u_trap(2.0, 1.5, 3.0), pose(0.8, 0));
+  EXPECT_GT(entrapment_index(deep.view(), p, 0.0), 0.8);
+  EXPECT_LT(entrapment_index(deep.view(), p, kPi), 0.5);
+  EXPECT_GT(entrapment_index(deep.view(), p, 0.0), entrapment_index(deep.view(), p, kPi) + 0.3);
 }
 
 TEST(Conflict, EndpointsAndMonotone) {

@@ -22,6 +22,8 @@ modulation:
   delta_hyst: 0.15
 deadlock:
   r_max: 2.5  # m
+  omega_window: 3.141592654  # rad
+  omega_saturation: 0.5
   t_w: 1  # s
   epsilon: 0.01  # m
   k_s: 5

@@ -14,23 +14,28 @@ namespace imavm {
 
 template <typename S = double>
 struct DeadlockParams {
-  S r_max = S(2.5);          ///< R_max of Eq. (23) [m], > 0: obstacles beyond it do not count.
-  S t_w = S(1.0);            ///< T_w of Eq. (24) [s], > 0.
-  S epsilon = S(0.01);       ///< epsilon of Eq. (24) [m], > 0.
-  S k_s = S(5.0);            ///< k_s of Eq. (25), > 0: lambda_stag = exp(-k_s eta_motion).
-  S min_intent = S(0.05);    ///< Commanded speed [m/s] below which the operator is "not asking":
-                             ///< no conflict, and stagnation is gated off.
-  S d_th = S(0.5);           ///< D_th (Table 1), in (0, 1).
-  S t_trig = S(1.5);         ///< T_trig (Table 1) [s], >= 0.
-  S d_exit = S(0.25);        ///< Leave ESCAPE only once D_lock < d_exit ... [0, d_th].
-  S t_exit_hold = S(0.5);    ///< ... held for this long [s] ...
-  S exit_distance = S(0.5);  ///< ... and after travelling this far from the entry point [m]
-                             ///< (Fig. 6 shows a 0.5 m retreat).
-  S t_escape_max = S(8.0);   ///< ESCAPE ends after this long in any case [s], > 0.
+  S r_max = S(2.5);                      ///< R_max of Eq. (23) [m], > 0: obstacles beyond it do not count.
+  S omega_window = S(3.14159265358979);  ///< Perception window of Eq. (23): beams within half of
+                                         ///< it of the intended direction count [rad], (0, 2 pi].
+  S omega_saturation = S(0.5);           ///< sigma(.) reaches 1 at (R_max - d) / R_max = this, (0, 1].
+  S t_w = S(1.0);                        ///< T_w of Eq. (24) [s], > 0.
+  S epsilon = S(0.01);                   ///< epsilon of Eq. (24) [m], > 0.
+  S k_s = S(5.0);                        ///< k_s of Eq. (25), > 0: lambda_stag = exp(-k_s eta_motion).
+  S min_intent = S(0.05);                ///< Commanded speed [m/s] below which the operator is "not asking":
+                                         ///< no conflict, and stagnation is gated off.
+  S d_th = S(0.5);                       ///< D_th (Table 1), in (0, 1).
+  S t_trig = S(1.5);                     ///< T_trig (Table 1) [s], >= 0.
+  S d_exit = S(0.25);                    ///< Leave ESCAPE only once D_lock < d_exit ... [0, d_th].
+  S t_exit_hold = S(0.5);                ///< ... held for this long [s] ...
+  S exit_distance = S(0.5);              ///< ... and after travelling this far from the entry point [m]
+                                         ///< (Fig. 6 shows a 0.5 m retreat).
+  S t_escape_max = S(8.0);               ///< ESCAPE ends after this long in any case [s], > 0.
 
   void validate() const {
     const char* o = "DeadlockParams";
     check_positive(o, "r_max", r_max, "m");
+    check_range(o, "omega_window", omega_window, S(0), S(2) * pi<S>() + S(1e-9), true, false, "rad");
+    check_range(o, "omega_saturation", omega_saturation, S(0), S(1), true, false);
     check_positive(o, "t_w", t_w, "s");
     check_positive(o, "epsilon", epsilon, "m");
     check_positive(o, "k_s", k_s);
@@ -44,25 +49,33 @@ struct DeadlockParams {
   }
 };
 
-/// sigma(.) of Eq. (23): the smoothstep 3x^2 - 2x^3 of x clamped to [0, 1] (0 at R_max, 1 at
-/// contact, zero slope at both ends so that noise near R_max and near contact is flattened).
+/// sigma(.) of Eq. (23): the smoothstep 3u^2 - 2u^3 of u = clamp(x / x_sat, 0, 1): 0 at R_max, 1
+/// from x_sat on (an obstacle within (1 - x_sat) R_max encloses fully), zero slope at both ends so
+/// that noise near R_max and near contact is flattened.
 template <typename S>
-S entrapment_weight(S x) {
-  x = clamp(x, S(0), S(1));
-  return x * x * (S(3) - S(2) * x);
+S entrapment_weight(S x, S x_sat = S(1)) {
+  const S u = clamp(x / x_sat, S(0), S(1));
+  return u * u * (S(3) - S(2) * u);
 }
 
-/// Eq. (23): Omega = 1/N sum_i sigma((R_max - d_i) / R_max), d_i clipped to [0, R_max].
+/// Eq. (23): Omega = 1/N sum_i sigma((R_max - d_i) / R_max) over the N beams of the perception
+/// window: the beams within omega_window / 2 of the intended direction `heading_B` (body frame; the
+/// commanded velocity's direction). The paper's "local perception window": a robot is trapped when
+/// the way it is asked to go is enclosed; with all 360 degrees a U-shaped trap, whose mouth is always
+/// open behind, could never score above about 0.5 and D_lock could never pass D_th = 0.5.
 /// Omega -> 1 for a closed ring close around the robot, 0 for an empty scan.
 template <typename S>
-S entrapment_index(const ScanView<S>& scan, S r_max) {
-  if (scan.count == 0) return S(0);
+S entrapment_index(const ScanView<S>& scan, const DeadlockParams<S>& p, S heading_B = S(0)) {
   S sum = S(0);
+  std::size_t n = 0;
+  const S half = S(0.5) * p.omega_window;
   for (std::size_t i = 0; i < scan.count; ++i) {
-    const S d = std::min(scan.clipped(i), r_max);
-    sum += entrapment_weight((r_max - d) / r_max);
+    if (std::abs(wrap_angle(scan.angle(i) - heading_B)) > half + S(1e-12)) continue;
+    const S d = std::min(scan.clipped(i), p.r_max);
+    sum += entrapment_weight((p.r_max - d) / p.r_max, p.omega_saturation);
+    ++n;
   }
-  return sum / S(scan.count);
+  return n > 0 ? sum / S(n) : S(0);
 }
 
 /// Eqs. (27)-(30): lambda_conflict from the commanded and the actual velocity (same frame).

@@ -154,7 +154,10 @@ class LeaderController {
     // deadlock indices against the reference the robot is asked to follow
     const bool escape = p_.strategy == Strategy::imavm && supervisor_.mode() == Mode::escape;
     const Vec2<S> intent = escape ? o.v_esc_W : o.v_cmd_W;
-    o.omega = entrapment_index(in.scan, p_.deadlock.r_max);
+    const Vec2<S> intent_B = rotation(in.pose.theta).transpose() * intent;
+    const S heading_B =
+        intent_B.norm() > p_.deadlock.min_intent ? std::atan2(intent_B.y(), intent_B.x()) : S(0);
+    o.omega = entrapment_index(in.scan, p_.deadlock, heading_B);
     o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
     o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
     o.D_lock = deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict);

@@ -104,6 +104,40 @@ TEST(Scenario, UTrapImavmPassesApfDoesNot) {
   EXPECT_DOUBLE_EQ(apf.sim_time_s, 90.0);  // ran the whole duration without reaching it
 }
 
+// A trap wider than the formation's pocket width: the formation enters and stalls, the deadlock
+// detector confirms it (D_lock > D_th for T_trig) and the escape takes over once; alpha = 1 and the
+// avoidance force is blocked during ESCAPE; the operator then steers around. In the narrow trap
+// above, the assisted run, escape never triggers.
+TEST(Scenario, DeepTrapTriggersEscapeOnce) {
+  const fs::path out = scratch("u_trap_escape");
+  const RunSummary s = run("u_trap_escape.yaml", {}, out);
+  EXPECT_EQ(s.escape_activations, 1);
+  EXPECT_EQ(s.collisions, 0);
+  EXPECT_TRUE(s.success);
+  const fs::path csv = out / "u_trap_escape" / "signals.csv";
+  const auto mode = column(csv, "mode"), alpha = column(csv, "alpha"), D = column(csv, "D_lock");
+  const auto fax = column(csv, "F_avoid_x"), fay = column(csv, "F_avoid_y");
+  const auto fgx = column(csv, "F_guide_x"), fgy = column(csv, "F_guide_y");
+  std::size_t first = mode.size();
+  for (std::size_t i = 0; i < mode.size(); ++i) {
+    if (mode[i] > 0.5) {
+      first = std::min(first, i);
+      EXPECT_EQ(alpha[i], 1.0);
+      EXPECT_EQ(fax[i], 0.0);
+      EXPECT_EQ(fay[i], 0.0);
+      EXPECT_NEAR(std::hypot(fgx[i], fgy[i]), 0.25, 1e-6);  // k_guide (Table 1)
+    } else {
+      EXPECT_LT(alpha[i], 1.0);
+    }
+  }
+  ASSERT_LT(first, mode.size());
+  // the 30 control ticks (1.5 s) up to and including the one that entered ESCAPE were above D_th
+  for (std::size_t i = first - 29; i <= first; ++i) EXPECT_GT(D[i], 0.5) << i;
+  EXPECT_LE(D[first - 30], 0.5);
+  const RunSummary assisted = run("u_trap.yaml", {}, out / "assisted");
+  EXPECT_EQ(assisted.escape_activations, 0);
+}
+
 // The same trap with a 270-degree LiDAR, noisy odometry and a slow, jittery, lossy channel
 // (300 ms each way): still no collision, and the operator port stays passive.
 TEST(Scenario, UTrapWithLimitedSensingAndDelay) {
