@@ -9,9 +9,9 @@
 
 #include "imavm/formation.hpp"
 #include "imavm/modulation.hpp"
+#include "imavm/perception.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm/velocity_tracker.hpp"
-#include "imavm/virtual_linking.hpp"
 
 namespace imavm {
 
@@ -47,9 +47,7 @@ struct FollowerParams {
     robot.validate();
     check_positive("FollowerParams", "dt", dt, "s");
     check_non_negative("FollowerParams", "k_apf", k_apf, "m/s");
-    if (max_beams == 0 || max_points < max_beams)
-      throw Error("FollowerParams.max_points = " + std::to_string(max_points) +
-                  " is out of range: allowed [max_beams, inf) with max_beams > 0");
+    check_capacity("FollowerParams", max_beams, max_points);
   }
 };
 
@@ -88,8 +86,7 @@ class FollowerController {
  public:
   explicit FollowerController(const FollowerParams<S>& p = {})
       : p_((p.validate(), p)),
-        points_(p.max_beams),
-        augmented_(p.max_points),
+        perception_(p.linking, p.max_beams, p.max_points),
         chirality_(p.modulation),
         tracker_(p.tracker, p.robot) {}
 
@@ -110,17 +107,15 @@ class FollowerController {
         !std::isfinite(L.sigma)) {
       return safe(o, Status::non_finite_input);
     }
-    if (in.scan.count > p_.max_beams) return safe(o, Status::invalid_input);
-    Status st = scan_to_points(in.scan, in.pose, points_);
+    const Status st = perception_.sense(in.scan, in.pose);
     if (!is_ok(st)) return safe(o, st);
-    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_, in.pose.p_W));
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
     o.p_d_W = desired_position(L.pose.p_W, L.pose.theta, sigma, p_.offset);
     o.e_p_W = o.p_d_W - in.pose.p_W;
     o.v_ff_W = feedforward_velocity(L.v_W, L.omega, L.pose.theta, sigma, p_.offset);
     const S theta_h = heading_.update(Vec2<S>(o.v_ff_W + p_.formation.k_p * o.e_p_W), in.pose.theta);
-    o.field = field(p_.field, in.pose.p_W, theta_h, augmented_.data(), augmented_.size());
+    o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);
     if (p_.strategy == Strategy::apf) {
       o.k_p_star = p_.formation.k_p;
       o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
@@ -162,7 +157,7 @@ class FollowerController {
   }
 
   FollowerParams<S> p_;
-  PointBuffer<S> points_, augmented_;
+  ObstaclePerception<S> perception_;
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   VelocityTracker<S> tracker_;

@@ -20,6 +20,7 @@
 #include "imavm/mecanum.hpp"
 #include "imavm/modulation.hpp"
 #include "imavm/passivity_observer.hpp"
+#include "imavm/perception.hpp"
 #include "imavm/scan.hpp"
 #include "imavm/smith_predictor.hpp"
 #include "imavm/strategy.hpp"

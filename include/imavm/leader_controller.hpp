@@ -23,8 +23,8 @@
 #include "imavm/free_flux.hpp"
 #include "imavm/haptic_feedback.hpp"
 #include "imavm/modulation.hpp"
+#include "imavm/perception.hpp"
 #include "imavm/strategy.hpp"
-#include "imavm/virtual_linking.hpp"
 
 namespace imavm {
 
@@ -63,9 +63,7 @@ struct LeaderParams {
     check_positive("LeaderParams", "dt", dt, "s");
     check_positive("LeaderParams", "max_speed", max_speed, "m/s");
     check_non_negative("LeaderParams", "k_apf", k_apf, "m/s");
-    if (max_beams == 0 || max_points < max_beams)
-      throw Error("LeaderParams.max_points = " + std::to_string(max_points) +
-                  " is out of range: allowed [max_beams, inf) with max_beams > 0");
+    check_capacity("LeaderParams", max_beams, max_points);
   }
 };
 
@@ -100,8 +98,7 @@ class LeaderController {
  public:
   explicit LeaderController(const LeaderParams<S>& p = {})
       : p_((p.validate(), p)),
-        points_(p.max_beams),
-        augmented_(p.max_points),
+        perception_(p.linking, p.max_beams, p.max_points),
         flux_work_(p.max_beams),
         chirality_(p.modulation),
         stagnation_(p.deadlock, p.dt),
@@ -130,21 +127,16 @@ class LeaderController {
       o.status = Status::non_finite_input;
       return o;
     }
-    if (in.scan.count > p_.max_beams) {
-      o.status = Status::invalid_input;
-      return o;
-    }
-    Status st = scan_to_points(in.scan, in.pose, points_);
+    const Status st = perception_.sense(in.scan, in.pose);
     if (!is_ok(st)) {
       o.status = st;
       return o;
     }
-    st = worst(st, link_points(points_, in.scan.is_full_circle(), p_.linking, augmented_, in.pose.p_W));
 
     const Vec2<S>& x = in.pose.p_W;
     o.v_cmd_W = rotation(in.pose.theta) * in.v_cmd_B;
     const S theta_h = heading_.update(o.v_cmd_W, in.pose.theta);
-    o.field = field(p_.field, x, theta_h, augmented_.data(), augmented_.size());
+    o.field = perception_.field_at(p_.field, x, theta_h);
 
     // escape heading (Eqs. (33)-(36)); evaluated every step so that it can be logged
     const FluxHeading<S> flux = max_flux_heading(in.scan, p_.escape, in.pose.theta, flux_work_.data());
@@ -203,11 +195,11 @@ class LeaderController {
   const LeaderParams<S>& params() const { return p_; }
   int escape_activations() const { return supervisor_.activations(); }
   /// The augmented point set of the last step (P_aug), for logging and plots.
-  const PointBuffer<S>& augmented_points() const { return augmented_; }
+  const PointBuffer<S>& augmented_points() const { return perception_.augmented(); }
 
  private:
   LeaderParams<S> p_;
-  PointBuffer<S> points_, augmented_;
+  ObstaclePerception<S> perception_;
   std::vector<S> flux_work_;
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;

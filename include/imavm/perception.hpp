@@ -1,0 +1,55 @@
+#pragma once
+/// @file perception.hpp
+/// The obstacle representation both controllers build from their scan each step: scan returns ->
+/// world points -> virtual linking (Eq. (14), with pocket closing) -> the augmented set P_aug on
+/// which the anisotropic field (Eqs. (13), (15)) is evaluated. Buffers are allocated once; sense()
+/// never allocates.
+
+#include <cstddef>
+#include <string>
+
+#include "imavm/anisotropic_field.hpp"
+#include "imavm/virtual_linking.hpp"
+
+namespace imavm {
+
+/// Checks the capacities shared by the controllers' Params (max_beams > 0, max_points >=
+/// max_beams) and names the owner in the error.
+inline void check_capacity(const char* owner, std::size_t max_beams, std::size_t max_points) {
+  if (max_beams == 0 || max_points < max_beams)
+    throw Error(std::string(owner) + ".max_points = " + std::to_string(max_points) +
+                " is out of range: allowed [max_beams, inf) with max_beams > 0 (max_beams = " +
+                std::to_string(max_beams) + ")");
+}
+
+template <typename S = double>
+class ObstaclePerception {
+ public:
+  ObstaclePerception(const VirtualLinkingParams<S>& linking, std::size_t max_beams, std::size_t max_points)
+      : linking_(linking), max_beams_(max_beams), points_(max_beams), augmented_(max_points) {}
+
+  /// Builds P_aug from the scan taken at `pose`. A negative status (unusable scan, too many beams)
+  /// leaves P_aug empty; Status::truncated means P_aug hit its capacity.
+  Status sense(const ScanView<S>& scan, const Pose2<S>& pose) {
+    augmented_.clear();
+    if (scan.count > max_beams_) return Status::invalid_input;
+    const Status st = scan_to_points(scan, pose, points_);
+    if (!is_ok(st)) return st;
+    return worst(st, link_points(points_, scan.is_full_circle(), linking_, augmented_, pose.p_W));
+  }
+
+  /// Eqs. (13), (15) over P_aug at x with field heading theta_h.
+  FieldSample<S> field_at(const AnisotropicFieldParams<S>& p, const Vec2<S>& x, S theta_h) const {
+    return field(p, x, theta_h, augmented_.data(), augmented_.size());
+  }
+
+  /// P_aug of the last sense(), for logging and plots.
+  const PointBuffer<S>& augmented() const { return augmented_; }
+
+ private:
+  VirtualLinkingParams<S> linking_;
+  std::size_t max_beams_;
+  PointBuffer<S> points_, augmented_;
+};
+
+}  // namespace imavm
