@@ -45,8 +45,10 @@ class OperatorModel {
       next_decision_ = t + std::max(spec_.reaction_time, 1e-3);
       const V2 d = rotation(leader.theta).transpose() * (spec_.goal - leader.p_W);
       const double dist = d.norm();
-      V2 v = dist > 1e-6 ? V2(d / dist * spec_.speed * std::min(1.0, dist / 1.0)) : V2::Zero();
-      v += spec_.force_yield * felt_B;
+      const V2 dir = dist > 1e-6 ? V2(d / dist) : V2::UnitX();
+      V2 v = dir * spec_.speed * std::min(1.0, dist / 1.0);
+      // yields sideways: the component of the felt force across the way to the goal
+      v += spec_.force_yield * (felt_B - felt_B.dot(dir) * dir);
       std::normal_distribution<double> n(0.0, spec_.noise);
       v += V2(n(rng_), n(rng_));
       held_ = saturate_norm(v, 2.0 * spec_.speed);
