@@ -172,6 +172,31 @@ TEST(Scenario, CorridorCompressesAndRecovers) {
   EXPECT_GT(sigma.back(), 0.99);  // recovered after the corridor
 }
 
+// Section 5.1: the operator's intent reaches the slave through the virtual device (Eq. (10)), the
+// dead-zone and Gamma mapping (Eqs. (7), (11)) and the delayed channel (Eq. (12)): once settled,
+// the delayed command equals the intent in both axes, forwards and backwards.
+TEST(Scenario, TeleoperationMappingFollowsTheIntent) {
+  const fs::path out = scratch("mapping");
+  run("mapping.yaml", {}, out);
+  const fs::path csv = out / "mapping" / "signals.csv";
+  const auto t = column(csv, "t");
+  const auto il = column(csv, "intent_long"), it = column(csv, "intent_lat");
+  const auto cl = column(csv, "cmd_long"), ct = column(csv, "cmd_lat");
+  int settled = 0;
+  for (std::size_t i = 20; i < t.size(); ++i) {
+    // intent constant over the last 1.0 s (20 ticks): the command must have caught up
+    bool steady = true;
+    for (std::size_t j = i - 20; j < i; ++j) steady &= il[j] == il[i] && it[j] == it[i];
+    if (!steady) continue;
+    EXPECT_NEAR(cl[i], il[i], 0.02) << "t = " << t[i];
+    EXPECT_NEAR(ct[i], it[i], 0.02) << "t = " << t[i];
+    ++settled;
+  }
+  EXPECT_GT(settled, 300);
+  const auto vx = column(csv, "leader_vx");
+  EXPECT_LT(*std::min_element(vx.begin(), vx.end()), -0.2);  // the reverse command drove it back
+}
+
 // The same scenario and seed give byte-identical signals and resolved scenario; the summary
 // differs only in its two wall-clock keys.
 TEST(Scenario, DeterministicOutputs) {
