@@ -38,6 +38,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("field.spacing_cap", "m", s.leader.field.spacing_cap),
       IMAVM_P("linking.w_safe", "m", s.leader.linking.w_safe),
       IMAVM_P("linking.delta_res", "m", s.leader.linking.delta_res),
+      IMAVM_P("linking.min_spacing", "m", s.leader.linking.min_spacing),
       IMAVM_P("linking.pocket_width", "m", s.leader.linking.pocket_width),
       IMAVM_P("linking.pocket_depth", "m", s.leader.linking.pocket_depth),
       IMAVM_P("modulation.rho_0", "m", s.leader.modulation.rho_0),

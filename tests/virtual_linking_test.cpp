@@ -97,3 +97,27 @@ TEST(VirtualLinking, ClosesAUTrapMouthButNotACorridor) {
 }
 }  // namespace
 }  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+// min_spacing merges dense returns; the point weights keep the repulsion what it was.
+TEST(VirtualLinking, MergingDenseReturnsKeepsTheRepulsion) {
+  World w;
+  w.segments.push_back({{0.8, -3}, {0.8, 3}});
+  const auto s = make_scan(w, pose(0, 0), 1440);
+  PointBuffer<double> pts(4096), a(16384), b(16384);
+  ASSERT_EQ(scan_to_points(s.view(), pose(0, 0), pts), Status::ok);
+  EXPECT_NEAR(pts.range(0), (pts[0] - V2(0, 0)).norm(), 1e-12);  // ranges travel with the points
+  VirtualLinkingParams<double> p;
+  link_points(pts, true, p, a);
+  p.min_spacing = 0.025;
+  link_points(pts, true, p, b);
+  EXPECT_LT(b.size(), a.size() * 3 / 4);
+  for (std::size_t i = 1; i + 1 < b.size(); ++i) EXPECT_GE((b[i] - b[i - 1]).norm(), 0.025 - 1e-12);
+  AnisotropicFieldParams<double> fp;
+  const V2 Fa = field(fp, V2(0, 0), 0.0, a.data(), a.size()).F_env_W;
+  const V2 Fb = field(fp, V2(0, 0), 0.0, b.data(), b.size()).F_env_W;
+  EXPECT_NEAR(Fb.norm(), Fa.norm(), 0.05 * Fa.norm());
+}
+}  // namespace
+}  // namespace imavm::test

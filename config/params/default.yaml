@@ -12,6 +12,7 @@ field:
 linking:
   w_safe: 0.8  # m
   delta_res: 0.05  # m
+  min_spacing: 0  # m
   pocket_width: 2.6  # m
   pocket_depth: 0.3  # m
 modulation:

@@ -112,7 +112,7 @@ Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer
       out.clear();
       return std::isnan(r) ? Status::non_finite_input : Status::invalid_input;
     }
-    if (r < scan.range_max && st == Status::ok && !out.push(pose.p_W + r * Vec2<S>(c, s)))
+    if (r < scan.range_max && st == Status::ok && !out.push(pose.p_W + r * Vec2<S>(c, s), r))
       st = Status::truncated;
     const S c_next = c * ci - s * si;
     s = s * ci + c * si;

@@ -29,6 +29,9 @@ struct VirtualLinkingParams {
   S w_safe = S(0.8);                ///< W_safe [m]: gaps narrower than this are closed. > 0. Choose it above
                                     ///< the chassis diameter plus a margin.
   S delta_res = S(0.05);            ///< delta_res [m]: spacing of the virtual points, in (0, w_safe].
+  S min_spacing = S(0);             ///< Returns closer than this to the previous output point are merged
+                                    ///< into it [m], in [0, delta_res]: the field weighs points by the
+                                    ///< boundary length they stand for, so a dense scan need not cost more.
   S pocket_width = S(0);            ///< Close pockets with a mouth narrower than this [m]; 0 = off. >= 0.
   S pocket_depth = S(0.3);          ///< Range jump that opens a pocket [m], > 0.
   std::size_t max_lookahead = 200;  ///< Points scanned for a pocket's far side.
@@ -37,6 +40,7 @@ struct VirtualLinkingParams {
     const char* o = "VirtualLinkingParams";
     check_positive(o, "w_safe", w_safe, "m");
     check_range(o, "delta_res", delta_res, S(0), w_safe, true, false, "m");
+    check_range(o, "min_spacing", min_spacing, S(0), delta_res, false, false, "m");
     check_non_negative(o, "pocket_width", pocket_width, "m");
     check_positive(o, "pocket_depth", pocket_depth, "m");
   }
@@ -66,9 +70,13 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     return std::isnan(r) ? (in[i] - sensor).norm() : r;
   };
   std::size_t bridged_to = 0;  // a candidate inside an already closed pocket is skipped
+  const S ms2 = p.min_spacing * p.min_spacing;
   for (std::size_t j = 0; j < n; ++j) {
     const Vec2<S>& a = in[j];
-    if (!out.push(a)) return Status::truncated;
+    // merge a return into the previous output point when they are closer than min_spacing (the
+    // last return of the scan is always kept so that the wrap-around link starts from it)
+    const bool merge = !out.empty() && j + 1 < n && (a - out[out.size() - 1]).squaredNorm() < ms2;
+    if (!merge && !out.push(a)) return Status::truncated;
     const bool has_next = (j + 1 < n) || (wrap && n > 2);
     if (!has_next) continue;
     const Vec2<S>& b = in[(j + 1) % n];
