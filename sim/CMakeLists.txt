@@ -20,3 +20,12 @@ target_link_libraries(imavm_sim
 target_compile_definitions(imavm_sim PRIVATE
   IMAVM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   IMAVM_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imavm")
+
+# Headless renderer (OSMesa + libpng): snapshots of runs.
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(PNG REQUIRED)
+add_library(imavm_render STATIC renderer.cpp)
+add_library(imavm::render ALIAS imavm_render)
+target_include_directories(imavm_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# OSMesa exports the gl* functions itself: link it alone (never libGL before it)
+target_link_libraries(imavm_render PUBLIC imavm_sim PRIVATE PkgConfig::OSMESA PNG::PNG $<BUILD_INTERFACE:imavm_warnings_basic>)

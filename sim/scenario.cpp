@@ -506,7 +506,9 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     if (const YAML::Node l = se["lidar"]) {
       r.map(l, "sensors.lidar", {"beams", "range", "noise", "rate", "fov"});
       if (l["fov"])
-        s.lidar_fov = r.number(l["fov"], "sensors.lidar.fov", 0.1, 2 * pi<double>(), false, false, "rad");
+        s.lidar_fov = std::min(
+            r.number(l["fov"], "sensors.lidar.fov", 0.1, 2 * pi<double>() + 1e-9, false, false, "rad"),
+            2 * pi<double>());
       if (l["beams"]) s.lidar_beams = int(r.integer(l["beams"], "sensors.lidar.beams", 8, 4096));
       if (l["range"]) s.lidar_range = r.number(l["range"], "sensors.lidar.range", 0, 50, true, false, "m");
       if (l["noise"]) s.lidar_noise = r.number(l["noise"], "sensors.lidar.noise", 0, 1, false, false, "m");

@@ -39,9 +39,9 @@ add_test(NAME consumer_find_package
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 300 LABELS "integration")
 
 # Simulator and imavm_sim: closed-loop scenarios, determinism, the command-line contract.
-if(TARGET imavm_sim AND TARGET imavm_sim_app)
-  add_executable(imavm_sim_tests sim/sim_test.cpp test_main.cpp)
-  target_link_libraries(imavm_sim_tests PRIVATE imavm::sim GTest::gtest imavm_warnings_basic)
+if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app)
+  add_executable(imavm_sim_tests sim/sim_test.cpp sim/render_test.cpp test_main.cpp)
+  target_link_libraries(imavm_sim_tests PRIVATE imavm::sim imavm::render GTest::gtest imavm_warnings_basic)
   target_compile_definitions(imavm_sim_tests PRIVATE
     IMAVM_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     IMAVM_SIM_EXE="$<TARGET_FILE:imavm_sim_app>")

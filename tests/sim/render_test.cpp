@@ -1,0 +1,63 @@
+// The OSMesa renderer draws the robots where the log says they are: pixels read back from the
+// top-down image at each robot's logged position have the robot's colour; an empty spot does not.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+#include <filesystem>
+#include <fstream>
+
+#include "imavm_sim/renderer.hpp"
+#include "imavm_sim/runner.hpp"
+#include "imavm_sim/scenario.hpp"
+
+namespace fs = std::filesystem;
+using namespace imavm::sim;
+
+TEST(Renderer, RobotsAreDrawnWhereTheLogSaysTheyAre) {
+  const std::string src = IMAVM_TEST_SOURCE_DIR;
+  const fs::path out = fs::temp_directory_path() / ("imavm_render_test_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const Scenario sc = load_scenario(src + "/config/scenarios/corridor.yaml", {"duration=8"},
+                                    src + "/config/params/default.yaml");
+  RunOptions opt;
+  opt.out_dir = out.string();
+  run_scenario(sc, opt);
+  const auto frames = load_frames((out / "corridor").string());
+  ASSERT_EQ(frames.size(), 160u);  // 8 s at 20 Hz
+  ASSERT_EQ(frames.back().poses.size(), 3u);
+  Renderer r(640, 400);
+  for (std::size_t k : {std::size_t(40), frames.size() - 1}) {
+    const auto& f = frames[k];
+    const auto& img = r.render(sc, f, View::top);
+    ASSERT_EQ(img.size(), 640u * 400u * 4u);
+    for (std::size_t i = 0; i < f.poses.size(); ++i) {
+      const auto px = r.to_pixel(f.poses[i].head<2>());
+      ASSERT_GE(px[0], 0);
+      ASSERT_LT(px[0], 640);
+      ASSERT_GE(px[1], 0);
+      ASSERT_LT(px[1], 400);
+      const std::size_t o = (std::size_t(px[1]) * 640 + std::size_t(px[0])) * 4;
+      const auto c = robot_color(i);
+      for (int ch = 0; ch < 3; ++ch)
+        EXPECT_NEAR(int(img[o + std::size_t(ch)]), int(c[std::size_t(ch)]), 3)
+            << "robot " << i << " t " << f.t;
+    }
+    // 1.5 m to the side of the leader there is no robot
+    const auto empty = r.to_pixel(f.poses[0].head<2>() + V2(0.0, 1.6));
+    const std::size_t o = (std::size_t(empty[1]) * 640 + std::size_t(empty[0])) * 4;
+    EXPECT_FALSE(img[o] == robot_color(0)[0] && img[o + 1] == robot_color(0)[1] &&
+                 img[o + 2] == robot_color(0)[2]);
+  }
+  // the perspective view draws something other than background, and PNGs are written
+  const auto& p = r.render(sc, frames.back(), View::perspective);
+  std::size_t drawn = 0;
+  for (std::size_t i = 0; i < p.size(); i += 4) drawn += p[i] < 200;
+  EXPECT_GT(drawn, 500u);
+  r.write_png((out / "p.png").string());
+  EXPECT_GT(fs::file_size(out / "p.png"), 1000u);
+  std::ifstream png(out / "p.png", std::ios::binary);
+  char sig[8];
+  png.read(sig, 8);
+  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  fs::remove_all(out);
+}
