@@ -293,12 +293,11 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
         fi.pose.p_W = odom_p[1 + i].head<2>();
         fi.pose.theta = odom_p[1 + i](2);
         fi.leader = ls;
-        const auto fo = followers[i].step_formation(fi);
+        followers[i].step_formation(fi);  // sets the follower's torque-loop reference
         const V2 pd = desired_position(leader_pose.p_W, leader_pose.theta, lo.sigma, sc.follower_offsets[i]);
         f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();  // true formation error
         formation_sq += f_err[1 + i] * f_err[1 + i];
         ++formation_samples;
-        (void)fo;
       }
       Feedback fb;
       fb.F = lo.haptic.F_final_B;

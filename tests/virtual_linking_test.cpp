@@ -121,3 +121,25 @@ TEST(VirtualLinking, MergingDenseReturnsKeepsTheRepulsion) {
 }
 }  // namespace
 }  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+TEST(Scan, CheckScanAndScanToPointsAgreeOnBadInput) {
+  Scan s = make_scan(World{}, pose(0, 0), 36);
+  PointBuffer<double> pts(64);
+  EXPECT_EQ(check_scan(s.view()), Status::ok);
+  s.ranges[3] = std::nan("");
+  EXPECT_EQ(check_scan(s.view()), Status::non_finite_input);
+  EXPECT_EQ(scan_to_points(s.view(), pose(0, 0), pts), Status::non_finite_input);
+  EXPECT_TRUE(pts.empty());
+  s.ranges[3] = -0.5;
+  EXPECT_EQ(check_scan(s.view()), Status::invalid_input);
+  EXPECT_EQ(scan_to_points(s.view(), pose(0, 0), pts), Status::invalid_input);
+  s.ranges[3] = 1.0;
+  auto v = s.view();
+  v.angle_increment = 0.0;
+  EXPECT_EQ(check_scan(v), Status::invalid_input);
+  EXPECT_EQ(scan_to_points(v, pose(0, 0), pts), Status::invalid_input);
+}
+}  // namespace
+}  // namespace imavm::test

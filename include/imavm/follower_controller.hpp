@@ -20,13 +20,7 @@ struct FollowerParams {
   Strategy strategy = Strategy::imavm;
   Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
   AnisotropicFieldParams<S> field{};
-  /// Pockets narrower than the formation are closed for the followers too, so that a follower on
-  /// the far side of a U-shaped obstacle goes around it with the formation, not into it.
-  VirtualLinkingParams<S> linking = [] {
-    VirtualLinkingParams<S> l;
-    l.pocket_width = S(2.6);
-    return l;
-  }();
+  VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
   ModulationParams<S> modulation{};
   FormationParams<S> formation{};
   VelocityTrackerParams<S> tracker{};

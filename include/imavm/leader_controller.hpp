@@ -32,13 +32,7 @@ template <typename S = double>
 struct LeaderParams {
   Strategy strategy = Strategy::imavm;
   AnisotropicFieldParams<S> field{};
-  /// The leader closes pockets narrower than the formation (Section 2.3.1's formation-level
-  /// envelope): nominal width 1.6 m plus a chassis and margins.
-  VirtualLinkingParams<S> linking = [] {
-    VirtualLinkingParams<S> l;
-    l.pocket_width = S(2.6);
-    return l;
-  }();
+  VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
   ModulationParams<S> modulation{};
   DeadlockParams<S> deadlock{};
   EscapeParams<S> escape{};

@@ -22,6 +22,17 @@ inline void check_capacity(const char* owner, std::size_t max_beams, std::size_t
                 std::to_string(max_beams) + ")");
 }
 
+/// Linking for the formation's controllers: Eq. (14) gaps plus pockets narrower than the formation
+/// (nominal width 1.6 m, a 0.4 m chassis and margins: 2.6 m), the formation-level envelope of
+/// Section 2.3.1. The leader and the followers use the same, so that a follower on the far side of
+/// a U-shaped obstacle goes around it with the formation, not into it.
+template <typename S>
+VirtualLinkingParams<S> formation_linking() {
+  VirtualLinkingParams<S> l;
+  l.pocket_width = S(2.6);
+  return l;
+}
+
 template <typename S = double>
 class ObstaclePerception {
  public:

@@ -38,18 +38,29 @@ struct ScanView {
   }
 };
 
+/// True when the scan's description (not its ranges) is usable: data, beams, a positive
+/// increment and range_max, a finite angle_min.
+template <typename S>
+bool scan_header_ok(const ScanView<S>& scan) {
+  return scan.ranges != nullptr && scan.count > 0 && scan.angle_increment > S(0) && scan.range_max > S(0) &&
+         std::isfinite(scan.angle_min) && std::isfinite(scan.range_max);
+}
+
+/// Status of one range: a NaN is non_finite_input, a negative value invalid_input.
+template <typename S>
+Status range_status(S r) {
+  if (std::isnan(r)) return Status::non_finite_input;
+  return r < S(0) ? Status::invalid_input : Status::ok;
+}
+
 /// Checks a scan: Status::ok, Status::non_finite_input (a NaN beam), Status::invalid_input (null
 /// data, zero beams, non-positive increment or range_max, a negative range).
 template <typename S>
 Status check_scan(const ScanView<S>& scan) {
-  if (scan.ranges == nullptr || scan.count == 0 || !(scan.angle_increment > S(0)) ||
-      !(scan.range_max > S(0)) || !std::isfinite(scan.angle_min) || !std::isfinite(scan.range_max)) {
-    return Status::invalid_input;
-  }
+  if (!scan_header_ok(scan)) return Status::invalid_input;
   for (std::size_t i = 0; i < scan.count; ++i) {
-    const S r = scan.ranges[i];
-    if (std::isnan(r)) return Status::non_finite_input;
-    if (r < S(0)) return Status::invalid_input;
+    const Status st = range_status(scan.ranges[i]);
+    if (!is_ok(st)) return st;
   }
   return Status::ok;
 }
@@ -92,10 +103,7 @@ class PointBuffer {
 template <typename S>
 Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer<S>& out) {
   out.clear();
-  if (scan.ranges == nullptr || scan.count == 0 || !(scan.angle_increment > S(0)) ||
-      !(scan.range_max > S(0)) || !std::isfinite(scan.angle_min) || !std::isfinite(scan.range_max)) {
-    return Status::invalid_input;
-  }
+  if (!scan_header_ok(scan)) return Status::invalid_input;
   // beam directions by rotation recurrence (one sincos per 64 beams, not per beam)
   const S a0 = pose.theta + scan.angle_min;
   const S ci = std::cos(scan.angle_increment), si = std::sin(scan.angle_increment);
@@ -110,7 +118,7 @@ Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer
     const S r = scan.ranges[i];
     if (!(r >= S(0))) {  // NaN or negative: the whole scan is unusable
       out.clear();
-      return std::isnan(r) ? Status::non_finite_input : Status::invalid_input;
+      return range_status(r);
     }
     if (r < scan.range_max && st == Status::ok && !out.push(pose.p_W + r * Vec2<S>(c, s), r))
       st = Status::truncated;
