@@ -11,6 +11,8 @@ add_library(imavm_sim STATIC
   robot_model.cpp
   physics_world.cpp
   clearance.cpp
+  master_station.cpp
+  slave_station.cpp
   runner.cpp)
 add_library(imavm::sim ALIAS imavm_sim)
 target_include_directories(imavm_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -137,6 +137,9 @@ class FollowerController {
   /// Torque-rate step (ANFTSMC) with the measured pose and generalized velocity.
   TorqueOutput<S> step_torque(const Vec3<S>& q, const Vec3<S>& qdot) { return tracker_.step(q, qdot); }
 
+  /// Link lost: brake to rest (zero velocity reference, heading held) until the next step_formation().
+  void brake() { tracker_.set_reference(Vec2<S>::Zero(), std::numeric_limits<S>::quiet_NaN()); }
+
   /// Eq. (37), called when the leader enters ESCAPE.
   void reset_integral() { tracker_.reset_integral(); }
 

@@ -1,0 +1,76 @@
+#include "imavm_sim/master_station.hpp"
+
+#include <algorithm>
+
+namespace imavm::sim {
+
+OperatorModel::OperatorModel(const OperatorSpec& spec, std::uint64_t seed)
+    : spec_(spec), rng_(seed ^ 0x9E3779B97F4A7C15ull) {}
+
+V2 OperatorModel::intent(double t, const Pose2<double>& leader, const V2& felt_B) {
+  if (spec_.type == OperatorSpec::Type::script) {
+    V2 v = spec_.commands.front().v;
+    for (const auto& c : spec_.commands)
+      if (c.t <= t + 1e-9) v = c.v;
+    return v;
+  }
+  // goal operator: re-decides every reaction_time, steering towards the goal and yielding to the
+  // force it feels (sideways along it), with noise
+  if (t >= next_decision_) {
+    next_decision_ = t + std::max(spec_.reaction_time, 1e-3);
+    const V2 d = rotation(leader.theta).transpose() * (spec_.goal - leader.p_W);
+    const double dist = d.norm();
+    const V2 dir = dist > 1e-6 ? V2(d / dist) : V2::UnitX();
+    V2 v = dir * spec_.speed * std::min(1.0, dist / 1.0);
+    v += spec_.force_yield * (felt_B - felt_B.dot(dir) * dir);
+    std::normal_distribution<double> n(0.0, spec_.noise);
+    v += V2(n(rng_), n(rng_));
+    held_ = saturate_norm(v, 2.0 * spec_.speed);
+  }
+  return held_;
+}
+
+VirtualDevice::VirtualDevice(const Scenario& sc, const SimParams& sp)
+    : sp_(sp), op_(sc.op, sc.seed), mapping_(sp.teleop), device_(sp.master) {}
+
+DeviceSample VirtualDevice::read(double t, const Pose2<double>& leader) {
+  DeviceSample s;
+  s.intent = op_.intent(t, leader, device_.f_m());
+  const V2 target = saturate_norm(mapping_.displacement_for(s.intent), sp_.master.max_displacement);
+  f_h_ = sp_.hand_stiffness * (target - device_.x()) - sp_.hand_damping * device_.xdot();
+  s.x = device_.x();
+  s.xdot = device_.xdot();
+  s.f_h = f_h_;
+  return s;
+}
+
+void VirtualDevice::command(const V2& F, const V2& b, double dt) { device_.step(f_h_, F, b, dt); }
+
+MasterStation::MasterStation(const SimParams& sp, HapticDevice& device, double dt, double rtt0)
+    : device_(device),
+      dt_(dt),
+      mapping_(sp.teleop),
+      smith_(sp.smith, sp.master, dt),
+      injection_(sp.damping, sp.master),
+      passivity_(sp.master) {
+  passivity_.reset();
+  tel_.rtt = rtt0;
+}
+
+V2 MasterStation::step(double t, const Pose2<double>& leader, const Feedback* fb) {
+  const DeviceSample s = device_.read(t, leader);
+  if (fb) {
+    fb_ = *fb;
+    if (fb_.echo_stamp >= 0 && t >= fb_.echo_stamp) tel_.rtt = t - fb_.echo_stamp;
+  }
+  const V2 F_star = smith_.step(s.f_h, fb_.F, fb_.mode, tel_.rtt);
+  const auto& cmd = injection_.step(F_star, s.xdot, s.f_h, tel_.rtt, dt_);
+  device_.command(cmd.F, cmd.b, dt_);
+  passivity_.update(device_.velocity(), s.f_h, cmd.F, cmd.b, dt_);
+  tel_.intent = s.intent;
+  tel_.f_m = device_.force();
+  tel_.passivity_margin = passivity_.passivity_margin();
+  return mapping_.map_task(device_.position());
+}
+
+}  // namespace imavm::sim

@@ -1,0 +1,400 @@
+#include "imavm_sim/slave_station.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "imavm/imavm.hpp"
+#include "imavm_sim/clearance.hpp"
+#include "imavm_sim/input_error.hpp"
+#include "imavm_sim/physics_world.hpp"
+#include "imavm_sim/robot_model.hpp"
+
+namespace fs = std::filesystem;
+
+namespace imavm::sim {
+
+namespace {
+
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", std::abs(v) < 1e-12 ? 0.0 : v);
+  return b;
+}
+
+SimParams finalized(const Scenario& sc, const RobotModel& model) {
+  SimParams sp = sc.params;
+  sp.follower.robot = model.params;
+  sp.finalize();
+  return sp;
+}
+
+std::vector<Pose2<double>> start_poses(const Scenario& sc) {
+  std::vector<Pose2<double>> s(1 + sc.follower_offsets.size());
+  s[0] = sc.leader_pose;
+  for (std::size_t i = 0; i < sc.follower_offsets.size(); ++i) {
+    s[1 + i].p_W = desired_position(sc.leader_pose.p_W, sc.leader_pose.theta, 1.0, sc.follower_offsets[i]);
+    s[1 + i].theta = sc.leader_pose.theta;
+  }
+  return s;
+}
+
+PlantSpec plant_spec(const Scenario& sc) {
+  PlantSpec p;
+  p.load = sc.load;
+  return p;
+}
+
+}  // namespace
+
+struct SlaveStation::Impl {
+  Impl(const Scenario& s, std::mt19937_64& noise, const RunOptions& o)
+      : sc(s),
+        opt(o),
+        rng(noise),
+        model(load_robot_model(sc.robot)),
+        sp(finalized(sc, model)),
+        dt(1.0 / sc.physics_rate),
+        ratio(int(std::lround(sc.physics_rate / sc.control_rate))),
+        lidar_every(std::max(1, int(std::lround(sc.control_rate / sc.lidar_rate)))),
+        n_f(sc.follower_offsets.size()),
+        n(1 + n_f),
+        world(sc, model, plant_spec(sc)),
+        clearance(sc, model),
+        leader(sp.leader),
+        leader_tracker(sp.tracker, model.params),
+        lidar{sc.lidar_beams, sc.lidar_range, sc.lidar_noise, sc.lidar_fov},
+        beam_inc(sc.lidar_fov / sc.lidar_beams),
+        beam_min(-0.5 * sc.lidar_fov),
+        stop_at(sc.duration),
+        steps(long(std::ceil(sc.duration / dt - 1e-9))) {
+    const auto start = start_poses(sc);
+    for (const auto& p : start) world.add_robot(p);
+    leader_tracker.reset(sc.leader_pose.theta);
+    followers.reserve(n_f);
+    for (std::size_t i = 0; i < n_f; ++i) {
+      FollowerParams<double> fp = sp.follower;
+      fp.offset = sc.follower_offsets[i];
+      followers.emplace_back(fp);
+      followers.back().reset(start[1 + i]);
+    }
+    ranges.resize(n);
+    poses.resize(n);
+    vels.resize(n);
+    odom_p.resize(n);
+    odom_v.resize(n);
+    in_collision.assign(n, false);
+    touching.assign(n, false);
+    f_err.assign(n, 0.0);
+    f_tau.assign(n, V3::Zero());
+    sum.scenario = sc.name;
+    sum.controller = to_string(sc.controller);
+    sum.min_clearance_m = std::numeric_limits<double>::infinity();
+    last_leader = sc.leader_pose.p_W;
+    if (opt.write) open_log();
+  }
+
+  void open_log() {
+    final_dir = fs::path(opt.out_dir) / sc.name;
+    tmp_dir = fs::path(opt.out_dir) / ("." + sc.name + ".tmp");
+    std::error_code ec;
+    fs::create_directories(opt.out_dir, ec);
+    fs::remove_all(tmp_dir, ec);
+    if (!fs::create_directories(tmp_dir, ec))
+      throw Error("cannot create the output directory " + tmp_dir.string() + ": " + ec.message());
+    csv.open(tmp_dir / "signals.csv");
+    if (!csv) throw Error("cannot write " + (tmp_dir / "signals.csv").string());
+    csv << "t";
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::string r = i == 0 ? "leader" : "f" + std::to_string(i);
+      csv << "," << r << "_x," << r << "_y," << r << "_theta," << r << "_vx," << r << "_vy," << r << "_omega";
+    }
+    csv << ",intent_long,intent_lat,cmd_long,cmd_lat,vL_x,vL_y,mode,k_chi,omega_index,lambda_stagnation,"
+           "lambda_conflict,D_lock,alpha,sigma,F_avoid_x,F_avoid_y,F_guide_x,F_guide_y,F_master_x,F_master_y,"
+           "rtt,passivity_margin,leader_err_x,leader_err_y";
+    for (std::size_t i = 1; i < n; ++i) {
+      const std::string r = "f" + std::to_string(i);
+      csv << "," << r << "_formation_err," << r << "_tau_x," << r << "_tau_y";
+    }
+    csv << ",min_clearance\n";
+    log_open = true;
+  }
+
+  Pose2<double> leader_pose() const {
+    Pose2<double> p;
+    p.p_W = poses[0].head<2>();
+    p.theta = poses[0](2);
+    return p;
+  }
+
+  ScanView<double> view(std::size_t i) const {
+    return ScanView<double>{ranges[i].data(), ranges[i].size(), beam_min, beam_inc, sc.lidar_range};
+  }
+
+  /// Team filtering: the leader does not treat its followers as obstacles, nor a follower its
+  /// leader (their poses are on the formation network and the formation geometry keeps them apart);
+  /// followers do see each other, so a compressed formation keeps its members apart. Robot-robot
+  /// contact is monitored by the clearance metrics either way.
+  void filter_team() {
+    const double rr = model.params.footprint_radius + 0.05;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t b = 0; b < ranges[i].size(); ++b) {
+        const double r = ranges[i][b];
+        if (!std::isfinite(r)) continue;
+        const double a = poses[i](2) + beam_min + double(b) * beam_inc;
+        const V2 hit = poses[i].head<2>() + r * V2(std::cos(a), std::sin(a));
+        for (std::size_t j = 0; j < n; ++j)
+          if (j != i && (i == 0 || j == 0) && (hit - poses[j].head<2>()).norm() < rr)
+            ranges[i][b] = std::numeric_limits<double>::infinity();
+      }
+    }
+  }
+
+  Feedback control(double t, const V2& v_cmd_in, double cmd_stamp, const MasterTelemetry& m, bool brake) {
+    const long tick = long(std::lround(t / dt)) / ratio;
+    const V2 v_cmd = brake ? V2::Zero() : v_cmd_in;
+    if (tick % lidar_every == 0) {
+      for (std::size_t i = 0; i < n; ++i) world.scan(i, lidar, rng, ranges[i]);
+      filter_team();
+    }
+    // odometry as the controllers see it (optional noise); the truth stays in poses/vels
+    for (std::size_t i = 0; i < n; ++i) {
+      odom_p[i] = poses[i];
+      odom_v[i] = vels[i];
+      if (sc.odom_noise > 0)
+        odom_p[i] +=
+            V3(sc.odom_noise * gauss(rng), sc.odom_noise * gauss(rng), 0.1 * sc.odom_noise * gauss(rng));
+      if (sc.odom_vel_noise > 0)
+        odom_v[i] += V3(sc.odom_vel_noise * gauss(rng), sc.odom_vel_noise * gauss(rng), 0.0);
+    }
+    LeaderInput<double> li;
+    li.scan = view(0);
+    li.v_cmd_B = v_cmd;
+    li.pose.p_W = odom_p[0].head<2>();
+    li.pose.theta = odom_p[0](2);
+    li.v_W = odom_v[0].head<2>();
+    lo = leader.step(li);
+    if (!is_ok(lo.status))
+      throw Error(std::string("leader controller rejected its input: ") + to_string(lo.status));
+    if (brake)
+      leader_tracker.set_reference(V2::Zero(), std::numeric_limits<double>::quiet_NaN());
+    else
+      leader_tracker.set_reference(lo.v_L_W, sc.leader_pose.theta);
+    if (lo.escape_entered) {  // Eq. (37)
+      leader_tracker.reset_integral();
+      for (auto& f : followers) f.reset_integral();
+    }
+    if (lo.mode == Mode::escape && prev_mode == Mode::assist) ++sum.escape_activations;
+    prev_mode = lo.mode;
+    LeaderState<double> ls;
+    ls.pose = li.pose;
+    ls.v_W = lo.v_L_W;
+    ls.omega = odom_v[0](2);
+    ls.sigma = lo.sigma;
+    const Pose2<double> lp = leader_pose();
+    for (std::size_t i = 0; i < n_f; ++i) {
+      if (brake) {
+        followers[i].brake();
+      } else {
+        FollowerInput<double> fi;
+        fi.scan = view(1 + i);
+        fi.pose.p_W = odom_p[1 + i].head<2>();
+        fi.pose.theta = odom_p[1 + i](2);
+        fi.leader = ls;
+        followers[i].step_formation(fi);  // sets the follower's torque-loop reference
+      }
+      const V2 pd = desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
+      f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();  // true formation error
+      formation_sq += f_err[1 + i] * f_err[1 + i];
+      ++formation_samples;
+    }
+    Feedback fb;
+    fb.F = lo.haptic.F_final_B;
+    fb.mode = lo.mode;
+    fb.echo_stamp = cmd_stamp;
+
+    // metrics
+    double min_c = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double c = clearance.clearance(i, poses);
+      min_c = std::min(min_c, c);
+      const bool hit = c <= 0.0 || world.touched(i);
+      touching[i] = hit;
+      if (hit && !in_collision[i]) ++sum.collisions;
+      in_collision[i] = hit;
+    }
+    sum.min_clearance_m = std::min(sum.min_clearance_m, min_c);
+    sum.max_haptic_force_n = std::max(sum.max_haptic_force_n, lo.haptic.F_final_B.norm());
+    sum.sigma_min = std::min(sum.sigma_min, lo.sigma);
+    sum.max_rtt_s = std::max(sum.max_rtt_s, m.rtt);
+    path_len += (lp.p_W - last_leader).norm();
+    last_leader = lp.p_W;
+    if (sc.has_goal && !sum.success && (lp.p_W - sc.goal).norm() <= sc.goal_radius) {
+      sum.success = true;
+      sum.time_to_goal_s = t;
+      stop_at = std::min(sc.duration, t + 2.0);
+    }
+    if (log_open) write_row(t, v_cmd, m, min_c);
+    return fb;
+  }
+
+  void write_row(double t, const V2& v_cmd, const MasterTelemetry& m, double min_c) {
+    std::string row = fmt(t);
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int c = 0; c < 3; ++c) row += "," + fmt(poses[i](c));
+      for (int c = 0; c < 3; ++c) row += "," + fmt(vels[i](c));
+    }
+    const V2 lerr = vels[0].head<2>() - lo.v_L_W;
+    const double vals[] = {m.intent.x(),
+                           m.intent.y(),
+                           v_cmd.x(),
+                           v_cmd.y(),
+                           lo.v_L_W.x(),
+                           lo.v_L_W.y(),
+                           double(lo.mode),
+                           double(lo.k_chi),
+                           lo.omega,
+                           lo.lambda_stagnation,
+                           lo.lambda_conflict,
+                           lo.D_lock,
+                           lo.alpha,
+                           lo.sigma,
+                           lo.haptic.F_avoid_B.x(),
+                           lo.haptic.F_avoid_B.y(),
+                           lo.haptic.F_guide_B.x(),
+                           lo.haptic.F_guide_B.y(),
+                           m.f_m.x(),
+                           m.f_m.y(),
+                           m.rtt,
+                           m.passivity_margin,
+                           lerr.x(),
+                           lerr.y()};
+    for (double v : vals) row += "," + fmt(v);
+    for (std::size_t i = 1; i < n; ++i)
+      row += "," + fmt(f_err[i]) + "," + fmt(f_tau[i](0)) + "," + fmt(f_tau[i](1));
+    row += "," + fmt(min_c) + "\n";
+    csv << row;
+  }
+
+  void physics(double t) {
+    {
+      const auto o = leader_tracker.step(poses[0], vels[0]);
+      world.apply(0, o.tau_wheels,
+                  V3(sc.dist_force * gauss(rng), sc.dist_force * gauss(rng), sc.dist_torque * gauss(rng)));
+    }
+    for (std::size_t i = 0; i < n_f; ++i) {
+      const auto o = followers[i].step_torque(poses[1 + i], vels[1 + i]);
+      f_tau[1 + i] = o.tau_W;
+      world.apply(1 + i, o.tau_wheels,
+                  V3(sc.dist_force * gauss(rng), sc.dist_force * gauss(rng), sc.dist_torque * gauss(rng)));
+    }
+    world.step(dt);
+    sum.sim_time_s = t + dt;
+  }
+
+  RunSummary finish(double wall, double lateral_effort, double min_passivity) {
+    sum.formation_rms_m = formation_samples > 0 ? std::sqrt(formation_sq / double(formation_samples)) : 0.0;
+    sum.mean_speed_mps = sum.sim_time_s > 0 ? path_len / sum.sim_time_s : 0.0;
+    sum.operator_lateral_effort = lateral_effort;
+    sum.min_passivity_margin_j = min_passivity;
+    sum.wall_time_s = wall;
+    sum.real_time_factor = wall > 0 ? sum.sim_time_s / wall : 0.0;
+    if (!log_open) return sum;
+    csv.close();
+    if (!csv) throw Error("writing " + (tmp_dir / "signals.csv").string() + " failed");
+    {
+      std::ofstream js(tmp_dir / "summary.json");
+      js << summary_json(sum);
+      YAML::Emitter e;
+      e.SetDoublePrecision(12);  // 0.3, not 0.29999999999999999
+      e << sc.resolved;
+      std::ofstream ys(tmp_dir / "scenario.yaml");
+      ys << "# resolved scenario: every key with the value this run used\n" << e.c_str() << "\n";
+      if (!js || !ys) throw Error("writing the run's files in " + tmp_dir.string() + " failed");
+    }
+    std::error_code ec;
+    fs::remove_all(final_dir, ec);
+    fs::rename(tmp_dir, final_dir, ec);
+    if (ec)
+      throw Error("cannot move " + tmp_dir.string() + " to " + final_dir.string() + ": " + ec.message());
+    log_open = false;
+    sum.output_dir = final_dir.string();
+    return sum;
+  }
+
+  ~Impl() {
+    if (log_open) {  // not finished: leave nothing half-written
+      csv.close();
+      std::error_code ec;
+      fs::remove_all(tmp_dir, ec);
+    }
+  }
+
+  const Scenario& sc;
+  RunOptions opt;
+  std::mt19937_64& rng;
+  std::normal_distribution<double> gauss{0.0, 1.0};
+  RobotModel model;
+  SimParams sp;
+  double dt;
+  int ratio, lidar_every;
+  std::size_t n_f, n;
+  PhysicsWorld world;
+  ClearanceMonitor clearance;
+  LeaderController<double> leader;
+  VelocityTracker<double> leader_tracker;
+  std::vector<FollowerController<double>> followers;
+  LidarSpec lidar;
+  double beam_inc, beam_min;
+  double stop_at;
+  long steps;
+  std::vector<std::vector<double>> ranges;
+  std::vector<V3> poses, vels, odom_p, odom_v;
+  std::vector<bool> in_collision, touching;
+  std::vector<double> f_err;
+  std::vector<V3> f_tau;
+  LeaderOutput<double> lo;
+  RunSummary sum;
+  double formation_sq = 0;
+  long formation_samples = 0;
+  double path_len = 0;
+  V2 last_leader;
+  Mode prev_mode = Mode::assist;
+  fs::path final_dir, tmp_dir;
+  std::ofstream csv;
+  bool log_open = false;
+};
+
+SlaveStation::SlaveStation(const Scenario& sc, std::mt19937_64& noise, const RunOptions& opt)
+    : d_(std::make_unique<Impl>(sc, noise, opt)) {}
+SlaveStation::~SlaveStation() = default;
+
+double SlaveStation::dt() const { return d_->dt; }
+long SlaveStation::steps() const { return d_->steps; }
+int SlaveStation::control_ratio() const { return d_->ratio; }
+std::size_t SlaveStation::robots() const { return d_->n; }
+bool SlaveStation::done(double t) const { return t >= d_->stop_at; }
+void SlaveStation::sense() {
+  for (std::size_t i = 0; i < d_->n; ++i) {
+    d_->poses[i] = d_->world.pose(i);
+    d_->vels[i] = d_->world.velocity(i);
+  }
+}
+Pose2<double> SlaveStation::leader_pose() const { return d_->leader_pose(); }
+RobotState SlaveStation::robot(std::size_t i) const {
+  return RobotState{d_->poses.at(i), d_->vels.at(i), d_->touching.at(i)};
+}
+double SlaveStation::sigma() const { return d_->lo.sigma; }
+Mode SlaveStation::mode() const { return d_->lo.mode; }
+Feedback SlaveStation::control(double t, const V2& v_cmd, double cmd_stamp, const MasterTelemetry& m,
+                               bool brake) {
+  return d_->control(t, v_cmd, cmd_stamp, m, brake);
+}
+void SlaveStation::physics(double t) { d_->physics(t); }
+RunSummary SlaveStation::finish(double wall, double lateral_effort, double min_passivity) {
+  return d_->finish(wall, lateral_effort, min_passivity);
+}
+
+}  // namespace imavm::sim
