@@ -10,3 +10,26 @@ if(TARGET imavm_render)
   target_link_libraries(imavm_render_app PRIVATE imavm::render imavm_warnings_basic)
   install(TARGETS imavm_render_app RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
+
+# ---------------------------------------------------------------- DDS master/slave pair
+option(IMAVM_BUILD_DDS "Build imavm_master and imavm_slave (Cyclone DDS)" ON)
+if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
+  find_package(CycloneDDS 0.10 REQUIRED)
+  # idlc output is C; idlc_generate() gives an INTERFACE target that would inject the .c into every
+  # consumer, so it is compiled once into imavm_dds.
+  idlc_generate(TARGET imavm_link_idl FILES dds/imavm_link.idl DEFAULT_EXTENSIBILITY final)
+  add_library(imavm_dds STATIC
+    dds/link.cpp
+    dds/loop_timer.cpp
+    dds/joystick_device.cpp
+    dds/session.cpp)
+  target_include_directories(imavm_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
+  target_link_libraries(imavm_dds
+    PUBLIC imavm::sim CycloneDDS::ddsc
+    PRIVATE imavm_link_idl imavm_warnings_basic)
+  foreach(role master slave)
+    add_executable(imavm_${role} imavm_${role}.cpp)
+    target_link_libraries(imavm_${role} PRIVATE imavm_dds imavm_warnings_basic)
+    install(TARGETS imavm_${role} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endforeach()
+endif()

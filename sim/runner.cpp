@@ -60,7 +60,8 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
   MasterStation master(sp, device, dt, sc.forward_delay + sc.backward_delay);
 
   // the channel of Eq. (12)
-  const double max_delay = std::max(sc.forward_delay, sc.backward_delay) + sc.jitter + 0.1;
+  const double max_delay =
+      std::max(sc.forward_delay, sc.backward_delay) + sc.delay_amplitude + sc.jitter + 0.1;
   DelayLine<V2> forward(std::size_t(max_delay / dt) + 16);
   DelayLine<Feedback> backward(std::size_t(max_delay * sc.control_rate) + 16);
 
@@ -73,13 +74,13 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
     slave.sense();
     // master side, at the physics rate
     double stamp = 0;
-    const Feedback& fb = backward.read(t, sc.backward_delay + sc.jitter * unif(rng), &stamp);
+    const Feedback& fb = backward.read(t, sc.backward_delay_at(t, unif(rng)), &stamp);
     const V2 v_s = master.step(t, slave.leader_pose(), stamp > -1e300 ? &fb : nullptr);
     if (unif(rng) >= sc.loss) forward.push(t, v_s);
     lateral_effort += std::abs(master.telemetry().intent.y()) * dt;
     // slave side, at the control rate
     if (k % slave.control_ratio() == 0) {
-      const V2 v_cmd = forward.read(t, sc.forward_delay + sc.jitter * unif(rng), &cmd_stamp);
+      const V2 v_cmd = forward.read(t, sc.forward_delay_at(t, unif(rng)), &cmd_stamp);
       const Feedback out = slave.control(t, v_cmd, cmd_stamp, master.telemetry());
       if (unif(rng) >= sc.loss) backward.push(t, out);
     }

@@ -315,6 +315,8 @@ YAML::Node resolved_tree(const Scenario& s) {
   n["channel"]["backward_delay"] = s.backward_delay;
   n["channel"]["jitter"] = s.jitter;
   n["channel"]["loss"] = s.loss;
+  n["channel"]["delay_amplitude"] = s.delay_amplitude;
+  n["channel"]["delay_period"] = s.delay_period;
   n["disturbance"]["force"] = s.dist_force;
   n["disturbance"]["torque"] = s.dist_torque;
   n["disturbance"]["load"] = s.load;
@@ -467,13 +469,27 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     parse_strategy(c.c_str(), s.controller);
   }
   if (const YAML::Node c = root["channel"]) {
-    r.map(c, "channel", {"forward_delay", "backward_delay", "jitter", "loss"});
+    r.map(c, "channel",
+          {"forward_delay", "backward_delay", "jitter", "loss", "delay_amplitude", "delay_period"});
     if (c["forward_delay"])
       s.forward_delay = r.number(c["forward_delay"], "channel.forward_delay", 0, 1, false, false, "s");
     if (c["backward_delay"])
       s.backward_delay = r.number(c["backward_delay"], "channel.backward_delay", 0, 1, false, false, "s");
     if (c["jitter"]) s.jitter = r.number(c["jitter"], "channel.jitter", 0, 0.5, false, false, "s");
     if (c["loss"]) s.loss = r.number(c["loss"], "channel.loss", 0, 1, false, true);
+    if (c["delay_period"])
+      s.delay_period = r.number(c["delay_period"], "channel.delay_period", 0, 1e4, true, false, "s");
+    if (c["delay_amplitude"]) {
+      s.delay_amplitude = r.number(c["delay_amplitude"], "channel.delay_amplitude", 0, 1, false, false, "s");
+      const double lim = std::min(s.forward_delay, s.backward_delay);
+      if (s.delay_amplitude > lim) {
+        std::ostringstream m;
+        m << s.delay_amplitude
+          << " is out of range (allowed: 0 .. min(forward_delay, backward_delay) = " << lim
+          << " s, so the delay never goes negative)";
+        r.fail(c["delay_amplitude"], "channel.delay_amplitude", m.str());
+      }
+    }
   }
   if (const YAML::Node d = root["disturbance"]) {
     r.map(d, "disturbance", {"force", "torque", "load"});

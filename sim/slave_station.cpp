@@ -152,7 +152,20 @@ struct SlaveStation::Impl {
     }
   }
 
-  Feedback control(double t, const V2& v_cmd_in, double cmd_stamp, const MasterTelemetry& m, bool brake) {
+  void set_braking(bool on) {
+    if (on && !braking) {  // a mode switch, like entering ESCAPE: Eq. (37)
+      leader_tracker.reset_integral();
+      for (auto& f : followers) f.reset_integral();
+    }
+    braking = on;
+    if (on) {
+      leader_tracker.set_reference(V2::Zero(), std::numeric_limits<double>::quiet_NaN());
+      for (auto& f : followers) f.brake();
+    }
+  }
+
+  Feedback control(double t, const V2& v_cmd_in, double cmd_stamp, const MasterTelemetry& m) {
+    const bool brake = braking;
     const long tick = long(std::lround(t / dt)) / ratio;
     const V2 v_cmd = brake ? V2::Zero() : v_cmd_in;
     if (tick % lidar_every == 0) {
@@ -362,6 +375,7 @@ struct SlaveStation::Impl {
   double path_len = 0;
   V2 last_leader;
   Mode prev_mode = Mode::assist;
+  bool braking = false;
   fs::path final_dir, tmp_dir;
   std::ofstream csv;
   bool log_open = false;
@@ -388,10 +402,13 @@ RobotState SlaveStation::robot(std::size_t i) const {
 }
 double SlaveStation::sigma() const { return d_->lo.sigma; }
 Mode SlaveStation::mode() const { return d_->lo.mode; }
-Feedback SlaveStation::control(double t, const V2& v_cmd, double cmd_stamp, const MasterTelemetry& m,
-                               bool brake) {
-  return d_->control(t, v_cmd, cmd_stamp, m, brake);
+const LeaderOutput<double>& SlaveStation::leader_output() const { return d_->lo; }
+const RunSummary& SlaveStation::summary() const { return d_->sum; }
+Feedback SlaveStation::control(double t, const V2& v_cmd, double cmd_stamp, const MasterTelemetry& m) {
+  return d_->control(t, v_cmd, cmd_stamp, m);
 }
+void SlaveStation::set_braking(bool on) { d_->set_braking(on); }
+bool SlaveStation::braking() const { return d_->braking; }
 void SlaveStation::physics(double t) { d_->physics(t); }
 RunSummary SlaveStation::finish(double wall, double lateral_effort, double min_passivity) {
   return d_->finish(wall, lateral_effort, min_passivity);

@@ -48,3 +48,14 @@ if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app)
   add_dependencies(imavm_sim_tests imavm_sim_app)
   gtest_discover_tests(imavm_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "sim")
 endif()
+
+if(TARGET imavm_master AND TARGET imavm_slave)
+  add_executable(imavm_dds_tests dds/dds_test.cpp test_main.cpp)
+  target_link_libraries(imavm_dds_tests PRIVATE imavm_dds GTest::gtest imavm_warnings_basic)
+  target_compile_definitions(imavm_dds_tests PRIVATE
+    IMAVM_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    IMAVM_MASTER_EXE="$<TARGET_FILE:imavm_master>"
+    IMAVM_SLAVE_EXE="$<TARGET_FILE:imavm_slave>")
+  add_dependencies(imavm_dds_tests imavm_master imavm_slave)
+  gtest_discover_tests(imavm_dds_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS "dds")
+endif()

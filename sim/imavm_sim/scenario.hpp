@@ -6,6 +6,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -58,12 +59,22 @@ struct Scenario {
   double goal_radius = 0.6;
   Strategy controller = Strategy::imavm;
   double forward_delay = 0.05, backward_delay = 0.05, jitter = 0.0, loss = 0.0;
+  double delay_amplitude = 0.0, delay_period = 10.0;  ///< time-varying part of the delays [s]
   double dist_force = 0.5, dist_torque = 0.05, load = 0.0;
   int lidar_beams = 360;
   double lidar_range = 5.0, lidar_noise = 0.01, lidar_rate = 20.0;
   double lidar_fov = 2 * 3.14159265358979323846;  ///< centred on the body x axis [rad]
   double odom_noise = 0.0, odom_vel_noise = 0.0;  ///< std dev of odometry position [m] and velocity [m/s]
   double physics_rate = 1000.0, control_rate = 20.0;
+  /// Eq. (12): the one-way delays at time t [s], T(t) = T0 + A sin(2 pi t / P) + jitter u, with u a
+  /// uniform draw in [0, 1) per sample.
+  double forward_delay_at(double t, double u) const { return forward_delay + variation(t) + jitter * u; }
+  double backward_delay_at(double t, double u) const { return backward_delay + variation(t) + jitter * u; }
+  double variation(double t) const {
+    return delay_amplitude > 0 ? delay_amplitude * std::sin(2.0 * 3.14159265358979323846 * t / delay_period)
+                               : 0.0;
+  }
+
   SimParams params;     ///< defaults (config/params/default.yaml) + the scenario's overrides
   YAML::Node resolved;  ///< every key with its value, for DIR/NAME/scenario.yaml
 };

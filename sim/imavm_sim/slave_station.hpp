@@ -12,6 +12,7 @@
 #include <random>
 #include <string>
 
+#include "imavm/leader_controller.hpp"
 #include "imavm_sim/link.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
@@ -49,11 +50,19 @@ class SlaveStation {
   /// Leader output of the last control step.
   double sigma() const;
   Mode mode() const;
+  /// Everything the leader controller produced in the last control step.
+  const LeaderOutput<double>& leader_output() const;
+  /// The summary so far (success, collisions, ...; the timing figures only after finish()).
+  const RunSummary& summary() const;
 
   /// Control step at time t [s] with the command the leader uses (and its stamp, echoed back) and
-  /// the master's telemetry (for the log). brake: the link is lost; all robots' references go to
-  /// zero velocity and the leader ignores v_cmd. Returns the feedback for the master.
-  Feedback control(double t, const V2& v_cmd, double cmd_stamp, const MasterTelemetry& m, bool brake = false);
+  /// the master's telemetry (for the log). Returns the feedback for the master.
+  Feedback control(double t, const V2& v_cmd, double cmd_stamp, const MasterTelemetry& m);
+  /// The link is lost (on) or back (off). On: at once, every robot's velocity reference goes to zero
+  /// (heading held) with the integral states reset as on a mode switch (Eq. (37)), and until it is
+  /// off the leader ignores v_cmd and the followers hold still.
+  void set_braking(bool on);
+  bool braking() const;
   /// Torque loops and one physics step.
   void physics(double t);
 

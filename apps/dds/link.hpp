@@ -1,0 +1,118 @@
+#pragma once
+/// @file link.hpp
+/// The Cyclone DDS transport between imavm_master and imavm_slave: one participant per process,
+/// four topics (imavm_link.idl) with the QoS below, and a mailbox per subscribed topic filled by a
+/// DDS listener that stamps each sample's arrival on CLOCK_MONOTONIC (so the round trip can be
+/// measured without the one-period wait of the 1 kHz loop that polls it).
+///
+/// | topic                  | writer | QoS                                             | rate   |
+/// |------------------------|--------|-------------------------------------------------|--------|
+/// | imavm/operator_command | master | best effort, keep last 1, volatile               | 1 kHz  |
+/// | imavm/feedback         | slave  | best effort, keep last 1, volatile               | 20 Hz  |
+/// | imavm/formation_state  | slave  | reliable, keep last 1, transient local           | 20 Hz  |
+/// | imavm/heartbeat        | both   | reliable, keep last 1, automatic liveliness 1 s  | 10 Hz  |
+///
+/// Commands and feedback are streams whose latest sample supersedes the others: a retransmitted
+/// command would arrive after a newer one, so best effort is the right trade. The state is the
+/// record of the run (and the master's leader estimate); it must arrive, and a late joiner (a
+/// monitor) gets the last one. The watchdog works on command arrivals, not on DDS liveliness, so it
+/// also trips when the master is alive but its loop stalled.
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "imavm_link.h"
+
+namespace imavm::dds {
+
+/// CLOCK_MONOTONIC [s].
+double monotonic_now();
+
+/// The latest sample of a topic and its arrival time. put() runs on the DDS listener thread,
+/// take() on the control loop; neither allocates.
+template <typename T>
+class Mailbox {
+ public:
+  void put(const T& sample, double arrival) {
+    std::lock_guard<std::mutex> lock(m_);
+    sample_ = sample;
+    arrival_ = arrival;
+    ++count_;
+  }
+  /// Copies the latest sample if one arrived since the last take(); `arrival` gets its time.
+  bool take(T& out, double* arrival = nullptr) {
+    std::lock_guard<std::mutex> lock(m_);
+    if (count_ == taken_) return false;
+    out = sample_;
+    if (arrival) *arrival = arrival_;
+    taken_ = count_;
+    return true;
+  }
+  std::uint64_t count() const {
+    std::lock_guard<std::mutex> lock(m_);
+    return count_;
+  }
+  double last_arrival() const {
+    std::lock_guard<std::mutex> lock(m_);
+    return count_ ? arrival_ : -1.0;
+  }
+
+ private:
+  mutable std::mutex m_;
+  T sample_{};
+  double arrival_ = -1.0;
+  std::uint64_t count_ = 0, taken_ = 0;
+};
+
+/// A DDS failure (participant, topic, reader or writer creation), with Cyclone's message.
+class LinkError : public std::exception {
+ public:
+  explicit LinkError(std::string what) : what_(std::move(what)) {}
+  const char* what() const noexcept override { return what_.c_str(); }
+
+ private:
+  std::string what_;
+};
+
+enum class Role : std::uint32_t { master = 0, slave = 1 };
+
+class Link {
+ public:
+  /// Joins `domain` in `role`. Throws LinkError.
+  Link(Role role, std::uint32_t domain);
+  ~Link();
+  Link(const Link&) = delete;
+  Link& operator=(const Link&) = delete;
+
+  // writes: false when DDS refused the sample (the caller counts it)
+  bool send(const imavm_msgs_OperatorCommand& s);      ///< master
+  bool send(const imavm_msgs_EnvironmentFeedback& s);  ///< slave
+  bool send(const imavm_msgs_FormationState& s);       ///< slave
+  bool heartbeat(bool ready);
+
+  Mailbox<imavm_msgs_OperatorCommand>& commands() { return commands_; }      ///< slave
+  Mailbox<imavm_msgs_EnvironmentFeedback>& feedback() { return feedback_; }  ///< master
+  Mailbox<imavm_msgs_FormationState>& state() { return state_; }             ///< master
+  Mailbox<imavm_msgs_Heartbeat>& peer() { return peer_; }                    ///< both: the other role's
+
+  /// Number of matched remote readers of this process's main writer (command or feedback).
+  int matched_readers() const;
+
+ private:
+  struct Sinks;
+  void create_endpoints();
+  Role role_;
+  std::unique_ptr<Sinks> sinks_;
+  std::int32_t participant_ = 0;
+  std::int32_t w_command_ = 0, w_feedback_ = 0, w_state_ = 0, w_heartbeat_ = 0;
+  std::int32_t r_command_ = 0, r_feedback_ = 0, r_state_ = 0, r_heartbeat_ = 0;
+  std::uint64_t beats_ = 0;
+  Mailbox<imavm_msgs_OperatorCommand> commands_;
+  Mailbox<imavm_msgs_EnvironmentFeedback> feedback_;
+  Mailbox<imavm_msgs_FormationState> state_;
+  Mailbox<imavm_msgs_Heartbeat> peer_;
+};
+
+}  // namespace imavm::dds

@@ -1,0 +1,123 @@
+#include "session.hpp"
+
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "imavm/version.hpp"
+
+namespace imavm::dds {
+
+std::atomic<bool> g_stop{false};
+
+namespace {
+void on_signal(int) { g_stop.store(true); }
+
+int usage_error(const char* program, const std::string& msg) {
+  std::fprintf(stderr, "%s: %s\n(try %s --help)\n", program, msg.c_str(), program);
+  return exit_bad_input;
+}
+
+bool to_number(const std::string& s, double lo, double hi, double& out) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !(v >= lo && v <= hi)) return false;
+  out = v;
+  return true;
+}
+}  // namespace
+
+void install_signal_handlers() {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+
+int parse_session(int argc, char** argv, const char* program, const char* usage, bool master,
+                  SessionOptions& o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
+    if (a == "--help" || a == "-h") {
+      std::fputs(usage, stdout);
+      return exit_ok;
+    }
+    if (a == "--version") {
+      std::printf("%s %s\n", program, IMAVM_VERSION_STRING);
+      return exit_ok;
+    }
+    if (a == "--quiet" || a == "-q") {
+      o.quiet = true;
+      continue;
+    }
+    if (a == "--no-realtime") {
+      o.realtime = false;
+      continue;
+    }
+    const bool takes_value = a == "--set" || a == "--params" || a == "--out" || a == "--domain" ||
+                             a == "--wait" || a == "--controller" ||
+                             (master && (a == "--device" || a == "--spin")) || (!master && a == "--watchdog");
+    if (takes_value) {
+      const char* v = value();
+      if (!v) return usage_error(program, a + " needs a value");
+      const std::string s = v;
+      double d = 0;
+      if (a == "--set") {
+        o.sets.push_back(s);
+      } else if (a == "--params") {
+        o.params = s;
+      } else if (a == "--out") {
+        o.out = s;
+      } else if (a == "--controller") {
+        o.sets.push_back("controller=" + s);
+      } else if (a == "--device") {
+        if (s != "virtual" && s.rfind("js", 0) != 0)
+          return usage_error(program,
+                             "--device '" + s + "' is not allowed (allowed: virtual | js | js:PATH)");
+        o.device = s;
+      } else if (a == "--spin") {
+        if (!to_number(s, 0, 900, d))
+          return usage_error(program, "--spin '" + s + "' is out of range (allowed: 0..900 us)");
+        o.spin_s = 1e-6 * d;
+      } else if (a == "--domain") {
+        if (!to_number(s, 0, 230, d) || d != double(int(d)))
+          return usage_error(program, "--domain '" + s + "' is out of range (allowed: integer 0..230)");
+        o.domain = std::uint32_t(d);
+      } else if (a == "--wait") {
+        if (!to_number(s, 0.1, 3600, d))
+          return usage_error(program, "--wait '" + s + "' is out of range (allowed: 0.1..3600 s)");
+        o.wait_s = d;
+      } else if (a == "--watchdog") {
+        if (!to_number(s, 0.01, 10, d))
+          return usage_error(program, "--watchdog '" + s + "' is out of range (allowed: 0.01..10 s)");
+        o.watchdog_s = d;
+      }
+      continue;
+    }
+    if (!a.empty() && a[0] == '-') return usage_error(program, "unknown option '" + a + "'");
+    if (!o.scenario_file.empty()) return usage_error(program, "one scenario only ('" + a + "' is a second)");
+    o.scenario_file = a;
+  }
+  if (o.scenario_file.empty()) return usage_error(program, "no scenario given");
+  if (o.params.empty()) o.params = sim::data_dir() + "/config/params/default.yaml";
+  return -1;
+}
+
+sim::Scenario load_session_scenario(const SessionOptions& o) {
+  return sim::load_scenario(o.scenario_file, o.sets, o.params);
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    f << text;
+    if (!f) throw Error("cannot write " + tmp);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error("cannot move " + tmp + " to " + path + ": " + ec.message());
+}
+
+}  // namespace imavm::dds

@@ -1,0 +1,48 @@
+#pragma once
+/// @file session.hpp
+/// What imavm_master and imavm_slave share: the command line, the scenario they both load,
+/// SIGINT/SIGTERM handling and atomic file writes.
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "imavm_sim/scenario.hpp"
+
+namespace imavm::dds {
+
+/// Exit codes of both executables.
+enum Exit : int { exit_ok = 0, exit_internal = 1, exit_bad_input = 2, exit_link = 3, exit_interrupted = 130 };
+
+struct SessionOptions {
+  std::string scenario_file;
+  std::vector<std::string> sets;
+  std::string params;  ///< defaults file; empty: the installed one
+  std::string out = "out";
+  std::uint32_t domain = 0;  ///< DDS domain id
+  double wait_s = 30.0;      ///< how long to wait for the other process
+  bool realtime = true;      ///< try SCHED_FIFO
+  bool quiet = false;
+  // master
+  std::string device = "virtual";  ///< virtual | js[:PATH]
+  double spin_s = 300e-6;          ///< busy-wait tail of each haptic period (LoopTimer::set_spin)
+  // slave
+  double watchdog_s = 0.2;
+};
+
+/// Parses argv. Returns -1 to go on, else the exit code (after --help/--version, or a usage error
+/// printed with the program name). `role_options` is the role's part of --help.
+int parse_session(int argc, char** argv, const char* program, const char* usage, bool master,
+                  SessionOptions& o);
+
+/// Loads the scenario with the options' overrides. Throws sim::InputError.
+sim::Scenario load_session_scenario(const SessionOptions& o);
+
+/// Set by SIGINT / SIGTERM.
+extern std::atomic<bool> g_stop;
+void install_signal_handlers();
+
+/// Writes `text` to `path` through a temporary file renamed into place. Throws imavm::Error.
+void write_file_atomic(const std::string& path, const std::string& text);
+
+}  // namespace imavm::dds

@@ -1,0 +1,243 @@
+// imavm_master: the operator side of the teleoperation link at 1 kHz (Fig. 1, left): haptic
+// device, Smith predictor (45)-(46), damping injection (47), passivity observer, mapping (8); sends
+// the command over Cyclone DDS and renders the feedback of imavm_slave.
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <memory>
+#include <random>
+
+#include "dds/joystick_device.hpp"
+#include "dds/link.hpp"
+#include "dds/loop_timer.hpp"
+#include "dds/session.hpp"
+#include "imavm/delay_line.hpp"
+#include "imavm_sim/input_error.hpp"
+#include "imavm_sim/master_station.hpp"
+
+namespace {
+
+using namespace imavm;
+using namespace imavm::dds;
+
+const char* kUsage =
+    "usage: imavm_master SCENARIO.yaml [options]\n"
+    "\n"
+    "Runs the master of the teleoperation link at the scenario's haptic rate (rates.physics, 1 kHz by\n"
+    "default) against an imavm_slave on the same DDS domain, until the slave reports the run over.\n"
+    "The operator is the scenario's (script or goal model) on a simulated device, or a gamepad.\n"
+    "The backward half of the scenario's channel (delay, variation, jitter, loss) is emulated on\n"
+    "receipt; the slave emulates the forward half.\n"
+    "\n"
+    "options:\n"
+    "  --device DEV        virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API)\n"
+    "  --domain N          DDS domain id (default 0)\n"
+    "  --out DIR           writes DIR/master_stats.json (default: out)\n"
+    "  --wait S            how long to wait for the slave (default 30 s)\n"
+    "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
+    "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
+    "  --spin US           busy-wait the last US microseconds of each period (default 300; 0: sleep\n"
+    "                      only). Timer wake-ups on virtual machines come up to a tick late.\n"
+    "  --no-realtime       do not try SCHED_FIFO\n"
+    "  --quiet, --help, --version\n"
+    "\n"
+    "Use the same scenario and --set as the slave. On one host, confine DDS to loopback with\n"
+    "CYCLONEDDS_URI (scripts/teleop.sh does).\n"
+    "\n"
+    "exit codes: 0 completed, 2 bad input, 3 no slave or slave lost, 1 internal failure, 130 interrupted\n";
+
+/// A feedback sample as it arrived (for the backward delay emulation).
+struct Arrived {
+  imavm_msgs_EnvironmentFeedback fb;
+  double arrival;  ///< master clock [s]
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  SessionOptions o;
+  if (const int rc = parse_session(argc, argv, "imavm_master", kUsage, true, o); rc >= 0) return rc;
+  sim::Scenario sc;
+  try {
+    sc = load_session_scenario(o);
+  } catch (const sim::InputError& e) {
+    std::fprintf(stderr, "imavm_master: error: %s\n", e.what());
+    return exit_bad_input;
+  }
+  install_signal_handlers();
+  try {
+    sim::SimParams sp = sc.params;
+    sp.finalize();
+    const double dt = 1.0 / sc.physics_rate;
+    std::unique_ptr<sim::HapticDevice> device;
+    if (o.device == "virtual") {
+      device = std::make_unique<sim::VirtualDevice>(sc, sp);
+    } else {
+      JoystickParams jp;
+      if (o.device.size() > 3 && o.device[2] == ':') jp.path = o.device.substr(3);
+      try {
+        device = std::make_unique<JoystickDevice>(jp, sp.master.max_displacement);
+      } catch (const std::runtime_error& e) {
+        std::fprintf(stderr, "imavm_master: error: %s\n", e.what());
+        return exit_bad_input;
+      }
+    }
+    if (o.realtime) {
+      std::string why;
+      if (!enable_realtime(85, &why))
+        std::fprintf(stderr, "imavm_master: warning: running without real-time priority (%s)\n", why.c_str());
+    }
+    // the DDS threads (created with the participant) inherit priority 85: above the loop's 80, so
+    // a sample is stamped when it arrives, not when the loop next sleeps
+    Link link(Role::master, o.domain);
+    if (o.realtime) set_thread_priority(80);
+    if (!o.quiet)
+      std::fprintf(stderr, "imavm_master: %s device, domain %u, waiting for the slave...\n", device->name(),
+                   o.domain);
+    // wait for the slave to be ready and matched
+    const double w0 = monotonic_now();
+    imavm_msgs_Heartbeat hb{};
+    bool ready = false;
+    while (!g_stop && monotonic_now() - w0 < o.wait_s) {
+      link.heartbeat(false);
+      if (link.peer().take(hb) && hb.ready && link.matched_readers() > 0) {
+        ready = true;
+        break;
+      }
+      struct timespec ts {
+        0, 20000000
+      };
+      nanosleep(&ts, nullptr);
+    }
+    if (g_stop) return exit_interrupted;
+    if (!ready) {
+      std::fprintf(stderr, "imavm_master: error: no imavm_slave on DDS domain %u after %.0f s\n", o.domain,
+                   o.wait_s);
+      return exit_link;
+    }
+
+    sim::MasterStation master(sp, *device, dt, sc.forward_delay + sc.backward_delay);
+    const double max_delay = sc.backward_delay + sc.delay_amplitude + sc.jitter + 0.1;
+    DelayLine<Arrived> backward(std::size_t(max_delay * sc.control_rate * 4) + 64);
+    std::mt19937_64 rng(sc.seed ^ 0xB5AD4ECEDA1CE2A9ull);
+    std::uniform_real_distribution<double> unif(0.0, 1.0);
+    const std::size_t cap = std::size_t((sc.duration + 30) * sc.physics_rate);
+    LoopTimer timer(dt, cap);
+    timer.set_spin(std::min(o.spin_s, 0.9 * dt));
+    std::vector<float> rtt_control, rtt_link;
+    rtt_control.reserve(std::size_t((sc.duration + 30) * sc.control_rate));
+    rtt_link.reserve(rtt_control.capacity());
+    imavm_msgs_EnvironmentFeedback fb_in{};
+    imavm_msgs_FormationState state{};
+    Pose2<double> leader = sc.leader_pose;
+    std::uint64_t seq = 0, last_fb_seq = ~0ull, lost = 0, send_failures = 0;
+    bool finished = false, goal = false, lost_slave = false;
+    double last_heard = 0;
+    timer.start();
+    const double t0 = monotonic_now();
+    for (long k = 0; !g_stop; ++k) {
+      const double t = monotonic_now() - t0;
+      // feedback: emulate the backward channel on receipt
+      double arr = 0;
+      if (link.feedback().take(fb_in, &arr)) {
+        last_heard = t;
+        if (fb_in.echo_stamp >= 0) rtt_link.push_back(float(arr - (t0 + fb_in.echo_stamp) - fb_in.hold));
+        if (unif(rng) >= sc.loss)
+          backward.push(arr - t0, Arrived{fb_in, arr - t0});
+        else
+          ++lost;
+      }
+      double stamp = 0;
+      const Arrived& a = backward.read(t, sc.backward_delay_at(t, unif(rng)), &stamp);
+      sim::Feedback fb;
+      const bool fresh = stamp > -1e300 && a.fb.seq != last_fb_seq;
+      if (fresh) {
+        last_fb_seq = a.fb.seq;
+        fb.F = sim::V2(a.fb.F_final[0], a.fb.F_final[1]);
+        fb.mode = a.fb.mode == 1 ? Mode::escape : Mode::assist;
+        fb.echo_stamp = a.fb.echo_stamp;
+        if (a.fb.echo_stamp >= 0) rtt_control.push_back(float(t - a.fb.echo_stamp));
+      }
+      if (link.state().take(state)) {
+        last_heard = t;
+        leader.p_W = sim::V2(state.robots[0].pose[0], state.robots[0].pose[1]);
+        leader.theta = state.robots[0].pose[2];
+        goal = state.goal_reached;
+        if (state.finished) {
+          finished = true;
+          break;
+        }
+      }
+      const sim::V2 v_s = master.step(t, leader, fresh ? &fb : nullptr);
+      imavm_msgs_OperatorCommand c{};
+      c.seq = seq++;
+      c.stamp = t;
+      c.v_s[0] = v_s.x();
+      c.v_s[1] = v_s.y();
+      const auto& tel = master.telemetry();
+      c.intent[0] = tel.intent.x();
+      c.intent[1] = tel.intent.y();
+      c.f_m[0] = tel.f_m.x();
+      c.f_m[1] = tel.f_m.y();
+      c.rtt = tel.rtt;
+      c.passivity_margin = tel.passivity_margin;
+      if (!link.send(c)) ++send_failures;
+      if (k % 100 == 0) link.heartbeat(true);
+      if (t - last_heard > 5.0) {
+        lost_slave = true;
+        break;
+      }
+      timer.wait();
+    }
+    // tell the slave the session is over (best effort: a few samples)
+    imavm_msgs_OperatorCommand bye{};
+    bye.seq = seq;
+    bye.stamp = monotonic_now() - t0;
+    bye.stop = true;
+    for (int i = 0; i < 5 && !finished; ++i) {
+      link.send(bye);
+      struct timespec ts {
+        0, 5000000
+      };
+      nanosleep(&ts, nullptr);
+    }
+
+    const LoopStats ls = timer.stats();
+    auto us = [](double s) { return 1e6 * s; };
+    char buf[1024];
+    std::snprintf(
+        buf, sizeof buf,
+        "{\n  \"device\": \"%s\",\n  \"haptic_loop\": %s,\n"
+        "  \"rtt_control_ms\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
+        "  \"rtt_link_us\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
+        "  \"commands_sent\": %llu,\n  \"send_failures\": %llu,\n  \"feedback_dropped_by_emulation\": %llu,\n"
+        "  \"min_passivity_margin_j\": %.6g,\n  \"slave_finished\": %s,\n  \"goal_reached\": %s\n}\n",
+        device->name(), ls.json().c_str(), rtt_control.size(), 1e3 * percentile(rtt_control, 0.5),
+        1e3 * percentile(rtt_control, 0.99), rtt_link.size(), us(percentile(rtt_link, 0.5)),
+        us(percentile(rtt_link, 0.99)), (unsigned long long)seq, (unsigned long long)send_failures,
+        (unsigned long long)lost, master.min_passivity_margin(), finished ? "true" : "false",
+        goal ? "true" : "false");
+    std::error_code ec;
+    std::filesystem::create_directories(o.out, ec);
+    write_file_atomic(o.out + "/master_stats.json", buf);
+    if (!o.quiet)
+      std::printf(
+          "imavm_master: %ld ticks, period %.1f us mean, jitter p99 %.1f us max %.1f us, %ld missed; "
+          "RTT control median %.2f ms, link median %.1f us -> %s/master_stats.json\n",
+          ls.iterations, us(ls.period_mean_s), us(ls.jitter_p99_s), us(ls.jitter_max_s), ls.missed,
+          1e3 * percentile(rtt_control, 0.5), us(percentile(rtt_link, 0.5)), o.out.c_str());
+    if (g_stop) return exit_interrupted;
+    if (lost_slave) {
+      std::fprintf(stderr, "imavm_master: error: the slave went silent for 5 s; stopped\n");
+      return exit_link;
+    }
+    return exit_ok;
+  } catch (const LinkError& e) {
+    std::fprintf(stderr, "imavm_master: error: %s\n", e.what());
+    return exit_link;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "imavm_master: internal failure: %s\n", e.what());
+    return exit_internal;
+  }
+}

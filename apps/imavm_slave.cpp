@@ -1,0 +1,290 @@
+// imavm_slave: the robot side of the teleoperation link (Fig. 1, right): the simulated formation
+// paced to the wall clock (physics and torque loops at rates.physics, leader and formation control
+// at rates.control), fed by imavm_master's commands over Cyclone DDS, with a watchdog that brakes
+// the formation when the commands stop.
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <random>
+
+#include "dds/link.hpp"
+#include "dds/loop_timer.hpp"
+#include "dds/session.hpp"
+#include "imavm/delay_line.hpp"
+#include "imavm_sim/input_error.hpp"
+#include "imavm_sim/slave_station.hpp"
+
+namespace {
+
+using namespace imavm;
+using namespace imavm::dds;
+
+const char* kUsage =
+    "usage: imavm_slave SCENARIO.yaml [options]\n"
+    "\n"
+    "Runs the scenario's formation in the ODE simulator paced to the wall clock, commanded by an\n"
+    "imavm_master on the same DDS domain. Starts when the first command arrives; ends at the\n"
+    "scenario's duration (or 2 s after the goal), or when the master ends the session. Writes the\n"
+    "same DIR/NAME/{signals.csv, summary.json, scenario.yaml} as imavm_sim, plus slave_stats.json.\n"
+    "The forward half of the scenario's channel (delay, variation, jitter, loss) is emulated on\n"
+    "receipt; the master emulates the backward half.\n"
+    "\n"
+    "options:\n"
+    "  --watchdog S        brake the formation when no command arrived for S s (default 0.2)\n"
+    "  --domain N          DDS domain id (default 0)\n"
+    "  --out DIR           output directory (default: out)\n"
+    "  --wait S            how long to wait for the master's first command (default 30 s)\n"
+    "  --controller NAME   imavm | apf | modulation\n"
+    "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
+    "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
+    "  --no-realtime       do not try SCHED_FIFO\n"
+    "  --quiet, --help, --version\n"
+    "\n"
+    "exit codes: 0 completed, 2 bad input (nothing written), 3 no master (nothing written),\n"
+    "1 internal failure, 130 interrupted (the run so far is written)\n";
+
+struct Arrived {
+  imavm_msgs_OperatorCommand cmd;
+  double arrival;  ///< monotonic [s]
+};
+
+struct WatchdogTrip {
+  double t;                     ///< simulated time of the trip [s]
+  double silence_s;             ///< time since the last command when it tripped
+  double stopped_after_s = -1;  ///< from the trip until every robot is below 0.02 m/s
+  double restored_t = -1;
+};
+
+void sleep_s(double s) {
+  timespec ts{time_t(s), long((s - std::floor(s)) * 1e9)};
+  nanosleep(&ts, nullptr);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  SessionOptions o;
+  if (const int rc = parse_session(argc, argv, "imavm_slave", kUsage, false, o); rc >= 0) return rc;
+  sim::Scenario sc;
+  try {
+    sc = load_session_scenario(o);
+  } catch (const sim::InputError& e) {
+    std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());
+    return exit_bad_input;
+  }
+  install_signal_handlers();
+  try {
+    std::mt19937_64 noise(sc.seed);
+    std::mt19937_64 channel_rng(sc.seed ^ 0x5DEECE66Dull);
+    std::uniform_real_distribution<double> unif(0.0, 1.0);
+    sim::RunOptions ro;
+    ro.out_dir = o.out;
+    std::unique_ptr<sim::SlaveStation> slave;
+    try {
+      slave = std::make_unique<sim::SlaveStation>(sc, noise, ro);
+    } catch (const sim::InputError& e) {
+      std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());
+      return exit_bad_input;
+    }
+    if (o.realtime) {
+      std::string why;
+      if (!enable_realtime(75, &why))
+        std::fprintf(stderr, "imavm_slave: warning: running without real-time priority (%s)\n", why.c_str());
+    }
+    // the DDS threads (created with the participant) inherit priority 75: above the loop's 70, so
+    // a sample is stamped when it arrives, not when the loop next sleeps
+    Link link(Role::slave, o.domain);
+    if (o.realtime) set_thread_priority(70);
+    if (!o.quiet)
+      std::fprintf(stderr, "imavm_slave: %s, %zu robots, domain %u, waiting for the master...\n",
+                   sc.name.c_str(), slave->robots(), o.domain);
+    const double w0 = monotonic_now();
+    imavm_msgs_OperatorCommand first{};
+    double first_arrival = 0;
+    bool started = false;
+    while (!g_stop && monotonic_now() - w0 < o.wait_s) {
+      link.heartbeat(true);
+      if (link.commands().take(first, &first_arrival) && !first.stop) {
+        started = true;
+        break;
+      }
+      sleep_s(0.02);
+    }
+    if (g_stop) return exit_interrupted;  // the station removes its temporary directory
+    if (!started) {
+      std::fprintf(stderr,
+                   "imavm_slave: error: no command from an imavm_master on DDS domain %u after %.0f s\n",
+                   o.domain, o.wait_s);
+      return exit_link;
+    }
+
+    const double dt = slave->dt();
+    const int ratio = slave->control_ratio();
+    const double dt_c = dt * ratio;
+    const double max_delay = sc.forward_delay + sc.delay_amplitude + sc.jitter + 0.1;
+    DelayLine<Arrived> forward(std::size_t(max_delay / dt) * 2 + 64);
+    const std::size_t cap = std::size_t(sc.duration * sc.physics_rate) + 16;
+    LoopTimer timer(dt, cap, LoopTimer::Overrun::catch_up);
+    std::vector<float> control_cost;
+    control_cost.reserve(std::size_t(sc.duration * sc.control_rate) + 16);
+    PeriodStats control_stats(dt_c, std::size_t(sc.duration * sc.control_rate) + 16);
+    std::vector<WatchdogTrip> trips;
+    trips.reserve(64);
+    timer.start();
+    const double t0 = monotonic_now();
+    forward.push(first_arrival - t0, Arrived{first, first_arrival});
+    double last_arrival = first_arrival;
+    imavm_msgs_OperatorCommand in{};
+    std::uint64_t received = 1, dropped = 0, fb_seq = 0, state_seq = 0;
+    double lateral_effort = 0, min_passivity = std::numeric_limits<double>::infinity();
+    bool braking = false, master_stopped = false;
+    double t = 0;
+    for (long k = 0; k < slave->steps() && !g_stop; ++k) {
+      t = double(k) * dt;
+      if (slave->done(t)) break;
+      slave->sense();
+      double arr = 0;
+      if (link.commands().take(in, &arr)) {
+        if (in.stop) {
+          master_stopped = true;
+          break;
+        }
+        ++received;
+        last_arrival = arr;
+        if (unif(channel_rng) >= sc.loss)
+          forward.push(arr - t0, Arrived{in, arr});
+        else
+          ++dropped;
+      }
+      // watchdog, every physics tick: brake within one period of the timeout
+      const double now = monotonic_now();
+      const double silence = now - last_arrival;
+      if (!braking && silence > o.watchdog_s) {
+        braking = true;
+        slave->set_braking(true);
+        trips.push_back(WatchdogTrip{t, silence});
+        std::fprintf(stderr,
+                     "imavm_slave: watchdog: no command for %.0f ms at t = %.3f s, braking the formation\n",
+                     1e3 * silence, t);
+      } else if (braking && silence <= o.watchdog_s) {
+        braking = false;
+        slave->set_braking(false);
+        trips.back().restored_t = t;
+        std::fprintf(stderr, "imavm_slave: link restored at t = %.3f s, resuming\n", t);
+      }
+      if (k % ratio == 0) {
+        control_stats.record(now, t0 + t);
+        double stamp = 0;
+        const Arrived& a = forward.read(now - t0, sc.forward_delay_at(t, unif(channel_rng)), &stamp);
+        const bool have = stamp > -1e300;
+        sim::MasterTelemetry m;
+        m.intent = sim::V2(a.cmd.intent[0], a.cmd.intent[1]);
+        m.f_m = sim::V2(a.cmd.f_m[0], a.cmd.f_m[1]);
+        m.rtt = a.cmd.rtt;
+        m.passivity_margin = a.cmd.passivity_margin;
+        if (have) {
+          lateral_effort += std::abs(m.intent.y()) * dt_c;
+          min_passivity = std::min(min_passivity, m.passivity_margin);
+        }
+        const sim::V2 v_cmd = have ? sim::V2(a.cmd.v_s[0], a.cmd.v_s[1]) : sim::V2::Zero();
+        const double c0 = monotonic_now();
+        const sim::Feedback f = slave->control(t, v_cmd, have ? a.cmd.stamp : -1.0, m);
+        if (control_cost.size() < control_cost.capacity())
+          control_cost.push_back(float(monotonic_now() - c0));
+        const auto& lo = slave->leader_output();
+        imavm_msgs_EnvironmentFeedback fb{};
+        fb.seq = fb_seq++;
+        fb.stamp = t;
+        fb.echo_stamp = f.echo_stamp;
+        fb.F_final[0] = f.F.x();
+        fb.F_final[1] = f.F.y();
+        fb.F_avoid[0] = lo.haptic.F_avoid_B.x();
+        fb.F_avoid[1] = lo.haptic.F_avoid_B.y();
+        fb.F_guide[0] = lo.haptic.F_guide_B.x();
+        fb.F_guide[1] = lo.haptic.F_guide_B.y();
+        fb.mode = int(f.mode);
+        fb.lambda_stagnation = lo.lambda_stagnation;
+        fb.lambda_conflict = lo.lambda_conflict;
+        fb.d_lock = lo.D_lock;
+        fb.alpha = lo.alpha;
+        fb.sigma = lo.sigma;
+        fb.hold = have ? monotonic_now() - a.arrival : 0.0;
+        link.send(fb);
+        imavm_msgs_FormationState st{};
+        st.seq = state_seq++;
+        st.t = t;
+        st.sigma = lo.sigma;
+        st.mode = int(lo.mode);
+        st.braking = braking;
+        st.goal_reached = slave->summary().success;
+        st.robot_count = std::uint32_t(std::min<std::size_t>(slave->robots(), imavm_msgs_MAX_ROBOTS));
+        double vmax = 0;
+        for (std::uint32_t i = 0; i < st.robot_count; ++i) {
+          const sim::RobotState r = slave->robot(i);
+          for (int c = 0; c < 3; ++c) {
+            st.robots[i].pose[c] = r.pose(c);
+            st.robots[i].velocity[c] = r.velocity(c);
+          }
+          st.robots[i].in_contact = r.in_contact;
+          vmax = std::max(vmax, r.velocity.head<2>().norm());
+        }
+        link.send(st);
+        if (braking && trips.back().stopped_after_s < 0 && vmax < 0.02)
+          trips.back().stopped_after_s = t - trips.back().t;
+        if (k % (ratio * 2) == 0) link.heartbeat(true);
+      }
+      slave->physics(t);
+      timer.wait();
+    }
+    const bool interrupted = g_stop.load();
+    // the run is over: say so (reliable state), then write
+    imavm_msgs_FormationState fin{};
+    fin.seq = state_seq++;
+    fin.t = t;
+    fin.finished = true;
+    fin.goal_reached = slave->summary().success;
+    fin.robot_count = 1;
+    const sim::RobotState r0 = slave->robot(0);
+    for (int c = 0; c < 3; ++c) fin.robots[0].pose[c] = r0.pose(c);
+    for (int i = 0; i < 5; ++i) {
+      link.send(fin);
+      sleep_s(0.01);
+    }
+    const sim::RunSummary s =
+        slave->finish(timer.elapsed(), lateral_effort, std::isfinite(min_passivity) ? min_passivity : 0.0);
+    const LoopStats phys = timer.stats(), ctrl = control_stats.stats();
+    std::string js =
+        "{\n  \"physics_loop\": " + phys.json() + ",\n  \"control_loop\": " + ctrl.json() +
+        ",\n  \"control_step_us\": {\"median\": " + std::to_string(1e6 * percentile(control_cost, 0.5)) +
+        ", \"p99\": " + std::to_string(1e6 * percentile(control_cost, 0.99)) +
+        "},\n  \"commands_received\": " + std::to_string(received) +
+        ",\n  \"commands_dropped_by_emulation\": " + std::to_string(dropped) +
+        ",\n  \"master_ended_session\": " + (master_stopped ? "true" : "false") +
+        ",\n  \"watchdog_timeout_s\": " + std::to_string(o.watchdog_s) + ",\n  \"watchdog_trips\": [";
+    for (std::size_t i = 0; i < trips.size(); ++i) {
+      char b[256];
+      std::snprintf(
+          b, sizeof b,
+          "%s\n    {\"t\": %.4f, \"silence_s\": %.4f, \"stopped_after_s\": %.4f, \"restored_t\": %.4f}",
+          i ? "," : "", trips[i].t, trips[i].silence_s, trips[i].stopped_after_s, trips[i].restored_t);
+      js += b;
+    }
+    js += trips.empty() ? "]\n}\n" : "\n  ]\n}\n";
+    write_file_atomic(s.output_dir + "/slave_stats.json", js);
+    if (!o.quiet)
+      std::printf(
+          "%s: %s over DDS, %s in %.1f s, %d collisions, min clearance %.3f m; control loop jitter p99 "
+          "%.1f us, %zu watchdog trips -> %s\n",
+          sc.name.c_str(), s.controller.c_str(), s.success ? "goal reached" : "goal not reached",
+          s.success ? s.time_to_goal_s : s.sim_time_s, s.collisions, s.min_clearance_m,
+          1e6 * ctrl.jitter_p99_s, trips.size(), s.output_dir.c_str());
+    return interrupted ? exit_interrupted : exit_ok;
+  } catch (const LinkError& e) {
+    std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());
+    return exit_link;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "imavm_slave: internal failure: %s\n", e.what());
+    return exit_internal;
+  }
+}

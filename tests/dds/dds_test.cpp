@@ -1,0 +1,296 @@
+// The DDS master/slave pair as real processes on loopback (Cyclone DDS confined to 127.0.0.1, no
+// multicast): the U-trap over the link gives imavm_sim's outcome; killing the master makes the
+// slave brake the formation; the RTT is measured from echoed stamps; a lost peer and bad input are
+// clear errors. Also the pieces the executables are made of: the loop statistics and the joystick
+// device (fed through a FIFO with the Linux joystick API's event records).
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <linux/joystick.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dds/joystick_device.hpp"
+#include "dds/loop_timer.hpp"
+#include "imavm_sim/runner.hpp"
+#include "imavm_sim/scenario.hpp"
+
+extern char** environ;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kSource = IMAVM_TEST_SOURCE_DIR;
+const std::string kParams = kSource + "/config/params/default.yaml";
+const std::string kUTrap = kSource + "/config/scenarios/u_trap.yaml";
+
+fs::path scratch(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("imavm_dds_test_" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The first number under "key" in a JSON text; NaN when absent.
+double json_number(const std::string& text, const std::string& key) {
+  const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+|true|false)");
+  std::smatch m;
+  if (!std::regex_search(text, m, re)) return std::nan("");
+  if (m[1] == "true") return 1;
+  if (m[1] == "false") return 0;
+  return std::stod(m[1]);
+}
+
+/// A child process with its output in a file.
+class Process {
+ public:
+  Process(const std::vector<std::string>& args, const fs::path& log) : log_(log) {
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    const int rc = posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0) pid_ = -1;
+  }
+  ~Process() {
+    if (pid_ > 0 && !done_) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  /// Exit code, or -signal, or -1000 on timeout (the process is then killed).
+  int wait(double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      int st = 0;
+      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
+        done_ = true;
+        return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1000;
+  }
+  void kill_hard() { ::kill(pid_, SIGKILL); }
+  bool started() const { return pid_ > 0; }
+  std::string output() const { return slurp(log_); }
+
+ private:
+  pid_t pid_ = -1;
+  fs::path log_;
+  bool done_ = false;
+};
+
+/// Loopback-only Cyclone DDS for every child (see the project's DEPENDENCIES notes).
+class LoopbackDds : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    ::setenv("CYCLONEDDS_URI",
+             "<General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
+             "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto"
+             "</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer "
+             "address=\"127.0.0.1\"/></Peers></Discovery>",
+             1);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(fs::temp_directory_path() / ("imavm_dds_test_" + std::to_string(::getpid())), ec);
+  }
+};
+const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new LoopbackDds);
+
+std::vector<std::string> cmd(const char* exe, const std::string& scenario, const fs::path& out, int domain,
+                             std::vector<std::string> extra) {
+  std::vector<std::string> v{exe,      scenario, "--out", out.string(), "--domain", std::to_string(domain),
+                             "--quiet"};
+  v.insert(v.end(), extra.begin(), extra.end());
+  return v;
+}
+
+}  // namespace
+
+// Two processes over Cyclone DDS complete the U-trap with the outcome imavm_sim gives: goal
+// reached past the trap, no collision, the same time within the jitter of a real clock; the master
+// measures the round trip from its echoed stamps (the scenario's 50 + 50 ms channel plus the link).
+TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
+  const fs::path out = scratch("utrap");
+  const imavm::sim::Scenario sc = imavm::sim::load_scenario(kUTrap, {}, kParams);
+  imavm::sim::RunOptions opt;
+  opt.out_dir = (out / "sim").string();
+  const imavm::sim::RunSummary ref = imavm::sim::run_scenario(sc, opt);
+  ASSERT_TRUE(ref.success);
+
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "dds", 21, {}), out / "slave.log");
+  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 21, {}), out / "master.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  ASSERT_EQ(master.wait(sc.duration + 40), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+
+  const std::string s = slurp(out / "dds/u_trap/summary.json");
+  EXPECT_EQ(json_number(s, "success"), 1) << s;
+  EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+  EXPECT_NEAR(json_number(s, "time_to_goal_s"), ref.time_to_goal_s, 1.5) << s;
+  EXPECT_GT(json_number(s, "min_clearance_m"), 0.15) << s;
+  EXPECT_EQ(json_number(s, "escape_activations"), ref.escape_activations) << s;
+  // the same log format as imavm_sim
+  const std::string head_sim = slurp(out / "sim/u_trap/signals.csv").substr(0, 400);
+  const std::string head_dds = slurp(out / "dds/u_trap/signals.csv").substr(0, 400);
+  EXPECT_EQ(head_sim.substr(0, head_sim.find('\n')), head_dds.substr(0, head_dds.find('\n')));
+
+  const std::string m = slurp(out / "master/master_stats.json");
+  EXPECT_EQ(json_number(m, "slave_finished"), 1) << m;
+  EXPECT_GT(json_number(m, "samples"), 100) << m;
+  const double rtt_ms = json_number(m, "median");  // rtt_control_ms comes first
+  EXPECT_GE(rtt_ms, 100.0) << m;                   // never less than the emulated channel
+  EXPECT_LE(rtt_ms, 100.0 + 50.0 + 5.0) << m;      // + at most one control period + the link
+  const std::string st = slurp(out / "dds/u_trap/slave_stats.json");
+  EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
+  EXPECT_EQ(st.find("\"watchdog_trips\": [\n"), std::string::npos) << "the watchdog tripped:\n" << st;
+}
+
+// Killing the master (SIGKILL: no goodbye) leaves the slave without commands: within the watchdog
+// timeout plus one control period it brakes every robot, says so, and the formation comes to rest;
+// the run's files are still complete.
+TEST(MasterSlave, KillingTheMasterBrakesTheFormation) {
+  const fs::path out = scratch("kill");
+  const std::vector<std::string> sets{"--set", "duration=9"};
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 22, sets), out / "slave.log");
+  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 22, sets), out / "master.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  // let the formation get going (the slave starts on the first command)
+  std::this_thread::sleep_for(std::chrono::milliseconds(4000));
+  master.kill_hard();
+  ASSERT_EQ(master.wait(5), -SIGKILL);
+  ASSERT_EQ(slave.wait(30), 0) << slave.output();
+  EXPECT_NE(slave.output().find("watchdog: no command for"), std::string::npos) << slave.output();
+  const std::string st = slurp(out / "u_trap/slave_stats.json");
+  const double silence = json_number(st, "silence_s");
+  const double trip_t = json_number(st, "t");
+  ASSERT_TRUE(std::isfinite(silence)) << st;
+  EXPECT_GT(silence, 0.2) << st;
+  EXPECT_LE(silence, 0.2 + 0.05 + 0.005) << st;  // timeout + one control period (+ clock granularity)
+  EXPECT_GT(trip_t, 1.0) << st;
+  const double stopped = json_number(st, "stopped_after_s");
+  EXPECT_GE(stopped, 0.0) << "the robots did not come to rest:\n" << st;
+  EXPECT_LE(stopped, 2.0) << st;
+  EXPECT_EQ(json_number(st, "restored_t"), -1) << st;
+  const std::string s = slurp(out / "u_trap/summary.json");
+  EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+}
+
+// No master: the slave says so, exits 3 and writes nothing.
+TEST(MasterSlave, NoPeerIsALinkErrorAndWritesNothing) {
+  const fs::path out = scratch("nopeer");
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 23, {"--wait", "1"}), out.parent_path() / "nopeer.log");
+  EXPECT_EQ(slave.wait(20), 3);
+  EXPECT_NE(slave.output().find("no command from an imavm_master on DDS domain 23"), std::string::npos)
+      << slave.output();
+  EXPECT_TRUE(fs::is_empty(out)) << "the slave left files behind";
+  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out, 23, {"--wait", "1"}), out.parent_path() / "nopeer_m.log");
+  EXPECT_EQ(master.wait(20), 3);
+  EXPECT_NE(master.output().find("no imavm_slave on DDS domain 23"), std::string::npos) << master.output();
+}
+
+// Bad input: exit 2 and a message naming what is wrong and what is allowed.
+TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
+  const fs::path out = scratch("bad");
+  struct Case {
+    std::vector<std::string> extra;
+    std::string message;
+  };
+  const std::vector<Case> cases{
+      {{"--set", "channel.loss=2"}, "channel.loss: 2 is out of range"},
+      {{"--set", "channel.delay_amplitude=0.2"}, "channel.delay_amplitude: 0.2 is out of range"},
+      {{"--device", "js:/nonexistent/js9"}, "cannot open the joystick /nonexistent/js9"},
+      {{"--device", "haptx"}, "--device 'haptx' is not allowed (allowed: virtual | js | js:PATH)"},
+      {{"--domain", "999"}, "--domain '999' is out of range (allowed: integer 0..230)"},
+      {{"--bogus"}, "unknown option '--bogus'"}};
+  int i = 0;
+  for (const auto& c : cases) {
+    Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out, 24, c.extra), out / ("m" + std::to_string(i++) + ".log"));
+    EXPECT_EQ(m.wait(20), 2) << m.output();
+    EXPECT_NE(m.output().find(c.message), std::string::npos) << m.output();
+  }
+  Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 24, {"--watchdog", "-1"}), out / "s.log");
+  EXPECT_EQ(s.wait(20), 2);
+  EXPECT_NE(s.output().find("--watchdog '-1' is out of range (allowed: 0.01..10 s)"), std::string::npos)
+      << s.output();
+}
+
+// Period statistics: jitter is |T_k - T|, a catch-up loop counts its late iterations.
+TEST(LoopStats, JitterAndPercentilesFromRecordedWakeUps) {
+  imavm::dds::PeriodStats ps(1e-3, 100);
+  double t = 0;
+  for (int k = 0; k < 100; ++k) {
+    t += 1e-3 + (k == 50 ? 400e-6 : 0.0) - (k == 51 ? 400e-6 : 0.0);
+    ps.record(t, double(k + 1) * 1e-3);
+  }
+  const auto s = ps.stats();
+  EXPECT_EQ(s.iterations, 100);
+  EXPECT_NEAR(s.period_mean_s, 1e-3, 1e-9);
+  EXPECT_NEAR(s.jitter_max_s, 400e-6, 1e-9);
+  EXPECT_NEAR(s.jitter_median_s, 0.0, 1e-9);
+  EXPECT_NEAR(s.latency_max_s, 400e-6, 1e-9);
+  EXPECT_EQ(imavm::dds::percentile({3, 1, 2}, 0.5), 2.0);
+  EXPECT_EQ(imavm::dds::percentile({}, 0.99), 0.0);
+}
+
+// A gamepad through the Linux joystick API: events from /dev/input/jsN (here a FIFO carrying the
+// same js_event records) move the handle; stick up / left = +x / +y; the dead zone holds; when the
+// device goes away the handle returns to rest.
+TEST(Joystick, AxisEventsMoveTheHandle) {
+  const fs::path dir = scratch("js");
+  const fs::path fifo = dir / "js0";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const int wfd = ::open(fifo.c_str(), O_RDWR | O_NONBLOCK);  // keeps the FIFO open for the reader
+  ASSERT_GE(wfd, 0);
+  imavm::dds::JoystickParams p;
+  p.path = fifo.string();
+  imavm::dds::JoystickDevice js(p, 0.05);
+  auto send = [&](std::uint8_t axis, std::int16_t value) {
+    js_event e{};
+    e.type = JS_EVENT_AXIS;
+    e.number = axis;
+    e.value = value;
+    ASSERT_EQ(::write(wfd, &e, sizeof e), ssize_t(sizeof e));
+  };
+  imavm::Pose2<double> leader{};
+  send(1, -32767);  // stick fully up
+  send(0, 16384);   // half right
+  auto s = js.read(0.0, leader);
+  EXPECT_NEAR(s.x.x(), 0.05, 1e-9);
+  EXPECT_NEAR(s.x.y(), -0.025, 1e-5);
+  send(1, 1000);  // inside the 5 % dead zone
+  s = js.read(0.001, leader);
+  EXPECT_EQ(s.x.x(), 0.0);
+  EXPECT_LT(s.xdot.x(), 0.0);  // the handle moved back
+  js.command(imavm::sim::V2(1.0, 0.0), imavm::sim::V2::Zero(), 1e-3);
+  EXPECT_EQ(js.force().x(), 1.0);  // recorded, not rendered
+  ::close(wfd);                    // unplugged
+  s = js.read(0.002, leader);
+  EXPECT_FALSE(js.connected());
+  EXPECT_EQ(s.x.norm(), 0.0);
+}
