@@ -1,22 +1,37 @@
 #!/usr/bin/env bash
-# The README's main job: install what is needed, build, run the demo scenarios (a three-robot
-# formation meeting a U-shaped trap, and a narrow corridor) with IM-AVM and with the APF baseline,
-# plot the runs and render top-down and 3-D snapshots of the U-trap run.
-#   scripts/run.sh [OUT_DIR]          (default: out/)
+# The README's main job: installs what it needs, builds, runs every experiment of the paper's
+# Section 5 (config/scenarios/: mapping, u_trap, u_trap_escape, corridor, comprehensive, four_robots)
+# with IM-AVM and with the APF baseline, plots every run, renders snapshots of the comprehensive
+# run (top-down and 3-D; an MP4 too when ffmpeg is installed), and writes docs/results.md: the
+# paper's claims beside the measured figures, with the figures embedded.
+#
+#   scripts/run.sh [OUT_DIR]      (default: out)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-out}"
-scripts/bootstrap.sh
+scripts/bootstrap.sh core sim plots
 cmake --preset release >/dev/null
 cmake --build --preset release --target imavm_sim_app imavm_render_app
 sim=build/release/apps/imavm_sim
-"$sim" config/scenarios/u_trap.yaml config/scenarios/corridor.yaml --out "$out/imavm"
-"$sim" config/scenarios/u_trap.yaml config/scenarios/corridor.yaml --out "$out/apf" --controller apf
+render=build/release/apps/imavm_render
+experiments=(mapping u_trap u_trap_escape corridor comprehensive four_robots)
+files=()
+for e in "${experiments[@]}"; do files+=("config/scenarios/$e.yaml"); done
+"$sim" "${files[@]}" --out "$out/imavm" --controller imavm
+"$sim" "${files[@]}" --out "$out/apf" --controller apf
 /usr/bin/python3 scripts/plot_run.py "$out"/imavm/* "$out"/apf/* >/dev/null
-build/release/apps/imavm_render "$out/imavm/u_trap" --t 10 --t 20 >/dev/null
+"$render" "$out/imavm/comprehensive" --t 12 --t 40 --t 70 >/dev/null
+"$render" "$out/imavm/u_trap" --t 10 --t 20 >/dev/null
+if command -v ffmpeg >/dev/null 2>&1; then
+  "$render" "$out/imavm/comprehensive" --every 4 --view top >/dev/null
+  ffmpeg -loglevel error -y -framerate 25 -pattern_type glob -i "$out/imavm/comprehensive/snapshots/frame_*.png" \
+    -pix_fmt yuv420p "$out/imavm/comprehensive/comprehensive.mp4" && echo "  video: $out/imavm/comprehensive/comprehensive.mp4"
+fi
+/usr/bin/python3 scripts/write_results.py "$out" docs >/dev/null
 echo
 echo "results:"
+echo "  docs/results.md (paper's claims beside the measured figures, plots embedded)"
 for d in "$out"/imavm/* "$out"/apf/*; do
   echo "  $d/summary.json, $d/signals.csv, $d/plots/*.png"
 done
-echo "  snapshots (top-down and 3-D): $out/imavm/u_trap/snapshots/*.png"
+echo "  snapshots (top-down and 3-D): $out/imavm/comprehensive/snapshots/*.png"

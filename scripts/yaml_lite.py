@@ -38,6 +38,8 @@ def _scalar(v):
 
 def _parse(lines, i, indent):
     """Parses the block starting at lines[i] with the given indent; returns (value, next index)."""
+    if i < len(lines) and lines[i][1].startswith("["):  # a flow sequence on its own line, e.g. []
+        return _scalar(lines[i][1]), i + 1
     if i < len(lines) and lines[i][1].startswith("- "):
         seq = []
         while i < len(lines) and lines[i][0] == indent and lines[i][1].startswith("- "):

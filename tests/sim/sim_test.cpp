@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -170,6 +171,43 @@ TEST(Scenario, CorridorCompressesAndRecovers) {
   }
   EXPECT_LT(inside, 0.8);
   EXPECT_GT(sigma.back(), 0.99);  // recovered after the corridor
+}
+
+// Section 5.4: the long course (U opening, corridor, long wall) with two brief lateral intents:
+// IM-AVM reaches the goal with zero collisions, compressing in the corridor; APF stalls at the U
+// with the same operator (no persistent correction).
+TEST(Scenario, ComprehensiveCourseImavmCompletesApfStalls) {
+  const fs::path out = scratch("comprehensive");
+  const RunSummary s = run("comprehensive.yaml", {}, out / "imavm");
+  EXPECT_TRUE(s.success);
+  EXPECT_EQ(s.collisions, 0);
+  EXPECT_EQ(s.escape_activations, 0);  // assisted all the way: the T_trig confirmation holds
+  EXPECT_LT(s.sigma_min, 0.95);        // compressed in the 2.0 m corridor
+  EXPECT_GE(s.sigma_min, 0.35 - 1e-12);
+  const auto x = column(out / "imavm/comprehensive/signals.csv", "leader_x");
+  const auto alpha = column(out / "imavm/comprehensive/signals.csv", "alpha");
+  EXPECT_GT(x.back(), 35.0);
+  for (double a : alpha) EXPECT_LT(a, 1.0);  // shared control, never full autonomy
+  const RunSummary apf = run("comprehensive.yaml", {"controller=apf"}, out / "apf");
+  EXPECT_FALSE(apf.success);
+  const auto xa = column(out / "apf/comprehensive/signals.csv", "leader_x");
+  EXPECT_LT(*std::max_element(xa.begin(), xa.end()), 8.0);  // held at the U opening
+}
+
+// Section 5.5: four robots (three followers) pass the U-trap and the pillars with zero collisions
+// and restore their formation: every follower ends within 0.25 m of its slot.
+TEST(Scenario, FourRobotsKeepTheirFormation) {
+  const fs::path out = scratch("four");
+  const RunSummary s = run("four_robots.yaml", {}, out);
+  EXPECT_TRUE(s.success);
+  EXPECT_EQ(s.collisions, 0);
+  for (const char* f : {"f1", "f2", "f3"}) {
+    const auto e = column(out / "four_robots/signals.csv", std::string(f) + "_formation_err");
+    ASSERT_FALSE(e.empty());
+    EXPECT_LT(e.back(), 0.25) << f;
+    // and it was kept before the obstacles too (the first 8 s, at 20 Hz)
+    for (std::size_t i = 40; i < 160 && i < e.size(); ++i) EXPECT_LT(e[i], 0.2) << f << " at row " << i;
+  }
 }
 
 // Section 5.1: the operator's intent reaches the slave through the virtual device (Eq. (10)), the

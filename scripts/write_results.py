@@ -1,0 +1,152 @@
+#!/usr/bin/python3
+"""Writes docs/results.md from the runs of scripts/run.sh: per experiment of the paper's Section 5,
+the paper's claim beside the figures measured with IM-AVM and with the APF baseline, and the plots.
+
+    scripts/write_results.py OUT_DIR DOCS_DIR     (reads OUT_DIR/{imavm,apf}/NAME, writes DOCS_DIR/results.md
+                                                    and copies the figures to DOCS_DIR/results/)
+Uses only the standard library and numpy (Debian's python3-numpy), run with /usr/bin/python3.
+"""
+import json
+import os
+import shutil
+import sys
+
+import numpy as np
+
+EXPERIMENTS = [
+    ("mapping", "5.1 Teleoperation mapping (Fig. 4)",
+     "The mapped command follows the operator's intent in both directions and laterally, delayed only "
+     "by the channel."),
+    ("u_trap", "5.2 U-trap, assisted mode (Figs. 5, 7, 9a)",
+     "One transient lateral intent lets the formation slide past the U-trap; indices peak briefly, "
+     "alpha stays below 1 and no escape is triggered (the T_trig confirmation filters the peak); "
+     "zero collisions."),
+    ("u_trap_escape", "5.2 U-trap, escape takeover (Figs. 6, 8, 9b)",
+     "In the deep trap D_lock stays above D_th for T_trig and ESCAPE takes over (alpha = 1), "
+     "F_avoid is zero and F_guide points the operator along the escape heading."),
+    ("corridor", "5.3 Narrow corridor (Figs. 11-13)",
+     "The formation compresses (sigma in [sigma_min, 1]) through the corridor and restores after it; "
+     "APF oscillates or stalls at the entrance."),
+    ("comprehensive", "5.4 Comprehensive long-distance navigation (Figs. 14-18)",
+     "A triangle formation passes a U opening, a narrow corridor and a long wall under two brief "
+     "lateral intents, keeps its connectivity, no robot falls behind or collides."),
+    ("four_robots", "5.5 Four robots, n = 3 followers (Fig. 19)",
+     "The framework scales to three followers: the formation passes the obstacles and keeps its shape."),
+]
+
+
+def load(run):
+    with open(os.path.join(run, "summary.json")) as f:
+        summary = json.load(f)
+    data = np.genfromtxt(os.path.join(run, "signals.csv"), delimiter=",", names=True)
+    return summary, data
+
+
+def figures(summary, d):
+    t = d["t"]
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.05
+    esc = d["mode"] > 0.5
+    out = {}
+    out["goal"] = "yes, %.1f s" % summary["time_to_goal_s"] if summary["success"] else "no (%.0f s)" % summary["sim_time_s"]
+    out["collisions"] = "%d" % summary["collisions"]
+    out["min clearance"] = "%.3f m" % summary["min_clearance_m"]
+    f_avoid = np.hypot(d["F_avoid_x"], d["F_avoid_y"])
+    f_guide = np.hypot(d["F_guide_x"], d["F_guide_y"])
+    out["peak F_avoid / F_guide / master force"] = "%.2f / %.2f / %.2f N" % (
+        f_avoid.max(), f_guide.max(), np.hypot(d["F_master_x"], d["F_master_y"]).max())
+    for k, name in (("lambda_stagnation", "λ_stagnation"), ("lambda_conflict", "λ_conflict"), ("D_lock", "D_lock")):
+        v = d[k]
+        out["peak %s (time > 0.5)" % name] = "%.2f at %.1f s (%.1f s)" % (v.max(), t[int(v.argmax())], dt * np.count_nonzero(v > 0.5))
+    if esc.any():
+        first = t[int(np.argmax(esc))]
+        out["escape"] = "%d activation(s), first at %.2f s, %.1f s in ESCAPE" % (
+            summary["escape_activations"], first, dt * np.count_nonzero(esc))
+        out["α in ASSIST / ESCAPE (max)"] = "%.2f / %.2f (min in ESCAPE %.2f)" % (
+            d["alpha"][~esc].max() if (~esc).any() else float("nan"), d["alpha"][esc].max(), d["alpha"][esc].min())
+        out["F_avoid in ESCAPE (max)"] = "%.3f N" % f_avoid[esc].max()
+    else:
+        out["escape"] = "not triggered"
+        out["α (max)"] = "%.2f" % d["alpha"].max()
+    out["σ range"] = "[%.2f, %.2f]" % (d["sigma"].min(), d["sigma"].max())
+    out["formation RMS"] = "%.3f m" % summary["formation_rms_m"]
+    out["operator lateral effort"] = "%.3f m" % summary["operator_lateral_effort"]
+    return out
+
+
+def main(argv):
+    if len(argv) != 3:
+        print(__doc__, file=sys.stderr)
+        return 2
+    out_dir, docs = argv[1], argv[2]
+    figdir = os.path.join(docs, "results")
+    os.makedirs(figdir, exist_ok=True)
+    lines = ["# Results: the paper's experiments reproduced", "",
+             "Written by `scripts/run.sh` (the README's main job) from the runs it makes: every scenario of",
+             "`config/scenarios/` with IM-AVM and with the APF baseline in the ODE simulator (1 kHz physics,",
+             "20 Hz control, 50 ms each way on the channel). The figures are the plots of `scripts/plot_run.py`;",
+             "every number below is read from the run's `summary.json` and `signals.csv`. Re-running the",
+             "command regenerates this page; runs are deterministic, so the numbers repeat. The index peaks",
+             "at t < 1 s are the start from rest (the formation is not yet moving at the commanded speed),",
+             "not an obstacle.", ""]
+    for name, title, claim in EXPERIMENTS:
+        runs = {}
+        for ctl in ("imavm", "apf"):
+            run = os.path.join(out_dir, ctl, name)
+            if os.path.isfile(os.path.join(run, "summary.json")):
+                runs[ctl] = figures(*load(run))
+        if not runs:
+            continue
+        lines += ["## " + title, "", "**Paper:** " + claim, ""]
+        keys = list(runs.get("imavm", runs.get("apf")).keys())
+        for r in runs.values():
+            keys += [k for k in r if k not in keys]
+        lines += ["| figure | IM-AVM | APF |", "|---|---|---|"]
+        for k in keys:
+            lines.append("| %s | %s | %s |" % (k, runs.get("imavm", {}).get(k, "–"), runs.get("apf", {}).get(k, "–")))
+        lines.append("")
+        for ctl in ("imavm", "apf"):
+            for panel in ("trajectory", "indices", "force", "formation"):
+                src = os.path.join(out_dir, ctl, name, "plots", panel + ".png")
+                if ctl == "apf" and panel != "trajectory":
+                    continue
+                if os.path.isfile(src):
+                    dst = "%s_%s_%s.png" % (name, ctl, panel)
+                    shutil.copyfile(src, os.path.join(figdir, dst))
+                    lines.append("![%s %s %s](results/%s)" % (name, ctl, panel, dst))
+        snap = os.path.join(out_dir, "imavm", name, "snapshots")
+        if os.path.isdir(snap):
+            for f in sorted(os.listdir(snap)):
+                if f.endswith(".png") and "top" in f:
+                    dst = "%s_snapshot_%s" % (name, f)
+                    shutil.copyfile(os.path.join(snap, f), os.path.join(figdir, dst))
+                    lines.append("![%s snapshot](results/%s)" % (name, dst))
+        lines.append("")
+        notes = DEVIATIONS.get(name)
+        if notes:
+            lines += ["**Where this differs from the paper:** " + notes, ""]
+    with open(os.path.join(docs, "results.md.tmp"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(os.path.join(docs, "results.md.tmp"), os.path.join(docs, "results.md"))
+    print(os.path.join(docs, "results.md"))
+    return 0
+
+
+DEVIATIONS = {
+    "u_trap": "the goal is a region (radius 2.5 m) past the trap: the scripted operator pushes straight "
+              "ahead and never steers back to the centre line, as the paper's operator would.",
+    "corridor": "the paper gives no corridor width; ours is 1.85 m between wall faces, narrower than the "
+                "formation's 2.1 m footprint. Followers pass within a few millimetres of each other or "
+                "the leader where the corridor ends (minimum clearance above).",
+    "comprehensive": "the paper gives no coordinates; the layout here is ours (U at x = 6-8 m, corridor "
+                     "x = 16-21 m, 2.0 m wide, long wall at x = 30 m across y = 1.3-7 m). The formation "
+                     "passes all three with zero collisions, but at the long wall follower F1 (the one on the "
+                     "wall's side) passes it around the far end and rejoins late, so the formation RMS is "
+                     "large and, when the run stops 2 s after the goal, F1 is still catching up: the paper "
+                     "reports no such separation. Sharing the leader's rotation sense with the followers was "
+                     "tried and made the corridor worse; it is not in the code.",
+    "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
+                   "pillars.",
+}
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
