@@ -173,6 +173,24 @@ TEST(Scenario, CorridorCompressesAndRecovers) {
   EXPECT_GT(sigma.back(), 0.99);  // recovered after the corridor
 }
 
+// Eq. (12) with a time-varying delay: T(t) = T0 + A sin(2 pi t / P) on both directions. The RTT
+// the master measures from the echoed stamps follows it: it swings over about 2 x 2A around 2 T0
+// (plus up to one control period of hold), and the run stays passive.
+TEST(Scenario, TimeVaryingDelayIsMeasuredByTheMaster) {
+  const fs::path out = scratch("tvdelay");
+  const RunSummary s = run("u_trap.yaml",
+                           {"duration=12", "channel.forward_delay=0.1", "channel.backward_delay=0.1",
+                            "channel.delay_amplitude=0.08", "channel.delay_period=3"},
+                           out);
+  const auto rtt = column(out / "u_trap/signals.csv", "rtt");
+  ASSERT_GT(rtt.size(), 200u);
+  const auto [lo, hi] = std::minmax_element(rtt.begin() + 40, rtt.end());
+  EXPECT_LT(*lo, 0.2 - 0.1);           // the trough: 2 (T0 - A) = 0.04 s plus the hold
+  EXPECT_GT(*hi, 0.2 + 0.1);           // the crest: 2 (T0 + A) = 0.36 s
+  EXPECT_LE(*hi, 0.36 + 0.05 + 1e-6);  // never more than the crest and one control period
+  EXPECT_GE(s.min_passivity_margin_j, 0.0);
+}
+
 // Section 5.4: the long course (U opening, corridor, long wall) with two brief lateral intents:
 // IM-AVM reaches the goal with zero collisions, compressing in the corridor; APF stalls at the U
 // with the same operator (no persistent correction).
