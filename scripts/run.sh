@@ -24,7 +24,7 @@ for e in "${experiments[@]}"; do files+=("config/scenarios/$e.yaml"); done
 "$render" "$out/imavm/u_trap" --t 10 --t 20 >/dev/null
 if command -v ffmpeg >/dev/null 2>&1; then
   "$render" "$out/imavm/comprehensive" --every 4 --view top >/dev/null
-  ffmpeg -loglevel error -y -framerate 25 -pattern_type glob -i "$out/imavm/comprehensive/snapshots/frame_*.png" \
+  ffmpeg -loglevel error -y -framerate 25 -pattern_type glob -i "$out/imavm/comprehensive/snapshots/top_t*.png" \
     -pix_fmt yuv420p "$out/imavm/comprehensive/comprehensive.mp4" && echo "  video: $out/imavm/comprehensive/comprehensive.mp4"
 fi
 /usr/bin/python3 scripts/write_results.py "$out" docs >/dev/null
