@@ -83,15 +83,8 @@ int main(int argc, char** argv) {
         return exit_bad_input;
       }
     }
-    if (o.realtime) {
-      std::string why;
-      if (!enable_realtime(85, &why))
-        std::fprintf(stderr, "imavm_master: warning: running without real-time priority (%s)\n", why.c_str());
-    }
-    // the DDS threads (created with the participant) inherit priority 85: above the loop's 80, so
-    // a sample is stamped when it arrives, not when the loop next sleeps
-    Link link(Role::master, o.domain);
-    if (o.realtime) set_thread_priority(80);
+    const auto link_ptr = open_link(Role::master, o, 80, "imavm_master");
+    Link& link = *link_ptr;
     if (!o.quiet)
       std::fprintf(stderr, "imavm_master: %s device, domain %u, waiting for the slave...\n", device->name(),
                    o.domain);

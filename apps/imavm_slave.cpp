@@ -87,15 +87,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());
       return exit_bad_input;
     }
-    if (o.realtime) {
-      std::string why;
-      if (!enable_realtime(75, &why))
-        std::fprintf(stderr, "imavm_slave: warning: running without real-time priority (%s)\n", why.c_str());
-    }
-    // the DDS threads (created with the participant) inherit priority 75: above the loop's 70, so
-    // a sample is stamped when it arrives, not when the loop next sleeps
-    Link link(Role::slave, o.domain);
-    if (o.realtime) set_thread_priority(70);
+    const auto link_ptr = open_link(Role::slave, o, 70, "imavm_slave");
+    Link& link = *link_ptr;
     if (!o.quiet)
       std::fprintf(stderr, "imavm_slave: %s, %zu robots, domain %u, waiting for the master...\n",
                    sc.name.c_str(), slave->robots(), o.domain);

@@ -12,19 +12,15 @@
 
 namespace imavm::sim {
 
-namespace {
-
-std::string fmt(double v) {
+std::string format_number(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.6g", std::abs(v) < 1e-12 ? 0.0 : v);
   return b;
 }
 
-}  // namespace
-
 std::string summary_json(const RunSummary& s) {
   std::ostringstream o;
-  auto num = [&](double v) { return std::isfinite(v) ? fmt(v) : std::string("null"); };
+  auto num = [&](double v) { return std::isfinite(v) ? format_number(v) : std::string("null"); };
   o << "{\n";
   o << "  \"scenario\": \"" << s.scenario << "\",\n";
   o << "  \"controller\": \"" << s.controller << "\",\n";

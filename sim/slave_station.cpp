@@ -18,11 +18,7 @@ namespace imavm::sim {
 
 namespace {
 
-std::string fmt(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", std::abs(v) < 1e-12 ? 0.0 : v);
-  return b;
-}
+std::string fmt(double v) { return format_number(v); }
 
 SimParams finalized(const Scenario& sc, const RobotModel& model) {
   SimParams sp = sc.params;

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "imavm/version.hpp"
+#include "loop_timer.hpp"
 
 namespace imavm::dds {
 
@@ -106,6 +107,17 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
 
 sim::Scenario load_session_scenario(const SessionOptions& o) {
   return sim::load_scenario(o.scenario_file, o.sets, o.params);
+}
+
+std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program) {
+  if (o.realtime) {
+    std::string why;
+    if (!enable_realtime(loop_priority + 5, &why))
+      std::fprintf(stderr, "%s: warning: running without real-time priority (%s)\n", program, why.c_str());
+  }
+  auto link = std::make_unique<Link>(role, o.domain);
+  if (o.realtime) set_thread_priority(loop_priority);
+  return link;
 }
 
 void write_file_atomic(const std::string& path, const std::string& text) {

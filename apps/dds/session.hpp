@@ -4,10 +4,12 @@
 /// SIGINT/SIGTERM handling and atomic file writes.
 
 #include <atomic>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "imavm_sim/scenario.hpp"
+#include "link.hpp"
 
 namespace imavm::dds {
 
@@ -37,6 +39,12 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
 
 /// Loads the scenario with the options' overrides. Throws sim::InputError.
 sim::Scenario load_session_scenario(const SessionOptions& o);
+
+/// Joins the domain in `role`. With o.realtime, the process goes SCHED_FIFO at loop_priority + 5
+/// first, so the DDS threads created with the participant inherit it and stamp a sample when it
+/// arrives rather than when the loop next sleeps; the calling (loop) thread then drops to
+/// loop_priority. Without permission: a warning naming `program` and normal priority.
+std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program);
 
 /// Set by SIGINT / SIGTERM.
 extern std::atomic<bool> g_stop;

@@ -26,6 +26,7 @@
 #include "dds/loop_timer.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "test_files.hpp"
 
 extern char** environ;
 namespace fs = std::filesystem;
@@ -36,19 +37,8 @@ const std::string kSource = IMAVM_TEST_SOURCE_DIR;
 const std::string kParams = kSource + "/config/params/default.yaml";
 const std::string kUTrap = kSource + "/config/scenarios/u_trap.yaml";
 
-fs::path scratch(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("imavm_dds_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_dds_test", name); }
+using imavm::test::slurp;
 
 /// The first number under "key" in a JSON text; NaN when absent.
 double json_number(const std::string& text, const std::string& key) {
@@ -115,10 +105,7 @@ class LoopbackDds : public ::testing::Environment {
              "address=\"127.0.0.1\"/></Peers></Discovery>",
              1);
   }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(fs::temp_directory_path() / ("imavm_dds_test_" + std::to_string(::getpid())), ec);
-  }
+  void TearDown() override { imavm::test::remove_scratch("imavm_dds_test"); }
 };
 const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new LoopbackDds);
 

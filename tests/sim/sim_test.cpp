@@ -15,6 +15,7 @@
 
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "test_files.hpp"
 
 namespace fs = std::filesystem;
 using namespace imavm::sim;
@@ -24,19 +25,8 @@ namespace {
 const std::string kSource = IMAVM_TEST_SOURCE_DIR;
 const std::string kParams = kSource + "/config/params/default.yaml";
 
-fs::path scratch(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("imavm_sim_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_sim_test", name); }
+using imavm::test::slurp;
 
 RunSummary run(const std::string& scenario, const std::vector<std::string>& sets, const fs::path& out) {
   const Scenario sc = load_scenario(kSource + "/config/scenarios/" + scenario, sets, kParams);
@@ -83,10 +73,7 @@ Proc sh(const std::string& cmd) {
 /// Removes this process's scratch directories at the end.
 class ScratchCleanup : public ::testing::Environment {
  public:
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(fs::temp_directory_path() / ("imavm_sim_test_" + std::to_string(::getpid())), ec);
-  }
+  void TearDown() override { imavm::test::remove_scratch("imavm_sim_test"); }
 };
 const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
