@@ -111,6 +111,7 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
   FieldSample<S> out;
   const Mat2<S> A = field_metric(p, theta_h);
   const S inv_rho = S(1) / p.rho_0;
+  const S inv_floor = S(1) / p.d_floor;
   S magnitude_sum = S(0);
   const S rho2 = p.rho_0 * p.rho_0;
   const S half_cap = S(0.5) * p.spacing_cap, inv_ref = S(1) / p.reference_length;
@@ -128,8 +129,8 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
     if (!(D2 < rho2)) continue;
     ++out.contributors;
     const S D_true = std::sqrt(D2);
-    const S D = D_true > p.d_floor ? D_true : p.d_floor;
-    const S inv_D = S(1) / D;
+    const S inv_Dt = D_true > S(0) ? S(1) / D_true : S(0);
+    const S inv_D = D_true > p.d_floor ? inv_Dt : inv_floor;
     const S a = inv_D - inv_rho;
     // w_i: the segment to the previous point is remembered from the previous contributor
     const S seg_prev =
@@ -141,7 +142,7 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
     out.U += S(0.5) * w * p.eta * a * a;
     const S gain = w * p.eta * a * inv_D * inv_D;
     // grad D = A d / D (at the true distance; the direction is kept when floored)
-    const Vec2<S> grad = D_true > S(0) ? Vec2<S>(Ad / D_true) : Vec2<S>::Zero();
+    const Vec2<S> grad = inv_Dt * Ad;
     out.F_env_W += gain * grad;
     magnitude_sum += gain;  // |grad D| >= 1 / lambda_long: scale for the cancellation test
   }

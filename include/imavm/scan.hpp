@@ -70,32 +70,28 @@ Status check_scan(const ScanView<S>& scan) {
 template <typename S = double>
 class PointBuffer {
  public:
-  explicit PointBuffer(std::size_t capacity = 0) {
-    pts_.reserve(capacity);
-    ranges_.reserve(capacity);
-  }
-  void clear() {
-    pts_.clear();
-    ranges_.clear();
-  }
+  explicit PointBuffer(std::size_t capacity = 0) : pts_(capacity, Vec2<S>::Zero()), ranges_(capacity, S(0)) {}
+  void clear() { size_ = 0; }
   /// Appends p; `range` is its distance from the sensor when known (scan returns), else NaN.
   bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN()) {
-    if (pts_.size() == pts_.capacity()) return false;
-    pts_.push_back(p);
-    ranges_.push_back(range);
+    if (size_ == pts_.size()) return false;
+    pts_[size_] = p;
+    ranges_[size_] = range;
+    ++size_;
     return true;
   }
-  std::size_t size() const { return pts_.size(); }
-  std::size_t capacity() const { return pts_.capacity(); }
-  bool empty() const { return pts_.empty(); }
+  std::size_t size() const { return size_; }
+  std::size_t capacity() const { return pts_.size(); }
+  bool empty() const { return size_ == 0; }
   const Vec2<S>& operator[](std::size_t i) const { return pts_[i]; }
   const Vec2<S>* data() const { return pts_.data(); }
   /// Distance of point i from the sensor as pushed (NaN when unknown).
   S range(std::size_t i) const { return ranges_[i]; }
 
  private:
-  std::vector<Vec2<S>> pts_;
+  std::vector<Vec2<S>> pts_;  // sized once; [0, size_) is in use
   std::vector<S> ranges_;
+  std::size_t size_ = 0;
 };
 
 /// Converts the returns of `scan`, taken at `pose`, to world-frame points in beam order.

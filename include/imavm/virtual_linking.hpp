@@ -71,22 +71,27 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   };
   std::size_t bridged_to = 0;  // a candidate inside an already closed pocket is skipped
   const S ms2 = p.min_spacing * p.min_spacing;
+  const bool merging = ms2 > S(0), pockets = p.pocket_width > S(0);
+  // rolling state: ranges of j-1, j, j+1 and the squared gap from j-1 to j
+  S r_prev = S(0), r_cur = pockets && n > 0 ? range_of(0) : S(0),
+    r_next = pockets && n > 1 ? range_of(1) : S(0);
+  S gap2_prev = w2;
   for (std::size_t j = 0; j < n; ++j) {
     const Vec2<S>& a = in[j];
     // merge a return into the previous output point when they are closer than min_spacing (the
     // last return of the scan is always kept so that the wrap-around link starts from it)
-    const bool merge = !out.empty() && j + 1 < n && (a - out[out.size() - 1]).squaredNorm() < ms2;
+    const bool merge = merging && !out.empty() && j + 1 < n && (a - out[out.size() - 1]).squaredNorm() < ms2;
     if (!merge && !out.push(a)) return Status::truncated;
-    const bool has_next = (j + 1 < n) || (wrap && n > 2);
-    if (!has_next) continue;
-    const Vec2<S>& b = in[(j + 1) % n];
+    const bool is_last = j + 1 == n;
+    if (is_last && !(wrap && n > 2)) continue;
+    const Vec2<S>& b = is_last ? in[0] : in[j + 1];
     const S len2 = (b - a).squaredNorm();
     if (len2 < w2 && !bridge(a, b, p.delta_res)) return Status::truncated;
     // pocket closing from the lips of a pocket (chain start or local range minimum)
-    if (p.pocket_width > S(0) && j + 2 < n) {
-      const S ra = range_of(j);
-      const bool chain_start = j == 0 || (in[j - 1] - a).squaredNorm() >= w2;
-      const bool local_min = j > 0 && range_of(j - 1) >= ra && range_of(j + 1) > ra;
+    if (pockets && j + 2 < n) {
+      const S ra = r_cur;
+      const bool chain_start = j == 0 || gap2_prev >= w2;
+      const bool local_min = j > 0 && r_prev >= ra && r_next > ra;
       if ((chain_start || local_min) && j >= bridged_to) {
         const std::size_t last = std::min(n - 1, j + p.max_lookahead);
         S deepest = S(0);
@@ -106,7 +111,15 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
           bridged_to = best;
         }
       }
+      r_prev = r_cur;
+      r_cur = r_next;
+      r_next = range_of(j + 2);
+    } else if (pockets) {
+      r_prev = r_cur;
+      r_cur = r_next;
+      r_next = j + 2 < n ? range_of(j + 2) : S(0);
     }
+    gap2_prev = len2;
   }
   return Status::ok;
 }
