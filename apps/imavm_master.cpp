@@ -39,6 +39,8 @@ const char* kUsage =
     "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
     "  --spin US           busy-wait the last US microseconds of each period (default 300; 0: sleep\n"
     "                      only). Timer wake-ups on virtual machines come up to a tick late.\n"
+    "  --cpu N             pin to CPU N, the DDS threads too (default -1: not pinned; on a 2-vCPU\n"
+    "                      machine pinning master and slave apart measured worse)\n"
     "  --no-realtime       do not try SCHED_FIFO\n"
     "  --quiet, --help, --version\n"
     "\n"

@@ -38,6 +38,8 @@ const char* kUsage =
     "  --controller NAME   imavm | apf | modulation\n"
     "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
     "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
+    "  --cpu N             pin to CPU N, the DDS threads too (default -1: not pinned; on a 2-vCPU\n"
+    "                      machine pinning master and slave apart measured worse)\n"
     "  --no-realtime       do not try SCHED_FIFO\n"
     "  --quiet, --help, --version\n"
     "\n"

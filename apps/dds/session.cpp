@@ -1,8 +1,13 @@
 #include "session.hpp"
 
+#include <sched.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -50,6 +55,15 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
     }
     if (a == "--quiet" || a == "-q") {
       o.quiet = true;
+      continue;
+    }
+    if (a == "--cpu") {
+      const char* v = value();
+      double d = 0;
+      if (!v || !to_number(v, -1, 1023, d) || d != double(int(d)))
+        return usage_error(program, std::string("--cpu '") + (v ? v : "") +
+                                        "' is out of range (allowed: integer -1..1023, -1 = no pinning)");
+      o.cpu = int(d);
       continue;
     }
     if (a == "--no-realtime") {
@@ -110,6 +124,14 @@ sim::Scenario load_session_scenario(const SessionOptions& o) {
 }
 
 std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program) {
+  const int cpu = o.cpu;
+  if (cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    if (sched_setaffinity(0, sizeof set, &set) != 0)
+      std::fprintf(stderr, "%s: warning: cannot pin to CPU %d (%s)\n", program, cpu, std::strerror(errno));
+  }
   if (o.realtime) {
     std::string why;
     if (!enable_realtime(loop_priority + 5, &why))

@@ -24,6 +24,7 @@ struct SessionOptions {
   std::uint32_t domain = 0;  ///< DDS domain id
   double wait_s = 30.0;      ///< how long to wait for the other process
   bool realtime = true;      ///< try SCHED_FIFO
+  int cpu = -2;              ///< pin to this CPU; -1: no pinning; -2: the role's default
   bool quiet = false;
   // master
   std::string device = "virtual";  ///< virtual | js[:PATH]
@@ -40,10 +41,12 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
 /// Loads the scenario with the options' overrides. Throws sim::InputError.
 sim::Scenario load_session_scenario(const SessionOptions& o);
 
-/// Joins the domain in `role`. With o.realtime, the process goes SCHED_FIFO at loop_priority + 5
-/// first, so the DDS threads created with the participant inherit it and stamp a sample when it
-/// arrives rather than when the loop next sleeps; the calling (loop) thread then drops to
-/// loop_priority. Without permission: a warning naming `program` and normal priority.
+/// Joins the domain in `role`. First pins the process to o.cpu when it is >= 0 (the DDS threads
+/// created later inherit it; off by default: pinning master and slave apart on a 2-vCPU machine
+/// measured worse). With o.realtime, the process goes
+/// SCHED_FIFO at loop_priority + 5 first, so the DDS threads created with the participant inherit it and
+/// stamp a sample when it arrives rather than when the loop next sleeps; the calling (loop) thread then drops
+/// to loop_priority. Without permission: a warning naming `program` and normal priority.
 std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program);
 
 /// Set by SIGINT / SIGTERM.
