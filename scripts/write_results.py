@@ -135,15 +135,18 @@ DEVIATIONS = {
     "u_trap": "the goal is a region (radius 2.5 m) past the trap: the scripted operator pushes straight "
               "ahead and never steers back to the centre line, as the paper's operator would.",
     "corridor": "the paper gives no corridor width; ours is 1.85 m between wall faces, narrower than the "
-                "formation's 2.1 m footprint. Followers pass within a few millimetres of each other or "
-                "the leader where the corridor ends (minimum clearance above).",
+                "formation's 2.1 m footprint.",
     "comprehensive": "the paper gives no coordinates; the layout here is ours (U at x = 6-8 m, corridor "
-                     "x = 16-21 m, 2.0 m wide, long wall at x = 30 m across y = 1.3-7 m). The formation "
+                     "x = 16-21 m, 2.25 m between wall faces, long wall at x = 30 m across y = 1.3-7 m). "
+                     "The corridor width is where the run is fragile: at 2.15 and 2.20 m a follower, still "
+                     "compressing, touches the entrance (sigma is measured by the leader's lateral sectors, "
+                     "Eq. (48), so it drops only once the leader is inside, 1 m ahead of its followers). The formation "
                      "passes all three with zero collisions, but at the long wall follower F1 (the one on the "
                      "wall's side) passes it around the far end and rejoins late, so the formation RMS is "
                      "large and, when the run stops 2 s after the goal, F1 is still catching up: the paper "
-                     "reports no such separation. Sharing the leader's rotation sense with the followers was "
-                     "tried and made the corridor worse; it is not in the code.",
+                     "reports no such separation. Tried and not kept: followers taking the "
+                     "leader's rotation sense, or reading their slot error as the intent of Eq. (19); both "
+                     "fixed the separation in some layouts and caused contacts in others.",
     "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
                    "pillars.",
 }

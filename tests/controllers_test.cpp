@@ -230,6 +230,30 @@ TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
   EXPECT_LT(o.k_p_star, fp.formation.k_p);
 }
 
+// Running along a wall ahead of its slot, a follower falls back with the full k_p: the relaxed
+// gain of Eq. (51) applies to the pull into the obstacle only, never to slowing down (else
+// lambda_t > 1 along the wall would carry it abreast of the leader).
+TEST(FollowerController, FallsBackToItsSlotAlongAWallWithTheFullGain) {
+  FollowerParams<double> fp;
+  FollowerController<double> f(fp);
+  World w;
+  w.segments.push_back({{-5, 0.45}, {5, 0.45}});  // a wall 0.45 m to the left, along the motion
+  const Pose2<double> me = pose(0.0, 0.0);
+  f.reset(me);
+  const Scan sc = make_scan(w, me);
+  FollowerInput<double> in;
+  in.scan = sc.view();
+  in.pose = me;
+  in.leader.pose = pose(0.4, -0.7);  // slot (offset (-1, 0.8)) at (-0.6, 0.1): behind, towards the wall
+  in.leader.v_W = V2(0.5, 0.0);
+  const auto o = f.step_formation(in);
+  ASSERT_TRUE(is_ok(o.status));
+  ASSERT_LT(o.k_p_star, fp.formation.k_p);  // the wall relaxes the gain...
+  // ...but not the fall-back: v_raw_x = v_L - k_p * 0.6
+  EXPECT_NEAR(o.v_raw_W.x(), 0.5 - fp.formation.k_p * 0.6, 1e-9);
+  EXPECT_LT(o.v_safe_W.x(), 0.5);  // slower than the leader, even with lambda_t > 1
+}
+
 TEST(FollowerController, BadInputBrakes) {
   FollowerController<double> f;
   f.reset(pose(0, 0));

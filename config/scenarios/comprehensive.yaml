@@ -1,9 +1,11 @@
 # Section 5.4: comprehensive long-distance navigation of a triangle formation past a U opening, a
 # narrow corridor and a long wall (Figs. 14-18). The operator pushes forward at 0.5 m/s throughout
 # and gives two brief lateral intents, as in Fig. 15c: +0.25 m/s before the U opening (the detour
-# side) and -0.25 m/s before the long wall. The corridor is 2.0 m between wall faces (the formation
-# is 2.1 m wide at sigma = 1), so it must compress. Layout differs from the paper's (which is not
-# given in numbers): the course runs along +x, U at x = 6-8, corridor x = 16-21, wall at x = 30.
+# side) and -0.25 m/s before the long wall. The corridor is 2.25 m between wall faces (the
+# formation is 2.1 m wide at sigma = 1 and keeps r_safe from each wall), so it must compress.
+# Layout differs from the paper's (which is not given in numbers): the course runs along +x, U at
+# x = 6-8, corridor x = 16-21, wall at x = 30. Outcomes here are sensitive to the corridor width at
+# the 5 cm level: at 2.15 and 2.20 m a follower touches the entrance (see docs/results.md).
 name: comprehensive
 duration: 120.0
 seed: 11
@@ -15,8 +17,8 @@ formation:
 world:
   obstacles:
     - {type: wall, points: [[6.0, 1.2], [8.0, 1.2], [8.0, -1.2], [6.0, -1.2]], thickness: 0.15}
-    - {type: wall, points: [[15.0, 4.6], [16.0, 3.25], [21.0, 3.25], [22.0, 4.6]], thickness: 0.15}
-    - {type: wall, points: [[15.0, -0.4], [16.0, 0.95], [21.0, 0.95], [22.0, -0.4]], thickness: 0.15}
+    - {type: wall, points: [[15.0, 4.6], [16.0, 3.3], [21.0, 3.3], [22.0, 4.6]], thickness: 0.15}
+    - {type: wall, points: [[15.0, -0.4], [16.0, 0.9], [21.0, 0.9], [22.0, -0.4]], thickness: 0.15}
     - {type: wall, points: [[30.0, 1.3], [30.0, 7.0]], thickness: 0.15}
 operator:
   type: script

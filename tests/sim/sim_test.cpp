@@ -187,7 +187,7 @@ TEST(Scenario, ComprehensiveCourseImavmCompletesApfStalls) {
   EXPECT_TRUE(s.success);
   EXPECT_EQ(s.collisions, 0);
   EXPECT_EQ(s.escape_activations, 0);  // assisted all the way: the T_trig confirmation holds
-  EXPECT_LT(s.sigma_min, 0.95);        // compressed in the 2.0 m corridor
+  EXPECT_LT(s.sigma_min, 0.95);        // compressed in the 2.25 m corridor
   EXPECT_GE(s.sigma_min, 0.35 - 1e-12);
   const auto x = column(out / "imavm/comprehensive/signals.csv", "leader_x");
   const auto alpha = column(out / "imavm/comprehensive/signals.csv", "alpha");
