@@ -133,7 +133,9 @@ def main(argv):
 
 DEVIATIONS = {
     "u_trap": "the goal is a region (radius 2.5 m) past the trap: the scripted operator pushes straight "
-              "ahead and never steers back to the centre line, as the paper's operator would.",
+              "ahead and never steers back to the centre line, as the paper's operator would. Follower F1 "
+              "(on the side away from the leader's detour) passes the trap on the other side and is still "
+              "rejoining when the run stops (hence the formation RMS); the paper's followers stay together.",
     "corridor": "the paper gives no corridor width; ours is 1.85 m between wall faces, narrower than the "
                 "formation's 2.1 m footprint.",
     "comprehensive": "the paper gives no coordinates; the layout here is ours (U at x = 6-8 m, corridor "
@@ -144,11 +146,15 @@ DEVIATIONS = {
                      "passes all three with zero collisions, but at the long wall follower F1 (the one on the "
                      "wall's side) passes it around the far end and rejoins late, so the formation RMS is "
                      "large and, when the run stops 2 s after the goal, F1 is still catching up: the paper "
-                     "reports no such separation. Tried and not kept: followers taking the "
-                     "leader's rotation sense, or reading their slot error as the intent of Eq. (19); both "
-                     "fixed the separation in some layouts and caused contacts in others.",
+                     "reports no such separation. Tried and not kept: a follower facing the "
+                     "obstacle the leader went round (its normal within 26 degrees of the leader's) taking "
+                     "the leader's k_chi: the U-trap and comprehensive runs then kept the formation (RMS "
+                     "1.43 -> 0.30 m and 1.62 -> 0.24 m, no collision) but the four robots, now all on one "
+                     "side, touched each other at the U (3 contacts); reading the slot error as the intent "
+                     "of Eq. (19) caused contacts in the corridor.",
     "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
-                   "pillars.",
+                   "pillars. Follower F2 passes the U on the other side and rejoins (every follower ends "
+                   "within 0.15 m of its slot).",
 }
 
 if __name__ == "__main__":
