@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-out}"
-scripts/bootstrap.sh core sim plots
+scripts/bootstrap.sh   # every component: the release preset configures tests, benchmarks and the DDS pair too
 cmake --preset release >/dev/null
 cmake --build --preset release --target imavm_sim_app imavm_render_app
 sim=build/release/apps/imavm_sim

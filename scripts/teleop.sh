@@ -26,7 +26,7 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$scenario" ] || { echo "teleop: no scenario given (try --help)" >&2; exit 2; }
 if [ -z "$build" ]; then
-  bash "$here/scripts/bootstrap.sh" core sim apps >/dev/null
+  bash "$here/scripts/bootstrap.sh" >/dev/null  # all: the release preset configures every part
   cmake --preset release -S "$here" >/dev/null
   cmake --build "$here/build/release" --target imavm_master imavm_slave
   build="$here/build/release"
