@@ -70,18 +70,20 @@ Status check_scan(const ScanView<S>& scan) {
 template <typename S = double>
 class PointBuffer {
  public:
-  explicit PointBuffer(std::size_t capacity = 0) : pts_(capacity, Vec2<S>::Zero()), ranges_(capacity, S(0)) {}
+  explicit PointBuffer(std::size_t capacity = 0)
+      : pts_(capacity, Vec2<S>::Zero()), ranges_(capacity, S(0)), capacity_(capacity) {}
   void clear() { size_ = 0; }
   /// Appends p; `range` is its distance from the sensor when known (scan returns), else NaN.
   bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN()) {
-    if (size_ == pts_.size()) return false;
-    pts_[size_] = p;
-    ranges_[size_] = range;
-    ++size_;
+    const std::size_t k = size_;
+    if (k == capacity_) return false;
+    pts_.data()[k] = p;
+    ranges_.data()[k] = range;
+    size_ = k + 1;
     return true;
   }
   std::size_t size() const { return size_; }
-  std::size_t capacity() const { return pts_.size(); }
+  std::size_t capacity() const { return capacity_; }
   bool empty() const { return size_ == 0; }
   const Vec2<S>& operator[](std::size_t i) const { return pts_[i]; }
   const Vec2<S>* data() const { return pts_.data(); }
@@ -91,6 +93,7 @@ class PointBuffer {
  private:
   std::vector<Vec2<S>> pts_;  // sized once; [0, size_) is in use
   std::vector<S> ranges_;
+  std::size_t capacity_ = 0;
   std::size_t size_ = 0;
 };
 
