@@ -210,20 +210,27 @@ TEST(FollowerController, ConvergesToItsSlotOnTheDynamicModel) {
   EXPECT_NEAR(q(2), 0.0, 0.02);
 }
 
-TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
-  FollowerParams<double> fp;
-  FollowerController<double> f(fp);
-  // a wall between the follower and its slot: the reference must not push into it
-  World w;
-  w.segments.push_back({{0.8, -3}, {0.8, 3}});
+/// One formation step of a default follower at the origin with the scan of `w` from there, the
+/// leader at `leader` moving at `v_L`.
+FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L) {
+  FollowerController<double> f;
   const Pose2<double> me = pose(0.0, 0.0);
   f.reset(me);
   const Scan sc = make_scan(w, me);
   FollowerInput<double> in;
   in.scan = sc.view();
   in.pose = me;
-  in.leader.pose = pose(3.0, -0.8);  // slot at (2.0, 0.0): behind the wall
-  const auto o = f.step_formation(in);
+  in.leader.pose = leader;
+  in.leader.v_W = v_L;
+  return f.step_formation(in);
+}
+
+TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
+  const FollowerParams<double> fp;
+  // a wall between the follower and its slot: the reference must not push into it
+  World w;
+  w.segments.push_back({{0.8, -3}, {0.8, 3}});
+  const auto o = follower_step_near(w, pose(3.0, -0.8), V2::Zero());  // slot at (2.0, 0.0): behind the wall
   ASSERT_TRUE(is_ok(o.status));
   EXPECT_GT(o.v_raw_W.x(), 0.0);  // towards the slot, relaxed by Eq. (51)
   EXPECT_LT(o.v_safe_W.x(), o.v_raw_W.x());
@@ -234,19 +241,11 @@ TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
 // gain of Eq. (51) applies to the pull into the obstacle only, never to slowing down (else
 // lambda_t > 1 along the wall would carry it abreast of the leader).
 TEST(FollowerController, FallsBackToItsSlotAlongAWallWithTheFullGain) {
-  FollowerParams<double> fp;
-  FollowerController<double> f(fp);
+  const FollowerParams<double> fp;
   World w;
   w.segments.push_back({{-5, 0.45}, {5, 0.45}});  // a wall 0.45 m to the left, along the motion
-  const Pose2<double> me = pose(0.0, 0.0);
-  f.reset(me);
-  const Scan sc = make_scan(w, me);
-  FollowerInput<double> in;
-  in.scan = sc.view();
-  in.pose = me;
-  in.leader.pose = pose(0.4, -0.7);  // slot (offset (-1, 0.8)) at (-0.6, 0.1): behind, towards the wall
-  in.leader.v_W = V2(0.5, 0.0);
-  const auto o = f.step_formation(in);
+  // slot (offset (-1, 0.8)) at (-0.6, 0.1): behind, towards the wall
+  const auto o = follower_step_near(w, pose(0.4, -0.7), V2(0.5, 0.0));
   ASSERT_TRUE(is_ok(o.status));
   ASSERT_LT(o.k_p_star, fp.formation.k_p);  // the wall relaxes the gain...
   // ...but not the fall-back: v_raw_x = v_L - k_p * 0.6

@@ -121,18 +121,7 @@ class FollowerController {
       o.k_p_star = o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle()
                        ? p_.formation.k_p
                        : compliant_gain(p_.formation, o.field.F_env_W);
-      o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
-      // Falling back is never relaxed: the part of the error against the formation's motion (the
-      // follower is ahead of its slot) keeps the full k_p. Running along a wall, where lambda_t > 1
-      // speeds a follower up, the relaxed gain alone would let it drift ahead until it came abreast
-      // of the leader; slowing down cannot push it into an obstacle or a pocket.
-      const S v_ff_n = o.v_ff_W.norm();
-      if (v_ff_n > S(1e-6) && o.k_p_star < p_.formation.k_p) {
-        const Vec2<S> u = o.v_ff_W / v_ff_n;
-        const S back = std::min(o.e_p_W.dot(u), S(0));
-        o.v_raw_W = saturate_norm(Vec2<S>(o.v_raw_W + (p_.formation.k_p - o.k_p_star) * back * u),
-                                  p_.formation.max_speed);
-      }
+      o.v_raw_W = compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star);
       const bool chiral = p_.strategy == Strategy::imavm;
       if (chiral) o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
       o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
