@@ -61,12 +61,7 @@ int main(int argc, char** argv) {
   SessionOptions o;
   if (const int rc = parse_session(argc, argv, "imavm_master", kUsage, true, o); rc >= 0) return rc;
   sim::Scenario sc;
-  try {
-    sc = load_session_scenario(o);
-  } catch (const sim::InputError& e) {
-    std::fprintf(stderr, "imavm_master: error: %s\n", e.what());
-    return exit_bad_input;
-  }
+  if (!load_session_scenario(o, "imavm_master", sc)) return exit_bad_input;
   install_signal_handlers();
   try {
     sim::SimParams sp = sc.params;
@@ -137,7 +132,8 @@ int main(int argc, char** argv) {
       double arr = 0;
       if (link.feedback().take(fb_in, &arr)) {
         last_heard = t;
-        if (fb_in.echo_stamp >= 0) rtt_link.push_back(float(arr - (t0 + fb_in.echo_stamp) - fb_in.hold));
+        if (fb_in.echo_stamp >= 0 && rtt_link.size() < rtt_link.capacity())
+          rtt_link.push_back(float(arr - (t0 + fb_in.echo_stamp) - fb_in.hold));
         if (unif(rng) >= sc.loss)
           backward.push(arr - t0, Arrived{fb_in, arr - t0});
         else
@@ -152,7 +148,8 @@ int main(int argc, char** argv) {
         fb.F = sim::V2(a.fb.F_final[0], a.fb.F_final[1]);
         fb.mode = a.fb.mode == 1 ? Mode::escape : Mode::assist;
         fb.echo_stamp = a.fb.echo_stamp;
-        if (a.fb.echo_stamp >= 0) rtt_control.push_back(float(t - a.fb.echo_stamp));
+        if (a.fb.echo_stamp >= 0 && rtt_control.size() < rtt_control.capacity())
+          rtt_control.push_back(float(t - a.fb.echo_stamp));
       }
       if (link.state().take(state)) {
         last_heard = t;

@@ -69,12 +69,7 @@ int main(int argc, char** argv) {
   SessionOptions o;
   if (const int rc = parse_session(argc, argv, "imavm_slave", kUsage, false, o); rc >= 0) return rc;
   sim::Scenario sc;
-  try {
-    sc = load_session_scenario(o);
-  } catch (const sim::InputError& e) {
-    std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());
-    return exit_bad_input;
-  }
+  if (!load_session_scenario(o, "imavm_slave", sc)) return exit_bad_input;
   install_signal_handlers();
   try {
     std::mt19937_64 noise(sc.seed);
@@ -133,7 +128,8 @@ int main(int argc, char** argv) {
     imavm_msgs_OperatorCommand in{};
     std::uint64_t received = 1, dropped = 0, fb_seq = 0, state_seq = 0;
     double lateral_effort = 0, min_passivity = std::numeric_limits<double>::infinity();
-    bool braking = false, master_stopped = false;
+    bool master_stopped = false;
+    long trip_count = 0;  // all trips; the first trips.capacity() are recorded
     double t = 0;
     for (long k = 0; k < slave->steps() && !g_stop; ++k) {
       t = double(k) * dt;
@@ -155,17 +151,17 @@ int main(int argc, char** argv) {
       // watchdog, every physics tick: brake within one period of the timeout
       const double now = monotonic_now();
       const double silence = now - last_arrival;
+      const bool braking = slave->braking();
       if (!braking && silence > o.watchdog_s) {
-        braking = true;
         slave->set_braking(true);
-        trips.push_back(WatchdogTrip{t, silence});
+        if (trips.size() < trips.capacity()) trips.push_back(WatchdogTrip{t, silence});
+        ++trip_count;
         std::fprintf(stderr,
                      "imavm_slave: watchdog: no command for %.0f ms at t = %.3f s, braking the formation\n",
                      1e3 * silence, t);
       } else if (braking && silence <= o.watchdog_s) {
-        braking = false;
         slave->set_braking(false);
-        trips.back().restored_t = t;
+        if (long(trips.size()) == trip_count) trips.back().restored_t = t;
         std::fprintf(stderr, "imavm_slave: link restored at t = %.3f s, resuming\n", t);
       }
       if (k % ratio == 0) {
@@ -211,7 +207,7 @@ int main(int argc, char** argv) {
         st.t = t;
         st.sigma = lo.sigma;
         st.mode = int(lo.mode);
-        st.braking = braking;
+        st.braking = slave->braking();
         st.goal_reached = slave->summary().success;
         st.robot_count = std::uint32_t(std::min<std::size_t>(slave->robots(), imavm_msgs_MAX_ROBOTS));
         double vmax = 0;
@@ -225,7 +221,8 @@ int main(int argc, char** argv) {
           vmax = std::max(vmax, r.velocity.head<2>().norm());
         }
         link.send(st);
-        if (braking && trips.back().stopped_after_s < 0 && vmax < 0.02)
+        if (slave->braking() && long(trips.size()) == trip_count && trips.back().stopped_after_s < 0 &&
+            vmax < 0.02)
           trips.back().stopped_after_s = t - trips.back().t;
         if (k % (ratio * 2) == 0) link.heartbeat(true);
       }
@@ -256,7 +253,8 @@ int main(int argc, char** argv) {
         "},\n  \"commands_received\": " + std::to_string(received) +
         ",\n  \"commands_dropped_by_emulation\": " + std::to_string(dropped) +
         ",\n  \"master_ended_session\": " + (master_stopped ? "true" : "false") +
-        ",\n  \"watchdog_timeout_s\": " + std::to_string(o.watchdog_s) + ",\n  \"watchdog_trips\": [";
+        ",\n  \"watchdog_timeout_s\": " + std::to_string(o.watchdog_s) +
+        ",\n  \"watchdog_trip_count\": " + std::to_string(trip_count) + ",\n  \"watchdog_trips\": [";
     for (std::size_t i = 0; i < trips.size(); ++i) {
       char b[256];
       std::snprintf(
@@ -270,10 +268,10 @@ int main(int argc, char** argv) {
     if (!o.quiet)
       std::printf(
           "%s: %s over DDS, %s in %.1f s, %d collisions, min clearance %.3f m; control loop jitter p99 "
-          "%.1f us, %zu watchdog trips -> %s\n",
+          "%.1f us, %ld watchdog trips -> %s\n",
           sc.name.c_str(), s.controller.c_str(), s.success ? "goal reached" : "goal not reached",
           s.success ? s.time_to_goal_s : s.sim_time_s, s.collisions, s.min_clearance_m,
-          1e6 * ctrl.jitter_p99_s, trips.size(), s.output_dir.c_str());
+          1e6 * ctrl.jitter_p99_s, trip_count, s.output_dir.c_str());
     return interrupted ? exit_interrupted : exit_ok;
   } catch (const LinkError& e) {
     std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());

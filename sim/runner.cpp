@@ -12,10 +12,16 @@
 
 namespace imavm::sim {
 
-std::string format_number(double v) {
+void append_number(std::string& out, double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.6g", std::abs(v) < 1e-12 ? 0.0 : v);
-  return b;
+  out += b;
+}
+
+std::string format_number(double v) {
+  std::string s;
+  append_number(s, v);
+  return s;
 }
 
 std::string summary_json(const RunSummary& s) {

@@ -18,8 +18,6 @@ namespace imavm::sim {
 
 namespace {
 
-std::string fmt(double v) { return format_number(v); }
-
 SimParams finalized(const Scenario& sc, const RobotModel& model) {
   SimParams sp = sc.params;
   sp.follower.robot = model.params;
@@ -82,7 +80,6 @@ struct SlaveStation::Impl {
     odom_p.resize(n);
     odom_v.resize(n);
     in_collision.assign(n, false);
-    touching.assign(n, false);
     f_err.assign(n, 0.0);
     f_tau.assign(n, V3::Zero());
     sum.scenario = sc.name;
@@ -230,7 +227,6 @@ struct SlaveStation::Impl {
       const double c = clearance.clearance(i, poses);
       min_c = std::min(min_c, c);
       const bool hit = c <= 0.0 || world.touched(i);
-      touching[i] = hit;
       if (hit && !in_collision[i]) ++sum.collisions;
       in_collision[i] = hit;
     }
@@ -249,11 +245,19 @@ struct SlaveStation::Impl {
     return fb;
   }
 
+  /// Appends "v," to the row (the last ',' becomes the newline).
+  void put(double v) {
+    append_number(row_, v);
+    row_ += ',';
+  }
+
   void write_row(double t, const V2& v_cmd, const MasterTelemetry& m, double min_c) {
-    std::string row = fmt(t);
+    // one buffer for every row: its capacity is kept, so a row allocates nothing after the first
+    row_.clear();
+    put(t);
     for (std::size_t i = 0; i < n; ++i) {
-      for (int c = 0; c < 3; ++c) row += "," + fmt(poses[i](c));
-      for (int c = 0; c < 3; ++c) row += "," + fmt(vels[i](c));
+      for (int c = 0; c < 3; ++c) put(poses[i](c));
+      for (int c = 0; c < 3; ++c) put(vels[i](c));
     }
     const V2 lerr = vels[0].head<2>() - lo.v_L_W;
     const double vals[] = {m.intent.x(),
@@ -280,11 +284,15 @@ struct SlaveStation::Impl {
                            m.passivity_margin,
                            lerr.x(),
                            lerr.y()};
-    for (double v : vals) row += "," + fmt(v);
-    for (std::size_t i = 1; i < n; ++i)
-      row += "," + fmt(f_err[i]) + "," + fmt(f_tau[i](0)) + "," + fmt(f_tau[i](1));
-    row += "," + fmt(min_c) + "\n";
-    csv << row;
+    for (double v : vals) put(v);
+    for (std::size_t i = 1; i < n; ++i) {
+      put(f_err[i]);
+      put(f_tau[i](0));
+      put(f_tau[i](1));
+    }
+    put(min_c);
+    row_.back() = '\n';
+    csv << row_;
   }
 
   void physics(double t) {
@@ -361,7 +369,7 @@ struct SlaveStation::Impl {
   long steps;
   std::vector<std::vector<double>> ranges;
   std::vector<V3> poses, vels, odom_p, odom_v;
-  std::vector<bool> in_collision, touching;
+  std::vector<bool> in_collision;  ///< per robot: touching an obstacle or another robot now
   std::vector<double> f_err;
   std::vector<V3> f_tau;
   LeaderOutput<double> lo;
@@ -374,6 +382,7 @@ struct SlaveStation::Impl {
   bool braking = false;
   fs::path final_dir, tmp_dir;
   std::ofstream csv;
+  std::string row_;
   bool log_open = false;
 };
 
@@ -394,7 +403,7 @@ void SlaveStation::sense() {
 }
 Pose2<double> SlaveStation::leader_pose() const { return d_->leader_pose(); }
 RobotState SlaveStation::robot(std::size_t i) const {
-  return RobotState{d_->poses.at(i), d_->vels.at(i), d_->touching.at(i)};
+  return RobotState{d_->poses.at(i), d_->vels.at(i), d_->in_collision.at(i)};
 }
 double SlaveStation::sigma() const { return d_->lo.sigma; }
 Mode SlaveStation::mode() const { return d_->lo.mode; }

@@ -23,6 +23,7 @@
 #include <mutex>
 #include <string>
 
+#include "imavm/error.hpp"
 #include "imavm_link.h"
 
 namespace imavm::dds {
@@ -67,13 +68,9 @@ class Mailbox {
 };
 
 /// A DDS failure (participant, topic, reader or writer creation), with Cyclone's message.
-class LinkError : public std::exception {
+class LinkError : public Error {
  public:
-  explicit LinkError(std::string what) : what_(std::move(what)) {}
-  const char* what() const noexcept override { return what_.c_str(); }
-
- private:
-  std::string what_;
+  explicit LinkError(const std::string& what) : Error(what) {}
 };
 
 enum class Role : std::uint32_t { master = 0, slave = 1 };

@@ -127,13 +127,11 @@ bool enable_realtime(int priority, std::string* why) {
   return true;
 }
 
-}  // namespace imavm::dds
-
-namespace imavm::dds {
 void set_thread_priority(int priority) {
   if (sched_getscheduler(0) != SCHED_FIFO) return;
   sched_param sp{};
   sp.sched_priority = priority;
   sched_setscheduler(0, SCHED_FIFO, &sp);
 }
+
 }  // namespace imavm::dds

@@ -12,6 +12,7 @@
 #include <fstream>
 
 #include "imavm/version.hpp"
+#include "imavm_sim/input_error.hpp"
 #include "loop_timer.hpp"
 
 namespace imavm::dds {
@@ -119,8 +120,14 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
   return -1;
 }
 
-sim::Scenario load_session_scenario(const SessionOptions& o) {
-  return sim::load_scenario(o.scenario_file, o.sets, o.params);
+bool load_session_scenario(const SessionOptions& o, const char* program, sim::Scenario& sc) {
+  try {
+    sc = sim::load_scenario(o.scenario_file, o.sets, o.params);
+    return true;
+  } catch (const sim::InputError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", program, e.what());
+    return false;
+  }
 }
 
 std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program) {

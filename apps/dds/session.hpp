@@ -38,8 +38,9 @@ struct SessionOptions {
 int parse_session(int argc, char** argv, const char* program, const char* usage, bool master,
                   SessionOptions& o);
 
-/// Loads the scenario with the options' overrides. Throws sim::InputError.
-sim::Scenario load_session_scenario(const SessionOptions& o);
+/// Loads the scenario with the options' overrides into `sc`. On bad input prints
+/// "PROGRAM: error: ..." (file, line, key, allowed range) and returns false.
+bool load_session_scenario(const SessionOptions& o, const char* program, sim::Scenario& sc);
 
 /// Joins the domain in `role`. First pins the process to o.cpu when it is >= 0 (the DDS threads
 /// created later inherit it; off by default: pinning master and slave apart on a 2-vCPU machine

@@ -43,7 +43,9 @@ struct RunOptions {
 /// Runs the scenario; throws InputError (bad URDF) or imavm::Error (internal failure).
 RunSummary run_scenario(const Scenario& sc, const RunOptions& opt);
 
-/// A number as the run's files write it (%.6g, and 0 for |v| < 1e-12).
+/// A number as the run's files write it (%.6g, and 0 for |v| < 1e-12), appended to `out` (no
+/// allocation once `out` has the capacity) or returned.
+void append_number(std::string& out, double v);
 std::string format_number(double v);
 
 /// summary.json text (keys in a fixed order; the timing keys last).
