@@ -22,6 +22,7 @@
 /// neighbour in scan order, each half capped at spacing_cap / 2 (a neighbour further away is
 /// another surface). With reference_length = 1 m, F_env is a repulsion per metre of boundary.
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -105,47 +106,91 @@ S point_weight(const AnisotropicFieldParams<S>& p, const Vec2<S>* pts, std::size
 /// in x, equal to the wall normal for a straight wall and dominated by the nearest points close to
 /// the boundary). Where the aggregate cancels (|F_env| below 1e-9 of its terms' sum, e.g. on the
 /// centre line of a corridor) the nearest point's normalised gradient (13b) is used instead.
+///
+/// The points are taken in chunks: a first pass over a chunk computes the metric distances, their
+/// reciprocals and the half-segments of w_i with no branch and no loop-carried value (the compiler
+/// vectorises it: the square roots and divisions, the costly part, go two or more at a time), the
+/// second sums the contributions in point order. No allocation; the chunk lives on the stack.
 template <typename S>
 FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, nd<S> theta_h,
                      const nd<Vec2<S>>* pts, std::size_t n) {
   FieldSample<S> out;
   const Mat2<S> A = field_metric(p, theta_h);
+  const S a00 = A(0, 0), a01 = A(0, 1), a10 = A(1, 0), a11 = A(1, 1);
+  const S x0 = x.x(), x1 = x.y();
   const S inv_rho = S(1) / p.rho_0;
-  const S inv_floor = S(1) / p.d_floor;
-  S magnitude_sum = S(0);
+  const S inv_floor = S(1) / p.d_floor, d_floor = p.d_floor, eta = p.eta;
   const S rho2 = p.rho_0 * p.rho_0;
   const S half_cap = S(0.5) * p.spacing_cap, inv_ref = S(1) / p.reference_length;
-  std::size_t last_i = std::numeric_limits<std::size_t>::max() - 1;
-  S last_seg_next = S(0);
+  S U = S(0), Fx = S(0), Fy = S(0), magnitude_sum = S(0);
+  std::size_t contributors = 0, nearest = 0;
   S D2_min = std::numeric_limits<S>::infinity();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec2<S> d = x - pts[i];
-    const Vec2<S> Ad = A * d;
-    const S D2 = d.dot(Ad);
-    if (D2 < D2_min) {
-      D2_min = D2;
-      out.nearest = i;
+
+  constexpr std::size_t kChunk = 128;
+  S adx[kChunk], ady[kChunk], d2[kChunk], dt[kChunk], inv_dt[kChunk], u[kChunk], gains[kChunk];
+  S h[kChunk + 1];  // h[k]: w_i's half-segment between points i0 + k - 1 and i0 + k, capped
+  for (std::size_t i0 = 0; i0 < n; i0 += kChunk) {
+    const std::size_t m = std::min(kChunk, n - i0);
+    const Vec2<S>* q = pts + i0;
+    for (std::size_t k = 0; k < m; ++k) {  // Eq. (13a): A d and D_i^2
+      const S dx = x0 - q[k].x(), dy = x1 - q[k].y();
+      const S ax = a00 * dx + a01 * dy, ay = a10 * dx + a11 * dy;
+      adx[k] = ax;
+      ady[k] = ay;
+      d2[k] = dx * ax + dy * ay;
     }
-    if (!(D2 < rho2)) continue;
-    ++out.contributors;
-    const S D_true = std::sqrt(D2);
-    const S inv_Dt = D_true > S(0) ? S(1) / D_true : S(0);
-    const S inv_D = D_true > p.d_floor ? inv_Dt : inv_floor;
-    const S a = inv_D - inv_rho;
-    // w_i: the segment to the previous point is remembered from the previous contributor
-    const S seg_prev =
-        (i > 0) ? (i - 1 == last_i ? last_seg_next : S(0.5) * (pts[i] - pts[i - 1]).norm()) : half_cap;
-    const S seg_next = (i + 1 < n) ? S(0.5) * (pts[i + 1] - pts[i]).norm() : half_cap;
-    last_i = i;
-    last_seg_next = seg_next;
-    const S w = (std::min(seg_prev, half_cap) + std::min(seg_next, half_cap)) * inv_ref;
-    out.U += S(0.5) * w * p.eta * a * a;
-    const S gain = w * p.eta * a * inv_D * inv_D;
-    // grad D = A d / D (at the true distance; the direction is kept when floored)
-    const Vec2<S> grad = inv_Dt * Ad;
-    out.F_env_W += gain * grad;
-    magnitude_sum += gain;  // |grad D| >= 1 / lambda_long: scale for the cancellation test
+    // square roots and reciprocals through Eigen's packets (std::sqrt's errno handling would
+    // keep the compiler from vectorising them)
+    using Arr = Eigen::Array<S, Eigen::Dynamic, 1>;
+    Eigen::Map<Arr> dist(dt, Eigen::Index(m));
+    dist = Eigen::Map<const Arr>(d2, Eigen::Index(m)).sqrt();
+    Eigen::Map<Arr>(inv_dt, Eigen::Index(m)) = dist.inverse();  // +inf at D = 0, see below
+    // half-segments to the neighbours in boundary order (half_cap beyond the ends)
+    const std::size_t k_first = i0 == 0 ? 1 : 0, k_last = i0 + m == n ? m - 1 : m;
+    for (std::size_t k = k_first; k <= k_last; ++k) {
+      const S ex = q[k].x() - q[k - 1].x(), ey = q[k].y() - q[k - 1].y();
+      h[k] = ex * ex + ey * ey;
+    }
+    if (k_last >= k_first) {
+      Eigen::Map<Arr> hs(h + k_first, Eigen::Index(k_last - k_first + 1));
+      hs = (S(0.5) * hs.sqrt()).min(half_cap);
+    }
+    h[0] = k_first == 0 ? h[0] : half_cap;
+    h[m] = k_last == m ? h[m] : half_cap;
+    // Eq. (15) term by term, for every point of the chunk with no branch (so that it
+    // vectorises; every operand is loaded unconditionally for the same reason) ...
+    for (std::size_t k = 0; k < m; ++k) {
+      const S D = dt[k], inv_raw = inv_dt[k], ax = adx[k], ay = ady[k];
+      const S inv_Dt = D > S(0) ? inv_raw : S(0);  // a point at x itself pushes nowhere
+      const S inv_D = D > d_floor ? inv_Dt : inv_floor;
+      const S a = inv_D - inv_rho;
+      const S wea = (h[k] + h[k + 1]) * inv_ref * eta * a;  // w_i eta (1/D - 1/rho_0)
+      const S gain = wea * inv_D * inv_D;
+      gains[k] = gain;
+      u[k] = S(0.5) * wea * a;
+      // grad D = A d / D (at the true distance; the direction is kept when floored)
+      adx[k] = gain * (inv_Dt * ax);
+      ady[k] = gain * (inv_Dt * ay);
+    }
+    // ... then summed over the contributors (D_i < rho_0), in point order
+    for (std::size_t k = 0; k < m; ++k) {
+      const S D2 = d2[k];
+      if (D2 < D2_min) {
+        D2_min = D2;
+        nearest = i0 + k;
+      }
+      if (!(D2 < rho2)) continue;
+      ++contributors;
+      U += u[k];
+      Fx += adx[k];
+      Fy += ady[k];
+      magnitude_sum += gains[k];  // |grad D| >= 1 / lambda_long: scale for the cancellation test
+    }
   }
+  out.F_env_W = Vec2<S>(Fx, Fy);
+  out.U = U;
+  out.contributors = contributors;
+  out.nearest = nearest;
   out.D_min = std::sqrt(D2_min);
   const S fn = out.F_env_W.norm();
   if (out.contributors > 0 && fn > S(1e-9) * magnitude_sum / p.lambda_long) {

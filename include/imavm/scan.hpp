@@ -89,6 +89,35 @@ class PointBuffer {
   const Vec2<S>* data() const { return pts_.data(); }
   /// Distance of point i from the sensor as pushed (NaN when unknown).
   S range(std::size_t i) const { return ranges_[i]; }
+  const S* ranges() const { return ranges_.data(); }
+
+  /// Appends to a cleared buffer from a tight loop: the write position lives in the appender (a
+  /// register), not in the buffer, and is committed when the appender goes out of scope.
+  class Appender {
+   public:
+    explicit Appender(PointBuffer& b)
+        : b_(b), p_(b.pts_.data()), r_(b.ranges_.data()), begin_(p_), end_(p_ + b.capacity_) {
+      b.size_ = 0;
+    }
+    Appender(const Appender&) = delete;
+    Appender& operator=(const Appender&) = delete;
+    ~Appender() { b_.size_ = std::size_t(p_ - begin_); }
+    bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN()) {
+      if (p_ == end_) return false;
+      *p_++ = p;
+      *r_++ = range;
+      return true;
+    }
+    bool empty() const { return p_ == begin_; }
+    const Vec2<S>& back() const { return p_[-1]; }
+
+   private:
+    PointBuffer& b_;
+    Vec2<S>* p_;
+    S* r_;
+    Vec2<S>* begin_;
+    Vec2<S>* end_;
+  };
 
  private:
   std::vector<Vec2<S>> pts_;  // sized once; [0, size_) is in use

@@ -52,22 +52,22 @@ struct VirtualLinkingParams {
 template <typename S>
 Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p, PointBuffer<S>& out,
                    const Vec2<S>& sensor = Vec2<S>::Zero()) {
-  out.clear();
   const std::size_t n = in.size();
-  auto bridge = [&](const Vec2<S>& a, const Vec2<S>& b, S min_len) -> bool {
-    const Vec2<S> d = b - a;
-    const S len2 = d.squaredNorm();
-    if (!(len2 > min_len * min_len)) return true;
-    const S len = std::sqrt(len2);
-    const int n_step = static_cast<int>(std::ceil(len / p.delta_res));
+  const Vec2<S>* const P = in.data();  // raw views: the writes to `out` cannot alias them
+  const S* const R = in.ranges();
+  typename PointBuffer<S>::Appender sink(out);
+  const S dr = p.delta_res, dr2 = dr * dr;
+  // the virtual points from a towards a + d (|d|^2 = len2 > delta_res^2), a and a + d excluded
+  auto bridge = [&](const Vec2<S>& a, const Vec2<S>& d, S len2) -> bool {
+    const int n_step = static_cast<int>(std::ceil(std::sqrt(len2) / dr));
     for (int k = 1; k < n_step; ++k)
-      if (!out.push(a + (S(k) / S(n_step)) * d)) return false;
+      if (!sink.push(a + (S(k) / S(n_step)) * d)) return false;
     return true;
   };
   const S pw2 = p.pocket_width * p.pocket_width, w2 = p.w_safe * p.w_safe;
   auto range_of = [&](std::size_t i) {  // from the scan when known, else measured
-    const S r = in.range(i);
-    return std::isnan(r) ? (in[i] - sensor).norm() : r;
+    const S r = R[i];
+    return std::isnan(r) ? (P[i] - sensor).norm() : r;
   };
   std::size_t bridged_to = 0;  // a candidate inside an already closed pocket is skipped
   const S ms2 = p.min_spacing * p.min_spacing;
@@ -77,18 +77,19 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     r_next = pockets && n > 1 ? range_of(1) : S(0);
   S gap2_prev = w2;
   for (std::size_t j = 0; j < n; ++j) {
-    const Vec2<S>& a = in[j];
+    const Vec2<S> a = P[j];
     // merge a return into the previous output point when they are closer than min_spacing (the
     // last return of the scan is always kept so that the wrap-around link starts from it)
-    const bool merge = merging && !out.empty() && j + 1 < n && (a - out[out.size() - 1]).squaredNorm() < ms2;
-    if (!merge && !out.push(a)) return Status::truncated;
+    const bool merge = merging && !sink.empty() && j + 1 < n && (a - sink.back()).squaredNorm() < ms2;
+    if (!merge && !sink.push(a)) return Status::truncated;
     const bool is_last = j + 1 == n;
     if (is_last && !(wrap && n > 2)) continue;
-    const Vec2<S>& b = is_last ? in[0] : in[j + 1];
-    const S len2 = (b - a).squaredNorm();
-    if (len2 < w2 && !bridge(a, b, p.delta_res)) return Status::truncated;
+    const Vec2<S> d = (is_last ? P[0] : P[j + 1]) - a;
+    const S len2 = d.squaredNorm();
+    if (len2 < w2 && len2 > dr2 && !bridge(a, d, len2)) return Status::truncated;
+    if (!pockets) continue;
     // pocket closing from the lips of a pocket (chain start or local range minimum)
-    if (pockets && j + 2 < n) {
+    if (j + 2 < n) {
       const S ra = r_cur;
       const bool chain_start = j == 0 || gap2_prev >= w2;
       const bool local_min = j > 0 && r_prev >= ra && r_next > ra;
@@ -97,28 +98,26 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
         S deepest = S(0);
         std::size_t best = 0;
         for (std::size_t k = j + 1; k <= last; ++k) {
-          const Vec2<S>& c = in[k];
+          const Vec2<S> c = P[k];
           // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening)
           // ends the search
-          if ((c - in[k - 1]).squaredNorm() >= w2) break;
+          if ((c - P[k - 1]).squaredNorm() >= w2) break;
           const S rc = range_of(k);
           if (k > j + 1 && deepest > std::max(ra, rc) + p.pocket_depth && (c - a).squaredNorm() < pw2)
             best = k;
           if (rc > deepest) deepest = rc;
         }
         if (best > 0) {
-          if (!bridge(a, in[best], p.delta_res)) return Status::truncated;
+          const Vec2<S> e = P[best] - a;
+          const S e2 = e.squaredNorm();
+          if (e2 > dr2 && !bridge(a, e, e2)) return Status::truncated;
           bridged_to = best;
         }
       }
-      r_prev = r_cur;
-      r_cur = r_next;
-      r_next = range_of(j + 2);
-    } else if (pockets) {
-      r_prev = r_cur;
-      r_cur = r_next;
-      r_next = j + 2 < n ? range_of(j + 2) : S(0);
     }
+    r_prev = r_cur;
+    r_cur = r_next;
+    r_next = j + 2 < n ? range_of(j + 2) : S(0);
     gap2_prev = len2;
   }
   return Status::ok;
