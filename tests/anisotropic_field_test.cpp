@@ -147,3 +147,56 @@ TEST(AnisotropicField, RepulsionIsIndependentOfScanResolution) {
 }
 }  // namespace
 }  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+// field() sums in chunks; it must equal Eq. (15) written point by point (U, F_env, D_min,
+// nearest, contributors), for sets that end inside, at and across chunk boundaries, including
+// points beyond the cut-off, inside the floor and at x itself.
+TEST(AnisotropicField, ChunkedSumsMatchAPointByPointReference) {
+  AnisotropicFieldParams<double> p;
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (const std::size_t n : {1u, 2u, 127u, 128u, 129u, 256u, 300u, 611u}) {
+    // a boundary with spacings around spacing_cap (so the capped and the uncapped weights both
+    // occur), spiralling out through the cut-off
+    std::vector<V2> pts;
+    double ang = 0.0, rad = 0.3;
+    for (std::size_t i = 0; i < n; ++i) {
+      pts.emplace_back(rad * std::cos(ang), rad * std::sin(ang));
+      const double step = 0.01 + 0.14 * (0.5 + 0.5 * u(rng));
+      ang += step / rad;
+      rad += 0.004;
+    }
+    const V2 x(0.1 * u(rng), 0.1 * u(rng));
+    pts[n / 2] = x;  // a point at x: no direction, floored distance
+    const double th = 3.0 * u(rng);
+    const Mat2<double> A = field_metric(p, th);
+    double U = 0;
+    V2 F = V2::Zero();
+    std::size_t contributors = 0, nearest = 0;
+    double D_min = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double D = anisotropic_distance(A, x, pts[i]);
+      if (D < D_min) {
+        D_min = D;
+        nearest = i;
+      }
+      if (!(D < p.rho_0)) continue;
+      ++contributors;
+      const double Df = std::max(D, p.d_floor), a = 1.0 / Df - 1.0 / p.rho_0;
+      const double w = point_weight(p, pts.data(), n, i);
+      U += 0.5 * w * p.eta * a * a;
+      F += w * p.eta * a / (Df * Df) * anisotropic_distance_gradient(A, x, pts[i]);
+    }
+    const auto f = field(p, x, th, pts.data(), n);
+    EXPECT_EQ(f.contributors, contributors) << n;
+    EXPECT_EQ(f.nearest, nearest) << n;
+    EXPECT_NEAR(f.D_min, D_min, 1e-12) << n;
+    EXPECT_NEAR(f.U, U, 1e-9 * std::max(1.0, U)) << n;
+    EXPECT_EIGEN_NEAR(f.F_env_W, F, 1e-9 * std::max(1.0, F.norm()));
+    EXPECT_TRUE(f.F_env_W.allFinite());
+  }
+}
+}  // namespace
+}  // namespace imavm::test

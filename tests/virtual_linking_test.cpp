@@ -143,3 +143,45 @@ TEST(Scan, CheckScanAndScanToPointsAgreeOnBadInput) {
 }
 }  // namespace
 }  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+// The beam table gives the points direct trigonometry gives, follows geometry changes (one
+// table reused over a seeded sweep of scans), and refuses a scan with more beams than it holds.
+TEST(Scan, BeamTableGivesTheSamePointsAsDirectTrigonometry) {
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  BeamDirections<double> table(1080);
+  PointBuffer<double> a(1080), b(1080);
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t count = 1 + std::size_t(u(rng) * 1079);
+    std::vector<double> ranges(count);
+    for (auto& r : ranges) r = u(rng) < 0.2 ? std::numeric_limits<double>::infinity() : 0.05 + 6.0 * u(rng);
+    ScanView<double> s;
+    s.ranges = ranges.data();
+    s.count = count;
+    s.angle_min = -3.2 + 6.4 * u(rng);
+    s.angle_increment = 1e-3 + 0.05 * u(rng);
+    s.range_max = 5.0;
+    const Pose2<double> at = pose(-5 + 10 * u(rng), -5 + 10 * u(rng), -4 + 8 * u(rng));
+    ASSERT_EQ(scan_to_points(s, at, table, a), Status::ok);
+    ASSERT_EQ(scan_to_points(s, at, b), Status::ok);
+    ASSERT_EQ(a.size(), b.size());
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < count; ++i) {
+      if (!(ranges[i] < s.range_max)) continue;
+      EXPECT_EQ(a[k], b[k]);
+      const double ang = at.theta + s.angle(i);
+      EXPECT_EIGEN_NEAR(a[k], V2(at.p_W + ranges[i] * V2(std::cos(ang), std::sin(ang))), 1e-12);
+      EXPECT_EQ(a.range(k), ranges[i]);
+      ++k;
+    }
+    EXPECT_EQ(k, a.size());
+  }
+  const Scan big = make_scan(World{}, pose(0, 0), 36);
+  BeamDirections<double> small(10);
+  EXPECT_EQ(scan_to_points(big.view(), pose(0, 0), small, a), Status::invalid_input);
+  EXPECT_TRUE(a.empty());
+}
+}  // namespace
+}  // namespace imavm::test

@@ -110,6 +110,10 @@ class PointBuffer {
     }
     bool empty() const { return p_ == begin_; }
     const Vec2<S>& back() const { return p_[-1]; }
+    void clear() {
+      p_ = begin_;
+      r_ = b_.ranges_.data();
+    }
 
    private:
     PointBuffer& b_;
@@ -126,35 +130,81 @@ class PointBuffer {
   std::size_t size_ = 0;
 };
 
-/// Converts the returns of `scan`, taken at `pose`, to world-frame points in beam order.
-/// Returns Status::truncated when `out` filled up.
+/// Unit direction of beam i in the body frame.
+template <typename S>
+Vec2<S> beam_direction(const ScanView<S>& scan, std::size_t i) {
+  const S a = scan.angle(i);
+  return Vec2<S>(std::cos(a), std::sin(a));
+}
+
+/// The beam directions of one scan geometry (count, angle_min, angle_increment), computed once
+/// and reused while the geometry stays the same: a LiDAR's geometry never changes, so the
+/// controllers pay for no trigonometry per beam. Memory is reserved once.
+template <typename S = double>
+class BeamDirections {
+ public:
+  explicit BeamDirections(std::size_t capacity = 0) : u_(capacity, Vec2<S>::UnitX()) {}
+  /// Matches the table to `scan` (recomputed only when its geometry changed); false when the scan
+  /// has more beams than the capacity.
+  bool update(const ScanView<S>& scan) {
+    if (scan.count > u_.size()) return false;
+    if (scan.count == count_ && scan.angle_min == angle_min_ && scan.angle_increment == increment_)
+      return true;
+    for (std::size_t i = 0; i < scan.count; ++i) u_[i] = beam_direction(scan, i);
+    count_ = scan.count;
+    angle_min_ = scan.angle_min;
+    increment_ = scan.angle_increment;
+    return true;
+  }
+  const Vec2<S>& operator[](std::size_t i) const { return u_[i]; }
+
+ private:
+  std::vector<Vec2<S>> u_;
+  std::size_t count_ = 0;
+  S angle_min_ = S(0), increment_ = S(0);
+};
+
+namespace detail {
+template <typename S, typename Direction>
+Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer<S>& out, Direction&& dir) {
+  typename PointBuffer<S>::Appender sink(out);
+  const S c = std::cos(pose.theta), s = std::sin(pose.theta);
+  const S px = pose.p_W.x(), py = pose.p_W.y(), r_max = scan.range_max;
+  Status st = Status::ok;
+  for (std::size_t i = 0; i < scan.count; ++i) {
+    const S r = scan.ranges[i];
+    if (!(r >= S(0))) {  // NaN or negative: the whole scan is unusable
+      sink.clear();
+      return range_status(r);
+    }
+    if (!(r < r_max) || st != Status::ok) continue;
+    const Vec2<S> u = dir(i);  // body frame, rotated to the world frame by R(theta) of Eq. (1)
+    if (!sink.push(Vec2<S>(px + r * (c * u.x() - s * u.y()), py + r * (s * u.x() + c * u.y())), r))
+      st = Status::truncated;
+  }
+  return st;
+}
+}  // namespace detail
+
+/// Converts the returns of `scan`, taken at `pose`, to world-frame points in beam order, with the
+/// beam directions from `dirs` (updated to the scan's geometry when needed). Returns
+/// Status::invalid_input for an unusable scan or one with more beams than `dirs` holds, and
+/// Status::truncated when `out` filled up.
+template <typename S>
+Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, BeamDirections<S>& dirs,
+                      PointBuffer<S>& out) {
+  out.clear();
+  if (!scan_header_ok(scan) || !dirs.update(scan)) return Status::invalid_input;
+  return detail::scan_to_points(scan, pose, out, [&](std::size_t i) -> const Vec2<S>& { return dirs[i]; });
+}
+
+/// As above, computing each beam's direction on the way (for one-off conversions; the same
+/// arithmetic, so the same points).
 template <typename S>
 Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer<S>& out) {
   out.clear();
   if (!scan_header_ok(scan)) return Status::invalid_input;
-  // beam directions by rotation recurrence (one sincos per 64 beams, not per beam)
-  const S a0 = pose.theta + scan.angle_min;
-  const S ci = std::cos(scan.angle_increment), si = std::sin(scan.angle_increment);
-  S c = S(1), s = S(0);
-  Status st = Status::ok;
-  for (std::size_t i = 0; i < scan.count; ++i) {
-    if (i % 64 == 0) {  // re-anchor to bound the recurrence's rounding drift
-      const S a = a0 + S(i) * scan.angle_increment;
-      c = std::cos(a);
-      s = std::sin(a);
-    }
-    const S r = scan.ranges[i];
-    if (!(r >= S(0))) {  // NaN or negative: the whole scan is unusable
-      out.clear();
-      return range_status(r);
-    }
-    if (r < scan.range_max && st == Status::ok && !out.push(pose.p_W + r * Vec2<S>(c, s), r))
-      st = Status::truncated;
-    const S c_next = c * ci - s * si;
-    s = s * ci + c * si;
-    c = c_next;
-  }
-  return st;
+  return detail::scan_to_points(scan, pose, out, [&](std::size_t i) { return beam_direction(scan, i); });
 }
 
 }  // namespace imavm
