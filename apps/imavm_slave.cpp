@@ -40,6 +40,10 @@ const char* kUsage =
     "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
     "  --cpu N             pin to CPU N, the DDS threads too (default -1: not pinned; on a 2-vCPU\n"
     "                      machine pinning master and slave apart measured worse)\n"
+    "  --spin US           busy-wait the last US microseconds of each physics period (default 0:\n"
+    "                      sleep). Keeps this CPU out of idle so that command arrivals and the\n"
+    "                      physics ticks wake without the idle-exit delay (tens of us on a VM):\n"
+    "                      the measured configuration of bench/dds_bench.sh; costs a CPU\n"
     "  --no-realtime       do not try SCHED_FIFO\n"
     "  --quiet, --help, --version\n"
     "\n"
@@ -121,6 +125,7 @@ int main(int argc, char** argv) {
     PeriodStats control_stats(dt_c, std::size_t(sc.duration * sc.control_rate) + 16);
     std::vector<WatchdogTrip> trips;
     trips.reserve(64);
+    timer.set_spin(std::min(o.spin_s, 0.9 * dt));
     timer.start();
     const double t0 = monotonic_now();
     forward.push(first_arrival - t0, Arrived{first, first_arrival});

@@ -43,6 +43,7 @@ void install_signal_handlers() {
 
 int parse_session(int argc, char** argv, const char* program, const char* usage, bool master,
                   SessionOptions& o) {
+  if (o.spin_s < 0) o.spin_s = master ? 300e-6 : 0.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -72,8 +73,8 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
       continue;
     }
     const bool takes_value = a == "--set" || a == "--params" || a == "--out" || a == "--domain" ||
-                             a == "--wait" || a == "--controller" ||
-                             (master && (a == "--device" || a == "--spin")) || (!master && a == "--watchdog");
+                             a == "--wait" || a == "--controller" || a == "--spin" ||
+                             (master && a == "--device") || (!master && a == "--watchdog");
     if (takes_value) {
       const char* v = value();
       if (!v) return usage_error(program, a + " needs a value");

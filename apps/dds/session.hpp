@@ -26,9 +26,11 @@ struct SessionOptions {
   bool realtime = true;      ///< try SCHED_FIFO
   int cpu = -2;              ///< pin to this CPU; -1: no pinning; -2: the role's default
   bool quiet = false;
+  /// Busy-wait tail of each loop period (LoopTimer::set_spin) [s]; < 0: the role's default
+  /// (master 300 us of its 1 ms haptic period, slave 0: sleep).
+  double spin_s = -1;
   // master
   std::string device = "virtual";  ///< virtual | js[:PATH]
-  double spin_s = 300e-6;          ///< busy-wait tail of each haptic period (LoopTimer::set_spin)
   // slave
   double watchdog_s = 0.2;
 };

@@ -221,10 +221,16 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
     EXPECT_EQ(m.wait(20), 2) << m.output();
     EXPECT_NE(m.output().find(c.message), std::string::npos) << m.output();
   }
-  Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 24, {"--watchdog", "-1"}), out / "s.log");
-  EXPECT_EQ(s.wait(20), 2);
-  EXPECT_NE(s.output().find("--watchdog '-1' is out of range (allowed: 0.01..10 s)"), std::string::npos)
-      << s.output();
+  const std::vector<Case> slave_cases{
+      {{"--watchdog", "-1"}, "--watchdog '-1' is out of range (allowed: 0.01..10 s)"},
+      {{"--spin", "901"}, "--spin '901' is out of range (allowed: 0..900 us)"}};
+  for (const auto& c : slave_cases) {
+    Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 24, c.extra),
+              out / ("s" + std::to_string(i++) + ".log"));
+    EXPECT_EQ(s.wait(20), 2) << s.output();
+    EXPECT_NE(s.output().find(c.message), std::string::npos) << s.output();
+    EXPECT_FALSE(fs::exists(out / "s")) << "nothing is written on bad input";
+  }
 }
 
 // Period statistics: jitter is |T_k - T|, a catch-up loop counts its late iterations.
