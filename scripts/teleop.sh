@@ -3,7 +3,7 @@
 # wall clock) and imavm_master (the operator's 1 kHz loop) over Cyclone DDS confined to loopback.
 #
 #   scripts/teleop.sh SCENARIO.yaml [--out DIR] [--domain N] [--device virtual|js|js:PATH]
-#                     [--watchdog S] [--set KEY=VALUE]... [--build DIR]
+#                     [--watchdog S] [--slave-spin US] [--set KEY=VALUE]... [--build DIR]
 #
 # Builds the two executables first (release preset) unless --build names an existing build dir.
 # Output: DIR/NAME/{signals.csv, summary.json, scenario.yaml, slave_stats.json} and
@@ -19,6 +19,7 @@ while [ $# -gt 0 ]; do
     --build) build="$2"; shift 2 ;;
     --device) master_only+=(--device "$2"); shift 2 ;;
     --watchdog) slave_only+=(--watchdog "$2"); shift 2 ;;
+    --slave-spin) slave_only+=(--spin "$2"); shift 2 ;;
     --set) common+=(--set "$2"); shift 2 ;;
     -*) echo "teleop: unknown option '$1'" >&2; exit 2 ;;
     *) scenario="$1"; shift ;;

@@ -110,7 +110,8 @@ S point_weight(const AnisotropicFieldParams<S>& p, const Vec2<S>* pts, std::size
 /// The points are taken in chunks: a first pass over a chunk computes the metric distances, their
 /// reciprocals and the half-segments of w_i with no branch and no loop-carried value (the compiler
 /// vectorises it: the square roots and divisions, the costly part, go two or more at a time), the
-/// second sums the contributions in point order. No allocation; the chunk lives on the stack.
+/// second sums the contributions in point order. No allocation; the chunk (8 KiB) lives on the
+/// stack.
 template <typename S>
 FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, nd<S> theta_h,
                      const nd<Vec2<S>>* pts, std::size_t n) {
