@@ -11,16 +11,20 @@
 # 0 = sleep, imavm_slave's own default): an idle vCPU takes tens of microseconds to wake for a
 # command arrival, which is most of the forward leg otherwise.
 #
-#   bench/dds_bench.sh [--duration S] [--slave-spin US] [--build DIR]   (default 60 s, 900, build/release)
+# --master-spin US sets the master's (default 300, imavm_master's own default).
+#
+#   bench/dds_bench.sh [--duration S] [--slave-spin US] [--master-spin US] [--build DIR]
+#                      (defaults: 60 s, 900, 300, build/release)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-duration=60 build="$here/build/release" slave_spin=900
+duration=60 build="$here/build/release" slave_spin=900 master_spin=300
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration="$2"; shift 2 ;;
     --build) build="$2"; shift 2 ;;
     --slave-spin) slave_spin="$2"; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --master-spin) master_spin="$2"; shift 2 ;;
+    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "dds_bench: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -41,14 +45,14 @@ echo "dds_bench: ddsperf ping/pong at 1000 Hz and 20 Hz (10 s each)..." >&2
 perf_1k=$(ddsperf_median 1000Hz 10 41)
 perf_20=$(ddsperf_median 20Hz 10 41)
 
-echo "dds_bench: imavm_slave (--spin $slave_spin) + imavm_master, mapping scenario, ${duration} s, no emulated delay..." >&2
+echo "dds_bench: imavm_slave (--spin $slave_spin) + imavm_master (--spin $master_spin), mapping scenario, ${duration} s, no emulated delay..." >&2
 sets=(--set "duration=$duration" --set channel.forward_delay=0 --set channel.backward_delay=0)
 "$build/apps/imavm_slave" "$here/config/scenarios/mapping.yaml" --out "$out" --domain 42 --quiet --spin "$slave_spin" "${sets[@]}" &
 slave=$!
 # ddsperf at the feedback's rate once more, while the pair runs (the same load on the machine)
 ddsperf_median 20Hz "$((duration > 14 ? duration - 4 : 10))" 43 >"$out/perf_during" &
 perf=$!
-"$build/apps/imavm_master" "$here/config/scenarios/mapping.yaml" --out "$out/m" --domain 42 --quiet "${sets[@]}"
+"$build/apps/imavm_master" "$here/config/scenarios/mapping.yaml" --out "$out/m" --domain 42 --quiet --spin "$master_spin" "${sets[@]}"
 wait $slave
 wait $perf || true
 perf_during=$(cat "$out/perf_during")
