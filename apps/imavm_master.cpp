@@ -59,10 +59,8 @@ struct Arrived {
 
 int main(int argc, char** argv) {
   SessionOptions o;
-  if (const int rc = parse_session(argc, argv, "imavm_master", kUsage, true, o); rc >= 0) return rc;
   sim::Scenario sc;
-  if (!load_session_scenario(o, "imavm_master", sc)) return exit_bad_input;
-  install_signal_handlers();
+  if (const int rc = begin_session(argc, argv, "imavm_master", kUsage, true, o, sc); rc >= 0) return rc;
   try {
     sim::SimParams sp = sc.params;
     sp.finalize();

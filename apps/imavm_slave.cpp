@@ -71,10 +71,8 @@ void sleep_s(double s) {
 
 int main(int argc, char** argv) {
   SessionOptions o;
-  if (const int rc = parse_session(argc, argv, "imavm_slave", kUsage, false, o); rc >= 0) return rc;
   sim::Scenario sc;
-  if (!load_session_scenario(o, "imavm_slave", sc)) return exit_bad_input;
-  install_signal_handlers();
+  if (const int rc = begin_session(argc, argv, "imavm_slave", kUsage, false, o, sc); rc >= 0) return rc;
   try {
     std::mt19937_64 noise(sc.seed);
     std::mt19937_64 channel_rng(sc.seed ^ 0x5DEECE66Dull);

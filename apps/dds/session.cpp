@@ -36,6 +36,7 @@ bool to_number(const std::string& s, double lo, double hi, double& out) {
 }
 }  // namespace
 
+namespace {
 void install_signal_handlers() {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -129,6 +130,15 @@ bool load_session_scenario(const SessionOptions& o, const char* program, sim::Sc
     std::fprintf(stderr, "%s: error: %s\n", program, e.what());
     return false;
   }
+}
+}  // namespace
+
+int begin_session(int argc, char** argv, const char* program, const char* usage, bool master,
+                  SessionOptions& o, sim::Scenario& sc) {
+  if (const int rc = parse_session(argc, argv, program, usage, master, o); rc >= 0) return rc;
+  if (!load_session_scenario(o, program, sc)) return exit_bad_input;
+  install_signal_handlers();
+  return -1;
 }
 
 std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program) {

@@ -35,14 +35,12 @@ struct SessionOptions {
   double watchdog_s = 0.2;
 };
 
-/// Parses argv. Returns -1 to go on, else the exit code (after --help/--version, or a usage error
-/// printed with the program name). `role_options` is the role's part of --help.
-int parse_session(int argc, char** argv, const char* program, const char* usage, bool master,
-                  SessionOptions& o);
-
-/// Loads the scenario with the options' overrides into `sc`. On bad input prints
-/// "PROGRAM: error: ..." (file, line, key, allowed range) and returns false.
-bool load_session_scenario(const SessionOptions& o, const char* program, sim::Scenario& sc);
+/// The start of both executables: parses argv into `o`, loads the scenario with the options'
+/// overrides into `sc` and installs the SIGINT / SIGTERM handlers. Returns -1 to go on, else the
+/// exit code: after --help/--version, or on a usage error or a bad scenario, printed as
+/// "PROGRAM: ..." (for a scenario: file, line, key, allowed range).
+int begin_session(int argc, char** argv, const char* program, const char* usage, bool master,
+                  SessionOptions& o, sim::Scenario& sc);
 
 /// Joins the domain in `role`. First pins the process to o.cpu when it is >= 0 (the DDS threads
 /// created later inherit it; off by default: pinning master and slave apart on a 2-vCPU machine
@@ -52,9 +50,8 @@ bool load_session_scenario(const SessionOptions& o, const char* program, sim::Sc
 /// to loop_priority. Without permission: a warning naming `program` and normal priority.
 std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program);
 
-/// Set by SIGINT / SIGTERM.
+/// Set by SIGINT / SIGTERM (handlers installed by begin_session()).
 extern std::atomic<bool> g_stop;
-void install_signal_handlers();
 
 /// Writes `text` to `path` through a temporary file renamed into place. Throws imavm::Error.
 void write_file_atomic(const std::string& path, const std::string& text);

@@ -90,7 +90,8 @@ Vec2<S> anisotropic_distance_gradient(const Mat2<S>& A, const Vec2<S>& x, const 
   return D > S(0) ? Vec2<S>(Ad / D) : Vec2<S>::Zero();
 }
 
-/// w_i of the file comment for point i of the ordered set pts[0..n).
+/// w_i of the file comment for point i of the ordered set pts[0..n): the per-point form of the
+/// weights field() computes a chunk at a time (its tests use this as their reference).
 template <typename S>
 S point_weight(const AnisotropicFieldParams<S>& p, const Vec2<S>* pts, std::size_t n, std::size_t i) {
   const S half_cap = S(0.5) * p.spacing_cap;
@@ -156,8 +157,8 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
       Eigen::Map<Arr> hs(h + k_first, Eigen::Index(k_last - k_first + 1));
       hs = (S(0.5) * hs.sqrt()).min(half_cap);
     }
-    h[0] = k_first == 0 ? h[0] : half_cap;
-    h[m] = k_last == m ? h[m] : half_cap;
+    if (i0 == 0) h[0] = half_cap;
+    if (i0 + m == n) h[m] = half_cap;
     // Eq. (15) term by term, for every point of the chunk with no branch (so that it
     // vectorises; every operand is loaded unconditionally for the same reason) ...
     for (std::size_t k = 0; k < m; ++k) {
