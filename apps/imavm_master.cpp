@@ -38,9 +38,11 @@ const char* kUsage =
     "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
     "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
     "  --spin US           busy-wait the last US microseconds of each period (default 300; 0: sleep\n"
-    "                      only). Timer wake-ups on virtual machines come up to a tick late.\n"
-    "  --cpu N             pin to CPU N, the DDS threads too (default -1: not pinned; on a 2-vCPU\n"
-    "                      machine pinning master and slave apart measured worse)\n"
+    "                      only). Timer wake-ups on virtual machines come up to a tick late;\n"
+    "                      bench/dds_bench.sh measures --spin 900 (a dedicated CPU)\n"
+    "  --cpu N             pin the loop to CPU N (default -1: not pinned)\n"
+    "  --dds-cpu N         pin Cyclone's threads to CPU N (default -1: as --cpu). On one host, the\n"
+    "                      slave's loop CPU: arrivals are then handled on the CPU that sent them\n"
     "  --no-realtime       do not try SCHED_FIFO\n"
     "  --quiet, --help, --version\n"
     "\n"
@@ -115,27 +117,40 @@ int main(int argc, char** argv) {
     timer.set_spin(std::min(o.spin_s, 0.9 * dt));
     std::vector<float> rtt_control, rtt_link;
     rtt_control.reserve(std::size_t((sc.duration + 30) * sc.control_rate));
-    rtt_link.reserve(rtt_control.capacity());
+    rtt_link.reserve(cap);
+    std::vector<float> leg_forward, leg_backward;  // one-way: meaningful on one host only
+    leg_forward.reserve(cap);
+    leg_backward.reserve(cap);
     imavm_msgs_EnvironmentFeedback fb_in{};
     imavm_msgs_FormationState state{};
     Pose2<double> leader = sc.leader_pose;
-    std::uint64_t seq = 0, last_fb_seq = ~0ull, lost = 0, send_failures = 0;
+    std::uint64_t seq = 0, last_fb_seq = ~0ull, last_arrived_seq = ~0ull, lost = 0, send_failures = 0;
+    std::uint64_t feedback_samples = 0;
     bool finished = false, goal = false, lost_slave = false;
     double last_heard = 0;
     timer.start();
     const double t0 = monotonic_now();
     for (long k = 0; !g_stop; ++k) {
       const double t = monotonic_now() - t0;
-      // feedback: emulate the backward channel on receipt
+      // feedback: every sample measures the link; the first arrival of each control step's
+      // sample enters the emulated backward channel (its loss drawn once per control step, as
+      // imavm_sim draws it), the repeats only stand in for a lost datagram
       double arr = 0;
       if (link.feedback().take(fb_in, &arr)) {
         last_heard = t;
-        if (fb_in.echo_stamp >= 0 && rtt_link.size() < rtt_link.capacity())
-          rtt_link.push_back(float(arr - (t0 + fb_in.echo_stamp) - fb_in.hold));
-        if (unif(rng) >= sc.loss)
-          backward.push(arr - t0, Arrived{fb_in, arr - t0});
-        else
-          ++lost;
+        ++feedback_samples;
+        if (rtt_link.size() < rtt_link.capacity()) {
+          rtt_link.push_back(float(arr - fb_in.echo_sent - fb_in.hold));
+          leg_forward.push_back(float(fb_in.forward_leg));
+          leg_backward.push_back(float(arr - fb_in.sent));
+        }
+        if (fb_in.seq != last_arrived_seq) {
+          last_arrived_seq = fb_in.seq;
+          if (unif(rng) >= sc.loss)
+            backward.push(arr - t0, Arrived{fb_in, arr - t0});
+          else
+            ++lost;
+        }
       }
       double stamp = 0;
       const Arrived& a = backward.read(t, sc.backward_delay_at(t, unif(rng)), &stamp);
@@ -172,6 +187,7 @@ int main(int argc, char** argv) {
       c.f_m[1] = tel.f_m.y();
       c.rtt = tel.rtt;
       c.passivity_margin = tel.passivity_margin;
+      c.sent = monotonic_now();
       if (!link.send(c)) ++send_failures;
       if (k % 100 == 0) link.heartbeat(true);
       if (t - last_heard > 5.0) {
@@ -195,19 +211,25 @@ int main(int argc, char** argv) {
 
     const LoopStats ls = timer.stats();
     auto us = [](double s) { return 1e6 * s; };
-    char buf[1024];
-    std::snprintf(
+    char buf[1536];
+    const int n = std::snprintf(
         buf, sizeof buf,
         "{\n  \"device\": \"%s\",\n  \"haptic_loop\": %s,\n"
         "  \"rtt_control_ms\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
         "  \"rtt_link_us\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
-        "  \"commands_sent\": %llu,\n  \"send_failures\": %llu,\n  \"feedback_dropped_by_emulation\": %llu,\n"
+        "  \"one_way_us\": {\"note\": \"valid only when master and slave share CLOCK_MONOTONIC (one host)\", "
+        "\"forward_median\": %.3f, \"backward_median\": %.3f},\n"
+        "  \"feedback_samples\": {\"arrived\": %llu, \"taken\": %llu},\n  \"commands_sent\": %llu,\n  "
+        "\"send_failures\": %llu,\n  \"feedback_dropped_by_emulation\": %llu,\n"
         "  \"min_passivity_margin_j\": %.6g,\n  \"slave_finished\": %s,\n  \"goal_reached\": %s\n}\n",
         device->name(), ls.json().c_str(), rtt_control.size(), 1e3 * percentile(rtt_control, 0.5),
         1e3 * percentile(rtt_control, 0.99), rtt_link.size(), us(percentile(rtt_link, 0.5)),
-        us(percentile(rtt_link, 0.99)), (unsigned long long)seq, (unsigned long long)send_failures,
-        (unsigned long long)lost, master.min_passivity_margin(), finished ? "true" : "false",
-        goal ? "true" : "false");
+        us(percentile(rtt_link, 0.99)), us(percentile(leg_forward, 0.5)), us(percentile(leg_backward, 0.5)),
+        (unsigned long long)link.feedback().count(), (unsigned long long)feedback_samples,
+        (unsigned long long)seq, (unsigned long long)send_failures, (unsigned long long)lost,
+        master.min_passivity_margin(), finished ? "true" : "false", goal ? "true" : "false");
+    if (n < 0 || std::size_t(n) >= sizeof buf)
+      throw std::runtime_error("master_stats.json does not fit its buffer");
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
     write_file_atomic(o.out + "/master_stats.json", buf);

@@ -38,12 +38,15 @@ const char* kUsage =
     "  --controller NAME   imavm | apf | modulation\n"
     "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
     "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
-    "  --cpu N             pin to CPU N, the DDS threads too (default -1: not pinned; on a 2-vCPU\n"
-    "                      machine pinning master and slave apart measured worse)\n"
+    "  --feedback-every N  send the feedback every N physics ticks (default 1: 1 kHz); it always\n"
+    "                      goes out after a control step, so N >= 50 means 20 Hz. Repeats carry\n"
+    "                      the last control step's sample: a lost datagram costs one tick\n"
+    "  --cpu N             pin the loop to CPU N (default -1: not pinned)\n"
+    "  --dds-cpu N         pin Cyclone's threads to CPU N (default -1: as --cpu). On one host, the\n"
+    "                      master's loop CPU: arrivals are then handled on the CPU that sent them\n"
     "  --spin US           busy-wait the last US microseconds of each physics period (default 0:\n"
-    "                      sleep). Keeps this CPU out of idle so that command arrivals and the\n"
-    "                      physics ticks wake without the idle-exit delay (tens of us on a VM):\n"
-    "                      the measured configuration of bench/dds_bench.sh; costs a CPU\n"
+    "                      sleep). Keeps this CPU out of idle, whose timer wake-ups come late on a\n"
+    "                      VM; costs a CPU. bench/dds_bench.sh measures --spin 900\n"
     "  --no-realtime       do not try SCHED_FIFO\n"
     "  --quiet, --help, --version\n"
     "\n"
@@ -134,6 +137,19 @@ int main(int argc, char** argv) {
     bool master_stopped = false;
     long trip_count = 0;  // all trips; the first trips.capacity() are recorded
     double t = 0;
+    double last_sent = first.sent;  // the newest command's master-clock write time
+    // The feedback goes out every o.feedback_every physics ticks and after every control step:
+    // the latest control step's content (its seq tells the master whether it is new) with the
+    // link stamps of the newest command received. A lost datagram then costs one tick, not one
+    // control period, and the receive path stays warm (docs/performance.md).
+    imavm_msgs_EnvironmentFeedback fb{};
+    auto send_feedback = [&]() {
+      fb.echo_sent = last_sent;
+      fb.forward_leg = last_arrival - last_sent;
+      fb.sent = monotonic_now();
+      fb.hold = fb.sent - last_arrival;
+      link.send(fb);
+    };
     for (long k = 0; k < slave->steps() && !g_stop; ++k) {
       t = double(k) * dt;
       if (slave->done(t)) break;
@@ -146,6 +162,7 @@ int main(int argc, char** argv) {
         }
         ++received;
         last_arrival = arr;
+        last_sent = in.sent;
         if (unif(channel_rng) >= sc.loss)
           forward.push(arr - t0, Arrived{in, arr});
         else
@@ -187,7 +204,6 @@ int main(int argc, char** argv) {
         if (control_cost.size() < control_cost.capacity())
           control_cost.push_back(float(monotonic_now() - c0));
         const auto& lo = slave->leader_output();
-        imavm_msgs_EnvironmentFeedback fb{};
         fb.seq = fb_seq++;
         fb.stamp = t;
         fb.echo_stamp = f.echo_stamp;
@@ -203,8 +219,7 @@ int main(int argc, char** argv) {
         fb.d_lock = lo.D_lock;
         fb.alpha = lo.alpha;
         fb.sigma = lo.sigma;
-        fb.hold = have ? monotonic_now() - a.arrival : 0.0;
-        link.send(fb);
+        send_feedback();
         imavm_msgs_FormationState st{};
         st.seq = state_seq++;
         st.t = t;
@@ -228,6 +243,8 @@ int main(int argc, char** argv) {
             vmax < 0.02)
           trips.back().stopped_after_s = t - trips.back().t;
         if (k % (ratio * 2) == 0) link.heartbeat(true);
+      } else if (fb_seq > 0 && k % o.feedback_every == 0) {
+        send_feedback();
       }
       slave->physics(t);
       timer.wait();

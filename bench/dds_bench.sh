@@ -1,30 +1,35 @@
 #!/usr/bin/env bash
 # Real-time figures of the DDS pair on this machine (docs/performance.md), with Cyclone's own
-# ddsperf ping/pong measured in the same run as the floor of any round trip:
+# ddsperf ping/pong measured in the same invocation as the floor of any round trip:
 #   - haptic loop (imavm_master, 1 kHz): period jitter median/p99/max, missed deadlines
 #   - formation loop (imavm_slave, 20 Hz): period jitter
 #   - command -> feedback RTT: as the Smith predictor sees it (control RTT, includes waiting for
-#     the 20 Hz control step), and the link part alone (the slave's hold time removed)
-#   - ddsperf ping/pong round trip at 1 kHz (the command stream's rate) and at 20 Hz (the feedback's)
+#     the 20 Hz control step), and the link part alone (the slave's hold time removed), with its
+#     two one-way legs (valid here: both processes share CLOCK_MONOTONIC)
+#   - ddsperf ping/pong round trip at 1 kHz just before and just after the pair (the command and
+#     the feedback both stream at 1 kHz), and at 20 Hz (what a control-rate stream would pay)
 #
-# The slave busy-waits the last --slave-spin microseconds of each 1 ms physics period (default 900;
-# 0 = sleep, imavm_slave's own default): an idle vCPU takes tens of microseconds to wake for a
-# command arrival, which is most of the forward leg otherwise.
+# The measured configuration (each part an option of the executables, see docs/performance.md):
+# both loops busy-wait the last 900 us of each 1 ms period (--spin: an idle vCPU wakes late);
+# on a machine with 2+ CPUs, the master's loop on CPU 0 with its DDS threads on CPU 1 and the
+# slave the other way round (--cpu, --dds-cpu: every arrival is handled on the CPU that sent it);
+# the slave sends the feedback every physics tick (--feedback-every 1, its default).
 #
-# --master-spin US sets the master's (default 300, imavm_master's own default).
-#
-#   bench/dds_bench.sh [--duration S] [--slave-spin US] [--master-spin US] [--build DIR]
-#                      (defaults: 60 s, 900, 300, build/release)
+#   bench/dds_bench.sh [--duration S] [--slave-spin US] [--master-spin US] [--no-pin]
+#                      [--feedback-every N] [--build DIR]
+#                      (defaults: 60 s, 900, 900, pinned, 1, build/release)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-duration=60 build="$here/build/release" slave_spin=900 master_spin=300
+duration=60 build="$here/build/release" slave_spin=900 master_spin=900 pin=1 fb_every=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration="$2"; shift 2 ;;
     --build) build="$2"; shift 2 ;;
     --slave-spin) slave_spin="$2"; shift 2 ;;
     --master-spin) master_spin="$2"; shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --no-pin) pin=0; shift ;;
+    --feedback-every) fb_every="$2"; shift 2 ;;
+    -h|--help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "dds_bench: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -45,24 +50,28 @@ echo "dds_bench: ddsperf ping/pong at 1000 Hz and 20 Hz (10 s each)..." >&2
 perf_1k=$(ddsperf_median 1000Hz 10 41)
 perf_20=$(ddsperf_median 20Hz 10 41)
 
-echo "dds_bench: imavm_slave (--spin $slave_spin) + imavm_master (--spin $master_spin), mapping scenario, ${duration} s, no emulated delay..." >&2
+slave_opts=(--spin "$slave_spin" --feedback-every "$fb_every") master_opts=(--spin "$master_spin")
+if [ "$pin" = 1 ] && [ "$(nproc)" -ge 2 ]; then
+  slave_opts+=(--cpu 1 --dds-cpu 0) master_opts+=(--cpu 0 --dds-cpu 1)
+fi
+echo "dds_bench: imavm_slave ${slave_opts[*]} + imavm_master ${master_opts[*]}, mapping scenario, ${duration} s, no emulated delay..." >&2
 sets=(--set "duration=$duration" --set channel.forward_delay=0 --set channel.backward_delay=0)
-"$build/apps/imavm_slave" "$here/config/scenarios/mapping.yaml" --out "$out" --domain 42 --quiet --spin "$slave_spin" "${sets[@]}" &
+"$build/apps/imavm_slave" "$here/config/scenarios/mapping.yaml" --out "$out" --domain 42 --quiet "${slave_opts[@]}" "${sets[@]}" &
 slave=$!
-# ddsperf at the feedback's rate once more, while the pair runs (the same load on the machine)
-ddsperf_median 20Hz "$((duration > 14 ? duration - 4 : 10))" 43 >"$out/perf_during" &
-perf=$!
-"$build/apps/imavm_master" "$here/config/scenarios/mapping.yaml" --out "$out/m" --domain 42 --quiet --spin "$master_spin" "${sets[@]}"
+"$build/apps/imavm_master" "$here/config/scenarios/mapping.yaml" --out "$out/m" --domain 42 --quiet "${master_opts[@]}" "${sets[@]}"
 wait $slave
-wait $perf || true
-perf_during=$(cat "$out/perf_during")
+echo "dds_bench: ddsperf ping/pong at 1000 Hz once more (10 s)..." >&2
+perf_1k_after=$(ddsperf_median 1000Hz 10 41)
 
-/usr/bin/python3 - "$out/m/master_stats.json" "$out/mapping/slave_stats.json" "$perf_1k" "$perf_20" "$perf_during" <<'PY'
+/usr/bin/python3 - "$out/m/master_stats.json" "$out/mapping/slave_stats.json" "$perf_1k" "$perf_20" "$perf_1k_after" "$fb_every" <<'PY'
 import json, sys
 m = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2]))
-p1k, p20, pdur = float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
+p1k, p20, p1k_after, fb_every = float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), int(sys.argv[6])
 h, c = m["haptic_loop"], s["control_loop"]
-floor = 0.5 * (p1k + p20)  # one leg at the command's rate, one at the feedback's
+# the floor is ddsperf's round trip at the rates of the two legs: the command's (1 kHz) and the
+# feedback's (1 kHz when it is sent every tick, else 20 Hz)
+p1k_mean = 0.5 * (p1k + p1k_after)
+floor = p1k_mean if fb_every == 1 else 0.5 * (p1k_mean + p20)
 link = m["rtt_link_us"]["median"]
 rows = [
     ("haptic loop period mean [us]", "%.1f" % h["period_mean_us"], "1000"),
@@ -73,9 +82,11 @@ rows = [
     ("slave control step median / p99 [us]", "%.0f / %.0f" % (s["control_step_us"]["median"], s["control_step_us"]["p99"]), ""),
     ("RTT as the Smith predictor sees it, median / p99 [ms]", "%.3f / %.3f" % (m["rtt_control_ms"]["median"], m["rtt_control_ms"]["p99"]), ""),
     ("RTT of the link (slave hold removed), median / p99 [us]", "%.1f / %.1f" % (link, m["rtt_link_us"]["p99"]), ""),
-    ("ddsperf ping/pong RTT median at 1 kHz / 20 Hz [us]", "%.1f / %.1f" % (p1k, p20), ""),
-    ("ddsperf at 20 Hz while the pair runs [us]", "%.1f" % pdur, ""),
-    ("link RTT / ddsperf floor (mean of the two rates)", "%.2fx" % (link / floor if floor > 0 else float("nan")), "<= 1.5x"),
+    ("  one way: command (1 kHz) / feedback median [us]", "%.1f / %.1f" % (m["one_way_us"]["forward_median"], m["one_way_us"]["backward_median"]), ""),
+    ("feedback samples received (every %d physics tick%s)" % (fb_every, "" if fb_every == 1 else "s"), "%d arrived, %d taken by the loop" % (m["feedback_samples"]["arrived"], m["feedback_samples"]["taken"]), ""),
+    ("ddsperf ping/pong RTT median at 1 kHz before / after [us]", "%.1f / %.1f" % (p1k, p1k_after), ""),
+    ("ddsperf ping/pong RTT median at 20 Hz [us]", "%.1f" % p20, ""),
+    ("link RTT / ddsperf floor", "%.2fx" % (link / floor if floor > 0 else float("nan")), "<= 1.5x"),
 ]
 w = max(len(r[0]) for r in rows)
 print("%-*s  %-28s %s" % (w, "figure", "measured", "target"))

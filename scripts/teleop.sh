@@ -3,7 +3,12 @@
 # wall clock) and imavm_master (the operator's 1 kHz loop) over Cyclone DDS confined to loopback.
 #
 #   scripts/teleop.sh SCENARIO.yaml [--out DIR] [--domain N] [--device virtual|js|js:PATH]
-#                     [--watchdog S] [--slave-spin US] [--set KEY=VALUE]... [--build DIR]
+#                     [--watchdog S] [--slave-spin US] [--master-spin US] [--pin]
+#                     [--set KEY=VALUE]... [--build DIR]
+#
+# --pin (2+ CPUs): the master's loop on CPU 0 with its DDS threads on CPU 1, the slave the other
+# way round, so every arrival is handled on the CPU that sent it (bench/dds_bench.sh's setting,
+# with --slave-spin 900 --master-spin 900; docs/performance.md).
 #
 # Builds the two executables first (release preset) unless --build names an existing build dir.
 # Output: DIR/NAME/{signals.csv, summary.json, scenario.yaml, slave_stats.json} and
@@ -13,13 +18,21 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 scenario="" out="out/teleop" domain=0 build="" common=() master_only=() slave_only=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --domain) domain="$2"; shift 2 ;;
     --build) build="$2"; shift 2 ;;
     --device) master_only+=(--device "$2"); shift 2 ;;
     --watchdog) slave_only+=(--watchdog "$2"); shift 2 ;;
     --slave-spin) slave_only+=(--spin "$2"); shift 2 ;;
+    --master-spin) master_only+=(--spin "$2"); shift 2 ;;
+    --pin)
+      if [ "$(nproc)" -ge 2 ]; then
+        master_only+=(--cpu 0 --dds-cpu 1) slave_only+=(--cpu 1 --dds-cpu 0)
+      else
+        echo "teleop: --pin needs 2 CPUs (this machine has $(nproc)); running unpinned" >&2
+      fi
+      shift ;;
     --set) common+=(--set "$2"); shift 2 ;;
     -*) echo "teleop: unknown option '$1'" >&2; exit 2 ;;
     *) scenario="$1"; shift ;;

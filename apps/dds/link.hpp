@@ -8,12 +8,14 @@
 /// | topic                  | writer | QoS                                             | rate   |
 /// |------------------------|--------|-------------------------------------------------|--------|
 /// | imavm/operator_command | master | best effort, keep last 1, volatile               | 1 kHz  |
-/// | imavm/feedback         | slave  | best effort, keep last 1, volatile               | 20 Hz  |
+/// | imavm/feedback         | slave  | best effort, keep last 1, volatile               | 1 kHz  |
 /// | imavm/formation_state  | slave  | reliable, keep last 1, transient local           | 20 Hz  |
 /// | imavm/heartbeat        | both   | reliable, keep last 1, automatic liveliness 1 s  | 10 Hz  |
 ///
 /// Commands and feedback are streams whose latest sample supersedes the others: a retransmitted
-/// command would arrive after a newer one, so best effort is the right trade. The state is the
+/// command would arrive after a newer one, so best effort is the right trade. The feedback's
+/// content changes at the 20 Hz control rate but is sent every physics tick, so a lost datagram
+/// delays a force update by one tick rather than a control period. The state is the
 /// record of the run (and the master's leader estimate); it must arrive, and a late joiner (a
 /// monitor) gets the last one. The watchdog works on command arrivals, not on DDS liveliness, so it
 /// also trips when the master is alive but its loop stalled.

@@ -60,13 +60,14 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
       o.quiet = true;
       continue;
     }
-    if (a == "--cpu") {
+    if (a == "--cpu" || a == "--dds-cpu") {
       const char* v = value();
       double d = 0;
-      if (!v || !to_number(v, -1, 1023, d) || d != double(int(d)))
-        return usage_error(program, std::string("--cpu '") + (v ? v : "") +
-                                        "' is out of range (allowed: integer -1..1023, -1 = no pinning)");
-      o.cpu = int(d);
+      const int ncpu = int(sysconf(_SC_NPROCESSORS_ONLN));
+      if (!v || !to_number(v, -1, ncpu - 1, d) || d != double(int(d)))
+        return usage_error(program, a + " '" + (v ? v : "") + "' is out of range (allowed: integer -1.." +
+                                        std::to_string(ncpu - 1) + " on this machine, -1 = no pinning)");
+      (a == "--cpu" ? o.cpu : o.dds_cpu) = int(d);
       continue;
     }
     if (a == "--no-realtime") {
@@ -75,7 +76,8 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
     }
     const bool takes_value = a == "--set" || a == "--params" || a == "--out" || a == "--domain" ||
                              a == "--wait" || a == "--controller" || a == "--spin" ||
-                             (master && a == "--device") || (!master && a == "--watchdog");
+                             (master && a == "--device") ||
+                             (!master && (a == "--watchdog" || a == "--feedback-every"));
     if (takes_value) {
       const char* v = value();
       if (!v) return usage_error(program, a + " needs a value");
@@ -106,6 +108,11 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
         if (!to_number(s, 0.1, 3600, d))
           return usage_error(program, "--wait '" + s + "' is out of range (allowed: 0.1..3600 s)");
         o.wait_s = d;
+      } else if (a == "--feedback-every") {
+        if (!to_number(s, 1, 1000, d) || d != double(int(d)))
+          return usage_error(program,
+                             "--feedback-every '" + s + "' is out of range (allowed: integer 1..1000 ticks)");
+        o.feedback_every = int(d);
       } else if (a == "--watchdog") {
         if (!to_number(s, 0.01, 10, d))
           return usage_error(program, "--watchdog '" + s + "' is out of range (allowed: 0.01..10 s)");
@@ -141,21 +148,36 @@ int begin_session(int argc, char** argv, const char* program, const char* usage,
   return -1;
 }
 
-std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program) {
-  const int cpu = o.cpu;
+namespace {
+/// Pins the calling thread to `cpu`, or to `fallback` when cpu < 0 (and fallback is non-null).
+void pin(int cpu, const cpu_set_t* fallback, const char* program) {
+  cpu_set_t set;
   if (cpu >= 0) {
-    cpu_set_t set;
     CPU_ZERO(&set);
     CPU_SET(cpu, &set);
-    if (sched_setaffinity(0, sizeof set, &set) != 0)
-      std::fprintf(stderr, "%s: warning: cannot pin to CPU %d (%s)\n", program, cpu, std::strerror(errno));
+  } else if (fallback) {
+    set = *fallback;
+  } else {
+    return;
   }
+  if (sched_setaffinity(0, sizeof set, &set) != 0)
+    std::fprintf(stderr, "%s: warning: cannot pin to CPU %d (%s)\n", program, cpu, std::strerror(errno));
+}
+}  // namespace
+
+std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program) {
+  cpu_set_t all;
+  CPU_ZERO(&all);
+  const bool have_mask = sched_getaffinity(0, sizeof all, &all) == 0;
+  const int dds_cpu = o.dds_cpu >= 0 ? o.dds_cpu : o.cpu;
+  pin(dds_cpu, nullptr, program);
   if (o.realtime) {
     std::string why;
-    if (!enable_realtime(loop_priority + 5, &why))
+    if (!enable_realtime(dds_priority, &why))
       std::fprintf(stderr, "%s: warning: running without real-time priority (%s)\n", program, why.c_str());
   }
   auto link = std::make_unique<Link>(role, o.domain);
+  if (dds_cpu != o.cpu) pin(o.cpu, have_mask ? &all : nullptr, program);
   if (o.realtime) set_thread_priority(loop_priority);
   return link;
 }

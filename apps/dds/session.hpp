@@ -24,7 +24,8 @@ struct SessionOptions {
   std::uint32_t domain = 0;  ///< DDS domain id
   double wait_s = 30.0;      ///< how long to wait for the other process
   bool realtime = true;      ///< try SCHED_FIFO
-  int cpu = -2;              ///< pin to this CPU; -1: no pinning; -2: the role's default
+  int cpu = -1;              ///< pin the loop thread to this CPU; -1: no pinning
+  int dds_cpu = -1;          ///< pin Cyclone's threads (receive, timed events) to this CPU; -1: as `cpu`
   bool quiet = false;
   /// Busy-wait tail of each loop period (LoopTimer::set_spin) [s]; < 0: the role's default
   /// (master 300 us of its 1 ms haptic period, slave 0: sleep).
@@ -33,6 +34,7 @@ struct SessionOptions {
   std::string device = "virtual";  ///< virtual | js[:PATH]
   // slave
   double watchdog_s = 0.2;
+  int feedback_every = 1;  ///< physics ticks between feedback samples (1: every tick)
 };
 
 /// The start of both executables: parses argv into `o`, loads the scenario with the options'
@@ -42,12 +44,18 @@ struct SessionOptions {
 int begin_session(int argc, char** argv, const char* program, const char* usage, bool master,
                   SessionOptions& o, sim::Scenario& sc);
 
-/// Joins the domain in `role`. First pins the process to o.cpu when it is >= 0 (the DDS threads
-/// created later inherit it; off by default: pinning master and slave apart on a 2-vCPU machine
-/// measured worse). With o.realtime, the process goes
-/// SCHED_FIFO at loop_priority + 5 first, so the DDS threads created with the participant inherit it and
-/// stamp a sample when it arrives rather than when the loop next sleeps; the calling (loop) thread then drops
-/// to loop_priority. Without permission: a warning naming `program` and normal priority.
+/// Joins the domain in `role`. Cyclone creates its threads with the participant and they inherit
+/// the creating thread's CPU mask and scheduling, so: with o.dds_cpu >= 0 (else o.cpu >= 0) the
+/// process is pinned there first; with o.realtime it goes SCHED_FIFO at dds_priority; then the
+/// participant is created; then the calling (loop) thread is pinned to o.cpu (or given back the
+/// CPUs it had) and drops to loop_priority. The DDS threads stay above both loops, so an arrival
+/// is handled at once wherever it lands and is stamped when it arrives, not when a loop next
+/// sleeps. Without permission: a warning naming `program` and normal priority.
+///
+/// On one host, o.dds_cpu = the peer's loop CPU keeps every wake-up on the CPU of the thread
+/// that sent the sample (loopback delivers in the sender's system call), with no inter-processor
+/// interrupt; see docs/performance.md.
+inline constexpr int dds_priority = 90;
 std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program);
 
 /// Set by SIGINT / SIGTERM (handlers installed by begin_session()).

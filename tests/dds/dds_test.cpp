@@ -50,6 +50,13 @@ double json_number(const std::string& text, const std::string& key) {
   return std::stod(m[1]);
 }
 
+/// The first number under "key" after the first occurrence of "object" in a JSON text; NaN when
+/// either is absent.
+double json_number_in(const std::string& text, const std::string& object, const std::string& key) {
+  const std::size_t at = text.find("\"" + object + "\"");
+  return at == std::string::npos ? std::nan("") : json_number(text.substr(at), key);
+}
+
 /// A child process with its output in a file.
 class Process {
  public:
@@ -153,9 +160,40 @@ TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   const double rtt_ms = json_number(m, "median");  // rtt_control_ms comes first
   EXPECT_GE(rtt_ms, 100.0) << m;                   // never less than the emulated channel
   EXPECT_LE(rtt_ms, 100.0 + 50.0 + 5.0) << m;      // + at most one control period + the link
+  // the link alone (the slave's hold removed): positive, and far below the emulated channel
+  const double link_us = json_number_in(m, "rtt_link_us", "median");
+  EXPECT_GT(link_us, 0.0) << m;
+  EXPECT_LT(link_us, 20000.0) << m;
+  // the feedback streams at the physics rate (1 kHz like the commands), not at the 20 Hz of its content
+  EXPECT_GT(json_number_in(m, "feedback_samples", "arrived"), 0.5 * json_number(m, "commands_sent")) << m;
   const std::string st = slurp(out / "dds/u_trap/slave_stats.json");
   EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
   EXPECT_EQ(st.find("\"watchdog_trips\": [\n"), std::string::npos) << "the watchdog tripped:\n" << st;
+}
+
+// The emulated channel drops the feedback per control step, as imavm_sim's channel does, although
+// the slave repeats each step's sample every physics tick: a repeat must not stand in for a step
+// the emulation lost. Forward, each 1 kHz command is dropped on its own.
+TEST(MasterSlave, EmulatedLossDropsWholeControlSteps) {
+  const fs::path out = scratch("loss");
+  const std::vector<std::string> sets{"--set", "duration=4", "--set", "channel.loss=0.3"};
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 25, sets), out.parent_path() / "loss_s.log");
+  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 25, sets), out.parent_path() / "loss_m.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  ASSERT_EQ(master.wait(40), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+  const std::string m = slurp(out / "master/master_stats.json");
+  const double arrived = json_number_in(m, "feedback_samples", "arrived");
+  const double lost = json_number(m, "feedback_dropped_by_emulation");
+  const double steps = 4.0 * 20.0;  // control steps in the run
+  EXPECT_GT(arrived, 10 * steps) << m;
+  // binomial(80, 0.3): mean 24, sd 4.1; per-sample loss would drop ~0.3 of the arrivals (> 800)
+  EXPECT_GE(lost, 8) << m;
+  EXPECT_LE(lost, 45) << m;
+  const std::string st = slurp(out / "u_trap/slave_stats.json");
+  const double received = json_number(st, "commands_received");
+  const double dropped = json_number(st, "commands_dropped_by_emulation");
+  EXPECT_NEAR(dropped / received, 0.3, 0.06) << st;
 }
 
 // Killing the master (SIGKILL: no goodbye) leaves the slave without commands: within the watchdog
@@ -223,7 +261,9 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
   }
   const std::vector<Case> slave_cases{
       {{"--watchdog", "-1"}, "--watchdog '-1' is out of range (allowed: 0.01..10 s)"},
-      {{"--spin", "901"}, "--spin '901' is out of range (allowed: 0..900 us)"}};
+      {{"--spin", "901"}, "--spin '901' is out of range (allowed: 0..900 us)"},
+      {{"--feedback-every", "0"}, "--feedback-every '0' is out of range (allowed: integer 1..1000 ticks)"},
+      {{"--dds-cpu", "4096"}, "--dds-cpu '4096' is out of range (allowed: integer -1.."}};
   for (const auto& c : slave_cases) {
     Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 24, c.extra),
               out / ("s" + std::to_string(i++) + ".log"));
