@@ -160,8 +160,12 @@ void pin(int cpu, const cpu_set_t* fallback, const char* program) {
   } else {
     return;
   }
-  if (sched_setaffinity(0, sizeof set, &set) != 0)
-    std::fprintf(stderr, "%s: warning: cannot pin to CPU %d (%s)\n", program, cpu, std::strerror(errno));
+  if (sched_setaffinity(0, sizeof set, &set) != 0) {
+    if (cpu >= 0)
+      std::fprintf(stderr, "%s: warning: cannot pin to CPU %d (%s)\n", program, cpu, std::strerror(errno));
+    else
+      std::fprintf(stderr, "%s: warning: cannot restore the CPU mask (%s)\n", program, std::strerror(errno));
+  }
 }
 }  // namespace
 

@@ -44,6 +44,10 @@ struct SessionOptions {
 int begin_session(int argc, char** argv, const char* program, const char* usage, bool master,
                   SessionOptions& o, sim::Scenario& sc);
 
+/// SCHED_FIFO priority of Cyclone's threads in both executables: above both loops (master 80,
+/// slave 70), so a receive thread preempts whatever runs where the sample arrives.
+inline constexpr int dds_priority = 90;
+
 /// Joins the domain in `role`. Cyclone creates its threads with the participant and they inherit
 /// the creating thread's CPU mask and scheduling, so: with o.dds_cpu >= 0 (else o.cpu >= 0) the
 /// process is pinned there first; with o.realtime it goes SCHED_FIFO at dds_priority; then the
@@ -55,7 +59,6 @@ int begin_session(int argc, char** argv, const char* program, const char* usage,
 /// On one host, o.dds_cpu = the peer's loop CPU keeps every wake-up on the CPU of the thread
 /// that sent the sample (loopback delivers in the sender's system call), with no inter-processor
 /// interrupt; see docs/performance.md.
-inline constexpr int dds_priority = 90;
 std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_priority, const char* program);
 
 /// Set by SIGINT / SIGTERM (handlers installed by begin_session()).
