@@ -8,6 +8,8 @@
 #     two one-way legs (valid here: both processes share CLOCK_MONOTONIC)
 #   - ddsperf ping/pong round trip at 1 kHz just before and just after the pair (the command and
 #     the feedback both stream at 1 kHz), and at 20 Hz (what a control-rate stream would pay)
+#   - the RTT ratio from one machine state: a second, 30 s run of the pair with ddsperf at 1 kHz
+#     beside it (SCHED_FIFO 90, as the pair's DDS threads): link RTT / ddsperf's, target <= 1.5x
 #
 # The measured configuration (each part an option of the executables, see docs/performance.md):
 # both loops busy-wait the last 900 us of each 1 ms period (--spin: an idle vCPU wakes late);
@@ -37,12 +39,13 @@ export CYCLONEDDS_URI='<General><Interfaces><NetworkInterface address="127.0.0.1
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 
-ddsperf_median() {  # rate seconds domain -> median of the per-second round-trip medians [us]
+ddsperf_median() {  # rate seconds domain [prefix...] -> median of the per-second round-trip medians [us]
   local rate=$1 secs=$2 dom=$3
-  timeout $((secs + 4)) ddsperf -i "$dom" -D $((secs + 2)) pong listener >/dev/null 2>&1 &
+  shift 3
+  timeout $((secs + 4)) "$@" ddsperf -i "$dom" -D $((secs + 2)) pong listener >/dev/null 2>&1 &
   local pong=$!
   sleep 0.5
-  timeout $((secs + 2)) ddsperf -i "$dom" -D "$secs" ping "$rate" listener 2>/dev/null | grep -o ' 50% [0-9.]*us' \
+  timeout $((secs + 2)) "$@" ddsperf -i "$dom" -D "$secs" ping "$rate" listener 2>/dev/null | grep -o ' 50% [0-9.]*us' \
     | sed 's/ 50% //; s/us//' | sort -n | awk '{v[NR]=$1} END {if (NR) print v[int((NR+1)/2)]; else print "nan"}'
   wait $pong 2>/dev/null || true
 }
@@ -54,19 +57,35 @@ slave_opts=(--spin "$slave_spin" --feedback-every "$fb_every") master_opts=(--sp
 if [ "$pin" = 1 ] && [ "$(nproc)" -ge 2 ]; then
   slave_opts+=(--cpu 1 --dds-cpu 0) master_opts+=(--cpu 0 --dds-cpu 1)
 fi
+run_pair() {  # seconds outdir
+  local sets=(--set "duration=$1" --set channel.forward_delay=0 --set channel.backward_delay=0)
+  "$build/apps/imavm_slave" "$here/config/scenarios/mapping.yaml" --out "$2" --domain 42 --quiet "${slave_opts[@]}" "${sets[@]}" &
+  local slave=$!
+  "$build/apps/imavm_master" "$here/config/scenarios/mapping.yaml" --out "$2/m" --domain 42 --quiet "${master_opts[@]}" "${sets[@]}"
+  wait $slave
+}
 echo "dds_bench: imavm_slave ${slave_opts[*]} + imavm_master ${master_opts[*]}, mapping scenario, ${duration} s, no emulated delay..." >&2
-sets=(--set "duration=$duration" --set channel.forward_delay=0 --set channel.backward_delay=0)
-"$build/apps/imavm_slave" "$here/config/scenarios/mapping.yaml" --out "$out" --domain 42 --quiet "${slave_opts[@]}" "${sets[@]}" &
-slave=$!
-"$build/apps/imavm_master" "$here/config/scenarios/mapping.yaml" --out "$out/m" --domain 42 --quiet "${master_opts[@]}" "${sets[@]}"
-wait $slave
+run_pair "$duration" "$out/a"
 echo "dds_bench: ddsperf ping/pong at 1000 Hz once more (10 s)..." >&2
 perf_1k_after=$(ddsperf_median 1000Hz 10 41)
 
-/usr/bin/python3 - "$out/m/master_stats.json" "$out/mapping/slave_stats.json" "$perf_1k" "$perf_20" "$perf_1k_after" "$fb_every" <<'PY'
+# The ratio from one machine state: this VM's round trips drift by 2x between minutes, so the pair
+# runs again for 30 s with ddsperf at 1 kHz beside it, at the SCHED_FIFO priority of the pair's DDS
+# threads (90) when permitted, i.e. competing for the CPUs on the same terms. A separate run, so
+# that ddsperf's wake-ups do not enter the loop figures above.
+during=(); chrt -f 90 true 2>/dev/null && during=(chrt -f 90)
+echo "dds_bench: the pair again for 30 s, ddsperf ping/pong at 1000 Hz beside it..." >&2
+(sleep 4; ddsperf_median 1000Hz 22 43 "${during[@]}" >"$out/perf_beside") &
+perf=$!
+run_pair 30 "$out/b"
+wait $perf || true
+perf_beside=$(cat "$out/perf_beside")
+
+/usr/bin/python3 - "$out/a/m/master_stats.json" "$out/a/mapping/slave_stats.json" "$perf_1k" "$perf_20" "$perf_1k_after" "$fb_every" "$perf_beside" "$out/b/m/master_stats.json" <<'PY'
 import json, sys
-m = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2]))
-p1k, p20, p1k_after, fb_every = float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), int(sys.argv[6])
+m = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2])); mb = json.load(open(sys.argv[8]))
+p1k, p20, p1k_after, fb_every, p1k_beside = float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), int(sys.argv[6]), float(sys.argv[7])
+link_beside = mb["rtt_link_us"]["median"]
 h, c = m["haptic_loop"], s["control_loop"]
 # the floor is ddsperf's round trip at the rates of the two legs: the command's (1 kHz) and the
 # feedback's (1 kHz when it is sent every tick, else 20 Hz)
@@ -86,7 +105,11 @@ rows = [
     ("feedback samples received (every %d physics tick%s)" % (fb_every, "" if fb_every == 1 else "s"), "%d arrived, %d taken by the loop" % (m["feedback_samples"]["arrived"], m["feedback_samples"]["taken"]), ""),
     ("ddsperf ping/pong RTT median at 1 kHz before / after [us]", "%.1f / %.1f" % (p1k, p1k_after), ""),
     ("ddsperf ping/pong RTT median at 20 Hz [us]", "%.1f" % p20, ""),
-    ("link RTT / ddsperf floor", "%.2fx" % (link / floor if floor > 0 else float("nan")), "<= 1.5x"),
+    ("link RTT / ddsperf floor before and after", "%.2fx" % (link / floor if floor > 0 else float("nan")), ""),
+    ("second run (30 s): link RTT median [us]", "%.1f" % link_beside, ""),
+    ("  ddsperf at 1 kHz beside it [us]", "%.1f" % p1k_beside, ""),
+    ("  link RTT / ddsperf beside it" + ("" if fb_every == 1 else " (feedback not at 1 kHz: see above)"),
+     "%.2fx" % (link_beside / p1k_beside if p1k_beside > 0 else float("nan")), "<= 1.5x" if fb_every == 1 else ""),
 ]
 w = max(len(r[0]) for r in rows)
 print("%-*s  %-28s %s" % (w, "figure", "measured", "target"))
