@@ -1,5 +1,7 @@
 #include "imavm/virtual_linking.hpp"
 
+#include "imavm/perception.hpp"
+
 #include "test_util.hpp"
 
 namespace imavm::test {
@@ -182,6 +184,19 @@ TEST(Scan, BeamTableGivesTheSamePointsAsDirectTrigonometry) {
   BeamDirections<double> small(10);
   EXPECT_EQ(scan_to_points(big.view(), pose(0, 0), small, a), Status::invalid_input);
   EXPECT_TRUE(a.empty());
+}
+
+// A perception sized for fewer beams than a scan has refuses it (the beam table's capacity is the
+// one check) and leaves P_aug empty, not holding the previous scan's points.
+TEST(Perception, AScanWiderThanItsCapacityIsInvalidAndClearsPaug) {
+  ObstaclePerception<double> perception(VirtualLinkingParams<double>{}, 36, 4000);
+  const World w = World::u_trap(1.0, 0.8, 1.0);
+  const Scan fits = make_scan(w, pose(0, 0), 36);
+  ASSERT_TRUE(is_ok(perception.sense(fits.view(), pose(0, 0))));
+  ASSERT_FALSE(perception.augmented().empty());
+  const Scan wide = make_scan(w, pose(0, 0), 37);
+  EXPECT_EQ(perception.sense(wide.view(), pose(0, 0)), Status::invalid_input);
+  EXPECT_TRUE(perception.augmented().empty());
 }
 }  // namespace
 }  // namespace imavm::test

@@ -37,17 +37,12 @@ template <typename S = double>
 class ObstaclePerception {
  public:
   ObstaclePerception(const VirtualLinkingParams<S>& linking, std::size_t max_beams, std::size_t max_points)
-      : linking_(linking),
-        max_beams_(max_beams),
-        directions_(max_beams),
-        points_(max_beams),
-        augmented_(max_points) {}
+      : linking_(linking), directions_(max_beams), points_(max_beams), augmented_(max_points) {}
 
   /// Builds P_aug from the scan taken at `pose`. A negative status (unusable scan, too many beams)
   /// leaves P_aug empty; Status::truncated means P_aug hit its capacity.
   Status sense(const ScanView<S>& scan, const Pose2<S>& pose) {
     augmented_.clear();
-    if (scan.count > max_beams_) return Status::invalid_input;
     const Status st = scan_to_points(scan, pose, directions_, points_);
     if (!is_ok(st)) return st;
     return worst(st, link_points(points_, scan.is_full_circle(), linking_, augmented_, pose.p_W));
@@ -63,7 +58,6 @@ class ObstaclePerception {
 
  private:
   VirtualLinkingParams<S> linking_;
-  std::size_t max_beams_;
   BeamDirections<S> directions_;
   PointBuffer<S> points_, augmented_;
 };

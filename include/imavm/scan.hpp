@@ -70,20 +70,19 @@ Status check_scan(const ScanView<S>& scan) {
 template <typename S = double>
 class PointBuffer {
  public:
-  explicit PointBuffer(std::size_t capacity = 0)
-      : pts_(capacity, Vec2<S>::Zero()), ranges_(capacity, S(0)), capacity_(capacity) {}
+  explicit PointBuffer(std::size_t capacity = 0) : pts_(capacity, Vec2<S>::Zero()), ranges_(capacity, S(0)) {}
   void clear() { size_ = 0; }
   /// Appends p; `range` is its distance from the sensor when known (scan returns), else NaN.
   bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN()) {
     const std::size_t k = size_;
-    if (k == capacity_) return false;
+    if (k == pts_.size()) return false;
     pts_.data()[k] = p;
     ranges_.data()[k] = range;
     size_ = k + 1;
     return true;
   }
   std::size_t size() const { return size_; }
-  std::size_t capacity() const { return capacity_; }
+  std::size_t capacity() const { return pts_.size(); }
   bool empty() const { return size_ == 0; }
   const Vec2<S>& operator[](std::size_t i) const { return pts_[i]; }
   const Vec2<S>* data() const { return pts_.data(); }
@@ -96,7 +95,7 @@ class PointBuffer {
   class Appender {
    public:
     explicit Appender(PointBuffer& b)
-        : b_(b), p_(b.pts_.data()), r_(b.ranges_.data()), begin_(p_), end_(p_ + b.capacity_) {
+        : b_(b), p_(b.pts_.data()), r_(b.ranges_.data()), begin_(p_), end_(p_ + b.pts_.size()) {
       b.size_ = 0;
     }
     Appender(const Appender&) = delete;
@@ -126,7 +125,6 @@ class PointBuffer {
  private:
   std::vector<Vec2<S>> pts_;  // sized once; [0, size_) is in use
   std::vector<S> ranges_;
-  std::size_t capacity_ = 0;
   std::size_t size_ = 0;
 };
 
