@@ -60,7 +60,7 @@ struct Arrived {
 
 struct WatchdogTrip {
   double t;                     ///< simulated time of the trip [s]
-  double silence_s;             ///< time since the last command when it tripped
+  double silence_s;             ///< time since the last command when it tripped (> the timeout)
   double stopped_after_s = -1;  ///< from the trip until every robot is below 0.02 m/s
   double restored_t = -1;
 };
@@ -279,7 +279,7 @@ int main(int argc, char** argv) {
       char b[256];
       std::snprintf(
           b, sizeof b,
-          "%s\n    {\"t\": %.4f, \"silence_s\": %.4f, \"stopped_after_s\": %.4f, \"restored_t\": %.4f}",
+          "%s\n    {\"t\": %.4f, \"silence_s\": %.6f, \"stopped_after_s\": %.4f, \"restored_t\": %.4f}",
           i ? "," : "", trips[i].t, trips[i].silence_s, trips[i].stopped_after_s, trips[i].restored_t);
       js += b;
     }

@@ -215,7 +215,8 @@ TEST(MasterSlave, KillingTheMasterBrakesTheFormation) {
   const double silence = json_number(st, "silence_s");
   const double trip_t = json_number(st, "t");
   ASSERT_TRUE(std::isfinite(silence)) << st;
-  EXPECT_GT(silence, 0.2) << st;
+  // the trip comes on the first tick after the timeout; the file keeps 1 us, so equality is allowed
+  EXPECT_GE(silence, 0.2) << st;
   EXPECT_LE(silence, 0.2 + 0.05 + 0.005) << st;  // timeout + one control period (+ clock granularity)
   EXPECT_GT(trip_t, 1.0) << st;
   const double stopped = json_number(st, "stopped_after_s");
