@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <memory>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "dds/joystick_device.hpp"
 #include "dds/link.hpp"
@@ -35,6 +37,8 @@ const char* kUsage =
     "  --domain N          DDS domain id (default 0)\n"
     "  --out DIR           writes DIR/master_stats.json (default: out)\n"
     "  --wait S            how long to wait for the slave (default 30 s)\n"
+    "  --watchdog S        fade the force feedback out (over 0.1 s) when no feedback arrived for S s,\n"
+    "                      back in when it returns (default 0.2); after 5 s of silence: exit 3\n"
     "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
     "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
     "  --spin US           busy-wait the last US microseconds of each period (default 300; 0: sleep\n"
@@ -50,6 +54,13 @@ const char* kUsage =
     "CYCLONEDDS_URI (scripts/teleop.sh does).\n"
     "\n"
     "exit codes: 0 completed, 2 bad input, 3 no slave or slave lost, 1 internal failure, 130 interrupted\n";
+
+/// A trip of the feedback watchdog.
+struct FeedbackTrip {
+  double t;          ///< master time of the trip [s]
+  double silence_s;  ///< time since the last sample from the slave when it tripped (> the timeout)
+  double restored_t = -1;
+};
 
 /// A feedback sample as it arrived (for the backward delay emulation).
 struct Arrived {
@@ -126,8 +137,11 @@ int main(int argc, char** argv) {
     Pose2<double> leader = sc.leader_pose;
     std::uint64_t seq = 0, last_fb_seq = ~0ull, last_arrived_seq = ~0ull, lost = 0, send_failures = 0;
     std::uint64_t feedback_samples = 0;
-    bool finished = false, goal = false, lost_slave = false;
+    bool finished = false, goal = false, lost_slave = false, heard = false;
     double last_heard = 0;
+    std::vector<FeedbackTrip> fb_trips;
+    fb_trips.reserve(64);
+    long fb_trip_count = 0;  // all trips; the first fb_trips.capacity() are recorded
     timer.start();
     const double t0 = monotonic_now();
     for (long k = 0; !g_stop; ++k) {
@@ -138,6 +152,7 @@ int main(int argc, char** argv) {
       double arr = 0;
       if (link.feedback().take(fb_in, &arr)) {
         last_heard = t;
+        heard = true;
         ++feedback_samples;
         if (rtt_link.size() < rtt_link.capacity()) {
           rtt_link.push_back(float(arr - fb_in.echo_sent - fb_in.hold));
@@ -166,12 +181,32 @@ int main(int argc, char** argv) {
       }
       if (link.state().take(state)) {
         last_heard = t;
+        heard = true;
         leader.p_W = sim::V2(state.robots[0].pose[0], state.robots[0].pose[1]);
         leader.theta = state.robots[0].pose[2];
         goal = state.goal_reached;
         if (state.finished) {
           finished = true;
           break;
+        }
+      }
+      // feedback watchdog, every tick once the slave has been heard: the force fades out when the
+      // link falls silent and back in when it returns (MasterStation::set_feedback_lost)
+      if (heard) {
+        const double silence = t - last_heard;
+        if (!master.feedback_lost() && silence > o.watchdog_s) {
+          master.set_feedback_lost(true);
+          if (fb_trips.size() < fb_trips.capacity()) fb_trips.push_back(FeedbackTrip{t, silence});
+          ++fb_trip_count;
+          std::fprintf(stderr,
+                       "imavm_master: watchdog: no feedback for %.0f ms at t = %.3f s, fading the force "
+                       "feedback out\n",
+                       1e3 * silence, t);
+        } else if (master.feedback_lost() && silence <= o.watchdog_s) {
+          master.set_feedback_lost(false);
+          if (long(fb_trips.size()) == fb_trip_count) fb_trips.back().restored_t = t;
+          std::fprintf(stderr,
+                       "imavm_master: feedback restored at t = %.3f s, fading the force feedback in\n", t);
         }
       }
       const sim::V2 v_s = master.step(t, leader, fresh ? &fb : nullptr);
@@ -221,18 +256,30 @@ int main(int argc, char** argv) {
         "\"forward_median\": %.3f, \"backward_median\": %.3f},\n"
         "  \"feedback_samples\": {\"arrived\": %llu, \"taken\": %llu},\n  \"commands_sent\": %llu,\n  "
         "\"send_failures\": %llu,\n  \"feedback_dropped_by_emulation\": %llu,\n"
-        "  \"min_passivity_margin_j\": %.6g,\n  \"slave_finished\": %s,\n  \"goal_reached\": %s\n}\n",
+        "  \"min_passivity_margin_j\": %.6g,\n  \"slave_finished\": %s,\n  \"goal_reached\": %s,\n"
+        "  \"force_feedback_gain_at_stop\": %.6g,\n  \"env_force_at_stop_n\": %.6g,\n",
         device->name(), ls.json().c_str(), rtt_control.size(), 1e3 * percentile(rtt_control, 0.5),
         1e3 * percentile(rtt_control, 0.99), rtt_link.size(), us(percentile(rtt_link, 0.5)),
         us(percentile(rtt_link, 0.99)), us(percentile(leg_forward, 0.5)), us(percentile(leg_backward, 0.5)),
         (unsigned long long)link.feedback().count(), (unsigned long long)feedback_samples,
         (unsigned long long)seq, (unsigned long long)send_failures, (unsigned long long)lost,
-        master.min_passivity_margin(), finished ? "true" : "false", goal ? "true" : "false");
+        master.min_passivity_margin(), finished ? "true" : "false", goal ? "true" : "false",
+        master.feedback_gain(), master.rendered_force().norm());
     if (n < 0 || std::size_t(n) >= sizeof buf)
       throw std::runtime_error("master_stats.json does not fit its buffer");
+    std::string js = buf;
+    js += "  \"feedback_watchdog\": {\"timeout_s\": " + std::to_string(o.watchdog_s) +
+          ", \"trip_count\": " + std::to_string(fb_trip_count) + ", \"trips\": [";
+    for (std::size_t i = 0; i < fb_trips.size(); ++i) {
+      char b[160];
+      std::snprintf(b, sizeof b, "%s\n    {\"t\": %.4f, \"silence_s\": %.6f, \"restored_t\": %.4f}",
+                    i ? "," : "", fb_trips[i].t, fb_trips[i].silence_s, fb_trips[i].restored_t);
+      js += b;
+    }
+    js += fb_trips.empty() ? "]}\n}\n" : "\n  ]}\n}\n";
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
-    write_file_atomic(o.out + "/master_stats.json", buf);
+    write_file_atomic(o.out + "/master_stats.json", js);
     if (!o.quiet)
       std::printf(
           "imavm_master: %ld ticks, period %.1f us mean, jitter p99 %.1f us max %.1f us, %ld missed; "

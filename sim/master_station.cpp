@@ -46,13 +46,15 @@ DeviceSample VirtualDevice::read(double t, const Pose2<double>& leader) {
 
 void VirtualDevice::command(const V2& F, const V2& b, double dt) { device_.step(f_h_, F, b, dt); }
 
-MasterStation::MasterStation(const SimParams& sp, HapticDevice& device, double dt, double rtt0)
+MasterStation::MasterStation(const SimParams& sp, HapticDevice& device, double dt, double rtt0, double fade_s)
     : device_(device),
       dt_(dt),
       mapping_(sp.teleop),
       smith_(sp.smith, sp.master, dt),
       injection_(sp.damping, sp.master),
-      passivity_(sp.master) {
+      passivity_(sp.master),
+      fade_step_(dt / fade_s) {
+  check_positive("MasterStation", "fade_s", fade_s, "s");
   passivity_.reset();
   tel_.rtt = rtt0;
 }
@@ -63,7 +65,8 @@ V2 MasterStation::step(double t, const Pose2<double>& leader, const Feedback* fb
     fb_ = *fb;
     if (fb_.echo_stamp >= 0 && t >= fb_.echo_stamp) tel_.rtt = t - fb_.echo_stamp;
   }
-  const V2 F_star = smith_.step(s.f_h, fb_.F, fb_.mode, tel_.rtt);
+  gain_ = lost_ ? std::max(0.0, gain_ - fade_step_) : std::min(1.0, gain_ + fade_step_);
+  const V2 F_star = gain_ * smith_.step(s.f_h, fb_.F, fb_.mode, tel_.rtt);
   const auto& cmd = injection_.step(F_star, s.xdot, s.f_h, tel_.rtt, dt_);
   device_.command(cmd.F, cmd.b, dt_);
   passivity_.update(device_.velocity(), s.f_h, cmd.F, cmd.b, dt_);

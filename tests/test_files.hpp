@@ -1,12 +1,15 @@
 #pragma once
 // Helpers for the tests that run real processes and write real files: a scratch directory per test
-// process (removed by ScratchCleanup) and reading a file whole.
+// process (removed by remove_scratch), reading a file whole, and reading a column of a CSV log.
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace imavm::test {
 
@@ -31,6 +34,28 @@ inline std::string slurp(const std::filesystem::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+/// Every value of the column `name` of a CSV log with a header row (signals.csv); throws
+/// std::runtime_error naming the file when the column is absent.
+inline std::vector<double> column(const std::filesystem::path& csv, const std::string& name) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> head;
+  std::stringstream hs(line);
+  for (std::string h; std::getline(hs, h, ',');) head.push_back(h);
+  const auto it = std::find(head.begin(), head.end(), name);
+  if (it == head.end()) throw std::runtime_error(csv.string() + ": no column '" + name + "'");
+  const std::size_t c = std::size_t(it - head.begin());
+  std::vector<double> v;
+  while (std::getline(in, line)) {
+    std::stringstream ls(line);
+    std::string cell;
+    for (std::size_t i = 0; i <= c; ++i) std::getline(ls, cell, ',');
+    v.push_back(std::stod(cell));
+  }
+  return v;
 }
 
 }  // namespace imavm::test

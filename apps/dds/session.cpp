@@ -75,9 +75,8 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
       continue;
     }
     const bool takes_value = a == "--set" || a == "--params" || a == "--out" || a == "--domain" ||
-                             a == "--wait" || a == "--controller" || a == "--spin" ||
-                             (master && a == "--device") ||
-                             (!master && (a == "--watchdog" || a == "--feedback-every"));
+                             a == "--wait" || a == "--controller" || a == "--spin" || a == "--watchdog" ||
+                             (master && a == "--device") || (!master && a == "--feedback-every");
     if (takes_value) {
       const char* v = value();
       if (!v) return usage_error(program, a + " needs a value");

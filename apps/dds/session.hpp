@@ -30,10 +30,12 @@ struct SessionOptions {
   /// Busy-wait tail of each loop period (LoopTimer::set_spin) [s]; < 0: the role's default
   /// (master 300 us of its 1 ms haptic period, slave 0: sleep).
   double spin_s = -1;
+  /// Link watchdog [s]: the slave brakes the formation after this long without a command, the
+  /// master fades the force feedback out after this long without feedback.
+  double watchdog_s = 0.2;
   // master
   std::string device = "virtual";  ///< virtual | js[:PATH]
   // slave
-  double watchdog_s = 0.2;
   int feedback_every = 1;  ///< physics ticks between feedback samples (1: every tick)
 };
 

@@ -84,12 +84,28 @@ class VirtualDevice final : public HapticDevice {
 /// The master station. step() neither allocates nor throws.
 class MasterStation {
  public:
-  /// `dt`: haptic period [s]; `rtt0`: round-trip delay assumed until the first echo [s].
-  MasterStation(const SimParams& sp, HapticDevice& device, double dt, double rtt0);
+  /// `dt`: haptic period [s]; `rtt0`: round-trip delay assumed until the first echo [s];
+  /// `fade_s`: how long the environment force takes to fade out (and back in) when the feedback
+  /// link is declared lost (and found) through set_feedback_lost() [s], > 0.
+  MasterStation(const SimParams& sp, HapticDevice& device, double dt, double rtt0, double fade_s = 0.1);
 
   /// One haptic tick at time t [s] (the master's clock). `fb` is the feedback that arrived since
   /// the last tick, or nullptr. Returns the command v_s of Eq. (8) to send.
   V2 step(double t, const Pose2<double>& leader, const Feedback* fb);
+
+  /// The feedback link as the caller's watchdog sees it (imavm_master: no feedback datagram for
+  /// --watchdog s). While it is lost the environment force F*_env of Eq. (45) fades linearly to zero
+  /// over fade_s, so the operator no longer feels a force held from a slave that may be gone, only
+  /// the injected damping of Eq. (47); when it returns, the force fades back in over the same time.
+  /// The damping injection renders g F*_env with g in [0, 1]: a smaller force into the same energy
+  /// tanks, so its passivity argument is unchanged. imavm_sim never calls it (no link to lose).
+  void set_feedback_lost(bool lost) { lost_ = lost; }
+  bool feedback_lost() const { return lost_; }
+  /// The gain g on F*_env after the last step: 1 with a live link, 0 once faded out.
+  double feedback_gain() const { return gain_; }
+  /// The force the damping injection rendered in the last step (g F*_env after the passivity
+  /// controller), without the damping term [N].
+  const V2& rendered_force() const { return injection_.command().F; }
 
   const MasterTelemetry& telemetry() const { return tel_; }
   double min_passivity_margin() const { return passivity_.min_passivity_margin(); }
@@ -104,6 +120,9 @@ class MasterStation {
   PassivityObserver<double> passivity_;
   Feedback fb_;
   MasterTelemetry tel_;
+  double fade_step_;  // gain change per tick, dt / fade_s
+  double gain_ = 1;
+  bool lost_ = false;
 };
 
 }  // namespace imavm::sim

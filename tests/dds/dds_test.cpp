@@ -1,8 +1,9 @@
 // The DDS master/slave pair as real processes on loopback (Cyclone DDS confined to 127.0.0.1, no
 // multicast): the U-trap over the link gives imavm_sim's outcome; killing the master makes the
-// slave brake the formation; the RTT is measured from echoed stamps; a lost peer and bad input are
-// clear errors. Also the pieces the executables are made of: the loop statistics and the joystick
-// device (fed through a FIFO with the Linux joystick API's event records).
+// slave brake the formation, and a link that returns makes it resume; killing the slave makes the
+// master fade the force feedback out; the RTT is measured from echoed stamps; a lost peer and bad
+// input are clear errors. Also the pieces the executables are made of: the loop statistics and the
+// joystick device (fed through a FIFO with the Linux joystick API's event records).
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/joystick.h>
@@ -38,6 +39,7 @@ const std::string kParams = kSource + "/config/params/default.yaml";
 const std::string kUTrap = kSource + "/config/scenarios/u_trap.yaml";
 
 fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_dds_test", name); }
+using imavm::test::column;
 using imavm::test::slurp;
 
 /// The first number under "key" in a JSON text; NaN when absent.
@@ -72,6 +74,8 @@ class Process {
     posix_spawn_file_actions_destroy(&fa);
     if (rc != 0) pid_ = -1;
   }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
   ~Process() {
     if (pid_ > 0 && !done_) {
       ::kill(pid_, SIGKILL);
@@ -91,7 +95,8 @@ class Process {
     }
     return -1000;
   }
-  void kill_hard() { ::kill(pid_, SIGKILL); }
+  void kill_hard() { signal(SIGKILL); }
+  void signal(int sig) { ::kill(pid_, sig); }
   bool started() const { return pid_ > 0; }
   std::string output() const { return slurp(log_); }
 
@@ -123,6 +128,17 @@ std::vector<std::string> cmd(const char* exe, const std::string& scenario, const
   v.insert(v.end(), extra.begin(), extra.end());
   return v;
 }
+
+/// An imavm_slave and an imavm_master on `domain` running the U-trap for 9 s, their logs and
+/// files in `out` (the master's in out/master).
+struct UTrapPair {
+  UTrapPair(const fs::path& out, int domain)
+      : slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, domain, {"--set", "duration=9"}), out / "slave.log"),
+        master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", domain, {"--set", "duration=9"}),
+               out / "master.log") {}
+  bool started() const { return slave.started() && master.started(); }
+  Process slave, master;
+};
 
 }  // namespace
 
@@ -166,6 +182,8 @@ TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   EXPECT_LT(link_us, 20000.0) << m;
   // the feedback streams at the physics rate (1 kHz like the commands), not at the 20 Hz of its content
   EXPECT_GT(json_number_in(m, "feedback_samples", "arrived"), 0.5 * json_number(m, "commands_sent")) << m;
+  EXPECT_EQ(json_number_in(m, "feedback_watchdog", "trip_count"), 0) << m;
+  EXPECT_EQ(json_number(m, "force_feedback_gain_at_stop"), 1) << m;
   const std::string st = slurp(out / "dds/u_trap/slave_stats.json");
   EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
   EXPECT_EQ(st.find("\"watchdog_trips\": [\n"), std::string::npos) << "the watchdog tripped:\n" << st;
@@ -201,12 +219,11 @@ TEST(MasterSlave, EmulatedLossDropsWholeControlSteps) {
 // the run's files are still complete.
 TEST(MasterSlave, KillingTheMasterBrakesTheFormation) {
   const fs::path out = scratch("kill");
-  const std::vector<std::string> sets{"--set", "duration=9"};
-  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 22, sets), out / "slave.log");
-  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 22, sets), out / "master.log");
-  ASSERT_TRUE(slave.started() && master.started());
+  UTrapPair pair(out, 22);
+  ASSERT_TRUE(pair.started());
+  Process &slave = pair.slave, &master = pair.master;
   // let the formation get going (the slave starts on the first command)
-  std::this_thread::sleep_for(std::chrono::milliseconds(4000));
+  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
   master.kill_hard();
   ASSERT_EQ(master.wait(5), -SIGKILL);
   ASSERT_EQ(slave.wait(30), 0) << slave.output();
@@ -225,6 +242,81 @@ TEST(MasterSlave, KillingTheMasterBrakesTheFormation) {
   EXPECT_EQ(json_number(st, "restored_t"), -1) << st;
   const std::string s = slurp(out / "u_trap/summary.json");
   EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+}
+
+// Killing the slave (SIGKILL) leaves the operator without feedback: within the watchdog timeout
+// plus one haptic tick the master fades the force feedback out, so the hand no longer feels a
+// force held from a slave that is gone; after 5 s of silence it stops with exit 3 and a complete
+// master_stats.json.
+TEST(MasterSlave, KillingTheSlaveFadesTheForceFeedbackOut) {
+  const fs::path out = scratch("kill_slave");
+  UTrapPair pair(out, 27);
+  ASSERT_TRUE(pair.started());
+  Process &slave = pair.slave, &master = pair.master;
+  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+  slave.kill_hard();
+  ASSERT_EQ(slave.wait(5), -SIGKILL);
+  ASSERT_EQ(master.wait(15), 3) << master.output();
+  EXPECT_NE(master.output().find("watchdog: no feedback for"), std::string::npos) << master.output();
+  EXPECT_NE(master.output().find("the slave went silent for 5 s"), std::string::npos) << master.output();
+  const std::string m = slurp(out / "master/master_stats.json");
+  EXPECT_EQ(json_number(m, "slave_finished"), 0) << m;
+  EXPECT_EQ(json_number_in(m, "feedback_watchdog", "trip_count"), 1) << m;
+  const double silence = json_number_in(m, "feedback_watchdog", "silence_s");
+  EXPECT_GE(silence, 0.2) << m;
+  EXPECT_LE(silence, 0.2 + 0.01) << m;  // timeout + one haptic tick, with up to 9 ticks late
+  EXPECT_GT(json_number_in(m, "feedback_watchdog", "t"), 3.0) << m;
+  EXPECT_EQ(json_number_in(m, "feedback_watchdog", "restored_t"), -1) << m;
+  EXPECT_EQ(json_number(m, "force_feedback_gain_at_stop"), 0) << m;
+  EXPECT_EQ(json_number(m, "env_force_at_stop_n"), 0) << m;
+}
+
+// A link that goes silent and comes back: the master is stopped (SIGSTOP: every thread, Cyclone's
+// too) for 1.2 s and continued. The slave brakes within the watchdog timeout plus one control
+// period, says so, the formation comes to rest, the slave resumes when the commands return, and the
+// formation drives on under the operator's commands; the run completes normally on both sides.
+TEST(MasterSlave, ALinkThatReturnsResumesTheFormation) {
+  const fs::path out = scratch("pause");
+  UTrapPair pair(out, 26);
+  ASSERT_TRUE(pair.started());
+  Process &slave = pair.slave, &master = pair.master;
+  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+  master.signal(SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+  master.signal(SIGCONT);
+  ASSERT_EQ(master.wait(30), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+  EXPECT_NE(slave.output().find("watchdog: no command for"), std::string::npos) << slave.output();
+  EXPECT_NE(slave.output().find("link restored at t ="), std::string::npos) << slave.output();
+  const std::string st = slurp(out / "u_trap/slave_stats.json");
+  EXPECT_EQ(json_number(st, "watchdog_trip_count"), 1) << st;
+  const double trip_t = json_number(st, "t"), restored_t = json_number(st, "restored_t");
+  const double silence = json_number(st, "silence_s");
+  EXPECT_GE(silence, 0.2) << st;
+  EXPECT_LE(silence, 0.2 + 0.05 + 0.005) << st;
+  // the commands return when the master runs again: 1.2 s - 0.2 s after the trip, plus its wake-up
+  EXPECT_GE(restored_t - trip_t, 0.9) << st;
+  EXPECT_LE(restored_t - trip_t, 1.5) << st;
+  // every robot came to rest (below 0.02 m/s) before the link returned (0.7 s traced, 0.65 s under ASan)
+  const double stopped = json_number(st, "stopped_after_s");
+  EXPECT_GE(stopped, 0.0) << "the robots did not come to rest:\n" << st;
+  EXPECT_LT(stopped, restored_t - trip_t) << st;
+
+  // the leader's speed: driving before the link went silent and again after it returned
+  const fs::path csv = out / "u_trap/signals.csv";
+  const auto t = column(csv, "t"), vx = column(csv, "leader_vx"), vy = column(csv, "leader_vy");
+  double before = 0, after = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double v = std::hypot(vx[i], vy[i]);
+    if (t[i] > trip_t - 1.0 && t[i] < trip_t) before = std::max(before, v);
+    if (t[i] > restored_t + 0.5 && t[i] < restored_t + 3.0) after = std::max(after, v);
+  }
+  EXPECT_GT(before, 0.1) << "the formation was not moving when the link went silent";
+  EXPECT_GT(after, 0.1) << "the formation did not drive on after the link returned";
+  const std::string s = slurp(out / "u_trap/summary.json");
+  EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+  const std::string m = slurp(out / "master/master_stats.json");
+  EXPECT_EQ(json_number(m, "slave_finished"), 1) << m;
 }
 
 // No master: the slave says so, exits 3 and writes nothing.
@@ -253,6 +345,8 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
       {{"--device", "js:/nonexistent/js9"}, "cannot open the joystick /nonexistent/js9"},
       {{"--device", "haptx"}, "--device 'haptx' is not allowed (allowed: virtual | js | js:PATH)"},
       {{"--domain", "999"}, "--domain '999' is out of range (allowed: integer 0..230)"},
+      {{"--watchdog", "0"}, "--watchdog '0' is out of range (allowed: 0.01..10 s)"},
+      {{"--feedback-every", "2"}, "unknown option '--feedback-every'"},
       {{"--bogus"}, "unknown option '--bogus'"}};
   int i = 0;
   for (const auto& c : cases) {

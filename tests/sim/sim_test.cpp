@@ -13,6 +13,7 @@
 #include <sstream>
 #include <string>
 
+#include "imavm_sim/master_station.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
 #include "test_files.hpp"
@@ -26,6 +27,7 @@ const std::string kSource = IMAVM_TEST_SOURCE_DIR;
 const std::string kParams = kSource + "/config/params/default.yaml";
 
 fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_sim_test", name); }
+using imavm::test::column;
 using imavm::test::slurp;
 
 RunSummary run(const std::string& scenario, const std::vector<std::string>& sets, const fs::path& out) {
@@ -33,27 +35,6 @@ RunSummary run(const std::string& scenario, const std::vector<std::string>& sets
   RunOptions opt;
   opt.out_dir = out.string();
   return run_scenario(sc, opt);
-}
-
-/// Last value of a column of signals.csv.
-std::vector<double> column(const fs::path& csv, const std::string& name) {
-  std::ifstream in(csv);
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> head;
-  std::stringstream hs(line);
-  for (std::string h; std::getline(hs, h, ',');) head.push_back(h);
-  const auto it = std::find(head.begin(), head.end(), name);
-  EXPECT_NE(it, head.end()) << name;
-  const std::size_t c = std::size_t(it - head.begin());
-  std::vector<double> v;
-  while (std::getline(in, line)) {
-    std::stringstream ls(line);
-    std::string cell;
-    for (std::size_t i = 0; i <= c; ++i) std::getline(ls, cell, ',');
-    v.push_back(std::stod(cell));
-  }
-  return v;
 }
 
 struct Proc {
@@ -242,6 +223,53 @@ TEST(Scenario, TeleoperationMappingFollowsTheIntent) {
 
 // The same scenario and seed give byte-identical signals and resolved scenario; the summary
 // differs only in its two wall-clock keys.
+// The master station on a lost feedback link (imavm_master's watchdog): the environment force
+// F*_env fades linearly to exactly zero over fade_s, although stale feedback keeps coming, so the
+// hand feels the injected damping only; the passivity margin stays non-negative; when the link is
+// found again the force fades back in over the same time.
+TEST(MasterStation, ALostFeedbackLinkFadesTheForceOutAndBackIn) {
+  const Scenario sc = load_scenario(kSource + "/config/scenarios/u_trap.yaml", {}, kParams);
+  SimParams sp = sc.params;
+  sp.finalize();
+  VirtualDevice device(sc, sp);
+  const double dt = 1e-3, fade = 0.1;
+  MasterStation m(sp, device, dt, 0.1, fade);
+  Feedback fb;
+  fb.F = V2(-3.0, 1.5);
+  double t = 0;
+  auto tick = [&](bool with_feedback) {
+    m.step(t, sc.leader_pose, with_feedback ? &fb : nullptr);
+    t += dt;
+  };
+  for (int k = 0; k < 1000; ++k) tick(k % 50 == 0);  // the 20 Hz feedback of a live link
+  ASSERT_EQ(m.feedback_gain(), 1.0);
+  // live: the received force, less the Smith predictor's correction for the hand's motion
+  const double received = fb.F.norm();
+  ASSERT_NEAR(m.rendered_force().norm(), received, 0.15 * received);
+
+  m.set_feedback_lost(true);
+  for (int n = 1; n <= 100; ++n) {
+    tick(n % 50 == 0);
+    ASSERT_NEAR(m.feedback_gain(), 1.0 - n * dt / fade, 1e-9) << n;
+  }
+  for (int n = 0; n < 500; ++n) {
+    tick(n % 50 == 0);
+    ASSERT_EQ(m.feedback_gain(), 0.0) << n;
+    ASSERT_EQ(m.rendered_force().norm(), 0.0) << n;
+  }
+  EXPECT_GE(m.min_passivity_margin(), -1e-9);
+
+  m.set_feedback_lost(false);
+  for (int n = 1; n <= 100; ++n) {
+    tick(n % 50 == 0);
+    ASSERT_NEAR(m.feedback_gain(), std::min(1.0, n * dt / fade), 1e-9) << n;
+  }
+  for (int n = 0; n < 500; ++n) tick(n % 50 == 0);
+  EXPECT_EQ(m.feedback_gain(), 1.0);
+  EXPECT_NEAR(m.rendered_force().norm(), received, 0.15 * received);
+  EXPECT_THROW(MasterStation(sp, device, dt, 0.1, 0.0), imavm::Error);
+}
+
 TEST(Scenario, DeterministicOutputs) {
   const fs::path out = scratch("determinism");
   run("corridor.yaml", {"duration=12"}, out / "a");
