@@ -27,6 +27,8 @@ if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
   target_link_libraries(imavm_dds
     PUBLIC imavm::sim CycloneDDS::ddsc
     PRIVATE imavm_link_idl imavm_warnings_basic)
+  # the protocol, for a user's own slave (or master) speaking to ours
+  install(FILES dds/imavm_link.idl DESTINATION ${CMAKE_INSTALL_DATADIR}/imavm/idl)
   foreach(role master slave)
     add_executable(imavm_${role} imavm_${role}.cpp)
     target_link_libraries(imavm_${role} PRIVATE imavm_dds imavm_warnings_basic)

@@ -25,7 +25,13 @@ target_link_libraries(imavm_core_tests PRIVATE imavm::core GTest::gtest imavm_wa
 gtest_discover_tests(imavm_core_tests DISCOVERY_TIMEOUT 60)
 
 # Consumer test: install imavm to a temporary prefix, build tests/consumer against it with
-# find_package(imavm CONFIG REQUIRED), run it.
+# find_package(imavm CONFIG REQUIRED), run it. With the DDS pair built, the installed link
+# protocol (share/imavm/idl) must compile with idlc on its own.
+set(consumer_idlc "")
+if(TARGET imavm_link_idl)
+  find_program(IMAVM_IDLC_EXECUTABLE idlc REQUIRED)
+  set(consumer_idlc "${IMAVM_IDLC_EXECUTABLE}")
+endif()
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND}
     -DIMAVM_BINARY_DIR=${PROJECT_BINARY_DIR}
@@ -35,6 +41,7 @@ add_test(NAME consumer_find_package
     -DBUILD_TYPE=$<CONFIG>
     "-DCXX_FLAGS=${CMAKE_CXX_FLAGS}"
     "-DLINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
+    "-DIDLC=${consumer_idlc}"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 300 LABELS "integration")
 
