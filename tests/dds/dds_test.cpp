@@ -1,9 +1,10 @@
 // The DDS master/slave pair as real processes on loopback (Cyclone DDS confined to 127.0.0.1, no
-// multicast): the U-trap over the link gives imavm_sim's outcome; killing the master makes the
-// slave brake the formation, and a link that returns makes it resume; killing the slave makes the
-// master fade the force feedback out; the RTT is measured from echoed stamps; a lost peer and bad
-// input are clear errors. Also the pieces the executables are made of: the loop statistics and the
-// joystick device (fed through a FIFO with the Linux joystick API's event records).
+// multicast): the U-trap over the link gives imavm_sim's outcome; the emulated channel (time-varying
+// delay, loss) acts over the link as in imavm_sim; killing the master makes the slave brake the
+// formation, and a link that returns makes it resume; killing the slave makes the master fade the
+// force feedback out; the RTT is measured from echoed stamps; a lost peer and bad input are clear
+// errors. Also the pieces the executables are made of: the loop statistics and the joystick device
+// (fed through a FIFO with the Linux joystick API's event records).
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/joystick.h>
@@ -13,6 +14,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -187,6 +189,34 @@ TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   const std::string st = slurp(out / "dds/u_trap/slave_stats.json");
   EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
   EXPECT_EQ(st.find("\"watchdog_trips\": [\n"), std::string::npos) << "the watchdog tripped:\n" << st;
+}
+
+// The delay experiments over the real link: with the channel of Eq. (12) varying sinusoidally
+// (T0 = 0.1 s, A = 0.08 s each way, period 3 s), each side emulating its half on its own clock,
+// the round trip the master's Smith predictor measures swings between the trough 2 (T0 - A) and
+// the crest 2 (T0 + A), as in imavm_sim, and the operator port stays passive.
+TEST(MasterSlave, TimeVaryingDelayOverTheLink) {
+  const fs::path out = scratch("tvdelay");
+  const std::vector<std::string> sets{"--set", "duration=8",
+                                      "--set", "channel.forward_delay=0.1",
+                                      "--set", "channel.backward_delay=0.1",
+                                      "--set", "channel.delay_amplitude=0.08",
+                                      "--set", "channel.delay_period=3"};
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 28, sets), out / "slave.log");
+  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 28, sets), out / "master.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  ASSERT_EQ(master.wait(40), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+  // the master's RTT as it travels with each command (the slave logs it per control step)
+  const auto rtt = column(out / "u_trap/signals.csv", "rtt");
+  ASSERT_GT(rtt.size(), 100u);
+  const auto [lo, hi] = std::minmax_element(rtt.begin() + 40, rtt.end());
+  EXPECT_LT(*lo, 0.2 - 0.1);            // the trough: 0.04 s plus the hold
+  EXPECT_GT(*hi, 0.2 + 0.1);            // the crest: 0.36 s
+  EXPECT_LE(*hi, 0.36 + 0.05 + 0.005);  // + at most one control period + the link
+  const std::string m = slurp(out / "master/master_stats.json");
+  EXPECT_GE(json_number(m, "min_passivity_margin_j"), 0.0) << m;
+  EXPECT_EQ(json_number_in(m, "feedback_watchdog", "trip_count"), 0) << m;
 }
 
 // The emulated channel drops the feedback per control step, as imavm_sim's channel does, although
