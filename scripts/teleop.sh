@@ -6,6 +6,8 @@
 #                     [--watchdog S] [--slave-spin US] [--master-spin US] [--pin]
 #                     [--set KEY=VALUE]... [--build DIR]
 #
+# --watchdog S goes to both: the slave brakes after S s without a command, the master fades the
+# force feedback out after S s without feedback (default 0.2 s each).
 # --pin (2+ CPUs): the master's loop on CPU 0 with its DDS threads on CPU 1, the slave the other
 # way round, so every arrival is handled on the CPU that sent it (bench/dds_bench.sh's setting,
 # with --slave-spin 900 --master-spin 900; docs/performance.md).
@@ -18,12 +20,12 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 scenario="" out="out/teleop" domain=0 build="" common=() master_only=() slave_only=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --domain) domain="$2"; shift 2 ;;
     --build) build="$2"; shift 2 ;;
     --device) master_only+=(--device "$2"); shift 2 ;;
-    --watchdog) slave_only+=(--watchdog "$2"); shift 2 ;;
+    --watchdog) common+=(--watchdog "$2"); shift 2 ;;
     --slave-spin) slave_only+=(--spin "$2"); shift 2 ;;
     --master-spin) master_only+=(--spin "$2"); shift 2 ;;
     --pin)
