@@ -2,9 +2,10 @@
 // multicast): the U-trap over the link gives imavm_sim's outcome; the emulated channel (time-varying
 // delay, loss) acts over the link as in imavm_sim; killing the master makes the slave brake the
 // formation, and a link that returns makes it resume; killing the slave makes the master fade the
-// force feedback out; the RTT is measured from echoed stamps; a lost peer and bad input are clear
-// errors. Also the pieces the executables are made of: the loop statistics and the joystick device
-// (fed through a FIFO with the Linux joystick API's event records).
+// force feedback out; the RTT is measured from echoed stamps; without real-time permission both
+// warn and still run; a lost peer and bad input are clear errors. Also the pieces the executables are made
+// of: the loop statistics and the joystick device (fed through a FIFO with the Linux joystick API's event
+// records).
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/joystick.h>
@@ -347,6 +348,31 @@ TEST(MasterSlave, ALinkThatReturnsResumesTheFormation) {
   EXPECT_EQ(json_number(s, "collisions"), 0) << s;
   const std::string m = slurp(out / "master/master_stats.json");
   EXPECT_EQ(json_number(m, "slave_finished"), 1) << m;
+}
+
+// Without permission to schedule in real time (RLIMIT_RTPRIO 0 and, for root, CAP_SYS_NICE out of
+// the bounding set) both executables warn, fall back to normal priority and still complete a run.
+TEST(MasterSlave, WithoutRealTimePermissionBothWarnAndStillRun) {
+  const fs::path out = scratch("nort");
+  std::vector<std::string> wrap{"/usr/bin/prlimit", "--rtprio=0:0"};
+  if (::geteuid() == 0) wrap.insert(wrap.end(), {"/usr/bin/setpriv", "--bounding-set=-sys_nice", "--"});
+  auto unprivileged = [&](std::vector<std::string> c) {
+    c.insert(c.begin(), wrap.begin(), wrap.end());
+    return c;
+  };
+  const std::vector<std::string> sets{"--set", "duration=2"};
+  Process slave(unprivileged(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 29, sets)), out / "slave.log");
+  Process master(unprivileged(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 29, sets)), out / "master.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  ASSERT_EQ(master.wait(40), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+  const std::string warning = "warning: running without real-time priority (SCHED_FIFO priority";
+  EXPECT_NE(master.output().find("imavm_master: " + warning), std::string::npos) << master.output();
+  EXPECT_NE(slave.output().find("imavm_slave: " + warning), std::string::npos) << slave.output();
+  const std::string m = slurp(out / "master/master_stats.json");
+  EXPECT_GT(json_number_in(m, "haptic_loop", "iterations"), 1000) << m;
+  EXPECT_EQ(json_number(m, "slave_finished"), 1) << m;
+  EXPECT_TRUE(fs::exists(out / "u_trap/summary.json"));
 }
 
 // No master: the slave says so, exits 3 and writes nothing.
