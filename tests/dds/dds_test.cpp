@@ -1,11 +1,11 @@
 // The DDS master/slave pair as real processes on loopback (Cyclone DDS confined to 127.0.0.1, no
-// multicast): the U-trap over the link gives imavm_sim's outcome; the emulated channel (time-
-// varying delay, loss) acts over the link as in imavm_sim; killing the master makes the slave brake
-// the formation, and a link that returns makes it resume; killing the slave makes the master fade
-// the force feedback out; the RTT is measured from echoed stamps; without real-time permission both
-// warn and still run; a lost peer and bad input are clear errors. Also the pieces the executables
-// are made of: the loop statistics and the joystick device (fed through a FIFO with the Linux
-// joystick API's event records).
+// multicast): the U-trap over the link gives imavm_sim's outcome; the emulated channel
+// (time-varying delay, loss) acts over the link as in imavm_sim; killing the master makes the slave
+// brake the formation, and a link that returns makes it resume; killing the slave makes the master
+// fade the force feedback out; the RTT is measured from echoed stamps; without real-time permission
+// both warn and still run; a lost peer and bad input are clear errors. Also the pieces the
+// executables are made of: the loop statistics and the joystick device (fed through a FIFO with the
+// Linux joystick API's event records).
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/joystick.h>
