@@ -2,6 +2,7 @@
 // device, Smith predictor (45)-(46), damping injection (47), passivity observer, mapping (8); sends
 // the command over Cyclone DDS and renders the feedback of imavm_slave.
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -35,7 +36,8 @@ const char* kUsage =
     "options:\n"
     "  --device DEV        virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API)\n"
     "  --domain N          DDS domain id (default 0)\n"
-    "  --out DIR           writes DIR/master_stats.json (default: out)\n"
+    "  --out DIR           writes DIR/master_stats.json and DIR/master_signals.csv, one row per\n"
+    "                      haptic tick (default: out)\n"
     "  --wait S            how long to wait for the slave (default 30 s)\n"
     "  --watchdog S        fade the force feedback out (over 0.1 s) when no feedback arrived for S s,\n"
     "                      back in when it returns (default 0.2); after 5 s of silence: exit 3\n"
@@ -61,6 +63,36 @@ struct FeedbackTrip {
   double silence_s;  ///< time since the last sample from the slave when it tripped (> the timeout)
   double restored_t = -1;
 };
+
+/// One haptic tick of master_signals.csv, kept in memory during the run (written after it).
+struct HapticRow {
+  double t;                 ///< master time [s]
+  float x[2], xdot[2];      ///< device displacement [m] and velocity [m/s] as read this tick
+  float f_h[2];             ///< hand force [N] (zero when the device cannot measure it)
+  float F[2], b[2];         ///< rendered force [N] and damping [N s/m] of Eq. (46)-(47)
+  float f_m[2];             ///< resulting force on the hand [N]
+  float gain, rtt, margin;  ///< feedback gain, RTT in use [s], passivity margin [J]
+  std::int8_t mode;         ///< mode of the feedback in use: 0 ASSIST, 1 ESCAPE
+  std::int8_t fresh;        ///< 1 when new feedback entered this tick
+};
+
+/// master_signals.csv: a header and one row per haptic tick.
+std::string haptic_csv(const std::vector<HapticRow>& rows) {
+  std::string out =
+      "t,x_x,x_y,xdot_x,xdot_y,f_h_x,f_h_y,F_render_x,F_render_y,b_x,b_y,f_m_x,f_m_y,feedback_gain,rtt,"
+      "passivity_margin,mode,fresh_feedback\n";
+  out.reserve(out.size() + rows.size() * 160);
+  char b[320];
+  for (const HapticRow& r : rows) {
+    const int n = std::snprintf(
+        b, sizeof b,
+        "%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", r.t,
+        r.x[0], r.x[1], r.xdot[0], r.xdot[1], r.f_h[0], r.f_h[1], r.F[0], r.F[1], r.b[0], r.b[1], r.f_m[0],
+        r.f_m[1], r.gain, r.rtt, r.margin, r.mode, r.fresh);
+    out.append(b, std::size_t(n));
+  }
+  return out;
+}
 
 /// A feedback sample as it arrived (for the backward delay emulation).
 struct Arrived {
@@ -141,6 +173,8 @@ int main(int argc, char** argv) {
     double last_heard = 0;
     std::vector<FeedbackTrip> fb_trips;
     fb_trips.reserve(64);
+    std::vector<HapticRow> rows;
+    rows.reserve(cap);
     long fb_trip_count = 0;  // all trips; the first fb_trips.capacity() are recorded
     timer.start();
     const double t0 = monotonic_now();
@@ -224,6 +258,26 @@ int main(int argc, char** argv) {
       c.passivity_margin = tel.passivity_margin;
       c.sent = monotonic_now();
       if (!link.send(c)) ++send_failures;
+      // the tick for master_signals.csv, after the write (off the command's path)
+      if (rows.size() < rows.capacity()) {
+        const sim::DeviceSample& ds = master.sample();
+        HapticRow r{};
+        r.t = t;
+        for (int i = 0; i < 2; ++i) {
+          r.x[i] = float(ds.x(i));
+          r.xdot[i] = float(ds.xdot(i));
+          r.f_h[i] = float(ds.f_h(i));
+          r.F[i] = float(master.rendered_force()(i));
+          r.b[i] = float(master.rendered_damping()(i));
+          r.f_m[i] = float(tel.f_m(i));
+        }
+        r.gain = float(master.feedback_gain());
+        r.rtt = float(tel.rtt);
+        r.margin = float(tel.passivity_margin);
+        r.mode = master.feedback().mode == Mode::escape ? 1 : 0;
+        r.fresh = fresh ? 1 : 0;
+        rows.push_back(r);
+      }
       if (k % 100 == 0) link.heartbeat(true);
       if (t - last_heard > 5.0) {
         lost_slave = true;
@@ -272,13 +326,14 @@ int main(int argc, char** argv) {
           ", \"trip_count\": " + std::to_string(fb_trip_count) + ", \"trips\": [";
     for (std::size_t i = 0; i < fb_trips.size(); ++i) {
       char b[160];
-      std::snprintf(b, sizeof b, "%s\n    {\"t\": %.4f, \"silence_s\": %.6f, \"restored_t\": %.4f}",
+      std::snprintf(b, sizeof b, "%s\n    {\"t\": %.6f, \"silence_s\": %.6f, \"restored_t\": %.6f}",
                     i ? "," : "", fb_trips[i].t, fb_trips[i].silence_s, fb_trips[i].restored_t);
       js += b;
     }
     js += fb_trips.empty() ? "]}\n}\n" : "\n  ]}\n}\n";
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
+    write_file_atomic(o.out + "/master_signals.csv", haptic_csv(rows));
     write_file_atomic(o.out + "/master_stats.json", js);
     if (!o.quiet)
       std::printf(

@@ -6,7 +6,9 @@
 Panels (as in the paper's Section 5): trajectory with obstacles and robot footprints; longitudinal
 and lateral velocity (operator intent against the delayed, mapped command and the leader reference);
 longitudinal and lateral master force; lambda_stagnation, lambda_conflict, D_lock and alpha with
-ESCAPE shaded; sigma; leader velocity tracking error; follower formation errors.
+ESCAPE shaded; sigma; leader velocity tracking error; follower formation errors; and, for a run of
+the DDS pair (scripts/teleop.sh), the master's 1 kHz log: rendered force and force on the hand,
+damping, force-feedback gain and RTT, passivity margin.
 Uses Debian's python3-matplotlib and python3-numpy (run with /usr/bin/python3).
 """
 import csv
@@ -144,6 +146,36 @@ def plot_run(run):
     for ax in axs:
         ax.grid(alpha=0.3)
     written.append(save(fig, out, "formation.png"))
+
+    # a run of the DDS pair also has the master's 1 kHz log (scripts/teleop.sh puts it here)
+    hpath = os.path.join(run, "master_signals.csv")
+    if os.path.exists(hpath):
+        h = load_csv(hpath)
+        ht = h["t"]
+        fig, axs = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+        for c, ls in (("x", "-"), ("y", "--")):
+            axs[0].plot(ht, h["F_render_" + c], ls, lw=0.8, label=f"rendered F* ({c})")
+            axs[0].plot(ht, h["f_m_" + c], ls, lw=0.8, alpha=0.7, label=f"force on the hand f_m ({c})")
+        axs[0].set_ylabel("force [N]")
+        axs[0].legend(fontsize=8, ncol=2)
+        axs[1].plot(ht, h["b_x"], label="b_x")
+        axs[1].plot(ht, h["b_y"], "--", label="b_y")
+        axs[1].set_ylabel("damping [N s/m]")
+        axs[1].legend(fontsize=8)
+        axs[2].plot(ht, h["feedback_gain"], color="tab:blue")
+        axs[2].set_ylim(-0.05, 1.05)
+        axs[2].set_ylabel("force-feedback gain [-]", color="tab:blue")
+        rtt_ax = axs[2].twinx()
+        rtt_ax.plot(ht, 1e3 * h["rtt"], color="tab:orange", lw=0.8)
+        rtt_ax.set_ylabel("RTT in use [ms]", color="tab:orange")
+        axs[3].plot(ht, h["passivity_margin"])
+        axs[3].axhline(0.0, color="k", lw=0.6)
+        axs[3].set_ylabel("passivity margin [J]")
+        axs[3].set_xlabel("master time t [s] (1 kHz)")
+        for ax in axs:
+            ax.grid(alpha=0.3)
+        axs[0].set_title(f"{scenario.get('name')}: master station at the haptic rate")
+        written.append(save(fig, out, "haptic.png"))
     return written
 
 

@@ -13,14 +13,15 @@
 # with --slave-spin 900 --master-spin 900; docs/performance.md).
 #
 # Builds the two executables first (release preset) unless --build names an existing build dir.
-# Output: DIR/NAME/{signals.csv, summary.json, scenario.yaml, slave_stats.json} and
-# DIR/NAME/master_stats.json. Exit code: the slave's (0 completed), or the master's if it failed.
+# Output: DIR/NAME/{signals.csv, summary.json, scenario.yaml, slave_stats.json} from the slave and
+# DIR/NAME/{master_stats.json, master_signals.csv} from the master.
+# Exit code: the slave's (0 completed), or the master's if it failed.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 scenario="" out="out/teleop" domain=0 build="" common=() master_only=() slave_only=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --domain) domain="$2"; shift 2 ;;
     --build) build="$2"; shift 2 ;;
@@ -59,7 +60,10 @@ master_rc=0
 slave_rc=0
 wait $slave || slave_rc=$?
 if [ -f "$out/$name.master/master_stats.json" ] && [ -d "$out/$name" ]; then
-  mv "$out/$name.master/master_stats.json" "$out/$name/master_stats.json" && rmdir "$out/$name.master"
+  for f in master_stats.json master_signals.csv; do
+    [ -f "$out/$name.master/$f" ] && mv "$out/$name.master/$f" "$out/$name/$f"
+  done
+  rmdir "$out/$name.master"
 fi
 [ $slave_rc -ne 0 ] && exit $slave_rc
 exit $master_rc

@@ -60,7 +60,8 @@ MasterStation::MasterStation(const SimParams& sp, HapticDevice& device, double d
 }
 
 V2 MasterStation::step(double t, const Pose2<double>& leader, const Feedback* fb) {
-  const DeviceSample s = device_.read(t, leader);
+  sample_ = device_.read(t, leader);
+  const DeviceSample& s = sample_;
   if (fb) {
     fb_ = *fb;
     if (fb_.echo_stamp >= 0 && t >= fb_.echo_stamp) tel_.rtt = t - fb_.echo_stamp;

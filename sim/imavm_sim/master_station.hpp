@@ -106,6 +106,11 @@ class MasterStation {
   /// The force the damping injection rendered in the last step (g F*_env after the passivity
   /// controller), without the damping term [N].
   const V2& rendered_force() const { return injection_.command().F; }
+  /// The damping rendered in the last step, per axis (B_inj of Eq. (47), or more when the
+  /// passivity controller raised it) [N s/m].
+  const V2& rendered_damping() const { return injection_.command().b; }
+  /// The device reading of the last step (displacement, velocity, hand force, intent).
+  const DeviceSample& sample() const { return sample_; }
 
   const MasterTelemetry& telemetry() const { return tel_; }
   double min_passivity_margin() const { return passivity_.min_passivity_margin(); }
@@ -120,6 +125,7 @@ class MasterStation {
   PassivityObserver<double> passivity_;
   Feedback fb_;
   MasterTelemetry tel_;
+  DeviceSample sample_;
   double fade_step_;  // gain change per tick, dt / fade_s
   double gain_ = 1;
   bool lost_ = false;

@@ -20,6 +20,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -187,6 +188,19 @@ TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   EXPECT_GT(json_number_in(m, "feedback_samples", "arrived"), 0.5 * json_number(m, "commands_sent")) << m;
   EXPECT_EQ(json_number_in(m, "feedback_watchdog", "trip_count"), 0) << m;
   EXPECT_EQ(json_number(m, "force_feedback_gain_at_stop"), 1) << m;
+  // the master's 1 kHz log: a row per haptic tick, the force at full gain, the port passive, the
+  // feedback entering at the 20 Hz control rate
+  const fs::path hcsv = out / "master/master_signals.csv";
+  const auto ht = column(hcsv, "t"), gain = column(hcsv, "feedback_gain");
+  const auto margin = column(hcsv, "passivity_margin"), fresh = column(hcsv, "fresh_feedback");
+  EXPECT_EQ(double(ht.size()), json_number(m, "commands_sent"));
+  ASSERT_GT(ht.size(), 1000u);
+  EXPECT_NEAR((ht.back() - ht.front()) / double(ht.size() - 1), 1e-3, 2e-5);
+  EXPECT_EQ(*std::min_element(gain.begin(), gain.end()), 1.0);
+  EXPECT_GE(*std::min_element(margin.begin(), margin.end()), 0.0);
+  const double entered = std::accumulate(fresh.begin(), fresh.end(), 0.0);
+  EXPECT_GT(entered, 0.8 * 20 * ht.back()) << entered;
+  EXPECT_LE(entered, 20 * ht.back() + 2) << entered;
   const std::string st = slurp(out / "dds/u_trap/slave_stats.json");
   EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
   EXPECT_EQ(st.find("\"watchdog_trips\": [\n"), std::string::npos) << "the watchdog tripped:\n" << st;
@@ -300,6 +314,24 @@ TEST(MasterSlave, KillingTheSlaveFadesTheForceFeedbackOut) {
   EXPECT_EQ(json_number_in(m, "feedback_watchdog", "restored_t"), -1) << m;
   EXPECT_EQ(json_number(m, "force_feedback_gain_at_stop"), 0) << m;
   EXPECT_EQ(json_number(m, "env_force_at_stop_n"), 0) << m;
+  // the fade in the 1 kHz log: from the trip's tick to zero in 0.1 s, linearly, then no force
+  const fs::path hcsv = out / "master/master_signals.csv";
+  const auto t = column(hcsv, "t"), gain = column(hcsv, "feedback_gain");
+  const auto Fx = column(hcsv, "F_render_x"), Fy = column(hcsv, "F_render_y");
+  const double trip_t = json_number_in(m, "feedback_watchdog", "t");
+  std::size_t first = 0;
+  while (first < gain.size() && gain[first] == 1.0) ++first;
+  ASSERT_LT(first, gain.size());
+  EXPECT_NEAR(t[first], trip_t, 1e-6);  // both files keep the master's time to 1 us
+  for (std::size_t i = first; i < t.size(); ++i) {
+    const std::size_t n = i - first + 1;  // ticks since the trip
+    EXPECT_NEAR(gain[i], std::max(0.0, 1.0 - 0.01 * double(n)), 1e-6) << "tick " << n;
+    if (gain[i] == 0.0) {
+      EXPECT_EQ(Fx[i], 0.0) << "tick " << n;
+      EXPECT_EQ(Fy[i], 0.0) << "tick " << n;
+    }
+  }
+  EXPECT_EQ(gain.back(), 0.0);
 }
 
 // A link that goes silent and comes back: the master is stopped (SIGSTOP: every thread, Cyclone's
