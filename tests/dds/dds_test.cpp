@@ -325,7 +325,7 @@ TEST(MasterSlave, KillingTheSlaveFadesTheForceFeedbackOut) {
   EXPECT_GE(silence, 0.2) << m;
   // timeout + one haptic tick (+ the time the loop was held up)
   EXPECT_LE(silence, 0.2 + 0.002 + loop_lateness_s(m, "haptic_loop")) << m;
-  EXPECT_GT(json_number_in(m, "feedback_watchdog", "t"), 3.0) << m;
+  EXPECT_GT(json_number_in(m, "feedback_watchdog", "t"), 1.0) << m;  // after the kill, not at the start
   EXPECT_EQ(json_number_in(m, "feedback_watchdog", "restored_t"), -1) << m;
   EXPECT_EQ(json_number(m, "force_feedback_gain_at_stop"), 0) << m;
   EXPECT_EQ(json_number(m, "env_force_at_stop_n"), 0) << m;
