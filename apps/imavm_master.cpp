@@ -13,6 +13,7 @@
 
 #include "dds/joystick_device.hpp"
 #include "dds/link.hpp"
+#include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
 #include "imavm/delay_line.hpp"
@@ -56,13 +57,6 @@ const char* kUsage =
     "CYCLONEDDS_URI (scripts/teleop.sh does).\n"
     "\n"
     "exit codes: 0 completed, 2 bad input, 3 no slave or slave lost, 1 internal failure, 130 interrupted\n";
-
-/// A trip of the feedback watchdog.
-struct FeedbackTrip {
-  double t;          ///< master time of the trip [s]
-  double silence_s;  ///< time since the last sample from the slave when it tripped (> the timeout)
-  double restored_t = -1;
-};
 
 /// One haptic tick of master_signals.csv, kept in memory during the run (written after it).
 struct HapticRow {
@@ -171,11 +165,9 @@ int main(int argc, char** argv) {
     std::uint64_t feedback_samples = 0;
     bool finished = false, goal = false, lost_slave = false, heard = false;
     double last_heard = 0;
-    std::vector<FeedbackTrip> fb_trips;
-    fb_trips.reserve(64);
+    LinkWatchdog watchdog(o.watchdog_s);
     std::vector<HapticRow> rows;
     rows.reserve(cap);
-    long fb_trip_count = 0;  // all trips; the first fb_trips.capacity() are recorded
     timer.start();
     const double t0 = monotonic_now();
     for (long k = 0; !g_stop; ++k) {
@@ -228,19 +220,21 @@ int main(int argc, char** argv) {
       // link falls silent and back in when it returns (MasterStation::set_feedback_lost)
       if (heard) {
         const double silence = t - last_heard;
-        if (!master.feedback_lost() && silence > o.watchdog_s) {
-          master.set_feedback_lost(true);
-          if (fb_trips.size() < fb_trips.capacity()) fb_trips.push_back(FeedbackTrip{t, silence});
-          ++fb_trip_count;
-          std::fprintf(stderr,
-                       "imavm_master: watchdog: no feedback for %.0f ms at t = %.3f s, fading the force "
-                       "feedback out\n",
-                       1e3 * silence, t);
-        } else if (master.feedback_lost() && silence <= o.watchdog_s) {
-          master.set_feedback_lost(false);
-          if (long(fb_trips.size()) == fb_trip_count) fb_trips.back().restored_t = t;
-          std::fprintf(stderr,
-                       "imavm_master: feedback restored at t = %.3f s, fading the force feedback in\n", t);
+        switch (watchdog.check(t, silence)) {
+          case LinkWatchdog::Event::tripped:
+            master.set_feedback_lost(true);
+            std::fprintf(stderr,
+                         "imavm_master: watchdog: no feedback for %.0f ms at t = %.3f s, fading the force "
+                         "feedback out\n",
+                         1e3 * silence, t);
+            break;
+          case LinkWatchdog::Event::restored:
+            master.set_feedback_lost(false);
+            std::fprintf(stderr,
+                         "imavm_master: feedback restored at t = %.3f s, fading the force feedback in\n", t);
+            break;
+          case LinkWatchdog::Event::none:
+            break;
         }
       }
       const sim::V2 v_s = master.step(t, leader, fresh ? &fb : nullptr);
@@ -322,15 +316,9 @@ int main(int argc, char** argv) {
     if (n < 0 || std::size_t(n) >= sizeof buf)
       throw std::runtime_error("master_stats.json does not fit its buffer");
     std::string js = buf;
-    js += "  \"feedback_watchdog\": {\"timeout_s\": " + std::to_string(o.watchdog_s) +
-          ", \"trip_count\": " + std::to_string(fb_trip_count) + ", \"trips\": [";
-    for (std::size_t i = 0; i < fb_trips.size(); ++i) {
-      char b[160];
-      std::snprintf(b, sizeof b, "%s\n    {\"t\": %.6f, \"silence_s\": %.6f, \"restored_t\": %.6f}",
-                    i ? "," : "", fb_trips[i].t, fb_trips[i].silence_s, fb_trips[i].restored_t);
-      js += b;
-    }
-    js += fb_trips.empty() ? "]}\n}\n" : "\n  ]}\n}\n";
+    js += "  \"feedback_watchdog\": {\"timeout_s\": " + std::to_string(watchdog.timeout()) +
+          ", \"trip_count\": " + std::to_string(watchdog.trip_count()) +
+          ", \"trips\": " + watchdog.trips_json(false) + "}\n}\n";
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
     write_file_atomic(o.out + "/master_signals.csv", haptic_csv(rows));

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "dds/link.hpp"
+#include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
 #include "imavm/delay_line.hpp"
@@ -56,13 +57,6 @@ const char* kUsage =
 struct Arrived {
   imavm_msgs_OperatorCommand cmd;
   double arrival;  ///< monotonic [s]
-};
-
-struct WatchdogTrip {
-  double t;                     ///< simulated time of the trip [s]
-  double silence_s;             ///< time since the last command when it tripped (> the timeout)
-  double stopped_after_s = -1;  ///< from the trip until every robot is below 0.02 m/s
-  double restored_t = -1;
 };
 
 void sleep_s(double s) {
@@ -124,8 +118,7 @@ int main(int argc, char** argv) {
     std::vector<float> control_cost;
     control_cost.reserve(std::size_t(sc.duration * sc.control_rate) + 16);
     PeriodStats control_stats(dt_c, std::size_t(sc.duration * sc.control_rate) + 16);
-    std::vector<WatchdogTrip> trips;
-    trips.reserve(64);
+    LinkWatchdog watchdog(o.watchdog_s);
     timer.set_spin(std::min(o.spin_s, 0.9 * dt));
     timer.start();
     const double t0 = monotonic_now();
@@ -135,7 +128,6 @@ int main(int argc, char** argv) {
     std::uint64_t received = 1, dropped = 0, fb_seq = 0, state_seq = 0;
     double lateral_effort = 0, min_passivity = std::numeric_limits<double>::infinity();
     bool master_stopped = false;
-    long trip_count = 0;  // all trips; the first trips.capacity() are recorded
     double t = 0;
     double last_sent = first.sent;  // the newest command's master-clock write time
     // The feedback goes out every o.feedback_every physics ticks and after every control step:
@@ -171,18 +163,19 @@ int main(int argc, char** argv) {
       // watchdog, every physics tick: brake within one period of the timeout
       const double now = monotonic_now();
       const double silence = now - last_arrival;
-      const bool braking = slave->braking();
-      if (!braking && silence > o.watchdog_s) {
-        slave->set_braking(true);
-        if (trips.size() < trips.capacity()) trips.push_back(WatchdogTrip{t, silence});
-        ++trip_count;
-        std::fprintf(stderr,
-                     "imavm_slave: watchdog: no command for %.0f ms at t = %.3f s, braking the formation\n",
-                     1e3 * silence, t);
-      } else if (braking && silence <= o.watchdog_s) {
-        slave->set_braking(false);
-        if (long(trips.size()) == trip_count) trips.back().restored_t = t;
-        std::fprintf(stderr, "imavm_slave: link restored at t = %.3f s, resuming\n", t);
+      switch (watchdog.check(t, silence)) {
+        case LinkWatchdog::Event::tripped:
+          slave->set_braking(true);
+          std::fprintf(stderr,
+                       "imavm_slave: watchdog: no command for %.0f ms at t = %.3f s, braking the formation\n",
+                       1e3 * silence, t);
+          break;
+        case LinkWatchdog::Event::restored:
+          slave->set_braking(false);
+          std::fprintf(stderr, "imavm_slave: link restored at t = %.3f s, resuming\n", t);
+          break;
+        case LinkWatchdog::Event::none:
+          break;
       }
       if (k % ratio == 0) {
         control_stats.record(now, t0 + t);
@@ -239,9 +232,9 @@ int main(int argc, char** argv) {
           vmax = std::max(vmax, r.velocity.head<2>().norm());
         }
         link.send(st);
-        if (slave->braking() && long(trips.size()) == trip_count && trips.back().stopped_after_s < 0 &&
-            vmax < 0.02)
-          trips.back().stopped_after_s = t - trips.back().t;
+        if (LinkWatchdog::Trip* trip = watchdog.tripped() ? watchdog.current_record() : nullptr;
+            trip && trip->stopped_after_s < 0 && vmax < 0.02)
+          trip->stopped_after_s = t - trip->t;
         if (k % (ratio * 2) == 0) link.heartbeat(true);
       } else if (fb_seq > 0 && k % o.feedback_every == 0) {
         send_feedback();
@@ -274,16 +267,8 @@ int main(int argc, char** argv) {
         ",\n  \"commands_dropped_by_emulation\": " + std::to_string(dropped) +
         ",\n  \"master_ended_session\": " + (master_stopped ? "true" : "false") +
         ",\n  \"watchdog_timeout_s\": " + std::to_string(o.watchdog_s) +
-        ",\n  \"watchdog_trip_count\": " + std::to_string(trip_count) + ",\n  \"watchdog_trips\": [";
-    for (std::size_t i = 0; i < trips.size(); ++i) {
-      char b[256];
-      std::snprintf(
-          b, sizeof b,
-          "%s\n    {\"t\": %.4f, \"silence_s\": %.6f, \"stopped_after_s\": %.4f, \"restored_t\": %.4f}",
-          i ? "," : "", trips[i].t, trips[i].silence_s, trips[i].stopped_after_s, trips[i].restored_t);
-      js += b;
-    }
-    js += trips.empty() ? "]\n}\n" : "\n  ]\n}\n";
+        ",\n  \"watchdog_trip_count\": " + std::to_string(watchdog.trip_count()) +
+        ",\n  \"watchdog_trips\": " + watchdog.trips_json(true) + "\n}\n";
     write_file_atomic(s.output_dir + "/slave_stats.json", js);
     if (!o.quiet)
       std::printf(
@@ -291,7 +276,7 @@ int main(int argc, char** argv) {
           "%.1f us, %ld watchdog trips -> %s\n",
           sc.name.c_str(), s.controller.c_str(), s.success ? "goal reached" : "goal not reached",
           s.success ? s.time_to_goal_s : s.sim_time_s, s.collisions, s.min_clearance_m,
-          1e6 * ctrl.jitter_p99_s, trip_count, s.output_dir.c_str());
+          1e6 * ctrl.jitter_p99_s, watchdog.trip_count(), s.output_dir.c_str());
     return interrupted ? exit_interrupted : exit_ok;
   } catch (const LinkError& e) {
     std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());

@@ -70,6 +70,19 @@ double loop_lateness_s(const std::string& stats, const std::string& loop) {
   return 1e-6 * json_number_in(stats, loop, "latency_max_us");
 }
 
+/// One watchdog trip as a stats file records it (the first under `object`): it came on the first
+/// tick after the 0.2 s timeout (the file keeps 1 us, so equality is allowed), at most `tick` later
+/// plus the time `loop` was held up, and after the run's start. Returns the trip's time.
+double expect_trip_after_timeout(const std::string& stats, const std::string& object, const std::string& loop,
+                                 double tick) {
+  const double silence = json_number_in(stats, object, "silence_s");
+  const double t = json_number_in(stats, object, "t");
+  EXPECT_GE(silence, 0.2) << stats;
+  EXPECT_LE(silence, 0.2 + tick + loop_lateness_s(stats, loop)) << stats;
+  EXPECT_GT(t, 1.0) << "the trip came at the start, not when the peer went silent\n" << stats;
+  return t;
+}
+
 /// A child process with its output in a file.
 class Process {
  public:
@@ -287,14 +300,8 @@ TEST(MasterSlave, KillingTheMasterBrakesTheFormation) {
   ASSERT_EQ(slave.wait(30), 0) << slave.output();
   EXPECT_NE(slave.output().find("watchdog: no command for"), std::string::npos) << slave.output();
   const std::string st = slurp(out / "u_trap/slave_stats.json");
-  const double silence = json_number(st, "silence_s");
-  const double trip_t = json_number(st, "t");
-  ASSERT_TRUE(std::isfinite(silence)) << st;
-  // the trip comes on the first tick after the timeout; the file keeps 1 us, so equality is allowed
-  EXPECT_GE(silence, 0.2) << st;
-  // timeout + one control period (+ clock granularity, + the time the loop was held up)
-  EXPECT_LE(silence, 0.2 + 0.05 + 0.005 + loop_lateness_s(st, "physics_loop")) << st;
-  EXPECT_GT(trip_t, 1.0) << st;
+  // within the timeout + one control period (+ clock granularity)
+  expect_trip_after_timeout(st, "watchdog_trips", "physics_loop", 0.05 + 0.005);
   const double stopped = json_number(st, "stopped_after_s");
   EXPECT_GE(stopped, 0.0) << "the robots did not come to rest:\n" << st;
   EXPECT_LE(stopped, 2.0) << st;
@@ -321,11 +328,8 @@ TEST(MasterSlave, KillingTheSlaveFadesTheForceFeedbackOut) {
   const std::string m = slurp(out / "master/master_stats.json");
   EXPECT_EQ(json_number(m, "slave_finished"), 0) << m;
   EXPECT_EQ(json_number_in(m, "feedback_watchdog", "trip_count"), 1) << m;
-  const double silence = json_number_in(m, "feedback_watchdog", "silence_s");
-  EXPECT_GE(silence, 0.2) << m;
-  // timeout + one haptic tick (+ the time the loop was held up)
-  EXPECT_LE(silence, 0.2 + 0.002 + loop_lateness_s(m, "haptic_loop")) << m;
-  EXPECT_GT(json_number_in(m, "feedback_watchdog", "t"), 1.0) << m;  // after the kill, not at the start
+  // within the timeout + one haptic tick (+ clock granularity)
+  const double trip_t = expect_trip_after_timeout(m, "feedback_watchdog", "haptic_loop", 0.002);
   EXPECT_EQ(json_number_in(m, "feedback_watchdog", "restored_t"), -1) << m;
   EXPECT_EQ(json_number(m, "force_feedback_gain_at_stop"), 0) << m;
   EXPECT_EQ(json_number(m, "env_force_at_stop_n"), 0) << m;
@@ -333,7 +337,6 @@ TEST(MasterSlave, KillingTheSlaveFadesTheForceFeedbackOut) {
   const fs::path hcsv = out / "master/master_signals.csv";
   const auto t = column(hcsv, "t"), gain = column(hcsv, "feedback_gain");
   const auto Fx = column(hcsv, "F_render_x"), Fy = column(hcsv, "F_render_y");
-  const double trip_t = json_number_in(m, "feedback_watchdog", "t");
   std::size_t first = 0;
   while (first < gain.size() && gain[first] == 1.0) ++first;
   ASSERT_LT(first, gain.size());
@@ -368,10 +371,8 @@ TEST(MasterSlave, ALinkThatReturnsResumesTheFormation) {
   EXPECT_NE(slave.output().find("link restored at t ="), std::string::npos) << slave.output();
   const std::string st = slurp(out / "u_trap/slave_stats.json");
   EXPECT_EQ(json_number(st, "watchdog_trip_count"), 1) << st;
-  const double trip_t = json_number(st, "t"), restored_t = json_number(st, "restored_t");
-  const double silence = json_number(st, "silence_s");
-  EXPECT_GE(silence, 0.2) << st;
-  EXPECT_LE(silence, 0.2 + 0.05 + 0.005 + loop_lateness_s(st, "physics_loop")) << st;
+  const double trip_t = expect_trip_after_timeout(st, "watchdog_trips", "physics_loop", 0.05 + 0.005);
+  const double restored_t = json_number_in(st, "watchdog_trips", "restored_t");
   // the commands return when the master runs again: 1.2 s - 0.2 s after the trip, plus its wake-up
   EXPECT_GE(restored_t - trip_t, 0.9) << st;
   EXPECT_LE(restored_t - trip_t, 1.5) << st;
