@@ -5,20 +5,59 @@
 #include <fcl/narrowphase/collision_object.h>
 #include <fcl/narrowphase/distance.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
 namespace imavm::sim {
 
+namespace {
+
+/// An obstacle's footprint in the plane: an oriented rectangle or a disc.
+struct Shape2 {
+  bool disc = false;
+  V2 c = V2::Zero();
+  double yaw = 0, r = 0;   ///< r: disc radius, or the rectangle's bounding radius
+  V2 half = V2::Zero();    ///< rectangle half extents
+};
+
+/// Liang-Barsky: does the segment p + s d, s in [0, 1], meet the box |x| <= hx, |y| <= hy?
+bool segment_meets_box(const V2& p, const V2& d, const V2& half) {
+  double s0 = 0, s1 = 1;
+  for (int k = 0; k < 2; ++k) {
+    const double lo = -half(k) - p(k), hi = half(k) - p(k);
+    if (std::abs(d(k)) < 1e-15) {
+      if (lo > 0 || hi < 0) return false;
+      continue;
+    }
+    double a = lo / d(k), b = hi / d(k);
+    if (a > b) std::swap(a, b);
+    s0 = std::max(s0, a);
+    s1 = std::min(s1, b);
+    if (s0 > s1) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 struct ClearanceMonitor::Impl {
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> obstacles;
+  std::vector<Shape2> shapes;  ///< the same obstacles, in the same order
   std::shared_ptr<fcl::Boxd> footprint;
+  double robot_radius = 0;     ///< the footprint's bounding radius
+  // query objects, moved to each pose instead of built per call
+  std::unique_ptr<fcl::CollisionObjectd> me, other;
 
   static fcl::Transform3d tf(double x, double y, double yaw) {
     fcl::Transform3d t = fcl::Transform3d::Identity();
     t.translation() = fcl::Vector3d(x, y, 0.0);
     t.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     return t;
+  }
+  static void place(fcl::CollisionObjectd& o, const Vec3<double>& q) {
+    o.setTransform(tf(q(0), q(1), q(2)));
+    o.computeAABB();
   }
   static double distance(const fcl::CollisionObjectd& a, const fcl::CollisionObjectd& b) {
     // Unsigned distance: FCL reports a negative value for intersecting shapes; that is clamped to
@@ -28,25 +67,39 @@ struct ClearanceMonitor::Impl {
     fcl::distance(&a, &b, req, res);
     return res.min_distance > 0 ? res.min_distance : 0.0;
   }
+  void add_box(const V2& c, const V2& size, double yaw) {
+    obstacles.push_back(std::make_unique<fcl::CollisionObjectd>(
+        std::make_shared<fcl::Boxd>(size.x(), size.y(), 1.0), tf(c.x(), c.y(), yaw)));
+    Shape2 s;
+    s.c = c;
+    s.yaw = yaw;
+    s.half = 0.5 * size;
+    s.r = s.half.norm();
+    shapes.push_back(s);
+  }
 };
 
 ClearanceMonitor::ClearanceMonitor(const Scenario& sc, const RobotModel& robot)
     : impl_(std::make_unique<Impl>()) {
   impl_->footprint = std::make_shared<fcl::Boxd>(robot.length, robot.width, robot.height);
+  impl_->robot_radius = 0.5 * std::hypot(robot.length, robot.width);
+  impl_->me = std::make_unique<fcl::CollisionObjectd>(impl_->footprint, fcl::Transform3d::Identity());
+  impl_->other = std::make_unique<fcl::CollisionObjectd>(impl_->footprint, fcl::Transform3d::Identity());
   for (const auto& o : sc.obstacles) {
     if (o.type == Obstacle::Type::box) {
-      impl_->obstacles.push_back(
-          std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Boxd>(o.size.x(), o.size.y(), 1.0),
-                                                  Impl::tf(o.center.x(), o.center.y(), o.yaw)));
+      impl_->add_box(o.center, o.size, o.yaw);
     } else if (o.type == Obstacle::Type::cylinder) {
       impl_->obstacles.push_back(std::make_unique<fcl::CollisionObjectd>(
           std::make_shared<fcl::Cylinderd>(o.radius, 1.0), Impl::tf(o.center.x(), o.center.y(), 0.0)));
+      Shape2 s;
+      s.disc = true;
+      s.c = o.center;
+      s.r = o.radius;
+      impl_->shapes.push_back(s);
     } else {
       for (std::size_t k = 1; k < o.points.size(); ++k) {
-        const V2 a = o.points[k - 1], b = o.points[k], d = b - a, c = 0.5 * (a + b);
-        impl_->obstacles.push_back(std::make_unique<fcl::CollisionObjectd>(
-            std::make_shared<fcl::Boxd>(d.norm() + o.thickness, o.thickness, 1.0),
-            Impl::tf(c.x(), c.y(), std::atan2(d.y(), d.x()))));
+        const V2 a = o.points[k - 1], b = o.points[k], d = b - a;
+        impl_->add_box(0.5 * (a + b), V2(d.norm() + o.thickness, o.thickness), std::atan2(d.y(), d.x()));
       }
     }
   }
@@ -54,17 +107,50 @@ ClearanceMonitor::ClearanceMonitor(const Scenario& sc, const RobotModel& robot)
 
 ClearanceMonitor::~ClearanceMonitor() = default;
 
-double ClearanceMonitor::clearance(std::size_t i, const std::vector<Vec3<double>>& poses) const {
-  const auto& q = poses[i];
-  fcl::CollisionObjectd me(impl_->footprint, Impl::tf(q(0), q(1), q(2)));
+double ClearanceMonitor::obstacle_clearance(const Vec3<double>& q) const {
+  Impl& m = *impl_;
+  Impl::place(*m.me, q);
   double best = std::numeric_limits<double>::infinity();
-  for (const auto& o : impl_->obstacles) best = std::min(best, Impl::distance(me, *o));
-  for (std::size_t j = 0; j < poses.size(); ++j) {
-    if (j == i) continue;
-    fcl::CollisionObjectd other(impl_->footprint, Impl::tf(poses[j](0), poses[j](1), poses[j](2)));
-    best = std::min(best, Impl::distance(me, other));
+  for (std::size_t k = 0; k < m.obstacles.size(); ++k) {
+    // broad phase: the bounding circles bound the distance from below
+    const double lower = (m.shapes[k].c - q.head<2>()).norm() - m.shapes[k].r - m.robot_radius;
+    if (lower >= best) continue;
+    best = std::min(best, Impl::distance(*m.me, *m.obstacles[k]));
   }
   return best;
+}
+
+double ClearanceMonitor::separation(const Vec3<double>& a, const Vec3<double>& b) const {
+  Impl& m = *impl_;
+  Impl::place(*m.me, a);
+  Impl::place(*m.other, b);
+  return Impl::distance(*m.me, *m.other);
+}
+
+double ClearanceMonitor::clearance(std::size_t i, const std::vector<Vec3<double>>& poses) const {
+  double best = obstacle_clearance(poses[i]);
+  for (std::size_t j = 0; j < poses.size(); ++j) {
+    if (j == i) continue;
+    const double lower = (poses[j].head<2>() - poses[i].head<2>()).norm() - 2 * impl_->robot_radius;
+    if (lower >= best) continue;
+    best = std::min(best, separation(poses[i], poses[j]));
+  }
+  return best;
+}
+
+bool ClearanceMonitor::segment_blocked(const V2& a, const V2& b) const {
+  const V2 d = b - a;
+  const double len2 = d.squaredNorm();
+  for (const Shape2& s : impl_->shapes) {
+    // distance from the shape's centre to the segment, against its bounding radius
+    const double u = len2 > 0 ? std::clamp((s.c - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+    const double dc = (a + u * d - s.c).norm();
+    if (dc > s.r) continue;
+    if (s.disc) return true;
+    const Mat2<double> Rt = rotation(s.yaw).transpose();
+    if (segment_meets_box(Rt * (a - s.c), Rt * d, s.half)) return true;
+  }
+  return false;
 }
 
 }  // namespace imavm::sim

@@ -145,9 +145,11 @@ void PhysicsWorld::near_callback(void* data, dGeomID a, dGeomID b) {
   dContact c[4];
   const int n = dCollide(a, b, 4, &c[0].geom, sizeof(dContact));
   if (n == 0) return;
+  const bool robot_robot = ba && bb;
   for (dGeomID g : {a, b}) {
     const auto idx = reinterpret_cast<std::size_t>(dGeomGetData(g));
-    if (idx > 0) self->robots_[idx - 1].touched = true;
+    if (idx == 0) continue;
+    (robot_robot ? self->robots_[idx - 1].touched_robot : self->robots_[idx - 1].touched_obstacle) = true;
   }
   for (int k = 0; k < n; ++k) {
     c[k].surface.mode = dContactSoftCFM | dContactSoftERP | dContactApprox1;
@@ -160,7 +162,7 @@ void PhysicsWorld::near_callback(void* data, dGeomID a, dGeomID b) {
 }
 
 void PhysicsWorld::step(double dt) {
-  for (auto& r : robots_) r.touched = false;
+  for (auto& r : robots_) r.touched_obstacle = r.touched_robot = false;
   dSpaceCollide(space_, this, &PhysicsWorld::near_callback);
   dWorldQuickStep(world_, dt);
   dJointGroupEmpty(contacts_);

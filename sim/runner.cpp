@@ -33,7 +33,15 @@ std::string summary_json(const RunSummary& s) {
   o << "  \"success\": " << (s.success ? "true" : "false") << ",\n";
   o << "  \"time_to_goal_s\": " << (s.time_to_goal_s < 0 ? "null" : num(s.time_to_goal_s)) << ",\n";
   o << "  \"collisions\": " << s.collisions << ",\n";
+  o << "  \"contacts_leader_obstacle\": " << s.contacts_leader_obstacle << ",\n";
+  o << "  \"contacts_follower_obstacle\": " << s.contacts_follower_obstacle << ",\n";
+  o << "  \"contacts_robot_robot\": " << s.contacts_robot_robot << ",\n";
   o << "  \"min_clearance_m\": " << num(s.min_clearance_m) << ",\n";
+  o << "  \"min_clearance_leader_m\": " << num(s.min_clearance_leader_m) << ",\n";
+  o << "  \"min_clearance_followers_m\": " << num(s.min_clearance_followers_m) << ",\n";
+  o << "  \"min_robot_separation_m\": " << num(s.min_robot_separation_m) << ",\n";
+  o << "  \"stuck_time_s\": " << num(s.stuck_time_s) << ",\n";
+  o << "  \"formation_split_s\": " << num(s.formation_split_s) << ",\n";
   o << "  \"formation_rms_m\": " << num(s.formation_rms_m) << ",\n";
   o << "  \"escape_activations\": " << s.escape_activations << ",\n";
   o << "  \"max_haptic_force_n\": " << num(s.max_haptic_force_n) << ",\n";

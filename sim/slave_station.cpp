@@ -80,11 +80,17 @@ struct SlaveStation::Impl {
     odom_p.resize(n);
     odom_v.resize(n);
     in_collision.assign(n, false);
+    obstacle_contact.assign(n, false);
+    pair_contact.assign(n * n, false);
+    progress.assign(std::size_t(std::lround(10.0 * sc.control_rate)) + 1, sc.leader_pose.p_W);
+    footprint_radius = 0.5 * std::hypot(model.length, model.width);
     f_err.assign(n, 0.0);
     f_tau.assign(n, V3::Zero());
     sum.scenario = sc.name;
     sum.controller = to_string(sc.controller);
     sum.min_clearance_m = std::numeric_limits<double>::infinity();
+    sum.min_clearance_leader_m = sum.min_clearance_followers_m = sum.min_robot_separation_m =
+        std::numeric_limits<double>::infinity();
     last_leader = sc.leader_pose.p_W;
     if (opt.write) open_log();
   }
@@ -222,14 +228,7 @@ struct SlaveStation::Impl {
     fb.echo_stamp = cmd_stamp;
 
     // metrics
-    double min_c = std::numeric_limits<double>::infinity();
-    for (std::size_t i = 0; i < n; ++i) {
-      const double c = clearance.clearance(i, poses);
-      min_c = std::min(min_c, c);
-      const bool hit = c <= 0.0 || world.touched(i);
-      if (hit && !in_collision[i]) ++sum.collisions;
-      in_collision[i] = hit;
-    }
+    const double min_c = update_contacts(v_cmd, brake);
     sum.min_clearance_m = std::min(sum.min_clearance_m, min_c);
     sum.max_haptic_force_n = std::max(sum.max_haptic_force_n, lo.haptic.F_final_B.norm());
     sum.sigma_min = std::min(sum.sigma_min, lo.sigma);
@@ -243,6 +242,52 @@ struct SlaveStation::Impl {
     }
     if (log_open) write_row(t, v_cmd, m, min_c);
     return fb;
+  }
+
+  /// Clearance, contact onsets, stuck and split time at this control tick; returns the smallest
+  /// clearance of any robot to anything.
+  double update_contacts(const V2& v_cmd, bool brake) {
+    const double inf = std::numeric_limits<double>::infinity();
+    const double tick = 1.0 / sc.control_rate;
+    double min_c = inf;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double co = clearance.obstacle_clearance(poses[i]);
+      const bool hit = co <= 0.0 || world.touched_obstacle(i);
+      if (hit && !obstacle_contact[i]) ++(i == 0 ? sum.contacts_leader_obstacle : sum.contacts_follower_obstacle);
+      obstacle_contact[i] = hit;
+      double& worst = i == 0 ? sum.min_clearance_leader_m : sum.min_clearance_followers_m;
+      worst = std::min(worst, co);
+      min_c = std::min(min_c, co);
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const double centres = (poses[j].head<2>() - poses[i].head<2>()).norm();
+        const double sep = centres > 2 * footprint_radius + 1.0 ? centres - 2 * footprint_radius
+                                                                 : clearance.separation(poses[i], poses[j]);
+        const bool touch = sep <= 0.0;
+        if (touch && !pair_contact[i * n + j]) ++sum.contacts_robot_robot;
+        pair_contact[i * n + j] = touch;
+        sum.min_robot_separation_m = std::min(sum.min_robot_separation_m, sep);
+        min_c = std::min(min_c, sep);
+      }
+    }
+    for (std::size_t i = 0; i < n; ++i) in_collision[i] = obstacle_contact[i];
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i + 1; j < n; ++j)
+        if (pair_contact[i * n + j]) in_collision[i] = in_collision[j] = true;
+    sum.collisions = sum.contacts_leader_obstacle + sum.contacts_follower_obstacle + sum.contacts_robot_robot;
+    // progress checker: net displacement over the last 10 s
+    const V2 p = poses[0].head<2>();
+    const bool full = progress_count >= progress.size();
+    const V2 old = progress[progress_head];
+    progress[progress_head] = p;
+    progress_head = (progress_head + 1) % progress.size();
+    ++progress_count;
+    if (full && !brake && v_cmd.norm() > 0.05 && (p - old).norm() < 0.5) sum.stuck_time_s += tick;
+    for (std::size_t i = 1; i < n; ++i)
+      if (clearance.segment_blocked(poses[i].head<2>(), p)) {
+        sum.formation_split_s += tick;
+        break;
+      }
+    return min_c;
   }
 
   /// Appends "v," to the row (the last ',' becomes the newline).
@@ -370,6 +415,11 @@ struct SlaveStation::Impl {
   std::vector<std::vector<double>> ranges;
   std::vector<V3> poses, vels, odom_p, odom_v;
   std::vector<bool> in_collision;  ///< per robot: touching an obstacle or another robot now
+  std::vector<bool> obstacle_contact;  ///< per robot: touching an obstacle now
+  std::vector<bool> pair_contact;      ///< [i * n + j], i < j: robots i and j touching now
+  std::vector<V2> progress;            ///< leader positions of the last 10 s (ring)
+  std::size_t progress_head = 0, progress_count = 0;
+  double footprint_radius = 0;
   std::vector<double> f_err;
   std::vector<V3> f_tau;
   LeaderOutput<double> lo;

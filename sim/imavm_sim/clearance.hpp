@@ -1,7 +1,9 @@
 #pragma once
 /// @file clearance.hpp
-/// Exact clearance metrics with FCL: the distance between each robot's footprint box and every
-/// obstacle and every other robot (0 means contact or penetration).
+/// Exact clearance metrics with FCL: the distance between each robot's footprint box and the
+/// obstacles, and between two robots' footprints (0 means contact or penetration); and whether the
+/// straight segment between two points crosses an obstacle (the formation-split metric). A bounding
+/// circle per obstacle prunes the exact queries, and the FCL objects are built once.
 
 #include <memory>
 #include <vector>
@@ -18,9 +20,15 @@ class ClearanceMonitor {
   ClearanceMonitor(const ClearanceMonitor&) = delete;
   ClearanceMonitor& operator=(const ClearanceMonitor&) = delete;
 
-  /// Smallest distance [m] from robot i (pose [x, y, theta]) to the obstacles and to the other
-  /// robots (poses of all robots).
+  /// Smallest distance [m] from a robot's footprint at `pose` [x, y, theta] to the obstacles
+  /// (+inf without obstacles).
+  double obstacle_clearance(const Vec3<double>& pose) const;
+  /// Distance [m] between the footprints of two robots.
+  double separation(const Vec3<double>& a, const Vec3<double>& b) const;
+  /// Smallest distance [m] from robot i to the obstacles and to the other robots (poses of all).
   double clearance(std::size_t i, const std::vector<Vec3<double>>& poses) const;
+  /// True when the segment a-b (world frame) passes through an obstacle's footprint.
+  bool segment_blocked(const V2& a, const V2& b) const;
 
  private:
   struct Impl;

@@ -50,8 +50,10 @@ class PhysicsWorld {
 
   V3 pose(std::size_t i) const;      ///< [x, y, theta] in W
   V3 velocity(std::size_t i) const;  ///< [xdot, ydot, thetadot] in W
-  /// True when robot i touched an obstacle (or another robot) during the last step.
-  bool touched(std::size_t i) const { return robots_[i].touched; }
+  /// True when robot i touched an obstacle during the last step.
+  bool touched_obstacle(std::size_t i) const { return robots_[i].touched_obstacle; }
+  /// True when robot i touched another robot during the last step.
+  bool touched_robot(std::size_t i) const { return robots_[i].touched_robot; }
 
   /// Casts the LiDAR of robot i: beams over [-fov/2, fov/2) in its body frame; "no return" = +inf.
   void scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& rng, std::vector<double>& ranges);
@@ -62,7 +64,7 @@ class PhysicsWorld {
   struct Robot {
     dBodyID body = nullptr;
     dGeomID geom = nullptr;
-    bool touched = false;
+    bool touched_obstacle = false, touched_robot = false;
   };
   static void near_callback(void* data, dGeomID a, dGeomID b);
   static void ray_callback(void* data, dGeomID a, dGeomID b);

@@ -17,8 +17,19 @@ struct RunSummary {
   std::string scenario, controller;
   bool success = false;
   double time_to_goal_s = -1;  ///< < 0: not reached
-  int collisions = 0;
-  double min_clearance_m = 0;
+  int collisions = 0;  ///< contacts of every kind (the three counts below, summed)
+  int contacts_leader_obstacle = 0;    ///< contact onsets of the leader with an obstacle
+  int contacts_follower_obstacle = 0;  ///< contact onsets of any follower with an obstacle
+  int contacts_robot_robot = 0;        ///< contact onsets of any pair of robots
+  double min_clearance_m = 0;          ///< footprint to anything (obstacle or robot) [m]
+  double min_clearance_leader_m = 0;     ///< leader footprint to the obstacles [m]
+  double min_clearance_followers_m = 0;  ///< followers' footprints to the obstacles (+inf: none) [m]
+  double min_robot_separation_m = 0;     ///< between any two footprints (+inf: one robot) [m]
+  /// Time [s] in which the operator commands motion (|v_cmd| > 0.05 m/s) but the leader's net
+  /// displacement over the last 10 s is under 0.5 m (a progress checker as Nav2's counts it).
+  double stuck_time_s = 0;
+  /// Time [s] in which the straight segment from some follower to the leader crosses an obstacle.
+  double formation_split_s = 0;
   double formation_rms_m = 0;
   int escape_activations = 0;
   double max_haptic_force_n = 0;
