@@ -9,11 +9,11 @@ set -euo pipefail
 
 declare -A pkgs=(
   [core]="build-essential cmake ninja-build pkg-config libeigen3-dev"
-  [tests]="libgtest-dev libgmock-dev"
+  [tests]="libgtest-dev libgmock-dev parallel"
   [bench]="libbenchmark-dev"
-  [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev"
+  [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev libcli11-dev nlohmann-json3-dev"
   [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev"
-  [plots]="python3-matplotlib python3-numpy"
+  [plots]="python3-matplotlib python3-numpy python3-yaml"
 )
 order="core tests bench sim apps plots"
 

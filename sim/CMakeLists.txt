@@ -13,7 +13,8 @@ add_library(imavm_sim STATIC
   clearance.cpp
   master_station.cpp
   slave_station.cpp
-  runner.cpp)
+  runner.cpp
+  campaign.cpp)
 add_library(imavm::sim ALIAS imavm_sim)
 target_include_directories(imavm_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(imavm_sim
