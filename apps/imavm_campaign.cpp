@@ -409,7 +409,9 @@ bool finish_report(RunContext rc, const CampaignSpec& c, const fs::path& dir, co
     (void)run_pool(rc, jobs);
   }
   const std::string script = imavm::sim::data_dir() + "/scripts/campaign_report.py";
-  const std::string cmd = "python3 '" + script + "' '" + dir.string() + "'" + (quiet ? " >/dev/null" : "");
+  // Debian's interpreter, which has python3-matplotlib (a python3 earlier on PATH may not)
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd = python + " '" + script + "' '" + dir.string() + "'" + (quiet ? " >/dev/null" : "");
   const int rcode = std::system(cmd.c_str());
   if (rcode != 0) {
     std::fprintf(stderr, "imavm_campaign: the report failed (%s); results.csv is complete\n", cmd.c_str());
@@ -465,9 +467,17 @@ int run_campaign(const std::string& file, const std::string& out, int jobs, cons
   rc.params_file = params;
   {
     const fs::path probe = fs::temp_directory_path() / ("imavm_campaign_probe_" + std::to_string(::getpid()) + ".yaml");
-    write_atomic(probe, imavm::sim::generate_world(c, only >= 0 ? only : (k - 1) % std::max(total, 1L)).scenario);
+    const long w = only >= 0 ? only : (k - 1) % std::max(total, 1L);
+    write_atomic(probe, imavm::sim::generate_world(c, w).scenario);
     try {
       (void)imavm::sim::load_scenario(probe.string(), sets, params);
+    } catch (const InputError& e) {
+      fs::remove(probe);
+      std::string msg = e.what();
+      const std::string where = "world " + std::to_string(w) + " of " + file;
+      for (std::size_t at; (at = msg.find(probe.string())) != std::string::npos;)
+        msg.replace(at, probe.string().size(), where);
+      throw InputError(msg);
     } catch (...) {
       fs::remove(probe);
       throw;
@@ -673,7 +683,8 @@ int main(int argc, char** argv) {
   app.add_option("--params", params, "parameter defaults (default: config/params/default.yaml)");
   app.add_option("--time-limit", time_limit, "wall-clock limit per run [s] (default 300)")->check(CLI::Range(0.01, 1e6));
   app.add_option("--worst", worst_n, "worst worlds rerun with full logs for the report (default 12; 0: no report)")
-      ->check(CLI::Range(0, 1000));
+      ->check(CLI::Range(0, 1000))
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   app.add_flag("-q,--quiet", quiet, "no progress output");
   auto* merge_cmd = app.add_subcommand("merge", "merge the results of shards (imavm_campaign merge DIR... --out DIR)");
   std::vector<std::string> merge_dirs;
@@ -681,7 +692,8 @@ int main(int argc, char** argv) {
   merge_cmd->add_option("dirs", merge_dirs, "campaign output directories (shards of one campaign)")->required();
   merge_cmd->add_option("--out", merge_out, "output directory")->required();
   merge_cmd->add_option("-j,--jobs", jobs, "parallel runs for the report's reruns")->check(CLI::Range(1, 1024));
-  merge_cmd->add_option("--worst", worst_n, "worst worlds rerun for the report (default 12; 0: no report)");
+  merge_cmd->add_option("--worst", worst_n, "worst worlds rerun for the report (default 12; 0: no report)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   merge_cmd->add_option("--params", params, "parameter defaults (default: config/params/default.yaml)");
   merge_cmd->add_flag("-q,--quiet", quiet, "no progress output");
   try {

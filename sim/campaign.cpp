@@ -346,8 +346,10 @@ World generate_world(const CampaignSpec& c, long index) {
   w.name = c.name + nm;
 
   // canonical frame: the leader at the origin facing +x, the goal ahead
-  const double D = draw.in(f.goal_distance);
-  const V2 goal(D, draw.in(f.goal_lateral));
+  // a pushing operator drives straight ahead, so its goal lies on the start heading
+  const bool push = draw.chance(f.push_fraction);
+  const double D = draw.in(f.goal_distance), lateral = draw.in(f.goal_lateral);
+  const V2 goal(D, push ? 0.0 : lateral);
   const long n_f = draw.count(f.followers);
   const std::string shape = f.shapes[draw.pick(f.shapes.size())];
   const double spacing = draw.in(f.spacing);
@@ -385,6 +387,9 @@ World generate_world(const CampaignSpec& c, long index) {
       pts.emplace_back(x0 + h, y0 - 0.5 * m);
       pts.emplace_back(x0, y0 - 0.5 * m);
       b.wall(pts);
+      // the trap's inside stays empty: clutter only outside it
+      for (double x = x0 + 0.25 * m; x < x0 + h + (arch ? 0.5 * m : 0.0); x += 0.25 * m)
+        b.occ.keep_out.push_back({V2(x, y0), 0.5 * m});
       feature_width = m;
       break;
     }
@@ -435,7 +440,6 @@ World generate_world(const CampaignSpec& c, long index) {
   const double phi = f.rotate ? 2.0 * kPi * draw.u() - kPi : 0.0;
 
   // operator and channel
-  const bool push = draw.chance(f.push_fraction);
   const double speed = draw.in(f.speed), reaction = draw.in(f.reaction_time), noise = draw.in(f.noise),
                yield = draw.in(f.force_yield);
   const bool high = draw.chance(f.high_delay_fraction);

@@ -1,0 +1,392 @@
+// Campaigns: the world generator's guarantees over thousands of seeded worlds, the summary figures
+// of the simulator (contacts by kind, formation split, stuck time) against independent geometry,
+// and imavm_campaign as a user runs it (determinism across -j, sharding and merging, the GNU
+// parallel script, failure rows for crashed and hung runs, bad input -> exit 2 and nothing written,
+// the repro line of a world giving the same figures).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include "imavm_sim/campaign.hpp"
+#include "imavm_sim/clearance.hpp"
+#include "imavm_sim/robot_model.hpp"
+#include "imavm_sim/runner.hpp"
+#include "imavm_sim/scenario.hpp"
+#include "test_files.hpp"
+
+namespace fs = std::filesystem;
+using namespace imavm::sim;
+using imavm::Mat2;
+using imavm::Vec3;
+using imavm::rotation;
+
+namespace {
+
+const std::string kSource = IMAVM_TEST_SOURCE_DIR;
+const std::string kParams = kSource + "/config/params/default.yaml";
+const std::string kCampaign = IMAVM_CAMPAIGN_EXE;
+
+fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_campaign_test", name); }
+using imavm::test::slurp;
+
+class ScratchCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override { imavm::test::remove_scratch("imavm_campaign_test"); }
+};
+const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+
+struct Proc {
+  int code;
+  std::string out;
+};
+Proc sh(const std::string& cmd) {
+  Proc p{0, ""};
+  FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
+  std::array<char, 512> buf{};
+  while (std::fgets(buf.data(), int(buf.size()), f)) p.out += buf.data();
+  const int st = ::pclose(f);
+  p.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return p;
+}
+
+fs::path write(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << text;
+  return p;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string c; std::getline(in, c, sep);) out.push_back(c);
+  return out;
+}
+
+/// Every family kind, small and short (for the generator sweep and the CLI tests).
+const char* kAllKinds = R"(name: t
+seed: 11
+defaults: {goal_distance: [8, 12], obstacles: [2, 8], duration_factor: 1.2, duration_extra: 2,
+           shapes: [wedge, column, line, grid], followers: [0, 5]}
+families:
+  - {name: c, kind: clutter, count: 3, obstacles: [10, 25], obstacle_size: [0.2, 0.8], band: 6}
+  - {name: w, kind: wall, count: 3}
+  - {name: u, kind: u_trap, count: 3, arch_fraction: 0.5}
+  - {name: g, kind: gap, count: 3, behind_fraction: 0.5}
+  - {name: r, kind: corridor, count: 3}
+)";
+
+// ------------------------------------------------------------------ exact 2D oracle
+
+double cross(const V2& a, const V2& b) { return a.x() * b.y() - a.y() * b.x(); }
+bool segments_cross(const V2& p, const V2& q, const V2& a, const V2& b) {
+  const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a), d4 = cross(b - a, q - a);
+  return ((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0));
+}
+bool inside_polygon(const V2& p, const std::array<V2, 4>& c) {  // convex, counter-clockwise
+  for (int k = 0; k < 4; ++k)
+    if (cross(c[(k + 1) % 4] - c[k], p - c[k]) < 0) return false;
+  return true;
+}
+std::array<V2, 4> corners(const V2& ctr, const V2& size, double yaw) {
+  const Mat2<double> R = rotation(yaw);
+  const V2 h = 0.5 * size;
+  return {ctr + R * V2(-h.x(), -h.y()), ctr + R * V2(h.x(), -h.y()), ctr + R * V2(h.x(), h.y()),
+          ctr + R * V2(-h.x(), h.y())};
+}
+/// A segment meets a rectangle iff an end is inside or it crosses an edge (orientation tests).
+bool segment_meets_rectangle(const V2& p, const V2& q, const std::array<V2, 4>& c) {
+  if (inside_polygon(p, c) || inside_polygon(q, c)) return true;
+  for (int k = 0; k < 4; ++k)
+    if (segments_cross(p, q, c[k], c[(k + 1) % 4])) return true;
+  return false;
+}
+double point_segment(const V2& p, const V2& a, const V2& b) {
+  const V2 d = b - a;
+  const double s = std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+  return (a + s * d - p).norm();
+}
+
+}  // namespace
+
+// The generator's guarantees, over 2000 worlds of every kind: each world is a valid scenario (the
+// strict loader accepts it), nothing overlaps a robot's start footprint or the goal, the gap of a
+// gap world has the drawn width, and the same index gives the same text.
+TEST(CampaignWorlds, EveryWorldIsValidAndKeepsTheStartAndGoalFree) {
+  const fs::path dir = scratch("worlds");
+  const fs::path file = write(dir / "c.yaml", R"(name: sweep
+seed: 5000
+defaults: {followers: [0, 16], shapes: [wedge, column, line, grid], rotate: true}
+families:
+  - {name: c, kind: clutter, count: 400, obstacles: [0, 40], obstacle_size: [0.1, 3.0], band: 6}
+  - {name: w, kind: wall, count: 400, obstacles: [0, 10]}
+  - {name: u, kind: u_trap, count: 400, obstacles: [0, 10], arch_fraction: 0.5}
+  - {name: g, kind: gap, count: 400, obstacles: [0, 10], behind_fraction: 0.5}
+  - {name: r, kind: corridor, count: 400, obstacles: [0, 10]}
+)");
+  const CampaignSpec c = load_campaign(file.string(), 0.8);
+  ASSERT_EQ(c.total(), 2000);
+  const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
+  const std::size_t n_cols = world_columns().size();
+  int gaps = 0;
+  for (long i = 0; i < c.total(); ++i) {
+    const World w = generate_world(c, i);
+    ASSERT_EQ(w.scenario, generate_world(c, i).scenario);
+    ASSERT_EQ(w.columns.size(), n_cols);
+    const fs::path f = write(dir / "w.yaml", w.scenario);
+    Scenario sc;
+    ASSERT_NO_THROW(sc = load_scenario(f.string(), {}, kParams)) << "world " << i << ":\n" << w.scenario;
+    ASSERT_TRUE(sc.has_goal);
+    const ClearanceMonitor mon(sc, robot);
+    // the start footprints: the leader and every follower (offsets in the leader's frame)
+    std::vector<Vec3<double>> starts{Vec3<double>(sc.leader_pose.p_W.x(), sc.leader_pose.p_W.y(), sc.leader_pose.theta)};
+    for (const auto& o : sc.follower_offsets) {
+      const V2 p = sc.leader_pose.p_W + rotation(sc.leader_pose.theta) * o;
+      starts.emplace_back(p.x(), p.y(), sc.leader_pose.theta);
+    }
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      EXPECT_GT(mon.obstacle_clearance(starts[k]), 0.3) << "world " << i << " robot " << k;
+      for (std::size_t j = k + 1; j < starts.size(); ++j)
+        EXPECT_GT(mon.separation(starts[k], starts[j]), 0.1) << "world " << i << " robots " << k << ", " << j;
+    }
+    EXPECT_GT(mon.obstacle_clearance(Vec3<double>(sc.goal.x(), sc.goal.y(), 0.0)), 0.3) << "world " << i;
+    if (c.family_of(i).kind == FamilySpec::Kind::gap) {
+      // the two wall pieces are collinear: their facing ends are the drawn width apart
+      const auto& a = sc.obstacles[0].points, &b = sc.obstacles[1].points;
+      const double clear = (b[0] - a[1]).norm() - sc.obstacles[0].thickness;
+      const double drawn = std::stod(w.columns[9].second);
+      EXPECT_NEAR(clear, drawn, 2e-3) << "world " << i;
+      EXPECT_GE(drawn, 0.8 * 0.8 - 1e-3);
+      EXPECT_LE(drawn, 1.6 * 0.8 + 1e-3);
+      ++gaps;
+    }
+  }
+  EXPECT_EQ(gaps, 400);
+}
+
+// segment_blocked (the formation-split metric) against an exact oracle (orientation tests and
+// point-segment distances), over 20000 seeded segments and obstacles of every type.
+TEST(CampaignMetrics, SegmentBlockedMatchesExactGeometry) {
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
+  int blocked = 0, total = 0;
+  for (int world = 0; world < 200; ++world) {
+    Scenario sc;
+    Obstacle box, cyl, wall;
+    box.type = Obstacle::Type::box;
+    box.center = V2(u(rng), u(rng));
+    box.size = V2(0.2 + std::abs(u(rng)), 0.2 + std::abs(u(rng)));
+    box.yaw = 3 * u(rng);
+    cyl.type = Obstacle::Type::cylinder;
+    cyl.center = V2(3 + u(rng), u(rng));
+    cyl.radius = 0.1 + 0.5 * std::abs(u(rng));
+    wall.type = Obstacle::Type::wall;
+    wall.points = {V2(-3 + u(rng), u(rng)), V2(-3 + u(rng), 2 + u(rng)), V2(-1 + u(rng), 2 + u(rng))};
+    wall.thickness = 0.05 + 0.2 * std::abs(u(rng));
+    sc.obstacles = {box, cyl, wall};
+    const ClearanceMonitor mon(sc, robot);
+    for (int k = 0; k < 100; ++k) {
+      const V2 p(5 * u(rng), 3 * u(rng)), q(5 * u(rng), 3 * u(rng));
+      bool hit = segment_meets_rectangle(p, q, corners(box.center, box.size, box.yaw));
+      hit = hit || std::min(point_segment(cyl.center, p, q), 1e9) <= cyl.radius;
+      for (std::size_t s = 1; s < wall.points.size(); ++s) {
+        const V2 a = wall.points[s - 1], b = wall.points[s], d = b - a;
+        hit = hit || segment_meets_rectangle(p, q, corners(0.5 * (a + b), V2(d.norm() + wall.thickness, wall.thickness),
+                                                           std::atan2(d.y(), d.x())));
+      }
+      EXPECT_EQ(mon.segment_blocked(p, q), hit) << "world " << world << " segment " << k;
+      blocked += hit;
+      ++total;
+    }
+  }
+  // both outcomes are well represented, so the comparison is not vacuous
+  EXPECT_GT(blocked, total / 5);
+  EXPECT_LT(blocked, 4 * total / 5);
+}
+
+// Contacts are told apart by kind: a follower started inside a box is a follower-obstacle contact,
+// two followers started overlapping are a robot-robot contact, and the leader touches nothing.
+TEST(CampaignMetrics, ContactsAreCountedByKind) {
+  const fs::path dir = scratch("contacts");
+  const fs::path f = write(dir / "s.yaml", R"(name: contacts
+duration: 3
+formation:
+  leader: {pose: [0.0, 0.0, 0.0]}
+  followers:
+    - {offset: [-1.5, 0.15]}
+    - {offset: [-1.5, -0.15]}
+    - {offset: [-1.0, 3.0]}
+world:
+  obstacles:
+    - {type: box, center: [-1.0, 3.2], size: [0.4, 0.4]}
+operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
+)");
+  const Scenario sc = load_scenario(f.string(), {}, kParams);
+  RunOptions opt;
+  opt.write = false;
+  const RunSummary s = run_scenario(sc, opt);
+  EXPECT_EQ(s.contacts_leader_obstacle, 0);
+  EXPECT_GE(s.contacts_follower_obstacle, 1);
+  EXPECT_GE(s.contacts_robot_robot, 1);
+  EXPECT_EQ(s.collisions, s.contacts_leader_obstacle + s.contacts_follower_obstacle + s.contacts_robot_robot);
+  EXPECT_EQ(s.min_clearance_followers_m, 0.0);
+  EXPECT_GT(s.min_clearance_leader_m, 1.0);
+  EXPECT_EQ(s.min_robot_separation_m, 0.0);
+}
+
+// Stuck time follows its definition. Boxed in (0.1 m of play on each side, so the net displacement
+// can never reach 0.5 m) under a constant push, the leader is stuck from the first tick at which the
+// 10 s window is full to the end: duration - 10 s, to one control tick. In the open it is zero.
+TEST(CampaignMetrics, StuckTimeCountsOnlyCommandedMotionWithoutProgress) {
+  const fs::path dir = scratch("stuck");
+  const std::string head = R"(duration: 40
+formation: {followers: []}
+operator: {type: script, commands: [{t: 0, v: [0.5, 0.0]}]}
+)";
+  const fs::path boxed = write(dir / "b.yaml", "name: boxed\n" + head + R"(world:
+  obstacles:
+    - {type: wall, points: [[-0.4, -0.35], [0.4, -0.35], [0.4, 0.35], [-0.4, 0.35], [-0.4, -0.35]], thickness: 0.1}
+)");
+  const fs::path open = write(dir / "o.yaml", "name: open\n" + head);
+  RunOptions opt;
+  opt.write = false;
+  const RunSummary b = run_scenario(load_scenario(boxed.string(), {}, kParams), opt);
+  const RunSummary o = run_scenario(load_scenario(open.string(), {}, kParams), opt);
+  EXPECT_EQ(o.stuck_time_s, 0.0);
+  EXPECT_GE(b.stuck_time_s, 40.0 - 10.0 - 0.05 - 1e-9);
+  EXPECT_LE(b.stuck_time_s, 40.0 - 10.0 + 1e-9);
+}
+
+// The shard/merge contract: shards 1/2 and 2/2 (one process each), merged, give a results.csv
+// byte-identical to one run of the whole campaign on two processes; the GNU parallel script does
+// the same; merging a shard twice is refused.
+TEST(CampaignCli, ShardsMergedEqualOneRunByteForByte) {
+  const fs::path dir = scratch("shards");
+  const fs::path file = write(dir / "t.yaml", kAllKinds);
+  const std::string base = kCampaign + " " + file.string() + " -q --controllers imavm,apf ";
+  const Proc full = sh(base + "-j 2 --worst 2 --out " + (dir / "full").string());
+  ASSERT_EQ(full.code, 0) << full.out;
+  const std::string results = slurp(dir / "full" / "results.csv");
+  EXPECT_EQ(std::count(results.begin(), results.end(), '\n'), 1 + 15 * 2);
+  for (const char* f : {"report.md", "plots/rates_per_family.png", "plots/clearance_cdf.png",
+                        "plots/worst_trajectories.png", "campaign.json", "timing.csv"})
+    EXPECT_TRUE(fs::exists(dir / "full" / f)) << f;
+  ASSERT_EQ(sh(base + "-j 1 --worst 0 --shard 1/2 --out " + (dir / "s1").string()).code, 0);
+  ASSERT_EQ(sh(base + "-j 1 --worst 0 --shard 2/2 --out " + (dir / "s2").string()).code, 0);
+  const Proc m = sh(kCampaign + " merge -q --worst 0 " + (dir / "s1").string() + " " + (dir / "s2").string() +
+                    " --out " + (dir / "merged").string());
+  ASSERT_EQ(m.code, 0) << m.out;
+  EXPECT_EQ(slurp(dir / "merged" / "results.csv"), results);
+  const Proc twice = sh(kCampaign + " merge -q " + (dir / "s1").string() + " " + (dir / "s1").string() +
+                        " --out " + (dir / "twice").string());
+  EXPECT_EQ(twice.code, 2);
+  EXPECT_NE(twice.out.find("overlapping shards"), std::string::npos) << twice.out;
+  EXPECT_FALSE(fs::exists(dir / "twice"));
+  // the same through GNU parallel (three shards here, one host)
+  const Proc par = sh("IMAVM_CAMPAIGN=" + kCampaign + " " + kSource + "/scripts/campaign_parallel.sh " + file.string() +
+                      " " + (dir / "par").string() + " 3 --controllers imavm,apf --worst 0");
+  ASSERT_EQ(par.code, 0) << par.out;
+  EXPECT_EQ(slurp(dir / "par" / "merged" / "results.csv"), results);
+}
+
+// A world's repro line (--only I, then imavm_sim) reruns exactly the campaign's run.
+TEST(CampaignCli, OnlyWritesAWorldThatImavmSimRerunsIdentically) {
+  const fs::path dir = scratch("only");
+  const fs::path file = write(dir / "t.yaml", kAllKinds);
+  ASSERT_EQ(sh(kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --out " + (dir / "c").string()).code, 0);
+  const Proc only = sh(kCampaign + " " + file.string() + " --only 7 --out " + (dir / "repro").string());
+  ASSERT_EQ(only.code, 0) << only.out;
+  const fs::path world = dir / "repro" / "t_000007.yaml";
+  ASSERT_TRUE(fs::exists(world)) << only.out;
+  const Scenario sc = load_scenario(world.string(), {"controller=imavm"}, kParams);
+  RunOptions opt;
+  opt.write = false;
+  const RunSummary s = run_scenario(sc, opt);
+  // row 7 of results.csv (after the header)
+  const auto lines = split(slurp(dir / "c" / "results.csv"), '\n');
+  const auto head = split(lines[0], ','), row = split(lines[8], ',');
+  auto field = [&](const std::string& k) {
+    return row[std::size_t(std::find(head.begin(), head.end(), k) - head.begin())];
+  };
+  EXPECT_EQ(field("world"), "7");
+  EXPECT_EQ(field("success"), s.success ? "1" : "0");
+  EXPECT_EQ(field("collisions"), std::to_string(s.collisions));
+  EXPECT_EQ(field("min_clearance_m"), format_number(s.min_clearance_m));
+  EXPECT_EQ(field("formation_rms_m"), format_number(s.formation_rms_m));
+  EXPECT_EQ(field("sim_time_s"), format_number(s.sim_time_s));
+}
+
+// A run that crashes or hangs is a failure row with its stderr, the campaign goes on, and the exit
+// code counts the failed runs (100 + n).
+TEST(CampaignCli, CrashedAndHungRunsAreFailureRows) {
+  const fs::path dir = scratch("faults");
+  const fs::path file = write(dir / "t.yaml", kAllKinds);
+  const std::string cmd = kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --time-limit 3 --out ";
+  const Proc crash = sh("IMAVM_CAMPAIGN_FAULT=crash:4 " + cmd + (dir / "crash").string());
+  EXPECT_EQ(crash.code, 101) << crash.out;
+  const Proc hang = sh("IMAVM_CAMPAIGN_FAULT=hang:9 " + cmd + (dir / "hang").string());
+  EXPECT_EQ(hang.code, 101) << hang.out;
+  for (const auto& [d, world, status] : {std::tuple<std::string, std::string, std::string>{"crash", "4", "crashed"},
+                                          {"hang", "9", "timeout"}}) {
+    const auto lines = split(slurp(dir / d / "results.csv"), '\n');
+    ASSERT_EQ(lines.size(), 16u) << d;
+    int bad = 0;
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+      const auto f = split(lines[i], ',');
+      const std::string st = f[world_columns().size() + 1];
+      if (f[0] == world) {
+        EXPECT_EQ(st, status) << lines[i];
+        ++bad;
+      } else {
+        EXPECT_EQ(st, "ok") << lines[i];
+      }
+    }
+    EXPECT_EQ(bad, 1) << d;
+    EXPECT_TRUE(fs::exists(dir / d / "failures" / (world + "_imavm.stderr.txt"))) << d;
+  }
+}
+
+// Bad input: a message naming file:line:column, the key and the allowed range, exit 2, nothing written.
+TEST(CampaignCli, BadInputIsExit2AndWritesNothing) {
+  const fs::path dir = scratch("bad");
+  struct Bad {
+    const char* name;
+    std::string yaml, args, message;
+  };
+  const std::string ok = kAllKinds;
+  const std::vector<Bad> cases = {
+      {"unknown_key", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 2, colour: red}\n", "",
+       ":3:40: families[0].colour: unknown key 'colour'"},
+      {"negative_count", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: -1}\n", "",
+       "families[0].count: -1 is out of range (allowed: [1, 1e+07])"},
+      {"range_order", "name: t\ndefaults: {goal_distance: [20, 10]}\nfamilies:\n  - {name: a, kind: wall, count: 1}\n", "",
+       ":2:27: defaults.goal_distance: [lo, hi] with hi < lo"},
+      {"bad_kind", "name: t\nfamilies:\n  - {name: a, kind: maze, count: 1}\n", "",
+       "families[0].kind: 'maze' is not allowed (allowed: clutter | wall | u_trap | gap | corridor)"},
+      {"too_many_followers", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, followers: 40}\n", "",
+       "families[0].followers: 40 is out of range (allowed: [0, 16]"},
+      {"malformed", "name: t\nfamilies: [\n", "", "malformed YAML"},
+      {"duplicate_family", "name: t\nfamilies:\n  - {name: a, kind: wall, count: 1}\n  - {name: a, kind: gap, count: 1}\n",
+       "", "families[1].name: 'a' names two families"},
+      {"bad_controller", ok, "--controllers imavm,pid", "--controllers: 'pid' is not allowed"},
+      {"bad_shard", ok, "--shard 3/2", "--shard '3/2': expected K/N with 1 <= K <= N"},
+      {"only_out_of_range", ok, "--only 15", "--only 15 is out of range (allowed: 0 .. 14)"},
+      {"bad_set", ok, "--set params.field.eta=-1", "world 0 of "},
+  };
+  for (const Bad& b : cases) {
+    const fs::path f = write(dir / b.name / "c.yaml", b.yaml);
+    const fs::path out = dir / b.name / "out";
+    const Proc p = sh(kCampaign + " " + f.string() + " -q " + b.args + " --out " + out.string());
+    EXPECT_EQ(p.code, 2) << b.name << ": " << p.out;
+    EXPECT_NE(p.out.find(b.message), std::string::npos) << b.name << ": got\n" << p.out << "expected\n" << b.message;
+    EXPECT_FALSE(fs::exists(out)) << b.name << ": wrote output";
+  }
+}
