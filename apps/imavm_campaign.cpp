@@ -154,7 +154,8 @@ struct Outcome {
 struct RunContext {
   fs::path work;                     ///< DIR/.work
   std::vector<std::string> controllers, sets;
-  std::string params_file;
+  std::string params_file;            ///< the snapshot in WORK (see snapshot_inputs)
+  std::string robot;                  ///< the URDF snapshot in WORK
   double time_limit = 300;
   int jobs = 1;
   bool progress = false;
@@ -191,6 +192,7 @@ std::string job_stem(const RunContext& rc, const Job& j) {
     }
     std::vector<std::string> sets = rc.sets;
     sets.push_back("controller=" + rc.controllers[j.controller]);
+    if (!rc.robot.empty()) sets.push_back("robot=" + rc.robot);
     const auto sc = imavm::sim::load_scenario(world_file(rc, j.world).string(), sets, rc.params_file);
     imavm::sim::RunOptions opt;
     opt.write = !rc.write_dir.empty();
@@ -387,6 +389,18 @@ std::vector<long> worst_worlds(const std::vector<Row>& rows, std::size_t n) {
   return w;
 }
 
+/// Copies the parameter file and the robot's URDF into WORK, so that every run of the campaign reads
+/// the same inputs even if the files change while it runs (editing a parameter file mid-campaign
+/// changes nothing until the next campaign).
+void snapshot_inputs(RunContext& rc, const std::string& params_file) {
+  fs::create_directories(rc.work);
+  fs::copy_file(params_file, rc.work / "params.yaml", fs::copy_options::overwrite_existing);
+  rc.params_file = (rc.work / "params.yaml").string();
+  const fs::path urdf = fs::path(imavm::sim::data_dir()) / "urdf" / "mecanum.urdf";
+  fs::copy_file(urdf, rc.work / "robot.urdf", fs::copy_options::overwrite_existing);
+  rc.robot = fs::absolute(rc.work / "robot.urdf").string();
+}
+
 void write_worlds(const RunContext& rc, const CampaignSpec& c, const std::vector<long>& worlds) {
   fs::create_directories(rc.work / "worlds");
   for (long w : worlds) write_atomic(world_file(rc, w), imavm::sim::generate_world(c, w).scenario);
@@ -502,6 +516,7 @@ int run_campaign(const std::string& file, const std::string& out, int jobs, cons
   fs::create_directories(rc.work / "rows");
   fs::create_directories(rc.work / "err");
   fs::remove_all(dir / "failures");
+  snapshot_inputs(rc, params);
   rc.jobs = jobs;
   rc.time_limit = time_limit;
   rc.progress = !quiet && ::isatty(2);
@@ -643,10 +658,10 @@ int merge(const std::vector<std::string>& dirs, const std::string& out, int jobs
     RunContext rc;
     rc.controllers = first["controllers"].get<std::vector<std::string>>();
     rc.sets = first["sets"].get<std::vector<std::string>>();
-    rc.params_file = params_in.empty() ? imavm::sim::data_dir() + "/config/params/default.yaml" : params_in;
     rc.jobs = jobs;
     rc.work = dir / ".work";
     fs::remove_all(rc.work);
+    snapshot_inputs(rc, params_in.empty() ? imavm::sim::data_dir() + "/config/params/default.yaml" : params_in);
     fs::create_directories(rc.work / "rows");
     fs::create_directories(rc.work / "err");
     const bool ok = finish_report(rc, c, dir, rows, worst_n, quiet);

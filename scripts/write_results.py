@@ -124,11 +124,26 @@ def main(argv):
         notes = DEVIATIONS.get(name)
         if notes:
             lines += ["**Where this differs from the paper:** " + notes, ""]
+    # the campaign section is written by scripts/campaign.sh; keep it when regenerating the rest
+    lines += kept_campaign_section(os.path.join(docs, "results.md"))
     with open(os.path.join(docs, "results.md.tmp"), "w") as f:
         f.write("\n".join(lines) + "\n")
     os.replace(os.path.join(docs, "results.md.tmp"), os.path.join(docs, "results.md"))
     print(os.path.join(docs, "results.md"))
     return 0
+
+
+BEGIN, END = "<!-- campaign:begin -->", "<!-- campaign:end -->"
+
+
+def kept_campaign_section(path):
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        text = f.read()
+    if BEGIN not in text or END not in text:
+        return []
+    return text[text.index(BEGIN):text.index(END) + len(END)].split("\n") + [""]
 
 
 DEVIATIONS = {

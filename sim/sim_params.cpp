@@ -13,6 +13,10 @@ void SimParams::finalize() {
   follower.tracker = tracker;
   follower.dt = leader.dt;
   follower.k_apf = leader.k_apf;
+  if (safety_enabled != 0.0 && safety_enabled != 1.0)
+    throw Error("SimParams.safety.enabled = " + std::to_string(safety_enabled) + " is out of range: allowed 0 or 1");
+  leader.safety.enabled = safety_enabled == 1.0;
+  follower.safety = leader.safety;
   leader.validate();
   tracker.validate();
   teleop.validate();
@@ -79,6 +83,9 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("formation.sigma_min", "", s.leader.formation.sigma_min),
       IMAVM_P("formation.beta", "", s.leader.formation.beta),
       IMAVM_P("formation.max_speed", "m/s", s.leader.formation.max_speed),
+      IMAVM_P("safety.enabled", "", s.safety_enabled),
+      IMAVM_P("safety.d_safe", "m", s.leader.safety.d_safe),
+      IMAVM_P("safety.gamma", "1/s", s.leader.safety.gamma),
       IMAVM_P("leader.max_speed", "m/s", s.leader.max_speed),
       IMAVM_P("leader.k_apf", "m/s", s.leader.k_apf),
       IMAVM_P("anftsmc.c1", "1/s", s.tracker.anftsmc.c1),

@@ -21,6 +21,9 @@ namespace {
 SimParams finalized(const Scenario& sc, const RobotModel& model) {
   SimParams sp = sc.params;
   sp.follower.robot = model.params;
+  // the safety filter guards the URDF's footprint
+  sp.leader.safety.half_length = 0.5 * model.length;
+  sp.leader.safety.half_width = 0.5 * model.width;
   sp.finalize();
   return sp;
 }

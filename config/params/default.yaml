@@ -59,6 +59,10 @@ formation:
   sigma_min: 0.35
   beta: 0.3
   max_speed: 1.2  # m/s
+safety:
+  enabled: 1
+  d_safe: 0.1  # m
+  gamma: 2  # 1/s
 leader:
   max_speed: 1.2  # m/s
   k_apf: 0.05  # m/s

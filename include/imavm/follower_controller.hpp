@@ -10,6 +10,7 @@
 #include "imavm/formation.hpp"
 #include "imavm/modulation.hpp"
 #include "imavm/perception.hpp"
+#include "imavm/safety_filter.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm/velocity_tracker.hpp"
 
@@ -25,6 +26,7 @@ struct FollowerParams {
   FormationParams<S> formation{};
   VelocityTrackerParams<S> tracker{};
   MecanumParams<S> robot{};
+  SafetyFilterParams<S> safety{};  ///< The final safety filter (IM-AVM only).
   S dt = S(0.05);     ///< Formation period [s], > 0.
   S k_apf = S(0.05);  ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
   std::size_t max_beams = 4096;
@@ -40,6 +42,7 @@ struct FollowerParams {
     tracker.validate();
     robot.validate();
     check_positive("FollowerParams", "dt", dt, "s");
+    safety.validate(dt);
     check_non_negative("FollowerParams", "k_apf", k_apf, "m/s");
     check_capacity("FollowerParams", max_beams, max_points);
   }
@@ -73,6 +76,7 @@ struct FollowerOutput {
   int k_chi = 1;
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
+  SafetyOutput<S> safety{};
 };
 
 template <typename S = double>
@@ -82,7 +86,8 @@ class FollowerController {
       : p_((p.validate(), p)),
         perception_(p.linking, p.max_beams, p.max_points),
         chirality_(p.modulation),
-        tracker_(p.tracker, p.robot) {}
+        tracker_(p.tracker, p.robot),
+        safety_(p.safety, p.dt) {}
 
   void reset(const Pose2<S>& pose) {
     heading_ = HeadingTracker<S>();
@@ -129,6 +134,11 @@ class FollowerController {
       o.v_safe_W = o.modulation.M * o.v_raw_W;
     }
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
+    if (p_.strategy == Strategy::imavm) {
+      const auto& pts = perception_.augmented();
+      o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size());
+      o.v_safe_W = o.safety.v_W;
+    }
     tracker_.set_reference(o.v_safe_W, L.pose.theta);
     o.status = st;
     return o;
@@ -158,6 +168,7 @@ class FollowerController {
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   VelocityTracker<S> tracker_;
+  SafetyFilter<S> safety_;
 };
 
 }  // namespace imavm

@@ -24,6 +24,7 @@
 #include "imavm/haptic_feedback.hpp"
 #include "imavm/modulation.hpp"
 #include "imavm/perception.hpp"
+#include "imavm/safety_filter.hpp"
 #include "imavm/strategy.hpp"
 
 namespace imavm {
@@ -39,6 +40,7 @@ struct LeaderParams {
   ArbitrationParams<S> arbitration{};
   HapticFeedbackParams<S> haptic{};
   FormationParams<S> formation{};
+  SafetyFilterParams<S> safety{};  ///< The final safety filter (IM-AVM only; the baselines are as published).
   S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
   S max_speed = S(1.2);            ///< Saturation of |v_L| [m/s], > 0.
   S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
@@ -55,6 +57,7 @@ struct LeaderParams {
     haptic.validate();
     formation.validate();
     check_positive("LeaderParams", "dt", dt, "s");
+    safety.validate(dt);
     check_positive("LeaderParams", "max_speed", max_speed, "m/s");
     check_non_negative("LeaderParams", "k_apf", k_apf, "m/s");
     check_capacity("LeaderParams", max_beams, max_points);
@@ -85,6 +88,7 @@ struct LeaderOutput {
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
   HapticOutput<S> haptic{};
+  SafetyOutput<S> safety{};  ///< The safety filter's last result (v_L_W is its output).
 };
 
 template <typename S = double>
@@ -99,7 +103,8 @@ class LeaderController {
         supervisor_(p.deadlock),
         arbitrator_(p.arbitration),
         haptic_(p.haptic),
-        scaler_(p.formation) {}
+        scaler_(p.formation),
+        safety_(p.safety, p.dt) {}
 
   void reset() {
     heading_ = HeadingTracker<S>();
@@ -180,6 +185,11 @@ class LeaderController {
       }
     }
     o.v_L_W = saturate_norm(o.v_L_W, p_.max_speed);
+    if (p_.strategy == Strategy::imavm) {  // every mode: nothing the arbitration yields can leave the safe set
+      const auto& pts = perception_.augmented();
+      o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size());
+      o.v_L_W = o.safety.v_W;
+    }
     o.w_obs = passage_width(in.scan, p_.formation);
     o.sigma = scaler_.update(o.w_obs);
     o.status = st;
@@ -202,6 +212,7 @@ class LeaderController {
   Arbitrator<S> arbitrator_;
   HapticFeedback<S> haptic_;
   FormationScaler<S> scaler_;
+  SafetyFilter<S> safety_;
 };
 
 }  // namespace imavm

@@ -26,6 +26,7 @@ struct SimParams {
   DampingInjectionParams<double> damping{};
   double hand_stiffness = 150.0;  ///< virtual operator's hand [N/m]
   double hand_damping = 2.0;      ///< [N s/m]
+  double safety_enabled = 1.0;    ///< 1: the safety filter guards IM-AVM's commands, 0: off (for A/B runs)
 
   /// Copies the shared sub-structs into the follower/tracker structs and validates all.
   void finalize();
