@@ -82,6 +82,8 @@ struct SlaveStation::Impl {
     vels.resize(n);
     odom_p.resize(n);
     odom_v.resize(n);
+    team.resize(n);
+    neighbours.resize(n);
     in_collision.assign(n, false);
     obstacle_contact.assign(n, false);
     pair_contact.assign(n * n, false);
@@ -184,8 +186,21 @@ struct SlaveStation::Impl {
       if (sc.odom_vel_noise > 0)
         odom_v[i] += V3(sc.odom_vel_noise * gauss(rng), sc.odom_vel_noise * gauss(rng), 0.0);
     }
+    // every robot's odometry pose, and for each robot the others' (the formation network)
+    for (std::size_t i = 0; i < n; ++i) {
+      team[i].p_W = odom_p[i].head<2>();
+      team[i].theta = odom_p[i](2);
+    }
+    auto others = [&](std::size_t i) {
+      std::size_t k = 0;
+      for (std::size_t j = 0; j < n; ++j)
+        if (j != i) neighbours[k++] = team[j];
+      return neighbours.data();
+    };
     LeaderInput<double> li;
     li.scan = view(0);
+    li.robots = others(0);
+    li.robot_count = n - 1;
     li.v_cmd_B = v_cmd;
     li.pose.p_W = odom_p[0].head<2>();
     li.pose.theta = odom_p[0](2);
@@ -218,6 +233,8 @@ struct SlaveStation::Impl {
         fi.pose.p_W = odom_p[1 + i].head<2>();
         fi.pose.theta = odom_p[1 + i](2);
         fi.leader = ls;
+        fi.robots = others(1 + i);
+        fi.robot_count = n - 1;
         followers[i].step_formation(fi);  // sets the follower's torque-loop reference
       }
       const V2 pd = desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
@@ -417,6 +434,7 @@ struct SlaveStation::Impl {
   long steps;
   std::vector<std::vector<double>> ranges;
   std::vector<V3> poses, vels, odom_p, odom_v;
+  std::vector<Pose2<double>> team, neighbours;  ///< all robots' odometry poses; the others' of one robot
   std::vector<bool> in_collision;  ///< per robot: touching an obstacle or another robot now
   std::vector<bool> obstacle_contact;  ///< per robot: touching an obstacle now
   std::vector<bool> pair_contact;      ///< [i * n + j], i < j: robots i and j touching now

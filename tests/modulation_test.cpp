@@ -12,6 +12,7 @@ FieldSample<double> sample(double D_min, V2 n) {
   FieldSample<double> f;
   f.D_min = D_min;
   f.n_W = n.normalized();
+  f.n_nearest_W = f.n_W;
   f.contributors = 1;
   return f;
 }
@@ -29,9 +30,10 @@ TEST(Modulation, IdentityFarFromObstacles) {
   EXPECT_LT((near.M - Mat2<double>::Identity()).norm(), 1e-6);
 }
 
-// Theorem 2: n^T M v = 0 on the boundary for any v (the matrix itself, tail effect kept on), and
-// with the default tail-effect-off rule n^T M v = 0 approaching and = n^T v >= 0 leaving.
-TEST(Modulation, ZeroNormalVelocityOnTheBoundary) {
+// The lemma Theorem 2 rests on: the normal row of M is lambda_n n^T (for any tilt), so n^T M v = 0
+// on the boundary; with the default tail-effect-off rule n^T M v = 0 approaching and = n^T v >= 0
+// leaving. (Algebra of Eq. (21) only: the next test checks that it is the rate of D_min.)
+TEST(Modulation, NormalRowIsLambdaNOnTheBoundary) {
   MP on;
   on.tail_effect = true;
   MP off;
@@ -50,6 +52,64 @@ TEST(Modulation, ZeroNormalVelocityOnTheBoundary) {
       EXPECT_NEAR(n.dot(m2.M * v), n.dot(v), 1e-12);  // Nagumo: D' >= 0
     }
   }
+}
+
+// Theorem 2 on real point sets: at a position on the boundary (D_min = r_safe, the anisotropic
+// distance of Eq. (13) to the nearest of the points), moving along the modulated velocity does not
+// decrease D_min to first order, for 10^4 seeded point sets (arcs, walls, clusters; random metric
+// heading), commands and chiralities. The same check with the normal taken as the direction of the
+// summed repulsion (the paper's reading of n_i in Eq. (15), and this library's before) fails in a
+// large share of the cases, so the test can tell the two apart.
+TEST(Modulation, ModulatedVelocityNeverDecreasesDminOnTheBoundary) {
+  AnisotropicFieldParams<double> fp;
+  MP mp;
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double eps = 1e-6;
+  int checked = 0, summed_violations = 0;
+  std::vector<V2> pts;
+  for (int trial = 0; trial < 10000; ++trial) {
+    pts.clear();
+    const int kind = trial % 3;
+    if (kind == 0) {  // an arc of a circle (a cylinder seen from outside)
+      const V2 c(u(rng), u(rng));
+      const double r = 0.2 + std::abs(u(rng)), a0 = 3 * u(rng), span = 1 + 2 * std::abs(u(rng));
+      for (int i = 0; i < 40; ++i) pts.push_back(c + r * V2(std::cos(a0 + span * i / 39), std::sin(a0 + span * i / 39)));
+    } else if (kind == 1) {  // a wall with a corner
+      const V2 a(u(rng), u(rng)), b = a + V2(u(rng), u(rng)), c2 = b + V2(u(rng), u(rng));
+      for (int i = 0; i < 30; ++i) pts.push_back(a + (b - a) * (i / 29.0));
+      for (int i = 1; i < 30; ++i) pts.push_back(b + (c2 - b) * (i / 29.0));
+    } else {  // a cluster
+      for (int i = 0; i < 25; ++i) pts.emplace_back(u(rng), u(rng));
+    }
+    const double theta_h = 3.2 * u(rng);
+    const Mat2<double> A = field_metric(fp, theta_h);
+    // a position, then the point set scaled about it so that D_min = r_safe exactly
+    const V2 x(2 * u(rng), 2 * u(rng));
+    double D0 = 1e9;
+    for (const auto& q : pts) D0 = std::min(D0, anisotropic_distance(A, x, q));
+    if (D0 < 1e-3) continue;
+    for (auto& q : pts) q = x + (q - x) * (mp.r_safe / D0);
+    auto D_min = [&](const V2& y) {
+      double d = 1e9;
+      for (const auto& q : pts) d = std::min(d, anisotropic_distance(A, y, q));
+      return d;
+    };
+    const auto f = field(fp, x, theta_h, pts.data(), pts.size());
+    ASSERT_NEAR(f.D_min, mp.r_safe, 1e-9);
+    const V2 v = 0.5 * V2(u(rng), u(rng));
+    const int k = u(rng) > 0 ? 1 : -1;
+    const V2 w = modulation_matrix(mp, f, k, v).M * v;
+    const double rate = (D_min(x + eps * w) - D_min(x)) / eps;
+    EXPECT_GE(rate, -1e-4) << "trial " << trial;
+    ++checked;
+    FieldSample<double> summed = f;  // the normal taken from F_env alone
+    summed.n_nearest_W = f.n_W;
+    const V2 ws = modulation_matrix(mp, summed, k, v).M * v;
+    if ((D_min(x + eps * ws) - D_min(x)) / eps < -1e-3) ++summed_violations;
+  }
+  EXPECT_GE(checked, 9900);
+  EXPECT_GT(summed_violations, checked / 20) << "the check would not catch the summed-repulsion normal";
 }
 
 TEST(Modulation, ClosedFormEqualsEigenDecomposition) {

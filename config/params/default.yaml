@@ -21,6 +21,7 @@ modulation:
   kappa_t: 0.6
   phi_max: 0.7854  # rad
   delta_hyst: 0.15
+  intent_memory: 5  # s
 deadlock:
   r_max: 2.5  # m
   omega_window: 3.141592654  # rad
@@ -74,7 +75,7 @@ anftsmc:
   eta: 0.5  # N
   delta_max: 50  # N
 td:
-  r: 4  # m/s^2
+  r: 40  # m/s^2
   h0: 0.01  # s
 tracker:
   k_yaw: 2  # 1/s

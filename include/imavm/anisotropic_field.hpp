@@ -58,7 +58,8 @@ struct AnisotropicFieldParams {
 template <typename S = double>
 struct FieldSample {
   Vec2<S> F_env_W = Vec2<S>::Zero();             ///< Eq. (15), world frame.
-  Vec2<S> n_W = Vec2<S>::UnitX();                ///< Unit normal used by the modulation (see field()).
+  Vec2<S> n_W = Vec2<S>::UnitX();                ///< Direction of F_env (see field()).
+  Vec2<S> n_nearest_W = Vec2<S>::UnitX();        ///< grad D_min / |grad D_min|: (13b) at the nearest point.
   S U = S(0);                                    ///< U_rep.
   S D_min = std::numeric_limits<S>::infinity();  ///< min_i D_i (anisotropic distance) [m].
   std::size_t nearest = 0;                       ///< Index of the point achieving D_min.
@@ -103,10 +104,11 @@ S point_weight(const AnisotropicFieldParams<S>& p, const Vec2<S>* pts, std::size
 /// Evaluates Eq. (15) over `pts` (ordered along the boundary, as a scan gives them) at x with
 /// heading theta_h.
 ///
-/// The normal n_W used by the modulation is the direction of the aggregate repulsion F_env (smooth
-/// in x, equal to the wall normal for a straight wall and dominated by the nearest points close to
-/// the boundary). Where the aggregate cancels (|F_env| below 1e-9 of its terms' sum, e.g. on the
-/// centre line of a corridor) the nearest point's normalised gradient (13b) is used instead.
+/// Two normals: n_nearest_W, the normalised gradient (13b) of D_min (at the nearest point: what
+/// Theorem 2 needs on the boundary), and n_W, the direction of the aggregate repulsion F_env (smooth
+/// in x, equal to the wall normal for a straight wall; where the aggregate cancels, |F_env| below
+/// 1e-9 of its terms' sum as on the centre line of a corridor, n_nearest_W). The modulation blends
+/// them (modulation_normal()).
 ///
 /// The points are taken in chunks: a first pass over a chunk computes the metric distances, their
 /// reciprocals and the half-segments of w_i with no branch and no loop-carried value (the compiler
@@ -194,14 +196,14 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
   out.contributors = contributors;
   out.nearest = nearest;
   out.D_min = std::sqrt(D2_min);
-  const S fn = out.F_env_W.norm();
-  if (out.contributors > 0 && fn > S(1e-9) * magnitude_sum / p.lambda_long) {
-    out.n_W = out.F_env_W / fn;
-  } else if (n > 0) {
+  if (n > 0) {
     const Vec2<S> g = anisotropic_distance_gradient(A, x, pts[out.nearest]);
     const S gn = g.norm();
-    if (gn > S(0)) out.n_W = g / gn;
+    if (gn > S(0)) out.n_nearest_W = g / gn;
   }
+  const S fn = out.F_env_W.norm();
+  out.n_W = out.contributors > 0 && fn > S(1e-9) * magnitude_sum / p.lambda_long ? Vec2<S>(out.F_env_W / fn)
+                                                                                 : out.n_nearest_W;
   return out;
 }
 

@@ -6,6 +6,8 @@
 /// yields a zero reference (the robot brakes) and a negative status.
 
 #include <cstddef>
+#include <cstdio>
+#include <cstdlib>
 
 #include "imavm/formation.hpp"
 #include "imavm/modulation.hpp"
@@ -62,6 +64,10 @@ struct FollowerInput {
   ScanView<S> scan{};
   Pose2<S> pose{};
   LeaderState<S> leader{};
+  /// The other robots' poses (the leader's included), which the safety filter keeps clear of;
+  /// none by default. Not owned; read during step_formation() only.
+  const Pose2<S>* robots = nullptr;
+  std::size_t robot_count = 0;
 };
 
 template <typename S = double>
@@ -85,7 +91,7 @@ class FollowerController {
   explicit FollowerController(const FollowerParams<S>& p = {})
       : p_((p.validate(), p)),
         perception_(p.linking, p.max_beams, p.max_points),
-        chirality_(p.modulation),
+        chirality_(p.modulation, p.dt),
         tracker_(p.tracker, p.robot),
         safety_(p.safety, p.dt) {}
 
@@ -136,7 +142,7 @@ class FollowerController {
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
     if (p_.strategy == Strategy::imavm) {
       const auto& pts = perception_.augmented();
-      o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size());
+      o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_safe_W = o.safety.v_W;
     }
     tracker_.set_reference(o.v_safe_W, L.pose.theta);

@@ -70,6 +70,10 @@ struct LeaderInput {
   Vec2<S> v_cmd_B = Vec2<S>::Zero();  ///< Delayed operator command v_cmd (Eq. (12)), body frame.
   Pose2<S> pose{};                    ///< Odometry pose.
   Vec2<S> v_W = Vec2<S>::Zero();      ///< Measured planar velocity, world frame.
+  /// The other robots' poses (from the formation network), which the safety filter keeps clear of;
+  /// none by default. Not owned; read during step() only.
+  const Pose2<S>* robots = nullptr;
+  std::size_t robot_count = 0;
 };
 
 template <typename S = double>
@@ -98,7 +102,7 @@ class LeaderController {
       : p_((p.validate(), p)),
         perception_(p.linking, p.max_beams, p.max_points),
         flux_work_(p.max_beams),
-        chirality_(p.modulation),
+        chirality_(p.modulation, p.dt),
         stagnation_(p.deadlock, p.dt),
         supervisor_(p.deadlock),
         arbitrator_(p.arbitration),
@@ -187,7 +191,7 @@ class LeaderController {
     o.v_L_W = saturate_norm(o.v_L_W, p_.max_speed);
     if (p_.strategy == Strategy::imavm) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = perception_.augmented();
-      o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size());
+      o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_L_W = o.safety.v_W;
     }
     o.w_obs = passage_width(in.scan, p_.formation);

@@ -47,6 +47,8 @@ struct ModulationParams {
   S phi_max = S(0.7854);     ///< Chiral tilt on the boundary [rad], in [0, 1.4] (tan(phi) <= 5.8).
   S delta_hyst = S(0.15);    ///< delta_hyst of Eq. (19) (Table 1), on the normalised command, [0, 1).
   int initial_k_chi = 1;     ///< k_chi before the operator first leans to a side: +1 or -1.
+  S intent_memory = S(5.0);  ///< A lean given while no obstacle is in range chooses the side of
+                             ///< the next one met within this long [s], >= 0 (0: forgotten).
   bool tail_effect = false;  ///< true: damp the normal component also when moving away.
 
   void validate() const {
@@ -56,6 +58,7 @@ struct ModulationParams {
     check_non_negative(o, "kappa_t", kappa_t);
     check_range(o, "phi_max", phi_max, S(0), S(1.4), false, false, "rad");
     check_range(o, "delta_hyst", delta_hyst, S(0), S(1), false, true);
+    check_non_negative(o, "intent_memory", intent_memory, "s");
     if (initial_k_chi != 1 && initial_k_chi != -1)
       throw Error("ModulationParams.initial_k_chi = " + std::to_string(initial_k_chi) +
                   " is out of range: allowed -1 or 1");
@@ -89,13 +92,28 @@ S modulation_weight(const ModulationParams<S>& p, S D_min) {
   return (S(1) - s) * (S(1) - s);
 }
 
+/// The modulation's normal: n = normalise((1 - w) n_F + w n_D), with n_F the direction of F_env,
+/// n_D = grad D_min / |grad D_min| and w the schedule weight (1 on the boundary, 0 from rho_0 on).
+/// On the boundary n = n_D exactly, so that n^T M v = lambda_n n^T v = 0 there is the rate of change
+/// of D_min itself (Theorem 2, Eqs. (69)-(74), holds as proved); away from it the smooth aggregate
+/// direction keeps the detour free of the jumps of the nearest point (at the bisector of a corner
+/// n_D switches between the walls). The paper's n_i of Eq. (15) is read as this normal; with
+/// n = n_F alone the modulated velocity can decrease D_min on the boundary (tested).
+template <typename S>
+Vec2<S> modulation_normal(const ModulationParams<S>& p, const FieldSample<S>& f) {
+  const S w = modulation_weight(p, f.D_min);
+  const Vec2<S> n = (S(1) - w) * f.n_W + w * f.n_nearest_W;
+  const S len = n.norm();
+  return len > S(1e-6) ? Vec2<S>(n / len) : f.n_nearest_W;
+}
+
 /// Eq. (21) for command v_in (v_in only decides the tail-effect rule).
 template <typename S>
 ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSample<S>& f, int k_chi,
                                      const Vec2<S>& v_in,
                                      ModulationVariant variant = ModulationVariant::chiral) {
   ModulationFrame<S> m;
-  m.n = f.n_W;
+  m.n = modulation_normal(p, f);
   m.t = chiral_tangent(m.n, k_chi);
   m.h = f.D_min - p.r_safe;
   if (!f.has_obstacle() || !(f.D_min < p.rho_0)) return m;  // M = I
@@ -122,27 +140,53 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
 /// would then read as a lean to the other side and k_chi would flip back and forth (the detour
 /// oscillates). Holding the engagement normal keeps Eq. (19) a test of the operator's intent, which
 /// is what the paper asks of it ("inheriting the topological detour direction").
+///
+/// Early intent (the paper is silent): an operator leans before the obstacle is in range (Fig. 15c:
+/// a brief lateral intent "before the long wall"). While no obstacle is in range, the command's lean
+/// is measured against its own recent direction (an average over ~1 s of the commands that did not
+/// lean): a lean beyond delta_hyst is remembered, and the next obstacle met within intent_memory takes that side. With the obstacle
+/// ahead (n ~ -forward) this is the k_chi Eq. (19) would give for the same lean in range.
 template <typename S = double>
 class ChiralitySelector {
  public:
-  explicit ChiralitySelector(const ModulationParams<S>& p = {}) : delta_(p.delta_hyst), k0_(p.initial_k_chi) {
+  explicit ChiralitySelector(const ModulationParams<S>& p = {}, S dt = S(0.05))
+      : delta_(p.delta_hyst), k0_(p.initial_k_chi), memory_(p.intent_memory), dt_(dt) {
     k_ = k0_;
   }
   void reset() {
     k_ = k0_;
     engaged_ = false;
+    pending_age_ = std::numeric_limits<S>::infinity();
+    forward_ = Vec2<S>::Zero();
   }
   int update(const Vec2<S>& n, const Vec2<S>& v_cmd, bool obstacle_in_range) {
+    const S speed = v_cmd.norm();
+    const bool moving = speed > S(1e-6) && v_cmd.allFinite();
+    pending_age_ += dt_;
     if (!obstacle_in_range || !n.allFinite()) {
       engaged_ = false;
+      if (moving) {  // a lean against the recent direction of the command
+        const Vec2<S> u = v_cmd / speed;
+        const S fn = forward_.norm();
+        const S c = fn > S(0.5) ? cross2(Vec2<S>(forward_ / fn), u) : S(0);
+        if (std::abs(c) > delta_) {
+          pending_ = c > S(0) ? -1 : 1;
+          pending_age_ = S(0);
+        } else {
+          // the reference direction follows the command only while it does not lean, so the return
+          // from a lean does not read as a lean the other way
+          forward_ += S(0.05) * (u - forward_);  // ~1 s average at 20 Hz
+        }
+      }
       return k_;
     }
     if (!engaged_) {
       n_ref_ = n;
       engaged_ = true;
+      if (pending_age_ <= memory_) k_ = pending_;
+      pending_age_ = std::numeric_limits<S>::infinity();
     }
-    const S speed = v_cmd.norm();
-    if (!(speed > S(1e-6)) || !v_cmd.allFinite()) return k_;
+    if (!moving) return k_;
     const S c = cross2(n_ref_, Vec2<S>(v_cmd / speed));
     if (std::abs(c) > delta_) k_ = c > S(0) ? 1 : -1;
     return k_;
@@ -152,9 +196,12 @@ class ChiralitySelector {
  private:
   S delta_;
   int k0_;
-  int k_ = 1;
+  S memory_, dt_;
+  int k_ = 1, pending_ = 1;
+  S pending_age_ = std::numeric_limits<S>::infinity();
   bool engaged_ = false;
   Vec2<S> n_ref_ = Vec2<S>::UnitX();
+  Vec2<S> forward_ = Vec2<S>::Zero();
 };
 
 }  // namespace imavm

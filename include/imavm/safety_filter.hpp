@@ -23,9 +23,11 @@
 /// The problem min |v - v_des|^2 subject to the half-planes is solved exactly in closed form: the
 /// optimum is v_des, its projection onto one constraint line, or the intersection of two. Only
 /// constraints that can be active enter it: the tightest point per direction sector (`sectors`)
-/// plus, after a check over every point in range, the most violated remaining ones (at most
-/// `max_extra`). Points with gamma (d_i - d_safe) >= 2 |v_des| cannot be active (0 is feasible, so
-/// the optimum is within |v_des| of v_des) and are skipped. When the constraints cannot all hold
+/// plus, after a check over every point, the most violated remaining ones (at most `max_extra`;
+/// should that not suffice, v is shrunk until every constraint holds). The first pass skips points
+/// with gamma (d_i - d_safe) >= 2 |v_des| (when standing still is feasible the optimum is within
+/// |v_des| of v_des, so they cannot be active); the check skips only those with
+/// gamma (d_i - d_safe) >= |v|, which v satisfies. When the constraints cannot all hold
 /// (squeezed inside the margin from opposite sides) the candidate with the smallest worst violation
 /// is returned and the output says so. No allocation, no exception.
 
@@ -34,6 +36,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <utility>
 
 #include "imavm/common.hpp"
 
@@ -47,7 +50,7 @@ struct SafetyFilterParams {
   S half_length = S(0.25); ///< Footprint half extent along the body x axis [m], > 0 (the URDF's).
   S half_width = S(0.20);  ///< Footprint half extent along the body y axis [m], > 0.
   int sectors = 12;        ///< Direction sectors, one constraint each, in [4, 16].
-  int max_extra = 4;       ///< Further constraints added after the check over all points, [0, 8].
+  int max_extra = 8;       ///< Further constraints added after the check over all points, [0, 12].
 
   void validate(S dt) const {
     const char* o = "SafetyFilterParams";
@@ -60,8 +63,8 @@ struct SafetyFilterParams {
     check_positive(o, "half_width", half_width, "m");
     if (sectors < 4 || sectors > 16)
       throw Error("SafetyFilterParams.sectors = " + std::to_string(sectors) + " is out of range: allowed [4, 16]");
-    if (max_extra < 0 || max_extra > 8)
-      throw Error("SafetyFilterParams.max_extra = " + std::to_string(max_extra) + " is out of range: allowed [0, 8]");
+    if (max_extra < 0 || max_extra > 12)
+      throw Error("SafetyFilterParams.max_extra = " + std::to_string(max_extra) + " is out of range: allowed [0, 12]");
   }
 };
 
@@ -102,11 +105,35 @@ FootprintDistance<S> footprint_distance(const Vec2<S>& p, const Vec2<S>& x, S co
   return out;
 }
 
+/// Signed distance between two footprints (rectangles of half extents hx, hy) at poses a and b,
+/// and the unit gradient of that distance with respect to a's position (pointing from b to a). For
+/// disjoint rectangles the distance is attained at a vertex of one of them, so it is the smallest of
+/// the eight vertex-to-rectangle distances; overlapping, the deepest vertex gives it.
+template <typename S>
+FootprintDistance<S> footprint_separation(const Pose2<S>& a, const Pose2<S>& b, S hx, S hy) {
+  const S ca = std::cos(a.theta), sa = std::sin(a.theta), cb = std::cos(b.theta), sb = std::sin(b.theta);
+  FootprintDistance<S> best;
+  const S sx[4] = {hx, hx, -hx, -hx}, sy[4] = {hy, -hy, -hy, hy};
+  for (int k = 0; k < 4; ++k) {
+    // a vertex of a against b: moving a moves the vertex, d grows along n (from b to the vertex)
+    const Vec2<S> va = a.p_W + Vec2<S>(ca * sx[k] - sa * sy[k], sa * sx[k] + ca * sy[k]);
+    const FootprintDistance<S> fa = footprint_distance(va, b.p_W, cb, sb, hx, hy);
+    if (fa.d < best.d) best = fa;
+    // a vertex of b against a: moving a towards it shrinks d, so the gradient is -n
+    const Vec2<S> vb = b.p_W + Vec2<S>(cb * sx[k] - sb * sy[k], sb * sx[k] + cb * sy[k]);
+    FootprintDistance<S> fb = footprint_distance(vb, a.p_W, ca, sa, hx, hy);
+    fb.n_W = -fb.n_W;
+    if (fb.d < best.d) best = fb;
+  }
+  return best;
+}
+
 template <typename S = double>
 struct SafetyOutput {
   Vec2<S> v_W = Vec2<S>::Zero();                 ///< The filtered velocity.
   bool modified = false;                         ///< v_W differs from the input.
   bool feasible = true;                          ///< Every constraint holds (false: squeezed).
+  bool shrunk = false;                           ///< The extra constraints ran out and v was scaled down.
   int constraints = 0;                           ///< Constraints in the final solve.
   S d_min = std::numeric_limits<S>::infinity();  ///< Smallest footprint distance to a point [m].
 };
@@ -114,30 +141,51 @@ struct SafetyOutput {
 template <typename S = double>
 class SafetyFilter {
  public:
-  static constexpr int kMax = 24;
+  static constexpr int kMax = 28;
 
   SafetyFilter(const SafetyFilterParams<S>& p, S dt) : p_((p.validate(dt), p)) {}
 
-  /// Filters v_des (world frame) for the robot at `pose` among the points pts[0..n) (world frame).
-  SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n) const {
+  /// Filters v_des (world frame) for the robot at `pose` among the points pts[0..n) (world frame)
+  /// and the other robots' footprints at poses robots[0..n_robots) (from the formation network).
+  /// Against another robot the filter takes half the barrier, n . v <= gamma / 2 (d - d_safe): when
+  /// both robots run it, their relative velocity keeps the full barrier (the reciprocal form of
+  /// Wang, Ames and Egerstedt 2017), with the same one-step guarantee, since the distance between
+  /// two convex sets is convex in their relative translation.
+  SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
+                         const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) const {
     SafetyOutput<S> out;
     out.v_W = v_des;
-    if (!p_.enabled || !v_des.allFinite()) return out;
+    if (!p_.enabled) return out;
+    if (!v_des.allFinite()) {  // nothing sensible to keep: stand still
+      out.v_W = Vec2<S>::Zero();
+      out.modified = true;
+      out.feasible = false;
+      return out;
+    }
     const S c = std::cos(pose.theta), s = std::sin(pose.theta);
     const S vmax = v_des.norm();
+    // constraint i: the points first, then the robots
+    auto constraint = [&](std::size_t i) {
+      if (i < n) {
+        const FootprintDistance<S> f = footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
+        return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - p_.d_safe)}, f.d);
+      }
+      const FootprintDistance<S> f = footprint_separation(pose, robots[i - n], p_.half_length, p_.half_width);
+      return std::make_pair(Constraint{Vec2<S>(-f.n_W), S(0.5) * p_.gamma * (f.d - p_.d_safe)}, f.d);
+    };
+    const std::size_t total = n + (robots ? n_robots : 0);
     // tightest constraint per sector: smallest b_i = gamma (d_i - d_safe)
     std::array<Constraint, 16> sector{};
     for (auto& k : sector) k.b = std::numeric_limits<S>::infinity();
     const S skip = S(2) * vmax + S(1e-9);
     const S inv_sector = S(p_.sectors) / (S(2) * pi<S>());
-    for (std::size_t i = 0; i < n; ++i) {
-      const FootprintDistance<S> f = footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
-      out.d_min = std::min(out.d_min, f.d);
-      const S b = p_.gamma * (f.d - p_.d_safe);
-      if (b >= skip) continue;
-      int k = int((std::atan2(f.n_W.y(), f.n_W.x()) + pi<S>()) * inv_sector);
+    for (std::size_t i = 0; i < total; ++i) {
+      const auto [con, d] = constraint(i);
+      out.d_min = std::min(out.d_min, d);
+      if (con.b >= skip) continue;
+      int k = int((std::atan2(con.a.y(), con.a.x()) + pi<S>()) * inv_sector);
       k = std::min(std::max(k, 0), p_.sectors - 1);
-      if (b < sector[std::size_t(k)].b) sector[std::size_t(k)] = Constraint{f.n_W, b};
+      if (con.b < sector[std::size_t(k)].b) sector[std::size_t(k)] = con;
     }
     std::array<Constraint, kMax> set{};
     int m = 0;
@@ -146,20 +194,31 @@ class SafetyFilter {
     if (m == 0) return out;
     Vec2<S> v = solve(v_des, set.data(), m, out.feasible);
     // every point in range must hold; add the most violated ones and solve again
-    for (int extra = 0; extra < p_.max_extra && m < kMax; ++extra) {
-      S worst = S(1e-9);
+    bool zero_feasible = true;  // every b_i >= 0: standing still satisfies every constraint
+    for (int extra = 0;; ++extra) {
+      S worst = S(1e-9), scale = S(1);
       Constraint add{};
-      for (std::size_t i = 0; i < n; ++i) {
-        const FootprintDistance<S> f = footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
-        const S b = p_.gamma * (f.d - p_.d_safe);
-        if (b >= skip) continue;
-        const S viol = f.n_W.dot(v) - b;
+      for (std::size_t i = 0; i < total; ++i) {
+        const Constraint con = constraint(i).first;
+        const S b = con.b;
+        if (b < S(0)) zero_feasible = false;
+        if (b >= v.norm()) continue;  // a . v <= |v| <= b: holds
+        const S nv = con.a.dot(v), viol = nv - b;
+        if (viol > S(1e-9) && b >= S(0)) scale = std::min(scale, b / nv);
         if (viol > worst) {
           worst = viol;
-          add = Constraint{f.n_W, b};
+          add = con;
         }
       }
       if (!(worst > S(1e-9))) break;
+      if (extra >= p_.max_extra || m >= kMax) {
+        // the extra constraints ran out: shrink v until every constraint holds (possible whenever
+        // standing still is feasible, since then each holds for small enough a multiple of v)
+        if (zero_feasible) v *= scale;
+        out.feasible = zero_feasible;
+        out.shrunk = zero_feasible;
+        break;
+      }
       set[std::size_t(m++)] = add;
       v = solve(v_des, set.data(), m, out.feasible);
     }

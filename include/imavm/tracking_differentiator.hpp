@@ -13,7 +13,9 @@ namespace imavm {
 
 template <typename S = double>
 struct TrackingDifferentiatorParams {
-  S r = S(4.0);    ///< Speed factor: the largest |d x2/dt| [units/s^2], > 0.
+  S r = S(40.0);   ///< Speed factor: the largest |d x2/dt| [units/s^2], > 0. Fast enough that the
+                   ///< velocity loop follows a 20 Hz reference within about a period (the safety
+                   ///< filter assumes it; at 4 a reversal of 1.4 m/s took 1.2 s and 0.6 m).
   S h0 = S(0.01);  ///< Filter factor [s], >= the step h; larger smooths more. > 0.
 
   void validate() const {

@@ -1,0 +1,247 @@
+#include "imavm/safety_filter.hpp"
+
+#include <random>
+#include <vector>
+
+#include "imavm/leader_controller.hpp"
+#include "test_util.hpp"
+
+namespace imavm::test {
+namespace {
+
+using SP = SafetyFilterParams<double>;
+constexpr double kDt = 0.05;
+
+// An independent oracle: the signed distance from p to the rectangle (half extents hx, hy) at
+// pose (x, yaw), from its four edges and an inside test.
+double oracle_distance(const V2& p, const V2& x, double yaw, double hx, double hy) {
+  const Mat2<double> R = rotation(yaw);
+  const V2 c[4] = {x + R * V2(-hx, -hy), x + R * V2(hx, -hy), x + R * V2(hx, hy), x + R * V2(-hx, hy)};
+  double d = 1e9;
+  bool inside = true;
+  for (int k = 0; k < 4; ++k) {
+    const V2 a = c[k], b = c[(k + 1) % 4], e = b - a;
+    const double s = std::clamp((p - a).dot(e) / e.squaredNorm(), 0.0, 1.0);
+    d = std::min(d, (a + s * e - p).norm());
+    if (cross2(e, V2(p - a)) < 0) inside = false;
+  }
+  return inside ? -d : d;
+}
+
+/// Random obstacle points around the origin: wall pieces, arcs and loose clusters, some of them
+/// inside the margin or the footprint.
+std::vector<V2> random_points(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<V2> pts;
+  const int parts = 1 + int(3 * std::abs(u(rng)));
+  for (int k = 0; k < parts; ++k) {
+    const int kind = int(3 * std::abs(u(rng))) % 3;
+    if (kind == 0) {
+      const V2 a(1.5 * u(rng), 1.5 * u(rng)), b = a + V2(u(rng), u(rng));
+      for (int i = 0; i < 20; ++i) pts.push_back(a + (b - a) * (i / 19.0));
+    } else if (kind == 1) {
+      const V2 c(1.5 * u(rng), 1.5 * u(rng));
+      const double r = 0.1 + 0.4 * std::abs(u(rng)), a0 = 3 * u(rng);
+      for (int i = 0; i < 20; ++i) pts.push_back(c + r * V2(std::cos(a0 + 0.3 * i), std::sin(a0 + 0.3 * i)));
+    } else {
+      for (int i = 0; i < 10; ++i) pts.emplace_back(1.5 * u(rng), 1.5 * u(rng));
+    }
+  }
+  return pts;
+}
+
+/// The exact QP over every point's constraint (all candidates: v_des, projections, pairwise
+/// intersections), independent of the filter's sector selection.
+bool exact_qp(const V2& v_des, const std::vector<V2>& a, const std::vector<double>& b, V2& best) {
+  double best_cost = 1e300;
+  auto ok = [&](const V2& v) {
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (a[i].dot(v) > b[i] + 1e-9) return false;
+    return true;
+  };
+  auto take = [&](const V2& v) {
+    if (ok(v) && (v - v_des).squaredNorm() < best_cost) {
+      best_cost = (v - v_des).squaredNorm();
+      best = v;
+    }
+  };
+  take(v_des);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double e = a[i].dot(v_des) - b[i];
+    if (e > 0) take(V2(v_des - e * a[i]));
+    for (std::size_t j = i + 1; j < a.size(); ++j) {
+      const double det = a[i].x() * a[j].y() - a[i].y() * a[j].x();
+      if (std::abs(det) < 1e-12) continue;
+      take(V2((b[i] * a[j].y() - b[j] * a[i].y()) / det, (a[i].x() * b[j] - a[j].x() * b[i]) / det));
+    }
+  }
+  return best_cost < 1e300;
+}
+
+TEST(SafetyFilter, FootprintDistanceMatchesThePolygonAndItsGradient) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 10000; ++i) {
+    const V2 x(u(rng), u(rng)), p(2 * u(rng), 2 * u(rng));
+    const double yaw = 3.2 * u(rng);
+    const auto f = footprint_distance(p, x, std::cos(yaw), std::sin(yaw), 0.25, 0.2);
+    ASSERT_NEAR(f.d, oracle_distance(p, x, yaw, 0.25, 0.2), 1e-12) << i;
+    ASSERT_NEAR(f.n_W.norm(), 1.0, 1e-12);
+    // grad_x d = -n: moving the robot by h e changes d by -h n . e
+    const V2 e = V2(u(rng), u(rng)).normalized();
+    const double h = 1e-7;
+    const double fd = (oracle_distance(p, x + h * e, yaw, 0.25, 0.2) - f.d) / h;
+    if (std::abs(std::abs(f.d) - 0.0) > 1e-5) {
+      ASSERT_NEAR(fd, -f.n_W.dot(e), 1e-4) << i;
+    }
+  }
+}
+
+// The guarantee of the file comment, over 10^4 seeded point sets, poses and commands: the velocity
+// held for one period keeps every point's distance above d_safe + (1 - gamma dt)(d - d_safe) (so a
+// point outside the margin stays outside and one inside is never approached), measured with the
+// independent oracle at the new pose; whenever no point starts inside the margin the problem is
+// feasible; and, unless the filter had to shrink, the output is the exact optimum over all points.
+TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
+  const SP p;
+  const SafetyFilter<double> sf(p, kDt);
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int modified = 0, shrunk = 0, compared = 0;
+  for (int trial = 0; trial < 10000; ++trial) {
+    const auto pts = random_points(rng);
+    Pose2<double> pose;
+    pose.p_W = V2(0.3 * u(rng), 0.3 * u(rng));
+    pose.theta = 3.2 * u(rng);
+    const V2 v_des = 1.2 * V2(u(rng), u(rng));
+    const auto out = sf.filter(v_des, pose, pts.data(), pts.size());
+    modified += out.modified;
+    shrunk += out.shrunk;
+    bool outside = true;
+    std::vector<V2> a;
+    std::vector<double> b;
+    for (const auto& q : pts) {
+      const double d = oracle_distance(q, pose.p_W, pose.theta, p.half_length, p.half_width);
+      outside = outside && d >= p.d_safe;
+      const auto f = footprint_distance(q, pose.p_W, std::cos(pose.theta), std::sin(pose.theta), p.half_length,
+                                        p.half_width);
+      a.push_back(f.n_W);
+      b.push_back(p.gamma * (d - p.d_safe));
+    }
+    if (outside) {
+      ASSERT_TRUE(out.feasible) << trial;
+    }
+    if (!out.feasible) continue;
+    const V2 next = pose.p_W + kDt * out.v_W;
+    for (const auto& q : pts) {
+      const double d0 = oracle_distance(q, pose.p_W, pose.theta, p.half_length, p.half_width);
+      const double d1 = oracle_distance(q, next, pose.theta, p.half_length, p.half_width);
+      ASSERT_GE(d1, p.d_safe + (1 - p.gamma * kDt) * (d0 - p.d_safe) - 1e-9) << "trial " << trial;
+    }
+    if (!out.shrunk) {
+      V2 best;
+      ASSERT_TRUE(exact_qp(v_des, a, b, best)) << trial;
+      ASSERT_LE((out.v_W - best).norm(), 1e-7) << "trial " << trial;
+      ++compared;
+    }
+  }
+  // the sample exercises the filter: most commands are changed, and most are compared exactly
+  EXPECT_GT(modified, 3000);
+  EXPECT_GT(compared, 9000);
+  RecordProperty("shrunk", shrunk);
+}
+
+// Far from everything the command passes bit for bit; so does one that already satisfies every
+// constraint (moving away from a wall), and a disabled filter changes nothing.
+TEST(SafetyFilter, ACommandThatKeepsTheBarrierIsUnchanged) {
+  SP p;
+  const SafetyFilter<double> sf(p, kDt);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    auto pts = random_points(rng);
+    for (auto& q : pts) q += V2(5, 0);  // far: every d >= d_safe + 2 |v| / gamma
+    Pose2<double> pose;
+    pose.theta = u(rng);
+    const V2 v = 0.9 * V2(u(rng), u(rng));
+    const auto out = sf.filter(v, pose, pts.data(), pts.size());
+    ASSERT_EQ(out.v_W, v);
+    ASSERT_FALSE(out.modified);
+  }
+  std::vector<V2> wall;
+  for (int i = -20; i <= 20; ++i) wall.emplace_back(0.4, 0.05 * i);  // 0.15 m ahead of the front face
+  Pose2<double> pose;
+  const V2 away(-0.8, 0.3);
+  EXPECT_EQ(sf.filter(away, pose, wall.data(), wall.size()).v_W, away);
+  const V2 towards(0.8, 0.0);
+  const auto f = sf.filter(towards, pose, wall.data(), wall.size());
+  EXPECT_NEAR(f.v_W.x(), p.gamma * (0.15 - p.d_safe), 1e-9);  // exactly the barrier's rate
+  p.enabled = false;
+  const SafetyFilter<double> off(p, kDt);
+  EXPECT_EQ(off.filter(towards, pose, wall.data(), wall.size()).v_W, towards);
+  // a non-finite command stops the robot
+  const auto nan = sf.filter(V2(std::nan(""), 0.0), pose, wall.data(), wall.size());
+  EXPECT_EQ(nan.v_W, V2::Zero());
+  EXPECT_FALSE(nan.feasible);
+}
+
+TEST(SafetyFilter, ParamsAreValidated) {
+  SP p;
+  p.gamma = 30;  // gamma dt = 1.5 > 1
+  EXPECT_THROW(SafetyFilter<double>(p, kDt), Error);
+  p = SP{};
+  p.d_safe = -0.1;
+  EXPECT_THROW(SafetyFilter<double>(p, kDt), Error);
+  p = SP{};
+  p.sectors = 2;
+  EXPECT_THROW(SafetyFilter<double>(p, kDt), Error);
+  try {
+    SP q;
+    q.gamma = 30;
+    SafetyFilter<double> f(q, kDt);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("gamma"), std::string::npos) << e.what();
+  }
+}
+
+// The composed leader: whatever the operator commands, in ASSIST or ESCAPE, v_L keeps the barrier
+// against every point of its augmented set (the scan's and the virtual ones).
+TEST(SafetyFilter, LeaderOutputKeepsTheBarrierOnRandomScans) {
+  LeaderParams<double> lp;
+  LeaderController<double> leader(lp);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> ranges(360);
+  int steps = 0, modified = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    // a scan of random boxes' worth of returns: a wall at a random distance and direction plus noise
+    const double wall = 0.35 + 1.5 * std::abs(u(rng)), dir = 3.2 * u(rng);
+    for (std::size_t i = 0; i < ranges.size(); ++i) {
+      const double a = -kPi + 2 * kPi * double(i) / 360.0;
+      const double c = std::cos(a - dir);
+      ranges[i] = c > 0.2 ? wall / c + 0.01 * u(rng) : std::numeric_limits<double>::infinity();
+    }
+    LeaderInput<double> in;
+    in.scan = ScanView<double>{ranges.data(), ranges.size(), -kPi, 2 * kPi / 360.0, 5.0};
+    for (int k = 0; k < 20; ++k) {
+      in.v_cmd_B = 0.8 * V2(u(rng), u(rng));
+      const auto out = leader.step(in);
+      ASSERT_TRUE(is_ok(out.status));
+      const auto& pts = leader.augmented_points();
+      const auto& sp = lp.safety;
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        const auto f = footprint_distance(pts.data()[i], in.pose.p_W, 1.0, 0.0, sp.half_length, sp.half_width);
+        if (f.d >= sp.d_safe) {
+          ASSERT_LE(f.n_W.dot(out.v_L_W), sp.gamma * (f.d - sp.d_safe) + 1e-9);
+        }
+      }
+      modified += out.safety.modified;
+      ++steps;
+    }
+  }
+  EXPECT_GT(modified, steps / 100);  // not vacuous: the filter does act on these scans
+}
+
+}  // namespace
+}  // namespace imavm::test
