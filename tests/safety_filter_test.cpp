@@ -1,5 +1,6 @@
 #include "imavm/safety_filter.hpp"
 
+#include <array>
 #include <random>
 #include <vector>
 
@@ -183,6 +184,66 @@ TEST(SafetyFilter, ACommandThatKeepsTheBarrierIsUnchanged) {
   const auto nan = sf.filter(V2(std::nan(""), 0.0), pose, wall.data(), wall.size());
   EXPECT_EQ(nan.v_W, V2::Zero());
   EXPECT_FALSE(nan.feasible);
+}
+
+double segment_distance(const V2& a, const V2& b, const V2& c, const V2& d) {
+  auto ps = [](const V2& p, const V2& u, const V2& v) {
+    const V2 e = v - u;
+    const double s = std::clamp((p - u).dot(e) / e.squaredNorm(), 0.0, 1.0);
+    return (u + s * e - p).norm();
+  };
+  return std::min(std::min(ps(a, c, d), ps(b, c, d)), std::min(ps(c, a, b), ps(d, a, b)));
+}
+
+/// An oracle for the distance between two footprints: the smallest edge-to-edge distance, 0 when
+/// they overlap (a vertex of one inside the other or crossing edges).
+double oracle_separation(const Pose2<double>& A, const Pose2<double>& B, double hx, double hy) {
+  auto corners = [&](const Pose2<double>& q) {
+    const Mat2<double> R = rotation(q.theta);
+    return std::array<V2, 4>{q.p_W + R * V2(-hx, -hy), q.p_W + R * V2(hx, -hy), q.p_W + R * V2(hx, hy),
+                             q.p_W + R * V2(-hx, hy)};
+  };
+  const auto a = corners(A), b = corners(B);
+  for (int k = 0; k < 4; ++k)
+    if (oracle_distance(a[k], B.p_W, B.theta, hx, hy) <= 0 || oracle_distance(b[k], A.p_W, A.theta, hx, hy) <= 0)
+      return 0.0;
+  double d = 1e9;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) d = std::min(d, segment_distance(a[i], a[(i + 1) % 4], b[j], b[(j + 1) % 4]));
+  return d;
+}
+
+// Two robots that both run the filter against each other keep the full barrier on their relative
+// motion, over 10^4 seeded pairs of poses and commands; and the separation the filter uses is the
+// oracle's distance for disjoint footprints.
+TEST(SafetyFilter, RobotsKeepTheirBarrierReciprocally) {
+  const SP p;
+  const SafetyFilter<double> sf(p, kDt);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int checked = 0, modified = 0;
+  for (int trial = 0; trial < 10000; ++trial) {
+    Pose2<double> A, B;
+    A.theta = 3.2 * u(rng);
+    B.p_W = V2(1.2 * u(rng), 1.2 * u(rng));
+    B.theta = 3.2 * u(rng);
+    const double d0 = oracle_separation(A, B, p.half_length, p.half_width);
+    if (d0 <= 0) continue;
+    ASSERT_NEAR(footprint_separation(A, B, p.half_length, p.half_width).d, d0, 1e-9) << trial;
+    if (d0 < p.d_safe) continue;
+    const V2 va = V2(u(rng), u(rng)), vb = V2(u(rng), u(rng));
+    const auto fa = sf.filter(va, A, nullptr, 0, &B, 1);
+    const auto fb = sf.filter(vb, B, nullptr, 0, &A, 1);
+    Pose2<double> A1 = A, B1 = B;
+    A1.p_W += kDt * fa.v_W;
+    B1.p_W += kDt * fb.v_W;
+    const double d1 = oracle_separation(A1, B1, p.half_length, p.half_width);
+    ASSERT_GE(d1, p.d_safe + (1 - p.gamma * kDt) * (d0 - p.d_safe) - 1e-9) << "trial " << trial;
+    modified += fa.modified || fb.modified;
+    ++checked;
+  }
+  EXPECT_GT(checked, 3000);
+  EXPECT_GT(modified, checked / 10);  // not vacuous: many pairs are close enough to be filtered
 }
 
 TEST(SafetyFilter, ParamsAreValidated) {

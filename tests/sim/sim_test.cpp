@@ -270,6 +270,42 @@ TEST(MasterStation, ALostFeedbackLinkFadesTheForceOutAndBackIn) {
   EXPECT_THROW(MasterStation(sp, device, dt, 0.1, 0.0), imavm::Error);
 }
 
+// Closed-loop safety on the real physics (ODE, the velocity loop, disturbances): one robot driven
+// at 0.3, 0.5 and 0.8 m/s, head-on and at +-30 degrees, past a wall's end, a box's corner and a
+// cylinder, and pushed into the corner of a pocket. The safety filter keeps its margin d_safe to
+// within one control step's travel (docs/equations.md, point 38): clearance >= d_safe - v dt.
+TEST(Scenario, SlidingPastWallEndsCornersAndCirclesKeepsTheMargin) {
+  const fs::path dir = scratch("slide");
+  const SimParams defaults;
+  const double d_safe = defaults.leader.safety.d_safe, dt = defaults.leader.dt;
+  const char* obstacles[] = {"{type: wall, points: [[3.0, 0.35], [3.0, 6.0]], thickness: 0.15}",
+                             "{type: box, center: [3.5, 0.6], size: [1.0, 1.0], yaw: 0.5}",
+                             "{type: cylinder, center: [3.0, 0.2], radius: 0.4}",
+                             "{type: wall, points: [[2.0, 1.0], [3.5, 1.0], [3.5, -1.0], [2.0, -1.0]], thickness: 0.15}"};
+  int runs = 0;
+  for (const char* ob : obstacles) {
+    for (double speed : {0.3, 0.5, 0.8}) {
+      for (double ang : {-0.52, 0.0, 0.52}) {
+        std::ostringstream y;
+        y << "name: slide\nduration: " << 6.0 / speed + 5.0 << "\nformation: {followers: []}\n"
+          << "world: {obstacles: [" << ob << "]}\n"
+          << "operator: {type: script, commands: [{t: 0, v: [" << speed * std::cos(ang) << ", "
+          << speed * std::sin(ang) << "]}]}\ndisturbance: {force: 1.0, torque: 0.1}\n";
+        const fs::path f = dir / "s.yaml";
+        std::ofstream(f) << y.str();
+        const Scenario sc = load_scenario(f.string(), {}, kParams);
+        RunOptions opt;
+        opt.write = false;
+        const RunSummary s = run_scenario(sc, opt);
+        EXPECT_EQ(s.contacts_leader_obstacle, 0) << ob << " at " << speed << " m/s, " << ang << " rad";
+        EXPECT_GE(s.min_clearance_leader_m, d_safe - speed * dt) << ob << " at " << speed << " m/s, " << ang << " rad";
+        ++runs;
+      }
+    }
+  }
+  EXPECT_EQ(runs, 36);
+}
+
 TEST(Scenario, DeterministicOutputs) {
   const fs::path out = scratch("determinism");
   run("corridor.yaml", {"duration=12"}, out / "a");
