@@ -151,6 +151,43 @@ TEST(LeaderController, DeepTrapTriggersEscapeTowardsTheOpening) {
   EXPECT_LT(o.v_L_W.x(), 0.0);
 }
 
+// A wall across the path (6 m, off-centre) and an operator who only pushes towards the goal behind
+// it: the leader stalls, the net-progress index confirms the deadlock, the escape retreats and then
+// follows the wall on one side until the way the operator asks for is clear, and the leader ends up
+// past the wall without coming closer than the safety margin (kinematic loop: the leader moves as
+// commanded; docs/equations.md points 42-43).
+TEST(LeaderController, AWallAcrossThePathIsPassedByFollowingIt) {
+  LeaderParams<double> p;
+  LeaderController<double> c(p);
+  World w;
+  w.segments.push_back({{2.0, -2.0}, {2.0, 4.0}});
+  Pose2<double> ps = pose(0, 0);
+  V2 v_prev = V2::Zero();
+  bool escaped = false, past = false;
+  double min_d = 1e9;
+  for (int k = 0; k < 1200 && !past; ++k) {  // 60 s
+    const Scan sc = make_scan(w, ps);
+    LeaderInput<double> in;
+    in.scan = sc.view();
+    in.pose = ps;
+    in.v_W = v_prev;
+    in.v_cmd_B = 0.5 * V2(6.0 - ps.p_W.x(), 1.0 - ps.p_W.y()).normalized();  // goal at (6, 1)
+    const auto o = c.step(in);
+    ASSERT_TRUE(is_ok(o.status));
+    escaped = escaped || o.mode == Mode::escape;
+    ps.p_W += p.dt * o.v_L_W;
+    v_prev = o.v_L_W;
+    for (double t = 0; t <= 1.0; t += 0.01) {  // footprint clearance to the wall segment
+      const V2 q = w.segments[0].a + t * (w.segments[0].b - w.segments[0].a);
+      min_d = std::min(min_d, footprint_distance(q, ps.p_W, 1.0, 0.0, p.safety.half_length, p.safety.half_width).d);
+    }
+    past = ps.p_W.x() > 2.6;
+  }
+  EXPECT_TRUE(escaped);
+  EXPECT_TRUE(past) << "leader at " << ps.p_W.transpose();
+  EXPECT_GE(min_d, p.safety.d_safe - 0.5 * p.dt);  // one step's travel at 0.5 m/s inside the margin at most
+}
+
 // NaN from the odometry or a NaN beam: zero velocity, zero force, a status saying why.
 TEST(LeaderController, BadInputGivesSafeStop) {
   LeaderController<double> c;

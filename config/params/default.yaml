@@ -36,11 +36,19 @@ deadlock:
   t_exit_hold: 0.5  # s
   exit_distance: 0.5  # m
   t_escape_max: 8  # s
+  t_progress: 5  # s
+  min_progress_path: 1  # m
 escape:
   window: 0.7  # rad
   r_view: 3  # m
   v_base: 0.5  # m/s
   eta_boost: 1.5
+  follow: 1
+  follow_distance: 0.6  # m
+  clear_range: 3  # m
+  clear_window: 0.6  # rad
+  t_follow_max: 30  # s
+  side_hold: 4  # s
 arbitration:
   w1: 0.3
   w2: 0.3

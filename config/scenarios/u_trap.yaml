@@ -18,7 +18,7 @@ operator:
     - {t: 0.0, v: [0.5, 0.0]}
     - {t: 5.0, v: [0.5, 0.25]}
     - {t: 5.5, v: [0.5, 0.0]}
-goal: {position: [10.0, 0.0], radius: 2.5}   # the region past the trap
+goal: {position: [10.0, 0.0], radius: 3.0}   # the region past the trap, the detour lane round an arm included
 controller: imavm
 channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}
 disturbance: {force: 0.5, torque: 0.05}

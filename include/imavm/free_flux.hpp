@@ -16,6 +16,15 @@ struct EscapeParams {
   S r_view = S(3.0);     ///< R_view of Eq. (33) [m], > 0.
   S v_base = S(0.5);     ///< v_base of Eq. (36) [m/s], > 0.
   S eta_boost = S(1.5);  ///< eta_boost of Eq. (36), >= 1.
+  // boundary following (docs/equations.md point 43): after the retreat of Eqs. (33)-(36) ...
+  S follow = S(1);             ///< 1: follow the obstacle's boundary on one side until the operator's
+                               ///< direction is clear; 0: the paper's escape alone.
+  S follow_distance = S(0.6);  ///< ... keeping D_min at this distance [m], > 0 ...
+  S clear_range = S(3.0);      ///< ... until every beam within clear_window of the operator's
+                               ///< direction reaches this far [m], > 0 ...
+  S clear_window = S(0.6);     ///< ... [rad], (0, pi] ...
+  S t_follow_max = S(30.0);    ///< ... or this long [s], > 0.
+  S side_hold = S(4.0);        ///< After it, the detour side is held this long [s], >= 0.
 
   void validate() const {
     const char* o = "EscapeParams";
@@ -23,6 +32,12 @@ struct EscapeParams {
     check_positive(o, "r_view", r_view, "m");
     check_positive(o, "v_base", v_base, "m/s");
     check_range(o, "eta_boost", eta_boost, S(1), S(10), false, false);
+    if (follow != S(0) && follow != S(1)) throw Error("EscapeParams.follow = " + std::to_string(follow) + " is out of range: allowed 0 or 1");
+    check_positive(o, "follow_distance", follow_distance, "m");
+    check_positive(o, "clear_range", clear_range, "m");
+    check_range(o, "clear_window", clear_window, S(0), pi<S>(), true, false, "rad");
+    check_positive(o, "t_follow_max", t_follow_max, "s");
+    check_non_negative(o, "side_hold", side_hold, "s");
   }
 };
 
@@ -102,6 +117,20 @@ template <typename S>
 FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& p, S robot_yaw) {
   std::vector<S> work(scan.count);
   return max_flux_heading(scan, p, robot_yaw, work.data());
+}
+
+/// True when every beam within window / 2 of `heading_B` (body frame) reaches `range` (or returns
+/// nothing): the way the operator asks to go is open.
+template <typename S>
+bool direction_clear(const ScanView<S>& scan, S heading_B, S window, S range) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < scan.count; ++i) {
+    if (std::abs(wrap_angle(scan.angle(i) - heading_B)) > S(0.5) * window) continue;
+    ++n;
+    const S r = scan.ranges[i];
+    if (std::isfinite(r) && r < range) return false;
+  }
+  return n > 0;
 }
 
 /// Eq. (36): v_esc = eta_boost v_base u_esc.

@@ -88,6 +88,7 @@ struct LeaderOutput {
   S theta_esc = S(0);                    ///< Eq. (34) [rad].
   int k_chi = 1;
   S omega = S(0), lambda_stagnation = S(0), lambda_conflict = S(0), D_lock = S(0), alpha = S(0);
+  S lambda_progress = S(0);  ///< Net-progress index (ProgressMonitor), part of D_lock.
   S sigma = S(1), w_obs = S(0);
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
@@ -104,6 +105,7 @@ class LeaderController {
         flux_work_(p.max_beams),
         chirality_(p.modulation, p.dt),
         stagnation_(p.deadlock, p.dt),
+        progress_(p.deadlock, p.dt),
         supervisor_(p.deadlock),
         arbitrator_(p.arbitration),
         haptic_(p.haptic),
@@ -114,6 +116,7 @@ class LeaderController {
     heading_ = HeadingTracker<S>();
     chirality_.reset();
     stagnation_.reset();
+    progress_.reset();
     supervisor_.reset();
     arbitrator_.reset();
     haptic_.reset();
@@ -155,8 +158,11 @@ class LeaderController {
     o.omega = entrapment_index(in.scan, p_.deadlock, heading_B);
     o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
     o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
-    o.D_lock = deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict);
+    // Eq. (31), or the net-progress index (point 42) when larger
+    o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
+    o.D_lock = std::max(deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict), o.lambda_progress);
     if (p_.strategy == Strategy::imavm) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
+    if (p_.strategy == Strategy::imavm && p_.escape.follow == S(1)) follow_escape(in, o);
     o.mode = p_.strategy == Strategy::imavm ? supervisor_.mode() : Mode::assist;
 
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
@@ -202,16 +208,78 @@ class LeaderController {
 
   const LeaderParams<S>& params() const { return p_; }
   int escape_activations() const { return supervisor_.activations(); }
+  /// The side of the boundary-following escape: +1 left, -1 right, 0 not following.
+  int escape_side() const { return following_ ? side_ : 0; }
   /// The augmented point set of the last step (P_aug), for logging and plots.
   const PointBuffer<S>& augmented_points() const { return perception_.augmented(); }
 
  private:
+  /// Boundary-following escape (docs/equations.md point 43). On entering ESCAPE it picks a side:
+  /// the one with clearly more free flux at +-90 degrees from the operator's direction, else the
+  /// side the operator's chirality already chose. It first retreats along the free-flux heading of
+  /// Eqs. (33)-(36) for exit_distance (the paper's escape); then, until the operator's direction is
+  /// clear (direction_clear), or t_follow_max, v_esc runs along the
+  /// nearest boundary on that side, regulating D_min to follow_distance; the side is handed to the
+  /// chirality for side_hold after it, so ASSIST does not turn back into the obstacle.
+  void follow_escape(const LeaderInput<S>& in, LeaderOutput<S>& o) {
+    const EscapeParams<S>& e = p_.escape;
+    const Vec2<S>& x = in.pose.p_W;
+    const S yaw = in.pose.theta;
+    const Vec2<S> cmd_B = in.v_cmd_B;
+    const bool intent = cmd_B.norm() > p_.deadlock.min_intent;
+    const S cmd_heading_B = intent ? std::atan2(cmd_B.y(), cmd_B.x()) : S(0);
+    if (o.escape_entered) {
+      following_ = true;
+      t_follow_ = S(0);
+      entry_ = x;
+      const S left = flux_at(in.scan, cmd_heading_B + pi<S>() / S(2));
+      const S right = flux_at(in.scan, cmd_heading_B - pi<S>() / S(2));
+      side_ = left > S(1.3) * right ? 1 : right > S(1.3) * left ? -1 : -chirality_.k_chi();
+      chirality_.force(-side_, e.t_follow_max);
+    }
+    if (!following_) return;
+    t_follow_ += p_.dt;
+    const bool travelled = (x - entry_).norm() >= p_.deadlock.exit_distance;
+    const bool clear = intent && direction_clear(in.scan, cmd_heading_B, e.clear_window, e.clear_range);
+    if (!intent || (travelled && clear) || t_follow_ >= e.t_follow_max) {
+      following_ = false;
+      supervisor_.end_escape();
+      chirality_.force(-side_, e.side_hold);
+      return;
+    }
+    if (supervisor_.mode() == Mode::assist) supervisor_.resume_escape();
+    if (!travelled) return;  // first the retreat of Eqs. (33)-(36) (v_esc as computed), as Fig. 6
+    // then along the boundary on the chosen side, pulled to follow_distance
+    const Vec2<S> n = o.field.n_nearest_W;
+    Vec2<S> d = o.field.has_obstacle() || std::isfinite(o.field.D_min)
+                    ? Vec2<S>(S(side_) * Vec2<S>(n.y(), -n.x()) - S(2) * (o.field.D_min - e.follow_distance) * n)
+                    : Vec2<S>(rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B)));
+    if (!(o.field.D_min < e.r_view)) d = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
+    const S len = d.norm();
+    o.v_esc_W = len > S(1e-9) ? Vec2<S>(e.v_base * d / len) : Vec2<S>::Zero();
+  }
+
+  /// The free flux of Eq. (33) of the beam nearest body angle a.
+  S flux_at(const ScanView<S>& scan, S a) const {
+    if (scan.count == 0) return S(0);
+    const S rel = wrap_angle(a - scan.angle_min);
+    long k = long(std::lround((rel < S(0) ? rel + S(2) * pi<S>() : rel) / scan.angle_increment));
+    k = std::min<long>(std::max<long>(k, 0), long(scan.count) - 1);
+    return flux_work_[std::size_t(k)];
+  }
+
+  bool following_ = false;
+  int side_ = 1;
+  S t_follow_ = S(0);
+  Vec2<S> entry_ = Vec2<S>::Zero();
+
   LeaderParams<S> p_;
   ObstaclePerception<S> perception_;
   std::vector<S> flux_work_;
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   StagnationMonitor<S> stagnation_;
+  ProgressMonitor<S> progress_;
   EscapeSupervisor<S> supervisor_;
   Arbitrator<S> arbitrator_;
   HapticFeedback<S> haptic_;

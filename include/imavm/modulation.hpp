@@ -113,7 +113,9 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
                                      const Vec2<S>& v_in,
                                      ModulationVariant variant = ModulationVariant::chiral) {
   ModulationFrame<S> m;
-  m.n = modulation_normal(p, f);
+  // IM-AVM builds M on the normal Theorem 2 needs; the plain-modulation baseline stays as it was
+  // compared (the F_env direction), so that its figures are those of the method as published here
+  m.n = variant == ModulationVariant::chiral ? modulation_normal(p, f) : f.n_W;
   m.t = chiral_tangent(m.n, k_chi);
   m.h = f.D_min - p.r_safe;
   if (!f.has_obstacle() || !(f.D_min < p.rho_0)) return m;  // M = I
@@ -163,6 +165,12 @@ class ChiralitySelector {
     const S speed = v_cmd.norm();
     const bool moving = speed > S(1e-6) && v_cmd.allFinite();
     pending_age_ += dt_;
+    if (hold_ > S(0)) {  // a side handed over by the escape: held, engaged on the current normal
+      hold_ -= dt_;
+      engaged_ = obstacle_in_range && n.allFinite();
+      if (engaged_) n_ref_ = n;
+      return k_;
+    }
     if (!obstacle_in_range || !n.allFinite()) {
       engaged_ = false;
       if (moving) {  // a lean against the recent direction of the command
@@ -192,8 +200,16 @@ class ChiralitySelector {
     return k_;
   }
   int k_chi() const { return k_; }
+  /// Sets the side to k (+1 or -1) and holds it for `hold` seconds against the operator's lean
+  /// (the boundary-following escape hands its side over to ASSIST).
+  void force(int k, S hold) {
+    k_ = k;
+    hold_ = hold;
+    pending_age_ = std::numeric_limits<S>::infinity();
+  }
 
  private:
+  S hold_ = S(0);
   S delta_;
   int k0_;
   S memory_, dt_;

@@ -265,21 +265,24 @@ operator: {type: script, commands: [{t: 0, v: [0.5, 0.0]}]}
   EXPECT_LE(b.stuck_time_s, 40.0 - 10.0 + 1e-9);
 }
 
-// The shard/merge contract: shards 1/2 and 2/2 (one process each), merged, give a results.csv
-// byte-identical to one run of the whole campaign on two processes; the GNU parallel script does
-// the same; merging a shard twice is refused.
-TEST(CampaignCli, ShardsMergedEqualOneRunByteForByte) {
+// The shipped smoke campaign (every family, three controllers) runs without a failure, and the
+// shard/merge contract holds on it: shards 1/2 and 2/2, merged, give a results.csv byte-identical
+// to one run of the whole campaign on two processes; GNU parallel with three shards gives the same;
+// merging a shard twice is refused.
+TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
   const fs::path dir = scratch("shards");
-  const fs::path file = write(dir / "t.yaml", kAllKinds);
-  const std::string base = kCampaign + " " + file.string() + " -q --controllers imavm,apf ";
-  const Proc full = sh(base + "-j 2 --worst 2 --out " + (dir / "full").string());
+  const std::string file = kSource + "/config/campaigns/smoke.yaml";
+  const std::string base = kCampaign + " " + file + " -q ";
+  const Proc full = sh(base + "-j 2 --worst 3 --out " + (dir / "full").string());
   ASSERT_EQ(full.code, 0) << full.out;
   const std::string results = slurp(dir / "full" / "results.csv");
-  EXPECT_EQ(std::count(results.begin(), results.end(), '\n'), 1 + 15 * 2);
+  EXPECT_EQ(std::count(results.begin(), results.end(), '\n'), 1 + 30 * 3);
+  EXPECT_EQ(results.find(",crashed,"), std::string::npos);
+  EXPECT_EQ(results.find(",timeout,"), std::string::npos);
   for (const char* f : {"report.md", "plots/rates_per_family.png", "plots/clearance_cdf.png",
                         "plots/worst_trajectories.png", "campaign.json", "timing.csv"})
     EXPECT_TRUE(fs::exists(dir / "full" / f)) << f;
-  ASSERT_EQ(sh(base + "-j 1 --worst 0 --shard 1/2 --out " + (dir / "s1").string()).code, 0);
+  ASSERT_EQ(sh(base + "-j 2 --worst 0 --shard 1/2 --out " + (dir / "s1").string()).code, 0);
   ASSERT_EQ(sh(base + "-j 1 --worst 0 --shard 2/2 --out " + (dir / "s2").string()).code, 0);
   const Proc m = sh(kCampaign + " merge -q --worst 0 " + (dir / "s1").string() + " " + (dir / "s2").string() +
                     " --out " + (dir / "merged").string());
@@ -290,9 +293,9 @@ TEST(CampaignCli, ShardsMergedEqualOneRunByteForByte) {
   EXPECT_EQ(twice.code, 2);
   EXPECT_NE(twice.out.find("overlapping shards"), std::string::npos) << twice.out;
   EXPECT_FALSE(fs::exists(dir / "twice"));
-  // the same through GNU parallel (three shards here, one host)
-  const Proc par = sh("IMAVM_CAMPAIGN=" + kCampaign + " " + kSource + "/scripts/campaign_parallel.sh " + file.string() +
-                      " " + (dir / "par").string() + " 3 --controllers imavm,apf --worst 0");
+  // the same through GNU parallel (three shards, two at a time, on this host)
+  const Proc par = sh("JOBS=2 IMAVM_CAMPAIGN=" + kCampaign + " " + kSource + "/scripts/campaign_parallel.sh " + file +
+                      " " + (dir / "par").string() + " 3 --worst 0");
   ASSERT_EQ(par.code, 0) << par.out;
   EXPECT_EQ(slurp(dir / "par" / "merged" / "results.csv"), results);
 }
