@@ -20,7 +20,7 @@ EXPERIMENTS = [
     ("u_trap", "5.2 U-trap, assisted mode (Figs. 5, 7, 9a)",
      "One transient lateral intent lets the formation slide past the U-trap; indices peak briefly, "
      "alpha stays below 1 and no escape is triggered (the T_trig confirmation filters the peak); "
-     "zero collisions."),
+     "zero collisions. (Here ESCAPE does take over; see below.)"),
     ("u_trap_escape", "5.2 U-trap, escape takeover (Figs. 6, 8, 9b)",
      "In the deep trap D_lock stays above D_th for T_trig and ESCAPE takes over (alpha = 1), "
      "F_avoid is zero and F_guide points the operator along the escape heading."),
@@ -147,29 +147,29 @@ def kept_campaign_section(path):
 
 
 DEVIATIONS = {
-    "u_trap": "the goal is a region (radius 2.5 m) past the trap: the scripted operator pushes straight "
-              "ahead and never steers back to the centre line, as the paper's operator would. Follower F1 "
-              "(on the side away from the leader's detour) passes the trap on the other side and is still "
-              "rejoining when the run stops (hence the formation RMS); the paper's followers stay together.",
+    "u_trap": "the goal is a region (radius 3 m) past the trap: the scripted operator pushes straight "
+              "ahead and never steers back to the centre line, as the paper's operator would; the region "
+              "includes the detour lane round an arm (the leader passes it 2.7 m off the centre line). "
+              "Unlike Fig. 5 the run is not purely assisted: sliding slowly along the trap's back against "
+              "the command is no net progress, so the net-progress index (docs/equations.md point 42) "
+              "hands over to ESCAPE, which retreats and follows the arm until the way ahead is clear. "
+              "The followers now stay with the leader (formation RMS 1.43 -> 0.07 m, no follower on the "
+              "far side of the trap): the safety filter and the boundary following keep the formation "
+              "on one side.",
+    "u_trap_escape": "ESCAPE fires more than once: after the free-flux retreat of Eqs. (33)-(36) the "
+                     "leader follows the trap's boundary (point 43) instead of handing back to the operator "
+                     "0.5 m out of the mouth.",
     "corridor": "the paper gives no corridor width; ours is 1.85 m between wall faces, narrower than the "
                 "formation's 2.1 m footprint.",
     "comprehensive": "the paper gives no coordinates; the layout here is ours (U at x = 6-8 m, corridor "
                      "x = 16-21 m, 2.25 m between wall faces, long wall at x = 30 m across y = 1.3-7 m). "
-                     "The corridor width is where the run is fragile: at 2.15 and 2.20 m a follower, still "
-                     "compressing, touches the entrance (sigma is measured by the leader's lateral sectors, "
-                     "Eq. (48), so it drops only once the leader is inside, 1 m ahead of its followers). The formation "
-                     "passes all three with zero collisions, but at the long wall follower F1 (the one on the "
-                     "wall's side) passes it around the far end and rejoins late, so the formation RMS is "
-                     "large and, when the run stops 2 s after the goal, F1 is still catching up: the paper "
-                     "reports no such separation. Tried and not kept: a follower facing the "
-                     "obstacle the leader went round (its normal within 26 degrees of the leader's) taking "
-                     "the leader's k_chi: the U-trap and comprehensive runs then kept the formation (RMS "
-                     "1.43 -> 0.30 m and 1.62 -> 0.24 m, no collision) but the four robots, now all on one "
-                     "side, touched each other at the U (3 contacts); reading the slot error as the intent "
-                     "of Eq. (19) caused contacts in the corridor.",
+                     "ESCAPE takes over at the U opening and at the long wall (net progress stalls there, "
+                     "point 42) where the paper stays assisted; in exchange the formation stays whole: "
+                     "formation split time 16.5 -> 0 s, RMS 1.62 -> 0.18 m (follower F1 used to go round "
+                     "the far end of the long wall).",
     "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
-                   "pillars. Follower F2 passes the U on the other side and rejoins (every follower ends "
-                   "within 0.15 m of its slot).",
+                   "pillars. ESCAPE takes over at the U (as in u_trap); every follower stays on the "
+                   "leader's side.",
 }
 
 if __name__ == "__main__":
