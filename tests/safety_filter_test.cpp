@@ -105,7 +105,7 @@ TEST(SafetyFilter, FootprintDistanceMatchesThePolygonAndItsGradient) {
 // feasible; and, unless the filter had to shrink, the output is the exact optimum over all points.
 TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
   const SP p;
-  const SafetyFilter<double> sf(p, kDt);
+  SafetyFilter<double> sf(p, kDt);
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   int modified = 0, shrunk = 0, compared = 0;
@@ -156,7 +156,7 @@ TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
 // constraint (moving away from a wall), and a disabled filter changes nothing.
 TEST(SafetyFilter, ACommandThatKeepsTheBarrierIsUnchanged) {
   SP p;
-  const SafetyFilter<double> sf(p, kDt);
+  SafetyFilter<double> sf(p, kDt);
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 2000; ++trial) {
@@ -178,7 +178,7 @@ TEST(SafetyFilter, ACommandThatKeepsTheBarrierIsUnchanged) {
   const auto f = sf.filter(towards, pose, wall.data(), wall.size());
   EXPECT_NEAR(f.v_W.x(), p.gamma * (0.15 - p.d_safe), 1e-9);  // exactly the barrier's rate
   p.enabled = false;
-  const SafetyFilter<double> off(p, kDt);
+  SafetyFilter<double> off(p, kDt);
   EXPECT_EQ(off.filter(towards, pose, wall.data(), wall.size()).v_W, towards);
   // a non-finite command stops the robot
   const auto nan = sf.filter(V2(std::nan(""), 0.0), pose, wall.data(), wall.size());
@@ -218,7 +218,7 @@ double oracle_separation(const Pose2<double>& A, const Pose2<double>& B, double 
 // oracle's distance for disjoint footprints.
 TEST(SafetyFilter, RobotsKeepTheirBarrierReciprocally) {
   const SP p;
-  const SafetyFilter<double> sf(p, kDt);
+  SafetyFilter<double> sf(p, kDt);
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   int checked = 0, modified = 0;

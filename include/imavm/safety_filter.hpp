@@ -37,6 +37,7 @@
 #include <cstddef>
 #include <limits>
 #include <utility>
+#include <vector>
 
 #include "imavm/common.hpp"
 
@@ -143,7 +144,10 @@ class SafetyFilter {
  public:
   static constexpr int kMax = 28;
 
-  SafetyFilter(const SafetyFilterParams<S>& p, S dt) : p_((p.validate(dt), p)) {}
+  /// `capacity`: constraints kept from the first pass for the checks (allocated here, once); a
+  /// scene with more near points than that is checked by recomputing every point.
+  SafetyFilter(const SafetyFilterParams<S>& p, S dt, std::size_t capacity = 4096)
+      : p_((p.validate(dt), p)), near_(capacity) {}
 
   /// Filters v_des (world frame) for the robot at `pose` among the points pts[0..n) (world frame)
   /// and the other robots' footprints at poses robots[0..n_robots) (from the formation network).
@@ -152,7 +156,7 @@ class SafetyFilter {
   /// Wang, Ames and Egerstedt 2017), with the same one-step guarantee, since the distance between
   /// two convex sets is convex in their relative translation.
   SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
-                         const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) const {
+                         const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) {
     SafetyOutput<S> out;
     out.v_W = v_des;
     if (!p_.enabled) return out;
@@ -179,10 +183,19 @@ class SafetyFilter {
     for (auto& k : sector) k.b = std::numeric_limits<S>::infinity();
     const S skip = S(2) * vmax + S(1e-9);
     const S inv_sector = S(p_.sectors) / (S(2) * pi<S>());
+    // the near constraints are kept for the checks below; with standing still feasible (every
+    // b_i >= 0) the others hold for any v the solves return (|v| <= 2 |v_des| <= skip)
+    std::size_t n_near = 0;
+    bool overflow = false, zero_feasible = true;
     for (std::size_t i = 0; i < total; ++i) {
       const auto [con, d] = constraint(i);
       out.d_min = std::min(out.d_min, d);
+      if (con.b < S(0)) zero_feasible = false;
       if (con.b >= skip) continue;
+      if (n_near < near_.size())
+        near_[n_near++] = con;
+      else
+        overflow = true;
       int k = int((std::atan2(con.a.y(), con.a.x()) + pi<S>()) * inv_sector);
       k = std::min(std::max(k, 0), p_.sectors - 1);
       if (con.b < sector[std::size_t(k)].b) sector[std::size_t(k)] = con;
@@ -194,15 +207,15 @@ class SafetyFilter {
     if (m == 0) return out;
     Vec2<S> v = solve(v_des, set.data(), m, out.feasible);
     // every point in range must hold; add the most violated ones and solve again
-    bool zero_feasible = true;  // every b_i >= 0: standing still satisfies every constraint
+    const bool near_only = zero_feasible && !overflow;
     for (int extra = 0;; ++extra) {
       S worst = S(1e-9), scale = S(1);
       Constraint add{};
-      for (std::size_t i = 0; i < total; ++i) {
-        const Constraint con = constraint(i).first;
+      const S v_norm = v.norm();
+      for (std::size_t i = 0, end = near_only ? n_near : total; i < end; ++i) {
+        const Constraint con = near_only ? near_[i] : constraint(i).first;
         const S b = con.b;
-        if (b < S(0)) zero_feasible = false;
-        if (b >= v.norm()) continue;  // a . v <= |v| <= b: holds
+        if (b >= v_norm) continue;  // a . v <= |v| <= b: holds
         const S nv = con.a.dot(v), viol = nv - b;
         if (viol > S(1e-9) && b >= S(0)) scale = std::min(scale, b / nv);
         if (viol > worst) {
@@ -283,6 +296,7 @@ class SafetyFilter {
   }
 
   SafetyFilterParams<S> p_;
+  std::vector<Constraint> near_;  ///< scratch of filter(): the first pass's near constraints
 };
 
 }  // namespace imavm
