@@ -332,7 +332,9 @@ TEST(CampaignCli, OnlyWritesAWorldThatImavmSimRerunsIdentically) {
 TEST(CampaignCli, CrashedAndHungRunsAreFailureRows) {
   const fs::path dir = scratch("faults");
   const fs::path file = write(dir / "t.yaml", kAllKinds);
-  const std::string cmd = kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --time-limit 3 --out ";
+  // short runs (3 s simulated) and a limit far above their cost, also under the sanitizers
+  const std::string cmd =
+      kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --set duration=3 --time-limit 20 --out ";
   const Proc crash = sh("IMAVM_CAMPAIGN_FAULT=crash:4 " + cmd + (dir / "crash").string());
   EXPECT_EQ(crash.code, 101) << crash.out;
   const Proc hang = sh("IMAVM_CAMPAIGN_FAULT=hang:9 " + cmd + (dir / "hang").string());
