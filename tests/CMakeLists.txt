@@ -56,7 +56,8 @@ if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET 
     IMAVM_SIM_EXE="$<TARGET_FILE:imavm_sim_app>"
     IMAVM_CAMPAIGN_EXE="$<TARGET_FILE:imavm_campaign>")
   add_dependencies(imavm_sim_tests imavm_sim_app imavm_campaign)
-  gtest_discover_tests(imavm_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "sim")
+  # the smoke campaign test runs about 230 campaign runs (7 min under the sanitizers on 2 cores)
+  gtest_discover_tests(imavm_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1500 LABELS "sim")
 endif()
 
 if(TARGET imavm_master AND TARGET imavm_slave)

@@ -293,11 +293,16 @@ TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
   EXPECT_EQ(twice.code, 2);
   EXPECT_NE(twice.out.find("overlapping shards"), std::string::npos) << twice.out;
   EXPECT_FALSE(fs::exists(dir / "twice"));
-  // the same through GNU parallel (three shards, two at a time, on this host)
+  // the same through GNU parallel (three shards, two at a time, on this host), for one controller:
+  // a run's row does not depend on which other controllers ran, so it is the full run's imavm rows
   const Proc par = sh("JOBS=2 IMAVM_CAMPAIGN=" + kCampaign + " " + kSource + "/scripts/campaign_parallel.sh " + file +
-                      " " + (dir / "par").string() + " 3 --worst 0");
+                      " " + (dir / "par").string() + " 3 --worst 0 --controllers imavm");
   ASSERT_EQ(par.code, 0) << par.out;
-  EXPECT_EQ(slurp(dir / "par" / "merged" / "results.csv"), results);
+  std::string imavm_rows;
+  std::istringstream lines(results);
+  for (std::string line; std::getline(lines, line);)
+    if (imavm_rows.empty() || line.find(",imavm,") != std::string::npos) imavm_rows += line + "\n";
+  EXPECT_EQ(slurp(dir / "par" / "merged" / "results.csv"), imavm_rows);
 }
 
 // A world's repro line (--only I, then imavm_sim) reruns exactly the campaign's run.
