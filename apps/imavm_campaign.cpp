@@ -152,14 +152,14 @@ struct Outcome {
 };
 
 struct RunContext {
-  fs::path work;                     ///< DIR/.work
+  fs::path work;  ///< DIR/.work
   std::vector<std::string> controllers, sets;
-  std::string params_file;            ///< the snapshot in WORK (see snapshot_inputs)
-  std::string robot;                  ///< the URDF snapshot in WORK
+  std::string params_file;  ///< the snapshot in WORK (see snapshot_inputs)
+  std::string robot;        ///< the URDF snapshot in WORK
   double time_limit = 300;
   int jobs = 1;
   bool progress = false;
-  std::string write_dir;             ///< non-empty: the runs write their files to write_dir/CONTROLLER
+  std::string write_dir;  ///< non-empty: the runs write their files to write_dir/CONTROLLER
 };
 
 fs::path world_file(const RunContext& rc, long world) {
@@ -265,7 +265,8 @@ std::vector<Outcome> run_pool(const RunContext& rc, const std::vector<Job>& jobs
     int st = 0;
     const pid_t pid = ::waitpid(-1, &st, WNOHANG);
     if (pid > 0) {
-      const auto it = std::find_if(running.begin(), running.end(), [&](const Running& r) { return r.pid == pid; });
+      const auto it =
+          std::find_if(running.begin(), running.end(), [&](const Running& r) { return r.pid == pid; });
       if (it == running.end()) continue;
       Outcome& o = out[it->job];
       const Job& j = jobs[it->job];
@@ -308,7 +309,8 @@ std::vector<Outcome> run_pool(const RunContext& rc, const std::vector<Job>& jobs
     }
     const auto now = Clock::now();
     for (auto& r : running)
-      if (!r.killed && (g_interrupted || std::chrono::duration<double>(now - r.start).count() > rc.time_limit)) {
+      if (!r.killed &&
+          (g_interrupted || std::chrono::duration<double>(now - r.start).count() > rc.time_limit)) {
         ::kill(r.pid, SIGKILL);
         r.killed = true;
       }
@@ -354,11 +356,16 @@ struct Manifest {
 };
 
 nlohmann::json to_json(const Manifest& m, long worlds_run) {
-  return nlohmann::json{{"campaign", m.name},      {"file", m.file},
-                        {"file_fnv1a", m.sha},     {"seed", m.seed},
-                        {"worlds_total", m.worlds_total}, {"worlds_run", worlds_run},
-                        {"shard", m.shard},        {"controllers", m.controllers},
-                        {"sets", m.sets},          {"imavm_version", IMAVM_VERSION_STRING}};
+  return nlohmann::json{{"campaign", m.name},
+                        {"file", m.file},
+                        {"file_fnv1a", m.sha},
+                        {"seed", m.seed},
+                        {"worlds_total", m.worlds_total},
+                        {"worlds_run", worlds_run},
+                        {"shard", m.shard},
+                        {"controllers", m.controllers},
+                        {"sets", m.sets},
+                        {"imavm_version", IMAVM_VERSION_STRING}};
 }
 
 /// The worst worlds of the first controller (goal missed, then most contacts, then least
@@ -419,7 +426,8 @@ bool finish_report(RunContext rc, const CampaignSpec& c, const fs::path& dir, co
     for (long w : worst)
       for (std::size_t k = 0; k < rc.controllers.size(); ++k) jobs.push_back({w, k});
     rc.write_dir = (dir / "worst").string();
-    if (!quiet) std::fprintf(stderr, "imavm_campaign: rerunning the %zu worst worlds with full logs\n", worst.size());
+    if (!quiet)
+      std::fprintf(stderr, "imavm_campaign: rerunning the %zu worst worlds with full logs\n", worst.size());
     (void)run_pool(rc, jobs);
   }
   const std::string script = imavm::sim::data_dir() + "/scripts/campaign_report.py";
@@ -446,7 +454,8 @@ std::string controllers_of(const std::string& list, std::vector<std::string>& ou
   if (out.empty()) return "--controllers is empty (allowed: imavm, apf, modulation)";
   for (const auto& c : out) {
     imavm::Strategy s;
-    if (!imavm::parse_strategy(c.c_str(), s)) return "--controllers: '" + c + "' is not allowed (allowed: imavm, apf, modulation)";
+    if (!imavm::parse_strategy(c.c_str(), s))
+      return "--controllers: '" + c + "' is not allowed (allowed: imavm, apf, modulation)";
     if (std::count(out.begin(), out.end(), c) > 1) return "--controllers: '" + c + "' is listed twice";
   }
   return "";
@@ -480,7 +489,8 @@ int run_campaign(const std::string& file, const std::string& out, int jobs, cons
   rc.sets = sets;
   rc.params_file = params;
   {
-    const fs::path probe = fs::temp_directory_path() / ("imavm_campaign_probe_" + std::to_string(::getpid()) + ".yaml");
+    const fs::path probe =
+        fs::temp_directory_path() / ("imavm_campaign_probe_" + std::to_string(::getpid()) + ".yaml");
     const long w = only >= 0 ? only : (k - 1) % std::max(total, 1L);
     write_atomic(probe, imavm::sim::generate_world(c, w).scenario);
     try {
@@ -529,7 +539,8 @@ int run_campaign(const std::string& file, const std::string& out, int jobs, cons
   }
   write_worlds(rc, c, worlds);
   if (!quiet)
-    std::fprintf(stderr, "imavm_campaign: %s, %zu worlds (shard %ld/%ld of %ld) x %zu controllers on %d processes\n",
+    std::fprintf(stderr,
+                 "imavm_campaign: %s, %zu worlds (shard %ld/%ld of %ld) x %zu controllers on %d processes\n",
                  c.name.c_str(), worlds.size(), k, n, total, rc.controllers.size(), jobs);
   const auto t0 = Clock::now();
   const auto outcomes = run_pool(rc, job_list);
@@ -541,7 +552,8 @@ int run_campaign(const std::string& file, const std::string& out, int jobs, cons
   for (std::size_t i = 0; i < job_list.size(); ++i) {
     const Job& j = job_list[i];
     const Outcome& o = outcomes[i];
-    const auto& wc = generated[std::size_t(std::lower_bound(worlds.begin(), worlds.end(), j.world) - worlds.begin())];
+    const auto& wc =
+        generated[std::size_t(std::lower_bound(worlds.begin(), worlds.end(), j.world) - worlds.begin())];
     std::string line;
     for (const auto& col : wc.columns) line += (line.empty() ? "" : ",") + col.second;
     line += "," + rc.controllers[j.controller] + "," + o.status + ",";
@@ -574,9 +586,11 @@ int run_campaign(const std::string& file, const std::string& out, int jobs, cons
   write_atomic(dir / "results.csv", results_text(rows));
   write_atomic(dir / "campaign.json", mj.dump(2) + "\n");
   if (!quiet)
-    std::fprintf(stderr, "imavm_campaign: %zu runs in %.1f s (%.1f runs per CPU-minute), %zu failed to complete -> %s\n",
-                 job_list.size(), wall, wall > 0 ? double(job_list.size()) / (wall * jobs / 60.0) : 0.0, failed,
-                 (dir / "results.csv").c_str());
+    std::fprintf(
+        stderr,
+        "imavm_campaign: %zu runs in %.1f s (%.1f runs per CPU-minute), %zu failed to complete -> %s\n",
+        job_list.size(), wall, wall > 0 ? double(job_list.size()) / (wall * jobs / 60.0) : 0.0, failed,
+        (dir / "results.csv").c_str());
   const bool report = worst_n == 0 || finish_report(rc, c, dir, rows, worst_n, quiet);
   fs::remove_all(rc.work);
   if (!report) return 1;
@@ -622,16 +636,16 @@ int merge(const std::vector<std::string>& dirs, const std::string& out, int jobs
     while (std::getline(in, line)) {
       ++ln;
       const auto f = split(line, ',');
-      if (f.size() < base + 2)
-        throw InputError(rp.string() + ":" + std::to_string(ln) + ": too few columns");
+      if (f.size() < base + 2) throw InputError(rp.string() + ":" + std::to_string(ln) + ": too few columns");
       const long w = std::atol(f[0].c_str());
       const auto ci = std::find(ctrls.begin(), ctrls.end(), f[base]);
       if (ci == ctrls.end())
-        throw InputError(rp.string() + ":" + std::to_string(ln) + ": controller '" + f[base] + "' is not in campaign.json");
+        throw InputError(rp.string() + ":" + std::to_string(ln) + ": controller '" + f[base] +
+                         "' is not in campaign.json");
       const auto key = std::make_pair(w, f[base]);
       if (seen.count(key))
-        throw InputError(rp.string() + ":" + std::to_string(ln) + ": world " + std::to_string(w) + " with " + f[base] +
-                         " is also in " + seen[key] + " (overlapping shards)");
+        throw InputError(rp.string() + ":" + std::to_string(ln) + ": world " + std::to_string(w) + " with " +
+                         f[base] + " is also in " + seen[key] + " (overlapping shards)");
       seen[key] = d;
       if (f[base + 1] != "ok") ++failed;
       rows.push_back({w, std::size_t(ci - ctrls.begin()), line});
@@ -650,10 +664,11 @@ int merge(const std::vector<std::string>& dirs, const std::string& out, int jobs
   write_atomic(dir / "timing.csv", timing);
   write_atomic(dir / "campaign.json", first.dump(2) + "\n");
   if (!quiet)
-    std::fprintf(stderr, "imavm_campaign: merged %zu runs of %ld worlds (of %ld) -> %s\n", rows.size(), worlds_run,
-                 first["worlds_total"].get<long>(), (dir / "results.csv").c_str());
+    std::fprintf(stderr, "imavm_campaign: merged %zu runs of %ld worlds (of %ld) -> %s\n", rows.size(),
+                 worlds_run, first["worlds_total"].get<long>(), (dir / "results.csv").c_str());
   if (worst_n > 0) {
-    CampaignSpec c = imavm::sim::load_campaign((dir / "campaign.yaml").string(), imavm::sim::SimParams{}.leader.linking.w_safe);
+    CampaignSpec c = imavm::sim::load_campaign((dir / "campaign.yaml").string(),
+                                               imavm::sim::SimParams{}.leader.linking.w_safe);
     c.seed = first["seed"].get<std::uint64_t>();
     RunContext rc;
     rc.controllers = first["controllers"].get<std::vector<std::string>>();
@@ -661,7 +676,8 @@ int merge(const std::vector<std::string>& dirs, const std::string& out, int jobs
     rc.jobs = jobs;
     rc.work = dir / ".work";
     fs::remove_all(rc.work);
-    snapshot_inputs(rc, params_in.empty() ? imavm::sim::data_dir() + "/config/params/default.yaml" : params_in);
+    snapshot_inputs(rc,
+                    params_in.empty() ? imavm::sim::data_dir() + "/config/params/default.yaml" : params_in);
     fs::create_directories(rc.work / "rows");
     fs::create_directories(rc.work / "err");
     const bool ok = finish_report(rc, c, dir, rows, worst_n, quiet);
@@ -674,10 +690,11 @@ int merge(const std::vector<std::string>& dirs, const std::string& out, int jobs
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"imavm_campaign: runs every world of a campaign (config/campaigns/) with every controller, in "
-               "parallel, and writes DIR/results.csv (a row per run), DIR/report.md and DIR/plots/.\n"
-               "Exit codes: 0 all runs completed, 2 bad input (nothing written), 1 internal failure, 100 + n: "
-               "n runs (up to 100) crashed or hit the time limit."};
+  CLI::App app{
+      "imavm_campaign: runs every world of a campaign (config/campaigns/) with every controller, in "
+      "parallel, and writes DIR/results.csv (a row per run), DIR/report.md and DIR/plots/.\n"
+      "Exit codes: 0 all runs completed, 2 bad input (nothing written), 1 internal failure, 100 + n: "
+      "n runs (up to 100) crashed or hit the time limit."};
   app.set_version_flag("--version", std::string("imavm_campaign ") + IMAVM_VERSION_STRING);
   std::string file, out, controllers = "imavm,modulation,apf", shard, params;
   int jobs = int(std::max(1u, std::thread::hardware_concurrency()));
@@ -688,25 +705,33 @@ int main(int argc, char** argv) {
   bool quiet = false;
   app.add_option("campaign", file, "campaign YAML (config/campaigns/standard.yaml)");
   app.add_option("--out", out, "output directory");
-  app.add_option("-j,--jobs", jobs, "parallel runs (default: the number of CPUs)")->check(CLI::Range(1, 1024));
-  app.add_option("--controllers", controllers, "comma-separated: imavm, modulation, apf (default: all three)");
-  app.add_option("--only", only, "write world I's scenario YAML to --out and run nothing")->check(CLI::NonNegativeNumber);
+  app.add_option("-j,--jobs", jobs, "parallel runs (default: the number of CPUs)")
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--controllers", controllers,
+                 "comma-separated: imavm, modulation, apf (default: all three)");
+  app.add_option("--only", only, "write world I's scenario YAML to --out and run nothing")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--shard", shard, "run the worlds I with I mod N == K - 1 (K/N, 1-based)");
   app.add_option("--seed", seed, "override the campaign's seed (world I is drawn from seed + I)")
       ->check(CLI::Range(0L, 4000000000L));
   app.add_option("--set", sets, "override a key of every world's scenario (KEY=VALUE, as imavm_sim --set)");
   app.add_option("--params", params, "parameter defaults (default: config/params/default.yaml)");
-  app.add_option("--time-limit", time_limit, "wall-clock limit per run [s] (default 300)")->check(CLI::Range(0.01, 1e6));
-  app.add_option("--worst", worst_n, "worst worlds rerun with full logs for the report (default 12; 0: no report)")
+  app.add_option("--time-limit", time_limit, "wall-clock limit per run [s] (default 300)")
+      ->check(CLI::Range(0.01, 1e6));
+  app.add_option("--worst", worst_n,
+                 "worst worlds rerun with full logs for the report (default 12; 0: no report)")
       ->check(CLI::Range(0, 1000))
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   app.add_flag("-q,--quiet", quiet, "no progress output");
-  auto* merge_cmd = app.add_subcommand("merge", "merge the results of shards (imavm_campaign merge DIR... --out DIR)");
+  auto* merge_cmd =
+      app.add_subcommand("merge", "merge the results of shards (imavm_campaign merge DIR... --out DIR)");
   std::vector<std::string> merge_dirs;
   std::string merge_out;
-  merge_cmd->add_option("dirs", merge_dirs, "campaign output directories (shards of one campaign)")->required();
+  merge_cmd->add_option("dirs", merge_dirs, "campaign output directories (shards of one campaign)")
+      ->required();
   merge_cmd->add_option("--out", merge_out, "output directory")->required();
-  merge_cmd->add_option("-j,--jobs", jobs, "parallel runs for the report's reruns")->check(CLI::Range(1, 1024));
+  merge_cmd->add_option("-j,--jobs", jobs, "parallel runs for the report's reruns")
+      ->check(CLI::Range(1, 1024));
   merge_cmd->add_option("--worst", worst_n, "worst worlds rerun for the report (default 12; 0: no report)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   merge_cmd->add_option("--params", params, "parameter defaults (default: config/params/default.yaml)");
@@ -726,7 +751,8 @@ int main(int argc, char** argv) {
     if (*merge_cmd) return merge(merge_dirs, merge_out, jobs, worst_n, params, quiet);
     if (file.empty()) return usage_error("no campaign given");
     if (out.empty()) return usage_error("--out DIR is required");
-    return run_campaign(file, out, jobs, controllers, only, shard, seed, sets, time_limit, worst_n, params, quiet);
+    return run_campaign(file, out, jobs, controllers, only, shard, seed, sets, time_limit, worst_n, params,
+                        quiet);
   } catch (const InputError& e) {
     std::fprintf(stderr, "imavm_campaign: error: %s\n", e.what());
     return 2;

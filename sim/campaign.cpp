@@ -88,7 +88,8 @@ Range read_range(const Reader& r, const YAML::Node& n, const std::string& path, 
     if (n.size() != 2) r.fail(n, path, "expected a number or [lo, hi]");
     out.lo = r.number(n[0], path + "[0]", k.lo, k.hi, false, false, k.unit);
     out.hi = r.number(n[1], path + "[1]", k.lo, k.hi, false, false, k.unit);
-    if (out.hi < out.lo) r.fail(n, path, "[lo, hi] with hi < lo (" + fmt(out.hi, "%g") + " < " + fmt(out.lo, "%g") + ")");
+    if (out.hi < out.lo)
+      r.fail(n, path, "[lo, hi] with hi < lo (" + fmt(out.hi, "%g") + " < " + fmt(out.lo, "%g") + ")");
   } else {
     out.lo = out.hi = r.number(n, path, k.lo, k.hi, false, false, k.unit);
   }
@@ -118,10 +119,12 @@ void read_family_keys(const Reader& r, const YAML::Node& n, const std::string& p
       f.count = r.integer(v, p, 1, 10000000);
     } else if (k == "shapes") {
       const YAML::Node list = v.IsSequence() ? v : YAML::Node();
-      if (!v.IsSequence() || v.size() == 0) r.fail(v, p, "expected a non-empty list of wedge | column | line | grid");
+      if (!v.IsSequence() || v.size() == 0)
+        r.fail(v, p, "expected a non-empty list of wedge | column | line | grid");
       f.shapes.clear();
       for (std::size_t i = 0; i < list.size(); ++i)
-        f.shapes.push_back(r.choice(list[i], p + "[" + std::to_string(i) + "]", {"wedge", "column", "line", "grid"}));
+        f.shapes.push_back(
+            r.choice(list[i], p + "[" + std::to_string(i) + "]", {"wedge", "column", "line", "grid"}));
     } else if (k == "rotate") {
       const std::string s = r.choice(v, p, {"true", "false"});
       f.rotate = s == "true";
@@ -177,7 +180,8 @@ struct Occupancy {
     double best = 1e9;
     for (const auto& d : discs) best = std::min(best, (d.c - c).norm() - d.r - r);
     for (const auto& d : keep_out) best = std::min(best, (d.c - c).norm() - d.r - r);
-    for (const auto& s : segments) best = std::min(best, point_segment(c, s.first, s.second) - 0.5 * thickness - r);
+    for (const auto& s : segments)
+      best = std::min(best, point_segment(c, s.first, s.second) - 0.5 * thickness - r);
     return best;
   }
 };
@@ -264,11 +268,16 @@ std::vector<V2> formation_offsets(const std::string& shape, long n, double s) {
 
 const char* kind_name(FamilySpec::Kind k) {
   switch (k) {
-    case FamilySpec::Kind::clutter: return "clutter";
-    case FamilySpec::Kind::wall: return "wall";
-    case FamilySpec::Kind::u_trap: return "u_trap";
-    case FamilySpec::Kind::gap: return "gap";
-    case FamilySpec::Kind::corridor: return "corridor";
+    case FamilySpec::Kind::clutter:
+      return "clutter";
+    case FamilySpec::Kind::wall:
+      return "wall";
+    case FamilySpec::Kind::u_trap:
+      return "u_trap";
+    case FamilySpec::Kind::gap:
+      return "gap";
+    case FamilySpec::Kind::corridor:
+      return "corridor";
   }
   return "?";
 }
@@ -330,10 +339,24 @@ CampaignSpec load_campaign(const std::string& path, double w_safe) {
 }
 
 std::vector<std::string> world_columns() {
-  return {"world",          "family",       "kind",          "world_seed",     "followers",
-          "shape",          "obstacles",    "clutter_density", "goal_distance", "feature_width",
-          "forward_delay",  "backward_delay", "jitter",      "loss",           "disturbance_force",
-          "operator",       "operator_speed", "duration"};
+  return {"world",
+          "family",
+          "kind",
+          "world_seed",
+          "followers",
+          "shape",
+          "obstacles",
+          "clutter_density",
+          "goal_distance",
+          "feature_width",
+          "forward_delay",
+          "backward_delay",
+          "jitter",
+          "loss",
+          "disturbance_force",
+          "operator",
+          "operator_speed",
+          "duration"};
 }
 
 World generate_world(const CampaignSpec& c, long index) {
@@ -364,7 +387,8 @@ World generate_world(const CampaignSpec& c, long index) {
   double feature_width = 0;
   const double x_f = draw.in(f.feature_at) * D;
   switch (f.kind) {
-    case FamilySpec::Kind::clutter: break;
+    case FamilySpec::Kind::clutter:
+      break;
     case FamilySpec::Kind::wall: {
       const double L = draw.in(f.wall_length), a = draw.in(f.wall_angle);
       const V2 ctr(x_f, path_y(x_f) + draw.in(f.wall_offset)), dir(-std::sin(a), std::cos(a));
@@ -450,8 +474,8 @@ World generate_world(const CampaignSpec& c, long index) {
   const V2 goal_w = rotation(phi) * goal;
 
   std::ostringstream y;
-  y << "# world " << index << " of campaign '" << c.name << "' (family " << f.name << ", " << kind_name(f.kind)
-    << "), drawn from seed " << (c.seed + std::uint64_t(index)) << "\n";
+  y << "# world " << index << " of campaign '" << c.name << "' (family " << f.name << ", "
+    << kind_name(f.kind) << "), drawn from seed " << (c.seed + std::uint64_t(index)) << "\n";
   y << "name: " << w.name << "\n";
   y << "duration: " << fmt(duration, "%.2f") << "\n";
   y << "seed: " << ((c.seed + std::uint64_t(index)) & 0xffffffffull) << "\n";
@@ -467,13 +491,13 @@ World generate_world(const CampaignSpec& c, long index) {
   if (push) {
     y << "operator:\n  type: script\n  commands:\n    - {t: 0.0, v: [" << fmt(speed) << ", 0.0]}\n";
   } else {
-    y << "operator: {type: goal, goal: [" << fmt(goal_w.x()) << ", " << fmt(goal_w.y()) << "], speed: " << fmt(speed)
-      << ", reaction_time: " << fmt(reaction) << ", noise: " << fmt(noise) << ", force_yield: " << fmt(yield)
-      << "}\n";
+    y << "operator: {type: goal, goal: [" << fmt(goal_w.x()) << ", " << fmt(goal_w.y())
+      << "], speed: " << fmt(speed) << ", reaction_time: " << fmt(reaction) << ", noise: " << fmt(noise)
+      << ", force_yield: " << fmt(yield) << "}\n";
   }
   y << "goal: {position: [" << fmt(goal_w.x()) << ", " << fmt(goal_w.y()) << "], radius: 1.0}\n";
-  y << "channel: {forward_delay: " << fmt(fwd) << ", backward_delay: " << fmt(bwd) << ", jitter: " << fmt(jitter)
-    << ", loss: " << fmt(loss) << "}\n";
+  y << "channel: {forward_delay: " << fmt(fwd) << ", backward_delay: " << fmt(bwd)
+    << ", jitter: " << fmt(jitter) << ", loss: " << fmt(loss) << "}\n";
   y << "disturbance: {force: " << fmt(dforce) << ", torque: " << fmt(dtorque) << "}\n";
   w.scenario = y.str();
 

@@ -17,8 +17,8 @@ namespace {
 struct Shape2 {
   bool disc = false;
   V2 c = V2::Zero();
-  double yaw = 0, r = 0;   ///< r: disc radius, or the rectangle's bounding radius
-  V2 half = V2::Zero();    ///< rectangle half extents
+  double yaw = 0, r = 0;  ///< r: disc radius, or the rectangle's bounding radius
+  V2 half = V2::Zero();   ///< rectangle half extents
 };
 
 /// Liang-Barsky: does the segment p + s d, s in [0, 1], meet the box |x| <= hx, |y| <= hy?
@@ -45,7 +45,7 @@ struct ClearanceMonitor::Impl {
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> obstacles;
   std::vector<Shape2> shapes;  ///< the same obstacles, in the same order
   std::shared_ptr<fcl::Boxd> footprint;
-  double robot_radius = 0;     ///< the footprint's bounding radius
+  double robot_radius = 0;  ///< the footprint's bounding radius
   // query objects, moved to each pose instead of built per call
   std::unique_ptr<fcl::CollisionObjectd> me, other;
 

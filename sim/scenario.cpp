@@ -11,8 +11,8 @@
 #include <sstream>
 
 #include "imavm_sim/input_error.hpp"
-#include "imavm_sim/yaml_reader.hpp"
 #include "imavm_sim/robot_model.hpp"
+#include "imavm_sim/yaml_reader.hpp"
 
 namespace fs = std::filesystem;
 

@@ -14,7 +14,8 @@ void SimParams::finalize() {
   follower.dt = leader.dt;
   follower.k_apf = leader.k_apf;
   if (safety_enabled != 0.0 && safety_enabled != 1.0)
-    throw Error("SimParams.safety.enabled = " + std::to_string(safety_enabled) + " is out of range: allowed 0 or 1");
+    throw Error("SimParams.safety.enabled = " + std::to_string(safety_enabled) +
+                " is out of range: allowed 0 or 1");
   leader.safety.enabled = safety_enabled == 1.0;
   follower.safety = leader.safety;
   leader.validate();

@@ -273,7 +273,8 @@ struct SlaveStation::Impl {
     for (std::size_t i = 0; i < n; ++i) {
       const double co = clearance.obstacle_clearance(poses[i]);
       const bool hit = co <= 0.0 || world.touched_obstacle(i);
-      if (hit && !obstacle_contact[i]) ++(i == 0 ? sum.contacts_leader_obstacle : sum.contacts_follower_obstacle);
+      if (hit && !obstacle_contact[i])
+        ++(i == 0 ? sum.contacts_leader_obstacle : sum.contacts_follower_obstacle);
       obstacle_contact[i] = hit;
       double& worst = i == 0 ? sum.min_clearance_leader_m : sum.min_clearance_followers_m;
       worst = std::min(worst, co);
@@ -281,7 +282,7 @@ struct SlaveStation::Impl {
       for (std::size_t j = i + 1; j < n; ++j) {
         const double centres = (poses[j].head<2>() - poses[i].head<2>()).norm();
         const double sep = centres > 2 * footprint_radius + 1.0 ? centres - 2 * footprint_radius
-                                                                 : clearance.separation(poses[i], poses[j]);
+                                                                : clearance.separation(poses[i], poses[j]);
         const bool touch = sep <= 0.0;
         if (touch && !pair_contact[i * n + j]) ++sum.contacts_robot_robot;
         pair_contact[i * n + j] = touch;
@@ -435,10 +436,10 @@ struct SlaveStation::Impl {
   std::vector<std::vector<double>> ranges;
   std::vector<V3> poses, vels, odom_p, odom_v;
   std::vector<Pose2<double>> team, neighbours;  ///< all robots' odometry poses; the others' of one robot
-  std::vector<bool> in_collision;  ///< per robot: touching an obstacle or another robot now
-  std::vector<bool> obstacle_contact;  ///< per robot: touching an obstacle now
-  std::vector<bool> pair_contact;      ///< [i * n + j], i < j: robots i and j touching now
-  std::vector<V2> progress;            ///< leader positions of the last 10 s (ring)
+  std::vector<bool> in_collision;               ///< per robot: touching an obstacle or another robot now
+  std::vector<bool> obstacle_contact;           ///< per robot: touching an obstacle now
+  std::vector<bool> pair_contact;               ///< [i * n + j], i < j: robots i and j touching now
+  std::vector<V2> progress;                     ///< leader positions of the last 10 s (ring)
   std::size_t progress_head = 0, progress_count = 0;
   double footprint_radius = 0;
   std::vector<double> f_err;

@@ -179,7 +179,8 @@ TEST(LeaderController, AWallAcrossThePathIsPassedByFollowingIt) {
     v_prev = o.v_L_W;
     for (double t = 0; t <= 1.0; t += 0.01) {  // footprint clearance to the wall segment
       const V2 q = w.segments[0].a + t * (w.segments[0].b - w.segments[0].a);
-      min_d = std::min(min_d, footprint_distance(q, ps.p_W, 1.0, 0.0, p.safety.half_length, p.safety.half_width).d);
+      min_d = std::min(min_d,
+                       footprint_distance(q, ps.p_W, 1.0, 0.0, p.safety.half_length, p.safety.half_width).d);
     }
     past = ps.p_W.x() > 2.6;
   }

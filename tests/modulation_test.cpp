@@ -74,7 +74,8 @@ TEST(Modulation, ModulatedVelocityNeverDecreasesDminOnTheBoundary) {
     if (kind == 0) {  // an arc of a circle (a cylinder seen from outside)
       const V2 c(u(rng), u(rng));
       const double r = 0.2 + std::abs(u(rng)), a0 = 3 * u(rng), span = 1 + 2 * std::abs(u(rng));
-      for (int i = 0; i < 40; ++i) pts.push_back(c + r * V2(std::cos(a0 + span * i / 39), std::sin(a0 + span * i / 39)));
+      for (int i = 0; i < 40; ++i)
+        pts.push_back(c + r * V2(std::cos(a0 + span * i / 39), std::sin(a0 + span * i / 39)));
     } else if (kind == 1) {  // a wall with a corner
       const V2 a(u(rng), u(rng)), b = a + V2(u(rng), u(rng)), c2 = b + V2(u(rng), u(rng));
       for (int i = 0; i < 30; ++i) pts.push_back(a + (b - a) * (i / 29.0));
@@ -243,7 +244,6 @@ TEST(Chirality, NeverFlipsUnderNoiseBelowThreshold) {
     ASSERT_EQ(c.update(V2(-1, 0), V2(std::cos(a), -std::sin(a)), true), p.initial_k_chi);
   }
 }
-
 
 // Point 40 of docs/equations.md: a lean given before the obstacle is in range chooses the side of
 // the next obstacle (the same k_chi a lean in range would give), mirrored leans give mirrored

@@ -124,8 +124,8 @@ TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
     for (const auto& q : pts) {
       const double d = oracle_distance(q, pose.p_W, pose.theta, p.half_length, p.half_width);
       outside = outside && d >= p.d_safe;
-      const auto f = footprint_distance(q, pose.p_W, std::cos(pose.theta), std::sin(pose.theta), p.half_length,
-                                        p.half_width);
+      const auto f = footprint_distance(q, pose.p_W, std::cos(pose.theta), std::sin(pose.theta),
+                                        p.half_length, p.half_width);
       a.push_back(f.n_W);
       b.push_back(p.gamma * (d - p.d_safe));
     }
@@ -205,7 +205,8 @@ double oracle_separation(const Pose2<double>& A, const Pose2<double>& B, double 
   };
   const auto a = corners(A), b = corners(B);
   for (int k = 0; k < 4; ++k)
-    if (oracle_distance(a[k], B.p_W, B.theta, hx, hy) <= 0 || oracle_distance(b[k], A.p_W, A.theta, hx, hy) <= 0)
+    if (oracle_distance(a[k], B.p_W, B.theta, hx, hy) <= 0 ||
+        oracle_distance(b[k], A.p_W, A.theta, hx, hy) <= 0)
       return 0.0;
   double d = 1e9;
   for (int i = 0; i < 4; ++i)
@@ -292,7 +293,8 @@ TEST(SafetyFilter, LeaderOutputKeepsTheBarrierOnRandomScans) {
       const auto& pts = leader.augmented_points();
       const auto& sp = lp.safety;
       for (std::size_t i = 0; i < pts.size(); ++i) {
-        const auto f = footprint_distance(pts.data()[i], in.pose.p_W, 1.0, 0.0, sp.half_length, sp.half_width);
+        const auto f =
+            footprint_distance(pts.data()[i], in.pose.p_W, 1.0, 0.0, sp.half_length, sp.half_width);
         if (f.d >= sp.d_safe) {
           ASSERT_LE(f.n_W.dot(out.v_L_W), sp.gamma * (f.d - sp.d_safe) + 1e-9);
         }

@@ -6,8 +6,6 @@
 /// yields a zero reference (the robot brakes) and a negative status.
 
 #include <cstddef>
-#include <cstdio>
-#include <cstdlib>
 
 #include "imavm/formation.hpp"
 #include "imavm/modulation.hpp"
@@ -29,8 +27,8 @@ struct FollowerParams {
   VelocityTrackerParams<S> tracker{};
   MecanumParams<S> robot{};
   SafetyFilterParams<S> safety{};  ///< The final safety filter (IM-AVM only).
-  S dt = S(0.05);     ///< Formation period [s], > 0.
-  S k_apf = S(0.05);  ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
+  S dt = S(0.05);                  ///< Formation period [s], > 0.
+  S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
   std::size_t max_beams = 4096;
   std::size_t max_points = 16384;
 

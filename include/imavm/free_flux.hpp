@@ -32,7 +32,8 @@ struct EscapeParams {
     check_positive(o, "r_view", r_view, "m");
     check_positive(o, "v_base", v_base, "m/s");
     check_range(o, "eta_boost", eta_boost, S(1), S(10), false, false);
-    if (follow != S(0) && follow != S(1)) throw Error("EscapeParams.follow = " + std::to_string(follow) + " is out of range: allowed 0 or 1");
+    if (follow != S(0) && follow != S(1))
+      throw Error("EscapeParams.follow = " + std::to_string(follow) + " is out of range: allowed 0 or 1");
     check_positive(o, "follow_distance", follow_distance, "m");
     check_positive(o, "clear_range", clear_range, "m");
     check_range(o, "clear_window", clear_window, S(0), pi<S>(), true, false, "rad");

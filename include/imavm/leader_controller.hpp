@@ -195,7 +195,8 @@ class LeaderController {
       }
     }
     o.v_L_W = saturate_norm(o.v_L_W, p_.max_speed);
-    if (p_.strategy == Strategy::imavm) {  // every mode: nothing the arbitration yields can leave the safe set
+    if (p_.strategy ==
+        Strategy::imavm) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = perception_.augmented();
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_L_W = o.safety.v_W;
@@ -251,10 +252,12 @@ class LeaderController {
     if (!travelled) return;  // first the retreat of Eqs. (33)-(36) (v_esc as computed), as Fig. 6
     // then along the boundary on the chosen side, pulled to follow_distance
     const Vec2<S> n = o.field.n_nearest_W;
-    Vec2<S> d = o.field.has_obstacle() || std::isfinite(o.field.D_min)
-                    ? Vec2<S>(S(side_) * Vec2<S>(n.y(), -n.x()) - S(2) * (o.field.D_min - e.follow_distance) * n)
-                    : Vec2<S>(rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B)));
-    if (!(o.field.D_min < e.r_view)) d = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
+    Vec2<S> d =
+        o.field.has_obstacle() || std::isfinite(o.field.D_min)
+            ? Vec2<S>(S(side_) * Vec2<S>(n.y(), -n.x()) - S(2) * (o.field.D_min - e.follow_distance) * n)
+            : Vec2<S>(rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B)));
+    if (!(o.field.D_min < e.r_view))
+      d = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
     const S len = d.norm();
     o.v_esc_W = len > S(1e-9) ? Vec2<S>(e.v_base * d / len) : Vec2<S>::Zero();
   }

@@ -146,8 +146,9 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
 /// Early intent (the paper is silent): an operator leans before the obstacle is in range (Fig. 15c:
 /// a brief lateral intent "before the long wall"). While no obstacle is in range, the command's lean
 /// is measured against its own recent direction (an average over ~1 s of the commands that did not
-/// lean): a lean beyond delta_hyst is remembered, and the next obstacle met within intent_memory takes that side. With the obstacle
-/// ahead (n ~ -forward) this is the k_chi Eq. (19) would give for the same lean in range.
+/// lean): a lean beyond delta_hyst is remembered, and the next obstacle met within intent_memory takes that
+/// side. With the obstacle ahead (n ~ -forward) this is the k_chi Eq. (19) would give for the same lean in
+/// range.
 template <typename S = double>
 class ChiralitySelector {
  public:

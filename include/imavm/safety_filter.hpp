@@ -45,13 +45,13 @@ namespace imavm {
 
 template <typename S = double>
 struct SafetyFilterParams {
-  bool enabled = true;     ///< false: the command passes unchanged.
-  S d_safe = S(0.10);      ///< Margin kept between the footprint and every obstacle point [m], >= 0.
-  S gamma = S(2.0);        ///< CBF rate [1/s], > 0 and gamma dt <= 1.
-  S half_length = S(0.25); ///< Footprint half extent along the body x axis [m], > 0 (the URDF's).
-  S half_width = S(0.20);  ///< Footprint half extent along the body y axis [m], > 0.
-  int sectors = 12;        ///< Direction sectors, one constraint each, in [4, 16].
-  int max_extra = 8;       ///< Further constraints added after the check over all points, [0, 12].
+  bool enabled = true;      ///< false: the command passes unchanged.
+  S d_safe = S(0.10);       ///< Margin kept between the footprint and every obstacle point [m], >= 0.
+  S gamma = S(2.0);         ///< CBF rate [1/s], > 0 and gamma dt <= 1.
+  S half_length = S(0.25);  ///< Footprint half extent along the body x axis [m], > 0 (the URDF's).
+  S half_width = S(0.20);   ///< Footprint half extent along the body y axis [m], > 0.
+  int sectors = 12;         ///< Direction sectors, one constraint each, in [4, 16].
+  int max_extra = 8;        ///< Further constraints added after the check over all points, [0, 12].
 
   void validate(S dt) const {
     const char* o = "SafetyFilterParams";
@@ -63,9 +63,11 @@ struct SafetyFilterParams {
     check_positive(o, "half_length", half_length, "m");
     check_positive(o, "half_width", half_width, "m");
     if (sectors < 4 || sectors > 16)
-      throw Error("SafetyFilterParams.sectors = " + std::to_string(sectors) + " is out of range: allowed [4, 16]");
+      throw Error("SafetyFilterParams.sectors = " + std::to_string(sectors) +
+                  " is out of range: allowed [4, 16]");
     if (max_extra < 0 || max_extra > 12)
-      throw Error("SafetyFilterParams.max_extra = " + std::to_string(max_extra) + " is out of range: allowed [0, 12]");
+      throw Error("SafetyFilterParams.max_extra = " + std::to_string(max_extra) +
+                  " is out of range: allowed [0, 12]");
   }
 };
 
@@ -171,7 +173,8 @@ class SafetyFilter {
     // constraint i: the points first, then the robots
     auto constraint = [&](std::size_t i) {
       if (i < n) {
-        const FootprintDistance<S> f = footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
+        const FootprintDistance<S> f =
+            footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
         return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - p_.d_safe)}, f.d);
       }
       const FootprintDistance<S> f = footprint_separation(pose, robots[i - n], p_.half_length, p_.half_width);

@@ -26,10 +26,10 @@ struct FamilySpec {
   long count = 0;
 
   // clutter (every kind may add some): boxes and cylinders in a band along the path
-  Range obstacles{4, 12};        ///< number (rounded down)
-  Range obstacle_size{0.3, 2.0}; ///< box side or cylinder diameter [m]
+  Range obstacles{4, 12};         ///< number (rounded down)
+  Range obstacle_size{0.3, 2.0};  ///< box side or cylinder diameter [m]
   double cylinder_fraction = 0.5;
-  double band = 10.0;            ///< width of the band the clutter is placed in [m]
+  double band = 10.0;  ///< width of the band the clutter is placed in [m]
   // the feature across the path (wall, u_trap, gap, corridor), at a fraction of the goal distance
   Range feature_at{0.35, 0.6};
   Range wall_length{3.0, 10.0};  ///< wall and gap: total length [m]
@@ -44,22 +44,22 @@ struct FamilySpec {
   Range corridor_width{1.2, 3.0};
   Range corridor_length{4.0, 10.0};
   // formation and goal
-  Range followers{2, 2};         ///< number of followers (rounded down), 0..16
+  Range followers{2, 2};                     ///< number of followers (rounded down), 0..16
   std::vector<std::string> shapes{"wedge"};  ///< wedge | column | line | grid, drawn uniformly
-  Range spacing{0.9, 1.2};       ///< formation spacing [m]
-  Range goal_distance{15, 25};   ///< [m]
-  Range goal_lateral{-2, 2};     ///< [m]
-  bool rotate = true;            ///< turn the whole world by a random angle
+  Range spacing{0.9, 1.2};                   ///< formation spacing [m]
+  Range goal_distance{15, 25};               ///< [m]
+  Range goal_lateral{-2, 2};                 ///< [m]
+  bool rotate = true;                        ///< turn the whole world by a random angle
   // operator
-  double push_fraction = 0.0;    ///< share of operators that push straight ahead instead of steering
+  double push_fraction = 0.0;  ///< share of operators that push straight ahead instead of steering
   Range speed{0.5, 0.5};
   Range reaction_time{0.2, 0.5};
   Range noise{0.01, 0.04};
   Range force_yield{0.2, 0.4};
   // channel and disturbances
-  Range delay{0.02, 0.08};       ///< one-way delay, each direction [s]
+  Range delay{0.02, 0.08};  ///< one-way delay, each direction [s]
   double high_delay_fraction = 0.25;
-  Range high_delay{0.15, 0.3};   ///< one-way delay of the high-delay share [s]
+  Range high_delay{0.15, 0.3};  ///< one-way delay of the high-delay share [s]
   Range jitter{0.0, 0.02};
   Range loss{0.0, 0.05};
   Range disturbance_force{0.0, 1.0};

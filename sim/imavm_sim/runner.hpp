@@ -16,12 +16,12 @@ namespace imavm::sim {
 struct RunSummary {
   std::string scenario, controller;
   bool success = false;
-  double time_to_goal_s = -1;  ///< < 0: not reached
-  int collisions = 0;  ///< contacts of every kind (the three counts below, summed)
-  int contacts_leader_obstacle = 0;    ///< contact onsets of the leader with an obstacle
-  int contacts_follower_obstacle = 0;  ///< contact onsets of any follower with an obstacle
-  int contacts_robot_robot = 0;        ///< contact onsets of any pair of robots
-  double min_clearance_m = 0;          ///< footprint to anything (obstacle or robot) [m]
+  double time_to_goal_s = -1;            ///< < 0: not reached
+  int collisions = 0;                    ///< contacts of every kind (the three counts below, summed)
+  int contacts_leader_obstacle = 0;      ///< contact onsets of the leader with an obstacle
+  int contacts_follower_obstacle = 0;    ///< contact onsets of any follower with an obstacle
+  int contacts_robot_robot = 0;          ///< contact onsets of any pair of robots
+  double min_clearance_m = 0;            ///< footprint to anything (obstacle or robot) [m]
   double min_clearance_leader_m = 0;     ///< leader footprint to the obstacles [m]
   double min_clearance_followers_m = 0;  ///< followers' footprints to the obstacles (+inf: none) [m]
   double min_robot_separation_m = 0;     ///< between any two footprints (+inf: one robot) [m]

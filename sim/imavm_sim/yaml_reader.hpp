@@ -100,5 +100,4 @@ inline YAML::Node load_file(const std::string& path) {
   }
 }
 
-
 }  // namespace imavm::sim

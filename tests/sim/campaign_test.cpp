@@ -25,8 +25,8 @@
 namespace fs = std::filesystem;
 using namespace imavm::sim;
 using imavm::Mat2;
-using imavm::Vec3;
 using imavm::rotation;
+using imavm::Vec3;
 
 namespace {
 
@@ -87,7 +87,8 @@ families:
 
 double cross(const V2& a, const V2& b) { return a.x() * b.y() - a.y() * b.x(); }
 bool segments_cross(const V2& p, const V2& q, const V2& a, const V2& b) {
-  const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a), d4 = cross(b - a, q - a);
+  const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a),
+               d4 = cross(b - a, q - a);
   return ((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0));
 }
 bool inside_polygon(const V2& p, const std::array<V2, 4>& c) {  // convex, counter-clockwise
@@ -146,7 +147,8 @@ families:
     ASSERT_TRUE(sc.has_goal);
     const ClearanceMonitor mon(sc, robot);
     // the start footprints: the leader and every follower (offsets in the leader's frame)
-    std::vector<Vec3<double>> starts{Vec3<double>(sc.leader_pose.p_W.x(), sc.leader_pose.p_W.y(), sc.leader_pose.theta)};
+    std::vector<Vec3<double>> starts{
+        Vec3<double>(sc.leader_pose.p_W.x(), sc.leader_pose.p_W.y(), sc.leader_pose.theta)};
     for (const auto& o : sc.follower_offsets) {
       const V2 p = sc.leader_pose.p_W + rotation(sc.leader_pose.theta) * o;
       starts.emplace_back(p.x(), p.y(), sc.leader_pose.theta);
@@ -159,7 +161,7 @@ families:
     EXPECT_GT(mon.obstacle_clearance(Vec3<double>(sc.goal.x(), sc.goal.y(), 0.0)), 0.3) << "world " << i;
     if (c.family_of(i).kind == FamilySpec::Kind::gap) {
       // the two wall pieces are collinear: their facing ends are the drawn width apart
-      const auto& a = sc.obstacles[0].points, &b = sc.obstacles[1].points;
+      const auto &a = sc.obstacles[0].points, &b = sc.obstacles[1].points;
       const double clear = (b[0] - a[1]).norm() - sc.obstacles[0].thickness;
       const double drawn = std::stod(w.columns[9].second);
       EXPECT_NEAR(clear, drawn, 2e-3) << "world " << i;
@@ -199,8 +201,10 @@ TEST(CampaignMetrics, SegmentBlockedMatchesExactGeometry) {
       hit = hit || std::min(point_segment(cyl.center, p, q), 1e9) <= cyl.radius;
       for (std::size_t s = 1; s < wall.points.size(); ++s) {
         const V2 a = wall.points[s - 1], b = wall.points[s], d = b - a;
-        hit = hit || segment_meets_rectangle(p, q, corners(0.5 * (a + b), V2(d.norm() + wall.thickness, wall.thickness),
-                                                           std::atan2(d.y(), d.x())));
+        hit = hit ||
+              segment_meets_rectangle(p, q,
+                                      corners(0.5 * (a + b), V2(d.norm() + wall.thickness, wall.thickness),
+                                              std::atan2(d.y(), d.x())));
       }
       EXPECT_EQ(mon.segment_blocked(p, q), hit) << "world " << world << " segment " << k;
       blocked += hit;
@@ -295,8 +299,9 @@ TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
   EXPECT_FALSE(fs::exists(dir / "twice"));
   // the same through GNU parallel (three shards, two at a time, on this host), for one controller:
   // a run's row does not depend on which other controllers ran, so it is the full run's imavm rows
-  const Proc par = sh("JOBS=2 IMAVM_CAMPAIGN=" + kCampaign + " " + kSource + "/scripts/campaign_parallel.sh " + file +
-                      " " + (dir / "par").string() + " 3 --worst 0 --controllers imavm");
+  const Proc par =
+      sh("JOBS=2 IMAVM_CAMPAIGN=" + kCampaign + " " + kSource + "/scripts/campaign_parallel.sh " + file +
+         " " + (dir / "par").string() + " 3 --worst 0 --controllers imavm");
   ASSERT_EQ(par.code, 0) << par.out;
   std::string imavm_rows;
   std::istringstream lines(results);
@@ -309,7 +314,10 @@ TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
 TEST(CampaignCli, OnlyWritesAWorldThatImavmSimRerunsIdentically) {
   const fs::path dir = scratch("only");
   const fs::path file = write(dir / "t.yaml", kAllKinds);
-  ASSERT_EQ(sh(kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --out " + (dir / "c").string()).code, 0);
+  ASSERT_EQ(
+      sh(kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --out " + (dir / "c").string())
+          .code,
+      0);
   const Proc only = sh(kCampaign + " " + file.string() + " --only 7 --out " + (dir / "repro").string());
   ASSERT_EQ(only.code, 0) << only.out;
   const fs::path world = dir / "repro" / "t_000007.yaml";
@@ -338,14 +346,15 @@ TEST(CampaignCli, CrashedAndHungRunsAreFailureRows) {
   const fs::path dir = scratch("faults");
   const fs::path file = write(dir / "t.yaml", kAllKinds);
   // short runs (3 s simulated) and a limit far above their cost, also under the sanitizers
-  const std::string cmd =
-      kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --set duration=3 --time-limit 20 --out ";
+  const std::string cmd = kCampaign + " " + file.string() +
+                          " -q --worst 0 --controllers imavm --set duration=3 --time-limit 20 --out ";
   const Proc crash = sh("IMAVM_CAMPAIGN_FAULT=crash:4 " + cmd + (dir / "crash").string());
   EXPECT_EQ(crash.code, 101) << crash.out;
   const Proc hang = sh("IMAVM_CAMPAIGN_FAULT=hang:9 " + cmd + (dir / "hang").string());
   EXPECT_EQ(hang.code, 101) << hang.out;
-  for (const auto& [d, world, status] : {std::tuple<std::string, std::string, std::string>{"crash", "4", "crashed"},
-                                          {"hang", "9", "timeout"}}) {
+  for (const auto& [d, world, status] :
+       {std::tuple<std::string, std::string, std::string>{"crash", "4", "crashed"},
+        {"hang", "9", "timeout"}}) {
     const auto lines = split(slurp(dir / d / "results.csv"), '\n');
     ASSERT_EQ(lines.size(), 16u) << d;
     int bad = 0;
@@ -377,15 +386,17 @@ TEST(CampaignCli, BadInputIsExit2AndWritesNothing) {
        ":3:40: families[0].colour: unknown key 'colour'"},
       {"negative_count", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: -1}\n", "",
        "families[0].count: -1 is out of range (allowed: [1, 1e+07])"},
-      {"range_order", "name: t\ndefaults: {goal_distance: [20, 10]}\nfamilies:\n  - {name: a, kind: wall, count: 1}\n", "",
+      {"range_order",
+       "name: t\ndefaults: {goal_distance: [20, 10]}\nfamilies:\n  - {name: a, kind: wall, count: 1}\n", "",
        ":2:27: defaults.goal_distance: [lo, hi] with hi < lo"},
       {"bad_kind", "name: t\nfamilies:\n  - {name: a, kind: maze, count: 1}\n", "",
        "families[0].kind: 'maze' is not allowed (allowed: clutter | wall | u_trap | gap | corridor)"},
-      {"too_many_followers", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, followers: 40}\n", "",
-       "families[0].followers: 40 is out of range (allowed: [0, 16]"},
+      {"too_many_followers", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, followers: 40}\n",
+       "", "families[0].followers: 40 is out of range (allowed: [0, 16]"},
       {"malformed", "name: t\nfamilies: [\n", "", "malformed YAML"},
-      {"duplicate_family", "name: t\nfamilies:\n  - {name: a, kind: wall, count: 1}\n  - {name: a, kind: gap, count: 1}\n",
-       "", "families[1].name: 'a' names two families"},
+      {"duplicate_family",
+       "name: t\nfamilies:\n  - {name: a, kind: wall, count: 1}\n  - {name: a, kind: gap, count: 1}\n", "",
+       "families[1].name: 'a' names two families"},
       {"bad_controller", ok, "--controllers imavm,pid", "--controllers: 'pid' is not allowed"},
       {"bad_shard", ok, "--shard 3/2", "--shard '3/2': expected K/N with 1 <= K <= N"},
       {"only_out_of_range", ok, "--only 15", "--only 15 is out of range (allowed: 0 .. 14)"},
@@ -396,7 +407,9 @@ TEST(CampaignCli, BadInputIsExit2AndWritesNothing) {
     const fs::path out = dir / b.name / "out";
     const Proc p = sh(kCampaign + " " + f.string() + " -q " + b.args + " --out " + out.string());
     EXPECT_EQ(p.code, 2) << b.name << ": " << p.out;
-    EXPECT_NE(p.out.find(b.message), std::string::npos) << b.name << ": got\n" << p.out << "expected\n" << b.message;
+    EXPECT_NE(p.out.find(b.message), std::string::npos) << b.name << ": got\n"
+                                                        << p.out << "expected\n"
+                                                        << b.message;
     EXPECT_FALSE(fs::exists(out)) << b.name << ": wrote output";
   }
 }

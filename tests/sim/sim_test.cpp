@@ -277,10 +277,11 @@ TEST(Scenario, SlidingPastWallEndsCornersAndCirclesKeepsTheMargin) {
   const fs::path dir = scratch("slide");
   const SimParams defaults;
   const double d_safe = defaults.leader.safety.d_safe, dt = defaults.leader.dt;
-  const char* obstacles[] = {"{type: wall, points: [[3.0, 0.35], [3.0, 6.0]], thickness: 0.15}",
-                             "{type: box, center: [3.5, 0.6], size: [1.0, 1.0], yaw: 0.5}",
-                             "{type: cylinder, center: [3.0, 0.2], radius: 0.4}",
-                             "{type: wall, points: [[2.0, 1.0], [3.5, 1.0], [3.5, -1.0], [2.0, -1.0]], thickness: 0.15}"};
+  const char* obstacles[] = {
+      "{type: wall, points: [[3.0, 0.35], [3.0, 6.0]], thickness: 0.15}",
+      "{type: box, center: [3.5, 0.6], size: [1.0, 1.0], yaw: 0.5}",
+      "{type: cylinder, center: [3.0, 0.2], radius: 0.4}",
+      "{type: wall, points: [[2.0, 1.0], [3.5, 1.0], [3.5, -1.0], [2.0, -1.0]], thickness: 0.15}"};
   int runs = 0;
   for (const char* ob : obstacles) {
     for (double speed : {0.3, 0.5, 0.8}) {
@@ -297,7 +298,8 @@ TEST(Scenario, SlidingPastWallEndsCornersAndCirclesKeepsTheMargin) {
         opt.write = false;
         const RunSummary s = run_scenario(sc, opt);
         EXPECT_EQ(s.contacts_leader_obstacle, 0) << ob << " at " << speed << " m/s, " << ang << " rad";
-        EXPECT_GE(s.min_clearance_leader_m, d_safe - speed * dt) << ob << " at " << speed << " m/s, " << ang << " rad";
+        EXPECT_GE(s.min_clearance_leader_m, d_safe - speed * dt)
+            << ob << " at " << speed << " m/s, " << ang << " rad";
         ++runs;
       }
     }
