@@ -210,10 +210,9 @@ std::string job_stem(const RunContext& rc, const Job& j) {
 
 std::string first_line(const fs::path& p) {
   std::ifstream in(p);
-  std::string line, last;
-  while (std::getline(in, line))
+  for (std::string line; std::getline(in, line);)
     if (!line.empty()) return line;
-  return last;
+  return "";
 }
 
 std::string eta(double s) {

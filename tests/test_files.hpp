@@ -1,7 +1,12 @@
 #pragma once
 // Helpers for the tests that run real processes and write real files: a scratch directory per test
-// process (removed by remove_scratch), reading a file whole, and reading a column of a CSV log.
+// process (removed by remove_scratch), running a shell command, reading a file whole, and reading a
+// column of a CSV log.
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <array>
+#include <cstdio>
 
 #include <algorithm>
 #include <filesystem>
@@ -27,6 +32,22 @@ inline void remove_scratch(const std::string& prefix) {
   std::error_code ec;
   std::filesystem::remove_all(
       std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(::getpid())), ec);
+}
+
+/// A command's exit code and its stdout and stderr together.
+struct Proc {
+  int code;
+  std::string out;
+};
+/// Runs `cmd` through the shell; code is -1 when it did not exit normally.
+inline Proc sh(const std::string& cmd) {
+  Proc p{0, ""};
+  FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
+  std::array<char, 512> buf{};
+  while (std::fgets(buf.data(), int(buf.size()), f)) p.out += buf.data();
+  const int st = ::pclose(f);
+  p.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return p;
 }
 
 inline std::string slurp(const std::filesystem::path& p) {

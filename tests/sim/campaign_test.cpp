@@ -43,19 +43,8 @@ class ScratchCleanup : public ::testing::Environment {
 };
 const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
-struct Proc {
-  int code;
-  std::string out;
-};
-Proc sh(const std::string& cmd) {
-  Proc p{0, ""};
-  FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
-  std::array<char, 512> buf{};
-  while (std::fgets(buf.data(), int(buf.size()), f)) p.out += buf.data();
-  const int st = ::pclose(f);
-  p.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return p;
-}
+using imavm::test::Proc;
+using imavm::test::sh;
 
 fs::path write(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());

@@ -37,19 +37,8 @@ RunSummary run(const std::string& scenario, const std::vector<std::string>& sets
   return run_scenario(sc, opt);
 }
 
-struct Proc {
-  int code;
-  std::string out;
-};
-Proc sh(const std::string& cmd) {
-  Proc p{0, ""};
-  FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
-  std::array<char, 512> buf{};
-  while (std::fgets(buf.data(), int(buf.size()), f)) p.out += buf.data();
-  const int st = ::pclose(f);
-  p.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return p;
-}
+using imavm::test::Proc;
+using imavm::test::sh;
 
 /// Removes this process's scratch directories at the end.
 class ScratchCleanup : public ::testing::Environment {
