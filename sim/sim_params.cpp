@@ -77,6 +77,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("escape.clear_window", "rad", s.leader.escape.clear_window),
       IMAVM_P("escape.t_follow_max", "s", s.leader.escape.t_follow_max),
       IMAVM_P("escape.side_hold", "s", s.leader.escape.side_hold),
+      IMAVM_P("escape.pass_distance", "m", s.leader.escape.pass_distance),
       IMAVM_P("arbitration.w1", "", s.leader.arbitration.w1),
       IMAVM_P("arbitration.w2", "", s.leader.arbitration.w2),
       IMAVM_P("arbitration.w3", "", s.leader.arbitration.w3),

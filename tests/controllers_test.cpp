@@ -1,4 +1,5 @@
 #include <functional>
+#include <random>
 #include "imavm/follower_controller.hpp"
 #include "imavm/leader_controller.hpp"
 
@@ -210,6 +211,111 @@ TEST(LeaderController, BadInputGivesSafeStop) {
   sc.ranges[10] = -1.0;
   in.scan = sc.view();
   EXPECT_EQ(c.step(in).status, Status::invalid_input);
+}
+
+// Closed in on all sides, closer than the footprint and d_safe allow: no velocity satisfies every
+// barrier, the status says so (blocked, a normal output), and the velocity is finite and does not
+// drive into the ring: the least-violating one.
+TEST(LeaderController, BlockedAllRoundSaysSoAndStaysPut) {
+  LeaderController<double> c;
+  const double d_safe = c.params().safety.d_safe, hl = c.params().safety.half_length;
+  for (double r : {hl + 0.5 * d_safe, hl + 0.2 * d_safe}) {
+    const World ring = World::ring(V2(0, 0), r, 96);
+    const Scan sc = make_scan(ring, pose(0, 0));
+    for (double a = 0; a < 2 * kPi; a += kPi / 7) {
+      LeaderInput<double> in;
+      in.scan = sc.view();
+      in.v_cmd_B = 0.5 * V2(std::cos(a), std::sin(a));
+      const auto o = c.step(in);
+      EXPECT_EQ(o.status, Status::blocked) << r << " " << a;
+      ASSERT_TRUE(o.v_L_W.allFinite());
+      ASSERT_TRUE(o.haptic.F_final_B.allFinite());
+      EXPECT_LT(o.v_L_W.norm(), 0.05) << r << " " << a;  // against a 0.5 m/s push
+    }
+  }
+  // free all round (no return at all): normal status, the command passes (FreeSpace... above)
+  const Scan empty = make_scan(World{}, pose(0, 0));
+  LeaderInput<double> in;
+  in.scan = empty.view();
+  in.v_cmd_B = V2(0.3, 0.1);
+  EXPECT_EQ(c.step(in).status, Status::ok);
+}
+
+World mirror_y(const World& w) {
+  World m;
+  for (const auto& s : w.segments) m.segments.push_back({{s.a.x(), -s.a.y()}, {s.b.x(), -s.b.y()}});
+  for (const auto& c : w.circles) m.circles.push_back({{c.c.x(), -c.c.y()}, c.r});
+  return m;
+}
+
+// The leader's step is mirror-symmetric: a U-shaped trap (its mouth 1.8-3.4 m, off the axis, some
+// with a gap in the back wall) with posts around it, mirrored about the x axis and seen from the
+// mirrored pose with the mirrored command, gives the mirrored velocity, force and escape heading,
+// and the opposite chirality. Before perception was mirror-invariant a mirrored trap gave
+// velocities 0.27-0.53 m/s apart. (A closed loop is not compared: from a symmetric start any
+// round-off decides which way it turns.)
+TEST(LeaderController, AMirroredWorldGivesTheMirroredVelocity) {
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int modulated = 0, conventional = 0, drawn = 0;
+  LeaderController<double> a, b;
+  for (int trial = 0; trial < 1000; ++trial) {
+    const double half = 0.9 + 0.8 * u(rng), depth = 1.5 + 1.5 * u(rng), off = u(rng) - 0.5;
+    World w = World::u_trap(1.0 + 3.0 * u(rng) + depth, half, depth);
+    for (auto& sg : w.segments) sg.a.y() += off, sg.b.y() += off;
+    for (int k = 0; k < 3; ++k) w.circles.push_back({{0.5 + 5 * u(rng), 6 * u(rng) - 3}, 0.2 + 0.3 * u(rng)});
+    const World m = mirror_y(w);
+    const Pose2<double> pa = pose(0, 0.4 * (u(rng) - 0.5), 0.6 * (u(rng) - 0.5));
+    bool overlaps = false;  // a robot inside a post sees no scan a real one could
+    for (const auto& c : w.circles) overlaps = overlaps || (c.c - pa.p_W).norm() < c.r + 0.35;
+    if (overlaps) continue;
+    ++drawn;
+    const Pose2<double> pb = pose(pa.p_W.x(), -pa.p_W.y(), -pa.theta);
+    const V2 cmd(0.5 * u(rng), 0.6 * (u(rng) - 0.5)), vel(0.4 * u(rng), 0.2 * (u(rng) - 0.5));
+    a.reset();
+    b.reset();
+    const Scan sa = make_scan(w, pa), sb = make_scan(m, pb);
+    LeaderInput<double> ia, ib;
+    ia.scan = sa.view();
+    ib.scan = sb.view();
+    ia.pose = pa;
+    ib.pose = pb;
+    ia.v_W = vel;
+    ib.v_W = V2(vel.x(), -vel.y());
+    ia.v_cmd_B = cmd;
+    ib.v_cmd_B = V2(cmd.x(), -cmd.y());
+    const auto oa = a.step(ia), ob = b.step(ib);
+    ASSERT_TRUE(is_ok(oa.status));
+    const double tol = 1e-9;
+    // where the command is within the hysteresis band of the normal, Eq. (20) keeps the initial
+    // side in both worlds (a convention, not geometry): then the same side, not the mirrored one
+    const V2 u_cmd = oa.v_cmd_W.normalized();
+    const bool by_convention = oa.field.has_obstacle() && oa.mode == Mode::assist &&
+                               std::abs(cross2(oa.field.n_W, u_cmd)) <= a.params().modulation.delta_hyst;
+    if (by_convention) {
+      ASSERT_EQ(oa.k_chi, a.params().modulation.initial_k_chi) << "trial " << trial;
+      ASSERT_EQ(ob.k_chi, oa.k_chi) << "trial " << trial;
+      ++conventional;
+      continue;
+    }
+    ASSERT_NEAR(oa.v_L_W.x(), ob.v_L_W.x(), tol) << "trial " << trial;
+    ASSERT_NEAR(oa.v_L_W.y(), -ob.v_L_W.y(), tol) << "trial " << trial;
+    ASSERT_NEAR(oa.haptic.F_final_B.x(), ob.haptic.F_final_B.x(), tol)
+        << "trial " << trial << " F " << oa.field.F_env_W.transpose() << " / " << ob.field.F_env_W.transpose()
+        << " mode " << int(oa.mode) << int(ob.mode) << " th " << pa.theta << " Fa "
+        << oa.haptic.F_avoid_B.transpose() << " / " << ob.haptic.F_avoid_B.transpose() << " D "
+        << oa.field.D_min << " " << ob.field.D_min;
+    ASSERT_NEAR(oa.haptic.F_final_B.y(), -ob.haptic.F_final_B.y(), tol) << "trial " << trial;
+    ASSERT_NEAR(wrap_angle(oa.theta_esc + ob.theta_esc), 0.0, tol) << "trial " << trial;
+    if (oa.field.has_obstacle()) {
+      ASSERT_EQ(oa.k_chi, -ob.k_chi) << "trial " << trial;
+    }
+    if ((oa.v_L_W - oa.v_cmd_W).norm() > 0.05) ++modulated;
+  }
+  // coverage of the sweep: enough samples reshaped by the obstacles, not only free space
+  EXPECT_GT(modulated, drawn / 10);
+  EXPECT_GT(drawn, 900);
+  EXPECT_LT(conventional, drawn / 2);  // most are decided by the geometry
 }
 
 // A follower on the dynamic model (Eq. (6), with disturbance), formation loop at 20 Hz and torque

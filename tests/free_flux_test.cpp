@@ -23,6 +23,42 @@ Scan openings(std::vector<std::pair<double, double>> deg, double deep, double wa
   return s;
 }
 
+// A scan whose last beam repeats its first (beams at -180, -179, ..., +180 deg: 361 beams), as
+// drivers that report both ends give it: the same world as openings() with the +180 beam appended.
+Scan closed(const Scan& s) {
+  Scan c = s;
+  c.ranges.push_back(s.ranges.front());
+  return c;
+}
+
+TEST(FreeFlux, AScanRepeatingItsFirstBeamIsAFullCircle) {
+  EscapeParams<double> p;
+  // the widest opening straddles +-180 deg (60 deg) and beats a 44 deg one at 0: only a search
+  // that wraps round sees it whole; cut at the seam it counts as two 30 deg halves
+  const Scan s = openings({{150, -150}, {-22, 22}}, 5.0, 0.5);
+  const Scan c = closed(s);
+  EXPECT_TRUE(s.view().is_full_circle());
+  EXPECT_FALSE(c.view().is_full_circle());
+  EXPECT_TRUE(c.view().repeats_first_beam());
+  EXPECT_TRUE(c.view().canonical().is_full_circle());
+  EXPECT_EQ(c.view().canonical().count, s.view().count);
+  for (double yaw : {0.0, 1.0, -2.5}) {
+    const auto a = max_flux_heading(s.view(), p, yaw);
+    const auto b = max_flux_heading(c.view(), p, yaw);
+    EXPECT_NEAR(std::abs(wrap_angle(b.theta_esc_W - yaw)), kPi, kPi / 360 + 1e-9) << yaw;  // half a beam
+    EXPECT_EQ(a.k_max, b.k_max);
+    EXPECT_DOUBLE_EQ(a.flux, b.flux);
+    EXPECT_DOUBLE_EQ(a.theta_esc_W, b.theta_esc_W);
+  }
+  // a scan one beam short of the circle and one beam over it are not full circles
+  Scan shorter = s;
+  shorter.ranges.pop_back();
+  EXPECT_FALSE(shorter.view().repeats_first_beam());
+  Scan over = closed(c);
+  EXPECT_FALSE(over.view().repeats_first_beam());
+  EXPECT_EQ(over.view().canonical().count, over.view().count);
+}
+
 TEST(FreeFlux, PicksTheWidestDeepOpening) {
   EscapeParams<double> p;
   // a narrow deep gap at 90 deg (10 deg wide), a wide deep opening at -45 deg (60 deg wide),

@@ -47,11 +47,14 @@ TEST(VirtualLinking, InterpolationIsEquation14AndDoesNotDuplicateEndpoints) {
 TEST(VirtualLinking, WrapsAroundAFullCircle) {
   VirtualLinkingParams<double> p;
   PointBuffer<double> out(1000);
-  auto b = buffer({V2(1, 0), V2(0, 1), V2(-1, 0), V2(0.3, -0.1)});
+  // seven points 50 degrees apart on a circle of 0.6 m: neighbours 0.51 m apart, the last and the
+  // first 0.6 m (60 degrees), no chain ends anywhere
+  PointBuffer<double> b(16);
+  for (int k = 0; k < 7; ++k) b.push(0.6 * V2(std::cos(k * 50 * kPi / 180), std::sin(k * 50 * kPi / 180)));
   link_points(b, false, p, out);
   const std::size_t open = out.size();
   link_points(b, true, p, out);
-  EXPECT_GT(out.size(), open);  // last -> first gap (0.71 m) closed only with wrap
+  EXPECT_EQ(out.size(), open + std::size_t(std::ceil(0.6 / p.delta_res)) - 1);  // last -> first closed
 }
 
 TEST(VirtualLinking, ReportsTruncation) {
@@ -197,6 +200,121 @@ TEST(Perception, AScanWiderThanItsCapacityIsInvalidAndClearsPaug) {
   const Scan wide = make_scan(w, pose(0, 0), 37);
   EXPECT_EQ(perception.sense(wide.view(), pose(0, 0)), Status::invalid_input);
   EXPECT_TRUE(perception.augmented().empty());
+}
+}  // namespace
+}  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+World mirrored(const World& w) {
+  World m;
+  for (const auto& s : w.segments) m.segments.push_back({{s.a.x(), -s.a.y()}, {s.b.x(), -s.b.y()}});
+  for (const auto& c : w.circles) m.circles.push_back({{c.c.x(), -c.c.y()}, c.r});
+  return m;
+}
+
+// Random scenes around a U-shaped trap (mouth 1.2-3.6 m, so both closed and open ones, some with a
+// gap in the back wall), wall ends with a narrow gap and posts, seen from a random pose.
+World random_scene(std::mt19937_64& rng, Pose2<double>& at) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  auto in = [&](double lo, double hi) { return lo + (hi - lo) * u(rng); };
+  World w;
+  const double half = in(0.6, 1.8), depth = in(1.0, 3.0), phi = in(-kPi, kPi);
+  const V2 c(in(-1, 1), in(-1, 1));
+  const Eigen::Matrix2d Rm = rotation(phi);
+  auto add = [&](V2 a, V2 b) { w.segments.push_back({c + Rm * a, c + Rm * b}); };
+  const double back_gap = u(rng) < 0.3 ? in(0.3, 1.0) : 0.0;
+  add({depth, -half}, {depth, -0.5 * back_gap});
+  add({depth, 0.5 * back_gap}, {depth, half});
+  add({0, half}, {depth, half});
+  add({0, -half}, {depth, -half});
+  // two wall ends 0.3-1.2 m apart with a wall 1-3 m behind them
+  const double gy = in(-4, 4), gw = in(0.3, 1.2), gx = in(-5, -3), back = in(1, 3);
+  w.segments.push_back({{gx, gy + 0.5 * gw}, {gx, gy + 3}});
+  w.segments.push_back({{gx, gy - 0.5 * gw}, {gx, gy - 3}});
+  w.segments.push_back({{gx - back, gy - 4}, {gx - back, gy + 4}});
+  for (int i = 0, k = int(in(0, 5)); i < k; ++i) w.circles.push_back({{in(-5, 5), in(-5, 5)}, in(0.1, 0.6)});
+  // a pose outside the trap, in front of its mouth or beside it
+  const double r = in(0.8, 3.5), a = in(-kPi, kPi);
+  at =
+      pose(c.x() + r * std::cos(a) - Rm(0, 0) * 1.0, c.y() + r * std::sin(a) - Rm(1, 0) * 1.0, in(-kPi, kPi));
+  return w;
+}
+
+// Perception is mirror-invariant: the mirrored world seen from the mirrored pose gives the mirrored
+// field (Eqs. (13)-(15) over P_aug), at every query point. A full-circle scan over [-pi, pi) maps
+// beam i to beam (N - i) mod N under the mirror, so the mirrored scan is the same scan read
+// backwards: any dependence of the linking on scan order shows here.
+TEST(Perception, AMirroredWorldGivesTheMirroredField) {
+  std::mt19937_64 rng(20261215);
+  const auto lk = formation_linking<double>();
+  auto open_lk = lk;
+  open_lk.pocket_width = 0;
+  ObstaclePerception<double> a(lk, 360, 20000), b(lk, 360, 20000), c(open_lk, 360, 20000);
+  AnisotropicFieldParams<double> fp;
+  int closed_pockets = 0, compared = 0, with_break = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    Pose2<double> at;
+    const World w = random_scene(rng, at);
+    const World m = mirrored(w);
+    Pose2<double> am = pose(at.p_W.x(), -at.p_W.y(), -at.theta);
+    const Scan s = make_scan(w, at), sm = make_scan(m, am);
+    ASSERT_TRUE(is_ok(a.sense(s.view(), at)));
+    ASSERT_TRUE(is_ok(b.sense(sm.view(), am)));
+    ASSERT_EQ(a.augmented().size(), b.augmented().size()) << "trial " << trial;
+    ASSERT_TRUE(is_ok(c.sense(s.view(), at)));
+    if (a.augmented().size() > c.augmented().size()) ++closed_pockets;
+    // the property holds where the returns have a break of W_safe somewhere (not enclosed on all
+    // sides, where the point buffer's seam has to cut the boundary: docs/equations.md point 44)
+    PointBuffer<double> pts(400);
+    scan_to_points(s.view(), at, pts);
+    bool has_break = false;
+    for (std::size_t i = 0; i < pts.size() && !has_break; ++i)
+      has_break = (pts[i] - pts[i == 0 ? pts.size() - 1 : i - 1]).norm() >= lk.w_safe;
+    if (!has_break) continue;
+    ++with_break;
+    for (const V2& q : {at.p_W, V2(at.p_W + V2(0.3, -0.2)), V2(0.5, 0.5)}) {
+      const V2 qm(q.x(), -q.y());
+      const auto fa = a.field_at(fp, q, 0.7), fb = b.field_at(fp, qm, -0.7);
+      ASSERT_NEAR(fa.D_min, fb.D_min, 1e-9 * (1 + fa.D_min)) << "trial " << trial;
+      ASSERT_NEAR(fa.F_env_W.x(), fb.F_env_W.x(), 1e-9 * (1 + fa.F_env_W.norm())) << "trial " << trial;
+      ASSERT_NEAR(fa.F_env_W.y(), -fb.F_env_W.y(), 1e-9 * (1 + fa.F_env_W.norm())) << "trial " << trial;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 3 * with_break);
+  EXPECT_GT(with_break, 1800);     // enclosed scenes are the exception
+  EXPECT_GT(closed_pockets, 100);  // the sweep exercises the pocket closing, not only open scenes
+}
+
+// A gap narrower than W_safe between two wall ends is closed although the beams through it see a
+// wall behind (no consecutive returns across it); one wider than W_safe stays open.
+TEST(VirtualLinking, ClosesAGapNarrowerThanWsafeWhateverLiesBehindIt) {
+  VirtualLinkingParams<double> p;  // W_safe 0.8
+  auto across = [&](double gap, double behind) {
+    World w;
+    w.segments.push_back({{2.0, 0.5 * gap}, {2.0, 4.0}});
+    w.segments.push_back({{2.0, -0.5 * gap}, {2.0, -4.0}});
+    w.segments.push_back({{2.0 + behind, -4.0}, {2.0 + behind, 4.0}});
+    const auto s = make_scan(w, pose(0, 0));
+    PointBuffer<double> pts(4096), aug(16384);
+    scan_to_points(s.view(), pose(0, 0), pts);
+    EXPECT_EQ(link_points(pts, true, p, aug), Status::ok);
+    int n = 0;
+    for (std::size_t i = 0; i < aug.size(); ++i)
+      if (std::abs(aug[i].x() - 2.0) < 1e-9 && std::abs(aug[i].y()) < 0.5 * gap - 1e-6) ++n;
+    return n;
+  };
+  for (double behind : {0.5, 2.0, 10.0}) {
+    // a wall 0.5 m behind is linked to the wall ends by Eq. (14) itself (a notch, no see-through
+    // gap); the pocket closing of the controllers then closes its mouth
+    p = behind < 0.8 ? formation_linking<double>() : VirtualLinkingParams<double>{};
+    EXPECT_GE(across(0.7, behind), int(0.7 / p.delta_res) - 2) << behind;
+    EXPECT_GE(across(0.5, behind), int(0.5 / p.delta_res) - 2) << behind;
+    if (behind >= 0.8) {
+      EXPECT_EQ(across(0.9, behind), 0) << behind;
+    }
+  }
 }
 }  // namespace
 }  // namespace imavm::test

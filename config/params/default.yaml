@@ -49,6 +49,7 @@ escape:
   clear_window: 0.6  # rad
   t_follow_max: 30  # s
   side_hold: 4  # s
+  pass_distance: 1  # m
 arbitration:
   w1: 0.3
   w2: 0.3

@@ -23,6 +23,9 @@ enum class Status : int {
   ok = 0,                 ///< Normal output.
   truncated = 1,          ///< Normal output, but the input had more points than the capacity; the
                           ///< excess was ignored.
+  blocked = 2,            ///< Normal output, but no velocity keeps every obstacle and robot beyond
+                          ///< d_safe (closed in on all sides, or pushed inside d_safe): the safety
+                          ///< filter returned the least-violating velocity, which backs away.
   non_finite_input = -1,  ///< A NaN or Inf in an input that must be finite: safe output.
   invalid_input = -2,     ///< An input out of its domain (negative range, size mismatch): safe output.
 };
@@ -37,6 +40,8 @@ constexpr const char* to_string(Status s) noexcept {
       return "ok";
     case Status::truncated:
       return "truncated";
+    case Status::blocked:
+      return "blocked";
     case Status::non_finite_input:
       return "non_finite_input";
     case Status::invalid_input:

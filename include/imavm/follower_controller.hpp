@@ -110,7 +110,7 @@ class FollowerController {
         !std::isfinite(L.sigma)) {
       return safe(o, Status::non_finite_input);
     }
-    const Status st = perception_.sense(in.scan, in.pose);
+    const Status st = perception_.sense(in.scan.canonical(), in.pose);
     if (!is_ok(st)) return safe(o, st);
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
@@ -144,7 +144,7 @@ class FollowerController {
       o.v_safe_W = o.safety.v_W;
     }
     tracker_.set_reference(o.v_safe_W, L.pose.theta);
-    o.status = st;
+    o.status = o.safety.feasible ? st : worst(st, Status::blocked);
     return o;
   }
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <vector>
 
 #include "imavm/scan.hpp"
@@ -23,6 +24,10 @@ struct EscapeParams {
   S clear_range = S(3.0);      ///< ... until every beam within clear_window of the operator's
                                ///< direction reaches this far [m], > 0 ...
   S clear_window = S(0.6);     ///< ... [rad], (0, pi] ...
+  S pass_distance = S(1.0);    ///< ... and the robot is past the obstacle: this far beyond its entry
+                               ///< point along the operator's direction at entry [m], >= 0, or with
+                               ///< the nearest boundary behind it (a U-trap's mouth looks clear from
+                               ///< in front of it) ...
   S t_follow_max = S(30.0);    ///< ... or this long [s], > 0.
   S side_hold = S(4.0);        ///< After it, the detour side is held this long [s], >= 0.
 
@@ -37,6 +42,7 @@ struct EscapeParams {
     check_positive(o, "follow_distance", follow_distance, "m");
     check_positive(o, "clear_range", clear_range, "m");
     check_range(o, "clear_window", clear_window, S(0), pi<S>(), true, false, "rad");
+    check_non_negative(o, "pass_distance", pass_distance, "m");
     check_positive(o, "t_follow_max", t_follow_max, "s");
     check_non_negative(o, "side_hold", side_hold, "s");
   }
@@ -51,16 +57,18 @@ struct FluxHeading {
 };
 
 /// Eqs. (33)-(35). F_k = sum over the W+1 beams centred on k of clip(r, 0, R_view). A full-circle
-/// scan wraps around (the window centred on the last beam continues with the first, so an opening
-/// spanning +-pi scores whole); otherwise beams outside the field of view count as 0 (unknown =
-/// blocked). Among equal maxima (a plateau of openings wider than the window) the centre of the
-/// longest run is taken, so the heading points at the middle of the widest deep opening.
+/// scan (also one whose last beam repeats its first, ScanView::canonical) wraps around (the window centred on
+/// the last beam continues with the first, so an opening spanning +-pi scores whole); otherwise beams outside
+/// the field of view count as 0 (unknown = blocked). Among equal maxima (a plateau of openings wider than the
+/// window) the centre of the longest run is taken, so the heading points at the middle of the widest deep
+/// opening.
 ///
 /// `work` must hold scan.count values (the flux of every beam); it lets the function run without
 /// allocating. The overload without it allocates and is meant for tools and tests.
 template <typename S>
-FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& p, S robot_yaw, S* work) {
+FluxHeading<S> max_flux_heading(const ScanView<S>& raw, const EscapeParams<S>& p, S robot_yaw, S* work) {
   FluxHeading<S> out;
+  const ScanView<S> scan = raw.canonical();  // a repeated last beam would count twice
   const std::size_t n = scan.count;
   if (n == 0 || work == nullptr) return out;
   const bool wrap = scan.is_full_circle();
@@ -90,26 +98,45 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
   }
   // longest run of near-maximal k (wrapping around a full circle), take its centre
   const S tol = S(1e-9) * (S(2 * half + 1) * p.r_view);
+  // (equally long runs: the one centred nearest the robot's front, so that the choice does not
+  // depend on the scan's direction)
   long best_start = 0, best_len = 0, run_start = 0, run_len = 0;
+  S best_off = std::numeric_limits<S>::infinity();
+  auto off_front = [&](long start, long len) {
+    return std::abs(wrap_angle(scan.angle_min + (S(start) + S(0.5) * S(len - 1)) * scan.angle_increment));
+  };
   const long passes = wrap ? 2 * N : N;
   for (long k = 0; k < passes; ++k) {
     const S Fk = work[k < N ? k : k - N];
-    if (Fk >= best - tol) {
+    const bool in = Fk >= best - tol;
+    if (in) {
       if (run_len == 0) run_start = k;
       ++run_len;
-      if (run_len > best_len && run_len <= N) {
+    }
+    // a run is scored where it ends (or where the passes end)
+    const bool ends = run_len > 0 && (!in || k + 1 == passes);
+    if (ends && run_len <= N && run_len >= best_len) {
+      const S off = off_front(run_start, run_len);
+      if (run_len > best_len || off < best_off - S(1e-12)) {
         best_len = run_len;
         best_start = run_start;
+        best_off = off;
       }
-    } else {
-      run_len = 0;
     }
+    if (!in) run_len = 0;
   }
-  long k_mid = best_start + (best_len - 1) / 2;
+  // the heading is the run's exact centre (between two beams for an even run), so that a mirrored
+  // scan gives the mirrored heading; every beam maximal (open all round, no run ends): the front
+  S centre = S(best_start) + S(0.5) * S(best_len - 1);
+  if (best_len == 0) {
+    centre = -scan.angle_min / scan.angle_increment;
+    if (centre < S(0) || centre > S(N - 1)) centre = S(0);
+  }
+  long k_mid = std::lround(std::floor(centre));
   if (k_mid >= N) k_mid -= N;
   out.k_max = static_cast<std::size_t>(k_mid);
   out.flux = best;
-  out.theta_esc_W = wrap_angle(scan.angle(out.k_max) + robot_yaw);
+  out.theta_esc_W = wrap_angle(scan.angle_min + centre * scan.angle_increment + robot_yaw);
   out.u_esc_W = Vec2<S>(std::cos(out.theta_esc_W), std::sin(out.theta_esc_W));
   return out;
 }

@@ -121,6 +121,9 @@ class LeaderController {
     arbitrator_.reset();
     haptic_.reset();
     scaler_.reset();
+    following_ = retreated_ = false;
+    side_ = 1;
+    t_follow_ = S(0);
   }
 
   LeaderOutput<S> step(const LeaderInput<S>& in) {
@@ -133,7 +136,8 @@ class LeaderController {
       o.status = Status::non_finite_input;
       return o;
     }
-    const Status st = perception_.sense(in.scan, in.pose);
+    const ScanView<S> scan = in.scan.canonical();  // a repeated last beam dropped: a full circle
+    const Status st = perception_.sense(scan, in.pose);
     if (!is_ok(st)) {
       o.status = st;
       return o;
@@ -145,7 +149,7 @@ class LeaderController {
     o.field = perception_.field_at(p_.field, x, theta_h);
 
     // escape heading (Eqs. (33)-(36)); evaluated every step so that it can be logged
-    const FluxHeading<S> flux = max_flux_heading(in.scan, p_.escape, in.pose.theta, flux_work_.data());
+    const FluxHeading<S> flux = max_flux_heading(scan, p_.escape, in.pose.theta, flux_work_.data());
     o.theta_esc = flux.theta_esc_W;
     o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
 
@@ -155,14 +159,14 @@ class LeaderController {
     const Vec2<S> intent_B = rotation(in.pose.theta).transpose() * intent;
     const S heading_B =
         intent_B.norm() > p_.deadlock.min_intent ? std::atan2(intent_B.y(), intent_B.x()) : S(0);
-    o.omega = entrapment_index(in.scan, p_.deadlock, heading_B);
+    o.omega = entrapment_index(scan, p_.deadlock, heading_B);
     o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
     o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
     // Eq. (31), or the net-progress index (point 42) when larger
     o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
     o.D_lock = std::max(deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict), o.lambda_progress);
     if (p_.strategy == Strategy::imavm) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
-    if (p_.strategy == Strategy::imavm && p_.escape.follow == S(1)) follow_escape(in, o);
+    if (p_.strategy == Strategy::imavm && p_.escape.follow == S(1)) follow_escape(in, scan, o);
     o.mode = p_.strategy == Strategy::imavm ? supervisor_.mode() : Mode::assist;
 
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
@@ -201,9 +205,9 @@ class LeaderController {
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_L_W = o.safety.v_W;
     }
-    o.w_obs = passage_width(in.scan, p_.formation);
+    o.w_obs = passage_width(scan, p_.formation);
     o.sigma = scaler_.update(o.w_obs);
-    o.status = st;
+    o.status = o.safety.feasible ? st : worst(st, Status::blocked);
     return o;
   }
 
@@ -222,7 +226,7 @@ class LeaderController {
   /// clear (direction_clear), or t_follow_max, v_esc runs along the
   /// nearest boundary on that side, regulating D_min to follow_distance; the side is handed to the
   /// chirality for side_hold after it, so ASSIST does not turn back into the obstacle.
-  void follow_escape(const LeaderInput<S>& in, LeaderOutput<S>& o) {
+  void follow_escape(const LeaderInput<S>& in, const ScanView<S>& scan, LeaderOutput<S>& o) {
     const EscapeParams<S>& e = p_.escape;
     const Vec2<S>& x = in.pose.p_W;
     const S yaw = in.pose.theta;
@@ -233,18 +237,32 @@ class LeaderController {
       following_ = true;
       t_follow_ = S(0);
       entry_ = x;
-      const S left = flux_at(in.scan, cmd_heading_B + pi<S>() / S(2));
-      const S right = flux_at(in.scan, cmd_heading_B - pi<S>() / S(2));
+      entry_dir_ = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
+      retreated_ = false;
+      const S left = flux_at(scan, cmd_heading_B + pi<S>() / S(2));
+      const S right = flux_at(scan, cmd_heading_B - pi<S>() / S(2));
       side_ = left > S(1.3) * right ? 1 : right > S(1.3) * left ? -1 : -chirality_.k_chi();
       chirality_.force(-side_, e.t_follow_max);
     }
     if (!following_) return;
     t_follow_ += p_.dt;
-    const bool travelled = (x - entry_).norm() >= p_.deadlock.exit_distance;
-    const bool clear = intent && direction_clear(in.scan, cmd_heading_B, e.clear_window, e.clear_range);
+    // the retreat is done once it has covered exit_distance (latched: following the boundary may
+    // lead back past the entry point without restarting the retreat)
+    if ((x - entry_).norm() >= p_.deadlock.exit_distance) retreated_ = true;
+    const bool travelled = retreated_;
+    // past the obstacle: pass_distance beyond the entry point along the operator's direction at
+    // entry, or the nearest boundary is behind the robot (its normal within 60 degrees of the
+    // operator's direction: a post already gone round)
+    const Vec2<S> cmd_dir_W = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
+    const bool behind = std::isfinite(o.field.D_min) && o.field.n_nearest_W.dot(cmd_dir_W) > S(0.5);
+    const bool passed = (x - entry_).dot(entry_dir_) >= e.pass_distance || behind;
+    const bool clear =
+        intent && passed && direction_clear(scan, cmd_heading_B, e.clear_window, e.clear_range);
     if (!intent || (travelled && clear) || t_follow_ >= e.t_follow_max) {
       following_ = false;
       supervisor_.end_escape();
+      // past the obstacle: the lack of progress that led here is history, not a new deadlock
+      if (travelled && clear) progress_.reset();
       chirality_.force(-side_, e.side_hold);
       return;
     }
@@ -272,9 +290,10 @@ class LeaderController {
   }
 
   bool following_ = false;
+  bool retreated_ = false;
   int side_ = 1;
   S t_follow_ = S(0);
-  Vec2<S> entry_ = Vec2<S>::Zero();
+  Vec2<S> entry_ = Vec2<S>::Zero(), entry_dir_ = Vec2<S>::UnitX();
 
   LeaderParams<S> p_;
   ObstaclePerception<S> perception_;

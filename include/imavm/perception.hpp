@@ -41,8 +41,9 @@ class ObstaclePerception {
 
   /// Builds P_aug from the scan taken at `pose`. A negative status (unusable scan, too many beams)
   /// leaves P_aug empty; Status::truncated means P_aug hit its capacity.
-  Status sense(const ScanView<S>& scan, const Pose2<S>& pose) {
+  Status sense(const ScanView<S>& raw, const Pose2<S>& pose) {
     augmented_.clear();
+    const ScanView<S> scan = raw.canonical();
     const Status st = scan_to_points(scan, pose, directions_, points_);
     if (!is_ok(st)) return st;
     return worst(st, link_points(points_, scan.is_full_circle(), linking_, augmented_, pose.p_W));

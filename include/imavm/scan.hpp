@@ -30,6 +30,19 @@ struct ScanView {
   bool is_full_circle() const {
     return count > 1 && std::abs(S(count) * angle_increment - S(2) * pi<S>()) <= S(0.5) * angle_increment;
   }
+  /// True when the beams cover the full circle and one more: the last beam repeats the first (the
+  /// convention of drivers that report both -pi and +pi).
+  bool repeats_first_beam() const {
+    return count > 2 && std::abs(S(count - 1) * angle_increment - S(2) * pi<S>()) <= S(0.5) * angle_increment;
+  }
+  /// The same scan without a repeated last beam, so that it is a full circle whose beam count-1
+  /// neighbours beam 0; any other scan is returned unchanged. The controllers, the perception and
+  /// the flux search take every scan through it.
+  ScanView canonical() const {
+    ScanView v = *this;
+    if (repeats_first_beam()) --v.count;
+    return v;
+  }
   S angle(std::size_t i) const { return angle_min + S(i) * angle_increment; }
   /// Range clipped to [0, range_max] with "no return" mapped to range_max.
   S clipped(std::size_t i) const {

@@ -6,7 +6,10 @@
 ///
 /// "Adjacent" means consecutive in scan order (consecutive returns, whatever number of
 /// no-return beams lies between them), and the last point neighbours the first when the scan is a
-/// full circle.
+/// full circle. A gap narrower than W_safe through which the sensor sees something farther away
+/// (two wall ends with a wall behind) has no consecutive returns across it; where a chain of
+/// returns ends, the nearest later return within W_safe is therefore linked too
+/// (docs/equations.md point 44).
 ///
 /// Pocket closing (an extension, off by default; the controllers turn it on): a concave pocket
 /// whose mouth is narrower than pocket_width (a U-shaped trap the formation cannot pass) and whose
@@ -14,11 +17,15 @@
 /// its mouth. Candidates are the points where a chain of returns starts or the range has a local
 /// minimum (the pocket's lips, seen from the sensor); from each, the last return k within
 /// max_lookahead points that lies within pocket_width of p_j, with some return in between deeper
-/// than both by pocket_depth, is joined to p_j like an Eq. (14) gap. This is what lets the leader's
+/// than both by pocket_depth, is joined to p_j like an Eq. (14) gap. Lips are searched in both scan
+/// directions, so a mirrored pocket is closed the same way. This is what lets the leader's
 /// "perceptual envelope encompass the formation-level physical footprint" (Section 2.3.1): a mouth
 /// wider than one robot but narrower than the formation is not a passage.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
+#include <utility>
 
 #include "imavm/scan.hpp"
 
@@ -47,8 +54,15 @@ struct VirtualLinkingParams {
 };
 
 /// Eq. (14). Writes P_aug (the original points, each followed by the virtual points towards its
-/// successor) to `out` and returns Status::truncated if `out` filled up. N_step = ceil(d /
-/// delta_res) sub-intervals; the k = N_step point is p_{j+1} itself and is not duplicated.
+/// successor, then the virtual points across the pockets' mouths) to `out` and returns
+/// Status::truncated if `out` filled up. N_step = ceil(d / delta_res) sub-intervals; the k = N_step
+/// point is p_{j+1} itself and is not duplicated.
+///
+/// The result does not depend on the direction or the starting beam of the scan (with min_spacing
+/// = 0, merging being sequential by nature): the Eq. (14) links join neighbours, and pockets are
+/// searched from their lips in both directions (cyclically on a full circle), the same mouth found
+/// from either lip is bridged once, and a bridge inside another one's pocket is dropped. A
+/// mirrored world therefore gives the mirrored P_aug.
 template <typename S>
 Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p, PointBuffer<S>& out,
                    const Vec2<S>& sensor = Vec2<S>::Zero()) {
@@ -64,63 +78,170 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       if (!sink.push(a + (S(k) / S(n_step)) * d)) return false;
     return true;
   };
-  const S pw2 = p.pocket_width * p.pocket_width, w2 = p.w_safe * p.w_safe;
-  auto range_of = [&](std::size_t i) {  // from the scan when known, else measured
+  const S w2 = p.w_safe * p.w_safe;
+  const S ms2 = p.min_spacing * p.min_spacing;
+  const bool merging = ms2 > S(0);
+  const bool cyclic = wrap && n > 2;
+  // On a full circle the output starts at a chain start (a point W_safe or more from its
+  // predecessor), so that the seam of the buffer falls where the field's point weights do not reach
+  // across, and the weights are those of the cycle whichever beam the scan starts with.
+  std::size_t first = 0;
+  if (cyclic)
+    for (std::size_t j = 0; j < n; ++j)
+      if ((P[j] - P[j == 0 ? n - 1 : j - 1]).squaredNorm() >= w2) {
+        first = j;
+        break;
+      }
+  for (std::size_t t = 0; t < n; ++t) {
+    const std::size_t j = first + t < n ? first + t : first + t - n;
+    const Vec2<S> a = P[j];
+    // merge a return into the previous output point when they are closer than min_spacing (the
+    // last return is always kept so that the wrap-around link starts from it)
+    const bool is_last = t + 1 == n;
+    const bool merge = merging && !sink.empty() && !is_last && (a - sink.back()).squaredNorm() < ms2;
+    if (!merge && !sink.push(a)) return Status::truncated;
+    if (is_last && !cyclic) continue;
+    const Vec2<S> d = P[j + 1 < n ? j + 1 : 0] - a;
+    const S len2 = d.squaredNorm();
+    if (len2 < w2 && len2 > dr2 && !bridge(a, d, len2)) return Status::truncated;
+  }
+  if (n < 3) return Status::ok;
+  // Index arithmetic: cyclic on a full circle, else within [0, n).
+  const long N = static_cast<long>(n);
+  auto at = [&](long i) -> long {  // the index i, wrapped, or -1 outside a partial scan
+    if (cyclic) return i < 0 ? i + N : (i >= N ? i - N : i);
+    return i < 0 || i >= N ? -1 : i;
+  };
+  auto gap2 = [&](long i, long k) { return (P[k] - P[i]).squaredNorm(); };
+  const long look = std::min<long>(static_cast<long>(p.max_lookahead), cyclic ? N - 1 : N);
+  // a link or a mouth as the forward span [s, s + len] of scan indices (0 < len < N)
+  struct Span {
+    long s, len;
+  };
+  constexpr int kSpans = 64;
+  Span spans[kSpans];
+  int n_spans = 0;
+  // keeps a span once (the same one is found from both of its ends); false: the table is full
+  auto keep = [&](const Span& sp) {
+    for (int i = 0; i < n_spans; ++i)
+      if (spans[i].s == sp.s && spans[i].len == sp.len) return true;
+    if (n_spans == kSpans) return false;
+    spans[n_spans++] = sp;
+    return true;
+  };
+
+  // a link that would pass within W_safe / 2 of the sensor is not made: the robot is in that gap
+  // already, and closing it would fence the robot in (docs/equations.md point 44)
+  const S self2 = S(0.25) * w2;
+  auto around_self = [&](long i, long k) {
+    const Vec2<S> e = P[k] - P[i], q = sensor - P[i];
+    const S t = clamp(q.dot(e) / e.squaredNorm(), S(0), S(1));
+    return (q - t * e).squaredNorm() < self2;
+  };
+  auto dist_of = [&](long i) {  // from the scan when known, else measured
     const S r = R[i];
     return std::isnan(r) ? (P[i] - sensor).norm() : r;
   };
-  std::size_t bridged_to = 0;  // a candidate inside an already closed pocket is skipped
-  const S ms2 = p.min_spacing * p.min_spacing;
-  const bool merging = ms2 > S(0), pockets = p.pocket_width > S(0);
-  // rolling state: ranges of j-1, j, j+1 and the squared gap from j-1 to j
-  S r_prev = S(0), r_cur = pockets && n > 0 ? range_of(0) : S(0),
-    r_next = pockets && n > 1 ? range_of(1) : S(0);
-  S gap2_prev = w2;
-  for (std::size_t j = 0; j < n; ++j) {
-    const Vec2<S> a = P[j];
-    // merge a return into the previous output point when they are closer than min_spacing (the
-    // last return of the scan is always kept so that the wrap-around link starts from it)
-    const bool merge = merging && !sink.empty() && j + 1 < n && (a - sink.back()).squaredNorm() < ms2;
-    if (!merge && !sink.push(a)) return Status::truncated;
-    const bool is_last = j + 1 == n;
-    if (is_last && !(wrap && n > 2)) continue;
-    const Vec2<S> d = (is_last ? P[0] : P[j + 1]) - a;
-    const S len2 = d.squaredNorm();
-    if (len2 < w2 && len2 > dr2 && !bridge(a, d, len2)) return Status::truncated;
-    if (!pockets) continue;
-    // pocket closing from the lips of a pocket (chain start or local range minimum)
-    if (j + 2 < n) {
-      const S ra = r_cur;
-      const bool chain_start = j == 0 || gap2_prev >= w2;
-      const bool local_min = j > 0 && r_prev >= ra && r_next > ra;
-      if ((chain_start || local_min) && j >= bridged_to) {
-        const std::size_t last = std::min(n - 1, j + p.max_lookahead);
-        S deepest = S(0);
-        std::size_t best = 0;
-        for (std::size_t k = j + 1; k <= last; ++k) {
-          const Vec2<S> c = P[k];
-          // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening)
-          // ends the search
-          if ((c - P[k - 1]).squaredNorm() >= w2) break;
-          const S rc = range_of(k);
-          if (k > j + 1 && deepest > std::max(ra, rc) + p.pocket_depth && (c - a).squaredNorm() < pw2)
-            best = k;
-          if (rc > deepest) deepest = rc;
+  // Bridges the kept spans (except those `skip` says to) in an order that does not depend on the
+  // scan's (by the ranges of their ends), each from the end farther from the last point written,
+  // so that a block of virtual points does not continue the one before it in the buffer: the
+  // field weighs a point by its neighbours in the buffer, and these weights then come out the
+  // same for a mirrored scan.
+  auto emit = [&](Span* sp, int count, auto skip) -> bool {
+    auto key = [&](const Span& x) {
+      const S ra = dist_of(x.s), rb = dist_of(at(x.s + x.len));
+      return std::pair<S, S>(std::min(ra, rb), std::max(ra, rb));
+    };
+    for (int i = 1; i < count; ++i)  // insertion sort: a few spans
+      for (int k = i; k > 0 && key(sp[k]) < key(sp[k - 1]); --k) std::swap(sp[k], sp[k - 1]);
+    for (int i = 0; i < count; ++i) {
+      bool skipped = false;
+      if constexpr (!std::is_same_v<decltype(skip), std::nullptr_t>)
+        for (int k = 0; k < count && !skipped; ++k) skipped = k != i && skip(sp[i], sp[k]);
+      long a = sp[i].s, b = at(sp[i].s + sp[i].len);
+      if (skipped || around_self(a, b)) continue;
+      if (dist_of(b) < dist_of(a)) std::swap(a, b);
+      if (!sink.empty() && (P[b] - sink.back()).squaredNorm() > (P[a] - sink.back()).squaredNorm())
+        std::swap(a, b);
+      const Vec2<S> e = P[b] - P[a];
+      const S e2 = e.squaredNorm();
+      if (e2 > dr2 && !bridge(P[a], e, e2)) return false;
+    }
+    return true;
+  };
+
+  // Eq. (14) across see-through gaps: where a chain of returns ends (its next return lies W_safe or
+  // more away, the beams in between seeing what lies behind), the first later return closer than
+  // W_safe is linked to it, whatever the returns in between are: a gap narrower than W_safe is
+  // closed even with a wall behind it. The search stops where it would come back round to the
+  // chain's own far end.
+  for (int dir : {1, -1}) {
+    for (long j = 0; j < N; ++j) {
+      const long next = at(j + dir);
+      if (next < 0 || gap2(j, next) < w2) continue;
+      long own_end = j;  // the far end of j's own chain, behind it
+      for (long t = 1; t < N; ++t) {
+        const long q = at(j - dir * t);
+        if (q < 0 || gap2(at(j - dir * (t - 1)), q) >= w2) break;
+        own_end = q;
+      }
+      for (long step = 2; step <= look; ++step) {
+        const long k = at(j + dir * step);
+        if (k < 0 || k == j || k == own_end) break;
+        const S g = gap2(j, k);
+        if (!(g < w2)) continue;
+        if (!keep(Span{dir > 0 ? j : k, step}) && !around_self(j, k)) {  // beyond the table: at once
+          if (g > dr2 && !bridge(P[j], Vec2<S>(P[k] - P[j]), g)) return Status::truncated;
         }
-        if (best > 0) {
-          const Vec2<S> e = P[best] - a;
-          const S e2 = e.squaredNorm();
-          if (e2 > dr2 && !bridge(a, e, e2)) return Status::truncated;
-          bridged_to = best;
-        }
+        break;
       }
     }
-    r_prev = r_cur;
-    r_cur = r_next;
-    r_next = j + 2 < n ? range_of(j + 2) : S(0);
-    gap2_prev = len2;
   }
-  return Status::ok;
+  if (!emit(spans, n_spans, nullptr)) return Status::truncated;
+  if (!(p.pocket_width > S(0))) return Status::ok;
+
+  // pocket closing
+  n_spans = 0;
+  const auto& range_of = dist_of;
+  const S pw2 = p.pocket_width * p.pocket_width;
+  auto inside = [&](const Span& a, const Span& b) {  // a within b, a != b
+    long off = a.s - b.s;
+    if (off < 0) off += N;
+    return off + a.len <= b.len && a.len < b.len;
+  };
+  for (int dir : {1, -1}) {
+    for (long j = 0; j < N; ++j) {
+      // a lip, seen in direction dir: where a chain of returns starts, or a local range minimum
+      const long prev = at(j - dir), next = at(j + dir);
+      if (next < 0 || at(j + 2 * dir) < 0) continue;  // at least two more points
+      const S ra = range_of(j);
+      const bool chain_start = prev < 0 || gap2(prev, j) >= w2;
+      const bool local_min = prev >= 0 && range_of(prev) >= ra && range_of(next) > ra;
+      if (!(chain_start || local_min)) continue;
+      S deepest = S(0);
+      long best = -1, best_step = 0;
+      for (long step = 1; step <= look; ++step) {
+        const long k = at(j + dir * step);
+        if (k < 0 || k == j) break;
+        // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening) ends
+        // the search
+        if (gap2(at(j + dir * (step - 1)), k) >= w2) break;
+        const S rc = range_of(k);
+        if (step > 1 && deepest > std::max(ra, rc) + p.pocket_depth && gap2(j, k) < pw2) {
+          best = k;
+          best_step = step;
+        }
+        if (rc > deepest) deepest = rc;
+      }
+      if (best < 0) continue;
+      if (!keep(Span{dir > 0 ? j : best, best_step}) && !around_self(j, best)) {  // beyond the table
+        const Vec2<S> e = P[best] - P[j];
+        const S e2 = e.squaredNorm();
+        if (e2 > dr2 && !bridge(P[j], e, e2)) return Status::truncated;
+      }
+    }
+  }
+  return emit(spans, n_spans, inside) ? Status::ok : Status::truncated;
 }
 
 }  // namespace imavm
