@@ -220,7 +220,8 @@ int main(int argc, char** argv) {
         st.mode = int(lo.mode);
         st.braking = slave->braking();
         st.goal_reached = slave->summary().success;
-        st.robot_count = std::uint32_t(std::min<std::size_t>(slave->robots(), imavm_msgs_MAX_ROBOTS));
+        static_assert(sim::kMaxFollowers + 1 <= imavm_msgs_MAX_ROBOTS, "the link must carry every robot");
+        st.robot_count = std::uint32_t(slave->robots());
         double vmax = 0;
         for (std::uint32_t i = 0; i < st.robot_count; ++i) {
           const sim::RobotState r = slave->robot(i);

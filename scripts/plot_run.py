@@ -11,6 +11,7 @@ the DDS pair (scripts/teleop.sh), the master's 1 kHz log: rendered force and for
 damping, force-feedback gain and RTT, passivity margin.
 Uses Debian's python3-matplotlib and python3-numpy (run with /usr/bin/python3).
 """
+import colorsys
 import csv
 import math
 import os
@@ -70,20 +71,32 @@ def shade_escape(ax, t, mode):
             i += 1
 
 
+def robot_color(i):
+    """Robot i's colour, the same as the renderer's (sim/renderer.cpp): matplotlib's first six
+    tab colours, then hues a golden angle apart."""
+    tab = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink"]
+    if i < len(tab):
+        return tab[i]
+    return colorsys.hsv_to_rgb((0.1 + 0.6180339887498949 * (i - 6)) % 1.0, 0.65, 0.85)
+
+
 def plot_run(run):
     s = load_csv(os.path.join(run, "signals.csv"))
     scenario = yaml_lite.load(os.path.join(run, "scenario.yaml"))
     out = os.path.join(run, "plots")
     os.makedirs(out, exist_ok=True)
     t = s["t"]
-    robots = ["leader"] + sorted({k.split("_")[0] for k in s if k.startswith("f") and k.endswith("_x") and k[1].isdigit()})
-    colors = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink"]
+    robots = ["leader"] + sorted({k.split("_")[0] for k in s if k.startswith("f") and k.endswith("_x") and k[1].isdigit()},
+                                 key=lambda r: int(r[1:]))
+    colors = [robot_color(i) for i in range(len(robots))]
+    many = len(robots) > 10  # a legend entry per robot only for small formations
     written = []
 
     fig, ax = plt.subplots(figsize=(9, 6))
     draw_obstacles(ax, scenario)
     for r, col in zip(robots, colors):
-        ax.plot(s[r + "_x"], s[r + "_y"], color=col, lw=1.4, label=r)
+        ax.plot(s[r + "_x"], s[r + "_y"], color=col, lw=1.4,
+                label=(r if not many or r == "leader" else ("followers f1-f%d" % (len(robots) - 1) if r == "f1" else None)))
         for k in np.linspace(0, len(t) - 1, 8).astype(int):
             footprint(ax, s[r + "_x"][k], s[r + "_y"][k], s[r + "_theta"][k], col)
     g = scenario.get("goal")
@@ -139,9 +152,10 @@ def plot_run(run):
     axs[1].set_ylabel("leader v - v_L [m/s]")
     axs[1].legend(fontsize=8)
     for r, col in zip(robots[1:], colors[1:]):
-        axs[2].plot(t, s[r + "_formation_err"], color=col, label=r)
+        axs[2].plot(t, s[r + "_formation_err"], color=col, label=None if many else r)
     axs[2].set_ylabel("formation error [m]")
-    axs[2].legend(fontsize=8)
+    if not many:
+        axs[2].legend(fontsize=8)
     axs[2].set_xlabel("t [s]")
     for ax in axs:
         ax.grid(alpha=0.3)

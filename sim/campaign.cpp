@@ -43,7 +43,7 @@ const RangeKey kRangeKeys[] = {
     {"gap_offset", &FamilySpec::gap_offset, -10, 10, "m"},
     {"corridor_width", &FamilySpec::corridor_width, 0.6, 20, "m"},
     {"corridor_length", &FamilySpec::corridor_length, 0.5, 100, "m"},
-    {"followers", &FamilySpec::followers, 0, 16, ""},
+    {"followers", &FamilySpec::followers, 0, double(kMaxFollowers), ""},
     {"spacing", &FamilySpec::spacing, 0.9, 5, "m"},
     {"goal_distance", &FamilySpec::goal_distance, 3, 500, "m"},
     {"goal_lateral", &FamilySpec::goal_lateral, -100, 100, "m"},

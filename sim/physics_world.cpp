@@ -182,15 +182,30 @@ void PhysicsWorld::scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& r
   dGeomRaySetLength(ray_, spec.range);
   std::normal_distribution<double> noise(0.0, 1.0);
   const double inc = spec.fov / spec.beams;
+  // broad phase for the other robots: a ray from q at angle a can only hit a footprint inside the
+  // bounding circle of radius R around c if |a - bearing(c)| <= asin(R / |c - q|) (always when q
+  // is inside the circle): the same hits as testing every robot, at a cost that does not grow
+  // with the formation
+  const double R = 0.5 * std::hypot(model_.length, model_.width) + 1e-6;
+  in_view_.clear();
+  for (std::size_t j = 0; j < robots_.size(); ++j) {
+    if (j == i) continue;
+    const dReal* c = dBodyGetPosition(robots_[j].body);
+    const double dx = c[0] - q(0), dy = c[1] - q(1), d = std::hypot(dx, dy);
+    if (d - R > spec.range) continue;
+    if (d <= R)
+      in_view_.push_back({0.0, 0.0, -2.0, robots_[j].geom});  // inside: every beam
+    else
+      in_view_.push_back({dx / d, dy / d, std::cos(std::asin(R / d) + 1e-9), robots_[j].geom});
+  }
   for (int k = 0; k < spec.beams; ++k) {
     const double a = q(2) - 0.5 * spec.fov + k * inc;
-    dGeomRaySet(ray_, q(0), q(1), 0.0, std::cos(a), std::sin(a), 0.0);
+    const double ca = std::cos(a), sa = std::sin(a);
+    dGeomRaySet(ray_, q(0), q(1), 0.0, ca, sa, 0.0);
     ray_best_ = std::numeric_limits<double>::infinity();
     dSpaceCollide2(ray_, reinterpret_cast<dGeomID>(static_space_), this, &PhysicsWorld::ray_callback);
-    for (std::size_t j = 0; j < robots_.size(); ++j) {
-      if (j == i) continue;
-      ray_callback(this, ray_, robots_[j].geom);
-    }
+    for (const Bearing& b : in_view_)
+      if (b.ux * ca + b.uy * sa >= b.cos_half) ray_callback(this, ray_, b.geom);
     double r = ray_best_;
     const double n = noise(rng);  // drawn for every beam, so that the stream does not depend on hits
     if (std::isfinite(r)) r = std::clamp(r + spec.noise * n, 0.0, spec.range);

@@ -20,7 +20,15 @@ struct Renderer::Impl {
 std::array<std::uint8_t, 3> robot_color(std::size_t i) {
   static const std::array<std::uint8_t, 3> c[] = {{31, 119, 180},  {255, 127, 14}, {44, 160, 44},
                                                   {148, 103, 189}, {140, 86, 75},  {227, 119, 194}};
-  return c[i % 6];
+  if (i < 6) return c[i];
+  // beyond the palette: hues a golden angle apart (never repeating), saturation and value fixed;
+  // scripts/plot_run.py draws the same colours
+  const double h = std::fmod(0.1 + 0.6180339887498949 * double(i - 6), 1.0) * 6.0, s = 0.65, v = 0.85;
+  const int k = int(h);
+  const double f = h - k, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  const double rgb[6][3] = {{v, t, p}, {q, v, p}, {p, v, t}, {p, q, v}, {t, p, v}, {v, p, q}};
+  auto byte = [](double x) { return std::uint8_t(std::lround(255.0 * x)); };
+  return {byte(rgb[k % 6][0]), byte(rgb[k % 6][1]), byte(rgb[k % 6][2])};
 }
 
 std::vector<Frame> load_frames(const std::string& run_dir, std::size_t trail_stride) {

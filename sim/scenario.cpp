@@ -319,7 +319,8 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     }
     if (const YAML::Node fs_ = f["followers"]) {
       if (!fs_.IsSequence()) r.fail(fs_, "formation.followers", "expected a list of {offset: [x, y]}");
-      if (fs_.size() > 16) r.fail(fs_, "formation.followers", "at most 16 followers");
+      if (fs_.size() > kMaxFollowers)
+        r.fail(fs_, "formation.followers", "at most " + std::to_string(kMaxFollowers) + " followers");
       s.follower_offsets.clear();
       for (std::size_t i = 0; i < fs_.size(); ++i) {
         const std::string p = "formation.followers[" + std::to_string(i) + "]";

@@ -149,9 +149,10 @@ struct SlaveStation::Impl {
         if (!std::isfinite(r)) continue;
         const double a = poses[i](2) + beam_min + double(b) * beam_inc;
         const V2 hit = poses[i].head<2>() + r * V2(std::cos(a), std::sin(a));
-        for (std::size_t j = 0; j < n; ++j)
-          if (j != i && (i == 0 || j == 0) && (hit - poses[j].head<2>()).norm() < rr)
-            ranges[i][b] = std::numeric_limits<double>::infinity();
+        // the leader ignores every follower, a follower only the leader
+        const std::size_t j0 = i == 0 ? 1 : 0, j1 = i == 0 ? n : 1;
+        for (std::size_t j = j0; j < j1; ++j)
+          if ((hit - poses[j].head<2>()).norm() < rr) ranges[i][b] = std::numeric_limits<double>::infinity();
       }
     }
   }

@@ -78,6 +78,13 @@ class PhysicsWorld {
   dGeomID ray_ = nullptr;
   std::vector<Robot> robots_;
   double ray_best_ = 0;
+  /// scan(): the other robots whose bounding circle a beam can reach, with the bearing of the
+  /// circle's centre and its angular half-width (beams outside it cannot hit the robot)
+  struct Bearing {
+    double ux, uy, cos_half;  ///< unit bearing of the circle's centre; cos of the half-width
+    dGeomID geom;
+  };
+  std::vector<Bearing> in_view_;
 };
 
 }  // namespace imavm::sim

@@ -44,6 +44,9 @@ struct OperatorSpec {
   double force_yield = 0.3;    ///< goal operator: lateral intent per newton felt [m/s/N]
 };
 
+/// The most followers a scenario may have (the link's bound, imavm_link.idl MAX_ROBOTS, is one more).
+constexpr std::size_t kMaxFollowers = 64;
+
 struct Scenario {
   std::string file;  ///< path it was read from
   std::string name;

@@ -184,6 +184,23 @@ TEST(Scenario, FourRobotsKeepTheirFormation) {
   }
 }
 
+// Beyond the paper's four robots: sixteen followers in a 4 x 4 grid driven past a post on the
+// centre line, a second post and a box reach the goal with no contact of any kind (the followers
+// see each other on the LiDAR and through the safety filter's robot barriers), the footprints
+// never closer than the filter's margin allows.
+TEST(Scenario, SixteenFollowersPassWithoutContact) {
+  const fs::path out = scratch("sixteen");
+  const RunSummary s = run("sixteen.yaml", {}, out);
+  EXPECT_TRUE(s.success);
+  EXPECT_EQ(s.contacts_leader_obstacle, 0);
+  EXPECT_EQ(s.contacts_follower_obstacle, 0);
+  EXPECT_EQ(s.contacts_robot_robot, 0);
+  EXPECT_GT(s.min_robot_separation_m, 0.0);
+  EXPECT_GT(s.min_clearance_m, 0.0);
+  EXPECT_EQ(column(out / "sixteen/signals.csv", "f16_x").size(),
+            column(out / "sixteen/signals.csv", "t").size());
+}
+
 // Section 5.1: the operator's intent reaches the slave through the virtual device (Eq. (10)), the
 // dead-zone and Gamma mapping (Eqs. (7), (11)) and the delayed channel (Eq. (12)): once settled,
 // the delayed command equals the intent in both axes, forwards and backwards.
@@ -319,6 +336,15 @@ struct Bad {
   const char* yaml;
   const char* message;
 };
+// one follower more than kMaxFollowers (64), on grid offsets that are each valid
+const std::string kTooManyFollowers = [] {
+  std::string y = "formation:\n  followers:\n";
+  for (int k = 0; k < 65; ++k)
+    y += "    - {offset: [" + std::to_string(-1.2 * (1 + k / 5)) + ", " + std::to_string(1.2 * (k % 5 - 2)) +
+         "]}\n";
+  return y;
+}();
+
 const Bad kBad[] = {
     {"unknown_top_key", "duration: 10\ncontroler: imavm\n",
      "bad.yaml:2:1: controler: unknown key 'controler' (allowed: name, duration"},
@@ -355,6 +381,7 @@ const Bad kBad[] = {
     {"follower_on_leader", "formation:\n  followers:\n    - {offset: [0.1, 0.0]}\n",
      "formation.followers[0].offset: closer than 0.5 m to the leader"},
     {"missing_robot", "robot: no_such.urdf\n", "robot: file '"},
+    {"too_many_followers", kTooManyFollowers.c_str(), "formation.followers: at most 64 followers"},
     {"rates_ratio", "rates: {physics: 1000, control: 30}\n", "rates: physics / control must be an integer"},
 };
 
