@@ -175,16 +175,54 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   // W_safe is linked to it, whatever the returns in between are: a gap narrower than W_safe is
   // closed even with a wall behind it. The search stops where it would come back round to the
   // chain's own far end.
+  // chain starts (a return W_safe or more from its predecessor, or the first of a partial scan),
+  // ascending, so that the far end of a chain is found without walking it
+  constexpr int kBreaks = 256;
+  long breaks[kBreaks];
+  int n_breaks = 0;
+  bool walk = false;  // more chains than the table holds: walk each chain instead
+  for (long i = 0; i < N && !walk; ++i) {
+    const long prev = at(i - 1);
+    if (prev >= 0 && gap2(prev, i) < w2) continue;
+    if (n_breaks == kBreaks)
+      walk = true;
+    else
+      breaks[n_breaks++] = i;
+  }
+  auto own_end_of = [&](long j, int dir) -> long {  // the far end of j's chain, behind it
+    if (walk) {
+      long e = j;
+      for (long t = 1; t < N; ++t) {
+        const long q = at(j - dir * t);
+        if (q < 0 || gap2(at(j - dir * (t - 1)), q) >= w2) break;
+        e = q;
+      }
+      return e;
+    }
+    // the chain holding j starts at the last break <= j (cyclically: the last one overall)
+    const long* ub = std::upper_bound(breaks, breaks + n_breaks, j);
+    const long start = ub == breaks ? breaks[n_breaks - 1] : ub[-1];
+    if (dir > 0) return start;
+    const long next_start = ub == breaks + n_breaks ? breaks[0] : *ub;  // the chain after j's
+    return at(next_start - 1) < 0 ? N - 1 : at(next_start - 1);
+  };
+  // steps from j to the end of its chain in direction dir (-1: unknown, check each gap)
+  auto steps_to_end = [&](long j, int dir) -> long {
+    if (walk) return -1;
+    if (n_breaks == 0) return N - 1;  // one closed ring
+    const long* ub = std::upper_bound(breaks, breaks + n_breaks, j);
+    const long start = ub == breaks ? breaks[n_breaks - 1] : ub[-1];
+    long end = (ub == breaks + n_breaks ? breaks[0] : *ub) - 1;
+    if (!cyclic && ub == breaks + n_breaks) end = N - 1;
+    long s = dir > 0 ? end - j : j - start;
+    return s < 0 ? s + N : s;
+  };
   for (int dir : {1, -1}) {
     for (long j = 0; j < N; ++j) {
       const long next = at(j + dir);
       if (next < 0 || gap2(j, next) < w2) continue;
-      long own_end = j;  // the far end of j's own chain, behind it
-      for (long t = 1; t < N; ++t) {
-        const long q = at(j - dir * t);
-        if (q < 0 || gap2(at(j - dir * (t - 1)), q) >= w2) break;
-        own_end = q;
-      }
+      const long own_end = own_end_of(j, dir);
+      if (next == own_end) continue;  // beyond the gap lies only j's own chain
       for (long step = 2; step <= look; ++step) {
         const long k = at(j + dir * step);
         if (k < 0 || k == j || k == own_end) break;
@@ -220,12 +258,14 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       if (!(chain_start || local_min)) continue;
       S deepest = S(0);
       long best = -1, best_step = 0;
-      for (long step = 1; step <= look; ++step) {
+      // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening) ends the
+      // search, at the chain's end
+      const long avail = steps_to_end(j, dir);
+      const long last = avail < 0 ? look : std::min(look, avail);
+      for (long step = 1; step <= last; ++step) {
         const long k = at(j + dir * step);
         if (k < 0 || k == j) break;
-        // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening) ends
-        // the search
-        if (gap2(at(j + dir * (step - 1)), k) >= w2) break;
+        if (avail < 0 && gap2(at(j + dir * (step - 1)), k) >= w2) break;
         const S rc = range_of(k);
         if (step > 1 && deepest > std::max(ra, rc) + p.pocket_depth && gap2(j, k) < pw2) {
           best = k;
