@@ -153,9 +153,11 @@ DEVIATIONS = {
               "Unlike Fig. 5 the run is not purely assisted: sliding slowly along the trap's back against "
               "the command is no net progress, so the net-progress index (docs/equations.md point 42) "
               "hands over to ESCAPE, which retreats and follows the arm until the way ahead is clear. "
-              "The followers now stay with the leader (formation RMS 1.43 -> 0.07 m, no follower on the "
-              "far side of the trap): the safety filter and the boundary following keep the formation "
-              "on one side.",
+              "The followers now stay with the leader (formation RMS 1.43 m in session 5, 0.24 m now; no "
+              "follower on the far side of the trap): the safety filter, the boundary following and the "
+              "followers taking the leader's side (docs/equations.md point 47) keep the formation on one "
+              "side. One ESCAPE since session 7: a pass past the trap resets the net-progress index "
+              "(point 46).",
     "u_trap_escape": "ESCAPE fires more than once: after the free-flux retreat of Eqs. (33)-(36) the "
                      "leader follows the trap's boundary (point 43) instead of handing back to the operator "
                      "0.5 m out of the mouth.",

@@ -224,6 +224,7 @@ struct SlaveStation::Impl {
     ls.v_W = lo.v_L_W;
     ls.omega = odom_v[0](2);
     ls.sigma = lo.sigma;
+    ls.k_chi = lo.field.has_obstacle() ? lo.k_chi : 0;
     const Pose2<double> lp = leader_pose();
     for (std::size_t i = 0; i < n_f; ++i) {
       if (brake) {

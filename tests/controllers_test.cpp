@@ -381,6 +381,35 @@ TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
   EXPECT_LT(o.k_p_star, fp.formation.k_p);
 }
 
+// A follower turns round an obstacle the way the leader turns round its own (point 47): a post
+// straight between the follower and its slot, the leader passing with k_chi = +1 or -1 gives the
+// follower that side, and the two references go round the post on opposite sides; with no side
+// from the leader (0) the follower's own chirality decides, as before.
+TEST(FollowerController, TakesTheLeadersSideRoundAnObstacle) {
+  World w;
+  w.circles.push_back({{1.0, 0.0}, 0.3});
+  auto step = [&](int k_leader) {
+    FollowerController<double> f;
+    const Pose2<double> me = pose(0.0, 0.0);
+    f.reset(me);
+    const Scan sc = make_scan(w, me);
+    FollowerInput<double> in;
+    in.scan = sc.view();
+    in.pose = me;
+    in.leader.pose = pose(3.0, -0.8);  // slot at (2.0, 0.0): the post is in the way
+    in.leader.v_W = V2(0.3, 0.0);
+    in.leader.k_chi = k_leader;
+    return f.step_formation(in);
+  };
+  const auto up = step(1), down = step(-1), own = step(0);
+  ASSERT_TRUE(is_ok(up.status) && is_ok(down.status) && is_ok(own.status));
+  EXPECT_EQ(up.k_chi, 1);
+  EXPECT_EQ(down.k_chi, -1);
+  EXPECT_GT(std::abs(up.v_safe_W.y() - down.v_safe_W.y()), 0.05);  // the side changes the reference
+  EXPECT_LT(up.v_safe_W.y() * down.v_safe_W.y(), 0.0);             // round opposite sides
+  EXPECT_TRUE(own.k_chi == 1 || own.k_chi == -1);
+}
+
 // Running along a wall ahead of its slot, a follower falls back with the full k_p: the relaxed
 // gain of Eq. (51) applies to the pull into the obstacle only, never to slowing down (else
 // lambda_t > 1 along the wall would carry it abreast of the leader).

@@ -55,6 +55,8 @@ struct LeaderState {
   Vec2<S> v_W = Vec2<S>::Zero();  ///< v_L of Eq. (17), world frame.
   S omega = S(0);                 ///< omega_L [rad/s].
   S sigma = S(1);                 ///< Current formation scaling.
+  int k_chi = 0;                  ///< The leader's side (Eq. (19)) while an obstacle is in its range,
+                                  ///< else 0: the followers turn the same way (docs/equations.md point 47).
 };
 
 template <typename S = double>
@@ -132,7 +134,10 @@ class FollowerController {
                        : compliant_gain(p_.formation, o.field.F_env_W);
       o.v_raw_W = compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star);
       const bool chiral = p_.strategy == Strategy::imavm;
-      if (chiral) o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
+      if (chiral) {
+        o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
+        if (L.k_chi == 1 || L.k_chi == -1) o.k_chi = L.k_chi;  // the leader's side
+      }
       o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
                                        chiral ? ModulationVariant::chiral : ModulationVariant::symmetric);
       o.v_safe_W = o.modulation.M * o.v_raw_W;
