@@ -355,8 +355,9 @@ TEST(FollowerController, ConvergesToItsSlotOnTheDynamicModel) {
 }
 
 /// One formation step of a default follower at the origin with the scan of `w` from there, the
-/// leader at `leader` moving at `v_L`.
-FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L) {
+/// leader at `leader` moving at `v_L` (with side `k_chi`, 0: none).
+FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L,
+                                          int k_chi = 0) {
   FollowerController<double> f;
   const Pose2<double> me = pose(0.0, 0.0);
   f.reset(me);
@@ -366,6 +367,7 @@ FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& l
   in.pose = me;
   in.leader.pose = leader;
   in.leader.v_W = v_L;
+  in.leader.k_chi = k_chi;
   return f.step_formation(in);
 }
 
@@ -388,19 +390,8 @@ TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
 TEST(FollowerController, TakesTheLeadersSideRoundAnObstacle) {
   World w;
   w.circles.push_back({{1.0, 0.0}, 0.3});
-  auto step = [&](int k_leader) {
-    FollowerController<double> f;
-    const Pose2<double> me = pose(0.0, 0.0);
-    f.reset(me);
-    const Scan sc = make_scan(w, me);
-    FollowerInput<double> in;
-    in.scan = sc.view();
-    in.pose = me;
-    in.leader.pose = pose(3.0, -0.8);  // slot at (2.0, 0.0): the post is in the way
-    in.leader.v_W = V2(0.3, 0.0);
-    in.leader.k_chi = k_leader;
-    return f.step_formation(in);
-  };
+  // slot at (2.0, 0.0): the post is in the way
+  auto step = [&](int k_leader) { return follower_step_near(w, pose(3.0, -0.8), V2(0.3, 0.0), k_leader); };
   const auto up = step(1), down = step(-1), own = step(0);
   ASSERT_TRUE(is_ok(up.status) && is_ok(down.status) && is_ok(own.status));
   EXPECT_EQ(up.k_chi, 1);
