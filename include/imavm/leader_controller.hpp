@@ -233,11 +233,14 @@ class LeaderController {
     const Vec2<S> cmd_B = in.v_cmd_B;
     const bool intent = cmd_B.norm() > p_.deadlock.min_intent;
     const S cmd_heading_B = intent ? std::atan2(cmd_B.y(), cmd_B.x()) : S(0);
+    const Vec2<S> cmd_dir_W =
+        rotation(yaw) *
+        Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));  // the operator's direction, world frame
     if (o.escape_entered) {
       following_ = true;
       t_follow_ = S(0);
       entry_ = x;
-      entry_dir_ = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
+      entry_dir_ = cmd_dir_W;
       retreated_ = false;
       const S left = flux_at(scan, cmd_heading_B + pi<S>() / S(2));
       const S right = flux_at(scan, cmd_heading_B - pi<S>() / S(2));
@@ -253,7 +256,6 @@ class LeaderController {
     // past the obstacle: pass_distance beyond the entry point along the operator's direction at
     // entry, or the nearest boundary is behind the robot (its normal within 60 degrees of the
     // operator's direction: a post already gone round)
-    const Vec2<S> cmd_dir_W = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
     const bool behind = std::isfinite(o.field.D_min) && o.field.n_nearest_W.dot(cmd_dir_W) > S(0.5);
     const bool passed = (x - entry_).dot(entry_dir_) >= e.pass_distance || behind;
     const bool clear =
@@ -273,9 +275,8 @@ class LeaderController {
     Vec2<S> d =
         o.field.has_obstacle() || std::isfinite(o.field.D_min)
             ? Vec2<S>(S(side_) * Vec2<S>(n.y(), -n.x()) - S(2) * (o.field.D_min - e.follow_distance) * n)
-            : Vec2<S>(rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B)));
-    if (!(o.field.D_min < e.r_view))
-      d = rotation(yaw) * Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));
+            : cmd_dir_W;
+    if (!(o.field.D_min < e.r_view)) d = cmd_dir_W;
     const S len = d.norm();
     o.v_esc_W = len > S(1e-9) ? Vec2<S>(e.v_base * d / len) : Vec2<S>::Zero();
   }
