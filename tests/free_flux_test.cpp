@@ -1,5 +1,8 @@
 #include "imavm/free_flux.hpp"
 
+#include <limits>
+#include <random>
+
 #include "test_util.hpp"
 
 namespace imavm::test {
@@ -29,6 +32,52 @@ Scan closed(const Scan& s) {
   Scan c = s;
   c.ranges.push_back(s.ranges.front());
   return c;
+}
+
+// wrap_angle runs per beam in the controllers; whichever branch it takes (in range, a few turns,
+// far away) the result lies in [-pi, pi) and differs from the input by whole turns.
+TEST(Angles, WrapAngleLandsInRangeWholeTurnsAway) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> near(-40 * kPi, 40 * kPi), far(-1e7, 1e7), in(-kPi, kPi);
+  for (int trial = 0; trial < 100000; ++trial) {
+    const double a = trial % 3 == 0 ? near(rng) : (trial % 3 == 1 ? far(rng) : in(rng));
+    const double w = wrap_angle(a);
+    ASSERT_GE(w, -kPi) << a;
+    ASSERT_LT(w, kPi) << a;
+    const double turns = (a - w) / (2 * kPi);
+    ASSERT_NEAR(turns, std::round(turns), 1e-12 * std::max(1.0, std::abs(a))) << a;
+    if (a >= -kPi && a < kPi) {
+      ASSERT_EQ(w, a);  // already in range: unchanged, to the bit
+    }
+  }
+  EXPECT_EQ(wrap_angle(kPi), -kPi);
+  EXPECT_TRUE(std::isnan(wrap_angle(std::numeric_limits<double>::quiet_NaN())));
+  EXPECT_TRUE(std::isnan(wrap_angle(std::numeric_limits<double>::infinity())));
+}
+
+// The beams for_each_beam_within visits are exactly those the full test over every beam keeps,
+// in ascending order, for any scan layout (partial, full, several turns), heading and window.
+TEST(Angles, BeamsWithinAWindowAreThoseTheFullTestKeeps) {
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> ranges(2000, 1.0);
+  for (int trial = 0; trial < 20000; ++trial) {
+    ScanView<double> scan;
+    scan.ranges = ranges.data();
+    scan.count = 1 + std::size_t(u(rng) * 1200);
+    const double turns = trial % 3 == 0 ? 1.0 : u(rng) * 2.5;
+    scan.angle_increment = turns * 2 * kPi / double(scan.count);
+    scan.angle_min = (u(rng) - 0.5) * (trial % 5 == 0 ? 200.0 : 8.0);
+    const double heading = (u(rng) - 0.5) * 20, half = u(rng) * (trial % 7 == 0 ? 4.0 : 1.5);
+    std::vector<std::size_t> want, got;
+    for (std::size_t i = 0; i < scan.count; ++i)
+      if (!(std::abs(wrap_angle(scan.angle(i) - heading)) > half)) want.push_back(i);
+    for_each_beam_within(scan, heading, half, [&](std::size_t i) {
+      got.push_back(i);
+      return true;
+    });
+    ASSERT_EQ(got, want) << "trial " << trial;
+  }
 }
 
 TEST(FreeFlux, AScanRepeatingItsFirstBeamIsAFullCircle) {

@@ -247,6 +247,33 @@ TEST(SafetyFilter, RobotsKeepTheirBarrierReciprocally) {
   EXPECT_GT(modified, checked / 10);  // not vacuous: many pairs are close enough to be filtered
 }
 
+// The sector of a constraint's normal, found without atan2, is floor((atan2(a) + pi) / w) for every
+// sector count and direction, except within round-off of a boundary.
+TEST(SafetyFilter, SectorOfADirectionIsItsAngularSector) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> ang(-kPi, kPi);
+  int checked = 0;
+  for (int sectors = 4; sectors <= 16; ++sectors) {
+    SP p;
+    p.sectors = sectors;
+    const SafetyFilter<double> f(p, kDt);
+    const double w = 2 * kPi / sectors;
+    for (int trial = 0; trial < 20000; ++trial) {
+      // random directions, and directions on each boundary and a hair either side of it
+      double a = ang(rng);
+      if (trial % 4 == 1) a = -kPi + (trial / 4 % (sectors + 1)) * w + (trial % 8 < 4 ? 1e-9 : -1e-9);
+      const V2 u(std::cos(a), std::sin(a));
+      const double phi = std::atan2(u.y(), u.x());
+      const int want = std::min(std::max(int(std::floor((phi + kPi) / w)), 0), sectors - 1);
+      const double to_bound = std::abs(std::remainder(phi + kPi, w));
+      if (to_bound < 1e-12) continue;  // on a boundary: either side is right
+      ASSERT_EQ(f.sector_of(u), want) << "sectors " << sectors << " angle " << a;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 13 * 19000);
+}
+
 TEST(SafetyFilter, ParamsAreValidated) {
   SP p;
   p.gamma = 30;  // gamma dt = 1.5 > 1

@@ -45,13 +45,22 @@ constexpr S pi() {
   return S(3.14159265358979323846264338327950288);
 }
 
-/// Wraps an angle to [-pi, pi).
+/// Wraps an angle to [-pi, pi). An angle already in range is returned as it is; within a few
+/// turns it is wrapped by adding whole turns (no fmod: this runs per beam in the control loops).
 template <typename S>
 S wrap_angle(S a) {
   const S two_pi = S(2) * pi<S>();
+  if (a >= -pi<S>() && a < pi<S>()) return a;
+  if (std::abs(a) < S(8) * two_pi) {
+    while (a >= pi<S>()) a -= two_pi;
+    while (a < -pi<S>()) a += two_pi;
+    return a;
+  }
+  if (!std::isfinite(a)) return a - a;  // NaN for NaN and +-inf
   a = std::fmod(a + pi<S>(), two_pi);
   if (a < S(0)) a += two_pi;
-  return a - pi<S>();
+  a -= pi<S>();
+  return a < pi<S>() ? a : -pi<S>();
 }
 
 template <typename S>

@@ -4,6 +4,7 @@
 /// interaction conflict (Eqs. (27)-(30)), the composite D_lock (Eq. (31)), and the escape
 /// supervisor (Eq. (32) with an explicit exit rule).
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <vector>
@@ -73,13 +74,12 @@ template <typename S>
 S entrapment_index(const ScanView<S>& scan, const DeadlockParams<S>& p, S heading_B = S(0)) {
   S sum = S(0);
   std::size_t n = 0;
-  const S half = S(0.5) * p.omega_window;
-  for (std::size_t i = 0; i < scan.count; ++i) {
-    if (std::abs(wrap_angle(scan.angle(i) - heading_B)) > half + S(1e-12)) continue;
+  for_each_beam_within(scan, heading_B, S(0.5) * p.omega_window + S(1e-12), [&](std::size_t i) {
     const S d = std::min(scan.clipped(i), p.r_max);
     sum += entrapment_weight((p.r_max - d) / p.r_max, p.omega_saturation);
     ++n;
-  }
+    return true;
+  });
   return n > 0 ? sum / S(n) : S(0);
 }
 
@@ -101,6 +101,17 @@ S conflict_index(const Vec2<S>& v_cmd, const Vec2<S>& v_out, S min_intent) {
 template <typename S>
 S deadlock_index(S omega, S lambda_stagnation, S lambda_conflict) {
   return omega * lambda_stagnation * lambda_conflict;
+}
+
+/// Calls f(k) for the ring indices oldest + 1, ..., oldest + count - 1 (mod size), in that order
+/// (the samples after the oldest of a window), without a division per sample.
+template <typename F>
+void for_window(std::size_t oldest, std::size_t count, std::size_t size, F&& f) {
+  if (count < 2) return;
+  std::size_t k = oldest + 1 == size ? 0 : oldest + 1;
+  const std::size_t n = count - 1, first = std::min(n, size - k);
+  for (std::size_t i = 0; i < first; ++i) f(k + i);
+  for (std::size_t i = 0; i < n - first; ++i) f(i);
 }
 
 /// Eqs. (24)-(25) over a sliding window of T_w, sampled at a fixed control period dt.
@@ -131,7 +142,7 @@ class StagnationMonitor {
     // Oldest sample in the window: P(t - T_w); the path commanded since then: the newest count-1.
     const std::size_t oldest = (head_ + pos_.size() - count_) % pos_.size();
     S L = S(0);
-    for (std::size_t i = 1; i < count_; ++i) L += len_[(oldest + i) % pos_.size()];
+    for_window(oldest, count_, pos_.size(), [&](std::size_t k) { L += len_[k]; });
     const std::size_t newest = (head_ + pos_.size() - 1) % pos_.size();
     const S disp = (pos_[newest] - pos_[oldest]).norm();
     eta_ = disp / (L + eps_);
@@ -172,7 +183,8 @@ class ProgressMonitor {
   ProgressMonitor(const DeadlockParams<S>& p, S dt)
       : min_path_(p.min_progress_path),
         pos_(StagnationMonitor<S>::window_samples(p.t_progress, dt) + 1),
-        cmd_(pos_.size()) {}
+        cmd_(pos_.size()),
+        len_(pos_.size()) {}
 
   void reset() {
     count_ = head_ = 0;
@@ -184,17 +196,17 @@ class ProgressMonitor {
     if (!P.allFinite() || !commanded.allFinite()) return lambda_;
     pos_[head_] = P;
     cmd_[head_] = commanded;
+    len_[head_] = commanded.norm();
     head_ = (head_ + 1) % pos_.size();
     if (count_ < pos_.size()) ++count_;
     const std::size_t oldest = (head_ + pos_.size() - count_) % pos_.size();
     const std::size_t newest = (head_ + pos_.size() - 1) % pos_.size();
     Vec2<S> c = Vec2<S>::Zero();
     S L = S(0);
-    for (std::size_t i = 1; i < count_; ++i) {
-      const Vec2<S>& d = cmd_[(oldest + i) % pos_.size()];
-      c += d;
-      L += d.norm();
-    }
+    for_window(oldest, count_, pos_.size(), [&](std::size_t k) {
+      c += cmd_[k];
+      L += len_[k];
+    });
     if (!(L >= min_path_) || !(c.squaredNorm() > S(0))) {
       lambda_ = S(0);
       return lambda_;
@@ -210,6 +222,7 @@ class ProgressMonitor {
  private:
   S min_path_;
   std::vector<Vec2<S>> pos_, cmd_;
+  std::vector<S> len_;  ///< |cmd_|
   std::size_t head_ = 0, count_ = 0;
   S lambda_ = S(0);
 };

@@ -91,11 +91,8 @@ Vec2<S> compliant_reference(const FormationParams<S>& p, const nd<Vec2<S>>& v_ff
 template <typename S>
 S passage_width(const ScanView<S>& scan, const FormationParams<S>& p) {
   S left = scan.range_max, right = scan.range_max;
-  const S two_pi = S(2) * pi<S>();
   for (std::size_t i = 0; i < scan.count; ++i) {
-    S a = scan.angle(i);  // wrap to [-pi, pi) without fmod (scan angles lie within a few turns)
-    while (a >= pi<S>()) a -= two_pi;
-    while (a < -pi<S>()) a += two_pi;
+    const S a = wrap_angle(scan.angle(i));
     const S r = scan.clipped(i);
     if (std::abs(a - p.sector_center) <= p.sector_half_width) left = std::min(left, r);
     if (std::abs(a + p.sector_center) <= p.sector_half_width) right = std::min(right, r);

@@ -91,11 +91,21 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& raw, const EscapeParams<S>& p
   for (long j = -half; j <= half; ++j) F += r_hat(j);
   S best = F;
   work[0] = F;
-  for (long k = 1; k < N; ++k) {
-    F += r_hat(k + half) - r_hat(k - 1 - half);
+  // the sliding sum; in the middle stretch both ends of the window lie inside the scan
+  auto slide = [&](long k, S r_in, S r_out) {
+    F += r_in - r_out;
     work[k] = F;
     if (F > best) best = F;
+  };
+  const long mid_lo = std::min(half + 1, N), mid_hi = std::max(mid_lo, N - half);  // [mid_lo, mid_hi)
+  for (long k = 1; k < mid_lo; ++k) slide(k, r_hat(k + half), r_hat(k - 1 - half));
+  const S* const r = scan.ranges;
+  const S r_view = p.r_view;
+  for (long k = mid_lo; k < mid_hi; ++k) {
+    const S a = r[k + half], b = r[k - 1 - half];
+    slide(k, a < r_view ? a : r_view, b < r_view ? b : r_view);
   }
+  for (long k = mid_hi; k < N; ++k) slide(k, r_hat(k + half), r_hat(k - 1 - half));
   // longest run of near-maximal k (wrapping around a full circle), take its centre
   const S tol = S(1e-9) * (S(2 * half + 1) * p.r_view);
   // (equally long runs: the one centred nearest the robot's front, so that the choice does not
@@ -105,6 +115,8 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& raw, const EscapeParams<S>& p
   auto off_front = [&](long start, long len) {
     return std::abs(wrap_angle(scan.angle_min + (S(start) + S(0.5) * S(len - 1)) * scan.angle_increment));
   };
+  // (a full circle is passed twice so that the run through the seam is seen whole; once that run
+  // has ended, every later run repeats one of the first pass, and the second pass stops)
   const long passes = wrap ? 2 * N : N;
   for (long k = 0; k < passes; ++k) {
     const S Fk = work[k < N ? k : k - N];
@@ -124,6 +136,7 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& raw, const EscapeParams<S>& p
       }
     }
     if (!in) run_len = 0;
+    if (k >= N && !in) break;  // the run through the seam (if any) is scored
   }
   // the heading is the run's exact centre (between two beams for an even run), so that a mirrored
   // scan gives the mirrored heading; every beam maximal (open all round, no run ends): the front
@@ -152,13 +165,14 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
 template <typename S>
 bool direction_clear(const ScanView<S>& scan, S heading_B, S window, S range) {
   std::size_t n = 0;
-  for (std::size_t i = 0; i < scan.count; ++i) {
-    if (std::abs(wrap_angle(scan.angle(i) - heading_B)) > S(0.5) * window) continue;
+  bool clear = true;
+  for_each_beam_within(scan, heading_B, S(0.5) * window, [&](std::size_t i) {
     ++n;
     const S r = scan.ranges[i];
-    if (std::isfinite(r) && r < range) return false;
-  }
-  return n > 0;
+    clear = !(std::isfinite(r) && r < range);
+    return clear;
+  });
+  return clear && n > 0;
 }
 
 /// Eq. (36): v_esc = eta_boost v_base u_esc.

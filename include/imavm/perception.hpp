@@ -37,7 +37,11 @@ template <typename S = double>
 class ObstaclePerception {
  public:
   ObstaclePerception(const VirtualLinkingParams<S>& linking, std::size_t max_beams, std::size_t max_points)
-      : linking_(linking), directions_(max_beams), points_(max_beams), augmented_(max_points) {}
+      : linking_(linking),
+        directions_(max_beams),
+        points_(max_beams),
+        augmented_(max_points),
+        scratch_(max_beams) {}
 
   /// Builds P_aug from the scan taken at `pose`. A negative status (unusable scan, too many beams)
   /// leaves P_aug empty; Status::truncated means P_aug hit its capacity.
@@ -46,7 +50,7 @@ class ObstaclePerception {
     const ScanView<S> scan = raw.canonical();
     const Status st = scan_to_points(scan, pose, directions_, points_);
     if (!is_ok(st)) return st;
-    return worst(st, link_points(points_, scan.is_full_circle(), linking_, augmented_, pose.p_W));
+    return worst(st, link_points(points_, scan.is_full_circle(), linking_, augmented_, pose.p_W, scratch_));
   }
 
   /// Eqs. (13), (15) over P_aug at x with field heading theta_h.
@@ -61,6 +65,7 @@ class ObstaclePerception {
   VirtualLinkingParams<S> linking_;
   BeamDirections<S> directions_;
   PointBuffer<S> points_, augmented_;
+  LinkScratch<S> scratch_;
 };
 
 }  // namespace imavm

@@ -25,11 +25,11 @@
 /// constraints that can be active enter it: the tightest point per direction sector (`sectors`)
 /// plus, after a check over every point, the most violated remaining ones (at most `max_extra`;
 /// should that not suffice, v is shrunk until every constraint holds). The first pass skips points
-/// with gamma (d_i - d_safe) >= 2 |v_des| (when standing still is feasible the optimum is within
-/// |v_des| of v_des, so they cannot be active); the check skips only those with
-/// gamma (d_i - d_safe) >= |v|, which v satisfies. When the constraints cannot all hold
-/// (squeezed inside the margin from opposite sides) the candidate with the smallest worst violation
-/// is returned and the output says so. No allocation, no exception.
+/// with b_i >= a_i . v_des + |v_des| (when standing still is feasible, every v the solves return
+/// lies within |v_des| of v_des, so these hold for it and cannot be active; points behind the
+/// motion mostly go); the check skips only those with b_i >= |v|, which v satisfies. When the
+/// constraints cannot all hold (squeezed inside the margin from opposite sides) the candidate with
+/// the smallest worst violation is returned and the output says so. No allocation, no exception.
 
 #include <algorithm>
 #include <array>
@@ -78,15 +78,28 @@ struct FootprintDistance {
   Vec2<S> n_W = Vec2<S>::UnitX();            ///< Unit vector from the rectangle towards the point.
 };
 
-/// d and n for point p (world) and a rectangle of half extents (hx, hy) at pose (x, theta).
+/// Point p (world) in the body frame of a rectangle of half extents (hx, hy) at pose (x, theta):
+/// q, and its offset from the rectangle's nearest point (zero inside).
 template <typename S>
-FootprintDistance<S> footprint_distance(const Vec2<S>& p, const Vec2<S>& x, S cos_t, S sin_t, S hx, S hy) {
+struct FootprintOffset {
+  S qx, qy, nx, ny;
+  S outside2() const { return nx * nx + ny * ny; }  ///< squared distance outside, 0 inside
+};
+
+template <typename S>
+FootprintOffset<S> footprint_offset(const Vec2<S>& p, const Vec2<S>& x, S cos_t, S sin_t, S hx, S hy) {
   const S dx = p.x() - x.x(), dy = p.y() - x.y();
   const S qx = cos_t * dx + sin_t * dy, qy = -sin_t * dx + cos_t * dy;  // body frame
-  const S cx = clamp(qx, -hx, hx), cy = clamp(qy, -hy, hy);
-  S nx = qx - cx, ny = qy - cy;
+  return {qx, qy, qx - clamp(qx, -hx, hx), qy - clamp(qy, -hy, hy)};
+}
+
+/// d and n from the offset of footprint_offset().
+template <typename S>
+FootprintDistance<S> footprint_distance(const FootprintOffset<S>& o, S cos_t, S sin_t, S hx, S hy) {
+  const S qx = o.qx, qy = o.qy;
+  S nx = o.nx, ny = o.ny;
   FootprintDistance<S> out;
-  const S r2 = nx * nx + ny * ny;
+  const S r2 = o.outside2();
   if (r2 > S(0)) {
     const S r = std::sqrt(r2);
     out.d = r;
@@ -106,6 +119,12 @@ FootprintDistance<S> footprint_distance(const Vec2<S>& p, const Vec2<S>& x, S co
   }
   out.n_W = Vec2<S>(cos_t * nx - sin_t * ny, sin_t * nx + cos_t * ny);
   return out;
+}
+
+/// d and n for point p (world) and a rectangle of half extents (hx, hy) at pose (x, theta).
+template <typename S>
+FootprintDistance<S> footprint_distance(const Vec2<S>& p, const Vec2<S>& x, S cos_t, S sin_t, S hx, S hy) {
+  return footprint_distance(footprint_offset(p, x, cos_t, sin_t, hx, hy), cos_t, sin_t, hx, hy);
 }
 
 /// Signed distance between two footprints (rectangles of half extents hx, hy) at poses a and b,
@@ -149,7 +168,11 @@ class SafetyFilter {
   /// `capacity`: constraints kept from the first pass for the checks (allocated here, once); a
   /// scene with more near points than that is checked by recomputing every point.
   SafetyFilter(const SafetyFilterParams<S>& p, S dt, std::size_t capacity = 4096)
-      : p_((p.validate(dt), p)), near_(capacity) {}
+      : p_((p.validate(dt), p)), near_(capacity) {
+    const S w = S(2) * pi<S>() / S(p_.sectors);
+    for (int k = 0; k <= p_.sectors; ++k)
+      bound_[std::size_t(k)] = Vec2<S>(std::cos(-pi<S>() + S(k) * w), std::sin(-pi<S>() + S(k) * w));
+  }
 
   /// Filters v_des (world frame) for the robot at `pose` among the points pts[0..n) (world frame)
   /// and the other robots' footprints at poses robots[0..n_robots) (from the formation network).
@@ -171,12 +194,11 @@ class SafetyFilter {
     const S c = std::cos(pose.theta), s = std::sin(pose.theta);
     const S vmax = v_des.norm();
     // constraint i: the points first, then the robots
+    auto of_point = [&](const FootprintDistance<S>& f) {
+      return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - p_.d_safe)}, f.d);
+    };
     auto constraint = [&](std::size_t i) {
-      if (i < n) {
-        const FootprintDistance<S> f =
-            footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
-        return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - p_.d_safe)}, f.d);
-      }
+      if (i < n) return of_point(footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width));
       const FootprintDistance<S> f = footprint_separation(pose, robots[i - n], p_.half_length, p_.half_width);
       return std::make_pair(Constraint{Vec2<S>(-f.n_W), S(0.5) * p_.gamma * (f.d - p_.d_safe)}, f.d);
     };
@@ -184,24 +206,45 @@ class SafetyFilter {
     // tightest constraint per sector: smallest b_i = gamma (d_i - d_safe)
     std::array<Constraint, 16> sector{};
     for (auto& k : sector) k.b = std::numeric_limits<S>::infinity();
-    const S skip = S(2) * vmax + S(1e-9);
-    const S inv_sector = S(p_.sectors) / (S(2) * pi<S>());
-    // the near constraints are kept for the checks below; with standing still feasible (every
-    // b_i >= 0) the others hold for any v the solves return (|v| <= 2 |v_des| <= skip)
+    // The near constraints are kept for the checks below. With standing still feasible (every
+    // b_i >= 0) the solves return v within |v_des| of v_des, for which a_i . v <= a_i . v_des +
+    // |v_des|: a constraint with b_i at or above that holds and is not kept.
+    const S ball = vmax + S(1e-9);
     std::size_t n_near = 0;
     bool overflow = false, zero_feasible = true;
+    // Such a constraint has b_i >= 2 |v_des| at most, so a point farther than max(d_min, d_near)
+    // + R from the centre (R: the footprint's circumradius) changes neither d_min nor the near set,
+    // and is passed over on its squared centre distance (1e-9 m covers the bound's round-off).
+    const S circumradius = std::sqrt(p_.half_length * p_.half_length + p_.half_width * p_.half_width);
+    const S d_near = p_.d_safe + S(2) * ball / p_.gamma;  // beyond it gamma (d - d_safe) >= 2 |v_des|
+    // (and the same bound without R on the distance outside the footprint, before its root)
+    S far2 = std::numeric_limits<S>::infinity(), out2 = far2;
     for (std::size_t i = 0; i < total; ++i) {
-      const auto [con, d] = constraint(i);
-      out.d_min = std::min(out.d_min, d);
+      std::pair<Constraint, S> cd;
+      if (i < n) {
+        const S dx = pts[i].x() - pose.p_W.x(), dy = pts[i].y() - pose.p_W.y();
+        if (dx * dx + dy * dy > far2) continue;
+        const FootprintOffset<S> o = footprint_offset(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
+        if (o.outside2() > out2) continue;
+        cd = of_point(footprint_distance(o, c, s, p_.half_length, p_.half_width));
+      } else {
+        cd = constraint(i);
+      }
+      const auto& [con, d] = cd;
+      if (d < out.d_min) {
+        out.d_min = d;
+        const S bound = std::max(d, d_near) + S(1e-9), far = bound + circumradius;
+        far2 = far * far;
+        out2 = bound * bound;
+      }
       if (con.b < S(0)) zero_feasible = false;
-      if (con.b >= skip) continue;
+      if (con.b >= con.a.dot(v_des) + ball) continue;
       if (n_near < near_.size())
         near_[n_near++] = con;
       else
         overflow = true;
-      int k = int((std::atan2(con.a.y(), con.a.x()) + pi<S>()) * inv_sector);
-      k = std::min(std::max(k, 0), p_.sectors - 1);
-      if (con.b < sector[std::size_t(k)].b) sector[std::size_t(k)] = con;
+      const std::size_t k = std::size_t(sector_of(con.a));
+      if (con.b < sector[k].b) sector[k] = con;
     }
     std::array<Constraint, kMax> set{};
     int m = 0;
@@ -245,6 +288,25 @@ class SafetyFilter {
   }
 
   const SafetyFilterParams<S>& params() const { return p_; }
+
+  /// The sector k of a unit direction a: its angle lies in [-pi + k w, -pi + (k + 1) w), w = 2 pi /
+  /// sectors (as floor((atan2(a) + pi) / w), without atan2). A pseudo-angle within 0.071 rad of the
+  /// angle picks a sector at most one away (w >= pi / 8); the sector boundaries then settle it.
+  int sector_of(const Vec2<S>& a) const {
+    const int last = p_.sectors - 1;
+    const S l1 = std::abs(a.x()) + std::abs(a.y());
+    if (!(l1 > S(0))) return p_.sectors / 2;  // atan2(0, 0) = 0
+    const S q = a.y() / l1 * (S(0.5) * pi<S>());
+    const S phi = a.x() >= S(0) ? q : (a.y() >= S(0) ? pi<S>() - q : -pi<S>() - q);
+    int k = std::min(std::max(int((phi + pi<S>()) * (S(p_.sectors) / (S(2) * pi<S>()))), 0), last);
+    auto past = [&](int b) {  // a at or counter-clockwise of boundary b (they are < pi apart)
+      const Vec2<S>& e = bound_[std::size_t(b)];
+      return e.x() * a.y() - e.y() * a.x() >= S(0);
+    };
+    while (k > 0 && !past(k)) --k;
+    while (k < last && past(k + 1)) ++k;
+    return k;
+  }
 
  private:
   struct Constraint {
@@ -299,7 +361,8 @@ class SafetyFilter {
   }
 
   SafetyFilterParams<S> p_;
-  std::vector<Constraint> near_;  ///< scratch of filter(): the first pass's near constraints
+  std::vector<Constraint> near_;     ///< scratch of filter(): the first pass's near constraints
+  std::array<Vec2<S>, 17> bound_{};  ///< unit directions of the sector boundaries, -pi to pi
 };
 
 }  // namespace imavm

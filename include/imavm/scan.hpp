@@ -7,6 +7,7 @@
 /// NaN or a negative value is an invalid measurement and makes the scan unusable (the controllers
 /// then output their safe stop).
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -50,6 +51,39 @@ struct ScanView {
     return r >= range_max ? range_max : r;
   }
 };
+
+/// Calls f(i) for every beam i with |wrap_angle(angle(i) - heading)| <= half, in ascending order,
+/// until f returns false. Only the beams near the window are tested (the window, repeated every
+/// turn, maps to index intervals; a beam either side of each covers their round-off), so a narrow
+/// window costs what it holds, not the whole scan.
+template <typename S, typename F>
+void for_each_beam_within(const ScanView<S>& scan, S heading, S half, F&& f) {
+  const long n = static_cast<long>(scan.count);
+  auto visit = [&](long lo, long hi) {  // the exact test over [lo, hi]
+    for (long i = lo; i <= hi; ++i)
+      if (!(std::abs(wrap_angle(scan.angle(std::size_t(i)) - heading)) > half) && !f(std::size_t(i)))
+        return false;
+    return true;
+  };
+  const S inc = scan.angle_increment, two_pi = S(2) * pi<S>();
+  if (n == 0) return;
+  if (!(inc > S(1e-6)) || !(half < pi<S>()) || !std::isfinite(heading) || !std::isfinite(scan.angle_min)) {
+    visit(0, n - 1);
+    return;
+  }
+  const S a0 = scan.angle_min, a1 = scan.angle(std::size_t(n - 1));
+  const long m_lo = long(std::floor((a0 - half - heading) / two_pi)) - 1;
+  const long m_hi = long(std::ceil((a1 + half - heading) / two_pi)) + 1;
+  long next = 0;  // the intervals ascend with m; none is visited twice
+  for (long m = m_lo; m <= m_hi && next < n; ++m) {
+    const S c = heading + S(m) * two_pi;
+    const long lo = std::max(next, long(std::ceil((c - half - a0) / inc)) - 1);
+    const long hi = std::min(n - 1, long(std::floor((c + half - a0) / inc)) + 1);
+    if (hi < lo) continue;
+    if (!visit(lo, hi)) return;
+    next = hi + 1;
+  }
+}
 
 /// True when the scan's description (not its ranges) is usable: data, beams, a positive
 /// increment and range_max, a finite angle_min.

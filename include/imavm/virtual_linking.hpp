@@ -26,6 +26,7 @@
 #include <cstddef>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include "imavm/scan.hpp"
 
@@ -53,6 +54,17 @@ struct VirtualLinkingParams {
   }
 };
 
+/// Per-point working arrays of link_points (allocated once by the caller, so that the real-time
+/// path does not allocate): the distance of each return from the sensor, and flags (a chain of
+/// returns starts there; a pocket's lip seen forwards, backwards).
+template <typename S>
+struct LinkScratch {
+  explicit LinkScratch(std::size_t capacity = 0) : range(2 * capacity), flags(capacity) {}
+  std::size_t capacity() const { return flags.size(); }
+  std::vector<S> range;  ///< twice over: range[i + n] = range[i] for the n points of a call
+  std::vector<unsigned char> flags;
+};
+
 /// Eq. (14). Writes P_aug (the original points, each followed by the virtual points towards its
 /// successor, then the virtual points across the pockets' mouths) to `out` and returns
 /// Status::truncated if `out` filled up. N_step = ceil(d / delta_res) sub-intervals; the k = N_step
@@ -63,10 +75,16 @@ struct VirtualLinkingParams {
 /// searched from their lips in both directions (cyclically on a full circle), the same mouth found
 /// from either lip is bridged once, and a bridge inside another one's pocket is dropped. A
 /// mirrored world therefore gives the mirrored P_aug.
+///
+/// `scratch` must hold in.size() points; with a smaller one (or none) a temporary is allocated.
 template <typename S>
 Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p, PointBuffer<S>& out,
-                   const Vec2<S>& sensor = Vec2<S>::Zero()) {
+                   const Vec2<S>& sensor, LinkScratch<S>& scratch) {
   const std::size_t n = in.size();
+  if (scratch.capacity() < n) {
+    LinkScratch<S> tmp(n);
+    return link_points(in, wrap, p, out, sensor, tmp);
+  }
   const Vec2<S>* const P = in.data();  // raw views: the writes to `out` cannot alias them
   const S* const R = in.ranges();
   typename PointBuffer<S>::Appender sink(out);
@@ -82,13 +100,25 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   const S ms2 = p.min_spacing * p.min_spacing;
   const bool merging = ms2 > S(0);
   const bool cyclic = wrap && n > 2;
-  // On a full circle the output starts at a chain start (a point W_safe or more from its
-  // predecessor), so that the seam of the buffer falls where the field's point weights do not reach
-  // across, and the weights are those of the cycle whichever beam the scan starts with.
+  // Once per point: its distance from the sensor (from the scan when known, else measured) and
+  // whether a chain of returns starts there (a return W_safe or more from its predecessor, or the
+  // first of a partial scan).
+  S* const rng = scratch.range.data();
+  unsigned char* const flags = scratch.flags.data();
+  constexpr unsigned char kStart = 1, kLipForward = 2, kLipBackward = 4;
+  for (std::size_t i = 0; i < n; ++i) {
+    const S r = R[i];
+    rng[i] = rng[i + n] = std::isnan(r) ? (P[i] - sensor).norm() : r;
+    flags[i] =
+        i == 0 ? (!cyclic || (P[0] - P[n - 1]).squaredNorm() >= w2) : (P[i] - P[i - 1]).squaredNorm() >= w2;
+  }
+  // On a full circle the output starts at a chain start, so that the seam of the buffer falls
+  // where the field's point weights do not reach across, and the weights are those of the cycle
+  // whichever beam the scan starts with.
   std::size_t first = 0;
   if (cyclic)
     for (std::size_t j = 0; j < n; ++j)
-      if ((P[j] - P[j == 0 ? n - 1 : j - 1]).squaredNorm() >= w2) {
+      if (flags[j] & kStart) {
         first = j;
         break;
       }
@@ -138,10 +168,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     const S t = clamp(q.dot(e) / e.squaredNorm(), S(0), S(1));
     return (q - t * e).squaredNorm() < self2;
   };
-  auto dist_of = [&](long i) {  // from the scan when known, else measured
-    const S r = R[i];
-    return std::isnan(r) ? (P[i] - sensor).norm() : r;
-  };
+  auto dist_of = [&](long i) { return rng[i]; };
   // Bridges the kept spans (except those `skip` says to) in an order that does not depend on the
   // scan's (by the ranges of their ends), each from the end farther from the last point written,
   // so that a block of virtual points does not continue the one before it in the buffer: the
@@ -182,8 +209,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   int n_breaks = 0;
   bool walk = false;  // more chains than the table holds: walk each chain instead
   for (long i = 0; i < N && !walk; ++i) {
-    const long prev = at(i - 1);
-    if (prev >= 0 && gap2(prev, i) < w2) continue;
+    if (!(flags[i] & kStart)) continue;
     if (n_breaks == kBreaks)
       walk = true;
     else
@@ -194,7 +220,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       long e = j;
       for (long t = 1; t < N; ++t) {
         const long q = at(j - dir * t);
-        if (q < 0 || gap2(at(j - dir * (t - 1)), q) >= w2) break;
+        if (q < 0 || (flags[dir > 0 ? at(j - dir * (t - 1)) : q] & kStart)) break;
         e = q;
       }
       return e;
@@ -217,23 +243,40 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     long s = dir > 0 ? end - j : j - start;
     return s < 0 ? s + N : s;
   };
-  for (int dir : {1, -1}) {
-    for (long j = 0; j < N; ++j) {
-      const long next = at(j + dir);
-      if (next < 0 || gap2(j, next) < w2) continue;
-      const long own_end = own_end_of(j, dir);
-      if (next == own_end) continue;  // beyond the gap lies only j's own chain
-      for (long step = 2; step <= look; ++step) {
-        const long k = at(j + dir * step);
-        if (k < 0 || k == j || k == own_end) break;
-        const S g = gap2(j, k);
-        if (!(g < w2)) continue;
-        if (!keep(Span{dir > 0 ? j : k, step}) && !around_self(j, k)) {  // beyond the table: at once
-          if (g > dr2 && !bridge(P[j], Vec2<S>(P[k] - P[j]), g)) return Status::truncated;
-        }
-        break;
+  // from j, which ends its chain in direction dir (its neighbour that way starts another one)
+  auto link_from_end = [&](long j, int dir) -> bool {
+    const long next = at(j + dir);
+    if (next < 0) return true;
+    const long own_end = own_end_of(j, dir);
+    if (next == own_end) return true;  // beyond the gap lies only j's own chain
+    for (long step = 2; step <= look; ++step) {
+      const long k = at(j + dir * step);
+      if (k < 0 || k == j || k == own_end) break;
+      const S g = gap2(j, k);
+      if (!(g < w2)) continue;
+      if (!keep(Span{dir > 0 ? j : k, step}) && !around_self(j, k)) {  // beyond the table: at once
+        if (g > dr2 && !bridge(P[j], Vec2<S>(P[k] - P[j]), g)) return false;
       }
+      break;
     }
+    return true;
+  };
+  if (walk) {
+    for (int dir : {1, -1})
+      for (long j = 0; j < N; ++j) {
+        const long next = at(j + dir);
+        if (next >= 0 && (flags[dir > 0 ? next : j] & kStart) && !link_from_end(j, dir))
+          return Status::truncated;
+      }
+  } else {
+    // the chain ends are the points before the chain starts (forwards) and the starts themselves
+    // (backwards), taken in ascending order
+    const int b0 = n_breaks > 0 && breaks[0] == 0 ? 1 : 0;
+    for (int b = b0; b < n_breaks; ++b)
+      if (!link_from_end(breaks[b] - 1, 1)) return Status::truncated;
+    if (b0 == 1 && cyclic && !link_from_end(N - 1, 1)) return Status::truncated;
+    for (int b = 0; b < n_breaks; ++b)
+      if (!link_from_end(breaks[b], -1)) return Status::truncated;
   }
   if (!emit(spans, n_spans, nullptr)) return Status::truncated;
   if (!(p.pocket_width > S(0))) return Status::ok;
@@ -247,31 +290,76 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     if (off < 0) off += N;
     return off + a.len <= b.len && a.len < b.len;
   };
+  // lips, seen in direction dir: where a chain of returns starts, or a local range minimum, with
+  // at least two more points that way
+  for (long j = 0; j < N; ++j) {
+    const S ra = range_of(j);
+    if (j >= 2 && j + 2 < N) {  // away from the ends: the same tests, with no wrapping
+      const S r_prev = range_of(j - 1), r_next = range_of(j + 1);
+      if ((flags[j] & kStart) || (r_prev >= ra && r_next > ra)) flags[j] |= kLipForward;
+      if ((flags[j + 1] & kStart) || (r_next >= ra && r_prev > ra)) flags[j] |= kLipBackward;
+      continue;
+    }
+    for (int dir : {1, -1}) {
+      const long prev = at(j - dir), next = at(j + dir);
+      if (next < 0 || at(j + 2 * dir) < 0) continue;
+      const bool chain_start = prev < 0 || (flags[dir > 0 ? j : prev] & kStart);
+      const bool local_min = prev >= 0 && range_of(prev) >= ra && range_of(next) > ra;
+      if (chain_start || local_min) flags[j] |= dir > 0 ? kLipForward : kLipBackward;
+    }
+  }
   for (int dir : {1, -1}) {
     for (long j = 0; j < N; ++j) {
-      // a lip, seen in direction dir: where a chain of returns starts, or a local range minimum
-      const long prev = at(j - dir), next = at(j + dir);
-      if (next < 0 || at(j + 2 * dir) < 0) continue;  // at least two more points
+      if (!(flags[j] & (dir > 0 ? kLipForward : kLipBackward))) continue;
       const S ra = range_of(j);
-      const bool chain_start = prev < 0 || gap2(prev, j) >= w2;
-      const bool local_min = prev >= 0 && range_of(prev) >= ra && range_of(next) > ra;
-      if (!(chain_start || local_min)) continue;
       S deepest = S(0);
       long best = -1, best_step = 0;
       // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening) ends the
       // search, at the chain's end
       const long avail = steps_to_end(j, dir);
-      const long last = avail < 0 ? look : std::min(look, avail);
-      for (long step = 1; step <= last; ++step) {
-        const long k = at(j + dir * step);
-        if (k < 0 || k == j) break;
-        if (avail < 0 && gap2(at(j + dir * (step - 1)), k) >= w2) break;
-        const S rc = range_of(k);
-        if (step > 1 && deepest > std::max(ra, rc) + p.pocket_depth && gap2(j, k) < pw2) {
-          best = k;
-          best_step = step;
+      if (avail >= 0) {
+        // the chain's end is known, so the walk stays in [0, N) but for the cyclic seam. Until a
+        // return deeper than the lip by pocket_depth is passed no k qualifies (deepest > ra +
+        // depth is implied by the test below), so that stretch only looks for that return: the
+        // deepest range so far first exceeds ra + depth there.
+        // The ranges are stored twice over (rng[i + N] = rng[i]), so that the walk needs no
+        // wrapping: step s is virtual index v0 + dir s, the return v mod N.
+        const long last = std::min(look, avail);
+        const S open = ra + p.pocket_depth;
+        const long v0 = dir > 0 ? j : j + N;
+        long step = 1;
+        for (; step <= last; ++step) {
+          const S rc = rng[v0 + dir * step];
+          if (rc > open) {
+            deepest = rc;
+            ++step;
+            break;
+          }
         }
-        if (rc > deepest) deepest = rc;
+        for (; step <= last; ++step) {
+          const long v = v0 + dir * step;
+          const S rc = rng[v];
+          if (deepest > rc + p.pocket_depth) {
+            const long k = v >= N ? v - N : v;
+            if (gap2(j, k) < pw2) {
+              best = k;
+              best_step = step;
+            }
+          }
+          if (rc > deepest) deepest = rc;
+        }
+      } else {
+        for (long step = 1; step <= look; ++step) {
+          const long k = at(j + dir * step);
+          if (k < 0 || k == j) break;
+          if (flags[dir > 0 ? k : at(j + dir * (step - 1))] & kStart) break;
+          const S rc = range_of(k);
+          if (step > 1 && deepest > std::max(ra, rc) + p.pocket_depth && gap2(j, k) < pw2) {
+            best = k;
+            best_step = step;
+          }
+          if (rc > deepest) deepest = rc;
+        }
       }
       if (best < 0) continue;
       if (!keep(Span{dir > 0 ? j : best, best_step}) && !around_self(j, best)) {  // beyond the table
@@ -282,6 +370,14 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     }
   }
   return emit(spans, n_spans, inside) ? Status::ok : Status::truncated;
+}
+
+/// Eq. (14) as above, with working arrays allocated for the call (not for the real-time path).
+template <typename S>
+Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p, PointBuffer<S>& out,
+                   const Vec2<S>& sensor = Vec2<S>::Zero()) {
+  LinkScratch<S> scratch(in.size());
+  return link_points(in, wrap, p, out, sensor, scratch);
 }
 
 }  // namespace imavm
