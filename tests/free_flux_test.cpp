@@ -1,5 +1,7 @@
 #include "imavm/free_flux.hpp"
 
+#include <Eigen/LU>
+
 #include <limits>
 #include <random>
 
@@ -144,6 +146,74 @@ TEST(FreeFlux, LimitedFieldOfViewCountsOutsideAsBlocked) {
   for (int i = 80; i < 120; ++i) s.ranges[std::size_t(i)] = 5.0;  // open ahead, wider
   const auto h = max_flux_heading(s.view(), p, 0.0);
   EXPECT_NEAR(h.theta_esc_W, s.angle_min + 99.5 * s.angle_increment, 2 * kPi / 180);
+}
+
+// cut_at_links: every beam ends at the nearest of its return and its crossings with the links,
+// whatever the links and the pose (checked against all beams by brute force, so the window that
+// picks the beams near a link misses none).
+TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    Scan s;
+    const int beams = trial % 2 ? 360 : 271;
+    s.range_max = 5.0;
+    s.angle_increment = (trial % 2 ? 2 * kPi : 1.5 * kPi) / beams;
+    s.angle_min = trial % 2 ? -kPi : -0.75 * kPi;
+    s.ranges.assign(std::size_t(beams), 6.0);
+    for (auto& r : s.ranges)
+      if (u(rng) > 0.5) r = 2.5 + 2 * u(rng);
+    const ScanView<double> view = s.view();
+    BeamDirections<double> dirs(static_cast<std::size_t>(beams));
+    ASSERT_TRUE(dirs.update(view));
+    const Pose2<double> pose{V2(u(rng), u(rng)), kPi * u(rng)};
+    std::vector<V2> from, to;
+    for (int l = 0; l < 6; ++l) {
+      from.push_back(pose.p_W + 3 * V2(u(rng), u(rng)));
+      to.push_back(from.back() + 0.8 * V2(u(rng), u(rng)));
+    }
+    std::vector<double> out(static_cast<std::size_t>(beams));
+    cut_at_links(view, dirs, pose, from.data(), to.data(), from.size(), out.data());
+    for (int k = 0; k < beams; ++k) {
+      double want = s.ranges[std::size_t(k)];
+      const double phi = view.angle(std::size_t(k)) + pose.theta;
+      const V2 d(std::cos(phi), std::sin(phi));
+      for (std::size_t l = 0; l < from.size(); ++l) {  // s + r d = from + t (to - from)
+        Eigen::Matrix2d A;
+        A.col(0) = d;
+        A.col(1) = from[l] - to[l];
+        if (std::abs(A.determinant()) < 1e-9) continue;
+        const V2 rt = A.inverse() * (from[l] - pose.p_W);
+        if (rt.x() >= 0 && rt.y() >= 0 && rt.y() <= 1) want = std::min(want, rt.x());
+      }
+      ASSERT_NEAR(out[std::size_t(k)], want, 1e-9) << "trial " << trial << " beam " << k;
+    }
+  }
+}
+
+// A dead end whose far wall has a slot narrower than W_safe, open beyond it: the raw returns see
+// the most free space through the slot, P_aug (the slot closed by Eq. (14)) sees it back down the
+// corridor, and the leader's escape heading takes the way out (point 48).
+TEST(FreeFlux, AGapClosedByVirtualLinkingIsNotFreeFlux) {
+  World w;
+  w.segments = {{{-4.0, 1.0}, {2.0, 1.0}},
+                {{-4.0, -1.0}, {2.0, -1.0}},  // the corridor's sides
+                {{2.0, 0.3}, {2.0, 1.0}},
+                {{2.0, -1.0}, {2.0, -0.3}}};  // its end, a 0.6 m slot
+  const Pose2<double> at{V2(1.2, 0.0), 0.0};
+  const Scan s = make_scan(w, at, 360);
+  LeaderParams<double> lp;
+  const FluxHeading<double> raw = max_flux_heading(s.view(), lp.escape, at.theta);
+  ASSERT_LT(std::abs(raw.theta_esc_W), 0.3)
+      << "the raw scan must favour the slot for this test to discriminate";
+  LeaderController<double> leader(lp);
+  LeaderInput<double> in;
+  in.scan = s.view();
+  in.pose = at;
+  in.v_cmd_B = V2(0.5, 0.0);
+  const LeaderOutput<double> o = leader.step(in);
+  ASSERT_TRUE(is_ok(o.status));
+  EXPECT_LT(std::abs(wrap_angle(o.theta_esc - kPi)), 0.3) << o.theta_esc;
 }
 
 TEST(FreeFlux, EscapeVelocityEquation36) {

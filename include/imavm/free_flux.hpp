@@ -160,6 +160,37 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
   return max_flux_heading(scan, p, robot_yaw, work.data());
 }
 
+/// The scan's ranges, each beam that crosses one of the segments [from_i, to_i] (world frame; the
+/// virtual links of Eq. (14)) cut where it crosses: the free space of P_aug rather than of the raw
+/// returns, so that a gap closed by virtual linking is not free flux in Eq. (33)
+/// (docs/equations.md point 48). The sensor is at the robot's position; `dirs` holds the scan's
+/// beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
+/// values.
+template <typename S>
+void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const Pose2<S>& pose,
+                  const Vec2<S>* from, const Vec2<S>* to, std::size_t n_links, S* out) {
+  for (std::size_t i = 0; i < scan.count; ++i) out[i] = scan.ranges[i];
+  const Mat2<S> Rt = rotation(pose.theta).transpose();
+  for (std::size_t l = 0; l < n_links; ++l) {
+    const Vec2<S> a = Rt * Vec2<S>(from[l] - pose.p_W), b = Rt * Vec2<S>(to[l] - pose.p_W);  // body frame
+    const Vec2<S> e = b - a;
+    // the beams between the ends' bearings (the shorter way round), with a beam and a half either
+    // side for round-off: the exact test below decides
+    const S ta = std::atan2(a.y(), a.x()), span = wrap_angle(std::atan2(b.y(), b.x()) - ta);
+    const S half = S(0.5) * std::abs(span) + S(1.5) * scan.angle_increment;
+    for_each_beam_within(scan, ta + S(0.5) * span, half, [&](std::size_t k) {
+      // the ray r u meets a + lambda e for lambda in [0, 1], r >= 0
+      const Vec2<S>& u = dirs[k];
+      const S den = u.x() * e.y() - u.y() * e.x();
+      if (std::abs(den) < S(1e-12)) return true;  // parallel
+      const S r = (a.x() * e.y() - a.y() * e.x()) / den;
+      const S lambda = (a.x() * u.y() - a.y() * u.x()) / den;
+      if (r >= S(0) && lambda >= S(0) && lambda <= S(1) && !(out[k] <= r)) out[k] = r;
+      return true;
+    });
+  }
+}
+
 /// True when every beam within window / 2 of `heading_B` (body frame) reaches `range` (or returns
 /// nothing): the way the operator asks to go is open.
 template <typename S>

@@ -103,6 +103,7 @@ class LeaderController {
       : p_((p.validate(), p)),
         perception_(p.linking, p.max_beams, p.max_points),
         flux_work_(p.max_beams),
+        free_ranges_(p.max_beams),
         chirality_(p.modulation, p.dt),
         stagnation_(p.deadlock, p.dt),
         progress_(p.deadlock, p.dt),
@@ -148,8 +149,14 @@ class LeaderController {
     const S theta_h = heading_.update(o.v_cmd_W, in.pose.theta);
     o.field = perception_.field_at(p_.field, x, theta_h);
 
-    // escape heading (Eqs. (33)-(36)); evaluated every step so that it can be logged
-    const FluxHeading<S> flux = max_flux_heading(scan, p_.escape, in.pose.theta, flux_work_.data());
+    // escape heading (Eqs. (33)-(36)) over the free space of P_aug (a gap closed by virtual
+    // linking is not free: point 48); evaluated every step so that it can be logged
+    const LinkScratch<S>& links = perception_.links();
+    cut_at_links(scan, perception_.directions(), in.pose, links.link_from.data(), links.link_to.data(),
+                 links.links, free_ranges_.data());
+    ScanView<S> free_scan = scan;
+    free_scan.ranges = free_ranges_.data();
+    const FluxHeading<S> flux = max_flux_heading(free_scan, p_.escape, in.pose.theta, flux_work_.data());
     o.theta_esc = flux.theta_esc_W;
     o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
 
@@ -166,7 +173,7 @@ class LeaderController {
     o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
     o.D_lock = std::max(deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict), o.lambda_progress);
     if (p_.strategy == Strategy::imavm) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
-    if (p_.strategy == Strategy::imavm && p_.escape.follow == S(1)) follow_escape(in, scan, o);
+    if (p_.strategy == Strategy::imavm && p_.escape.follow == S(1)) follow_escape(in, free_scan, o);
     o.mode = p_.strategy == Strategy::imavm ? supervisor_.mode() : Mode::assist;
 
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
@@ -299,6 +306,7 @@ class LeaderController {
   LeaderParams<S> p_;
   ObstaclePerception<S> perception_;
   std::vector<S> flux_work_;
+  std::vector<S> free_ranges_;  ///< the scan's ranges cut at the virtual links (cut_at_links)
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   StagnationMonitor<S> stagnation_;

@@ -57,12 +57,18 @@ struct VirtualLinkingParams {
 /// Per-point working arrays of link_points (allocated once by the caller, so that the real-time
 /// path does not allocate): the distance of each return from the sensor, and flags (a chain of
 /// returns starts there; a pocket's lip seen forwards, backwards).
+///
+/// It also keeps the virtual links of the call, as segments (the first `capacity` of them): what
+/// the free-flux search needs to see a gap closed by Eq. (14) as closed.
 template <typename S>
 struct LinkScratch {
-  explicit LinkScratch(std::size_t capacity = 0) : range(2 * capacity), flags(capacity) {}
+  explicit LinkScratch(std::size_t capacity = 0)
+      : range(2 * capacity), flags(capacity), link_from(capacity), link_to(capacity) {}
   std::size_t capacity() const { return flags.size(); }
   std::vector<S> range;  ///< twice over: range[i + n] = range[i] for the n points of a call
   std::vector<unsigned char> flags;
+  std::vector<Vec2<S>> link_from, link_to;  ///< the virtual links of the last call: [0, links)
+  std::size_t links = 0;
 };
 
 /// Eq. (14). Writes P_aug (the original points, each followed by the virtual points towards its
@@ -81,6 +87,7 @@ template <typename S>
 Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p, PointBuffer<S>& out,
                    const Vec2<S>& sensor, LinkScratch<S>& scratch) {
   const std::size_t n = in.size();
+  scratch.links = 0;
   if (scratch.capacity() < n) {
     LinkScratch<S> tmp(n);
     return link_points(in, wrap, p, out, sensor, tmp);
@@ -91,6 +98,10 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   const S dr = p.delta_res, dr2 = dr * dr;
   // the virtual points from a towards a + d (|d|^2 = len2 > delta_res^2), a and a + d excluded
   auto bridge = [&](const Vec2<S>& a, const Vec2<S>& d, S len2) -> bool {
+    if (scratch.links < scratch.link_from.size()) {
+      scratch.link_from[scratch.links] = a;
+      scratch.link_to[scratch.links++] = a + d;
+    }
     const int n_step = static_cast<int>(std::ceil(std::sqrt(len2) / dr));
     for (int k = 1; k < n_step; ++k)
       if (!sink.push(a + (S(k) / S(n_step)) * d)) return false;
