@@ -74,9 +74,10 @@ template <typename S>
 S entrapment_index(const ScanView<S>& scan, const DeadlockParams<S>& p, S heading_B = S(0)) {
   S sum = S(0);
   std::size_t n = 0;
+  const S inv = S(1) / p.r_max;
   for_each_beam_within(scan, heading_B, S(0.5) * p.omega_window + S(1e-12), [&](std::size_t i) {
     const S d = std::min(scan.clipped(i), p.r_max);
-    sum += entrapment_weight((p.r_max - d) / p.r_max, p.omega_saturation);
+    sum += entrapment_weight((p.r_max - d) * inv, p.omega_saturation);
     ++n;
     return true;
   });

@@ -59,16 +59,14 @@ struct ScanView {
 template <typename S, typename F>
 void for_each_beam_within(const ScanView<S>& scan, S heading, S half, F&& f) {
   const long n = static_cast<long>(scan.count);
-  auto visit = [&](long lo, long hi) {  // the exact test over [lo, hi]
-    for (long i = lo; i <= hi; ++i)
-      if (!(std::abs(wrap_angle(scan.angle(std::size_t(i)) - heading)) > half) && !f(std::size_t(i)))
-        return false;
-    return true;
-  };
+  auto inside = [&](long i) { return !(std::abs(wrap_angle(scan.angle(std::size_t(i)) - heading)) > half); };
   const S inc = scan.angle_increment, two_pi = S(2) * pi<S>();
   if (n == 0) return;
-  if (!(inc > S(1e-6)) || !(half < pi<S>()) || !std::isfinite(heading) || !std::isfinite(scan.angle_min)) {
-    visit(0, n - 1);
+  // (beyond a few hundred turns, or for a vanishing increment, every beam is tested)
+  if (!(inc > S(1e-6)) || !(half < pi<S>()) || !(std::abs(heading) < S(1e3)) ||
+      !(std::abs(scan.angle_min) < S(1e3))) {
+    for (long i = 0; i < n; ++i)
+      if (inside(i) && !f(std::size_t(i))) return;
     return;
   }
   const S a0 = scan.angle_min, a1 = scan.angle(std::size_t(n - 1));
@@ -76,12 +74,18 @@ void for_each_beam_within(const ScanView<S>& scan, S heading, S half, F&& f) {
   const long m_hi = long(std::ceil((a1 + half - heading) / two_pi)) + 1;
   long next = 0;  // the intervals ascend with m; none is visited twice
   for (long m = m_lo; m <= m_hi && next < n; ++m) {
+    // [lo, hi] holds the window's beams and one more either side; the two at each end are tested,
+    // those between lie a whole beam or more inside the window
     const S c = heading + S(m) * two_pi;
-    const long lo = std::max(next, long(std::ceil((c - half - a0) / inc)) - 1);
-    const long hi = std::min(n - 1, long(std::floor((c + half - a0) / inc)) + 1);
-    if (hi < lo) continue;
-    if (!visit(lo, hi)) return;
-    next = hi + 1;
+    const long lo = long(std::ceil((c - half - a0) / inc)) - 1,
+               hi = long(std::floor((c + half - a0) / inc)) + 1;
+    const long first = std::max(next, lo), last = std::min(n - 1, hi);
+    if (last < first) continue;
+    for (long i = first; i <= last; ++i) {
+      const bool edge = i < lo + 2 || i > hi - 2;
+      if ((!edge || inside(i)) && !f(std::size_t(i))) return;
+    }
+    next = last + 1;
   }
 }
 
