@@ -1,5 +1,6 @@
 #include "imavm_sim/physics_world.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -32,10 +33,7 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
   dWorldSetGravity(world_, 0, 0, 0);            // planar: weight enters through the friction model
   dWorldSetQuickStepNumIterations(world_, 10);  // contacts are rare; the plane joints converge fast
   space_ = dHashSpaceCreate(nullptr);
-  static_space_ = dHashSpaceCreate(nullptr);
-  dSpaceSetCleanup(static_space_, 0);  // static geoms are destroyed through space_
   contacts_ = dJointGroupCreate(0);
-  ray_ = dCreateRay(nullptr, 1.0);
   for (const auto& o : sc.obstacles) {
     std::vector<dGeomID> made;
     if (o.type == Obstacle::Type::box) {
@@ -52,30 +50,31 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
             make_box(space_, 0.5 * (a + b), d.norm() + o.thickness, o.thickness, std::atan2(d.y(), d.x())));
       }
     }
-    for (dGeomID g : made) {
-      // a second geom of the same shape in the static space, for the rays
-      dGeomID r = nullptr;
+    for (dGeomID g : made) {  // the LiDAR's 2-D copy of the geom
+      Shape sh;
+      const dReal* p = dGeomGetPosition(g);
+      sh.c = V2(p[0], p[1]);
       if (dGeomGetClass(g) == dBoxClass) {
         dVector3 len;
         dGeomBoxGetLengths(g, len);
-        r = dCreateBox(static_space_, len[0], len[1], len[2]);
+        const dReal* R = dGeomGetRotation(g);  // row-major 3x4: the body x axis is column 0
+        sh.hx = 0.5 * len[0];
+        sh.hy = 0.5 * len[1];
+        sh.cos_yaw = R[0];
+        sh.sin_yaw = R[4];
+        sh.bound = std::hypot(sh.hx, sh.hy);
       } else {
         dReal rad, l;
         dGeomCylinderGetParams(g, &rad, &l);
-        r = dCreateCylinder(static_space_, rad, l);
+        sh.r = sh.bound = rad;
       }
-      const dReal* p = dGeomGetPosition(g);
-      dGeomSetPosition(r, p[0], p[1], p[2]);
-      dGeomSetRotation(r, dGeomGetRotation(g));
+      statics_.push_back(sh);
     }
   }
 }
 
 PhysicsWorld::~PhysicsWorld() {
   dJointGroupDestroy(contacts_);
-  dGeomDestroy(ray_);
-  dSpaceSetCleanup(static_space_, 1);
-  dSpaceDestroy(static_space_);
   dSpaceDestroy(space_);
   dWorldDestroy(world_);
 }
@@ -168,48 +167,104 @@ void PhysicsWorld::step(double dt) {
   dJointGroupEmpty(contacts_);
 }
 
-void PhysicsWorld::ray_callback(void* data, dGeomID a, dGeomID b) {
-  auto* self = static_cast<PhysicsWorld*>(data);
-  dContactGeom c[1];
-  if (dCollide(a, b, 1, c, sizeof(dContactGeom)) > 0 && c[0].depth < self->ray_best_)
-    self->ray_best_ = c[0].depth;
+namespace {
+/// Distance along the ray o + t u (|u| = 1) to where it enters a shape, if that is within t_max;
+/// +inf otherwise (0 from inside).
+template <typename Shape>
+double ray_hit(const Shape& s, const V2& o, const V2& u, double t_max) {
+  const double dx = o.x() - s.c.x(), dy = o.y() - s.c.y();
+  double t = std::numeric_limits<double>::infinity();
+  if (s.r > 0) {  // |o + t u - c| = r
+    const double b = u.x() * dx + u.y() * dy, cc = dx * dx + dy * dy - s.r * s.r;
+    if (cc <= 0) return 0.0;
+    const double disc = b * b - cc;
+    if (disc < 0 || b > 0) return t;
+    t = -b - std::sqrt(disc);
+  } else {  // slabs in the rectangle's frame
+    const double ox = s.cos_yaw * dx + s.sin_yaw * dy, oy = -s.sin_yaw * dx + s.cos_yaw * dy;
+    const double ux = s.cos_yaw * u.x() + s.sin_yaw * u.y(), uy = -s.sin_yaw * u.x() + s.cos_yaw * u.y();
+    double t_in = -std::numeric_limits<double>::infinity(), t_out = std::numeric_limits<double>::infinity();
+    auto slab = [&](double oq, double uq, double h) {
+      if (std::abs(uq) < 1e-15) return std::abs(oq) <= h;
+      double a = (-h - oq) / uq, b = (h - oq) / uq;
+      if (a > b) std::swap(a, b);
+      t_in = std::max(t_in, a);
+      t_out = std::min(t_out, b);
+      return true;
+    };
+    if (!slab(ox, ux, s.hx) || !slab(oy, uy, s.hy) || t_in > t_out || t_out < 0) return t;
+    t = std::max(t_in, 0.0);
+  }
+  return t <= t_max ? t : std::numeric_limits<double>::infinity();
 }
+}  // namespace
 
 void PhysicsWorld::scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& rng,
                         std::vector<double>& ranges) {
-  ranges.resize(std::size_t(spec.beams));
+  const std::size_t n = std::size_t(spec.beams);
+  ranges.assign(n, std::numeric_limits<double>::infinity());
   const V3 q = pose(i);
-  dGeomRaySetLength(ray_, spec.range);
-  std::normal_distribution<double> noise(0.0, 1.0);
+  const V2 o(q(0), q(1));
   const double inc = spec.fov / spec.beams;
-  // broad phase for the other robots: a ray from q at angle a can only hit a footprint inside the
-  // bounding circle of radius R around c if |a - bearing(c)| <= asin(R / |c - q|) (always when q
-  // is inside the circle): the same hits as testing every robot, at a cost that does not grow
-  // with the formation
-  const double R = 0.5 * std::hypot(model_.length, model_.width) + 1e-6;
-  in_view_.clear();
-  for (std::size_t j = 0; j < robots_.size(); ++j) {
-    if (j == i) continue;
-    const dReal* c = dBodyGetPosition(robots_[j].body);
-    const double dx = c[0] - q(0), dy = c[1] - q(1), d = std::hypot(dx, dy);
-    if (d - R > spec.range) continue;
-    if (d <= R)
-      in_view_.push_back({0.0, 0.0, -2.0, robots_[j].geom});  // inside: every beam
-    else
-      in_view_.push_back({dx / d, dy / d, std::cos(std::asin(R / d) + 1e-9), robots_[j].geom});
+  if (spec.beams != dir_beams_ || spec.fov != dir_fov_) {  // body-frame directions, once per LiDAR
+    beam_cos_.resize(n);
+    beam_sin_.resize(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      beam_cos_[k] = std::cos(-0.5 * spec.fov + double(k) * inc);
+      beam_sin_[k] = std::sin(-0.5 * spec.fov + double(k) * inc);
+    }
+    dir_beams_ = spec.beams;
+    dir_fov_ = spec.fov;
   }
-  for (int k = 0; k < spec.beams; ++k) {
-    const double a = q(2) - 0.5 * spec.fov + k * inc;
-    const double ca = std::cos(a), sa = std::sin(a);
-    dGeomRaySet(ray_, q(0), q(1), 0.0, ca, sa, 0.0);
-    ray_best_ = std::numeric_limits<double>::infinity();
-    dSpaceCollide2(ray_, reinterpret_cast<dGeomID>(static_space_), this, &PhysicsWorld::ray_callback);
-    for (const Bearing& b : in_view_)
-      if (b.ux * ca + b.uy * sa >= b.cos_half) ray_callback(this, ray_, b.geom);
-    double r = ray_best_;
-    const double n = noise(rng);  // drawn for every beam, so that the stream does not depend on hits
-    if (std::isfinite(r)) r = std::clamp(r + spec.noise * n, 0.0, spec.range);
-    ranges[std::size_t(k)] = r < spec.range ? r : std::numeric_limits<double>::infinity();
+  const double c = std::cos(q(2)), s = std::sin(q(2));
+  const bool full = std::abs(spec.fov - 2 * pi<double>()) < 0.5 * inc;
+  // each shape within range is cast against the beams its bounding circle subtends (all of them
+  // from inside it), with a beam either side: the intersection decides
+  auto cast = [&](const Shape& sh) {
+    const double dx = sh.c.x() - o.x(), dy = sh.c.y() - o.y(), d = std::hypot(dx, dy);
+    if (d - sh.bound > spec.range) return;
+    auto beams = [&](long lo, long hi) {
+      for (long m = lo; m <= hi; ++m) {
+        const std::size_t k = std::size_t(full ? ((m % long(n)) + long(n)) % long(n) : m);
+        const V2 u(c * beam_cos_[k] - s * beam_sin_[k], s * beam_cos_[k] + c * beam_sin_[k]);
+        const double t = ray_hit(sh, o, u, spec.range);
+        if (t < ranges[k]) ranges[k] = t;
+      }
+    };
+    if (d <= sh.bound) return beams(0, long(n) - 1);
+    // bearing relative to the scan's centre, in [-pi, pi); beam k at -fov/2 + k inc
+    const double rel = wrap_angle(std::atan2(dy, dx) - q(2)), half = std::asin(sh.bound / d);
+    const long lo = long(std::floor((rel - half + 0.5 * spec.fov) / inc)) - 1;
+    const long hi = long(std::ceil((rel + half + 0.5 * spec.fov) / inc)) + 1;
+    if (full) return hi - lo + 1 >= long(n) ? beams(0, long(n) - 1) : beams(lo, hi);
+    // a partial field of view: the interval, and the interval a turn either way, within it (a
+    // beam met twice keeps the nearer hit)
+    const double turn = 2 * pi<double>() / inc;
+    for (int w = -1; w <= 1; ++w) {
+      const long l = std::max(0L, lo + long(std::floor(w * turn))),
+                 h = std::min(long(n) - 1, hi + long(std::ceil(w * turn)));
+      if (l <= h) beams(l, h);
+    }
+  };
+  for (const Shape& sh : statics_) cast(sh);
+  for (std::size_t j = 0; j < robots_.size(); ++j) {  // the other robots' footprints
+    if (j == i) continue;
+    const V3 p = pose(j);
+    Shape sh;
+    sh.c = V2(p(0), p(1));
+    sh.hx = 0.5 * model_.length;
+    sh.hy = 0.5 * model_.width;
+    sh.cos_yaw = std::cos(p(2));
+    sh.sin_yaw = std::sin(p(2));
+    sh.bound = std::hypot(sh.hx, sh.hy);
+    cast(sh);
+  }
+  std::normal_distribution<double> noise(0.0, 1.0);
+  for (std::size_t k = 0; k < n; ++k) {
+    double r = ranges[k];
+    const double nk = noise(rng);  // drawn for every beam, so that the stream does not depend on hits
+    if (std::isfinite(r)) r = std::clamp(r + spec.noise * nk, 0.0, spec.range);
+    ranges[k] = r < spec.range ? r : std::numeric_limits<double>::infinity();
   }
 }
 

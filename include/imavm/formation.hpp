@@ -87,17 +87,19 @@ Vec2<S> compliant_reference(const FormationParams<S>& p, const nd<Vec2<S>>& v_ff
 }
 
 /// Eq. (48): w_obs = min(R_left) + min(R_right) over the lateral sectors (beams within
-/// sector_half_width of +-sector_center). A sector with no beam counts as range_max.
+/// sector_half_width of +-sector_center, the angle taken round the circle). A sector with no beam
+/// counts as range_max.
 template <typename S>
 S passage_width(const ScanView<S>& scan, const FormationParams<S>& p) {
-  S left = scan.range_max, right = scan.range_max;
-  for (std::size_t i = 0; i < scan.count; ++i) {
-    const S a = wrap_angle(scan.angle(i));
-    const S r = scan.clipped(i);
-    if (std::abs(a - p.sector_center) <= p.sector_half_width) left = std::min(left, r);
-    if (std::abs(a + p.sector_center) <= p.sector_half_width) right = std::min(right, r);
-  }
-  return left + right;
+  auto nearest = [&](S centre) {
+    S m = scan.range_max;
+    for_each_beam_within(scan, centre, p.sector_half_width, [&](std::size_t i) {
+      m = std::min(m, scan.clipped(i));
+      return true;
+    });
+    return m;
+  };
+  return nearest(p.sector_center) + nearest(-p.sector_center);
 }
 
 /// Eq. (49): sigma_raw = sat((w_obs - d_off) / w_nom) to [sigma_min, 1].

@@ -67,24 +67,25 @@ class PhysicsWorld {
     bool touched_obstacle = false, touched_robot = false;
   };
   static void near_callback(void* data, dGeomID a, dGeomID b);
-  static void ray_callback(void* data, dGeomID a, dGeomID b);
 
   RobotModel model_;
   PlantSpec plant_;
   dWorldID world_ = nullptr;
-  dSpaceID space_ = nullptr;         ///< robots and obstacles
-  dSpaceID static_space_ = nullptr;  ///< obstacles only (for the rays)
+  dSpaceID space_ = nullptr;  ///< robots and obstacles
   dJointGroupID contacts_ = nullptr;
-  dGeomID ray_ = nullptr;
   std::vector<Robot> robots_;
-  double ray_best_ = 0;
-  /// scan(): the other robots whose bounding circle a beam can reach, with the bearing of the
-  /// circle's centre and its angular half-width (beams outside it cannot hit the robot)
-  struct Bearing {
-    double ux, uy, cos_half;  ///< unit bearing of the circle's centre; cos of the half-width
-    dGeomID geom;
+  /// The LiDAR's view of the world: each obstacle geom's footprint in the plane (the beams run at
+  /// z = 0, inside every geom's height), a rectangle or a circle, with its bounding radius.
+  struct Shape {
+    V2 c = V2::Zero();
+    double hx = 0, hy = 0, cos_yaw = 1, sin_yaw = 0;  ///< rectangle: half extents, orientation
+    double r = 0;                                     ///< circle: radius (0: a rectangle)
+    double bound = 0;                                 ///< radius of the bounding circle
   };
-  std::vector<Bearing> in_view_;
+  std::vector<Shape> statics_;
+  std::vector<double> beam_cos_, beam_sin_;  ///< body-frame beam directions for dir_beams_, dir_fov_
+  int dir_beams_ = -1;
+  double dir_fov_ = 0;
 };
 
 }  // namespace imavm::sim

@@ -14,8 +14,11 @@
 #include <string>
 
 #include "imavm_sim/master_station.hpp"
+#include "imavm_sim/physics_world.hpp"
+#include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "scan_fixtures.hpp"
 #include "test_files.hpp"
 
 namespace fs = std::filesystem;
@@ -51,6 +54,91 @@ const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchClea
 
 // Section 5.2: a symmetric U-trap straight ahead. IM-AVM passes it with one transient lateral
 // intent and no collision; the APF baseline does not reach the goal in the same time.
+// The simulator's LiDAR against the analytic ray caster of the core tests (an independent one:
+// rectangles as four segments): boxes, cylinders, walls and the other robots, full and partial
+// fields of view, 400 random scenes, every beam equal to 1e-9 m.
+TEST(Physics, LidarMatchesAnIndependentRayCaster) {
+  const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  namespace t = imavm::test;
+  struct Box {
+    V2 c;
+    double lx, ly, yaw;
+  };
+  std::vector<Box> boxes;
+  auto rect = [&boxes](t::World& w, V2 c, double lx, double ly, double yaw) {
+    boxes.push_back({c, lx, ly, yaw});
+    const V2 ex = 0.5 * lx * V2(std::cos(yaw), std::sin(yaw)),
+             ey = 0.5 * ly * V2(-std::sin(yaw), std::cos(yaw));
+    const V2 p[4] = {c + ex + ey, c - ex + ey, c - ex - ey, c + ex - ey};
+    for (int k = 0; k < 4; ++k) w.segments.push_back({p[k], p[(k + 1) % 4]});
+  };
+  // the LiDAR at p inside a shape: the two casters differ by convention (0 against the exit)
+  auto inside = [&boxes](const t::World& w, V2 p) {
+    for (const auto& c : w.circles)
+      if ((p - c.c).norm() <= c.r + 1e-6) return true;
+    for (const Box& b : boxes) {
+      const V2 q = imavm::rotation(b.yaw).transpose() * (p - b.c);
+      if (std::abs(q.x()) <= 0.5 * b.lx + 1e-6 && std::abs(q.y()) <= 0.5 * b.ly + 1e-6) return true;
+    }
+    return false;
+  };
+  int checked = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    Scenario sc;
+    t::World ref;
+    boxes.clear();
+    for (int k = 0; k < 6; ++k) {
+      Obstacle o;
+      o.center = V2(6 * u(rng), 6 * u(rng));
+      const int kind = (trial + k) % 3;
+      if (kind == 0) {
+        o.type = Obstacle::Type::box;
+        o.size = V2(0.2 + std::abs(2 * u(rng)), 0.2 + std::abs(2 * u(rng)));
+        o.yaw = 3 * u(rng);
+        rect(ref, o.center, o.size.x(), o.size.y(), o.yaw);
+      } else if (kind == 1) {
+        o.type = Obstacle::Type::cylinder;
+        o.radius = 0.1 + std::abs(u(rng));
+        ref.circles.push_back({o.center, o.radius});
+      } else {
+        o.type = Obstacle::Type::wall;
+        o.thickness = 0.1 + 0.2 * std::abs(u(rng));
+        o.points = {o.center, o.center + V2(3 * u(rng), 3 * u(rng))};
+        const V2 d = o.points[1] - o.points[0];
+        rect(ref, 0.5 * (o.points[0] + o.points[1]), d.norm() + o.thickness, o.thickness,
+             std::atan2(d.y(), d.x()));
+      }
+      sc.obstacles.push_back(o);
+    }
+    PhysicsWorld world(sc, robot, PlantSpec{});
+    std::vector<imavm::Pose2<double>> poses;
+    for (int r = 0; r < 4; ++r) {
+      poses.push_back(t::pose(5 * u(rng), 5 * u(rng), 3 * u(rng)));
+      world.add_robot(poses.back());
+      if (r > 0) rect(ref, poses.back().p_W, robot.length, robot.width, poses.back().theta);
+    }
+    if (inside(ref, poses[0].p_W)) continue;
+    ++checked;
+    LidarSpec spec;
+    spec.beams = trial % 2 ? 360 : 271;
+    spec.fov = trial % 2 ? 2 * t::kPi : 1.5 * t::kPi;
+    std::vector<double> got;
+    world.scan(0, spec, rng, got);
+    const t::Scan want = t::make_scan(ref, poses[0], spec.beams, spec.range, spec.fov);
+    ASSERT_EQ(got.size(), want.ranges.size());
+    for (std::size_t k = 0; k < got.size(); ++k) {
+      if (std::isinf(want.ranges[k])) {
+        ASSERT_TRUE(std::isinf(got[k])) << "trial " << trial << " beam " << k << ": " << got[k];
+      } else {
+        ASSERT_NEAR(got[k], want.ranges[k], 1e-9) << "trial " << trial << " beam " << k;
+      }
+    }
+  }
+  EXPECT_GT(checked, 200);
+}
+
 TEST(Scenario, UTrapImavmPassesApfDoesNot) {
   const fs::path out = scratch("u_trap");
   const RunSummary im = run("u_trap.yaml", {}, out / "imavm");
