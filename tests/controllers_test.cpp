@@ -241,13 +241,6 @@ TEST(LeaderController, BlockedAllRoundSaysSoAndStaysPut) {
   EXPECT_EQ(c.step(in).status, Status::ok);
 }
 
-World mirror_y(const World& w) {
-  World m;
-  for (const auto& s : w.segments) m.segments.push_back({{s.a.x(), -s.a.y()}, {s.b.x(), -s.b.y()}});
-  for (const auto& c : w.circles) m.circles.push_back({{c.c.x(), -c.c.y()}, c.r});
-  return m;
-}
-
 // The leader's step is mirror-symmetric: a U-shaped trap (its mouth 1.8-3.4 m, off the axis, some
 // with a gap in the back wall) with posts around it, mirrored about the x axis and seen from the
 // mirrored pose with the mirrored command, gives the mirrored velocity, force and escape heading,
@@ -264,7 +257,7 @@ TEST(LeaderController, AMirroredWorldGivesTheMirroredVelocity) {
     World w = World::u_trap(1.0 + 3.0 * u(rng) + depth, half, depth);
     for (auto& sg : w.segments) sg.a.y() += off, sg.b.y() += off;
     for (int k = 0; k < 3; ++k) w.circles.push_back({{0.5 + 5 * u(rng), 6 * u(rng) - 3}, 0.2 + 0.3 * u(rng)});
-    const World m = mirror_y(w);
+    const World m = w.mirrored();
     const Pose2<double> pa = pose(0, 0.4 * (u(rng) - 0.5), 0.6 * (u(rng) - 0.5));
     bool overlaps = false;  // a robot inside a post sees no scan a real one could
     for (const auto& c : w.circles) overlaps = overlaps || (c.c - pa.p_W).norm() < c.r + 0.35;

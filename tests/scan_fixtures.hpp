@@ -47,6 +47,14 @@ struct World {
     return w;
   }
 
+  /// The world mirrored about the x axis.
+  World mirrored() const {
+    World m;
+    for (const auto& s : segments) m.segments.push_back({{s.a.x(), -s.a.y()}, {s.b.x(), -s.b.y()}});
+    for (const auto& c : circles) m.circles.push_back({{c.c.x(), -c.c.y()}, c.r});
+    return m;
+  }
+
   double cast(V2 o, V2 d, double range_max) const {
     double best = std::numeric_limits<double>::infinity();
     for (const auto& s : segments) {

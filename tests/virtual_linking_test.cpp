@@ -206,13 +206,6 @@ TEST(Perception, AScanWiderThanItsCapacityIsInvalidAndClearsPaug) {
 
 namespace imavm::test {
 namespace {
-World mirrored(const World& w) {
-  World m;
-  for (const auto& s : w.segments) m.segments.push_back({{s.a.x(), -s.a.y()}, {s.b.x(), -s.b.y()}});
-  for (const auto& c : w.circles) m.circles.push_back({{c.c.x(), -c.c.y()}, c.r});
-  return m;
-}
-
 // Random scenes around a U-shaped trap (mouth 1.2-3.6 m, so both closed and open ones, some with a
 // gap in the back wall), wall ends with a narrow gap and posts, seen from a random pose.
 World random_scene(std::mt19937_64& rng, Pose2<double>& at) {
@@ -256,7 +249,7 @@ TEST(Perception, AMirroredWorldGivesTheMirroredField) {
   for (int trial = 0; trial < 2000; ++trial) {
     Pose2<double> at;
     const World w = random_scene(rng, at);
-    const World m = mirrored(w);
+    const World m = w.mirrored();
     Pose2<double> am = pose(at.p_W.x(), -at.p_W.y(), -at.theta);
     const Scan s = make_scan(w, at), sm = make_scan(m, am);
     ASSERT_TRUE(is_ok(a.sense(s.view(), at)));
