@@ -289,6 +289,63 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
             column(out / "sixteen/signals.csv", "t").size());
 }
 
+// Formation-level passage choice (issue 14): a wall across the path and an open U-trap, both
+// wider than any of the formations, off the leader's line so that one end is nearer; a naive
+// goal-seeking operator behind them. Every follower passes the obstacle by the same end as the
+// leader, and nobody touches anything: with 1, 2, 4 and 16 followers at the U-trap, with 1 and 2
+// at the wall. (At the wall a rear follower of 4, and several of 16, whose slots swing behind the
+// wall as the leader turns past its end, still go round the other end: not yet held, so not
+// asserted here; docs/equations.md point 47 and issue 14.)
+TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
+  const std::vector<std::vector<V2>> formations = {
+      {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
+  std::vector<V2> grid;
+  for (int r = 1; r <= 4; ++r)
+    for (double y : {-1.8, -0.6, 0.6, 1.8}) grid.push_back(V2(-1.2 * r, y));
+  const std::vector<std::pair<std::string, std::string>> obstacles = {
+      {"wall", "    - {type: wall, points: [[8.0, -3.5], [8.0, 5.0]], thickness: 0.15}\n"},
+      {"u_trap",
+       "    - {type: wall, points: [[6.0, 3.4], [9.0, 3.4], [9.0, -2.2], [6.0, -2.2]], thickness: 0.15}\n"}};
+  for (std::size_t f = 0; f < formations.size(); ++f) {
+    const std::vector<V2>& offsets = f + 1 < formations.size() ? formations[f] : grid;
+    for (const auto& [kind, obstacle] : obstacles) {
+      if (kind == "wall" && offsets.size() > 2) continue;  // see above
+      std::ostringstream y;
+      y << "name: side_" << kind << "_" << offsets.size() << "\nduration: 110.0\nseed: 3\n"
+        << "formation:\n  leader: {pose: [0.0, 0.0, 0.0]}\n  followers:\n";
+      for (const V2& o : offsets) y << "    - {offset: [" << o.x() << ", " << o.y() << "]}\n";
+      y << "world:\n  obstacles:\n"
+        << obstacle
+        << "operator: {type: goal, goal: [18.0, 0.0], speed: 0.5, reaction_time: 0.3, noise: 0.02, "
+           "force_yield: 0.3}\n"
+        << "goal: {position: [18.0, 0.0], radius: 1.5}\ncontroller: imavm\n"
+        << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
+      const fs::path out = scratch("side_" + kind + std::to_string(offsets.size()));
+      fs::create_directories(out);
+      const fs::path file = out / "scenario.yaml";
+      std::ofstream(file) << y.str();
+      RunOptions opt;
+      opt.out_dir = out.string();
+      const RunSummary sum = run_scenario(load_scenario(file.string(), {}, kParams), opt);
+      const std::string what = kind + " with " + std::to_string(offsets.size()) + " followers";
+      EXPECT_TRUE(sum.success) << what;
+      EXPECT_EQ(sum.collisions, 0) << what;
+      // the side of y = 0.9 (the obstacles' centre line) on which each robot crosses x = 8
+      const fs::path csv = out / ("side_" + kind + "_" + std::to_string(offsets.size())) / "signals.csv";
+      auto side = [&](const std::string& who) {
+        const std::vector<double> x = column(csv, who + "_x"), yv = column(csv, who + "_y");
+        for (std::size_t k = 1; k < x.size(); ++k)
+          if (x[k - 1] < 8.0 && x[k] >= 8.0) return yv[k] > 0.9 ? 1 : -1;
+        return 0;  // never crossed
+      };
+      const int leader = side("leader");
+      ASSERT_NE(leader, 0) << what;
+      for (std::size_t i = 1; i <= offsets.size(); ++i)
+        EXPECT_EQ(side("f" + std::to_string(i)), leader) << what << ": f" << i;
+    }
+  }
+}
+
 // Section 5.1: the operator's intent reaches the slave through the virtual device (Eq. (10)), the
 // dead-zone and Gamma mapping (Eqs. (7), (11)) and the delayed channel (Eq. (12)): once settled,
 // the delayed command equals the intent in both axes, forwards and backwards.
