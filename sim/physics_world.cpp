@@ -5,6 +5,8 @@
 #include <limits>
 #include <mutex>
 
+#include "imavm/scan.hpp"
+
 namespace imavm::sim {
 
 namespace {
@@ -217,34 +219,25 @@ void PhysicsWorld::scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& r
     dir_fov_ = spec.fov;
   }
   const double c = std::cos(q(2)), s = std::sin(q(2));
-  const bool full = std::abs(spec.fov - 2 * pi<double>()) < 0.5 * inc;
+  // the beams' angles in the body frame, for the window search (the ranges are not read)
+  ScanView<double> beams;
+  beams.ranges = ranges.data();
+  beams.count = n;
+  beams.angle_min = -0.5 * spec.fov;
+  beams.angle_increment = inc;
   // each shape within range is cast against the beams its bounding circle subtends (all of them
-  // from inside it), with a beam either side: the intersection decides
+  // from inside it), widened by a beam: the intersection decides
   auto cast = [&](const Shape& sh) {
     const double dx = sh.c.x() - o.x(), dy = sh.c.y() - o.y(), d = std::hypot(dx, dy);
     if (d - sh.bound > spec.range) return;
-    auto beams = [&](long lo, long hi) {
-      for (long m = lo; m <= hi; ++m) {
-        const std::size_t k = std::size_t(full ? ((m % long(n)) + long(n)) % long(n) : m);
-        const V2 u(c * beam_cos_[k] - s * beam_sin_[k], s * beam_cos_[k] + c * beam_sin_[k]);
-        const double t = ray_hit(sh, o, u, spec.range);
-        if (t < ranges[k]) ranges[k] = t;
-      }
-    };
-    if (d <= sh.bound) return beams(0, long(n) - 1);
-    // bearing relative to the scan's centre, in [-pi, pi); beam k at -fov/2 + k inc
-    const double rel = wrap_angle(std::atan2(dy, dx) - q(2)), half = std::asin(sh.bound / d);
-    const long lo = long(std::floor((rel - half + 0.5 * spec.fov) / inc)) - 1;
-    const long hi = long(std::ceil((rel + half + 0.5 * spec.fov) / inc)) + 1;
-    if (full) return hi - lo + 1 >= long(n) ? beams(0, long(n) - 1) : beams(lo, hi);
-    // a partial field of view: the interval, and the interval a turn either way, within it (a
-    // beam met twice keeps the nearer hit)
-    const double turn = 2 * pi<double>() / inc;
-    for (int w = -1; w <= 1; ++w) {
-      const long l = std::max(0L, lo + long(std::floor(w * turn))),
-                 h = std::min(long(n) - 1, hi + long(std::ceil(w * turn)));
-      if (l <= h) beams(l, h);
-    }
+    const double bearing = d > sh.bound ? std::atan2(dy, dx) - q(2) : 0.0;
+    const double half = d > sh.bound ? std::asin(sh.bound / d) + inc : 4.0;  // >= pi: every beam
+    for_each_beam_within(beams, bearing, half, [&](std::size_t k) {
+      const V2 u(c * beam_cos_[k] - s * beam_sin_[k], s * beam_cos_[k] + c * beam_sin_[k]);
+      const double t = ray_hit(sh, o, u, spec.range);
+      if (t < ranges[k]) ranges[k] = t;
+      return true;
+    });
   };
   for (const Shape& sh : statics_) cast(sh);
   for (std::size_t j = 0; j < robots_.size(); ++j) {  // the other robots' footprints

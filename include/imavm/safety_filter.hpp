@@ -50,8 +50,9 @@ struct SafetyFilterParams {
   S gamma = S(2.0);         ///< CBF rate [1/s], > 0 and gamma dt <= 1.
   S half_length = S(0.25);  ///< Footprint half extent along the body x axis [m], > 0 (the URDF's).
   S half_width = S(0.20);   ///< Footprint half extent along the body y axis [m], > 0.
-  int sectors = 12;         ///< Direction sectors, one constraint each, in [4, 16].
-  int max_extra = 8;        ///< Further constraints added after the check over all points, [0, 12].
+  static constexpr int kMaxSectors = 16;
+  int sectors = 12;   ///< Direction sectors, one constraint each, in [4, kMaxSectors].
+  int max_extra = 8;  ///< Further constraints added after the check over all points, [0, 12].
 
   void validate(S dt) const {
     const char* o = "SafetyFilterParams";
@@ -62,9 +63,9 @@ struct SafetyFilterParams {
                   " is out of range: allowed (0, 1/dt] = (0, " + std::to_string(S(1) / dt) + "] 1/s");
     check_positive(o, "half_length", half_length, "m");
     check_positive(o, "half_width", half_width, "m");
-    if (sectors < 4 || sectors > 16)
+    if (sectors < 4 || sectors > kMaxSectors)
       throw Error("SafetyFilterParams.sectors = " + std::to_string(sectors) +
-                  " is out of range: allowed [4, 16]");
+                  " is out of range: allowed [4, " + std::to_string(kMaxSectors) + "]");
     if (max_extra < 0 || max_extra > 12)
       throw Error("SafetyFilterParams.max_extra = " + std::to_string(max_extra) +
                   " is out of range: allowed [0, 12]");
@@ -204,7 +205,7 @@ class SafetyFilter {
     };
     const std::size_t total = n + (robots ? n_robots : 0);
     // tightest constraint per sector: smallest b_i = gamma (d_i - d_safe)
-    std::array<Constraint, 16> sector{};
+    std::array<Constraint, SafetyFilterParams<S>::kMaxSectors> sector{};
     for (auto& k : sector) k.b = std::numeric_limits<S>::infinity();
     // The near constraints are kept for the checks below. With standing still feasible (every
     // b_i >= 0) the solves return v within |v_des| of v_des, for which a_i . v <= a_i . v_des +
@@ -361,8 +362,8 @@ class SafetyFilter {
   }
 
   SafetyFilterParams<S> p_;
-  std::vector<Constraint> near_;     ///< scratch of filter(): the first pass's near constraints
-  std::array<Vec2<S>, 17> bound_{};  ///< unit directions of the sector boundaries, -pi to pi
+  std::vector<Constraint> near_;  ///< scratch of filter(): the first pass's near constraints
+  std::array<Vec2<S>, SafetyFilterParams<S>::kMaxSectors + 1> bound_{};  ///< sector boundaries, -pi to pi
 };
 
 }  // namespace imavm

@@ -82,16 +82,13 @@ struct LinkScratch {
 /// from either lip is bridged once, and a bridge inside another one's pocket is dropped. A
 /// mirrored world therefore gives the mirrored P_aug.
 ///
-/// `scratch` must hold in.size() points; with a smaller one (or none) a temporary is allocated.
+/// `scratch` should hold in.size() points; a smaller one is enlarged (an allocation).
 template <typename S>
 Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingParams<S>& p, PointBuffer<S>& out,
                    const Vec2<S>& sensor, LinkScratch<S>& scratch) {
   const std::size_t n = in.size();
+  if (scratch.capacity() < n) scratch = LinkScratch<S>(n);  // allocates: size it once instead
   scratch.links = 0;
-  if (scratch.capacity() < n) {
-    LinkScratch<S> tmp(n);
-    return link_points(in, wrap, p, out, sensor, tmp);
-  }
   const Vec2<S>* const P = in.data();  // raw views: the writes to `out` cannot alias them
   const S* const R = in.ranges();
   typename PointBuffer<S>::Appender sink(out);
@@ -179,7 +176,6 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     const S t = clamp(q.dot(e) / e.squaredNorm(), S(0), S(1));
     return (q - t * e).squaredNorm() < self2;
   };
-  auto dist_of = [&](long i) { return rng[i]; };
   // Bridges the kept spans (except those `skip` says to) in an order that does not depend on the
   // scan's (by the ranges of their ends), each from the end farther from the last point written,
   // so that a block of virtual points does not continue the one before it in the buffer: the
@@ -187,7 +183,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   // same for a mirrored scan.
   auto emit = [&](Span* sp, int count, auto skip) -> bool {
     auto key = [&](const Span& x) {
-      const S ra = dist_of(x.s), rb = dist_of(at(x.s + x.len));
+      const S ra = rng[x.s], rb = rng[at(x.s + x.len)];
       return std::pair<S, S>(std::min(ra, rb), std::max(ra, rb));
     };
     for (int i = 1; i < count; ++i)  // insertion sort: a few spans
@@ -198,7 +194,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
         for (int k = 0; k < count && !skipped; ++k) skipped = k != i && skip(sp[i], sp[k]);
       long a = sp[i].s, b = at(sp[i].s + sp[i].len);
       if (skipped || around_self(a, b)) continue;
-      if (dist_of(b) < dist_of(a)) std::swap(a, b);
+      if (rng[b] < rng[a]) std::swap(a, b);
       if (!sink.empty() && (P[b] - sink.back()).squaredNorm() > (P[a] - sink.back()).squaredNorm())
         std::swap(a, b);
       const Vec2<S> e = P[b] - P[a];
@@ -294,7 +290,6 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
 
   // pocket closing
   n_spans = 0;
-  const auto& range_of = dist_of;
   const S pw2 = p.pocket_width * p.pocket_width;
   auto inside = [&](const Span& a, const Span& b) {  // a within b, a != b
     long off = a.s - b.s;
@@ -304,9 +299,9 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   // lips, seen in direction dir: where a chain of returns starts, or a local range minimum, with
   // at least two more points that way
   for (long j = 0; j < N; ++j) {
-    const S ra = range_of(j);
+    const S ra = rng[j];
     if (j >= 2 && j + 2 < N) {  // away from the ends: the same tests, with no wrapping
-      const S r_prev = range_of(j - 1), r_next = range_of(j + 1);
+      const S r_prev = rng[j - 1], r_next = rng[j + 1];
       if ((flags[j] & kStart) || (r_prev >= ra && r_next > ra)) flags[j] |= kLipForward;
       if ((flags[j + 1] & kStart) || (r_next >= ra && r_prev > ra)) flags[j] |= kLipBackward;
       continue;
@@ -315,14 +310,14 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       const long prev = at(j - dir), next = at(j + dir);
       if (next < 0 || at(j + 2 * dir) < 0) continue;
       const bool chain_start = prev < 0 || (flags[dir > 0 ? j : prev] & kStart);
-      const bool local_min = prev >= 0 && range_of(prev) >= ra && range_of(next) > ra;
+      const bool local_min = prev >= 0 && rng[prev] >= ra && rng[next] > ra;
       if (chain_start || local_min) flags[j] |= dir > 0 ? kLipForward : kLipBackward;
     }
   }
   for (int dir : {1, -1}) {
     for (long j = 0; j < N; ++j) {
       if (!(flags[j] & (dir > 0 ? kLipForward : kLipBackward))) continue;
-      const S ra = range_of(j);
+      const S ra = rng[j];
       S deepest = S(0);
       long best = -1, best_step = 0;
       // a pocket is a closed chain of returns: a see-through gap (a corridor, an opening) ends the
@@ -364,7 +359,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
           const long k = at(j + dir * step);
           if (k < 0 || k == j) break;
           if (flags[dir > 0 ? k : at(j + dir * (step - 1))] & kStart) break;
-          const S rc = range_of(k);
+          const S rc = rng[k];
           if (step > 1 && deepest > std::max(ra, rc) + p.pocket_depth && gap2(j, k) < pw2) {
             best = k;
             best_step = step;
