@@ -12,6 +12,7 @@ add_library(imavm_sim STATIC
   physics_world.cpp
   clearance.cpp
   master_station.cpp
+  haptic_loop.cpp
   slave_station.cpp
   runner.cpp
   campaign.cpp)

@@ -67,8 +67,8 @@ V2 MasterStation::step(double t, const Pose2<double>& leader, const Feedback* fb
     if (fb_.echo_stamp >= 0 && t >= fb_.echo_stamp) tel_.rtt = t - fb_.echo_stamp;
   }
   gain_ = lost_ ? std::max(0.0, gain_ - fade_step_) : std::min(1.0, gain_ + fade_step_);
-  const V2 F_star = gain_ * smith_.step(s.f_h, fb_.F, fb_.mode, tel_.rtt);
-  const auto& cmd = injection_.step(F_star, s.xdot, s.f_h, tel_.rtt, dt_);
+  F_star_ = gain_ * smith_.step(s.f_h, fb_.F, fb_.mode, tel_.rtt);
+  const auto& cmd = injection_.step(F_star_, s.xdot, s.f_h, tel_.rtt, dt_);
   device_.command(cmd.F, cmd.b, dt_);
   passivity_.update(device_.velocity(), s.f_h, cmd.F, cmd.b, dt_);
   tel_.intent = s.intent;

@@ -76,6 +76,7 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
   DelayLine<Feedback> backward(std::size_t(max_delay * sc.control_rate) + 16);
 
   double lateral_effort = 0, cmd_stamp = -1;
+  HapticTraceSample trace;
   const long steps = slave.steps();
   int last_progress = -1;
   for (long k = 0; k < steps; ++k) {
@@ -85,13 +86,23 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
     // master side, at the physics rate
     double stamp = 0;
     const Feedback& fb = backward.read(t, sc.backward_delay_at(t, unif(rng)), &stamp);
+    trace.t = t;
+    trace.xdot = device.velocity();
     const V2 v_s = master.step(t, slave.leader_pose(), stamp > -1e300 ? &fb : nullptr);
+    if (opt.haptic_trace) {
+      trace.f_h = master.sample().f_h;
+      trace.F_recv = master.feedback().F;
+      trace.mode = master.feedback().mode;
+      trace.rtt = master.telemetry().rtt;
+      opt.haptic_trace(trace);
+    }
     if (unif(rng) >= sc.loss) forward.push(t, v_s);
     lateral_effort += std::abs(master.telemetry().intent.y()) * dt;
     // slave side, at the control rate
     if (k % slave.control_ratio() == 0) {
       const V2 v_cmd = forward.read(t, sc.forward_delay_at(t, unif(rng)), &cmd_stamp);
       const Feedback out = slave.control(t, v_cmd, cmd_stamp, master.telemetry());
+      trace.F_slave = out.F;
       if (unif(rng) >= sc.loss) backward.push(t, out);
     }
     slave.physics(t);

@@ -17,6 +17,10 @@ void SimParams::finalize() {
     throw Error("SimParams.safety.enabled = " + std::to_string(safety_enabled) +
                 " is out of range: allowed 0 or 1");
   leader.safety.enabled = safety_enabled == 1.0;
+  if (passivity_control != 0.0 && passivity_control != 1.0 && passivity_control != 2.0)
+    throw Error("SimParams.damping.passivity_control = " + std::to_string(passivity_control) +
+                " is out of range: allowed 0 (off), 1 (energy tank) or 2 (TDPA)");
+  damping.passivity_control = static_cast<PassivityControl>(int(passivity_control));
   follower.safety = leader.safety;
   leader.validate();
   tracker.validate();
@@ -122,6 +126,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("damping.b_base", "N s/m", s.damping.b_base),
       IMAVM_P("damping.gamma_T", "1/s", s.damping.gamma_T),
       IMAVM_P("damping.b_max", "N s/m", s.damping.b_max),
+      IMAVM_P("damping.passivity_control", "0 off, 1 energy tank, 2 TDPA", s.passivity_control),
       IMAVM_P("operator_hand.stiffness", "N/m", s.hand_stiffness),
       IMAVM_P("operator_hand.damping", "N s/m", s.hand_damping),
   };

@@ -1,5 +1,7 @@
 #include "imavm/delay_line.hpp"
 
+#include "imavm/channel.hpp"
+
 #include "test_util.hpp"
 
 namespace imavm::test {
@@ -56,6 +58,46 @@ TEST(DelayLine, KeepsOnlyCapacitySamples) {
 }
 
 TEST(DelayLine, RejectsTinyCapacity) { EXPECT_THROW(DelayLine<double>(1), Error); }
+
+// Eq. (12) over a Channel: every sample received was sent at or before t - T(t) with T(t) the
+// law's delay; with no loss it is the newest such sample; the share lost is the configured one
+// (within 4 sigma of the binomial); nothing arrives before the first delay has passed.
+TEST(Channel, DeliversByTheDelayLawAndLosesTheConfiguredShare) {
+  for (double loss : {0.0, 0.3}) {
+    ChannelParams<double> p;
+    p.delay = 0.1;
+    p.amplitude = 0.04;
+    p.period = 2.0;
+    p.loss = loss;
+    const double dt = 1e-3;
+    Channel<double> ch(p, dt, 42);
+    int sent = 0, offered = 0;
+    for (int k = 0; k < 20000; ++k) {
+      const double t = k * dt;
+      ++offered;
+      sent += ch.send(t, t) ? 1 : 0;
+      const double v = ch.receive(t);
+      const double T = p.delay_at(t, 0.0);  // no jitter: the law itself
+      if (t < p.delay - p.amplitude - 1e-9) {
+        EXPECT_FALSE(ch.has_sample()) << t;
+        continue;
+      }
+      if (!ch.has_sample()) continue;
+      EXPECT_EQ(v, ch.stamp());
+      EXPECT_LE(ch.stamp(), t - T + 1e-9) << t;
+      // without loss it is the newest sample due: |dT/dt| = 2 pi A / P < 1, so the line never
+      // has to hold an older one
+      if (loss == 0.0) {
+        EXPECT_GT(ch.stamp(), t - T - dt - 1e-9) << t;
+      }
+    }
+    const double share = 1.0 - double(sent) / offered;
+    EXPECT_NEAR(share, loss, 4.0 * std::sqrt(loss * (1 - loss) / offered) + 1e-12);
+  }
+  ChannelParams<double> bad;
+  bad.amplitude = 0.1;  // more than the delay: T(t) would go negative
+  EXPECT_THROW(bad.validate(), Error);
+}
 
 }  // namespace
 }  // namespace imavm::test

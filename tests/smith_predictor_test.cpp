@@ -4,13 +4,27 @@
 #include "imavm/delay_line.hpp"
 #include "imavm/passivity_observer.hpp"
 #include "imavm/teleop_mapping.hpp"
+#include "imavm/time_domain_passivity.hpp"
 #include "test_util.hpp"
 
 namespace imavm::test {
 namespace {
 
-TEST(DampingInjection, BinjIsMonotoneInRtt) {
+// The paper's values of Eqs. (45) and (47) (the defaults are measured by imavm_bench_haptic).
+DampingInjectionParams<double> paper_damping() {
   DampingInjectionParams<double> p;
+  p.b_base = 1.0;
+  return p;
+}
+SmithPredictorParams<double> paper_smith() {
+  SmithPredictorParams<double> p;
+  p.k_assist = 1.0;
+  p.k_escape = 0.25;
+  return p;
+}
+
+TEST(DampingInjection, BinjIsMonotoneInRtt) {
+  DampingInjectionParams<double> p = paper_damping();
   double prev = -1;
   for (int i = 0; i <= 100; ++i) {
     const double b = injected_damping(p, 0.01 * i);
@@ -22,7 +36,7 @@ TEST(DampingInjection, BinjIsMonotoneInRtt) {
 }
 
 TEST(SmithPredictor, ModelHasTheDcGainAndPoleOfEquation45) {
-  SmithPredictorParams<double> sp;
+  SmithPredictorParams<double> sp = paper_smith();
   MasterDeviceParams<double> m;
   const double dt = 1e-3;
   SmithPredictor<double> s(sp, m, dt);
@@ -41,7 +55,7 @@ TEST(SmithPredictor, ModelHasTheDcGainAndPoleOfEquation45) {
 }
 
 TEST(SmithPredictor, LeadsTheDelayedForceAndIsTransparentAtSteadyState) {
-  SmithPredictorParams<double> sp;
+  SmithPredictorParams<double> sp = paper_smith();
   MasterDeviceParams<double> m;
   SmithPredictor<double> s(sp, m, 1e-3);
   const V2 F_recv(-0.4, 0.1);
@@ -63,15 +77,16 @@ struct LoopResult {
   double balance_gap;
   double E_diss;
   double max_b;
-  int scaled;
 };
 
-LoopResult run_master_loop(double rtt, DampingInjectionParams<double> dp, double seconds = 20.0) {
+LoopResult run_master_loop(double rtt, DampingInjectionParams<double> dp,
+                           SmithPredictorParams<double> sp = SmithPredictorParams<double>{},
+                           double seconds = 20.0) {
   const double dt = 1e-3;
   MasterDeviceParams<double> mp;
   MasterDevice<double> dev(mp);
   TeleopMapping<double> map;
-  SmithPredictor<double> smith(SmithPredictorParams<double>{}, mp, dt);
+  SmithPredictor<double> smith(sp, mp, dt);
   DampingInjection<double> inj(dp, mp);
   PassivityObserver<double> obs(mp);
   obs.reset();
@@ -81,7 +96,6 @@ LoopResult run_master_loop(double rtt, DampingInjectionParams<double> dp, double
   const double wall = 1.0, k_wall = 400.0;
   const double V_start = dev.energy();
   double max_b = 0;
-  int scaled = 0;
   for (int k = 0; k < int(seconds / dt); ++k) {
     const double t = k * dt;
     const V2 target(0.05 + 0.02 * std::sin(2 * kPi * 0.7 * t), 0.03 * std::sin(2 * kPi * 0.3 * t));
@@ -100,32 +114,108 @@ LoopResult run_master_loop(double rtt, DampingInjectionParams<double> dp, double
     dev.step(f_h, c.F, c.b, dt);
     obs.update(dev.xdot(), f_h, c.F, c.b, dt);
     max_b = std::max(max_b, c.b.maxCoeff());
-    if ((c.F - F_star).norm() > 1e-12) ++scaled;
   }
   // energy balance of Eq. (66), integrated: V(t) - V(0) <= E_in - E_diss + E_active, the gap being
   // the (dissipative) integrator's own loss and the workspace stops
   const double gap = (obs.E_in() - obs.E_diss() + obs.E_active()) - (dev.energy() - V_start);
-  return {obs.min_passivity_margin(), obs.E_in(), gap, obs.E_diss(), max_b, scaled};
+  return {obs.min_passivity_margin(), obs.E_in(), gap, obs.E_diss(), max_b};
 }
 
 TEST(Passivity, OperatorPortStaysPassiveForRoundTripsUpTo700ms) {
   DampingInjectionParams<double> dp;
-  for (double rtt : {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7}) {
-    const auto r = run_master_loop(rtt, dp);
-    EXPECT_GE(r.min_margin, -1e-9) << "RTT " << rtt;
-    EXPECT_GE(r.balance_gap, -1e-9) << "RTT " << rtt;                  // the discrete device is passive
-    EXPECT_LT(r.balance_gap, 0.2 * r.E_diss + 1e-6) << "RTT " << rtt;  // and the books are close
-    EXPECT_LE(r.max_b, dp.b_max);
-    EXPECT_GT(r.E_in, 0.0);  // the operator did work: the loop was not frozen
-  }
+  for (double rtt : {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7})
+    for (const auto& sp : {SmithPredictorParams<double>{}, paper_smith()}) {
+      const auto r = run_master_loop(rtt, dp, sp);
+      EXPECT_GE(r.min_margin, -1e-9) << "RTT " << rtt;
+      EXPECT_GE(r.balance_gap, -1e-9) << "RTT " << rtt;                  // the discrete device is passive
+      EXPECT_LT(r.balance_gap, 0.2 * r.E_diss + 1e-6) << "RTT " << rtt;  // and the books are close
+      EXPECT_LE(r.max_b, dp.b_max);
+      EXPECT_GT(r.E_in, 0.0);  // the operator did work: the loop was not frozen
+    }
 }
 
 TEST(Passivity, ObserverDetectsTheViolationWithoutDampingInjection) {
   DampingInjectionParams<double> none;
   none.b_base = 0.0;
-  none.passivity_control = false;
-  const auto r = run_master_loop(0.7, none);
-  EXPECT_LT(r.min_margin, -1e-2);  // the delayed stiff wall returns energy to the hand
+  none.passivity_control = PassivityControl::off;
+  // the paper's chain of (45)-(46) without a passivity layer: the predicted force of the delayed
+  // stiff wall returns energy to the hand
+  const auto r = run_master_loop(0.7, none, paper_smith());
+  EXPECT_LT(r.min_margin, -1e-2);
+}
+
+// The energy tank changes the rendering of (46)-(47) exactly when that rendering would empty a
+// tank, and then minimally: the raised damping leaves the tank at zero, and the force is scaled
+// only at b_max. Checked per axis over 2 x 10^4 random steps of a device driven by random hand and
+// environment forces, round trips and tank states (the tank's level is whatever the past left).
+TEST(DampingInjection, TankActsExactlyWhenNeededAndMinimally) {
+  std::mt19937_64 rng(20261215);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), rtt_d(0.0, 1.0);
+  const double dt = 1e-3;
+  const MasterDeviceParams<double> mp;
+  for (int seq = 0; seq < 20; ++seq) {
+    DampingInjectionParams<double> dp = paper_damping();
+    dp.b_base = seq % 2 ? 1.0 : 0.0;  // with and without Eq. (47)
+    DampingInjection<double> inj(dp, mp);
+    MasterDevice<double> dev(mp);
+    int changed = 0, kept = 0;
+    for (int k = 0; k < 1000; ++k) {
+      const V2 F_star(3 * u(rng), 3 * u(rng)), f_h(5 * u(rng), 5 * u(rng));
+      const double rtt = rtt_d(rng);
+      const V2 E0 = inj.tank(), v = dev.xdot();
+      const double b_inj = std::min(injected_damping(dp, rtt), dp.b_max);
+      const auto c = inj.step(F_star, v, f_h, rtt, dt);
+      for (int i = 0; i < 2; ++i) {
+        // the tank after the unchanged step, from the device's own one-step model
+        const V2 v_nom = dev.next_velocity(v, f_h + F_star, V2::Constant(b_inj), dt);
+        const double E_nom = E0(i) + dt * (b_inj * v_nom(i) * v_nom(i) - F_star(i) * v_nom(i));
+        const bool did_change = c.b(i) > b_inj + 1e-12 || std::abs(c.F(i) - F_star(i)) > 1e-12;
+        EXPECT_EQ(did_change, E_nom < 0) << "seq " << seq << " step " << k << " axis " << i;
+        EXPECT_GE(inj.tank()(i), -1e-12);
+        if (did_change && c.b(i) < dp.b_max - 1e-9) {
+          EXPECT_NEAR(inj.tank()(i), 0.0, 1e-9);  // the smallest b that keeps E >= 0
+          EXPECT_NEAR(c.F(i), F_star(i), 1e-12);  // and the force untouched
+        }
+        if (std::abs(c.F(i)) < std::abs(F_star(i)) - 1e-12) {
+          EXPECT_NEAR(c.b(i), dp.b_max, 1e-9);  // the force is scaled only beyond b_max
+        }
+        (did_change ? changed : kept)++;
+      }
+      dev.step(f_h, c.F, c.b, dt);
+    }
+    EXPECT_GT(changed, 0);  // the sweep reaches both branches
+    EXPECT_GT(kept, 0);
+  }
+}
+
+// Ryu & Hannaford's observer/controller: while the controller is not limited, the observed energy
+// never goes below zero, the controller acts only on a deficit and then dissipates exactly it.
+TEST(TimeDomainPassivity, ObserverStaysNonNegativeAndTheControllerDissipatesTheDeficit) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), gain(-5.0, 15.0);
+  TimeDomainPassivity<double> pc(TimeDomainPassivityParams<double>{1e12, 1e-9});
+  const double dt = 1e-3;
+  int acted = 0;
+  for (int k = 0; k < 20000; ++k) {
+    // mostly an active one-port (F along v gives energy out), with noise
+    const V2 v(0.2 * u(rng), 0.2 * u(rng));
+    const V2 F = gain(rng) * v + V2(0.1 * u(rng), 0.1 * u(rng));
+    const V2 W0 = pc.observed_energy();
+    const V2 out = pc.step(F, v, dt);
+    for (int i = 0; i < 2; ++i) {
+      const double W_nominal = W0(i) - F(i) * v(i) * dt;
+      EXPECT_GE(pc.observed_energy()(i), -1e-15);
+      if (W_nominal >= 0) {
+        EXPECT_EQ(pc.alpha()(i), 0.0);
+        EXPECT_EQ(out(i), F(i));
+      } else {
+        ++acted;
+        EXPECT_NEAR(pc.observed_energy()(i), 0.0, 1e-15);
+        EXPECT_NEAR(out(i), F(i) - pc.alpha()(i) * v(i), 1e-15);
+      }
+    }
+  }
+  EXPECT_GT(acted, 10000);  // of 40000 axis-steps: the controller's branch is exercised
 }
 
 }  // namespace

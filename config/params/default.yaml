@@ -100,12 +100,13 @@ master:
   b_x: 0.5  # N s/m
   b_y: 0.5  # N s/m
 smith:
-  k_assist: 1  # N s/m
-  k_escape: 0.25  # N s/m
+  k_assist: 0  # N s/m
+  k_escape: 0  # N s/m
 damping:
   b_base: 1  # N s/m
   gamma_T: 5  # 1/s
   b_max: 20  # N s/m
+  passivity_control: 1  # 0 off, 1 energy tank, 2 TDPA
 operator_hand:
   stiffness: 150  # N/m
   damping: 2  # N s/m

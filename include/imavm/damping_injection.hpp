@@ -16,25 +16,49 @@
 ///     return more energy than it has absorbed.
 /// With every E_i >= 0 and B_m >= 0 the device's energy balance (Eqs. (64)-(68)) gives
 /// int f_h . xdot >= -V(0): the operator port is passive, in discrete time too.
+///
+/// The passivity layer is selectable (PassivityControl): the predictive energy tank above, the
+/// reactive observer/controller of Ryu & Hannaford (time_domain_passivity.hpp, the baseline), or
+/// none, in which case (46)-(47) act alone and are not passive (docs/equations.md, Theorem 1).
 
 #include <cmath>
+#include <cstdint>
 
 #include "imavm/master_device.hpp"
+#include "imavm/time_domain_passivity.hpp"
 
 namespace imavm {
 
+/// Which layer makes Theorem 1's hypothesis P_diss >= P_active hold.
+enum class PassivityControl : std::uint8_t {
+  off = 0,          ///< (46)-(47) alone: no guarantee.
+  energy_tank = 1,  ///< Predictive tank: raise b, then scale F, so every tank stays >= 0.
+  tdpa = 2,         ///< Ryu & Hannaford's reactive passivity observer and controller.
+};
+
 template <typename S = double>
 struct DampingInjectionParams {
-  S b_base = S(1.0);              ///< b_base of Eq. (47) [N s/m], >= 0.
-  S gamma_T = S(5.0);             ///< gamma of Eq. (47) [1/s], >= 0 (B_inj doubles at a 200 ms RTT).
-  bool passivity_control = true;  ///< Raise the damping above B_inj when the tank would go negative.
-  S b_max = S(20.0);              ///< Upper bound of the total injected damping [N s/m], > 0.
+  /// b_base of Eq. (47) [N s/m], >= 0 (the paper leaves it open). 1 N s/m; imavm_bench_haptic
+  /// finds the transparency error flat around it (0.5, 1, 2 N s/m: 0.51, 0.49, 0.47 N mean RMS),
+  /// and without it (0) clearly worse (0.67 N): the injected damping is what fills the energy tank
+  /// while the operator holds the handle still against a force.
+  S b_base = S(1.0);
+  S gamma_T = S(5.0);  ///< gamma of Eq. (47) [1/s], >= 0 (B_inj doubles at a 200 ms RTT).
+  PassivityControl passivity_control = PassivityControl::energy_tank;  ///< See PassivityControl.
+  S b_max = S(20.0);  ///< Upper bound of the total injected damping [N s/m], > 0 (also the TDPA's alpha_max).
+  /// The energy tank counts the device's own damping B_m (Eq. (10)) as dissipation, as Theorem 1's
+  /// P_diss = xdot^T (B_m + B_inj) xdot does: passive as long as the real B_m is not below the model's.
+  bool credit_device_damping = false;
 
   void validate() const {
     const char* o = "DampingInjectionParams";
     check_non_negative(o, "b_base", b_base, "N s/m");
     check_non_negative(o, "gamma_T", gamma_T, "1/s");
     check_positive(o, "b_max", b_max, "N s/m");
+    const auto c = static_cast<int>(passivity_control);
+    if (c < 0 || c > 2)
+      throw Error(std::string(o) + ".passivity_control = " + std::to_string(c) +
+                  " is out of range: allowed 0 (off), 1 (energy_tank) or 2 (tdpa)");
   }
 };
 
@@ -47,7 +71,8 @@ S injected_damping(const DampingInjectionParams<S>& p, S rtt) {
 template <typename S = double>
 class DampingInjection {
  public:
-  DampingInjection(const DampingInjectionParams<S>& p, const MasterDeviceParams<S>& m) : p_(p), m_(m) {
+  DampingInjection(const DampingInjectionParams<S>& p, const MasterDeviceParams<S>& m)
+      : p_(p), m_(m), tdpa_(TimeDomainPassivityParams<S>{p.b_max, S(1e-4)}) {
     p_.validate();
     m_.validate();
   }
@@ -56,6 +81,7 @@ class DampingInjection {
 
   void reset() {
     E_.setZero();
+    tdpa_.reset();
     cmd_ = Command{};
   }
 
@@ -72,17 +98,34 @@ class DampingInjection {
     const Vec2<S> fh = f_h.allFinite() ? f_h : Vec2<S>::Zero();
     b_inj_ = std::min(injected_damping(p_, rtt), p_.b_max);
     const S mass[2] = {m_.m_x, m_.m_y}, bm[2] = {m_.b_x, m_.b_y};
+    if (p_.passivity_control == PassivityControl::tdpa) {
+      // the observer sees the one-port's force F - B_inj v at the measured velocity
+      tdpa_.step(F - b_inj_ * v, v, dt);
+      cmd_.b.setConstant(b_inj_);
+      cmd_.F = F - tdpa_.alpha().cwiseProduct(v);
+      for (int i = 0; i < 2; ++i) {  // the same books as the tank keeps, for energy_absorbed()
+        const S v_next = (mass[i] * v(i) + dt * (fh(i) + cmd_.F(i))) / (mass[i] + dt * (bm[i] + b_inj_));
+        E_(i) += dt * (b_inj_ * v_next * v_next - cmd_.F(i) * v_next);
+      }
+      return cmd_;
+    }
     for (int i = 0; i < 2; ++i) {
-      const S mp = mass[i] + dt * bm[i];  // m'
+      // the tank counts the damping c = b + credit, credit the device's own B_m when it is credited
+      const S cr = p_.credit_device_damping ? bm[i] : S(0);
+      const S mp = mass[i] + dt * (bm[i] - cr);  // m' (the part of m + dt B_m not in c)
       const S mv = mass[i] * v(i) + dt * fh(i);
       S b = b_inj_, Fi = F(i);
-      if (p_.passivity_control && !(tank_after(i, b, mp, mv, Fi, dt) >= S(0))) {
-        b = min_damping(i, mp, mv + dt * Fi, Fi, dt);
-        if (!(tank_after(i, b, mp, mv, Fi, dt) >= S(0))) {
+      if (p_.passivity_control == PassivityControl::energy_tank &&
+          !(tank_after(i, b + cr, mp, mv, Fi, dt) >= S(0))) {
+        b = min_damping(i, mp, mv + dt * Fi, Fi, dt, b_inj_ + cr, p_.b_max + cr) - cr;
+        // the root is exact up to round-off: step it up by a few ulps rather than scale the force
+        for (int k = 0; k < 8 && b < p_.b_max && !(tank_after(i, b + cr, mp, mv, Fi, dt) >= S(0)); ++k)
+          b = std::min(p_.b_max, b + (std::abs(b) + S(1)) * S(1e-14) * S(1 << (2 * k)));
+        if (!(tank_after(i, b + cr, mp, mv, Fi, dt) >= S(0))) {
           S lo = S(0), hi = S(1);  // tank_after(kappa = lo) >= 0 holds
           for (int it = 0; it < 40; ++it) {
             const S mid = S(0.5) * (lo + hi);
-            if (tank_after(i, b, mp, mv, mid * Fi, dt) >= S(0))
+            if (tank_after(i, b + cr, mp, mv, mid * Fi, dt) >= S(0))
               lo = mid;
             else
               hi = mid;
@@ -92,39 +135,50 @@ class DampingInjection {
       }
       cmd_.b(i) = b;
       cmd_.F(i) = Fi;
-      const S v_next = (mv + dt * Fi) / (mp + dt * b);
-      E_(i) += dt * (b * v_next * v_next - Fi * v_next);
+      const S v_next = (mv + dt * Fi) / (mp + dt * (b + cr));
+      E_(i) += dt * ((b + cr) * v_next * v_next - Fi * v_next);
     }
     return cmd_;
   }
 
   S b_inj() const { return b_inj_; }               ///< Last B_inj of Eq. (47) [N s/m].
   const Command& command() const { return cmd_; }  ///< Last command.
-  S energy_absorbed() const { return E_.sum(); }   ///< Sum of the tanks [J], >= 0 when controlled.
+  /// Energy the feedback side has absorbed from the device, sum over the axes [J]: >= 0 with the
+  /// energy tank (its invariant), any sign otherwise.
+  S energy_absorbed() const { return E_.sum(); }
+  /// The tank of each axis [J].
+  const Vec2<S>& tank() const { return E_; }
+  const DampingInjectionParams<S>& params() const { return p_; }
 
  private:
-  // Tank of axis i after a step with damping b and force F; mv = m xdot + dt f_h.
+  // Tank of axis i after a step with counted damping b and force F; mv = m xdot + dt f_h, mp the
+  // rest of the step's denominator.
   S tank_after(int i, S b, S mp, S mv, S F, S dt) const {
     const S v = (mv + dt * F) / (mp + dt * b);
     return E_(i) + dt * (b * v * v - F * v);
   }
-  // Smallest b >= B_inj with tank_after >= 0: q(b) = e dt^2 b^2 + (U - phi dt + 2 e m' dt) b
+  // Smallest b in [lo, hi] with tank_after >= 0: q(b) = e dt^2 b^2 + (U - phi dt + 2 e m' dt) b
   // + (e m'^2 - phi m') >= 0, with e = E_i / dt, U = u^2, phi = F u.
-  S min_damping(int i, S mp, S u, S F, S dt) const {
+  S min_damping(int i, S mp, S u, S F, S dt, S lo, S hi) const {
     const S e = std::max(E_(i), S(0)) / dt, U = u * u, phi = F * u;
     const S qa = e * dt * dt, qb = U - phi * dt + S(2) * e * mp * dt, qc = e * mp * mp - phi * mp;
-    S b = p_.b_max;
+    S b = hi;
     if (qa > S(0)) {
       const S disc = qb * qb - S(4) * qa * qc;
-      if (disc >= S(0)) b = (-qb + std::sqrt(disc)) / (S(2) * qa);
+      if (disc >= S(0)) {
+        // the larger root, in the form without cancellation (qa is tiny next to qb: e dt^2)
+        const S r = std::sqrt(disc);
+        b = qb >= S(0) ? (qb + r > S(0) ? S(-2) * qc / (qb + r) : S(0)) : (-qb + r) / (S(2) * qa);
+      }
     } else if (qb > S(0)) {
       b = -qc / qb;
     }
-    return clamp(b, b_inj_, p_.b_max);
+    return clamp(b, lo, hi);
   }
 
   DampingInjectionParams<S> p_;
   MasterDeviceParams<S> m_;
+  TimeDomainPassivity<S> tdpa_;
   Vec2<S> E_ = Vec2<S>::Zero();
   Command cmd_{};
   S b_inj_ = S(0);

@@ -9,8 +9,9 @@
 ///   F*_env[k] = F_recv[k] - (y[k] - y[k - N_rtt]),   N_rtt = round(T_RTT / dt),
 /// which is F_recv when the operator holds still and leads it by the round trip when they push.
 /// The model gain K follows the mode (Section 3.5.3): k_assist in ASSIST (the F_avoid channel),
-/// k_escape in ESCAPE (the F_guide channel). Defaults equal K_h and k_guide of Table 1 read in
-/// N s/m (the only unit that makes G^ dimensionless).
+/// k_escape in ESCAPE (the F_guide channel). The paper's reading sets them to K_h and k_guide of
+/// Table 1 in N s/m (the only unit that makes G^ dimensionless); the defaults are 0, measured
+/// (see SmithPredictorParams).
 ///
 /// Memory: a ring of y samples covering max_rtt, allocated at construction; step() never
 /// allocates.
@@ -26,9 +27,14 @@ namespace imavm {
 
 template <typename S = double>
 struct SmithPredictorParams {
-  S k_assist = S(1.0);   ///< K in ASSIST [N s/m], >= 0.
-  S k_escape = S(0.25);  ///< K in ESCAPE [N s/m], >= 0.
-  S max_rtt = S(1.0);    ///< Longest round trip the ring covers [s], > 0.
+  /// K in ASSIST [N s/m], >= 0. Default 0 (F* = the received force), picked by
+  /// imavm_bench_haptic: the model of Eq. (45) does not predict imavm's force. On force streams
+  /// recorded from the simulator F* with K = K_h = 1 is 1.5-12 times farther from the slave's
+  /// present force than the delayed force itself, and on the benchmark's environments it raises the
+  /// mean transparency error from 0.649 N to 0.717 N (docs/equations.md, Theorem 1).
+  S k_assist = S(0.0);
+  S k_escape = S(0.0);  ///< K in ESCAPE [N s/m], >= 0 (the paper's reading: k_guide = 0.25).
+  S max_rtt = S(1.0);   ///< Longest round trip the ring covers [s], > 0.
 
   void validate() const {
     const char* o = "SmithPredictorParams";

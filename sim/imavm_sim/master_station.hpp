@@ -103,6 +103,9 @@ class MasterStation {
   bool feedback_lost() const { return lost_; }
   /// The gain g on F*_env after the last step: 1 with a live link, 0 once faded out.
   double feedback_gain() const { return gain_; }
+  /// F*_env of Eq. (45) in the last step, times the feedback gain: what the damping injection was
+  /// given, before the passivity layer [N].
+  const V2& predicted_force() const { return F_star_; }
   /// The force the damping injection rendered in the last step (g F*_env after the passivity
   /// controller), without the damping term [N].
   const V2& rendered_force() const { return injection_.command().F; }
@@ -126,6 +129,7 @@ class MasterStation {
   Feedback fb_;
   MasterTelemetry tel_;
   DeviceSample sample_;
+  V2 F_star_ = V2::Zero();
   double fade_step_;  // gain change per tick, dt / fade_s
   double gain_ = 1;
   bool lost_ = false;

@@ -44,11 +44,24 @@ struct RunSummary {
   std::string output_dir;
 };
 
+/// One haptic tick as the master saw it (RunOptions::haptic_trace).
+struct HapticTraceSample {
+  double t = 0;              ///< [s]
+  V2 f_h = V2::Zero();       ///< operator force on the device [N]
+  V2 xdot = V2::Zero();      ///< device velocity before the tick [m/s]
+  V2 F_recv = V2::Zero();    ///< feedback force the master holds, as received over the channel [N]
+  V2 F_slave = V2::Zero();   ///< feedback force the slave computed last, undelayed [N]
+  Mode mode = Mode::assist;  ///< mode of the received feedback
+  double rtt = 0;            ///< round trip the master uses [s]
+};
+
 struct RunOptions {
   std::string out_dir = "out";
   bool write = true;  ///< false: run only (benchmarks)
   /// Called at most ~50 times per run with the fraction done, for a progress bar.
   std::function<void(double)> progress;
+  /// Called at every haptic tick when set (the haptic benchmark records force streams with it).
+  std::function<void(const HapticTraceSample&)> haptic_trace;
 };
 
 /// Runs the scenario; throws InputError (bad URDF) or imavm::Error (internal failure).

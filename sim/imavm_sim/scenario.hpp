@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "imavm/channel.hpp"
 #include "imavm/common.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm_sim/sim_params.hpp"
@@ -71,11 +72,11 @@ struct Scenario {
   double physics_rate = 1000.0, control_rate = 20.0;
   /// Eq. (12): the one-way delays at time t [s], T(t) = T0 + A sin(2 pi t / P) + jitter u, with u a
   /// uniform draw in [0, 1) per sample.
-  double forward_delay_at(double t, double u) const { return forward_delay + variation(t) + jitter * u; }
-  double backward_delay_at(double t, double u) const { return backward_delay + variation(t) + jitter * u; }
-  double variation(double t) const {
-    return delay_amplitude > 0 ? delay_amplitude * std::sin(2.0 * 3.14159265358979323846 * t / delay_period)
-                               : 0.0;
+  double forward_delay_at(double t, double u) const {
+    return channel_delay_at(forward_delay, delay_amplitude, delay_period, jitter, t, u);
+  }
+  double backward_delay_at(double t, double u) const {
+    return channel_delay_at(backward_delay, delay_amplitude, delay_period, jitter, t, u);
   }
 
   SimParams params;     ///< defaults (config/params/default.yaml) + the scenario's overrides

@@ -27,6 +27,8 @@ struct SimParams {
   double hand_stiffness = 150.0;  ///< virtual operator's hand [N/m]
   double hand_damping = 2.0;      ///< [N s/m]
   double safety_enabled = 1.0;    ///< 1: the safety filter guards IM-AVM's commands, 0: off (for A/B runs)
+  /// The master's passivity layer (PassivityControl): 0 off, 1 energy tank, 2 TDPA.
+  double passivity_control = 1.0;
 
   /// Copies the shared sub-structs into the follower/tracker structs and validates all.
   void finalize();

@@ -1,0 +1,263 @@
+// The haptic benchmark: the master chain of Fig. 1 (Smith predictor (45), damping injection
+// (46)-(47) and a passivity layer) closed over a delayed channel (12) and an environment, for every
+// passivity layer side by side.
+//   build/release/bench/imavm_bench_haptic [--out DIR] [--duration S] [--threads N]
+// Grid: environments (stiff wall, soft wall, spring, force streams recorded from u_trap_escape and
+// corridor) x operator hands (soft, medium, stiff, pushing and pulling; medium and stiff, holding) x round
+// trips 0-1 s x channels (constant delay; delay varying by 20 % with 10 ms jitter and 5 % loss, two seeds;
+// both again with a device whose damping is 60 % and mass 120 % of the model's). Writes DIR/runs.csv (one row
+// per run) and DIR/summary.csv (per layer and round trip), prints the summary and the default the benchmark
+// picks: passive in every run, then the lowest mean transparency error.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "imavm/smith_predictor.hpp"
+#include "imavm_sim/haptic_loop.hpp"
+
+using namespace imavm;
+using namespace imavm::sim;
+
+namespace {
+
+std::vector<HapticLayer> layers() {
+  // the paper's values: b_base, gamma_T of Eq. (47); the model gains of Eq. (45) = K_h, k_guide
+  DampingInjectionParams<double> paper;
+  paper.b_base = 1.0;
+  SmithPredictorParams<double> smith;
+  smith.k_assist = 1.0;
+  smith.k_escape = 0.25;
+  auto make = [&](const char* name, bool inject, PassivityControl pc, bool with_smith, bool credit = false,
+                  double b_max = 20.0) {
+    HapticLayer l;
+    l.name = name;
+    l.damping = paper;
+    if (!inject) l.damping.b_base = 0.0;
+    l.damping.passivity_control = pc;
+    l.damping.credit_device_damping = credit;
+    l.damping.b_max = b_max;
+    if (with_smith) l.smith = smith;
+    l.smith.k_assist = with_smith ? smith.k_assist : 0.0;
+    l.smith.k_escape = with_smith ? smith.k_escape : 0.0;
+    return l;
+  };
+  // the library's defaults (SimParams), whatever they are: the pick below checks them
+  HapticLayer def;
+  def.name = "default";
+  def.damping = SimParams{}.damping;
+  def.smith = SimParams{}.smith;
+  return {
+      make("none", false, PassivityControl::off, true),
+      make("(46)-(47)", true, PassivityControl::off, true),
+      make("(46)-(47)+tank", true, PassivityControl::energy_tank, true),
+      make("(46)-(47)+TDPA", true, PassivityControl::tdpa, true),
+      // Ryu & Hannaford's alpha is unbounded; 2 M_m / dt = 200 N s/m is where the explicit damper
+      // itself turns active. The second variant has the device's limit b_max, as the tank has.
+      make("TDPA", false, PassivityControl::tdpa, true, false, 200.0),
+      make("TDPA, no Smith", false, PassivityControl::tdpa, false, false, 200.0),
+      make("TDPA, alpha<=20", false, PassivityControl::tdpa, true),
+      make("tank", false, PassivityControl::energy_tank, true),
+      make("tank, no Smith", false, PassivityControl::energy_tank, false),
+      make("(46)-(47)+tank+B_m, no Smith", true, PassivityControl::energy_tank, false, true),
+      def,
+  };
+}
+
+struct Row {
+  std::string layer, env, hand, channel;
+  double rtt;
+  HapticRunResult r;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"imavm haptic benchmark: passivity and transparency of the master chain under delay"};
+  std::string out = "out/haptic";
+  double duration = 20.0;
+  unsigned threads = std::max(1u, std::min(2u, std::thread::hardware_concurrency()));
+  app.add_option("--out", out, "Output directory (runs.csv, summary.csv)");
+  app.add_option("--duration", duration, "Seconds per run")->check(CLI::Range(1.0, 600.0));
+  app.add_option("--threads", threads, "Worker threads")->check(CLI::Range(1u, 64u));
+  CLI11_PARSE(app, argc, argv);
+
+  const std::string dir = data_dir();
+  std::fprintf(stderr, "recording force streams from the simulator...\n");
+  static const ForceStream u_trap = record_stream(dir + "/config/scenarios/u_trap_escape.yaml", duration);
+  static const ForceStream corridor = record_stream(dir + "/config/scenarios/corridor.yaml", duration);
+
+  std::vector<HapticEnvironment> envs(5);
+  envs[0] = {"stiff wall", HapticEnvironment::Kind::wall, 400.0, 0.1, nullptr};
+  envs[1] = {"soft wall", HapticEnvironment::Kind::wall, 40.0, 0.1, nullptr};
+  envs[2] = {"spring", HapticEnvironment::Kind::spring, 4.0, 0.0, nullptr};
+  envs[3] = {"stream u_trap_escape", HapticEnvironment::Kind::stream, 0.0, 0.0, &u_trap};
+  envs[4] = {"stream corridor", HapticEnvironment::Kind::stream, 0.0, 0.0, &corridor};
+  const std::vector<HandModel> hands = {{"soft", 60.0, 0.5},
+                                        {"medium", 150.0, 1.0},
+                                        {"stiff", 400.0, 2.0},
+                                        {"holding medium", 150.0, 1.0, true, 1.0},
+                                        {"holding stiff", 400.0, 2.0, true, 1.0}};
+  const std::vector<double> rtts = {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
+  // channels, and the real device against the master's model of it (Eq. (10)): nominal, or a
+  // device with 60 % of the modelled damping and 120 % of the modelled mass
+  struct ChannelCase {
+    const char* name;
+    double variation, jitter, loss;
+    std::uint64_t seed;
+    double damping_scale, mass_scale;
+  };
+  const std::vector<ChannelCase> channels = {{"constant", 0.0, 0.0, 0.0, 1, 1.0, 1.0},
+                                             {"varying/seed1", 0.2, 0.01, 0.05, 1, 1.0, 1.0},
+                                             {"varying/seed2", 0.2, 0.01, 0.05, 2, 1.0, 1.0},
+                                             {"constant/mismatch", 0.0, 0.0, 0.0, 1, 0.6, 1.2},
+                                             {"varying/mismatch", 0.2, 0.01, 0.05, 3, 0.6, 1.2}};
+  const auto lay = layers();
+
+  std::vector<HapticRunSpec> specs;
+  std::vector<Row> rows;
+  for (const auto& l : lay)
+    for (const auto& e : envs)
+      for (const auto& h : hands)
+        for (double rtt : rtts)
+          for (const auto& c : channels) {
+            HapticRunSpec s;
+            s.env = e;
+            s.hand = h;
+            s.layer = l;
+            s.rtt = rtt;
+            s.variation = c.variation;
+            s.jitter = c.jitter;
+            s.loss = c.loss;
+            s.seed = c.seed;
+            s.device_damping_scale = c.damping_scale;
+            s.device_mass_scale = c.mass_scale;
+            s.duration = duration;
+            specs.push_back(s);
+            rows.push_back({l.name, e.name, h.name, c.name, rtt, {}});
+          }
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> pool;
+  for (unsigned w = 0; w < threads; ++w)
+    pool.emplace_back([&] {
+      for (std::size_t i = next++; i < specs.size(); i = next++) rows[i].r = run_haptic(specs[i]);
+    });
+  for (auto& t : pool) t.join();
+
+  std::filesystem::create_directories(out);
+  {
+    std::ofstream f(out + "/runs.csv");
+    f << "layer,environment,hand,channel,rtt_s,min_energy_j,passive,rms_error_n,peak_error_n,max_drift_m,"
+         "oscillation_mps,changed_fraction,rms_env_force_n\n";
+    for (const auto& r : rows)
+      f << '"' << r.layer << "\"," << r.env << ',' << r.hand << ',' << r.channel << ',' << r.rtt << ','
+        << r.r.min_energy_j << ',' << (r.r.passive() ? 1 : 0) << ',' << r.r.rms_error_n << ','
+        << r.r.peak_error_n << ',' << r.r.max_drift_m << ',' << r.r.oscillation_mps << ','
+        << r.r.changed_fraction << ',' << r.r.rms_env_force_n << '\n';
+  }
+  // summary per layer and round trip
+  struct Agg {
+    int n = 0, passive = 0;
+    double min_energy = 0, rms = 0, peak = 0, drift = 0, osc = 0, changed = 0, changed_max = 0;
+  };
+  std::map<std::pair<std::string, double>, Agg> agg;
+  std::map<std::string, Agg> total;
+  for (const auto& r : rows) {
+    for (Agg* a : {&agg[{r.layer, r.rtt}], &total[r.layer]}) {
+      ++a->n;
+      a->passive += r.r.passive() ? 1 : 0;
+      a->min_energy = std::min(a->min_energy, r.r.min_energy_j);
+      a->rms += r.r.rms_error_n;
+      a->peak = std::max(a->peak, r.r.peak_error_n);
+      a->drift = std::max(a->drift, r.r.max_drift_m);
+      a->osc += r.r.oscillation_mps;
+      a->changed += r.r.changed_fraction;
+      a->changed_max = std::max(a->changed_max, r.r.changed_fraction);
+    }
+  }
+  std::ofstream f(out + "/summary.csv");
+  f << "layer,rtt_s,runs,passive_runs,min_energy_j,mean_rms_error_n,max_peak_error_n,max_drift_m,"
+       "mean_oscillation_mps,mean_changed_fraction,max_changed_fraction\n";
+  std::printf("%-16s %6s %8s %10s %9s %9s %8s %9s %8s %8s\n", "layer", "RTT", "passive", "minE [J]",
+              "RMS e [N]", "peak [N]", "drift[m]", "osc[mm/s]", "changed", "chg max");
+  for (const auto& l : lay)
+    for (double rtt : rtts) {
+      const Agg& a = agg[{l.name, rtt}];
+      f << '"' << l.name << "\"," << rtt << ',' << a.n << ',' << a.passive << ',' << a.min_energy << ','
+        << a.rms / a.n << ',' << a.peak << ',' << a.drift << ',' << a.osc / a.n << ',' << a.changed / a.n
+        << ',' << a.changed_max << '\n';
+      std::printf("%-16s %6.2f %4d/%-3d %10.3g %9.3f %9.3f %8.3f %9.2f %7.1f%% %7.1f%%\n", l.name.c_str(),
+                  rtt, a.passive, a.n, a.min_energy, a.rms / a.n, a.peak, a.drift, 1e3 * a.osc / a.n,
+                  100 * a.changed / a.n, 100 * a.changed_max);
+    }
+  std::printf("\n%-16s %8s %10s %9s %8s\n", "layer (all)", "passive", "minE [J]", "RMS e [N]", "changed");
+  std::string pick;
+  double best = 1e300;
+  for (const auto& l : lay) {
+    const Agg& a = total[l.name];
+    std::printf("%-16s %4d/%-4d %10.3g %9.4f %7.1f%%\n", l.name.c_str(), a.passive, a.n, a.min_energy,
+                a.rms / a.n, 100 * a.changed / a.n);
+    if (a.passive == a.n && a.rms / a.n < best) {
+      best = a.rms / a.n;
+      pick = l.name;
+    }
+  }
+  std::printf("\nDefault by the benchmark (passive in every run, lowest mean RMS error): %s\n",
+              pick.empty() ? "none passive" : pick.c_str());
+
+  // the default against each TDPA baseline on the runs where that baseline is passive (the same
+  // environment, hand and channel): transparency where both keep the operator port passive
+  for (const char* base : {"TDPA", "TDPA, no Smith"}) {
+    std::printf("\nDefault against %s, on the runs where %s is passive:\n%6s %6s %12s %12s\n", base, base,
+                "RTT", "runs", "default [N]", "baseline [N]");
+    const std::size_t per_layer = rows.size() / lay.size();
+    std::size_t b0 = 0, d0 = 0;
+    for (std::size_t k = 0; k < lay.size(); ++k) {
+      if (lay[k].name == base) b0 = k * per_layer;
+      if (lay[k].name == "default") d0 = k * per_layer;
+    }
+    for (double rtt : rtts) {
+      int n = 0;
+      double e_def = 0, e_base = 0;
+      for (std::size_t j = 0; j < per_layer; ++j) {
+        const Row& b = rows[b0 + j];
+        const Row& d = rows[d0 + j];
+        if (b.rtt != rtt || !b.r.passive()) continue;
+        ++n;
+        e_def += d.r.rms_error_n;
+        e_base += b.r.rms_error_n;
+      }
+      if (n) std::printf("%6.2f %6d %12.4f %12.4f\n", rtt, n, e_def / n, e_base / n);
+    }
+  }
+
+  // the Smith predictor's F* on the recorded streams, replayed with their own f_h, F_recv and
+  // RTT: distance to the force the slave computed at the same instant, against the received force
+  std::printf(
+      "\nSmith predictor (45) on the recorded streams (RMS distance to the slave's present force):\n");
+  std::printf("%-16s %12s %14s %14s\n", "stream", "F_recv [N]", "F*, K=K_h [N]", "F*, K=0 [N]");
+  for (const ForceStream* st : {&u_trap, &corridor}) {
+    double e_recv = 0, e_paper = 0, e_zero = 0;
+    SmithPredictorParams<double> paper;
+    paper.k_assist = 1.0;
+    paper.k_escape = 0.25;
+    SmithPredictor<double> p1(paper, SimParams{}.master, st->dt),
+        p0(SmithPredictorParams<double>{}, SimParams{}.master, st->dt);
+    for (std::size_t k = 0; k < st->F.size(); ++k) {
+      e_recv += (st->F_recv[k] - st->F[k]).squaredNorm();
+      e_paper += (p1.step(st->f_h[k], st->F_recv[k], st->mode[k], st->rtt[k]) - st->F[k]).squaredNorm();
+      e_zero += (p0.step(st->f_h[k], st->F_recv[k], st->mode[k], st->rtt[k]) - st->F[k]).squaredNorm();
+    }
+    const double n = double(std::max<std::size_t>(1, st->F.size()));
+    std::printf("%-16s %12.4f %14.4f %14.4f\n", st->name.c_str(), std::sqrt(e_recv / n),
+                std::sqrt(e_paper / n), std::sqrt(e_zero / n));
+  }
+  std::printf("Files: %s/runs.csv, %s/summary.csv\n", out.c_str(), out.c_str());
+  return 0;
+}
