@@ -32,13 +32,19 @@ def main():
             layers.setdefault(r["layer"], []).append(r)
     os.makedirs(os.path.join(d, "plots"), exist_ok=True)
     out = []
+    # one colour per layer, however many there are; the default drawn thick and black
+    cmap = plt.get_cmap("tab20")
+    style = {}
+    for k, name in enumerate(layers):
+        style[name] = dict(color="black", lw=2.5) if name == "default" else dict(color=cmap(k % 20), lw=1.2)
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for name, rows in layers.items():
         x = [float(r["rtt_s"]) for r in rows]
         y = [float(r["mean_rms_error_n"]) for r in rows]
         passive = all(r["passive_runs"] == r["runs"] for r in rows)
-        ax.plot(x, y, "-o" if passive else "--x", ms=4, label=name + ("" if passive else " (not passive)"))
+        ax.plot(x, y, "-o" if passive else "--x", ms=4, label=name + ("" if passive else " (not passive)"),
+                **style[name])
     ax.set_yscale("log")
     ax.set_xlabel("round trip [s]")
     ax.set_ylabel("mean RMS |f_m - F_env| [N]")
@@ -53,8 +59,9 @@ def main():
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.0))
     for name, rows in layers.items():
         x = [float(r["rtt_s"]) for r in rows]
-        a1.plot(x, [100.0 * int(r["passive_runs"]) / int(r["runs"]) for r in rows], "-o", ms=3, label=name)
-        a2.plot(x, [-float(r["min_energy_j"]) for r in rows], "-o", ms=3, label=name)
+        a1.plot(x, [100.0 * int(r["passive_runs"]) / int(r["runs"]) for r in rows], "-o", ms=3, label=name,
+                **style[name])
+        a2.plot(x, [-float(r["min_energy_j"]) for r in rows], "-o", ms=3, label=name, **style[name])
     a1.set_xlabel("round trip [s]")
     a1.set_ylabel("passive runs [%]")
     a1.set_title("Runs with int f_h . xdot >= 0 throughout")

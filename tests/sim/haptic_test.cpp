@@ -64,6 +64,7 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
   // sweep hands energy back to the operator in a large share of the runs (about half), so the
   // sweep does reach the conditions the layer is there for
   EXPECT_GT(not_passive_without_layer, int(specs.size()) / 5);
+  RecordProperty("runs_not_passive_without_the_layer", not_passive_without_layer);
 }
 
 }  // namespace
