@@ -170,8 +170,12 @@ int main(int argc, char** argv) {
     rows.reserve(cap);
     timer.start();
     const double t0 = monotonic_now();
+    dds::RejectWarner rejected_fb("imavm_master", "feedback samples"),
+        rejected_st("imavm_master", "state samples");
     for (long k = 0; !g_stop; ++k) {
       const double t = monotonic_now() - t0;
+      rejected_fb.poll(link.feedback_check().counts(), t);
+      rejected_st.poll(link.state_check().counts(), t);
       // feedback: every sample measures the link; the first arrival of each control step's
       // sample enters the emulated backward channel (its loss drawn once per control step, as
       // imavm_sim draws it), the repeats only stand in for a lost datagram
@@ -316,6 +320,8 @@ int main(int argc, char** argv) {
     if (n < 0 || std::size_t(n) >= sizeof buf)
       throw std::runtime_error("master_stats.json does not fit its buffer");
     std::string js = buf;
+    js += "  \"feedback_checked\": " + dds::reject_json(link.feedback_check().counts()) +
+          ",\n  \"state_checked\": " + dds::reject_json(link.state_check().counts()) + ",\n";
     js += "  \"feedback_watchdog\": {\"timeout_s\": " + std::to_string(watchdog.timeout()) +
           ", \"trip_count\": " + std::to_string(watchdog.trip_count()) +
           ", \"trips\": " + watchdog.trips_json(false) + "}\n}\n";

@@ -142,6 +142,7 @@ int main(int argc, char** argv) {
       fb.hold = fb.sent - last_arrival;
       link.send(fb);
     };
+    dds::RejectWarner rejected("imavm_slave", "commands");
     for (long k = 0; k < slave->steps() && !g_stop; ++k) {
       t = double(k) * dt;
       if (slave->done(t)) break;
@@ -162,6 +163,7 @@ int main(int argc, char** argv) {
       }
       // watchdog, every physics tick: brake within one period of the timeout
       const double now = monotonic_now();
+      rejected.poll(link.command_check().counts(), now);
       const double silence = now - last_arrival;
       switch (watchdog.check(t, silence)) {
         case LinkWatchdog::Event::tripped:
@@ -267,6 +269,7 @@ int main(int argc, char** argv) {
         "},\n  \"commands_received\": " + std::to_string(received) +
         ",\n  \"commands_dropped_by_emulation\": " + std::to_string(dropped) +
         ",\n  \"master_ended_session\": " + (master_stopped ? "true" : "false") +
+        ",\n  \"commands_checked\": " + dds::reject_json(link.command_check().counts()) +
         ",\n  \"watchdog_timeout_s\": " + std::to_string(o.watchdog_s) +
         ",\n  \"watchdog_trip_count\": " + std::to_string(watchdog.trip_count()) +
         ",\n  \"watchdog_trips\": " + watchdog.trips_json(true) + "\n}\n";

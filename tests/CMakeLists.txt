@@ -62,7 +62,7 @@ if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET 
 endif()
 
 if(TARGET imavm_master AND TARGET imavm_slave)
-  add_executable(imavm_dds_tests dds/dds_test.cpp test_main.cpp)
+  add_executable(imavm_dds_tests dds/dds_test.cpp dds/sample_check_test.cpp test_main.cpp)
   target_include_directories(imavm_dds_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(imavm_dds_tests PRIVATE imavm_dds GTest::gtest imavm_warnings_basic)
   target_compile_definitions(imavm_dds_tests PRIVATE

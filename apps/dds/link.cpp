@@ -44,14 +44,33 @@ void heartbeat_qos(dds_qos_t* q) {
   dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, DDS_SECS(1));
 }
 
+/// The check of each received topic (sample_check.hpp); heartbeats have none.
+template <typename T>
+struct CheckOf {
+  using type = void;
+};
+template <>
+struct CheckOf<imavm_msgs_OperatorCommand> {
+  using type = CommandCheck;
+};
+template <>
+struct CheckOf<imavm_msgs_EnvironmentFeedback> {
+  using type = FeedbackCheck;
+};
+template <>
+struct CheckOf<imavm_msgs_FormationState> {
+  using type = StateCheck;
+};
+
 template <typename T>
 struct Sink {
   Mailbox<T>* box;
   std::uint32_t skip_role;  ///< heartbeats: ignore our own role's
   bool filter_role;
+  typename CheckOf<T>::type* check;  ///< every sample passes it before the mailbox
 };
 
-/// Drains the reader and keeps the last valid sample.
+/// Drains the reader and keeps the last valid sample that passes the topic's check.
 template <typename T>
 void on_data(dds_entity_t reader, void* arg) {
   auto* sink = static_cast<Sink<T>*>(arg);
@@ -65,6 +84,8 @@ void on_data(dds_entity_t reader, void* arg) {
     if (!info[0].valid_data) continue;
     if constexpr (std::is_same_v<T, imavm_msgs_Heartbeat>) {
       if (sink->filter_role && sample.role == sink->skip_role) continue;
+    } else {
+      if (sink->check && sink->check->check(sample, info[0].publication_handle) != Reject::none) continue;
     }
     last = sample;
     have = true;
@@ -120,20 +141,20 @@ void Link::create_endpoints() {
   };
   if (role == Role::master) {
     w_command_ = check(dds_create_writer(participant_, t_cmd, stream.q, nullptr), "the command writer");
-    sinks.feedback = {&feedback_, 0, false};
-    sinks.state = {&state_, 0, false};
+    sinks.feedback = {&feedback_, 0, false, &feedback_check_};
+    sinks.state = {&state_, 0, false, &state_check_};
     r_feedback_ = reader(t_fb, stream.q, on_data<imavm_msgs_EnvironmentFeedback>, &sinks.feedback,
                          "the feedback reader");
     r_state_ = reader(t_state, state.q, on_data<imavm_msgs_FormationState>, &sinks.state, "the state reader");
   } else {
     w_feedback_ = check(dds_create_writer(participant_, t_fb, stream.q, nullptr), "the feedback writer");
     w_state_ = check(dds_create_writer(participant_, t_state, state.q, nullptr), "the state writer");
-    sinks.command = {&commands_, 0, false};
+    sinks.command = {&commands_, 0, false, &command_check_};
     r_command_ =
         reader(t_cmd, stream.q, on_data<imavm_msgs_OperatorCommand>, &sinks.command, "the command reader");
   }
   w_heartbeat_ = check(dds_create_writer(participant_, t_hb, hb.q, nullptr), "the heartbeat writer");
-  sinks.heartbeat = {&peer_, std::uint32_t(role), true};
+  sinks.heartbeat = {&peer_, std::uint32_t(role), true, nullptr};
   r_heartbeat_ = reader(t_hb, hb.q, on_data<imavm_msgs_Heartbeat>, &sinks.heartbeat, "the heartbeat reader");
 }
 

@@ -19,6 +19,10 @@
 /// record of the run (and the master's leader estimate); it must arrive, and a late joiner (a
 /// monitor) gets the last one. The watchdog works on command arrivals, not on DDS liveliness, so it
 /// also trips when the master is alive but its loop stalled.
+///
+/// Every command, feedback and state sample is checked as it arrives (sample_check.hpp): a
+/// non-finite or out-of-range sample, one whose seq or stamp goes back, or one from a writer other
+/// than the session's first is dropped and counted, and never reaches the mailbox.
 
 #include <cstdint>
 #include <memory>
@@ -27,6 +31,7 @@
 
 #include "imavm/error.hpp"
 #include "imavm_link.h"
+#include "sample_check.hpp"
 
 namespace imavm::dds {
 
@@ -99,6 +104,11 @@ class Link {
   /// Number of matched remote readers of this process's main writer (command or feedback).
   int matched_readers() const;
 
+  /// The checks every received sample passed or failed (sample_check.hpp), with their counts.
+  const CommandCheck& command_check() const { return command_check_; }     ///< slave
+  const FeedbackCheck& feedback_check() const { return feedback_check_; }  ///< master
+  const StateCheck& state_check() const { return state_check_; }           ///< master
+
  private:
   struct Sinks;
   void create_endpoints();
@@ -112,6 +122,9 @@ class Link {
   Mailbox<imavm_msgs_EnvironmentFeedback> feedback_;
   Mailbox<imavm_msgs_FormationState> state_;
   Mailbox<imavm_msgs_Heartbeat> peer_;
+  CommandCheck command_check_;
+  FeedbackCheck feedback_check_;
+  StateCheck state_check_;
 };
 
 }  // namespace imavm::dds

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "dds/joystick_device.hpp"
+#include "dds/link.hpp"
 #include "dds/loop_timer.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
@@ -226,6 +227,49 @@ TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   const std::string st = slurp(out / "dds/u_trap/slave_stats.json");
   EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
   EXPECT_EQ(st.find("\"watchdog_trips\": [\n"), std::string::npos) << "the watchdog tripped:\n" << st;
+}
+
+// A second program on the domain, writing commands as a master would (backwards-left, some of
+// them NaN, and a burst of stop = true at the end) while the real pair runs: the slave is bound to
+// the master whose commands came first, so not one of the intruder's samples reaches its loop
+// (its log never shows the intruder's intent), the session does not end on the intruder's stop,
+// and the intruder's samples are counted as foreign in slave_stats.json.
+TEST(MasterSlave, AnIntruderOnTheDomainIsIgnoredAndCounted) {
+  const fs::path out = scratch("intruder");
+  UTrapPair pair(out, 20);
+  ASSERT_TRUE(pair.started());
+  std::this_thread::sleep_for(
+      std::chrono::milliseconds(2500));  // the slave has started on the master's commands
+  {
+    imavm::dds::Link intruder(imavm::dds::Role::master, 20);
+    for (int k = 0; k < 3000; ++k) {
+      imavm_msgs_OperatorCommand c{};
+      c.seq = std::uint64_t(k);
+      c.stamp = 1e-3 * k;
+      c.sent = imavm::dds::monotonic_now();
+      c.v_s[0] = k % 7 == 0 ? std::nan("") : -0.5;
+      c.v_s[1] = 0.5;
+      c.intent[0] = -0.7;
+      c.intent[1] = 0.7;
+      c.stop = k >= 2980;
+      intruder.send(c);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
+  ASSERT_EQ(pair.master.wait(30), 0) << pair.master.output();
+  ASSERT_EQ(pair.slave.wait(10), 0) << pair.slave.output();
+  const std::string st = slurp(out / "u_trap/slave_stats.json");
+  EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
+  EXPECT_GT(json_number_in(st, "commands_checked", "foreign_writer"), 1000) << st;
+  EXPECT_EQ(json_number_in(st, "commands_checked", "non_finite"), 0)
+      << st;  // foreign first: not counted twice
+  EXPECT_GT(json_number_in(st, "commands_checked", "accepted"), 5000) << st;
+  EXPECT_NE(pair.slave.output().find("foreign writer"), std::string::npos) << pair.slave.output();
+  const auto intent = column(out / "u_trap/signals.csv", "intent_long");
+  ASSERT_GT(intent.size(), 100u);
+  EXPECT_GE(*std::min_element(intent.begin(), intent.end()), 0.0);
+  const std::string s = slurp(out / "u_trap/summary.json");
+  EXPECT_EQ(json_number(s, "collisions"), 0) << s;
 }
 
 // The delay experiments over the real link: with the channel of Eq. (12) varying sinusoidally
