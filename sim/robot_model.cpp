@@ -3,6 +3,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -17,6 +18,15 @@ namespace {
 }  // namespace
 
 RobotModel load_robot_model(const std::string& path) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(st)) fail(path, "no such robot description (URDF)");
+  if (!std::filesystem::is_regular_file(st)) fail(path, "not a regular file; give a URDF file");
+  constexpr std::uintmax_t kMaxBytes = 4u << 20;  // a robot description is a few kB
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec || size > kMaxBytes)
+    fail(path, std::to_string(size) + " bytes is too large for a URDF (allowed: at most " +
+                   std::to_string(kMaxBytes) + " bytes)");
   std::ifstream in(path);
   if (!in) fail(path, "cannot read the robot description (URDF)");
   std::stringstream ss;

@@ -1,6 +1,7 @@
 #include "imavm_sim/scenario.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -105,6 +106,47 @@ void apply_params(const Reader& r, const YAML::Node& n, const std::string& prefi
       r.fail(kv.first, p, "unknown parameter '" + key + "' (see config/params/default.yaml)");
     it->ref(sp) = r.number(kv.second, p, -1e9, 1e9, false, false, it->unit);
   }
+}
+
+/// Signed distance from p to the obstacle's solid [m] (<= 0: inside).
+double obstacle_distance(const Obstacle& o, const V2& p) {
+  switch (o.type) {
+    case Obstacle::Type::cylinder:
+      return (p - o.center).norm() - o.radius;
+    case Obstacle::Type::box: {
+      const V2 q = rotation(o.yaw).transpose() * (p - o.center);
+      const V2 d = q.cwiseAbs() - 0.5 * o.size;
+      return d.cwiseMax(0.0).norm() + std::min(std::max(d.x(), d.y()), 0.0);
+    }
+    case Obstacle::Type::wall: {
+      double best = kInf;
+      for (std::size_t i = 0; i + 1 < o.points.size(); ++i) {
+        const V2 a = o.points[i], ab = o.points[i + 1] - a;
+        const double l2 = ab.squaredNorm();
+        const double u = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+        best = std::min(best, (p - (a + u * ab)).norm());
+      }
+      return best - 0.5 * o.thickness;
+    }
+  }
+  return kInf;
+}
+
+const char* obstacle_kind(const Obstacle& o) {
+  return o.type == Obstacle::Type::box ? "box" : o.type == Obstacle::Type::cylinder ? "cylinder" : "wall";
+}
+
+/// The first obstacle that a robot footprint (length x width at pose) touches, or -1. The footprint
+/// is sampled every 1/8 of its sides, finer than the thinnest wall the loader accepts.
+long footprint_hit(const std::vector<Obstacle>& obs, const Pose2<double>& pose, double length, double width) {
+  const Mat2<double> R = rotation(pose.theta);
+  for (std::size_t k = 0; k < obs.size(); ++k)
+    for (int i = 0; i <= 8; ++i)
+      for (int j = 0; j <= 8; ++j) {
+        const V2 b((i / 8.0 - 0.5) * length, (j / 8.0 - 0.5) * width);
+        if (obstacle_distance(obs[k], pose.p_W + R * b) <= 0.0) return long(k);
+      }
+  return -1;
 }
 
 Obstacle read_obstacle(const Reader& r, const YAML::Node& n, const std::string& p) {
@@ -272,6 +314,42 @@ std::string data_dir() {
 #endif
 }
 
+/// Robots that start inside an obstacle or on each other, and a goal inside an obstacle, are
+/// input errors naming both parties (the simulator would otherwise throw them apart at speed).
+void check_start(const Reader& r, const YAML::Node& root, const Scenario& s, const RobotModel& model) {
+  const YAML::Node f = root["formation"];
+  const YAML::Node leader_node = f && f["leader"] && f["leader"]["pose"] ? f["leader"]["pose"] : root;
+  auto follower_node = [&](std::size_t i) {
+    return f && f["followers"] && f["followers"][i] ? f["followers"][i]["offset"] : root;
+  };
+  auto describe = [&](long k) {
+    const Obstacle& o = s.obstacles[std::size_t(k)];
+    std::ostringstream m;
+    m << "world.obstacles[" << k << "] (a " << obstacle_kind(o) << ")";
+    return m.str();
+  };
+  std::vector<Pose2<double>> start(1 + s.follower_offsets.size(), s.leader_pose);
+  for (std::size_t i = 0; i < s.follower_offsets.size(); ++i)
+    start[1 + i].p_W = desired_position(s.leader_pose.p_W, s.leader_pose.theta, 1.0, s.follower_offsets[i]);
+  for (std::size_t i = 0; i < start.size(); ++i) {
+    const long k = footprint_hit(s.obstacles, start[i], model.length, model.width);
+    if (k >= 0)
+      r.fail(i == 0 ? leader_node : follower_node(i - 1),
+             i == 0 ? "formation.leader.pose" : "formation.followers[" + std::to_string(i - 1) + "].offset",
+             "the robot would start inside " + describe(k));
+  }
+  for (std::size_t i = 1; i < start.size(); ++i)
+    for (std::size_t j = i + 1; j < start.size(); ++j)
+      if ((start[i].p_W - start[j].p_W).norm() < 0.5)
+        r.fail(follower_node(j - 1), "formation.followers[" + std::to_string(j - 1) + "].offset",
+               "closer than 0.5 m to formation.followers[" + std::to_string(i - 1) +
+                   "] (the robots would overlap)");
+  if (s.has_goal)
+    for (std::size_t k = 0; k < s.obstacles.size(); ++k)
+      if (obstacle_distance(s.obstacles[k], s.goal) <= 0.0)
+        r.fail(root["goal"]["position"], "goal.position", "inside " + describe(long(k)));
+}
+
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
                        const std::string& params_file) {
   Scenario s;
@@ -292,8 +370,17 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   }
 
   s.name = root["name"] ? r.text(root["name"], "name") : fs::path(path).stem().string();
-  if (s.name.empty() || s.name.find('/') != std::string::npos || s.name == "." || s.name == "..")
-    r.fail(root["name"], "name", "must be a non-empty file name without '/'");
+  {
+    // the name is the output directory's and goes into summary.json unescaped: a safe set only
+    const bool safe =
+        !s.name.empty() && s.name.size() <= 64 && s.name != "." && s.name != ".." &&
+        std::all_of(s.name.begin(), s.name.end(), [](char ch) {
+          return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+        });
+    if (!safe)
+      r.fail(root["name"] ? root["name"] : root, "name",
+             "'" + s.name + "' is not allowed (allowed: 1 to 64 of A-Z a-z 0-9 _ - ., not '.' or '..')");
+  }
   if (root["duration"]) s.duration = r.number(root["duration"], "duration", 0, 1e5, true, false, "s");
   if (root["seed"]) s.seed = std::uint64_t(r.integer(root["seed"], "seed", 0, 4294967295L));
   const fs::path base = fs::path(path).parent_path();
@@ -301,10 +388,12 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     const fs::path rp(r.text(root["robot"], "robot"));
     s.robot = (rp.is_absolute() ? rp : base / rp).lexically_normal().string();
     if (!fs::exists(s.robot)) r.fail(root["robot"], "robot", "file '" + s.robot + "' does not exist");
+    if (!fs::is_regular_file(s.robot))
+      r.fail(root["robot"], "robot", "'" + s.robot + "' is not a regular file (give a URDF file)");
   } else {
     s.robot = (fs::path(data_dir()) / "urdf" / "mecanum.urdf").string();
   }
-  (void)load_robot_model(s.robot);  // a bad URDF is bad input: report it before anything runs
+  const RobotModel model = load_robot_model(s.robot);  // a bad URDF is bad input: report it first
 
   if (const YAML::Node f = root["formation"]) {
     r.map(f, "formation", {"leader", "followers"});
@@ -457,6 +546,7 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   if (const YAML::Node p = root["params"]) {
     if (!p.IsNull()) apply_params(r, p, "", "params", s.params);
   }
+  check_start(r, root, s, model);
   s.params.leader.strategy = s.controller;
   s.params.follower.strategy = s.controller;
   s.params.leader.dt = 1.0 / s.control_rate;

@@ -7,10 +7,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "imavm/common.hpp"
 #include "imavm_sim/input_error.hpp"
@@ -89,15 +92,86 @@ struct Reader {
   }
 };
 
-inline YAML::Node load_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot read the file");
-  try {
-    return YAML::Load(in);
-  } catch (const YAML::ParserException& e) {
-    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
-                     ": malformed YAML: " + e.msg);
+/// Limits of every YAML input file.
+struct YamlLimits {
+  std::uintmax_t max_bytes = 4u << 20;  ///< file size [bytes] (4 MiB: a scenario is a few kB)
+  std::size_t max_nodes = 200000;       ///< nodes visited with aliases expanded (a scenario: < 10^4)
+  int max_depth = 64;                   ///< nesting
+};
+
+namespace detail {
+inline std::string mark_of(const std::string& file, const YAML::Mark& m) {
+  return file + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
+}
+/// Walks the tree with aliases expanded: keys must be scalars and unique within their mapping,
+/// nesting and the expanded size stay within the limits.
+inline void check_tree(const std::string& file, const YAML::Node& n, int depth, std::size_t& visited,
+                       const YamlLimits& lim) {
+  if (++visited > lim.max_nodes)
+    throw InputError(mark_of(file, n.Mark()) + ": more than " + std::to_string(lim.max_nodes) +
+                     " YAML nodes with aliases expanded (an alias bomb, or not a scenario)");
+  if (depth > lim.max_depth)
+    throw InputError(mark_of(file, n.Mark()) + ": nested deeper than " + std::to_string(lim.max_depth) +
+                     " levels");
+  if (n.IsSequence()) {
+    for (const auto& e : n) check_tree(file, e, depth + 1, visited, lim);
+  } else if (n.IsMap()) {
+    std::vector<std::pair<std::string, YAML::Mark>> seen;
+    for (const auto& kv : n) {
+      if (!kv.first.IsScalar())
+        throw InputError(mark_of(file, kv.first.Mark()) + ": a key must be a plain name, not a " +
+                         (kv.first.IsMap()        ? "mapping"
+                          : kv.first.IsSequence() ? "list"
+                                                  : "null"));
+      const std::string& k = kv.first.Scalar();
+      for (const auto& [name, mark] : seen)
+        if (name == k)
+          throw InputError(mark_of(file, kv.first.Mark()) + ": duplicate key '" + k + "' (first at line " +
+                           std::to_string(mark.line + 1) + ")");
+      seen.emplace_back(k, kv.first.Mark());
+      check_tree(file, kv.second, depth + 1, visited, lim);
+    }
   }
+}
+}  // namespace detail
+
+/// Reads one YAML document from `path`: a regular file of at most max_bytes, one document, keys
+/// unique plain names, bounded nesting and alias expansion. Every failure is an InputError with
+/// file:line:column.
+inline YAML::Node load_file(const std::string& path, const YamlLimits& lim = {}) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(st)) throw InputError(path + ": no such file");
+  if (!std::filesystem::is_regular_file(st))
+    throw InputError(
+        path + ": not a regular file (" +
+        std::string(std::filesystem::is_directory(st) ? "a directory" : "a device, FIFO or socket") +
+        "); give a YAML file");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) throw InputError(path + ": cannot read the file (" + ec.message() + ")");
+  if (size > lim.max_bytes)
+    throw InputError(path + ": " + std::to_string(size) +
+                     " bytes is too large for a YAML input (allowed: at most " +
+                     std::to_string(lim.max_bytes) + " bytes)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot read the file");
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), std::streamsize(size));
+  if (!in && !in.eof()) throw InputError(path + ": cannot read the file");
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  std::vector<YAML::Node> docs;
+  try {
+    docs = YAML::LoadAll(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(detail::mark_of(path, e.mark) + ": malformed YAML: " + e.msg);
+  }
+  if (docs.size() > 1)
+    throw InputError(detail::mark_of(path, docs[1].Mark()) +
+                     ": a second YAML document ('---'); the file must hold exactly one");
+  if (docs.empty()) return YAML::Node();
+  std::size_t visited = 0;
+  detail::check_tree(path, docs[0], 0, visited, lim);
+  return docs[0];
 }
 
 }  // namespace imavm::sim

@@ -2,6 +2,7 @@
 // contract of imavm_sim (bad input -> exit 2, a message naming file, line, key and range, nothing
 // written). Runs real processes and real files.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -490,6 +491,18 @@ const std::string kTooManyFollowers = [] {
   return y;
 }();
 
+// eleven levels of ten aliases each: 10^11 nodes expanded from 700 bytes
+const std::string kAliasBomb = [] {
+  std::string y = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 12; ++i) {
+    y += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int k = 0; k < 10; ++k) y += (k ? ", *a" : "*a") + std::to_string(i - 1);
+    y += "]\n";
+  }
+  return y;
+}();
+const std::string kDeep = "params: " + std::string(100, '[') + std::string(100, ']') + "\n";
+
 const Bad kBad[] = {
     {"unknown_top_key", "duration: 10\ncontroler: imavm\n",
      "bad.yaml:2:1: controler: unknown key 'controler' (allowed: name, duration"},
@@ -528,6 +541,30 @@ const Bad kBad[] = {
     {"missing_robot", "robot: no_such.urdf\n", "robot: file '"},
     {"too_many_followers", kTooManyFollowers.c_str(), "formation.followers: at most 64 followers"},
     {"rates_ratio", "rates: {physics: 1000, control: 30}\n", "rates: physics / control must be an integer"},
+    {"complex_key", "? [a, b]\n: 1\n", "bad.yaml:1:3: a key must be a plain name, not a list"},
+    {"duplicate_key", "duration: 10\nduration: 20\n",
+     "bad.yaml:2:1: duplicate key 'duration' (first at line 1)"},
+    {"second_document", "duration: 10\n---\nduration: 20\n",
+     "a second YAML document ('---'); the file must hold exactly one"},
+    {"alias_bomb", kAliasBomb.c_str(), "YAML nodes with aliases expanded"},
+    {"deep_nesting", kDeep.c_str(), "nested deeper than 64 levels"},
+    {"name_with_a_quote", "name: 'a\"b'\n",
+     "name: 'a\"b' is not allowed (allowed: 1 to 64 of A-Z a-z 0-9 _ - ."},
+    {"robot_is_a_device", "robot: /dev/zero\n", "bad.yaml:1:8: robot: '/dev/zero' is not a regular file"},
+    {"goal_in_an_obstacle",
+     "world:\n  obstacles:\n    - {type: box, center: [5, 0], size: [2, 2]}\ngoal: {position: [5.2, 0.3]}\n",
+     "bad.yaml:4:18: goal.position: inside world.obstacles[0] (a box)"},
+    {"robot_in_an_obstacle",
+     "world:\n  obstacles:\n    - {type: cylinder, center: [0.2, 0.1], radius: 0.05}\n",
+     "formation.leader.pose: the robot would start inside world.obstacles[0] (a cylinder)"},
+    {"follower_in_a_wall",
+     "formation:\n  followers:\n    - {offset: [-1.0, 0.8]}\nworld:\n  obstacles:\n"
+     "    - {type: wall, points: [[-2, 0.8], [0, 0.8]], thickness: 0.1}\n",
+     "bad.yaml:3:16: formation.followers[0].offset: the robot would start inside world.obstacles[0] (a "
+     "wall)"},
+    {"followers_on_each_other",
+     "formation:\n  followers:\n    - {offset: [-1.0, 0.5]}\n    - {offset: [-1.0, 0.2]}\n",
+     "bad.yaml:4:16: formation.followers[1].offset: closer than 0.5 m to formation.followers[0]"},
 };
 
 TEST(Cli, MalformedScenariosGiveAClearErrorExit2AndWriteNothing) {
@@ -547,6 +584,29 @@ TEST(Cli, MalformedScenariosGiveAClearErrorExit2AndWriteNothing) {
     ++checked;
   }
   EXPECT_GE(checked, 15);
+}
+
+// Only regular files of bounded size are read: a directory, a FIFO (which would block) and a file
+// over the 4 MiB cap are bad input, exit 2, nothing written.
+TEST(Cli, OnlyRegularFilesOfBoundedSizeAreRead) {
+  const fs::path dir = scratch("not_files");
+  fs::create_directories(dir / "a_directory.yaml");
+  const fs::path fifo = dir / "a_fifo.yaml";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+  const fs::path big = dir / "big.yaml";
+  std::ofstream(big) << "# " << std::string(5u << 20, 'x') << "\n";
+  const std::pair<fs::path, const char*> cases[] = {
+      {dir / "a_directory.yaml", "a_directory.yaml: not a regular file (a directory)"},
+      {fifo, "a_fifo.yaml: not a regular file (a device, FIFO or socket)"},
+      {big, "bytes is too large for a YAML input (allowed: at most 4194304 bytes)"},
+  };
+  for (const auto& [file, message] : cases) {
+    const fs::path out = dir / "out";
+    const Proc p = sh(std::string(IMAVM_SIM_EXE) + " --quiet --out " + out.string() + " " + file.string());
+    EXPECT_EQ(p.code, 2) << file << ": " << p.out;
+    EXPECT_NE(p.out.find(message), std::string::npos) << p.out;
+    EXPECT_FALSE(fs::exists(out));
+  }
 }
 
 TEST(Cli, BadUrdfIsBadInput) {
