@@ -5,7 +5,9 @@
 // 1 internal failure.
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -32,6 +34,8 @@ const char* kUsage =
     "  --set KEY=VALUE      override any scenario key, e.g. --set duration=30\n"
     "                       --set operator.commands[1].t=20  --set params.field.eta=1.5\n"
     "  --params FILE        parameter defaults (default: config/params/default.yaml)\n"
+    "  --max-output BYTES   refuse a scenario whose log could exceed this (default 2e9; the bound is\n"
+    "                       duration x control rate rows of the scenario's columns)\n"
     "  --quiet              no progress output\n"
     "  --print-params       print every parameter with its built-in default (YAML) and exit\n"
     "  --help, --version\n"
@@ -49,6 +53,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> files, sets;
   std::string out = "out", controller, params;
   bool quiet = false;
+  double max_output = 2e9;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* opt) -> const char* {
@@ -67,10 +72,17 @@ int main(int argc, char** argv) {
       return 0;
     } else if (a == "--quiet" || a == "-q") {
       quiet = true;
-    } else if (a == "--out" || a == "--controller" || a == "--set" || a == "--params") {
+    } else if (a == "--out" || a == "--controller" || a == "--set" || a == "--params" ||
+               a == "--max-output") {
       const char* v = value(a.c_str());
       if (!v) return usage_error(a + " needs a value");
-      if (a == "--out")
+      if (a == "--max-output") {
+        char* end = nullptr;
+        max_output = std::strtod(v, &end);
+        if (end == v || *end != '\0' || !(max_output > 0) || !std::isfinite(max_output))
+          return usage_error(std::string("--max-output '") + v +
+                             "' is out of range (allowed: a number of bytes > 0)");
+      } else if (a == "--out")
         out = v;
       else if (a == "--controller")
         controller = v;
@@ -101,6 +113,17 @@ int main(int argc, char** argv) {
   } catch (const imavm::sim::InputError& e) {
     std::fprintf(stderr, "imavm_sim: error: %s\n", e.what());
     return 2;
+  }
+  for (const auto& sc : scenarios) {
+    const double bytes = imavm::sim::estimated_output_bytes(sc);
+    if (bytes > max_output) {
+      std::fprintf(stderr,
+                   "imavm_sim: error: %s: the run could write up to %.3g bytes (%.0f s x %.0f Hz rows of %zu "
+                   "columns), more than --max-output %.3g; raise --max-output or shorten the run\n",
+                   sc.file.c_str(), bytes, sc.duration, sc.control_rate,
+                   imavm::sim::signals_columns(1 + sc.follower_offsets.size()), max_output);
+      return 2;
+    }
   }
   const bool tty = !quiet && isatty(fileno(stderr));
   int index = 0;

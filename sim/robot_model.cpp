@@ -40,6 +40,17 @@ RobotModel load_robot_model(const std::string& path) {
   if (!base->inertial) fail(path, "base_link has no <inertial>");
   r.params.mass = base->inertial->mass;
   r.params.inertia_z = base->inertial->izz;
+  // urdfdom reads a mass or inertia it cannot parse (nan, text) as 0
+  auto num = [](double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
+  if (!(std::isfinite(r.params.mass) && r.params.mass > 0))
+    fail(path, "base_link <mass value> = " + num(r.params.mass) + " is out of range (allowed: (0, inf) kg)");
+  if (!(std::isfinite(r.params.inertia_z) && r.params.inertia_z > 0))
+    fail(path, "base_link <inertia izz> = " + num(r.params.inertia_z) +
+                   " is out of range (allowed: (0, inf) kg m^2)");
   if (!base->collision || !base->collision->geometry ||
       base->collision->geometry->type != urdf::Geometry::BOX)
     fail(path, "base_link needs a <collision> <box> (the footprint)");

@@ -23,6 +23,23 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// A copy of n without source marks, so that errors about it say "(from --set)" instead of
+/// pointing at line 1 of the scenario file.
+YAML::Node without_marks(const YAML::Node& n) {
+  if (n.IsScalar()) return YAML::Node(n.Scalar());
+  if (n.IsSequence()) {
+    YAML::Node out(YAML::NodeType::Sequence);
+    for (const auto& e : n) out.push_back(without_marks(e));
+    return out;
+  }
+  if (n.IsMap()) {
+    YAML::Node out(YAML::NodeType::Map);
+    for (const auto& kv : n) out[without_marks(kv.first)] = without_marks(kv.second);
+    return out;
+  }
+  return YAML::Node(n.Type());
+}
+
 /// Applies "a.b[2].c=VALUE" to root. The value is parsed as YAML (so lists work: v=[0.5,0]).
 void apply_override(YAML::Node& root, const std::string& spec) {
   const auto eq = spec.find('=');
@@ -31,7 +48,7 @@ void apply_override(YAML::Node& root, const std::string& spec) {
   const std::string key = spec.substr(0, eq), value = spec.substr(eq + 1);
   YAML::Node parsed;
   try {
-    parsed = YAML::Load(value);
+    parsed = without_marks(YAML::Load(value));
   } catch (const YAML::Exception& e) {
     throw InputError("--set " + spec + ": the value is not valid YAML: " + e.msg);
   }

@@ -107,9 +107,11 @@ struct SlaveStation::Impl {
     fs::create_directories(opt.out_dir, ec);
     fs::remove_all(tmp_dir, ec);
     if (!fs::create_directories(tmp_dir, ec))
-      throw Error("cannot create the output directory " + tmp_dir.string() + ": " + ec.message());
+      throw InputError("--out " + opt.out_dir + ": cannot create the output directory " + tmp_dir.string() +
+                       ": " + ec.message());
     csv.open(tmp_dir / "signals.csv");
-    if (!csv) throw Error("cannot write " + (tmp_dir / "signals.csv").string());
+    if (!csv)
+      throw InputError("--out " + opt.out_dir + ": cannot write " + (tmp_dir / "signals.csv").string());
     csv << "t";
     for (std::size_t i = 0; i < n; ++i) {
       const std::string r = i == 0 ? "leader" : "f" + std::to_string(i);

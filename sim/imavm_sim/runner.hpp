@@ -64,6 +64,15 @@ struct RunOptions {
   std::function<void(const HapticTraceSample&)> haptic_trace;
 };
 
+/// Columns of signals.csv for `robots` robots (leader included).
+constexpr std::size_t signals_columns(std::size_t robots) { return 23 + 9 * robots; }
+/// An upper bound of the bytes a run of the full duration writes: a signals.csv row per control
+/// step, each number at most 13 characters and its comma (summary and scenario files are a few kB).
+inline double estimated_output_bytes(const Scenario& sc) {
+  const double rows = sc.duration * sc.control_rate + 1;
+  return rows * double(signals_columns(1 + sc.follower_offsets.size())) * 14.0 + 65536.0;
+}
+
 /// Runs the scenario; throws InputError (bad URDF) or imavm::Error (internal failure).
 RunSummary run_scenario(const Scenario& sc, const RunOptions& opt);
 

@@ -620,6 +620,58 @@ TEST(Cli, BadUrdfIsBadInput) {
   EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
+// A URDF whose mass is not a positive number is reported as such (it used to read as a missing
+// collision box); urdfdom reads the unparsable 'nan' as 0.
+TEST(Cli, ANanMassInTheUrdfIsNamed) {
+  const fs::path dir = scratch("urdf_nan");
+  std::ofstream(dir / "robot.urdf") << "<robot name='x'><link name='base_link'><inertial><mass value='nan'/>"
+                                       "<inertia ixx='1' ixy='0' ixz='0' iyy='1' iyz='0' izz='1'/></inertial>"
+                                       "</link></robot>";
+  std::ofstream(dir / "s.yaml") << "robot: robot.urdf\nduration: 1\n";
+  const Proc p = sh(std::string(IMAVM_SIM_EXE) + " --quiet --out " + (dir / "out").string() + " " +
+                    (dir / "s.yaml").string());
+  EXPECT_EQ(p.code, 2);
+  EXPECT_NE(p.out.find("robot.urdf: base_link <mass value> = 0 is out of range (allowed: (0, inf) kg)"),
+            std::string::npos)
+      << p.out;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+// User errors outside the file are exit 2 too, each pointing at what to change: a --set value, an
+// output directory that cannot be made, a run whose log could exceed --max-output.
+TEST(Cli, UserErrorsOutsideTheFileAreExit2AndNameTheirPlace) {
+  const fs::path dir = scratch("user_errors");
+  const std::string sim =
+      std::string(IMAVM_SIM_EXE) + " --quiet " + kSource + "/config/scenarios/u_trap.yaml ";
+  struct Case {
+    std::string args, message;
+  };
+  const Case cases[] = {
+      {"--out " + (dir / "o1").string() + " --set duration=-1",
+       "u_trap.yaml: (from --set): duration: -1 is out of range"},
+      {"--out /proc/imavm_no_such_dir --set duration=1",
+       "--out /proc/imavm_no_such_dir: cannot create the output directory"},
+      {"--out " + (dir / "o2").string() +
+           " --set rates.physics=10000 --set rates.control=10000 --set duration=100000",
+       "the run could write up to 7e+11 bytes (100000 s x 10000 Hz rows of 50 columns), more than "
+       "--max-output 2e+09"},
+      {"--out " + (dir / "o3").string() + " --max-output -5", "--max-output '-5' is out of range"},
+  };
+  for (const Case& c : cases) {
+    const Proc p = sh(sim + c.args);
+    EXPECT_EQ(p.code, 2) << c.args << ": " << p.out;
+    EXPECT_NE(p.out.find(c.message), std::string::npos) << c.args << ": got\n" << p.out;
+  }
+  for (const char* o : {"o1", "o2", "o3"}) EXPECT_FALSE(fs::exists(dir / o)) << o;
+  // the bound is the log's true shape: a run's signals.csv has signals_columns() columns
+  const Proc ok = sh(sim + "--out " + (dir / "ok").string() + " --set duration=0.5");
+  ASSERT_EQ(ok.code, 0) << ok.out;
+  std::ifstream csv(dir / "ok/u_trap/signals.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(std::size_t(std::count(header.begin(), header.end(), ',') + 1), signals_columns(3));
+}
+
 TEST(Cli, SetOverridesAndOptions) {
   const fs::path dir = scratch("cli");
   const std::string sc = kSource + "/config/scenarios/corridor.yaml";
