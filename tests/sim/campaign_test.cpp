@@ -208,21 +208,22 @@ TEST(CampaignMetrics, SegmentBlockedMatchesExactGeometry) {
 // Contacts are told apart by kind: a follower started inside a box is a follower-obstacle contact,
 // two followers started overlapping are a robot-robot contact, and the leader touches nothing.
 TEST(CampaignMetrics, ContactsAreCountedByKind) {
+  // two followers on each other and one in a box from the start: the loader refuses such a file
+  // (they would be thrown apart), so the overlaps are set on the loaded scenario
   const fs::path dir = scratch("contacts");
   const fs::path f = write(dir / "s.yaml", R"(name: contacts
 duration: 3
 formation:
   leader: {pose: [0.0, 0.0, 0.0]}
-  followers:
-    - {offset: [-1.5, 0.15]}
-    - {offset: [-1.5, -0.15]}
-    - {offset: [-1.0, 3.0]}
-world:
-  obstacles:
-    - {type: box, center: [-1.0, 3.2], size: [0.4, 0.4]}
 operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
 )");
-  const Scenario sc = load_scenario(f.string(), {}, kParams);
+  Scenario sc = load_scenario(f.string(), {}, kParams);
+  sc.follower_offsets = {V2(-1.5, 0.15), V2(-1.5, -0.15), V2(-1.0, 3.0)};
+  Obstacle box;
+  box.type = Obstacle::Type::box;
+  box.center = V2(-1.0, 3.2);
+  box.size = V2(0.4, 0.4);
+  sc.obstacles.push_back(box);
   RunOptions opt;
   opt.write = false;
   const RunSummary s = run_scenario(sc, opt);
