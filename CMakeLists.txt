@@ -17,6 +17,7 @@ option(IMAVM_BUILD_SIM "Build the ODE multi-Mecanum simulator (ODE, FCL, urdfdom
 option(IMAVM_BUILD_APPS "Build the executables (imavm_sim; DDS master/slave when available)" ON)
 option(IMAVM_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(IMAVM_WERROR "Treat warnings as errors (CI turns this on)" OFF)
+option(IMAVM_BUILD_FUZZERS "Build the libFuzzer harnesses (clang only; the fuzz preset, scripts/fuzz.sh)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
@@ -58,6 +59,9 @@ if(IMAVM_BUILD_TESTS)
 endif()
 if(IMAVM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(IMAVM_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # ---------------------------------------------------------------- install and export

@@ -1,6 +1,8 @@
 // imavm_master: the operator side of the teleoperation link at 1 kHz (Fig. 1, left): haptic
 // device, Smith predictor (45)-(46), damping injection (47), passivity observer, mapping (8); sends
 // the command over Cyclone DDS and renders the feedback of imavm_slave.
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -9,6 +11,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "dds/joystick_device.hpp"
@@ -58,7 +61,7 @@ const char* kUsage =
     "\n"
     "exit codes: 0 completed, 2 bad input, 3 no slave or slave lost, 1 internal failure, 130 interrupted\n";
 
-/// One haptic tick of master_signals.csv, kept in memory during the run (written after it).
+/// One haptic tick of master_signals.csv (streamed to the file by RowStreamer).
 struct HapticRow {
   double t;                 ///< master time [s]
   float x[2], xdot[2];      ///< device displacement [m] and velocity [m/s] as read this tick
@@ -70,23 +73,73 @@ struct HapticRow {
   std::int8_t fresh;        ///< 1 when new feedback entered this tick
 };
 
-/// master_signals.csv: a header and one row per haptic tick.
-std::string haptic_csv(const std::vector<HapticRow>& rows) {
-  std::string out =
-      "t,x_x,x_y,xdot_x,xdot_y,f_h_x,f_h_y,F_render_x,F_render_y,b_x,b_y,f_m_x,f_m_y,feedback_gain,rtt,"
-      "passivity_margin,mode,fresh_feedback\n";
-  out.reserve(out.size() + rows.size() * 160);
+constexpr const char* kHapticHeader =
+    "t,x_x,x_y,xdot_x,xdot_y,f_h_x,f_h_y,F_render_x,F_render_y,b_x,b_y,f_m_x,f_m_y,feedback_gain,rtt,"
+    "passivity_margin,mode,fresh_feedback\n";
+
+/// Appends one row of master_signals.csv.
+void append_row(std::string& out, const HapticRow& r) {
   char b[320];
-  for (const HapticRow& r : rows) {
-    const int n = std::snprintf(
-        b, sizeof b,
-        "%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", r.t,
-        r.x[0], r.x[1], r.xdot[0], r.xdot[1], r.f_h[0], r.f_h[1], r.F[0], r.F[1], r.b[0], r.b[1], r.f_m[0],
-        r.f_m[1], r.gain, r.rtt, r.margin, r.mode, r.fresh);
-    out.append(b, std::size_t(n));
-  }
-  return out;
+  const int n = std::snprintf(
+      b, sizeof b, "%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n",
+      r.t, r.x[0], r.x[1], r.xdot[0], r.xdot[1], r.f_h[0], r.f_h[1], r.F[0], r.F[1], r.b[0], r.b[1], r.f_m[0],
+      r.f_m[1], r.gain, r.rtt, r.margin, r.mode, r.fresh);
+  out.append(b, std::size_t(n));
 }
+
+/// Streams master_signals.csv while the run goes on: the haptic loop appends rows to a
+/// preallocated array and publishes their count; a writer thread formats what is new and writes
+/// it, whole lines only, at least every 0.25 s. After a kill -9 the file is valid up to its last
+/// complete line (master_stats.json then still says "partial": true). The loop never blocks on
+/// the disk.
+class RowStreamer {
+ public:
+  RowStreamer(const std::string& path, const HapticRow* rows) : rows_(rows) {
+    f_ = std::fopen(path.c_str(), "w");
+    if (!f_) throw std::runtime_error("cannot write " + path);
+    std::fputs(kHapticHeader, f_);
+    std::fflush(f_);
+    thread_ = std::thread([this] { run(); });
+  }
+  ~RowStreamer() { finish(); }
+  /// The loop: rows [0, n) are complete.
+  void publish(std::size_t n) { published_.store(n, std::memory_order_release); }
+  /// Writes what is left and closes the file; false when a write failed.
+  bool finish() {
+    if (thread_.joinable()) {
+      stop_.store(true, std::memory_order_release);
+      thread_.join();
+      drain();
+      ok_ = ok_ && std::fclose(f_) == 0;
+      f_ = nullptr;
+    }
+    return ok_;
+  }
+
+ private:
+  void run() {
+    while (!stop_.load(std::memory_order_acquire)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+      drain();
+    }
+  }
+  void drain() {
+    const std::size_t n = published_.load(std::memory_order_acquire);
+    if (n == written_) return;
+    buf_.clear();
+    for (std::size_t i = written_; i < n; ++i) append_row(buf_, rows_[i]);
+    ok_ = ok_ && std::fwrite(buf_.data(), 1, buf_.size(), f_) == buf_.size() && std::fflush(f_) == 0;
+    written_ = n;
+  }
+  const HapticRow* rows_;
+  std::FILE* f_ = nullptr;
+  std::thread thread_;
+  std::atomic<std::size_t> published_{0};
+  std::atomic<bool> stop_{false};
+  std::size_t written_ = 0;
+  std::string buf_;
+  bool ok_ = true;
+};
 
 /// A feedback sample as it arrived (for the backward delay emulation).
 struct Arrived {
@@ -168,6 +221,13 @@ int main(int argc, char** argv) {
     LinkWatchdog watchdog(o.watchdog_s);
     std::vector<HapticRow> rows;
     rows.reserve(cap);
+    // the files exist from the start: the stats say "partial" until the run ends
+    std::error_code ec;
+    std::filesystem::create_directories(o.out, ec);
+    write_file_atomic(o.out + "/master_stats.json",
+                      "{\n  \"partial\": true,\n  \"note\": \"the master has not finished (or was killed): "
+                      "master_signals.csv is valid up to its last complete line\"\n}\n");
+    RowStreamer stream(o.out + "/master_signals.csv", rows.data());
     timer.start();
     const double t0 = monotonic_now();
     dds::RejectWarner rejected_fb("imavm_master", "feedback samples"),
@@ -275,6 +335,7 @@ int main(int argc, char** argv) {
         r.mode = master.feedback().mode == Mode::escape ? 1 : 0;
         r.fresh = fresh ? 1 : 0;
         rows.push_back(r);
+        stream.publish(rows.size());
       }
       if (k % 100 == 0) link.heartbeat(true);
       if (t - last_heard > 5.0) {
@@ -301,7 +362,7 @@ int main(int argc, char** argv) {
     char buf[1536];
     const int n = std::snprintf(
         buf, sizeof buf,
-        "{\n  \"device\": \"%s\",\n  \"haptic_loop\": %s,\n"
+        "{\n  \"partial\": false,\n  \"device\": \"%s\",\n  \"haptic_loop\": %s,\n"
         "  \"rtt_control_ms\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
         "  \"rtt_link_us\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
         "  \"one_way_us\": {\"note\": \"valid only when master and slave share CLOCK_MONOTONIC (one host)\", "
@@ -325,9 +386,7 @@ int main(int argc, char** argv) {
     js += "  \"feedback_watchdog\": {\"timeout_s\": " + std::to_string(watchdog.timeout()) +
           ", \"trip_count\": " + std::to_string(watchdog.trip_count()) +
           ", \"trips\": " + watchdog.trips_json(false) + "}\n}\n";
-    std::error_code ec;
-    std::filesystem::create_directories(o.out, ec);
-    write_file_atomic(o.out + "/master_signals.csv", haptic_csv(rows));
+    if (!stream.finish()) throw std::runtime_error("writing " + o.out + "/master_signals.csv failed");
     write_file_atomic(o.out + "/master_stats.json", js);
     if (!o.quiet)
       std::printf(

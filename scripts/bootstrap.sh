@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages imavm's build needs. Idempotent: when every package is already
 # present it makes no apt call. Works as root or through sudo.
 #
-#   scripts/bootstrap.sh [COMPONENT...]     COMPONENT: core tests bench sim apps plots all (default: all)
+#   scripts/bootstrap.sh [COMPONENT...]     COMPONENT: core tests bench sim apps plots fuzz all
+#                                           (default: all, which leaves out fuzz)
 #
 # Exit codes: 0 all present or installed, 1 installation failed, 2 bad usage.
 set -euo pipefail
@@ -14,17 +15,18 @@ declare -A pkgs=(
   [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev libcli11-dev nlohmann-json3-dev"
   [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev"
   [plots]="python3-matplotlib python3-numpy python3-yaml"
+  [fuzz]="clang-14 libclang-rt-14-dev"
 )
 order="core tests bench sim apps plots"
 
-usage() { sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; }
 
 components=()
 for arg in "$@"; do
   case "$arg" in
     -h|--help) usage; exit 0 ;;
     all) read -r -a components <<<"$order" ;;
-    core|tests|bench|sim|apps|plots) components+=("$arg") ;;
+    core|tests|bench|sim|apps|plots|fuzz) components+=("$arg") ;;
     *) echo "bootstrap: unknown component '$arg' (allowed: $order all)" >&2; exit 2 ;;
   esac
 done

@@ -125,6 +125,13 @@ struct SlaveStation::Impl {
       csv << "," << r << "_formation_err," << r << "_tau_x," << r << "_tau_y";
     }
     csv << ",min_clearance\n";
+    {
+      // removed when the run finishes; after a kill it says what the directory holds
+      std::ofstream mark(tmp_dir / "PARTIAL");
+      mark << "This run did not finish (the process was killed or stopped): signals.csv is valid up to its\n"
+              "last complete line, written at most one simulated second before the end; summary.json is "
+              "missing.\n";
+    }
     log_open = true;
   }
 
@@ -363,6 +370,10 @@ struct SlaveStation::Impl {
     put(min_c);
     row_.back() = '\n';
     csv << row_;
+    if (t >= next_flush_) {  // whole lines reach the file at least once per simulated second
+      csv.flush();
+      next_flush_ = t + 1.0;
+    }
   }
 
   void physics(double t) {
@@ -390,6 +401,10 @@ struct SlaveStation::Impl {
     sum.real_time_factor = wall > 0 ? sum.sim_time_s / wall : 0.0;
     if (!log_open) return sum;
     csv.close();
+    {
+      std::error_code mark_ec;
+      fs::remove(tmp_dir / "PARTIAL", mark_ec);
+    }
     if (!csv) throw Error("writing " + (tmp_dir / "signals.csv").string() + " failed");
     {
       std::ofstream js(tmp_dir / "summary.json");
@@ -419,6 +434,7 @@ struct SlaveStation::Impl {
     }
   }
 
+  double next_flush_ = 1.0;
   const Scenario& sc;
   RunOptions opt;
   std::mt19937_64& rng;

@@ -352,6 +352,20 @@ TEST(MasterSlave, KillingTheMasterBrakesTheFormation) {
   EXPECT_EQ(json_number(st, "restored_t"), -1) << st;
   const std::string s = slurp(out / "u_trap/summary.json");
   EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+  // the master's files after its kill -9: its 1 kHz log streamed up to a quarter second before,
+  // whole lines only, and its stats saying the run is partial
+  const std::string ms = slurp(out / "master/master_stats.json");
+  EXPECT_EQ(json_number(ms, "partial"), 1) << ms;
+  std::ifstream csv(out / "master/master_signals.csv");
+  std::string line;
+  std::size_t rows = 0;
+  ASSERT_TRUE(std::getline(csv, line));
+  const auto fields = std::count(line.begin(), line.end(), ',');
+  while (std::getline(csv, line)) {
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), fields) << "row " << rows << ": " << line;
+    ++rows;
+  }
+  EXPECT_GT(rows, 2500u);  // 3.5 s at 1 kHz after the start, less the master's wait and one flush
 }
 
 // Killing the slave (SIGKILL) leaves the operator without feedback: within the watchdog timeout
@@ -394,6 +408,46 @@ TEST(MasterSlave, KillingTheSlaveFadesTheForceFeedbackOut) {
     }
   }
   EXPECT_EQ(gain.back(), 0.0);
+  EXPECT_EQ(json_number(m, "partial"), 0) << m;
+  // the slave's files after its kill -9: the run's hidden directory, marked PARTIAL, with its
+  // signals.csv flushed once per simulated second, whole lines only
+  const fs::path tmp = out / ".u_trap.tmp";
+  EXPECT_TRUE(fs::exists(tmp / "PARTIAL"));
+  EXPECT_FALSE(fs::exists(out / "u_trap"));
+  std::ifstream csv(tmp / "signals.csv");
+  std::string line;
+  std::size_t rows = 0;
+  ASSERT_TRUE(std::getline(csv, line));
+  const auto fields = std::count(line.begin(), line.end(), ',');
+  while (std::getline(csv, line)) {
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), fields) << "row " << rows << ": " << line;
+    ++rows;
+  }
+  EXPECT_GE(rows, 20u);  // at least the first simulated second at 20 Hz, before the kill at 3.5 s
+}
+
+// SIGTERM or SIGINT ends a session cleanly: both executables stop their loops, write every file of
+// the run so far and exit 130 (the slave 0 when the master's goodbye reached it first); nothing is
+// left marked partial.
+TEST(MasterSlave, SigtermWritesTheRunSoFar) {
+  const fs::path out = scratch("sigterm");
+  UTrapPair pair(out, 19);
+  ASSERT_TRUE(pair.started());
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  // both at once (the slave may see the master's goodbye first: then it ends the session normally)
+  pair.master.signal(SIGINT);
+  pair.slave.signal(SIGTERM);
+  ASSERT_EQ(pair.master.wait(10), 130) << pair.master.output();
+  const int slave_code = pair.slave.wait(10);
+  EXPECT_TRUE(slave_code == 130 || slave_code == 0) << slave_code << "\n" << pair.slave.output();
+  const std::string s = slurp(out / "u_trap/summary.json");
+  EXPECT_GT(json_number(s, "sim_time_s"), 0.5) << s;
+  EXPECT_LT(json_number(s, "sim_time_s"), 8.5) << s;
+  EXPECT_FALSE(fs::exists(out / ".u_trap.tmp"));
+  EXPECT_TRUE(fs::exists(out / "u_trap/slave_stats.json"));
+  const std::string m = slurp(out / "master/master_stats.json");
+  EXPECT_EQ(json_number(m, "partial"), 0) << m;
+  EXPECT_GT(column(out / "master/master_signals.csv", "t").size(), 1000u);
 }
 
 // A link that goes silent and comes back: the master is stopped (SIGSTOP: every thread, Cyclone's
