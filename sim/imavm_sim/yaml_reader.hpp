@@ -3,6 +3,7 @@
 /// Strict reading of YAML input files (scenarios, parameter files, campaigns): every error is an
 /// InputError naming file:line:column, the key path, what was found and what is allowed.
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -103,6 +104,41 @@ namespace detail {
 inline std::string mark_of(const std::string& file, const YAML::Mark& m) {
   return file + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
 }
+/// Counts the parser's events and stops it past a budget. yaml-cpp 0.7 can loop on some malformed
+/// input (a 283-byte file found by the loader's fuzzer made it allocate nodes without end), so the
+/// file is parsed once with this handler, which builds nothing, before it is loaded.
+class EventBudget : public YAML::EventHandler {
+ public:
+  EventBudget(const std::string& file, std::size_t budget) : file_(file), left_(budget) {}
+  void OnDocumentStart(const YAML::Mark& m) override { spend(m); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& m, YAML::anchor_t) override { spend(m); }
+  void OnAlias(const YAML::Mark& m, YAML::anchor_t) override { spend(m); }
+  void OnScalar(const YAML::Mark& m, const std::string&, YAML::anchor_t, const std::string&) override {
+    spend(m);
+  }
+  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {
+    spend(m);
+  }
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {
+    spend(m);
+  }
+  void OnMapEnd() override {}
+
+ private:
+  void spend(const YAML::Mark& m) {
+    if (left_-- == 0)
+      throw InputError(mark_of(file_, m) +
+                       ": more YAML events than a scenario can hold (the parser did not " +
+                       "converge on this input: malformed YAML)");
+  }
+  std::string file_;
+  std::size_t left_;
+};
+
 /// Walks the tree with aliases expanded: keys must be scalars and unique within their mapping,
 /// nesting and the expanded size stay within the limits.
 inline void check_tree(const std::string& file, const YAML::Node& n, int depth, std::size_t& visited,
@@ -161,6 +197,13 @@ inline YAML::Node load_file(const std::string& path, const YamlLimits& lim = {})
   text.resize(static_cast<std::size_t>(in.gcount()));
   std::vector<YAML::Node> docs;
   try {
+    {
+      std::istringstream probe(text);
+      YAML::Parser parser(probe);
+      detail::EventBudget budget(path, lim.max_nodes);
+      while (parser.HandleNextDocument(budget)) {
+      }
+    }
     docs = YAML::LoadAll(text);
   } catch (const YAML::Exception& e) {
     throw InputError(detail::mark_of(path, e.mark) + ": malformed YAML: " + e.msg);

@@ -547,6 +547,8 @@ const Bad kBad[] = {
     {"second_document", "duration: 10\n---\nduration: 20\n",
      "a second YAML document ('---'); the file must hold exactly one"},
     {"alias_bomb", kAliasBomb.c_str(), "YAML nodes with aliases expanded"},
+    // yaml-cpp 0.7 loops on this, allocating without end (found by scripts/fuzz.sh)
+    {"parser_loop", ", y\nc:\n", "bad.yaml:1:1: more YAML events than a scenario can hold"},
     {"deep_nesting", kDeep.c_str(), "nested deeper than 64 levels"},
     {"name_with_a_quote", "name: 'a\"b'\n",
      "name: 'a\"b' is not allowed (allowed: 1 to 64 of A-Z a-z 0-9 _ - ."},
