@@ -32,6 +32,15 @@ if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
     dds/joystick_device.cpp
     dds/session.cpp)
   target_include_directories(imavm_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
+  # DDS Security's plugins: Debian ships them beside libddsc, outside the loader's search path
+  find_library(IMAVM_DDS_SECURITY_AUTH dds_security_auth
+    PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian ${CMAKE_INSTALL_FULL_LIBDIR})
+  if(IMAVM_DDS_SECURITY_AUTH)
+    get_filename_component(imavm_dds_security_libdir "${IMAVM_DDS_SECURITY_AUTH}" DIRECTORY)
+  else()
+    set(imavm_dds_security_libdir "${CMAKE_INSTALL_FULL_LIBDIR}")
+  endif()
+  target_compile_definitions(imavm_dds PRIVATE IMAVM_DDS_SECURITY_LIBDIR="${imavm_dds_security_libdir}")
   target_link_libraries(imavm_dds
     PUBLIC imavm::sim CycloneDDS::ddsc
     PRIVATE imavm_link_idl imavm_warnings_basic)

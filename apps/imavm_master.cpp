@@ -40,6 +40,8 @@ const char* kUsage =
     "options:\n"
     "  --device DEV        virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API)\n"
     "  --domain N          DDS domain id (default 0)\n"
+    "  --security DIR      DDS Security: authenticated, access-controlled, encrypted (the material\n"
+    "                      of scripts/make_security.sh DIR; the other side needs the same DIR's)\n"
     "  --out DIR           writes DIR/master_stats.json and DIR/master_signals.csv, one row per\n"
     "                      haptic tick (default: out)\n"
     "  --wait S            how long to wait for the slave (default 30 s)\n"

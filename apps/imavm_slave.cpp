@@ -34,6 +34,8 @@ const char* kUsage =
     "options:\n"
     "  --watchdog S        brake the formation when no command arrived for S s (default 0.2)\n"
     "  --domain N          DDS domain id (default 0)\n"
+    "  --security DIR      DDS Security: authenticated, access-controlled, encrypted (the material\n"
+    "                      of scripts/make_security.sh DIR; the other side needs the same DIR's)\n"
     "  --out DIR           output directory (default: out)\n"
     "  --wait S            how long to wait for the master's first command (default 30 s)\n"
     "  --controller NAME   imavm | apf | modulation\n"

@@ -13,7 +13,7 @@ declare -A pkgs=(
   [tests]="libgtest-dev libgmock-dev parallel"
   [bench]="libbenchmark-dev"
   [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev libcli11-dev nlohmann-json3-dev"
-  [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev"
+  [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev openssl"
   [plots]="python3-matplotlib python3-numpy python3-yaml"
   [fuzz]="clang-14 libclang-rt-14-dev"
 )

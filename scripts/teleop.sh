@@ -4,8 +4,10 @@
 #
 #   scripts/teleop.sh SCENARIO.yaml [--out DIR] [--domain N] [--device virtual|js|js:PATH]
 #                     [--watchdog S] [--slave-spin US] [--master-spin US] [--pin]
-#                     [--set KEY=VALUE]... [--build DIR]
+#                     [--set KEY=VALUE]... [--build DIR] [--security DIR]
 #
+# --security DIR: DDS Security for both (authenticated, access-controlled, encrypted); DIR is made
+# by scripts/make_security.sh DIR when it does not exist yet.
 # --watchdog S goes to both: the slave brakes after S s without a command, the master fades the
 # force feedback out after S s without feedback (default 0.2 s each).
 # --pin (2+ CPUs): the master's loop on CPU 0 with its DDS threads on CPU 1, the slave the other
@@ -21,7 +23,7 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 scenario="" out="out/teleop" domain=0 build="" common=() master_only=() slave_only=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --domain) domain="$2"; shift 2 ;;
     --build) build="$2"; shift 2 ;;
@@ -37,6 +39,9 @@ while [ $# -gt 0 ]; do
       fi
       shift ;;
     --set) common+=(--set "$2"); shift 2 ;;
+    --security)
+      [ -d "$2" ] || "$here/scripts/make_security.sh" "$2"
+      common+=(--security "$2"); shift 2 ;;
     -*) echo "teleop: unknown option '$1'" >&2; exit 2 ;;
     *) scenario="$1"; shift ;;
   esac

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <ctime>
+#include <filesystem>
 
 namespace imavm::dds {
 
@@ -102,8 +103,46 @@ struct Link::Sinks {
   Sink<imavm_msgs_Heartbeat> heartbeat;
 };
 
-Link::Link(Role role, std::uint32_t domain) : role_(role), sinks_(std::make_unique<Sinks>()) {
-  participant_ = check(dds_create_participant(dds_domainid_t(domain), nullptr, nullptr), "the participant");
+namespace {
+/// The participant QoS of DDS Security (OMG DDS Security 1.1, Cyclone's built-in plugins).
+void security_qos(dds_qos_t* q, Role role, const std::string& dir) {
+  namespace fs = std::filesystem;
+  const std::string who = role == Role::master ? "master" : "slave";
+  const std::string files[] = {dir + "/ca_cert.pem", dir + "/" + who + "_cert.pem",
+                               dir + "/" + who + "_key.pem", dir + "/governance.p7s",
+                               dir + "/permissions.p7s"};
+  for (const auto& f : files)
+    if (!fs::is_regular_file(f))
+      throw LinkError("--security " + dir + ": " + f + " is missing (make it with scripts/make_security.sh " +
+                      dir + ")");
+  const std::string lib = IMAVM_DDS_SECURITY_LIBDIR;
+  auto file = [](const std::string& f) { return "file:" + fs::absolute(f).string(); };
+  dds_qset_prop(q, "dds.sec.auth.library.path", (lib + "/libdds_security_auth.so").c_str());
+  dds_qset_prop(q, "dds.sec.auth.library.init", "init_authentication");
+  dds_qset_prop(q, "dds.sec.auth.library.finalize", "finalize_authentication");
+  dds_qset_prop(q, "dds.sec.auth.identity_ca", file(files[0]).c_str());
+  dds_qset_prop(q, "dds.sec.auth.identity_certificate", file(files[1]).c_str());
+  dds_qset_prop(q, "dds.sec.auth.private_key", file(files[2]).c_str());
+  dds_qset_prop(q, "dds.sec.crypto.library.path", (lib + "/libdds_security_crypto.so").c_str());
+  dds_qset_prop(q, "dds.sec.crypto.library.init", "init_crypto");
+  dds_qset_prop(q, "dds.sec.crypto.library.finalize", "finalize_crypto");
+  dds_qset_prop(q, "dds.sec.access.library.path", (lib + "/libdds_security_ac.so").c_str());
+  dds_qset_prop(q, "dds.sec.access.library.init", "init_access_control");
+  dds_qset_prop(q, "dds.sec.access.library.finalize", "finalize_access_control");
+  dds_qset_prop(q, "dds.sec.access.permissions_ca", file(files[0]).c_str());
+  dds_qset_prop(q, "dds.sec.access.governance", file(files[3]).c_str());
+  dds_qset_prop(q, "dds.sec.access.permissions", file(files[4]).c_str());
+}
+}  // namespace
+
+Link::Link(Role role, std::uint32_t domain, const std::string& security_dir)
+    : role_(role), sinks_(std::make_unique<Sinks>()) {
+  Qos pq;
+  if (!security_dir.empty()) security_qos(pq.q, role, security_dir);
+  participant_ =
+      check(dds_create_participant(dds_domainid_t(domain), security_dir.empty() ? nullptr : pq.q, nullptr),
+            security_dir.empty() ? "the participant"
+                                 : "the secure participant (see Cyclone's log for the security plugins)");
   try {
     create_endpoints();
   } catch (...) {

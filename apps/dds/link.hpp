@@ -84,8 +84,12 @@ enum class Role : std::uint32_t { master = 0, slave = 1 };
 
 class Link {
  public:
-  /// Joins `domain` in `role`. Throws LinkError.
-  Link(Role role, std::uint32_t domain);
+  /// Joins `domain` in `role`. With `security_dir` (made by scripts/make_security.sh) the
+  /// participant uses Cyclone's DDS Security plugins: it authenticates with DIR/ROLE_cert.pem and
+  /// ROLE_key.pem against DIR/ca_cert.pem and is held to DIR/governance.p7s and permissions.p7s,
+  /// so only an authenticated master can command and every sample is encrypted. Throws LinkError
+  /// (a missing file, a plugin that cannot be loaded, a certificate the CA did not sign).
+  Link(Role role, std::uint32_t domain, const std::string& security_dir = "");
   ~Link();
   Link(const Link&) = delete;
   Link& operator=(const Link&) = delete;

@@ -75,8 +75,9 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
       continue;
     }
     const bool takes_value = a == "--set" || a == "--params" || a == "--out" || a == "--domain" ||
-                             a == "--wait" || a == "--controller" || a == "--spin" || a == "--watchdog" ||
-                             (master && a == "--device") || (!master && a == "--feedback-every");
+                             a == "--security" || a == "--wait" || a == "--controller" || a == "--spin" ||
+                             a == "--watchdog" || (master && a == "--device") ||
+                             (!master && a == "--feedback-every");
     if (takes_value) {
       const char* v = value();
       if (!v) return usage_error(program, a + " needs a value");
@@ -88,6 +89,11 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
         o.params = s;
       } else if (a == "--out") {
         o.out = s;
+      } else if (a == "--security") {
+        if (!std::filesystem::is_directory(s))
+          return usage_error(
+              program, "--security '" + s + "' is not a directory (make one with scripts/make_security.sh)");
+        o.security = s;
       } else if (a == "--controller") {
         o.sets.push_back("controller=" + s);
       } else if (a == "--device") {
@@ -179,7 +185,7 @@ std::unique_ptr<Link> open_link(Role role, const SessionOptions& o, int loop_pri
     if (!enable_realtime(dds_priority, &why))
       std::fprintf(stderr, "%s: warning: running without real-time priority (%s)\n", program, why.c_str());
   }
-  auto link = std::make_unique<Link>(role, o.domain);
+  auto link = std::make_unique<Link>(role, o.domain, o.security);
   if (dds_cpu != o.cpu) pin(o.cpu, have_mask ? &all : nullptr, program);
   if (o.realtime) set_thread_priority(loop_priority);
   return link;

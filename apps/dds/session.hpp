@@ -22,6 +22,7 @@ struct SessionOptions {
   std::string params;  ///< defaults file; empty: the installed one
   std::string out = "out";
   std::uint32_t domain = 0;  ///< DDS domain id
+  std::string security;      ///< DDS Security directory (scripts/make_security.sh); empty: none
   double wait_s = 30.0;      ///< how long to wait for the other process
   bool realtime = true;      ///< try SCHED_FIFO
   int cpu = -1;              ///< pin the loop thread to this CPU; -1: no pinning

@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
@@ -270,6 +271,53 @@ TEST(MasterSlave, AnIntruderOnTheDomainIsIgnoredAndCounted) {
   EXPECT_GE(*std::min_element(intent.begin(), intent.end()), 0.0);
   const std::string s = slurp(out / "u_trap/summary.json");
   EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+}
+
+// DDS Security (scripts/make_security.sh, --security DIR): the pair completes the U-trap
+// authenticated and encrypted; a program on the domain without credentials never reaches the slave
+// at all (not one of its 3000 commands arrives, so none is even counted as foreign), and a master
+// whose identity another CA signed cannot join (exit 3 after its wait).
+TEST(MasterSlave, DdsSecurityAdmitsOnlyTheAuthenticatedPair) {
+  const fs::path out = scratch("security");
+  const fs::path sec = out / "sec", other = out / "other_ca";
+  for (const fs::path& d : {sec, other}) {
+    const std::string mk =
+        kSource + "/scripts/make_security.sh " + d.string() + " > " + (out / "mk.log").string() + " 2>&1";
+    ASSERT_EQ(std::system(mk.c_str()), 0) << slurp(out / "mk.log");
+  }
+  const std::vector<std::string> secure = {"--set", "duration=9", "--security", sec.string()};
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 18, secure), out / "slave.log");
+  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 18, secure), out / "master.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  {
+    imavm::dds::Link intruder(imavm::dds::Role::master, 18);  // no credentials
+    for (int k = 0; k < 3000; ++k) {
+      imavm_msgs_OperatorCommand c{};
+      c.seq = std::uint64_t(k);
+      c.stamp = 1e-3 * k;
+      c.v_s[0] = -0.5;
+      c.intent[0] = -0.7;
+      c.stop = k >= 2980;
+      intruder.send(c);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
+  Process impostor(cmd(IMAVM_MASTER_EXE, kUTrap, out / "impostor", 18,
+                       {"--set", "duration=9", "--security", other.string(), "--wait", "2"}),
+                   out / "impostor.log");
+  ASSERT_EQ(master.wait(30), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+  EXPECT_EQ(impostor.wait(15), 3) << impostor.output();
+  EXPECT_NE(impostor.output().find("no imavm_slave on DDS domain 18"), std::string::npos)
+      << impostor.output();
+  const std::string st = slurp(out / "u_trap/slave_stats.json");
+  EXPECT_EQ(json_number_in(st, "commands_checked", "foreign_writer"), 0) << st;
+  EXPECT_GT(json_number_in(st, "commands_checked", "accepted"), 5000) << st;
+  EXPECT_EQ(json_number(st, "master_ended_session"), 0) << st;
+  const auto intent = column(out / "u_trap/signals.csv", "intent_long");
+  ASSERT_GT(intent.size(), 100u);
+  EXPECT_GE(*std::min_element(intent.begin(), intent.end()), 0.0);
 }
 
 // The delay experiments over the real link: with the channel of Eq. (12) varying sinusoidally
