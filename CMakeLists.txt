@@ -61,7 +61,7 @@ if(IMAVM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 if(IMAVM_BUILD_FUZZERS)
-  add_subdirectory(fuzz)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---------------------------------------------------------------- install and export

@@ -1,23 +1,37 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer harnesses (clang 14, ASan + UBSan: the fuzz preset) and runs each for
-# SECONDS (default 60), the scenario loader from the shipped scenarios as its seed corpus. A crash,
-# a sanitizer report, a timeout (5 s per input) or more than 2 GB of memory stops it with the input
-# saved as build/fuzz/crash-*; exit 0 means none was found in that time.
+# Builds the libFuzzer harnesses of tests/fuzz/ (clang 14, ASan + UBSan: the fuzz preset) and runs
+# both side by side for SECONDS each (default 60): the scenario loader from its seed corpus
+# (tests/fuzz/corpus/scenario/ and the shipped scenarios and campaigns), the link's sample checks
+# from scratch. An input that crashes, trips a sanitizer, takes over 10 s or over 2 GB stops the
+# run with the input saved as build/fuzz/{crash,timeout,oom}-*; exit 0: none found in that time.
 #
 #   scripts/fuzz.sh [SECONDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-60}"
-scripts/bootstrap.sh core sim apps fuzz
+scripts/bootstrap.sh core sim apps fuzz >/dev/null
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz --target imavm_fuzz_scenario imavm_fuzz_sample_check
-corpus=build/fuzz/corpus
-mkdir -p "$corpus/scenario" "$corpus/sample_check"
-cp config/scenarios/*.yaml config/campaigns/*.yaml "$corpus/scenario/"
+root=$PWD
 cd build/fuzz
+rm -f crash-* timeout-* oom-* leak-*
+mkdir -p corpus/scenario corpus/sample_check
+cp "$root"/tests/fuzz/corpus/scenario/* "$root"/config/scenarios/*.yaml "$root"/config/campaigns/*.yaml corpus/scenario/
+pids=()
 for t in scenario sample_check; do
-  echo "== imavm_fuzz_$t, $secs s"
-  ./fuzz/imavm_fuzz_$t -max_total_time="$secs" -timeout=5 -rss_limit_mb=2048 -print_final_stats=1 \
-    "corpus/$t" 2>&1 | grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|stat::peak_rss_mb|==[0-9]+==ERROR|SUMMARY)" || true
-  if ls crash-* leak-* timeout-* oom-* >/dev/null 2>&1; then echo "fuzz: found a failing input: $(ls crash-* leak-* timeout-* oom-* 2>/dev/null)"; exit 1; fi
+  ./tests/fuzz/imavm_fuzz_$t -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+    "corpus/$t" > "fuzz_$t.log" 2>&1 &
+  pids+=($!)
 done
+status=0
+for p in "${pids[@]}"; do wait "$p" || status=1; done
+for t in scenario sample_check; do
+  runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "fuzz_$t.log")
+  rss=$(sed -n 's/^stat::peak_rss_mb: *//p' "fuzz_$t.log")
+  echo "fuzz: imavm_fuzz_$t: ${runs:-?} inputs in $secs s, peak RSS ${rss:-?} MB"
+done
+if [ $status -ne 0 ] || ls crash-* timeout-* oom-* leak-* >/dev/null 2>&1; then
+  echo "fuzz: failing input(s): $(ls crash-* timeout-* oom-* leak-* 2>/dev/null | tr '\n' ' ')" >&2
+  grep -h -A12 "ERROR\|runtime error" fuzz_*.log | head -40 >&2 || true
+  exit 1
+fi

@@ -1,4 +1,4 @@
-# libFuzzer harnesses (clang): the scenario loader and the link's sample checks. The fuzz preset
+# libFuzzer harnesses (clang), built from the top level with IMAVM_BUILD_FUZZERS: the scenario loader and the link's sample checks. The fuzz preset
 # instruments everything with -fsanitize=fuzzer-no-link,address,undefined; the harnesses link
 # libFuzzer's main. Run them with scripts/fuzz.sh.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

@@ -22,6 +22,13 @@ bool take(const std::uint8_t*& p, std::size_t& left, T& out) {
 void require(bool ok) {
   if (!ok) std::abort();
 }
+/// A C bool as the CDR decoder leaves it (0 or 1), from whatever bytes the input put there; read
+/// through unsigned char, since loading a bool that holds another value is undefined.
+void fix_bool(bool& b) {
+  unsigned char raw = 0;
+  std::memcpy(&raw, &b, 1);
+  b = (raw & 1u) != 0;
+}
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -41,7 +48,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       case 0: {
         imavm_msgs_OperatorCommand c{};
         if (!take(p, left, c)) return 0;
-        c.stop = c.stop ? 1 : 0;  // a C bool holds 0 or 1 on the wire
+        fix_bool(c.stop);
         if (commands.check(c, writer) == Reject::none) {
           require(std::isfinite(c.stamp) && std::isfinite(c.rtt) && c.rtt >= 0 && c.rtt <= lim.max_rtt);
           require(std::hypot(c.v_s[0], c.v_s[1]) <= lim.max_speed);
@@ -66,10 +73,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       default: {
         imavm_msgs_FormationState s{};
         if (!take(p, left, s)) return 0;
-        s.braking = s.braking ? 1 : 0;
-        s.finished = s.finished ? 1 : 0;
-        s.goal_reached = s.goal_reached ? 1 : 0;
-        for (auto& r : s.robots) r.in_contact = r.in_contact ? 1 : 0;
+        fix_bool(s.braking);
+        fix_bool(s.finished);
+        fix_bool(s.goal_reached);
+        for (auto& r : s.robots) fix_bool(r.in_contact);
         if (state.check(s, writer) == Reject::none)
           require(s.robot_count >= 1 && s.robot_count <= imavm_msgs_MAX_ROBOTS);
         break;
