@@ -40,6 +40,7 @@ const char* kUsage =
     "options:\n"
     "  --device DEV        virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API)\n"
     "  --domain N          DDS domain id (default 0)\n"
+    "  --max-output BYTES  refuse a session whose files could exceed this (default 2e9)\n"
     "  --security DIR      DDS Security: authenticated, access-controlled, encrypted (the material\n"
     "                      of scripts/make_security.sh DIR; the other side needs the same DIR's)\n"
     "  --out DIR           writes DIR/master_stats.json and DIR/master_signals.csv, one row per\n"

@@ -34,6 +34,7 @@ const char* kUsage =
     "options:\n"
     "  --watchdog S        brake the formation when no command arrived for S s (default 0.2)\n"
     "  --domain N          DDS domain id (default 0)\n"
+    "  --max-output BYTES  refuse a session whose files could exceed this (default 2e9)\n"
     "  --security DIR      DDS Security: authenticated, access-controlled, encrypted (the material\n"
     "                      of scripts/make_security.sh DIR; the other side needs the same DIR's)\n"
     "  --out DIR           output directory (default: out)\n"

@@ -1,5 +1,7 @@
 #include "session.hpp"
 
+#include "imavm_sim/runner.hpp"
+
 #include <sched.h>
 #include <unistd.h>
 
@@ -75,9 +77,9 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
       continue;
     }
     const bool takes_value = a == "--set" || a == "--params" || a == "--out" || a == "--domain" ||
-                             a == "--security" || a == "--wait" || a == "--controller" || a == "--spin" ||
-                             a == "--watchdog" || (master && a == "--device") ||
-                             (!master && a == "--feedback-every");
+                             a == "--max-output" || a == "--security" || a == "--wait" ||
+                             a == "--controller" || a == "--spin" || a == "--watchdog" ||
+                             (master && a == "--device") || (!master && a == "--feedback-every");
     if (takes_value) {
       const char* v = value();
       if (!v) return usage_error(program, a + " needs a value");
@@ -89,6 +91,10 @@ int parse_session(int argc, char** argv, const char* program, const char* usage,
         o.params = s;
       } else if (a == "--out") {
         o.out = s;
+      } else if (a == "--max-output") {
+        if (!to_number(s, 1, 1e15, d))
+          return usage_error(program, "--max-output '" + s + "' is out of range (allowed: 1..1e15 bytes)");
+        o.max_output = d;
       } else if (a == "--security") {
         if (!std::filesystem::is_directory(s))
           return usage_error(
@@ -149,6 +155,18 @@ int begin_session(int argc, char** argv, const char* program, const char* usage,
                   SessionOptions& o, sim::Scenario& sc) {
   if (const int rc = parse_session(argc, argv, program, usage, master, o); rc >= 0) return rc;
   if (!load_session_scenario(o, program, sc)) return exit_bad_input;
+  // the slave writes the run's log (a row per control step), the master its 1 kHz log (a row of
+  // at most 18 fields of 14 bytes per haptic tick, for the duration and its 30 s of margin)
+  const double bytes =
+      master ? (sc.duration + 30.0) * sc.physics_rate * 18 * 14 : sim::estimated_output_bytes(sc);
+  if (bytes > o.max_output) {
+    std::fprintf(
+        stderr,
+        "%s: error: %s: the session could write up to %.3g bytes, more than --max-output %.3g; raise "
+        "--max-output or shorten the run\n",
+        program, sc.file.c_str(), bytes, o.max_output);
+    return exit_bad_input;
+  }
   install_signal_handlers();
   return -1;
 }

@@ -23,6 +23,7 @@ struct SessionOptions {
   std::string out = "out";
   std::uint32_t domain = 0;  ///< DDS domain id
   std::string security;      ///< DDS Security directory (scripts/make_security.sh); empty: none
+  double max_output = 2e9;   ///< refuse a session whose files could exceed this [bytes]
   double wait_s = 30.0;      ///< how long to wait for the other process
   bool realtime = true;      ///< try SCHED_FIFO
   int cpu = -1;              ///< pin the loop thread to this CPU; -1: no pinning

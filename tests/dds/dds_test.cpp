@@ -597,6 +597,8 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
       {{"--domain", "999"}, "--domain '999' is out of range (allowed: integer 0..230)"},
       {{"--watchdog", "0"}, "--watchdog '0' is out of range (allowed: 0.01..10 s)"},
       {{"--feedback-every", "2"}, "unknown option '--feedback-every'"},
+      {{"--max-output", "1e5"}, "the session could write up to 3.02e+07 bytes, more than --max-output 1e+05"},
+      {{"--security", "/nonexistent"}, "--security '/nonexistent' is not a directory"},
       {{"--bogus"}, "unknown option '--bogus'"}};
   int i = 0;
   for (const auto& c : cases) {
@@ -606,6 +608,8 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
   }
   const std::vector<Case> slave_cases{
       {{"--watchdog", "-1"}, "--watchdog '-1' is out of range (allowed: 0.01..10 s)"},
+      {{"--max-output", "1000"},
+       "the session could write up to 1.33e+06 bytes, more than --max-output 1e+03"},
       {{"--spin", "901"}, "--spin '901' is out of range (allowed: 0..900 us)"},
       {{"--feedback-every", "0"}, "--feedback-every '0' is out of range (allowed: integer 1..1000 ticks)"},
       {{"--dds-cpu", "4096"}, "--dds-cpu '4096' is out of range (allowed: integer -1.."}};
