@@ -21,6 +21,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <regex>
 #include <sstream>
@@ -155,6 +156,24 @@ std::vector<std::string> cmd(const char* exe, const std::string& scenario, const
   return v;
 }
 
+/// The rows of a CSV log after its header, each checked to have the header's number of fields
+/// (a log cut by a kill must end on a whole line).
+std::size_t complete_rows(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  std::size_t rows = 0;
+  if (!std::getline(in, line)) {
+    ADD_FAILURE() << csv << " has no header";
+    return 0;
+  }
+  const auto fields = std::count(line.begin(), line.end(), ',');
+  while (std::getline(in, line)) {
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), fields) << csv << " row " << rows << ": " << line;
+    ++rows;
+  }
+  return rows;
+}
+
 /// An imavm_slave and an imavm_master on `domain` running the U-trap for 9 s, their logs and
 /// files in `out` (the master's in out/master).
 struct UTrapPair {
@@ -271,6 +290,52 @@ TEST(MasterSlave, AnIntruderOnTheDomainIsIgnoredAndCounted) {
   EXPECT_GE(*std::min_element(intent.begin(), intent.end()), 0.0);
   const std::string s = slurp(out / "u_trap/summary.json");
   EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+}
+
+// A burst of NaN and inf commands from the session's own master (here a program in the test that
+// commands the slave alone: forward, then 500 non-finite commands, then forward again, then stop)
+// is dropped sample by sample and counted, the watchdog treating the burst as silence; the run goes
+// on to the master's stop with exit 0, its files complete, no NaN in the log.
+TEST(MasterSlave, ANanBurstFromTheMasterIsDroppedAndTheRunGoesOn) {
+  const fs::path out = scratch("nan_burst");
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out, 17, {"--set", "duration=30"}), out / "slave.log");
+  ASSERT_TRUE(slave.started());
+  {
+    imavm::dds::Link master(imavm::dds::Role::master, 17);
+    const double t0 = imavm::dds::monotonic_now();
+    std::uint64_t seq = 0;
+    auto send = [&](double vx, bool stop) {
+      imavm_msgs_OperatorCommand c{};
+      c.seq = seq++;
+      c.stamp = imavm::dds::monotonic_now() - t0;
+      c.sent = imavm::dds::monotonic_now();
+      c.v_s[0] = vx;
+      c.intent[0] = std::isfinite(vx) ? vx : 0.0;
+      c.rtt = 0.1;
+      c.stop = stop;
+      master.send(c);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    };
+    for (int k = 0; k < 4000; ++k) send(0.3, false);  // waits out the slave's start, then drives
+    for (int k = 0; k < 500; ++k) send(k % 2 ? std::nan("") : std::numeric_limits<double>::infinity(), false);
+    for (int k = 0; k < 2000; ++k) send(0.3, false);
+    for (int k = 0; k < 20; ++k) send(0.0, true);
+  }
+  ASSERT_EQ(slave.wait(20), 0) << slave.output();
+  const std::string st = slurp(out / "u_trap/slave_stats.json");
+  EXPECT_EQ(json_number(st, "master_ended_session"), 1) << st;
+  EXPECT_EQ(json_number_in(st, "commands_checked", "non_finite"), 500) << st;
+  EXPECT_NE(slave.output().find("commands in the last second (non-finite "), std::string::npos)
+      << slave.output();
+  // dropped commands are silence: 0.5 s of them trips the 0.2 s watchdog (the formation brakes),
+  // and the valid commands after them restore the link
+  EXPECT_NE(slave.output().find("watchdog: no command for"), std::string::npos) << slave.output();
+  EXPECT_NE(slave.output().find("link restored"), std::string::npos) << slave.output();
+  for (const char* col : {"cmd_long", "leader_x", "F_master_x"}) {
+    const auto v = column(out / "u_trap/signals.csv", col);
+    ASSERT_GT(v.size(), 50u);
+    EXPECT_TRUE(std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) << col;
+  }
 }
 
 // DDS Security (scripts/make_security.sh, --security DIR): the pair completes the U-trap
@@ -404,16 +469,8 @@ TEST(MasterSlave, KillingTheMasterBrakesTheFormation) {
   // whole lines only, and its stats saying the run is partial
   const std::string ms = slurp(out / "master/master_stats.json");
   EXPECT_EQ(json_number(ms, "partial"), 1) << ms;
-  std::ifstream csv(out / "master/master_signals.csv");
-  std::string line;
-  std::size_t rows = 0;
-  ASSERT_TRUE(std::getline(csv, line));
-  const auto fields = std::count(line.begin(), line.end(), ',');
-  while (std::getline(csv, line)) {
-    EXPECT_EQ(std::count(line.begin(), line.end(), ','), fields) << "row " << rows << ": " << line;
-    ++rows;
-  }
-  EXPECT_GT(rows, 2500u);  // 3.5 s at 1 kHz after the start, less the master's wait and one flush
+  EXPECT_GT(complete_rows(out / "master/master_signals.csv"),
+            2500u);  // 3.5 s at 1 kHz after the start, less the master's wait and one flush
 }
 
 // Killing the slave (SIGKILL) leaves the operator without feedback: within the watchdog timeout
@@ -462,16 +519,8 @@ TEST(MasterSlave, KillingTheSlaveFadesTheForceFeedbackOut) {
   const fs::path tmp = out / ".u_trap.tmp";
   EXPECT_TRUE(fs::exists(tmp / "PARTIAL"));
   EXPECT_FALSE(fs::exists(out / "u_trap"));
-  std::ifstream csv(tmp / "signals.csv");
-  std::string line;
-  std::size_t rows = 0;
-  ASSERT_TRUE(std::getline(csv, line));
-  const auto fields = std::count(line.begin(), line.end(), ',');
-  while (std::getline(csv, line)) {
-    EXPECT_EQ(std::count(line.begin(), line.end(), ','), fields) << "row " << rows << ": " << line;
-    ++rows;
-  }
-  EXPECT_GE(rows, 20u);  // at least the first simulated second at 20 Hz, before the kill at 3.5 s
+  EXPECT_GE(complete_rows(tmp / "signals.csv"),
+            20u);  // at least the first simulated second at 20 Hz, before the kill at 3.5 s
 }
 
 // SIGTERM or SIGINT ends a session cleanly: both executables stop their loops, write every file of
