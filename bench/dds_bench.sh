@@ -18,11 +18,12 @@
 # the slave sends the feedback every physics tick (--feedback-every 1, its default).
 #
 #   bench/dds_bench.sh [--duration S] [--slave-spin US] [--master-spin US] [--no-pin]
-#                      [--feedback-every N] [--build DIR]
-#                      (defaults: 60 s, 900, 900, pinned, 1, build/release)
+#                      [--feedback-every N] [--build DIR] [--security DIR]
+#                      (defaults: 60 s, 900, 900, pinned, 1, build/release, no DDS Security;
+#                      --security makes DIR with scripts/make_security.sh when it does not exist)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-duration=60 build="$here/build/release" slave_spin=900 master_spin=900 pin=1 fb_every=1
+duration=60 build="$here/build/release" slave_spin=900 master_spin=900 pin=1 fb_every=1 security=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration="$2"; shift 2 ;;
@@ -31,7 +32,8 @@ while [ $# -gt 0 ]; do
     --master-spin) master_spin="$2"; shift 2 ;;
     --no-pin) pin=0; shift ;;
     --feedback-every) fb_every="$2"; shift 2 ;;
-    -h|--help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --security) security="$2"; shift 2 ;;
+    -h|--help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "dds_bench: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -54,6 +56,10 @@ perf_1k=$(ddsperf_median 1000Hz 10 41)
 perf_20=$(ddsperf_median 20Hz 10 41)
 
 slave_opts=(--spin "$slave_spin" --feedback-every "$fb_every") master_opts=(--spin "$master_spin")
+if [ -n "$security" ]; then
+  [ -d "$security" ] || "$here/scripts/make_security.sh" "$security" >&2
+  slave_opts+=(--security "$security") master_opts+=(--security "$security")
+fi
 if [ "$pin" = 1 ] && [ "$(nproc)" -ge 2 ]; then
   slave_opts+=(--cpu 1 --dds-cpu 0) master_opts+=(--cpu 0 --dds-cpu 1)
 fi
