@@ -9,17 +9,19 @@
 /// damping) has absorbed from the device, dE_i = dt (b_i xdot_i^2 - F_i xdot_i) with the post-step
 /// velocity. Each step, if the tank would go negative:
 ///  1. the damping b_i >= B_inj is raised to the smallest value that keeps E_i >= 0 (closed form:
-///     a quadratic in b_i from the device's one-step model MasterDevice::next_velocity), at most
-///     b_max (what the hardware can render);
+///     the larger root of a quadratic in b_i from the device's one-step model
+///     MasterDevice::next_velocity, in the form without cancellation, stepped up by a few ulps
+///     when it rounds below), at most b_max (what the hardware can render);
 ///  2. if b_max is not enough, the rendered force is scaled, F_i = kappa_i F*_i with kappa_i in
 ///     [0, 1] found by bisection (kappa = 0 always satisfies the tank), so the channel can never
 ///     return more energy than it has absorbed.
 /// With every E_i >= 0 and B_m >= 0 the device's energy balance (Eqs. (64)-(68)) gives
 /// int f_h . xdot >= -V(0): the operator port is passive, in discrete time too.
 ///
-/// The passivity layer is selectable (PassivityControl): the predictive energy tank above, the
-/// reactive observer/controller of Ryu & Hannaford (time_domain_passivity.hpp, the baseline), or
-/// none, in which case (46)-(47) act alone and are not passive (docs/equations.md, Theorem 1).
+/// The passivity layer is selectable (PassivityControl): the predictive energy tank above (the
+/// default, the one imavm_bench_haptic picks), the reactive observer/controller of Ryu & Hannaford
+/// (time_domain_passivity.hpp, the baseline), or none, in which case (46)-(47) act alone and are
+/// not passive (docs/equations.md, points 21 and 49).
 
 #include <cmath>
 #include <cstdint>
@@ -40,7 +42,7 @@ template <typename S = double>
 struct DampingInjectionParams {
   /// b_base of Eq. (47) [N s/m], >= 0 (the paper leaves it open). 1 N s/m; imavm_bench_haptic
   /// finds the transparency error flat around it (0.5, 1, 2 N s/m: 0.51, 0.49, 0.47 N mean RMS),
-  /// and without it (0) clearly worse (0.67 N): the injected damping is what fills the energy tank
+  /// and without it (0) clearly worse (0.68 N): the injected damping is what fills the energy tank
   /// while the operator holds the handle still against a force.
   S b_base = S(1.0);
   S gamma_T = S(5.0);  ///< gamma of Eq. (47) [1/s], >= 0 (B_inj doubles at a 200 ms RTT).
