@@ -158,13 +158,6 @@ struct Draw {
   std::size_t pick(std::size_t n) { return std::min(n - 1, std::size_t(u() * double(n))); }
 };
 
-double point_segment(const V2& p, const V2& a, const V2& b) {
-  const V2 d = b - a;
-  const double l2 = d.squaredNorm();
-  const double s = l2 > 0 ? std::clamp((p - a).dot(d) / l2, 0.0, 1.0) : 0.0;
-  return (a + s * d - p).norm();
-}
-
 /// What has been placed: walls as thick segments, clutter as bounding discs.
 struct Occupancy {
   struct Disc {
@@ -181,7 +174,7 @@ struct Occupancy {
     for (const auto& d : discs) best = std::min(best, (d.c - c).norm() - d.r - r);
     for (const auto& d : keep_out) best = std::min(best, (d.c - c).norm() - d.r - r);
     for (const auto& s : segments)
-      best = std::min(best, point_segment(c, s.first, s.second) - 0.5 * thickness - r);
+      best = std::min(best, point_segment_distance(c, s.first, s.second) - 0.5 * thickness - r);
     return best;
   }
 };

@@ -19,6 +19,32 @@ namespace fs = std::filesystem;
 
 namespace imavm::sim {
 
+double point_segment_distance(const V2& p, const V2& a, const V2& b) {
+  const V2 d = b - a;
+  const double l2 = d.squaredNorm();
+  const double u = l2 > 0 ? std::clamp((p - a).dot(d) / l2, 0.0, 1.0) : 0.0;
+  return (a + u * d - p).norm();
+}
+
+double obstacle_distance(const Obstacle& o, const V2& p) {
+  switch (o.type) {
+    case Obstacle::Type::cylinder:
+      return (p - o.center).norm() - o.radius;
+    case Obstacle::Type::box: {
+      const V2 q = rotation(o.yaw).transpose() * (p - o.center);
+      const V2 d = q.cwiseAbs() - 0.5 * o.size;
+      return d.cwiseMax(0.0).norm() + std::min(std::max(d.x(), d.y()), 0.0);
+    }
+    case Obstacle::Type::wall: {
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i + 1 < o.points.size(); ++i)
+        best = std::min(best, point_segment_distance(p, o.points[i], o.points[i + 1]));
+      return best - 0.5 * o.thickness;
+    }
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -123,30 +149,6 @@ void apply_params(const Reader& r, const YAML::Node& n, const std::string& prefi
       r.fail(kv.first, p, "unknown parameter '" + key + "' (see config/params/default.yaml)");
     it->ref(sp) = r.number(kv.second, p, -1e9, 1e9, false, false, it->unit);
   }
-}
-
-/// Signed distance from p to the obstacle's solid [m] (<= 0: inside).
-double obstacle_distance(const Obstacle& o, const V2& p) {
-  switch (o.type) {
-    case Obstacle::Type::cylinder:
-      return (p - o.center).norm() - o.radius;
-    case Obstacle::Type::box: {
-      const V2 q = rotation(o.yaw).transpose() * (p - o.center);
-      const V2 d = q.cwiseAbs() - 0.5 * o.size;
-      return d.cwiseMax(0.0).norm() + std::min(std::max(d.x(), d.y()), 0.0);
-    }
-    case Obstacle::Type::wall: {
-      double best = kInf;
-      for (std::size_t i = 0; i + 1 < o.points.size(); ++i) {
-        const V2 a = o.points[i], ab = o.points[i + 1] - a;
-        const double l2 = ab.squaredNorm();
-        const double u = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
-        best = std::min(best, (p - (a + u * ab)).norm());
-      }
-      return best - 0.5 * o.thickness;
-    }
-  }
-  return kInf;
 }
 
 const char* obstacle_kind(const Obstacle& o) {

@@ -83,6 +83,11 @@ struct Scenario {
   YAML::Node resolved;  ///< every key with its value, for DIR/NAME/scenario.yaml
 };
 
+/// Distance from p to the segment [a, b] [m].
+double point_segment_distance(const V2& p, const V2& a, const V2& b);
+/// Signed distance from p to the obstacle's solid [m] (<= 0: inside).
+double obstacle_distance(const Obstacle& o, const V2& p);
+
 /// Loads `path`, applies the "KEY=VALUE" overrides (as --set gives them), validates everything.
 /// `params_file` is the defaults file (config/params/default.yaml). Throws InputError.
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
