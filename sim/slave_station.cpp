@@ -71,11 +71,17 @@ struct SlaveStation::Impl {
     for (const auto& p : start) world.add_robot(p);
     leader_tracker.reset(sc.leader_pose.theta);
     followers.reserve(n_f);
+    trail_slots = sc.controller == Strategy::imavm && sp.follower.formation.trail == 1.0 &&
+                  double(n_f) <= sp.follower.formation.trail_max_followers;
+    const std::vector<double> arcs = column_arcs(sc.follower_offsets, sp.follower.formation.column_spacing);
     for (std::size_t i = 0; i < n_f; ++i) {
       FollowerParams<double> fp = sp.follower;
       fp.offset = sc.follower_offsets[i];
+      fp.column_arc = arcs[i];
+      if (!trail_slots) fp.formation.trail = 0.0;  // Eq. (16) for the whole formation
       followers.emplace_back(fp);
       followers.back().reset(start[1 + i]);
+      slot.push_back(start[1 + i].p_W);
     }
     ranges.resize(n);
     poses.resize(n);
@@ -234,6 +240,9 @@ struct SlaveStation::Impl {
     ls.omega = odom_v[0](2);
     ls.sigma = lo.sigma;
     ls.k_chi = lo.field.has_obstacle() ? lo.k_chi : 0;
+    if (std::isfinite(lo.w_obs)) ls.w_obs = lo.w_obs;
+    if (!std::isnan(lo.w_ahead)) ls.w_ahead = lo.w_ahead;
+    ls.v_nominal_W = lo.v_nominal_W;
     const Pose2<double> lp = leader_pose();
     for (std::size_t i = 0; i < n_f; ++i) {
       if (brake) {
@@ -246,10 +255,14 @@ struct SlaveStation::Impl {
         fi.leader = ls;
         fi.robots = others(1 + i);
         fi.robot_count = n - 1;
-        followers[i].step_formation(fi);  // sets the follower's torque-loop reference
+        const FollowerOutput<double> fo =
+            followers[i].step_formation(fi);  // sets the torque loop's reference
+        if (trail_slots && fo.p_d_W.allFinite()) slot[i] = fo.p_d_W;
       }
-      const V2 pd = desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
-      f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();  // true formation error
+      // true formation error: to the slot of Eq. (16), or to the slot on the leader's trail (point 50)
+      const V2 pd =
+          trail_slots ? slot[i] : desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
+      f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();
       formation_sq += f_err[1 + i] * f_err[1 + i];
       ++formation_samples;
     }
@@ -467,6 +480,8 @@ struct SlaveStation::Impl {
   LeaderOutput<double> lo;
   RunSummary sum;
   double formation_sq = 0;
+  std::vector<V2> slot;  ///< each follower's latest slot (point 50)
+  bool trail_slots = false;
   long formation_samples = 0;
   double path_len = 0;
   V2 last_leader;

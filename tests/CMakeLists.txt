@@ -17,6 +17,7 @@ add_executable(imavm_core_tests
   haptic_feedback_test.cpp
   smith_predictor_test.cpp
   formation_test.cpp
+  leader_trail_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp
   controllers_test.cpp

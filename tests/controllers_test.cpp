@@ -351,7 +351,10 @@ TEST(FollowerController, ConvergesToItsSlotOnTheDynamicModel) {
 /// leader at `leader` moving at `v_L` (with side `k_chi`, 0: none).
 FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L,
                                           int k_chi = 0) {
-  FollowerController<double> f;
+  // the slot of Eq. (16) as printed: these tests are of Eqs. (51)-(53) and point 47 on it
+  FollowerParams<double> fp;
+  fp.formation.trail = 0;
+  FollowerController<double> f(fp);
   const Pose2<double> me = pose(0.0, 0.0);
   f.reset(me);
   const Scan sc = make_scan(w, me);

@@ -69,6 +69,17 @@ formation:
   sigma_min: 0.35
   beta: 0.3
   max_speed: 1.2  # m/s
+  trail: 1
+  trail_max_followers: 8
+  trail_spacing: 0.2  # m
+  trail_erase: 0.3  # m
+  trail_chord: 0.5  # m
+  trail_lookahead: 1  # m
+  column_spacing: 1  # m
+  trail_clearance: 0.3  # m
+  ahead_distance: 2  # m
+  give_way_range: 2  # m
+  give_way_width: 0.8  # m
 safety:
   enabled: 1
   d_safe: 0.1  # m

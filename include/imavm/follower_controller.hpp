@@ -8,6 +8,7 @@
 #include <cstddef>
 
 #include "imavm/formation.hpp"
+#include "imavm/leader_trail.hpp"
 #include "imavm/modulation.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
@@ -20,6 +21,9 @@ template <typename S = double>
 struct FollowerParams {
   Strategy strategy = Strategy::imavm;
   Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
+  /// Arc length behind the leader in single file (point 50; column_arcs() over the whole
+  /// formation) [m], >= 0; 0: formation.column_spacing.
+  S column_arc = S(0);
   AnisotropicFieldParams<S> field{};
   VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
   ModulationParams<S> modulation{};
@@ -35,6 +39,7 @@ struct FollowerParams {
   void validate() const {
     if (!offset.allFinite())
       throw Error("FollowerParams.offset is out of range: allowed finite [x, y] in metres");
+    check_non_negative("FollowerParams", "column_arc", column_arc, "m");
     field.validate();
     linking.validate();
     modulation.validate();
@@ -57,6 +62,13 @@ struct LeaderState {
   S sigma = S(1);                 ///< Current formation scaling.
   int k_chi = 0;                  ///< The leader's side (Eq. (19)) while an obstacle is in its range,
                                   ///< else 0: the followers turn the same way (docs/equations.md point 47).
+  /// The leader's velocity before its safety filter (Eq. (39)); NaN when not known. Where it
+  /// backs up towards the followers they give way along the trail (point 50).
+  Vec2<S> v_nominal_W = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());
+  /// The passage width w_obs of Eq. (48) at the leader [m]; +inf when not known (never narrow).
+  S w_obs = std::numeric_limits<S>::infinity();
+  /// The passage width ahead of the leader (passage_width_ahead()) [m]; +inf when not known.
+  S w_ahead = std::numeric_limits<S>::infinity();
 };
 
 template <typename S = double>
@@ -74,11 +86,15 @@ template <typename S = double>
 struct FollowerOutput {
   Status status = Status::ok;
   Vec2<S> p_d_W = Vec2<S>::Zero();     ///< Eq. (16).
-  Vec2<S> e_p_W = Vec2<S>::Zero();     ///< p_id - p_i.
+  Vec2<S> p_ref_W = Vec2<S>::Zero();   ///< Where it steers: p_d, or a trail point in sight (point 50).
+  Vec2<S> e_p_W = Vec2<S>::Zero();     ///< p_ref - p_i.
   Vec2<S> v_ff_W = Vec2<S>::Zero();    ///< Eq. (17).
   Vec2<S> v_raw_W = Vec2<S>::Zero();   ///< Eq. (52).
   Vec2<S> v_safe_W = Vec2<S>::Zero();  ///< Eq. (53).
   S k_p_star = S(0);                   ///< Eq. (51).
+  S column = S(0);                     ///< Point 50: 0 in formation, 1 in single file.
+  bool on_trail = false;               ///< Point 50: slot hidden, steering for the trail.
+  bool giving_way = false;             ///< Point 50: in the leader's way, moving on ahead of it.
   int k_chi = 1;
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
@@ -100,6 +116,8 @@ class FollowerController {
     heading_.reset(pose.theta);
     chirality_.reset();
     tracker_.reset(pose.theta);
+    trail_.reset();
+    column_ = hemmed_ = S(0);
   }
 
   /// Formation-rate step: Eqs. (16)-(18), (51)-(53). Sets the torque loop's reference.
@@ -116,9 +134,15 @@ class FollowerController {
     if (!is_ok(st)) return safe(o, st);
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
-    o.p_d_W = desired_position(L.pose.p_W, L.pose.theta, sigma, p_.offset);
-    o.e_p_W = o.p_d_W - in.pose.p_W;
-    o.v_ff_W = feedforward_velocity(L.v_W, L.omega, L.pose.theta, sigma, p_.offset);
+    const bool on_trail = p_.strategy == Strategy::imavm && p_.formation.trail == S(1);
+    if (on_trail) {
+      trail_slot(L, in.pose.p_W, o);
+    } else {
+      o.p_d_W = o.p_ref_W = desired_position(L.pose.p_W, L.pose.theta, sigma, p_.offset);
+      o.v_ff_W = feedforward_velocity(L.v_W, L.omega, L.pose.theta, sigma, p_.offset);
+    }
+    o.e_p_W = o.p_ref_W - in.pose.p_W;
+    if (on_trail) give_way(L, in.pose.p_W, o);
     const S theta_h = heading_.update(Vec2<S>(o.v_ff_W + p_.formation.k_p * o.e_p_W), in.pose.theta);
     o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);
     if (p_.strategy == Strategy::apf) {
@@ -129,7 +153,8 @@ class FollowerController {
       // Eq. (51) relaxes the pull *into* the obstacles; a correction that leads away from them
       // (e_p . n >= 0) keeps the full gain, otherwise a follower pressed against a wall could
       // never be pulled off it (k_p* -> 0 exactly where the correction is needed).
-      o.k_p_star = o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle()
+      // a trail point in sight (point 50) is clear of the obstacles by construction: full gain
+      o.k_p_star = o.on_trail || (o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle())
                        ? p_.formation.k_p
                        : compliant_gain(p_.formation, o.field.F_env_W);
       o.v_raw_W = compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star);
@@ -138,8 +163,11 @@ class FollowerController {
         o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
         if (L.k_chi == 1 || L.k_chi == -1) o.k_chi = L.k_chi;  // the leader's side
       }
-      o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
-                                       chiral ? ModulationVariant::chiral : ModulationVariant::symmetric);
+      // point 50: steering for a trail point in sight, the straight way there is clear by
+      // trail_clearance; no vortex takes it round to either side
+      o.modulation =
+          modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
+                            chiral && !o.on_trail ? ModulationVariant::chiral : ModulationVariant::symmetric);
       o.v_safe_W = o.modulation.M * o.v_raw_W;
     }
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
@@ -163,9 +191,111 @@ class FollowerController {
   void reset_integral() { tracker_.reset_integral(); }
 
   const FollowerParams<S>& params() const { return p_; }
+  const LeaderTrail<S>& trail() const { return trail_; }
   const VelocityTracker<S>& tracker() const { return tracker_; }
 
  private:
+  /// Point 50: the slot laid along the leader's trail. The follower's arc length behind the
+  /// leader blends from -l_x (in formation) to its column_arc (single file) as the column factor
+  /// c goes 0 -> 1; c follows, at the rate beta of Eq. (50), whether the trail from the leader to
+  /// trail_lookahead behind the slot met a passage narrower than the formation at sigma_min.
+  /// Across the trail's tangent it stands (1 - c) sigma l_y off, sigma the smallest the trail
+  /// recorded from trail_lookahead ahead of the slot to the slot. Feedforward: the leader's speed
+  /// along its trail, carried along the tangent at the slot; the smaller of its actual and its
+  /// nominal speed (before its safety filter), so that a leader that means to back up towards the
+  /// followers, and is held by them, has them give way.
+  void trail_slot(const LeaderState<S>& L, const Vec2<S>& p_i, FollowerOutput<S>& o) {
+    const FormationParams<S>& f = p_.formation;
+    const S s_form = std::max(-p_.offset.x(), S(0));
+    const S s_col = p_.column_arc > S(0) ? p_.column_arc : f.column_spacing;
+    const bool narrow = std::min(L.w_obs, L.w_ahead) - f.d_off < f.sigma_min * f.w_nom;
+    trail_.update(L.pose.p_W, L.pose.theta, L.sigma, narrow, f.trail_spacing, f.trail_erase,
+                  std::max(s_form, s_col) + S(2) * f.column_spacing);
+    S sig;
+    bool narrow_ahead;
+    trail_.scan(S(0), std::max(s_form, s_col) + f.trail_lookahead, sig, narrow_ahead);
+    const auto& pts = perception_.augmented();
+    auto clear = [&](const Vec2<S>& a, const Vec2<S>& b) {
+      return segment_clear(a, b, pts.data(), pts.size(), f.trail_clearance);
+    };
+    // the slot laid off the trail at arc length a, lateral offset l: off the trail only as far as
+    // the way there is clear (the trail itself is: the leader passed) and the leader stays in
+    // sight from the slot; returns the lateral offset kept
+    const TrailSample<S> lead = trail_.sample(S(0), f.trail_chord);
+    const S ahead = std::max(p_.offset.x(), S(0));  // a slot beside the leader stays on its tangent
+    auto lay = [&](S a, S l, TrailSample<S>& q, Vec2<S>& base, Vec2<S>& left) {
+      q = trail_.sample(a, f.trail_chord);
+      base = q.p_W + ahead * lead.t_W;
+      left = Vec2<S>(-q.t_W.y(), q.t_W.x());
+      for (int k = 1; l != S(0); ++k) {
+        const Vec2<S> slot = base + l * left;
+        if (clear(base, slot) && clear(slot, L.pose.p_W)) break;
+        l = k < 4 ? l * S(0.5) : S(0);
+      }
+      return l;
+    };
+    // a follower whose own formation slot is hemmed in (kept less than half its lateral offset)
+    // goes into single file as well, until 1 s after: otherwise two of one row could meet on the
+    // trail
+    TrailSample<S> q;
+    Vec2<S> base, left;
+    {
+      S sig_form;
+      bool unused;
+      trail_.scan(std::max(s_form - f.trail_lookahead, S(0)), s_form, sig_form, unused);
+      const S l_form = clamp(sig_form, f.sigma_min, S(1)) * p_.offset.y();
+      if (std::abs(lay(s_form, l_form, q, base, left)) < S(0.5) * std::abs(l_form))
+        hemmed_ = S(1);
+      else
+        hemmed_ = std::max(hemmed_ - p_.dt, S(0));
+    }
+    column_ += f.beta * ((narrow_ahead || hemmed_ > S(0) ? S(1) : S(0)) - column_);
+    const S s = (S(1) - column_) * s_form + column_ * s_col;
+    trail_.scan(std::max(s - f.trail_lookahead, S(0)), s, sig, narrow_ahead);
+    const S sigma = clamp(sig, f.sigma_min, S(1));
+    const S lateral = lay(s, (S(1) - column_) * sigma * p_.offset.y(), q, base, left);
+    const Vec2<S> on_trail = base;
+    o.p_d_W = on_trail + lateral * left;
+    S s_dot = L.v_W.dot(lead.t_W);
+    if (L.v_nominal_W.allFinite()) s_dot = std::min(s_dot, L.v_nominal_W.dot(lead.t_W));
+    o.v_ff_W = s_dot * q.t_W;
+    o.column = column_;
+    o.p_ref_W = o.p_d_W;
+    // slot hidden: steer for the point of the trail in sight that is nearest the slot, looking
+    // back along the trail as far as the point nearest the follower (at most 20 looks a step)
+    if (clear(p_i, o.p_d_W)) return;
+    const S s_self = trail_.nearest_arc(p_i, s + S(50));
+    const S stride = std::max((s_self - s) / S(20), S(0.25));
+    for (S a = s; a <= s_self + stride; a += stride) {
+      const TrailSample<S> w = trail_.sample(std::min(a, s_self), f.trail_chord);
+      if (!clear(p_i, w.p_W)) continue;
+      o.p_ref_W = w.p_W;
+      const Vec2<S> e = w.p_W - p_i;
+      const S len = e.norm();
+      o.v_ff_W =
+          len > S(1e-6) ? Vec2<S>(std::max(s_dot, S(0)) * e / len) : Vec2<S>(std::max(s_dot, S(0)) * w.t_W);
+      o.on_trail = true;
+      return;
+    }
+  }
+
+  /// Point 50: a follower standing in the way of the leader's nominal motion (within
+  /// give_way_range ahead of it and give_way_width of its line) moves on ahead at the leader's
+  /// nominal velocity and drops the part of its slot correction that points back at the leader;
+  /// otherwise a leader that turns back along its trail (an escape, a retreat from a dead end)
+  /// and the followers on that trail would each wait for the other.
+  void give_way(const LeaderState<S>& L, const Vec2<S>& p_i, FollowerOutput<S>& o) const {
+    if (!L.v_nominal_W.allFinite()) return;
+    const S vn = L.v_nominal_W.norm();
+    if (vn < S(0.05)) return;
+    const Vec2<S> u = L.v_nominal_W / vn, r = p_i - L.pose.p_W;
+    const S a = r.dot(u), b = (r - a * u).norm();
+    if (a <= S(0) || a > p_.formation.give_way_range || b > p_.formation.give_way_width) return;
+    o.v_ff_W = L.v_nominal_W;
+    o.e_p_W -= std::min(o.e_p_W.dot(u), S(0)) * u;
+    o.giving_way = true;
+  }
+
   FollowerOutput<S>& safe(FollowerOutput<S>& o, Status st) {
     o.status = st;
     tracker_.set_reference(Vec2<S>::Zero(), std::numeric_limits<S>::quiet_NaN());
@@ -178,6 +308,9 @@ class FollowerController {
   ChiralitySelector<S> chirality_;
   VelocityTracker<S> tracker_;
   SafetyFilter<S> safety_;
+  LeaderTrail<S> trail_{};
+  S column_ = S(0);  ///< Point 50's column factor c.
+  S hemmed_ = S(0);  ///< Time left [s] in single file for a hemmed-in slot (point 50).
 };
 
 }  // namespace imavm

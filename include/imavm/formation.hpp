@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <string>
+#include <vector>
 
 #include "imavm/scan.hpp"
 
@@ -25,6 +27,23 @@ struct FormationParams {
                                             ///< right sector is its mirror. In (0, pi).
   S sector_half_width = S(0.5236);          ///< Half width of each lateral sector [rad], in (0, pi/2].
   S max_speed = S(1.2);                     ///< Saturation of v_raw [m/s], > 0.
+  // The slots along the leader's trail (docs/equations.md point 50, leader_trail.hpp):
+  S trail = S(1);                ///< 1: slots along the leader's trail; 0: Eq. (16) as printed (rigid).
+  S trail_max_followers = S(8);  ///< Formations of more followers keep Eq. (16) (a file of many
+                                 ///< lengths must back out whole from a dead end), >= 0.
+  S trail_spacing = S(0.2);      ///< A trail point is kept every this much of the leader's travel [m], > 0.
+  S trail_erase = S(0.3);        ///< The leader back within this of its trail cuts the loop [m], > 0.
+  S trail_chord = S(0.5);      ///< Half chord of the trail's tangent [m], > 0: smooths the leader's chatter.
+  S trail_lookahead = S(1.0);  ///< A follower compresses / closes up for what the trail meets this far
+                               ///< ahead of its slot [m], >= 0.
+  S column_spacing = S(1.0);   ///< Arc length between robots in single file [m], > 0.
+  S trail_clearance = S(0.3);  ///< A slot is laid off the trail only as far as this clears the
+                               ///< obstacle points; a follower that cannot see its slot with this
+                               ///< clearance steers for the trail [m], > 0.
+  S ahead_distance = S(2.0);   ///< The passage ahead of the leader is measured this far along its
+                               ///< nominal motion (0: not at all) [m], >= 0.
+  S give_way_range = S(2.0);   ///< A follower this far or nearer ahead of the leader's nominal motion ...
+  S give_way_width = S(0.8);   ///< ... and this near its line gives way (moves on ahead) [m], > 0 both.
 
   void validate() const {
     const char* o = "FormationParams";
@@ -37,6 +56,18 @@ struct FormationParams {
     check_range(o, "sector_center", sector_center, S(0), pi<S>(), true, true, "rad");
     check_range(o, "sector_half_width", sector_half_width, S(0), pi<S>() / S(2), true, false, "rad");
     check_positive(o, "max_speed", max_speed, "m/s");
+    if (trail != S(0) && trail != S(1))
+      throw Error("FormationParams.trail = " + std::to_string(trail) + " is out of range: allowed 0 or 1");
+    check_non_negative(o, "trail_max_followers", trail_max_followers);
+    check_positive(o, "trail_spacing", trail_spacing, "m");
+    check_positive(o, "trail_erase", trail_erase, "m");
+    check_positive(o, "trail_chord", trail_chord, "m");
+    check_non_negative(o, "trail_lookahead", trail_lookahead, "m");
+    check_positive(o, "column_spacing", column_spacing, "m");
+    check_positive(o, "trail_clearance", trail_clearance, "m");
+    check_non_negative(o, "ahead_distance", ahead_distance, "m");
+    check_positive(o, "give_way_range", give_way_range, "m");
+    check_positive(o, "give_way_width", give_way_width, "m");
   }
 };
 
@@ -44,6 +75,23 @@ struct FormationParams {
 template <typename S>
 Vec2<S> desired_position(const Vec2<S>& p_L, S theta_L, S sigma, const Vec2<S>& l_i0) {
   return p_L + rotation(theta_L) * Vec2<S>(l_i0.x(), sigma * l_i0.y());
+}
+
+/// Point 50: where each follower stands in single file, as arc length behind the leader along its
+/// trail: the followers ranked by how far behind the leader their slots are (then by the lateral
+/// offset, left first, then by index), the k-th (from 1) at k column_spacing. Configuration time
+/// only (allocates).
+template <typename S>
+std::vector<S> column_arcs(const std::vector<Vec2<S>>& offsets, S column_spacing) {
+  std::vector<std::size_t> order(offsets.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (offsets[a].x() != offsets[b].x()) return offsets[a].x() > offsets[b].x();
+    return offsets[a].y() > offsets[b].y();
+  });
+  std::vector<S> arc(offsets.size(), S(0));
+  for (std::size_t r = 0; r < order.size(); ++r) arc[order[r]] = S(r + 1) * column_spacing;
+  return arc;
 }
 
 /// Eq. (17) (with the paper's typo i_i0 read as l_i0): v_ff = v_L + omega_L S R(theta_L) Lambda l_i0,
@@ -100,6 +148,36 @@ S passage_width(const ScanView<S>& scan, const FormationParams<S>& p) {
     return m;
   };
   return nearest(p.sector_center) + nearest(-p.sector_center);
+}
+
+/// Point 50: the width of the passage ahead, so that the formation closes up before the leader
+/// is in it rather than after. At stations x_k = p + k (d / 4) u, k = 1..4, along the unit
+/// direction of motion u, the points within 0.25 m of the station's cross line are split by the
+/// side of the line p + t u they lie on; the width at a station is the nearest lateral distance
+/// on the left plus that on the right (a side with no point counts `range_max`), and the result
+/// is the smallest over the stations: Eq. (48) measured across the way ahead. A station narrower
+/// than w_block is an obstacle across the way, not a passage, and is left out (the leader will
+/// turn). Points world frame.
+template <typename S>
+S passage_width_ahead(const Vec2<S>* pts, std::size_t n, const Vec2<S>& p, const Vec2<S>& u, S d, S range_max,
+                      S w_block) {
+  const Vec2<S> left(-u.y(), u.x());
+  S w = S(2) * range_max;
+  for (int k = 1; k <= 4 && d > S(0); ++k) {
+    const Vec2<S> x = p + (S(k) * d / S(4)) * u;
+    S l = range_max, r = range_max;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec2<S> q = pts[i] - x;
+      if (std::abs(q.dot(u)) > S(0.25)) continue;
+      const S lat = q.dot(left);
+      if (lat >= S(0))
+        l = std::min(l, lat);
+      else
+        r = std::min(r, -lat);
+    }
+    if (l + r >= w_block) w = std::min(w, l + r);
+  }
+  return w;
 }
 
 /// Eq. (49): sigma_raw = sat((w_obs - d_off) / w_nom) to [sigma_min, 1].

@@ -17,6 +17,7 @@
 #include "imavm/free_flux.hpp"
 #include "imavm/haptic_feedback.hpp"
 #include "imavm/leader_controller.hpp"
+#include "imavm/leader_trail.hpp"
 #include "imavm/master_device.hpp"
 #include "imavm/mecanum.hpp"
 #include "imavm/modulation.hpp"

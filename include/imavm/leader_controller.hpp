@@ -80,8 +80,9 @@ template <typename S = double>
 struct LeaderOutput {
   Status status = Status::ok;
   Mode mode = Mode::assist;
-  bool escape_entered = false;      ///< True on the step that entered ESCAPE (Eq. (37)).
-  Vec2<S> v_L_W = Vec2<S>::Zero();  ///< Eq. (39), world frame.
+  bool escape_entered = false;            ///< True on the step that entered ESCAPE (Eq. (37)).
+  Vec2<S> v_L_W = Vec2<S>::Zero();        ///< Eq. (39), world frame, after the safety filter.
+  Vec2<S> v_nominal_W = Vec2<S>::Zero();  ///< Eq. (39) before the safety filter (the leader's intent).
   Vec2<S> v_cmd_W = Vec2<S>::Zero();
   Vec2<S> v_vortex_W = Vec2<S>::Zero();  ///< Eq. (22).
   Vec2<S> v_esc_W = Vec2<S>::Zero();     ///< Eq. (36).
@@ -89,7 +90,9 @@ struct LeaderOutput {
   int k_chi = 1;
   S omega = S(0), lambda_stagnation = S(0), lambda_conflict = S(0), D_lock = S(0), alpha = S(0);
   S lambda_progress = S(0);  ///< Net-progress index (ProgressMonitor), part of D_lock.
-  S sigma = S(1), w_obs = S(0);
+  S sigma = S(1);
+  S w_obs = std::numeric_limits<S>::quiet_NaN();    ///< Eq. (48); NaN when the step did not sense.
+  S w_ahead = std::numeric_limits<S>::quiet_NaN();  ///< Point 50: the passage ahead; NaN: not sensed.
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
   HapticOutput<S> haptic{};
@@ -206,6 +209,7 @@ class LeaderController {
       }
     }
     o.v_L_W = saturate_norm(o.v_L_W, p_.max_speed);
+    o.v_nominal_W = o.v_L_W;
     if (p_.strategy ==
         Strategy::imavm) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = perception_.augmented();
@@ -214,6 +218,14 @@ class LeaderController {
     }
     o.w_obs = passage_width(scan, p_.formation);
     o.sigma = scaler_.update(o.w_obs);
+    {
+      const S speed = o.v_nominal_W.norm();
+      const auto& pts = perception_.augmented();
+      o.w_ahead = speed > S(0.05) ? passage_width_ahead(
+                                        pts.data(), pts.size(), in.pose.p_W, Vec2<S>(o.v_nominal_W / speed),
+                                        p_.formation.ahead_distance, scan.range_max, p_.formation.d_off)
+                                  : std::numeric_limits<S>::infinity();
+    }
     o.status = o.safety.feasible ? st : worst(st, Status::blocked);
     return o;
   }
