@@ -5,6 +5,7 @@
 /// (Eqs. (48)-(50)) and the compliant gain (Eqs. (51)-(52)).
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <string>
@@ -162,21 +163,30 @@ template <typename S>
 S passage_width_ahead(const Vec2<S>* pts, std::size_t n, const Vec2<S>& p, const Vec2<S>& u, S d, S range_max,
                       S w_block) {
   const Vec2<S> left(-u.y(), u.x());
-  S w = S(2) * range_max;
-  for (int k = 1; k <= 4 && d > S(0); ++k) {
-    const Vec2<S> x = p + (S(k) * d / S(4)) * u;
-    S l = range_max, r = range_max;
-    for (std::size_t i = 0; i < n; ++i) {
-      const Vec2<S> q = pts[i] - x;
+  std::array<S, 4> l, r;
+  l.fill(range_max);
+  r.fill(range_max);
+  const S step = d / S(4);
+  if (!(step > S(0))) return S(2) * range_max;
+  for (std::size_t i = 0; i < n; ++i) {
+    // one pass: only the stations whose band the point can be in (a cheap pre-test, 1 cm wider)
+    const S a = (pts[i] - p).dot(u);
+    if (a < step - S(0.26) || a > d + S(0.26)) continue;
+    const int k0 = std::max(1, int(std::floor((a - S(0.26)) / step))),
+              k1 = std::min(4, int(std::ceil((a + S(0.26)) / step)));
+    for (int k = k0; k <= k1; ++k) {
+      const Vec2<S> q = pts[i] - (p + (S(k) * d / S(4)) * u);
       if (std::abs(q.dot(u)) > S(0.25)) continue;
       const S lat = q.dot(left);
       if (lat >= S(0))
-        l = std::min(l, lat);
+        l[std::size_t(k - 1)] = std::min(l[std::size_t(k - 1)], lat);
       else
-        r = std::min(r, -lat);
+        r[std::size_t(k - 1)] = std::min(r[std::size_t(k - 1)], -lat);
     }
-    if (l + r >= w_block) w = std::min(w, l + r);
   }
+  S w = S(2) * range_max;
+  for (std::size_t k = 0; k < 4; ++k)
+    if (l[k] + r[k] >= w_block) w = std::min(w, l[k] + r[k]);
   return w;
 }
 

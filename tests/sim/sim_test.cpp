@@ -31,6 +31,16 @@ const std::string kSource = IMAVM_TEST_SOURCE_DIR;
 const std::string kParams = kSource + "/config/params/default.yaml";
 
 fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_sim_test", name); }
+
+/// Writes the scenario text to out/scenario.yaml and runs it with the default parameters, logs in out.
+RunSummary run_text(const std::string& yaml, const fs::path& out) {
+  fs::create_directories(out);
+  const fs::path file = out / "scenario.yaml";
+  std::ofstream(file) << yaml;
+  RunOptions opt;
+  opt.out_dir = out.string();
+  return run_scenario(load_scenario(file.string(), {}, kParams), opt);
+}
 using imavm::test::column;
 using imavm::test::slurp;
 
@@ -328,12 +338,7 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
         << "goal: {position: [18.0, 0.0], radius: 1.5}\ncontroller: imavm\n"
         << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
       const fs::path out = scratch("side_" + kind + std::to_string(offsets.size()));
-      fs::create_directories(out);
-      const fs::path file = out / "scenario.yaml";
-      std::ofstream(file) << y.str();
-      RunOptions opt;
-      opt.out_dir = out.string();
-      const RunSummary sum = run_scenario(load_scenario(file.string(), {}, kParams), opt);
+      const RunSummary sum = run_text(y.str(), out);
       const std::string what = kind + " with " + std::to_string(offsets.size()) + " followers";
       EXPECT_TRUE(sum.success) << what;
       EXPECT_EQ(sum.collisions, 0) << what;
@@ -377,12 +382,7 @@ TEST(Scenario, AFormationPassesANarrowGapInSingleFile) {
       << "goal: {position: [16.0, 0.0], radius: 1.0}\ncontroller: imavm\n"
       << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
     const fs::path out = scratch(name);
-    fs::create_directories(out);
-    const fs::path file = out / "scenario.yaml";
-    std::ofstream(file) << y.str();
-    RunOptions opt;
-    opt.out_dir = out.string();
-    const RunSummary sum = run_scenario(load_scenario(file.string(), {}, kParams), opt);
+    const RunSummary sum = run_text(y.str(), out);
     EXPECT_TRUE(sum.success) << name;
     EXPECT_EQ(sum.collisions, 0) << name;
     EXPECT_EQ(sum.formation_split_s, 0.0) << name;
