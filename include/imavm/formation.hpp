@@ -86,9 +86,10 @@ template <typename S>
 std::vector<S> column_arcs(const std::vector<Vec2<S>>& offsets, S column_spacing) {
   std::vector<std::size_t> order(offsets.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     if (offsets[a].x() != offsets[b].x()) return offsets[a].x() > offsets[b].x();
-    return offsets[a].y() > offsets[b].y();
+    if (offsets[a].y() != offsets[b].y()) return offsets[a].y() > offsets[b].y();
+    return a < b;
   });
   std::vector<S> arc(offsets.size(), S(0));
   for (std::size_t r = 0; r < order.size(); ++r) arc[order[r]] = S(r + 1) * column_spacing;
