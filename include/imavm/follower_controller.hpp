@@ -191,7 +191,6 @@ class FollowerController {
   void reset_integral() { tracker_.reset_integral(); }
 
   const FollowerParams<S>& params() const { return p_; }
-  const LeaderTrail<S>& trail() const { return trail_; }
   const VelocityTracker<S>& tracker() const { return tracker_; }
 
  private:
@@ -239,23 +238,23 @@ class FollowerController {
     // trail
     TrailSample<S> q;
     Vec2<S> base, left;
-    {
-      S sig_form;
-      bool unused;
-      trail_.scan(std::max(s_form - f.trail_lookahead, S(0)), s_form, sig_form, unused);
-      const S l_form = clamp(sig_form, f.sigma_min, S(1)) * p_.offset.y();
-      if (std::abs(lay(s_form, l_form, q, base, left)) < S(0.5) * std::abs(l_form))
-        hemmed_ = S(1);
-      else
-        hemmed_ = std::max(hemmed_ - p_.dt, S(0));
-    }
+    S sig_form;
+    bool unused;
+    trail_.scan(std::max(s_form - f.trail_lookahead, S(0)), s_form, sig_form, unused);
+    const S l_form = clamp(sig_form, f.sigma_min, S(1)) * p_.offset.y();
+    S lateral = lay(s_form, l_form, q, base, left);
+    if (std::abs(lateral) < S(0.5) * std::abs(l_form))
+      hemmed_ = S(1);
+    else
+      hemmed_ = std::max(hemmed_ - p_.dt, S(0));
     column_ += f.beta * ((narrow_ahead || hemmed_ > S(0) ? S(1) : S(0)) - column_);
     const S s = (S(1) - column_) * s_form + column_ * s_col;
-    trail_.scan(std::max(s - f.trail_lookahead, S(0)), s, sig, narrow_ahead);
-    const S sigma = clamp(sig, f.sigma_min, S(1));
-    const S lateral = lay(s, (S(1) - column_) * sigma * p_.offset.y(), q, base, left);
-    const Vec2<S> on_trail = base;
-    o.p_d_W = on_trail + lateral * left;
+    if (column_ != S(0)) {  // else the slot is the formation slot just laid
+      trail_.scan(std::max(s - f.trail_lookahead, S(0)), s, sig, narrow_ahead);
+      const S sigma = clamp(sig, f.sigma_min, S(1));
+      lateral = lay(s, (S(1) - column_) * sigma * p_.offset.y(), q, base, left);
+    }
+    o.p_d_W = base + lateral * left;
     S s_dot = L.v_W.dot(lead.t_W);
     if (L.v_nominal_W.allFinite()) s_dot = std::min(s_dot, L.v_nominal_W.dot(lead.t_W));
     o.v_ff_W = s_dot * q.t_W;
