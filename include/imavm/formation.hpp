@@ -169,21 +169,18 @@ S passage_width_ahead(const Vec2<S>* pts, std::size_t n, const Vec2<S>& p, const
   r.fill(range_max);
   const S step = d / S(4);
   if (!(step > S(0))) return S(2) * range_max;
+  const S band = S(0.25), inv_step = S(1) / step;
   for (std::size_t i = 0; i < n; ++i) {
-    // one pass: only the stations whose band the point can be in (a cheap pre-test, 1 cm wider)
-    const S a = (pts[i] - p).dot(u);
-    if (a < step - S(0.26) || a > d + S(0.26)) continue;
-    const int k0 = std::max(1, int(std::floor((a - S(0.26)) / step))),
-              k1 = std::min(4, int(std::ceil((a + S(0.26)) / step)));
-    for (int k = k0; k <= k1; ++k) {
-      const Vec2<S> q = pts[i] - (p + (S(k) * d / S(4)) * u);
-      if (std::abs(q.dot(u)) > S(0.25)) continue;
-      const S lat = q.dot(left);
-      if (lat >= S(0))
-        l[std::size_t(k - 1)] = std::min(l[std::size_t(k - 1)], lat);
-      else
-        r[std::size_t(k - 1)] = std::min(r[std::size_t(k - 1)], -lat);
-    }
+    // one pass; a point's lateral offset is the same at every station, and it lies in the bands
+    // of stations floor((a + band) / step) down to ceil((a - band) / step) (a > 0 there)
+    const Vec2<S> r_i = pts[i] - p;
+    const S a = r_i.dot(u);
+    if (a < step - band || a > d + band) continue;
+    const S lat = r_i.dot(left);
+    S* const side = lat >= S(0) ? l.data() : r.data();
+    const S off = std::abs(lat);
+    for (int k = std::min(4, int((a + band) * inv_step)); k >= 1 && a - S(k) * step <= band; --k)
+      side[k - 1] = std::min(side[k - 1], off);
   }
   S w = S(2) * range_max;
   for (std::size_t k = 0; k < 4; ++k)

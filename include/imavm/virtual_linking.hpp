@@ -63,11 +63,17 @@ struct VirtualLinkingParams {
 template <typename S>
 struct LinkScratch {
   explicit LinkScratch(std::size_t capacity = 0)
-      : range(2 * capacity), flags(capacity), link_from(capacity), link_to(capacity) {}
+      : range(2 * capacity),
+        flags(capacity),
+        lips_forward(capacity),
+        lips_backward(capacity),
+        link_from(capacity),
+        link_to(capacity) {}
   std::size_t capacity() const { return flags.size(); }
   std::vector<S> range;  ///< twice over: range[i + n] = range[i] for the n points of a call
   std::vector<unsigned char> flags;
-  std::vector<Vec2<S>> link_from, link_to;  ///< the virtual links of the last call: [0, links)
+  std::vector<long> lips_forward, lips_backward;  ///< the pockets' lips in each direction, ascending
+  std::vector<Vec2<S>> link_from, link_to;        ///< the virtual links of the last call: [0, links)
   std::size_t links = 0;
 };
 
@@ -113,7 +119,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   // first of a partial scan).
   S* const rng = scratch.range.data();
   unsigned char* const flags = scratch.flags.data();
-  constexpr unsigned char kStart = 1, kLipForward = 2, kLipBackward = 4;
+  constexpr unsigned char kStart = 1;
   for (std::size_t i = 0; i < n; ++i) {
     const S r = R[i];
     rng[i] = rng[i + n] = std::isnan(r) ? (P[i] - sensor).norm() : r;
@@ -297,13 +303,17 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     return off + a.len <= b.len && a.len < b.len;
   };
   // lips, seen in direction dir: where a chain of returns starts, or a local range minimum, with
-  // at least two more points that way
+  // at least two more points that way; listed in ascending order, so that the search below visits
+  // only them
+  long* const lips_fwd = scratch.lips_forward.data();
+  long* const lips_bwd = scratch.lips_backward.data();
+  long n_fwd = 0, n_bwd = 0;
   for (long j = 0; j < N; ++j) {
     const S ra = rng[j];
     if (j >= 2 && j + 2 < N) {  // away from the ends: the same tests, with no wrapping
       const S r_prev = rng[j - 1], r_next = rng[j + 1];
-      if ((flags[j] & kStart) || (r_prev >= ra && r_next > ra)) flags[j] |= kLipForward;
-      if ((flags[j + 1] & kStart) || (r_next >= ra && r_prev > ra)) flags[j] |= kLipBackward;
+      if ((flags[j] & kStart) || (r_prev >= ra && r_next > ra)) lips_fwd[n_fwd++] = j;
+      if ((flags[j + 1] & kStart) || (r_next >= ra && r_prev > ra)) lips_bwd[n_bwd++] = j;
       continue;
     }
     for (int dir : {1, -1}) {
@@ -311,12 +321,14 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       if (next < 0 || at(j + 2 * dir) < 0) continue;
       const bool chain_start = prev < 0 || (flags[dir > 0 ? j : prev] & kStart);
       const bool local_min = prev >= 0 && rng[prev] >= ra && rng[next] > ra;
-      if (chain_start || local_min) flags[j] |= dir > 0 ? kLipForward : kLipBackward;
+      if (chain_start || local_min) (dir > 0 ? lips_fwd[n_fwd++] : lips_bwd[n_bwd++]) = j;
     }
   }
   for (int dir : {1, -1}) {
-    for (long j = 0; j < N; ++j) {
-      if (!(flags[j] & (dir > 0 ? kLipForward : kLipBackward))) continue;
+    const long* const lips = dir > 0 ? lips_fwd : lips_bwd;
+    const long n_lips = dir > 0 ? n_fwd : n_bwd;
+    for (long l = 0; l < n_lips; ++l) {
+      const long j = lips[l];
       const S ra = rng[j];
       S deepest = S(0);
       long best = -1, best_step = 0;
