@@ -84,5 +84,5 @@ configure_file(cmake/imavm.pc.in "${CMAKE_CURRENT_BINARY_DIR}/imavm.pc" @ONLY)
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/imavm.pc" DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/imavm/config)
 install(DIRECTORY urdf/ DESTINATION ${CMAKE_INSTALL_DATADIR}/imavm/urdf)
-install(PROGRAMS scripts/campaign_report.py scripts/campaign_parallel.sh scripts/campaign_slurm.sh scripts/plot_run.py scripts/yaml_lite.py
+install(PROGRAMS scripts/campaign_report.py scripts/campaign_parallel.sh scripts/campaign_slurm.sh scripts/plot_run.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/imavm/scripts)

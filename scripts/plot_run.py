@@ -22,7 +22,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import yaml_lite  # noqa: E402
+import yaml  # noqa: E402  (Debian: python3-yaml)
 
 
 def load_csv(path):
@@ -82,7 +82,8 @@ def robot_color(i):
 
 def plot_run(run):
     s = load_csv(os.path.join(run, "signals.csv"))
-    scenario = yaml_lite.load(os.path.join(run, "scenario.yaml"))
+    with open(os.path.join(run, "scenario.yaml")) as f:
+        scenario = yaml.safe_load(f)
     out = os.path.join(run, "plots")
     os.makedirs(out, exist_ok=True)
     t = s["t"]
