@@ -109,6 +109,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("formation.ahead_distance", "m", s.leader.formation.ahead_distance),
       IMAVM_P("formation.give_way_range", "m", s.leader.formation.give_way_range),
       IMAVM_P("formation.give_way_width", "m", s.leader.formation.give_way_width),
+      IMAVM_P("formation.team_margin", "m", s.leader.formation.team_margin),
       IMAVM_P("safety.enabled", "", s.safety_enabled),
       IMAVM_P("safety.d_safe", "m", s.leader.safety.d_safe),
       IMAVM_P("safety.gamma", "1/s", s.leader.safety.gamma),

@@ -152,26 +152,6 @@ struct SlaveStation::Impl {
     return ScanView<double>{ranges[i].data(), ranges[i].size(), beam_min, beam_inc, sc.lidar_range};
   }
 
-  /// Team filtering: the leader does not treat its followers as obstacles, nor a follower its
-  /// leader (their poses are on the formation network and the formation geometry keeps them apart);
-  /// followers do see each other, so a compressed formation keeps its members apart. Robot-robot
-  /// contact is monitored by the clearance metrics either way.
-  void filter_team() {
-    const double rr = model.params.footprint_radius + 0.05;
-    for (std::size_t i = 0; i < n; ++i) {
-      for (std::size_t b = 0; b < ranges[i].size(); ++b) {
-        const double r = ranges[i][b];
-        if (!std::isfinite(r)) continue;
-        const double a = poses[i](2) + beam_min + double(b) * beam_inc;
-        const V2 hit = poses[i].head<2>() + r * V2(std::cos(a), std::sin(a));
-        // the leader ignores every follower, a follower only the leader
-        const std::size_t j0 = i == 0 ? 1 : 0, j1 = i == 0 ? n : 1;
-        for (std::size_t j = j0; j < j1; ++j)
-          if ((hit - poses[j].head<2>()).norm() < rr) ranges[i][b] = std::numeric_limits<double>::infinity();
-      }
-    }
-  }
-
   void set_braking(bool on) {
     if (on && !braking) {  // a mode switch, like entering ESCAPE: Eq. (37)
       leader_tracker.reset_integral();
@@ -189,8 +169,8 @@ struct SlaveStation::Impl {
     const long tick = long(std::lround(t / dt)) / ratio;
     const V2 v_cmd = brake ? V2::Zero() : v_cmd_in;
     if (tick % lidar_every == 0) {
+      // every LiDAR sees the other robots too; the controllers drop those returns (point 51)
       for (std::size_t i = 0; i < n; ++i) world.scan(i, lidar, rng, ranges[i]);
-      filter_team();
     }
     // odometry as the controllers see it (optional noise); the truth stays in poses/vels
     for (std::size_t i = 0; i < n; ++i) {

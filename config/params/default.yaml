@@ -80,6 +80,7 @@ formation:
   ahead_distance: 2  # m
   give_way_range: 2  # m
   give_way_width: 0.8  # m
+  team_margin: 0.1  # m
 safety:
   enabled: 1
   d_safe: 0.1  # m

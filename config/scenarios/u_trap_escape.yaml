@@ -20,5 +20,7 @@ operator:
     - {t: 20.0, v: [-0.5, 0.0]}
     - {t: 25.0, v: [0.0, 0.5]}
     - {t: 30.0, v: [0.5, 0.0]}
-goal: {position: [10.0, 1.5], radius: 2.5}   # the region past the trap
+# the region past the trap, on either side: the trap is symmetric and the second escape (the
+# script drives back into the mouth on the trap's axis) may leave it above or below
+goal: {position: [10.0, 0.0], radius: 3.5}
 controller: imavm

@@ -13,6 +13,7 @@
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
 #include "imavm/strategy.hpp"
+#include "imavm/team_filter.hpp"
 #include "imavm/velocity_tracker.hpp"
 
 namespace imavm {
@@ -107,6 +108,7 @@ class FollowerController {
   explicit FollowerController(const FollowerParams<S>& p = {})
       : p_((p.validate(), p)),
         perception_(p.linking, p.max_beams, p.max_points),
+        team_(p.max_beams),
         chirality_(p.modulation, p.dt),
         tracker_(p.tracker, p.robot),
         safety_(p.safety, p.dt) {}
@@ -130,7 +132,14 @@ class FollowerController {
         !std::isfinite(L.sigma)) {
       return safe(o, Status::non_finite_input);
     }
-    const Status st = perception_.sense(in.scan.canonical(), in.pose);
+    // point 51: the returns on the teammates are dropped (IM-AVM: all of them, kept apart by the
+    // safety filter; the baselines, as published, see the other followers and drop the leader)
+    const bool whole_team = p_.strategy == Strategy::imavm;
+    const Status st = perception_.sense(
+        team_.apply(in.scan.canonical(), in.pose, whole_team ? in.robots : &L.pose,
+                    whole_team ? in.robot_count : 1,
+                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin}),
+        in.pose);
     if (!is_ok(st)) return safe(o, st);
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
@@ -303,6 +312,7 @@ class FollowerController {
 
   FollowerParams<S> p_;
   ObstaclePerception<S> perception_;
+  TeamFilter<S> team_;
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   VelocityTracker<S> tracker_;

@@ -45,6 +45,8 @@ struct FormationParams {
                                ///< nominal motion (0: not at all) [m], >= 0.
   S give_way_range = S(2.0);   ///< A follower this far or nearer ahead of the leader's nominal motion ...
   S give_way_width = S(0.8);   ///< ... and this near its line gives way (moves on ahead) [m], > 0 both.
+  S team_margin = S(0.1);      ///< Returns this near a teammate's footprint are its own, not an
+                               ///< obstacle's (point 51, team_filter.hpp) [m], >= 0.
 
   void validate() const {
     const char* o = "FormationParams";
@@ -69,6 +71,7 @@ struct FormationParams {
     check_non_negative(o, "ahead_distance", ahead_distance, "m");
     check_positive(o, "give_way_range", give_way_range, "m");
     check_positive(o, "give_way_width", give_way_width, "m");
+    check_non_negative(o, "team_margin", team_margin, "m");
   }
 };
 

@@ -26,6 +26,7 @@
 #include "imavm/scan.hpp"
 #include "imavm/smith_predictor.hpp"
 #include "imavm/strategy.hpp"
+#include "imavm/team_filter.hpp"
 #include "imavm/teleop_mapping.hpp"
 #include "imavm/time_domain_passivity.hpp"
 #include "imavm/tracking_differentiator.hpp"

@@ -26,6 +26,7 @@
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
 #include "imavm/strategy.hpp"
+#include "imavm/team_filter.hpp"
 
 namespace imavm {
 
@@ -105,6 +106,7 @@ class LeaderController {
   explicit LeaderController(const LeaderParams<S>& p = {})
       : p_((p.validate(), p)),
         perception_(p.linking, p.max_beams, p.max_points),
+        team_(p.max_beams),
         flux_work_(p.max_beams),
         free_ranges_(p.max_beams),
         chirality_(p.modulation, p.dt),
@@ -140,7 +142,10 @@ class LeaderController {
       o.status = Status::non_finite_input;
       return o;
     }
-    const ScanView<S> scan = in.scan.canonical();  // a repeated last beam dropped: a full circle
+    // a repeated last beam dropped (a full circle), the returns on the teammates dropped (point 51)
+    const ScanView<S> scan =
+        team_.apply(in.scan.canonical(), in.pose, in.robots, in.robot_count,
+                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin});
     const Status st = perception_.sense(scan, in.pose);
     if (!is_ok(st)) {
       o.status = st;
@@ -317,6 +322,7 @@ class LeaderController {
 
   LeaderParams<S> p_;
   ObstaclePerception<S> perception_;
+  TeamFilter<S> team_;
   std::vector<S> flux_work_;
   std::vector<S> free_ranges_;  ///< the scan's ranges cut at the virtual links (cut_at_links)
   HeadingTracker<S> heading_{};
