@@ -6,7 +6,8 @@
 #   - command -> feedback RTT: as the Smith predictor sees it (control RTT, includes waiting for
 #     the 20 Hz control step), and the link part alone (the slave's hold time removed), with its
 #     two one-way legs (valid here: both processes share CLOCK_MONOTONIC)
-#   - ddsperf ping/pong round trip at 1 kHz just before and just after the pair (the command and
+#   - ddsperf ping/pong round trip at 1 kHz just before and just after the pair (under the same DDS
+#     Security when --security is given: an identity for ddsperf from DIR's CA; the command and
 #     the feedback both stream at 1 kHz), and at 20 Hz (what a control-rate stream would pay)
 #   - the RTT ratio from one machine state: a second, 30 s run of the pair with ddsperf at 1 kHz
 #     beside it (SCHED_FIFO 90, as the pair's DDS threads): link RTT / ddsperf's, target <= 1.5x
@@ -51,13 +52,40 @@ ddsperf_median() {  # rate seconds domain [prefix...] -> median of the per-secon
     | sed 's/ 50% //; s/us//' | sort -n | awk '{v[NR]=$1} END {if (NR) print v[int((NR+1)/2)]; else print "nan"}'
   wait $pong 2>/dev/null || true
 }
-echo "dds_bench: ddsperf ping/pong at 1000 Hz and 20 Hz (10 s each)..." >&2
-perf_1k=$(ddsperf_median 1000Hz 10 41)
-perf_20=$(ddsperf_median 20Hz 10 41)
+# With --security the floor is ddsperf under the same security (authenticated, every topic
+# encrypted): an identity for it from DIR's CA, allowed every topic, made in the scratch directory.
+perf_env=()
+secure_perf_env() {  # DIR -> the CYCLONEDDS_URI assignment for a secure ddsperf
+  local dir="$1" d="$out/perf_sec" lib
+  mkdir -p "$d"
+  openssl ecparam -name prime256v1 -genkey -noout -out "$d/key.pem" 2>/dev/null
+  openssl req -new -key "$d/key.pem" -subj "/CN=imavm_perf" -out "$d/req.csr" 2>/dev/null
+  openssl x509 -req -in "$d/req.csr" -CA "$dir/ca_cert.pem" -CAkey "$dir/ca_key.pem" -CAcreateserial \
+    -CAserial "$d/ca.srl" -days 1 -out "$d/cert.pem" 2>/dev/null
+  local any='<topics><topic>*</topic></topics><partitions><partition>*</partition></partitions>'
+  cat > "$d/permissions.xml" <<XML
+<?xml version="1.0" encoding="UTF-8"?>
+<dds><permissions><grant name="imavm_perf"><subject_name>CN=imavm_perf</subject_name>
+<validity><not_before>$(date -u +%Y-%m-%dT%H:%M:%S)</not_before><not_after>$(date -u -d "+1 day" +%Y-%m-%dT%H:%M:%S)</not_after></validity>
+<allow_rule><domains><id_range><min>0</min><max>230</max></id_range></domains><publish>${any}</publish><subscribe>${any}</subscribe></allow_rule>
+<default>DENY</default></grant></permissions></dds>
+XML
+  openssl smime -sign -in "$d/permissions.xml" -text -out "$d/permissions.p7s" -signer "$dir/ca_cert.pem" \
+    -inkey "$dir/ca_key.pem" 2>/dev/null
+  lib=$(dirname "$(find /usr/lib -name libdds_security_auth.so 2>/dev/null | head -1)")
+  plug() { echo "<Library path=\"$lib/libdds_security_$1.so\" initFunction=\"init_$2\" finalizeFunction=\"finalize_$2\"/>"; }
+  echo "CYCLONEDDS_URI=$CYCLONEDDS_URI<Security><Authentication>$(plug auth authentication)<IdentityCA>file:$dir/ca_cert.pem</IdentityCA><IdentityCertificate>file:$d/cert.pem</IdentityCertificate><PrivateKey>file:$d/key.pem</PrivateKey></Authentication><Cryptographic>$(plug crypto crypto)</Cryptographic><AccessControl>$(plug ac access_control)<Governance>file:$dir/governance.p7s</Governance><PermissionsCA>file:$dir/ca_cert.pem</PermissionsCA><Permissions>file:$d/permissions.p7s</Permissions></AccessControl></Security>"
+}
+if [ -n "$security" ]; then
+  [ -d "$security" ] || "$here/scripts/make_security.sh" "$security" >&2
+  perf_env=(env "$(secure_perf_env "$security")")
+fi
+echo "dds_bench: ddsperf ping/pong at 1000 Hz and 20 Hz (10 s each)${security:+, under the same DDS Security}..." >&2
+perf_1k=$(ddsperf_median 1000Hz 10 41 "${perf_env[@]}")
+perf_20=$(ddsperf_median 20Hz 10 41 "${perf_env[@]}")
 
 slave_opts=(--spin "$slave_spin" --feedback-every "$fb_every") master_opts=(--spin "$master_spin")
 if [ -n "$security" ]; then
-  [ -d "$security" ] || "$here/scripts/make_security.sh" "$security" >&2
   slave_opts+=(--security "$security") master_opts+=(--security "$security")
 fi
 if [ "$pin" = 1 ] && [ "$(nproc)" -ge 2 ]; then
@@ -73,7 +101,7 @@ run_pair() {  # seconds outdir
 echo "dds_bench: imavm_slave ${slave_opts[*]} + imavm_master ${master_opts[*]}, mapping scenario, ${duration} s, no emulated delay..." >&2
 run_pair "$duration" "$out/a"
 echo "dds_bench: ddsperf ping/pong at 1000 Hz once more (10 s)..." >&2
-perf_1k_after=$(ddsperf_median 1000Hz 10 41)
+perf_1k_after=$(ddsperf_median 1000Hz 10 41 "${perf_env[@]}")
 
 # The ratio from one machine state: this VM's round trips drift by 2x between minutes, so the pair
 # runs again for 30 s with ddsperf at 1 kHz beside it, at the SCHED_FIFO priority of the pair's DDS
@@ -81,7 +109,7 @@ perf_1k_after=$(ddsperf_median 1000Hz 10 41)
 # that ddsperf's wake-ups do not enter the loop figures above.
 during=(); chrt -f 90 true 2>/dev/null && during=(chrt -f 90)
 echo "dds_bench: the pair again for 30 s, ddsperf ping/pong at 1000 Hz beside it..." >&2
-(sleep 4; ddsperf_median 1000Hz 22 43 "${during[@]}" >"$out/perf_beside") &
+(sleep 4; ddsperf_median 1000Hz 22 43 "${during[@]}" "${perf_env[@]}" >"$out/perf_beside") &
 perf=$!
 run_pair 30 "$out/b"
 wait $perf || true
