@@ -62,12 +62,20 @@ TEST(Allocation, RealTimeStepsDoNotAllocate) {
   TeleopMapping<double> map;
   DelayLine<V2> line(1000);
 
+  // the other robots (team filter, point 51, and the safety filter's robot barriers)
+  std::vector<Pose2<double>> leader_team = {pose(-1, 0.8), pose(-1, -0.8)};
+  std::vector<Pose2<double>> follower_team(2);
+
   const long before = g_allocations.load();
   for (int k = 0; k < 2000; ++k) {
     const Scan& sc = scans[std::size_t(k % 20)];
     LeaderInput<double> in;
     in.scan = sc.view();
     in.pose = pose(0.05 * (k % 20), 0.0);
+    in.robots = leader_team.data();
+    in.robot_count = leader_team.size();
+    follower_team[0] = in.pose;
+    follower_team[1] = leader_team[1];
     in.v_cmd_B = V2(0.5, k % 100 < 10 ? 0.25 : 0.0);
     in.v_W = V2(0.1, 0.0);
     const auto lo = leader.step(in);
@@ -77,6 +85,8 @@ TEST(Allocation, RealTimeStepsDoNotAllocate) {
     fi.leader.pose = in.pose;
     fi.leader.v_W = lo.v_L_W;
     fi.leader.sigma = lo.sigma;
+    fi.robots = follower_team.data();
+    fi.robot_count = follower_team.size();
     follower.step_formation(fi);
     follower.step_torque(Vec3<double>(-1, 0.8, 0), Vec3<double>(0.1, 0, 0));
     // master chain at 1 kHz
