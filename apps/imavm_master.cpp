@@ -52,7 +52,7 @@ const char* kUsage =
     "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
     "  --spin US           busy-wait the last US microseconds of each period (default 300; 0: sleep\n"
     "                      only). Timer wake-ups on virtual machines come up to a tick late;\n"
-    "                      bench/dds_bench.sh measures --spin 900 (a dedicated CPU)\n"
+    "                      bench/dds_bench.sh measures --spin 700 (a dedicated CPU)\n"
     "  --cpu N             pin the loop to CPU N (default -1: not pinned)\n"
     "  --dds-cpu N         pin Cyclone's threads to CPU N (default -1: as --cpu). On one host, the\n"
     "                      slave's loop CPU: arrivals are then handled on the CPU that sent them\n"

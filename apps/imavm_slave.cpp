@@ -50,7 +50,7 @@ const char* kUsage =
     "                      master's loop CPU: arrivals are then handled on the CPU that sent them\n"
     "  --spin US           busy-wait the last US microseconds of each physics period (default 0:\n"
     "                      sleep). Keeps this CPU out of idle, whose timer wake-ups come late on a\n"
-    "                      VM; costs a CPU. bench/dds_bench.sh measures --spin 900\n"
+    "                      VM; costs a CPU. bench/dds_bench.sh measures --spin 700\n"
     "  --no-realtime       do not try SCHED_FIFO\n"
     "  --quiet, --help, --version\n"
     "\n"

@@ -13,18 +13,19 @@
 #     beside it (SCHED_FIFO 90, as the pair's DDS threads): link RTT / ddsperf's, target <= 1.5x
 #
 # The measured configuration (each part an option of the executables, see docs/performance.md):
-# both loops busy-wait the last 900 us of each 1 ms period (--spin: an idle vCPU wakes late);
+# both loops busy-wait the last 700 us of each 1 ms period (--spin: an idle vCPU wakes late; 900 us
+# crossed Linux's 95 % real-time budget per CPU with DDS Security, docs/performance.md);
 # on a machine with 2+ CPUs, the master's loop on CPU 0 with its DDS threads on CPU 1 and the
 # slave the other way round (--cpu, --dds-cpu: every arrival is handled on the CPU that sent it);
 # the slave sends the feedback every physics tick (--feedback-every 1, its default).
 #
 #   bench/dds_bench.sh [--duration S] [--slave-spin US] [--master-spin US] [--no-pin]
 #                      [--feedback-every N] [--build DIR] [--security DIR]
-#                      (defaults: 60 s, 900, 900, pinned, 1, build/release, no DDS Security;
+#                      (defaults: 60 s, 700, 700, pinned, 1, build/release, no DDS Security;
 #                      --security makes DIR with scripts/make_security.sh when it does not exist)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-duration=60 build="$here/build/release" slave_spin=900 master_spin=900 pin=1 fb_every=1 security=""
+duration=60 build="$here/build/release" slave_spin=700 master_spin=700 pin=1 fb_every=1 security=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration="$2"; shift 2 ;;

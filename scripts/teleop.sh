@@ -12,7 +12,7 @@
 # force feedback out after S s without feedback (default 0.2 s each).
 # --pin (2+ CPUs): the master's loop on CPU 0 with its DDS threads on CPU 1, the slave the other
 # way round, so every arrival is handled on the CPU that sent it (bench/dds_bench.sh's setting,
-# with --slave-spin 900 --master-spin 900; docs/performance.md).
+# with --slave-spin 700 --master-spin 700; docs/performance.md).
 #
 # Builds the two executables first (release preset) unless --build names an existing build dir.
 # Output: DIR/NAME/{signals.csv, summary.json, scenario.yaml, slave_stats.json} from the slave and
