@@ -38,9 +38,9 @@ class TeamFilter {
 
   /// The scan with every return that lies on one of the `count` teammates' footprints (poses in
   /// the world frame; the other robots only, never this one) replaced by +inf (no return): an
-  /// obstacle's return within the margin of a teammate goes with it. The scan was taken at `pose`. A scan with
-  /// more beams than the capacity, or no teammate, is returned as it is (the perception then
-  /// reports the capacity). The view refers to this filter's buffer until the next call.
+  /// obstacle's return within the margin of a teammate goes with it. The scan was taken at `pose`. A scan
+  /// with more beams than the capacity, or no teammate, is returned as it is (the perception then reports the
+  /// capacity). The view refers to this filter's buffer until the next call.
   ScanView<S> apply(const ScanView<S>& scan, const Pose2<S>& pose, const Pose2<S>* robots, std::size_t count,
                     const TeamFootprint<S>& f) {
     dropped_ = 0;
