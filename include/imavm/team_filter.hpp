@@ -34,7 +34,7 @@ struct TeamFootprint {
 template <typename S = double>
 class TeamFilter {
  public:
-  explicit TeamFilter(std::size_t max_beams = 0) : ranges_(max_beams) {}
+  explicit TeamFilter(std::size_t max_beams = 0) : ranges_(max_beams), directions_(max_beams) {}
 
   /// The scan with every return that lies on one of the `count` teammates' footprints (poses in
   /// the world frame; the other robots only, never this one) replaced by +inf (no return): an
@@ -44,7 +44,8 @@ class TeamFilter {
   ScanView<S> apply(const ScanView<S>& scan, const Pose2<S>& pose, const Pose2<S>* robots, std::size_t count,
                     const TeamFootprint<S>& f) {
     dropped_ = 0;
-    if (robots == nullptr || count == 0 || scan.count > ranges_.size()) return scan;
+    if (robots == nullptr || count == 0 || scan.count > ranges_.size() || !directions_.update(scan))
+      return scan;
     for (std::size_t i = 0; i < scan.count; ++i) ranges_[i] = scan.ranges[i];
     ScanView<S> out = scan;
     out.ranges = ranges_.data();
@@ -64,8 +65,7 @@ class TeamFilter {
       for_each_beam_within(out, std::atan2(d_B.y(), d_B.x()), half, [&](std::size_t i) {
         const S r = ranges_[i];
         if (!(r >= S(0) && r < scan.range_max) || r + bound < dist) return true;
-        const S a = scan.angle(i);
-        const Vec2<S> e = r * Vec2<S>(std::cos(a), std::sin(a)) - d_B;  // from the teammate's centre
+        const Vec2<S> e = r * directions_[i] - d_B;  // from the teammate's centre
         const S ex = cq * e.x() + sq * e.y(), ey = -sq * e.x() + cq * e.y();
         if (std::abs(ex) <= hx && std::abs(ey) <= hy) {
           ranges_[i] = std::numeric_limits<S>::infinity();
@@ -82,6 +82,7 @@ class TeamFilter {
 
  private:
   std::vector<S> ranges_;
+  BeamDirections<S> directions_;  ///< the beams' body-frame directions, computed once per geometry
   std::size_t dropped_ = 0;
 };
 
