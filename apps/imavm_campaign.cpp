@@ -40,59 +40,16 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// The summary figures of a run as results.csv writes them (after the world's columns).
-const char* kRunColumns[] = {"controller",
-                             "status",
-                             "success",
-                             "time_to_goal_s",
-                             "collisions",
-                             "contacts_leader_obstacle",
-                             "contacts_follower_obstacle",
-                             "contacts_robot_robot",
-                             "min_clearance_m",
-                             "min_clearance_leader_m",
-                             "min_clearance_followers_m",
-                             "min_robot_separation_m",
-                             "stuck_time_s",
-                             "formation_split_s",
-                             "formation_rms_m",
-                             "escape_activations",
-                             "max_haptic_force_n",
-                             "operator_lateral_effort",
-                             "mean_speed_mps",
-                             "sigma_min",
-                             "min_passivity_margin_j",
-                             "max_rtt_s",
-                             "sim_time_s",
-                             "message"};
-constexpr int kSummaryFields = 21;  // success .. sim_time_s
+/// A run's columns in results.csv (after the world's): controller, status, the summary figures
+/// (imavm::sim::summary_figures(), as summary.json), message.
+std::size_t summary_field_count() { return imavm::sim::summary_figures().size(); }
 
 std::string summary_fields(const imavm::sim::RunSummary& s) {
-  using imavm::sim::format_number;
-  const double v[] = {s.success ? 1.0 : 0.0,
-                      s.time_to_goal_s < 0 ? std::nan("") : s.time_to_goal_s,
-                      double(s.collisions),
-                      double(s.contacts_leader_obstacle),
-                      double(s.contacts_follower_obstacle),
-                      double(s.contacts_robot_robot),
-                      s.min_clearance_m,
-                      s.min_clearance_leader_m,
-                      s.min_clearance_followers_m,
-                      s.min_robot_separation_m,
-                      s.stuck_time_s,
-                      s.formation_split_s,
-                      s.formation_rms_m,
-                      double(s.escape_activations),
-                      s.max_haptic_force_n,
-                      s.operator_lateral_effort,
-                      s.mean_speed_mps,
-                      s.sigma_min,
-                      s.min_passivity_margin_j,
-                      s.max_rtt_s,
-                      s.sim_time_s};
-  static_assert(sizeof v / sizeof v[0] == kSummaryFields, "one value per summary column");
   std::string out;
-  for (double x : v) out += (out.empty() ? "" : ",") + (std::isnan(x) ? std::string("") : format_number(x));
+  for (const auto& f : imavm::sim::summary_figures()) {
+    const double x = f.value(s);
+    out += (out.empty() ? "" : ",") + (std::isnan(x) ? std::string("") : imavm::sim::format_number(x));
+  }
   return out;
 }
 
@@ -331,7 +288,9 @@ struct Row {
 std::string results_header() {
   std::string h;
   for (const auto& c : imavm::sim::world_columns()) h += (h.empty() ? "" : ",") + c;
-  for (const char* c : kRunColumns) h += std::string(",") + c;
+  h += ",controller,status";
+  for (const auto& f : imavm::sim::summary_figures()) h += std::string(",") + f.name;
+  h += ",message";
   return h;
 }
 
@@ -380,7 +339,7 @@ std::vector<long> worst_worlds(const std::vector<Row>& rows, std::size_t n) {
   for (const auto& r : rows) {
     if (r.controller != 0) continue;
     const auto f = split(r.text, ',');
-    if (f.size() < base + 2 + kSummaryFields || f[base + 1] != "ok") continue;
+    if (f.size() < base + 2 + summary_field_count() || f[base + 1] != "ok") continue;
     const double contacts = std::atof(f[base + 4].c_str()), clearance = std::atof(f[base + 8].c_str());
     s.push_back({r.world, f[base + 2] != "1", contacts, clearance});
   }
@@ -450,11 +409,10 @@ int exit_for(std::size_t failed) { return failed == 0 ? 0 : 100 + int(std::min<s
 
 std::string controllers_of(const std::string& list, std::vector<std::string>& out) {
   out = split(list, ',');
-  if (out.empty()) return "--controllers is empty (allowed: imavm, apf, modulation)";
+  if (out.empty()) return "--controllers is empty (allowed: " + imavm::strategy_names() + ")";
   for (const auto& c : out) {
-    imavm::Strategy s;
-    if (!imavm::parse_strategy(c.c_str(), s))
-      return "--controllers: '" + c + "' is not allowed (allowed: imavm, apf, modulation)";
+    if (!imavm::find_strategy(c.c_str()))
+      return "--controllers: '" + c + "' is not allowed (allowed: " + imavm::strategy_names() + ")";
     if (std::count(out.begin(), out.end(), c) > 1) return "--controllers: '" + c + "' is listed twice";
   }
   return "";
@@ -556,7 +514,7 @@ int run_campaign(const std::string& file, const std::string& out, int jobs, cons
     std::string line;
     for (const auto& col : wc.columns) line += (line.empty() ? "" : ",") + col.second;
     line += "," + rc.controllers[j.controller] + "," + o.status + ",";
-    line += o.status == "ok" ? o.fields : std::string(std::size_t(kSummaryFields - 1), ',');
+    line += o.status == "ok" ? o.fields : std::string(summary_field_count() - 1, ',');
     line += "," + (o.message.empty() ? std::string() : csv_quote(o.message));
     rows.push_back({j.world, j.controller, line});
     char b[160];
@@ -695,7 +653,7 @@ int main(int argc, char** argv) {
       "Exit codes: 0 all runs completed, 2 bad input (nothing written), 1 internal failure, 100 + n: "
       "n runs (up to 100) crashed or hit the time limit."};
   app.set_version_flag("--version", std::string("imavm_campaign ") + IMAVM_VERSION_STRING);
-  std::string file, out, controllers = "imavm,modulation,apf", shard, params;
+  std::string file, out, controllers = imavm::strategy_names(","), shard, params;
   int jobs = int(std::max(1u, std::thread::hardware_concurrency()));
   long only = -1, seed = -1;
   double time_limit = 300;
@@ -707,13 +665,14 @@ int main(int argc, char** argv) {
   app.add_option("-j,--jobs", jobs, "parallel runs (default: the number of CPUs)")
       ->check(CLI::Range(1, 1024));
   app.add_option("--controllers", controllers,
-                 "comma-separated: imavm, modulation, apf (default: all three)");
+                 "comma-separated, of: " + imavm::strategy_names() + " (default: all of them)");
   app.add_option("--only", only, "write world I's scenario YAML to --out and run nothing")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--shard", shard, "run the worlds I with I mod N == K - 1 (K/N, 1-based)");
   app.add_option("--seed", seed, "override the campaign's seed (world I is drawn from seed + I)")
       ->check(CLI::Range(0L, 4000000000L));
-  app.add_option("--set", sets, "override a key of every world's scenario (KEY=VALUE, as imavm_sim --set)");
+  app.add_option("--set", sets, "override a key of every world's scenario (KEY=VALUE, as imavm_sim --set)")
+      ->allow_extra_args(false);  // one KEY=VALUE per --set: the campaign may follow
   app.add_option("--params", params, "parameter defaults (default: config/params/default.yaml)");
   app.add_option("--time-limit", time_limit, "wall-clock limit per run [s] (default 300)")
       ->check(CLI::Range(0.01, 1e6));

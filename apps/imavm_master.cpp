@@ -19,7 +19,7 @@
 #include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
-#include "imavm/delay_line.hpp"
+#include "imavm/channel.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/master_station.hpp"
 
@@ -28,36 +28,12 @@ namespace {
 using namespace imavm;
 using namespace imavm::dds;
 
-const char* kUsage =
-    "usage: imavm_master SCENARIO.yaml [options]\n"
-    "\n"
+const char* kAbout =
     "Runs the master of the teleoperation link at the scenario's haptic rate (rates.physics, 1 kHz by\n"
     "default) against an imavm_slave on the same DDS domain, until the slave reports the run over.\n"
     "The operator is the scenario's (script or goal model) on a simulated device, or a gamepad.\n"
     "The backward half of the scenario's channel (delay, variation, jitter, loss) is emulated on\n"
     "receipt; the slave emulates the forward half.\n"
-    "\n"
-    "options:\n"
-    "  --device DEV        virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API)\n"
-    "  --domain N          DDS domain id (default 0)\n"
-    "  --max-output BYTES  refuse a session whose files could exceed this (default 2e9)\n"
-    "  --security DIR      DDS Security: authenticated, access-controlled, encrypted (the material\n"
-    "                      of scripts/make_security.sh DIR; the other side needs the same DIR's)\n"
-    "  --out DIR           writes DIR/master_stats.json and DIR/master_signals.csv, one row per\n"
-    "                      haptic tick (default: out)\n"
-    "  --wait S            how long to wait for the slave (default 30 s)\n"
-    "  --watchdog S        fade the force feedback out (over 0.1 s) when no feedback arrived for S s,\n"
-    "                      back in when it returns (default 0.2); after 5 s of silence: exit 3\n"
-    "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
-    "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
-    "  --spin US           busy-wait the last US microseconds of each period (default 300; 0: sleep\n"
-    "                      only). Timer wake-ups on virtual machines come up to a tick late;\n"
-    "                      bench/dds_bench.sh measures --spin 700 (a dedicated CPU)\n"
-    "  --cpu N             pin the loop to CPU N (default -1: not pinned)\n"
-    "  --dds-cpu N         pin Cyclone's threads to CPU N (default -1: as --cpu). On one host, the\n"
-    "                      slave's loop CPU: arrivals are then handled on the CPU that sent them\n"
-    "  --no-realtime       do not try SCHED_FIFO\n"
-    "  --quiet, --help, --version\n"
     "\n"
     "Use the same scenario and --set as the slave. On one host, confine DDS to loopback with\n"
     "CYCLONEDDS_URI (scripts/teleop.sh does).\n"
@@ -155,7 +131,7 @@ struct Arrived {
 int main(int argc, char** argv) {
   SessionOptions o;
   sim::Scenario sc;
-  if (const int rc = begin_session(argc, argv, "imavm_master", kUsage, true, o, sc); rc >= 0) return rc;
+  if (const int rc = begin_session(argc, argv, "imavm_master", kAbout, true, o, sc); rc >= 0) return rc;
   try {
     sim::SimParams sp = sc.params;
     sp.finalize();
@@ -200,11 +176,11 @@ int main(int argc, char** argv) {
       return exit_link;
     }
 
-    sim::MasterStation master(sp, *device, dt, sc.forward_delay + sc.backward_delay);
-    const double max_delay = sc.backward_delay + sc.delay_amplitude + sc.jitter + 0.1;
-    DelayLine<Arrived> backward(std::size_t(max_delay * sc.control_rate * 4) + 64);
-    std::mt19937_64 rng(sc.seed ^ 0xB5AD4ECEDA1CE2A9ull);
-    std::uniform_real_distribution<double> unif(0.0, 1.0);
+    sim::MasterStation master(sim::master_station_params(sp), *device, dt,
+                              sc.forward_delay + sc.backward_delay);
+    // the backward half of the scenario's channel, as imavm_sim runs it (same law, same seed); one
+    // sample per control step, sized for four times that rate (loopback bursts)
+    Channel<Arrived> backward(sc.backward_channel(), 0.25 / sc.control_rate, sc.backward_channel_seed());
     const std::size_t cap = std::size_t((sc.duration + 30) * sc.physics_rate);
     LoopTimer timer(dt, cap);
     timer.set_spin(std::min(o.spin_s, 0.9 * dt));
@@ -228,8 +204,10 @@ int main(int argc, char** argv) {
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
     write_file_atomic(o.out + "/master_stats.json",
-                      "{\n  \"partial\": true,\n  \"note\": \"the master has not finished (or was killed): "
-                      "master_signals.csv is valid up to its last complete line\"\n}\n");
+                      sim::json_text({{"partial", true},
+                                      {"note",
+                                       "the master has not finished (or was killed): "
+                                       "master_signals.csv is valid up to its last complete line"}}));
     RowStreamer stream(o.out + "/master_signals.csv", rows.data());
     timer.start();
     const double t0 = monotonic_now();
@@ -254,29 +232,27 @@ int main(int argc, char** argv) {
         }
         if (fb_in.seq != last_arrived_seq) {
           last_arrived_seq = fb_in.seq;
-          if (unif(rng) >= sc.loss)
-            backward.push(arr - t0, Arrived{fb_in, arr - t0});
-          else
-            ++lost;
+          if (!backward.send(arr - t0, Arrived{fb_in, arr - t0})) ++lost;
         }
       }
-      double stamp = 0;
-      const Arrived& a = backward.read(t, sc.backward_delay_at(t, unif(rng)), &stamp);
+      const Arrived& a = backward.receive(t);
       sim::Feedback fb;
-      const bool fresh = stamp > -1e300 && a.fb.seq != last_fb_seq;
+      const bool fresh = backward.has_sample() && a.fb.seq != last_fb_seq;
       if (fresh) {
         last_fb_seq = a.fb.seq;
         fb.F = sim::V2(a.fb.F_final[0], a.fb.F_final[1]);
         fb.mode = a.fb.mode == 1 ? Mode::escape : Mode::assist;
         fb.echo_stamp = a.fb.echo_stamp;
+        // the operator steers by what reaches the master over the channel, as in imavm_sim
+        leader.p_W = sim::V2(a.fb.leader_pose[0], a.fb.leader_pose[1]);
+        leader.theta = a.fb.leader_pose[2];
+        fb.leader = leader;
         if (a.fb.echo_stamp >= 0 && rtt_control.size() < rtt_control.capacity())
           rtt_control.push_back(float(t - a.fb.echo_stamp));
       }
       if (link.state().take(state)) {
         last_heard = t;
         heard = true;
-        leader.p_W = sim::V2(state.robots[0].pose[0], state.robots[0].pose[1]);
-        leader.theta = state.robots[0].pose[2];
         goal = state.goal_reached;
         if (state.finished) {
           finished = true;
@@ -362,35 +338,36 @@ int main(int argc, char** argv) {
 
     const LoopStats ls = timer.stats();
     auto us = [](double s) { return 1e6 * s; };
-    char buf[1536];
-    const int n = std::snprintf(
-        buf, sizeof buf,
-        "{\n  \"partial\": false,\n  \"device\": \"%s\",\n  \"haptic_loop\": %s,\n"
-        "  \"rtt_control_ms\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
-        "  \"rtt_link_us\": {\"samples\": %zu, \"median\": %.3f, \"p99\": %.3f},\n"
-        "  \"one_way_us\": {\"note\": \"valid only when master and slave share CLOCK_MONOTONIC (one host)\", "
-        "\"forward_median\": %.3f, \"backward_median\": %.3f},\n"
-        "  \"feedback_samples\": {\"arrived\": %llu, \"taken\": %llu},\n  \"commands_sent\": %llu,\n  "
-        "\"send_failures\": %llu,\n  \"feedback_dropped_by_emulation\": %llu,\n"
-        "  \"min_passivity_margin_j\": %.6g,\n  \"slave_finished\": %s,\n  \"goal_reached\": %s,\n"
-        "  \"force_feedback_gain_at_stop\": %.6g,\n  \"env_force_at_stop_n\": %.6g,\n",
-        device->name(), ls.json().c_str(), rtt_control.size(), 1e3 * percentile(rtt_control, 0.5),
-        1e3 * percentile(rtt_control, 0.99), rtt_link.size(), us(percentile(rtt_link, 0.5)),
-        us(percentile(rtt_link, 0.99)), us(percentile(leg_forward, 0.5)), us(percentile(leg_backward, 0.5)),
-        (unsigned long long)link.feedback().count(), (unsigned long long)feedback_samples,
-        (unsigned long long)seq, (unsigned long long)send_failures, (unsigned long long)lost,
-        master.min_passivity_margin(), finished ? "true" : "false", goal ? "true" : "false",
-        master.feedback_gain(), master.rendered_force().norm());
-    if (n < 0 || std::size_t(n) >= sizeof buf)
-      throw std::runtime_error("master_stats.json does not fit its buffer");
-    std::string js = buf;
-    js += "  \"feedback_checked\": " + dds::reject_json(link.feedback_check().counts()) +
-          ",\n  \"state_checked\": " + dds::reject_json(link.state_check().counts()) + ",\n";
-    js += "  \"feedback_watchdog\": {\"timeout_s\": " + std::to_string(watchdog.timeout()) +
-          ", \"trip_count\": " + std::to_string(watchdog.trip_count()) +
-          ", \"trips\": " + watchdog.trips_json(false) + "}\n}\n";
+    using sim::json_number;
+    sim::Json js;
+    js["partial"] = false;
+    js["device"] = device->name();
+    js["haptic_loop"] = ls.json();
+    js["rtt_control_ms"] = {{"samples", rtt_control.size()},
+                            {"median", json_number(1e3 * percentile(rtt_control, 0.5))},
+                            {"p99", json_number(1e3 * percentile(rtt_control, 0.99))}};
+    js["rtt_link_us"] = {{"samples", rtt_link.size()},
+                         {"median", json_number(us(percentile(rtt_link, 0.5)))},
+                         {"p99", json_number(us(percentile(rtt_link, 0.99)))}};
+    js["one_way_us"] = {{"note", "valid only when master and slave share CLOCK_MONOTONIC (one host)"},
+                        {"forward_median", json_number(us(percentile(leg_forward, 0.5)))},
+                        {"backward_median", json_number(us(percentile(leg_backward, 0.5)))}};
+    js["feedback_samples"] = {{"arrived", link.feedback().count()}, {"taken", feedback_samples}};
+    js["commands_sent"] = seq;
+    js["send_failures"] = send_failures;
+    js["feedback_dropped_by_emulation"] = lost;
+    js["min_passivity_margin_j"] = json_number(master.min_passivity_margin());
+    js["slave_finished"] = finished;
+    js["goal_reached"] = goal;
+    js["force_feedback_gain_at_stop"] = json_number(master.feedback_gain());
+    js["env_force_at_stop_n"] = json_number(master.rendered_force().norm());
+    js["feedback_checked"] = dds::reject_json(link.feedback_check().counts());
+    js["state_checked"] = dds::reject_json(link.state_check().counts());
+    js["feedback_watchdog"] = {{"timeout_s", json_number(watchdog.timeout())},
+                               {"trip_count", watchdog.trip_count()},
+                               {"trips", watchdog.trips_json(false)}};
     if (!stream.finish()) throw std::runtime_error("writing " + o.out + "/master_signals.csv failed");
-    write_file_atomic(o.out + "/master_stats.json", js);
+    write_file_atomic(o.out + "/master_stats.json", sim::json_text(js));
     if (!o.quiet)
       std::printf(
           "imavm_master: %ld ticks, period %.1f us mean, jitter p99 %.1f us max %.1f us, %ld missed; "

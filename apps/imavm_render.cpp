@@ -1,7 +1,8 @@
 // imavm_render: snapshots of an imavm_sim run, rendered headless with OSMesa.
-//   imavm_render RUN_DIR [--t SECONDS]... [--every N] [--view top|perspective|both] [--size WxH]
+//   imavm_render RUN_DIR [--t SECONDS]... [--every N] [--view top|perspective|both] [--size WxH] [--help]
 // Writes RUN_DIR/snapshots/VIEW_tSSS.S.png (the last instant when no --t is given; --every N renders
 // every N-th control tick as a frame sequence). Exit 0, 2 on bad input, 1 on a rendering failure.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -14,52 +15,39 @@
 namespace fs = std::filesystem;
 
 int main(int argc, char** argv) {
-  std::string run, view = "both";
+  std::string run, view = "both", size = "1200x800";
   std::vector<double> times;
   int every = 0, w = 1200, h = 800;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "imavm_render: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    try {
-      if (a == "--help" || a == "-h") {
-        std::puts(
-            "usage: imavm_render RUN_DIR [--t SECONDS]... [--every N] [--view top|perspective|both] [--size "
-            "WxH]");
-        return 0;
-      } else if (a == "--t") {
-        times.push_back(std::stod(next()));
-      } else if (a == "--every") {
-        every = std::stoi(next());
-      } else if (a == "--view") {
-        view = next();
-      } else if (a == "--size") {
-        const std::string s = next();
-        const auto x = s.find('x');
-        if (x == std::string::npos) throw std::invalid_argument(s);
-        w = std::stoi(s.substr(0, x));
-        h = std::stoi(s.substr(x + 1));
-      } else if (!a.empty() && a[0] == '-') {
-        std::fprintf(stderr, "imavm_render: unknown option '%s'\n", a.c_str());
-        return 2;
-      } else {
-        run = a;
-      }
-    } catch (const std::exception&) {
-      std::fprintf(stderr, "imavm_render: bad value for %s\n", a.c_str());
-      return 2;
-    }
-  }
-  if (run.empty() || (view != "top" && view != "perspective" && view != "both") || w < 16 || h < 16 ||
-      w > 8192 || h > 8192 || every < 0) {
-    std::fprintf(
-        stderr,
-        "imavm_render: give a run directory; --view top|perspective|both; --size from 16x16 to 8192x8192\n");
+  CLI::App app{
+      "imavm_render: snapshots of an imavm_sim run, rendered headless (OSMesa), to RUN_DIR/snapshots/",
+      "imavm_render"};
+  app.footer("exit codes: 0 written, 2 bad input, 1 rendering failure\n");
+  app.add_option("run", run, "a run directory of imavm_sim (DIR/NAME)")->required();
+  app.add_option("--t", times, "render the instant nearest to SECONDS (repeatable; default: the last)")
+      ->allow_extra_args(false);
+  app.add_option("--every", every, "render every N-th control tick as a frame sequence")
+      ->check(CLI::Range(0, 1000000));
+  app.add_option("--view", view, "top | perspective | both (default both)")
+      ->check(CLI::IsMember({"top", "perspective", "both"}));
+  app.add_option("--size", size, "image size WxH, from 16x16 to 8192x8192 (default 1200x800)")
+      ->check(CLI::Validator(
+          [&](std::string& s) -> std::string {
+            int a = 0, b = 0;
+            char x = 0, rest = 0;
+            if (std::sscanf(s.c_str(), "%d%c%d%c", &a, &x, &b, &rest) != 3 || x != 'x' || a < 16 || b < 16 ||
+                a > 8192 || b > 8192)
+              return "'" + s + "' is out of range (allowed: WxH from 16x16 to 8192x8192)";
+            w = a;
+            h = b;
+            return std::string();
+          },
+          "WxH"));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "imavm_render: %s\n(try imavm_render --help)\n", e.what());
     return 2;
   }
   try {

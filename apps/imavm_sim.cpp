@@ -1,14 +1,14 @@
 // imavm_sim: runs YAML scenarios headless, much faster than real time.
-//   imavm_sim SCENARIO.yaml... [--out DIR] [--controller imavm|apf|modulation] [--set KEY=VALUE]...
-//             [--quiet] [--help] [--version]
+//   imavm_sim SCENARIO.yaml... [--out DIR] [--controller NAME] [--set KEY=VALUE]... [--params FILE]
+//             [--max-output BYTES] [--quiet] [--print-params] [--help] [--version]
 // Exit codes: 0 every run completed (reaching the goal or not is in summary.json), 2 bad input,
 // 1 internal failure.
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
+
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <string>
 #include <vector>
 
@@ -19,28 +19,13 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: imavm_sim SCENARIO.yaml... [options]\n"
-    "\n"
-    "Runs each scenario (one after another) in the ODE simulator and writes DIR/NAME/:\n"
+const char* kAbout =
+    "imavm_sim: runs each scenario (one after another) in the ODE simulator and writes DIR/NAME/:\n"
     "  signals.csv    every control tick: poses, velocities, operator intent, delayed command, v_L,\n"
     "                 mode, k_chi, indices, alpha, sigma, forces, follower errors and torques, clearance\n"
     "  summary.json   outcome and figures of the run\n"
-    "  scenario.yaml  the resolved scenario (every key with the value used)\n"
-    "\n"
-    "options:\n"
-    "  --out DIR            output directory (default: out)\n"
-    "  --controller NAME    imavm | apf | modulation (overrides the scenario's 'controller')\n"
-    "  --set KEY=VALUE      override any scenario key, e.g. --set duration=30\n"
-    "                       --set operator.commands[1].t=20  --set params.field.eta=1.5\n"
-    "  --params FILE        parameter defaults (default: config/params/default.yaml)\n"
-    "  --max-output BYTES   refuse a scenario whose log could exceed this (default 2e9; the bound is\n"
-    "                       duration x control rate rows of the scenario's columns)\n"
-    "  --quiet              no progress output\n"
-    "  --print-params       print every parameter with its built-in default (YAML) and exit\n"
-    "  --help, --version\n"
-    "\n"
-    "exit codes: 0 completed, 2 bad input (nothing written), 1 internal failure\n";
+    "  scenario.yaml  the resolved scenario (every key with the value used)";
+const char* kFooter = "exit codes: 0 completed, 2 bad input (nothing written), 1 internal failure\n";
 
 int usage_error(const std::string& msg) {
   std::fprintf(stderr, "imavm_sim: %s\n(try imavm_sim --help)\n", msg.c_str());
@@ -52,56 +37,47 @@ int usage_error(const std::string& msg) {
 int main(int argc, char** argv) {
   std::vector<std::string> files, sets;
   std::string out = "out", controller, params;
-  bool quiet = false;
+  bool quiet = false, print_params = false;
   double max_output = 2e9;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](const char* opt) -> const char* {
-      if (i + 1 >= argc) return nullptr;
-      (void)opt;
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--version") {
-      std::printf("imavm_sim %s\n", IMAVM_VERSION_STRING);
-      return 0;
-    } else if (a == "--print-params") {
-      std::fputs(imavm::sim::default_params_yaml().c_str(), stdout);
-      return 0;
-    } else if (a == "--quiet" || a == "-q") {
-      quiet = true;
-    } else if (a == "--out" || a == "--controller" || a == "--set" || a == "--params" ||
-               a == "--max-output") {
-      const char* v = value(a.c_str());
-      if (!v) return usage_error(a + " needs a value");
-      if (a == "--max-output") {
-        char* end = nullptr;
-        max_output = std::strtod(v, &end);
-        if (end == v || *end != '\0' || !(max_output > 0) || !std::isfinite(max_output))
-          return usage_error(std::string("--max-output '") + v +
-                             "' is out of range (allowed: a number of bytes > 0)");
-      } else if (a == "--out")
-        out = v;
-      else if (a == "--controller")
-        controller = v;
-      else if (a == "--params")
-        params = v;
-      else
-        sets.push_back(v);
-    } else if (!a.empty() && a[0] == '-') {
-      return usage_error("unknown option '" + a + "'");
-    } else {
-      files.push_back(a);
-    }
+  CLI::App app{kAbout, "imavm_sim"};
+  app.footer(kFooter);
+  app.set_version_flag("--version", std::string("imavm_sim ") + IMAVM_VERSION_STRING);
+  app.add_option("scenarios", files, "scenario YAML files (config/scenarios/)");
+  app.add_option("--out", out, "output directory (default: out)");
+  app.add_option("--controller", controller,
+                 std::string("overrides the scenario's 'controller': ") + imavm::strategy_names(" | "));
+  app.add_option("--set", sets,
+                 "override any scenario key, e.g. --set duration=30, --set operator.commands[1].t=20, "
+                 "--set params.field.eta=1.5")
+      ->allow_extra_args(false);  // one KEY=VALUE per --set: the scenarios follow
+  app.add_option("--params", params, "parameter defaults (default: config/params/default.yaml)");
+  app.add_option("--max-output", max_output,
+                 "refuse a scenario whose log could exceed this many bytes (default 2e9; the bound is "
+                 "duration x control rate rows of the scenario's columns)");
+  app.add_flag("-q,--quiet", quiet, "no progress output");
+  app.add_flag("--print-params", print_params,
+               "print every parameter with its built-in default (YAML) and exit");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    return usage_error(e.what());
   }
+  if (print_params) {
+    std::fputs(imavm::sim::default_params_yaml().c_str(), stdout);
+    return 0;
+  }
+  if (!(max_output > 0) || !std::isfinite(max_output))
+    return usage_error("--max-output " + imavm::sim::format_number(max_output) +
+                       " is out of range (allowed: a number of bytes > 0)");
   if (files.empty()) return usage_error("no scenario given");
   if (!controller.empty()) {
-    imavm::Strategy s;
-    if (!imavm::parse_strategy(controller.c_str(), s))
+    if (!imavm::find_strategy(controller.c_str()))
       return usage_error("--controller '" + controller +
-                         "' is not allowed (allowed: imavm | apf | modulation)");
+                         "' is not allowed (allowed: " + imavm::strategy_names(" | ") + ")");
     sets.push_back("controller=" + controller);
   }
   if (params.empty()) params = imavm::sim::data_dir() + "/config/params/default.yaml";
@@ -142,7 +118,7 @@ int main(int argc, char** argv) {
     try {
       if (!quiet && !tty)
         std::fprintf(stderr, "[%d/%zu] %s: running %.1f s (%s)\n", index, scenarios.size(), sc.name.c_str(),
-                     sc.duration, imavm::to_string(sc.controller));
+                     sc.duration, sc.controller.name);
       const auto s = imavm::sim::run_scenario(sc, opt);
       if (tty) std::fputc('\n', stderr);
       if (!quiet)

@@ -12,7 +12,7 @@
 #include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
-#include "imavm/delay_line.hpp"
+#include "imavm/channel.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/slave_station.hpp"
 
@@ -21,38 +21,13 @@ namespace {
 using namespace imavm;
 using namespace imavm::dds;
 
-const char* kUsage =
-    "usage: imavm_slave SCENARIO.yaml [options]\n"
-    "\n"
+const char* kAbout =
     "Runs the scenario's formation in the ODE simulator paced to the wall clock, commanded by an\n"
     "imavm_master on the same DDS domain. Starts when the first command arrives; ends at the\n"
     "scenario's duration (or 2 s after the goal), or when the master ends the session. Writes the\n"
     "same DIR/NAME/{signals.csv, summary.json, scenario.yaml} as imavm_sim, plus slave_stats.json.\n"
     "The forward half of the scenario's channel (delay, variation, jitter, loss) is emulated on\n"
     "receipt; the master emulates the backward half.\n"
-    "\n"
-    "options:\n"
-    "  --watchdog S        brake the formation when no command arrived for S s (default 0.2)\n"
-    "  --domain N          DDS domain id (default 0)\n"
-    "  --max-output BYTES  refuse a session whose files could exceed this (default 2e9)\n"
-    "  --security DIR      DDS Security: authenticated, access-controlled, encrypted (the material\n"
-    "                      of scripts/make_security.sh DIR; the other side needs the same DIR's)\n"
-    "  --out DIR           output directory (default: out)\n"
-    "  --wait S            how long to wait for the master's first command (default 30 s)\n"
-    "  --controller NAME   imavm | apf | modulation\n"
-    "  --set KEY=VALUE     scenario override, as imavm_sim --set\n"
-    "  --params FILE       parameter defaults (default: config/params/default.yaml)\n"
-    "  --feedback-every N  send the feedback every N physics ticks (default 1: 1 kHz); it always\n"
-    "                      goes out after a control step, so N >= 50 means 20 Hz. Repeats carry\n"
-    "                      the last control step's sample: a lost datagram costs one tick\n"
-    "  --cpu N             pin the loop to CPU N (default -1: not pinned)\n"
-    "  --dds-cpu N         pin Cyclone's threads to CPU N (default -1: as --cpu). On one host, the\n"
-    "                      master's loop CPU: arrivals are then handled on the CPU that sent them\n"
-    "  --spin US           busy-wait the last US microseconds of each physics period (default 0:\n"
-    "                      sleep). Keeps this CPU out of idle, whose timer wake-ups come late on a\n"
-    "                      VM; costs a CPU. bench/dds_bench.sh measures --spin 700\n"
-    "  --no-realtime       do not try SCHED_FIFO\n"
-    "  --quiet, --help, --version\n"
     "\n"
     "exit codes: 0 completed, 2 bad input (nothing written), 3 no master (nothing written),\n"
     "1 internal failure, 130 interrupted (the run so far is written)\n";
@@ -72,11 +47,9 @@ void sleep_s(double s) {
 int main(int argc, char** argv) {
   SessionOptions o;
   sim::Scenario sc;
-  if (const int rc = begin_session(argc, argv, "imavm_slave", kUsage, false, o, sc); rc >= 0) return rc;
+  if (const int rc = begin_session(argc, argv, "imavm_slave", kAbout, false, o, sc); rc >= 0) return rc;
   try {
     std::mt19937_64 noise(sc.seed);
-    std::mt19937_64 channel_rng(sc.seed ^ 0x5DEECE66Dull);
-    std::uniform_real_distribution<double> unif(0.0, 1.0);
     sim::RunOptions ro;
     ro.out_dir = o.out;
     std::unique_ptr<sim::SlaveStation> slave;
@@ -114,8 +87,9 @@ int main(int argc, char** argv) {
     const double dt = slave->dt();
     const int ratio = slave->control_ratio();
     const double dt_c = dt * ratio;
-    const double max_delay = sc.forward_delay + sc.delay_amplitude + sc.jitter + 0.1;
-    DelayLine<Arrived> forward(std::size_t(max_delay / dt) * 2 + 64);
+    // the forward half of the scenario's channel, as imavm_sim runs it (same law, same seed); sized
+    // for commands arriving twice as fast as the master sends them (loopback bursts)
+    Channel<Arrived> forward(sc.forward_channel(), dt / 2, sc.forward_channel_seed());
     const std::size_t cap = std::size_t(sc.duration * sc.physics_rate) + 16;
     LoopTimer timer(dt, cap, LoopTimer::Overrun::catch_up);
     std::vector<float> control_cost;
@@ -125,7 +99,7 @@ int main(int argc, char** argv) {
     timer.set_spin(std::min(o.spin_s, 0.9 * dt));
     timer.start();
     const double t0 = monotonic_now();
-    forward.push(first_arrival - t0, Arrived{first, first_arrival});
+    forward.send(first_arrival - t0, Arrived{first, first_arrival});
     double last_arrival = first_arrival;
     imavm_msgs_OperatorCommand in{};
     std::uint64_t received = 1, dropped = 0, fb_seq = 0, state_seq = 0;
@@ -159,10 +133,7 @@ int main(int argc, char** argv) {
         ++received;
         last_arrival = arr;
         last_sent = in.sent;
-        if (unif(channel_rng) >= sc.loss)
-          forward.push(arr - t0, Arrived{in, arr});
-        else
-          ++dropped;
+        if (!forward.send(arr - t0, Arrived{in, arr})) ++dropped;
       }
       // watchdog, every physics tick: brake within one period of the timeout
       const double now = monotonic_now();
@@ -184,9 +155,8 @@ int main(int argc, char** argv) {
       }
       if (k % ratio == 0) {
         control_stats.record(now, t0 + t);
-        double stamp = 0;
-        const Arrived& a = forward.read(now - t0, sc.forward_delay_at(t, unif(channel_rng)), &stamp);
-        const bool have = stamp > -1e300;
+        const Arrived& a = forward.receive(now - t0);
+        const bool have = forward.has_sample();
         sim::MasterTelemetry m;
         m.intent = sim::V2(a.cmd.intent[0], a.cmd.intent[1]);
         m.f_m = sim::V2(a.cmd.f_m[0], a.cmd.f_m[1]);
@@ -217,6 +187,9 @@ int main(int argc, char** argv) {
         fb.d_lock = lo.D_lock;
         fb.alpha = lo.alpha;
         fb.sigma = lo.sigma;
+        fb.leader_pose[0] = f.leader.p_W.x();
+        fb.leader_pose[1] = f.leader.p_W.y();
+        fb.leader_pose[2] = f.leader.theta;
         send_feedback();
         imavm_msgs_FormationState st{};
         st.seq = state_seq++;
@@ -265,18 +238,19 @@ int main(int argc, char** argv) {
     const sim::RunSummary s =
         slave->finish(timer.elapsed(), lateral_effort, std::isfinite(min_passivity) ? min_passivity : 0.0);
     const LoopStats phys = timer.stats(), ctrl = control_stats.stats();
-    std::string js =
-        "{\n  \"physics_loop\": " + phys.json() + ",\n  \"control_loop\": " + ctrl.json() +
-        ",\n  \"control_step_us\": {\"median\": " + std::to_string(1e6 * percentile(control_cost, 0.5)) +
-        ", \"p99\": " + std::to_string(1e6 * percentile(control_cost, 0.99)) +
-        "},\n  \"commands_received\": " + std::to_string(received) +
-        ",\n  \"commands_dropped_by_emulation\": " + std::to_string(dropped) +
-        ",\n  \"master_ended_session\": " + (master_stopped ? "true" : "false") +
-        ",\n  \"commands_checked\": " + dds::reject_json(link.command_check().counts()) +
-        ",\n  \"watchdog_timeout_s\": " + std::to_string(o.watchdog_s) +
-        ",\n  \"watchdog_trip_count\": " + std::to_string(watchdog.trip_count()) +
-        ",\n  \"watchdog_trips\": " + watchdog.trips_json(true) + "\n}\n";
-    write_file_atomic(s.output_dir + "/slave_stats.json", js);
+    sim::Json js;
+    js["physics_loop"] = phys.json();
+    js["control_loop"] = ctrl.json();
+    js["control_step_us"] = {{"median", sim::json_number(1e6 * percentile(control_cost, 0.5))},
+                             {"p99", sim::json_number(1e6 * percentile(control_cost, 0.99))}};
+    js["commands_received"] = received;
+    js["commands_dropped_by_emulation"] = dropped;
+    js["master_ended_session"] = master_stopped;
+    js["commands_checked"] = dds::reject_json(link.command_check().counts());
+    js["watchdog_timeout_s"] = sim::json_number(o.watchdog_s);
+    js["watchdog_trip_count"] = watchdog.trip_count();
+    js["watchdog_trips"] = watchdog.trips_json(true);
+    write_file_atomic(s.output_dir + "/slave_stats.json", sim::json_text(js));
     if (!o.quiet)
       std::printf(
           "%s: %s over DDS, %s in %.1f s, %d collisions, min clearance %.3f m; control loop jitter p99 "

@@ -4,6 +4,7 @@ pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 find_package(fcl 0.7 REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 add_library(imavm_sim STATIC
   scenario.cpp
@@ -19,7 +20,7 @@ add_library(imavm_sim STATIC
 add_library(imavm::sim ALIAS imavm_sim)
 target_include_directories(imavm_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(imavm_sim
-  PUBLIC imavm::core yaml-cpp
+  PUBLIC imavm::core yaml-cpp nlohmann_json::nlohmann_json
   PRIVATE PkgConfig::ODE fcl urdfdom::urdfdom_model $<BUILD_INTERFACE:imavm_warnings_basic>)
 target_compile_definitions(imavm_sim PRIVATE
   IMAVM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -46,35 +46,14 @@ DeviceSample VirtualDevice::read(double t, const Pose2<double>& leader) {
 
 void VirtualDevice::command(const V2& F, const V2& b, double dt) { device_.step(f_h_, F, b, dt); }
 
-MasterStation::MasterStation(const SimParams& sp, HapticDevice& device, double dt, double rtt0, double fade_s)
-    : device_(device),
-      dt_(dt),
-      mapping_(sp.teleop),
-      smith_(sp.smith, sp.master, dt),
-      injection_(sp.damping, sp.master),
-      passivity_(sp.master),
-      fade_step_(dt / fade_s) {
-  check_positive("MasterStation", "fade_s", fade_s, "s");
-  passivity_.reset();
-  tel_.rtt = rtt0;
-}
-
-V2 MasterStation::step(double t, const Pose2<double>& leader, const Feedback* fb) {
-  sample_ = device_.read(t, leader);
-  const DeviceSample& s = sample_;
-  if (fb) {
-    fb_ = *fb;
-    if (fb_.echo_stamp >= 0 && t >= fb_.echo_stamp) tel_.rtt = t - fb_.echo_stamp;
-  }
-  gain_ = lost_ ? std::max(0.0, gain_ - fade_step_) : std::min(1.0, gain_ + fade_step_);
-  F_star_ = gain_ * smith_.step(s.f_h, fb_.F, fb_.mode, tel_.rtt);
-  const auto& cmd = injection_.step(F_star_, s.xdot, s.f_h, tel_.rtt, dt_);
-  device_.command(cmd.F, cmd.b, dt_);
-  passivity_.update(device_.velocity(), s.f_h, cmd.F, cmd.b, dt_);
-  tel_.intent = s.intent;
-  tel_.f_m = device_.force();
-  tel_.passivity_margin = passivity_.passivity_margin();
-  return mapping_.map_task(device_.position());
+MasterStationParams<double> master_station_params(const SimParams& sp, double fade_s) {
+  MasterStationParams<double> p;
+  p.teleop = sp.teleop;
+  p.device = sp.master;
+  p.smith = sp.smith;
+  p.damping = sp.damping;
+  p.fade_s = fade_s;
+  return p;
 }
 
 }  // namespace imavm::sim

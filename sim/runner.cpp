@@ -3,10 +3,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
-#include <sstream>
 
-#include "imavm/delay_line.hpp"
+#include "imavm/channel.hpp"
+#include "imavm_sim/json_out.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/slave_station.hpp"
 
@@ -24,58 +25,75 @@ std::string format_number(double v) {
   return s;
 }
 
+const std::vector<SummaryFigure>& summary_figures() {
+  using K = SummaryFigure::Kind;
+  using R = const RunSummary&;
+  static const std::vector<SummaryFigure> figures = {
+      {"success", K::boolean, [](R s) { return s.success ? 1.0 : 0.0; }},
+      {"time_to_goal_s", K::real, [](R s) { return s.time_to_goal_s < 0 ? std::nan("") : s.time_to_goal_s; }},
+      {"collisions", K::integer, [](R s) { return double(s.collisions); }},
+      {"contacts_leader_obstacle", K::integer, [](R s) { return double(s.contacts_leader_obstacle); }},
+      {"contacts_follower_obstacle", K::integer, [](R s) { return double(s.contacts_follower_obstacle); }},
+      {"contacts_robot_robot", K::integer, [](R s) { return double(s.contacts_robot_robot); }},
+      {"min_clearance_m", K::real, [](R s) { return s.min_clearance_m; }},
+      {"min_clearance_leader_m", K::real, [](R s) { return s.min_clearance_leader_m; }},
+      {"min_clearance_followers_m", K::real, [](R s) { return s.min_clearance_followers_m; }},
+      {"min_robot_separation_m", K::real, [](R s) { return s.min_robot_separation_m; }},
+      {"stuck_time_s", K::real, [](R s) { return s.stuck_time_s; }},
+      {"formation_split_s", K::real, [](R s) { return s.formation_split_s; }},
+      {"formation_rms_m", K::real, [](R s) { return s.formation_rms_m; }},
+      {"escape_activations", K::integer, [](R s) { return double(s.escape_activations); }},
+      {"max_haptic_force_n", K::real, [](R s) { return s.max_haptic_force_n; }},
+      {"operator_lateral_effort", K::real, [](R s) { return s.operator_lateral_effort; }},
+      {"mean_speed_mps", K::real, [](R s) { return s.mean_speed_mps; }},
+      {"sigma_min", K::real, [](R s) { return s.sigma_min; }},
+      {"min_passivity_margin_j", K::real, [](R s) { return s.min_passivity_margin_j; }},
+      {"max_rtt_s", K::real, [](R s) { return s.max_rtt_s; }},
+      {"sim_time_s", K::real, [](R s) { return s.sim_time_s; }},
+  };
+  return figures;
+}
+
 std::string summary_json(const RunSummary& s) {
-  std::ostringstream o;
-  auto num = [&](double v) { return std::isfinite(v) ? format_number(v) : std::string("null"); };
-  o << "{\n";
-  o << "  \"scenario\": \"" << s.scenario << "\",\n";
-  o << "  \"controller\": \"" << s.controller << "\",\n";
-  o << "  \"success\": " << (s.success ? "true" : "false") << ",\n";
-  o << "  \"time_to_goal_s\": " << (s.time_to_goal_s < 0 ? "null" : num(s.time_to_goal_s)) << ",\n";
-  o << "  \"collisions\": " << s.collisions << ",\n";
-  o << "  \"contacts_leader_obstacle\": " << s.contacts_leader_obstacle << ",\n";
-  o << "  \"contacts_follower_obstacle\": " << s.contacts_follower_obstacle << ",\n";
-  o << "  \"contacts_robot_robot\": " << s.contacts_robot_robot << ",\n";
-  o << "  \"min_clearance_m\": " << num(s.min_clearance_m) << ",\n";
-  o << "  \"min_clearance_leader_m\": " << num(s.min_clearance_leader_m) << ",\n";
-  o << "  \"min_clearance_followers_m\": " << num(s.min_clearance_followers_m) << ",\n";
-  o << "  \"min_robot_separation_m\": " << num(s.min_robot_separation_m) << ",\n";
-  o << "  \"stuck_time_s\": " << num(s.stuck_time_s) << ",\n";
-  o << "  \"formation_split_s\": " << num(s.formation_split_s) << ",\n";
-  o << "  \"formation_rms_m\": " << num(s.formation_rms_m) << ",\n";
-  o << "  \"escape_activations\": " << s.escape_activations << ",\n";
-  o << "  \"max_haptic_force_n\": " << num(s.max_haptic_force_n) << ",\n";
-  o << "  \"operator_lateral_effort\": " << num(s.operator_lateral_effort) << ",\n";
-  o << "  \"mean_speed_mps\": " << num(s.mean_speed_mps) << ",\n";
-  o << "  \"sigma_min\": " << num(s.sigma_min) << ",\n";
-  o << "  \"min_passivity_margin_j\": " << num(s.min_passivity_margin_j) << ",\n";
-  o << "  \"max_rtt_s\": " << num(s.max_rtt_s) << ",\n";
-  o << "  \"sim_time_s\": " << num(s.sim_time_s) << ",\n";
-  o << "  \"wall_time_s\": " << num(s.wall_time_s) << ",\n";
-  o << "  \"real_time_factor\": " << num(s.real_time_factor) << "\n";
-  o << "}\n";
-  return o.str();
+  Json j;
+  j["scenario"] = s.scenario;
+  j["controller"] = s.controller;
+  for (const SummaryFigure& f : summary_figures()) {
+    const double v = f.value(s);
+    switch (f.kind) {
+      case SummaryFigure::Kind::boolean:
+        j[f.name] = v != 0.0;
+        break;
+      case SummaryFigure::Kind::integer:
+        j[f.name] = long(v);
+        break;
+      case SummaryFigure::Kind::real:
+        j[f.name] = json_number(v);
+        break;
+    }
+  }
+  j["wall_time_s"] = json_number(s.wall_time_s);
+  j["real_time_factor"] = json_number(s.real_time_factor);
+  return json_text(j);
 }
 
 RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
-  // one noise source for the channel and the slave, in a fixed order, so the seed fixes the run
+  // the slave's noise (sensors, disturbances) and each direction of the channel draw from their
+  // own streams, seeded as imavm_slave and imavm_master seed theirs
   std::mt19937_64 rng(sc.seed);
-  std::uniform_real_distribution<double> unif(0.0, 1.0);
   SlaveStation slave(sc, rng, opt);
   const double dt = slave.dt();
   SimParams sp = sc.params;
   sp.finalize();
   VirtualDevice device(sc, sp);
-  MasterStation master(sp, device, dt, sc.forward_delay + sc.backward_delay);
+  MasterStation master(master_station_params(sp), device, dt, sc.forward_delay + sc.backward_delay);
+  Channel<V2> forward(sc.forward_channel(), dt, sc.forward_channel_seed());
+  Channel<Feedback> backward(sc.backward_channel(), dt * slave.control_ratio(), sc.backward_channel_seed());
 
-  // the channel of Eq. (12)
-  const double max_delay =
-      std::max(sc.forward_delay, sc.backward_delay) + sc.delay_amplitude + sc.jitter + 0.1;
-  DelayLine<V2> forward(std::size_t(max_delay / dt) + 16);
-  DelayLine<Feedback> backward(std::size_t(max_delay * sc.control_rate) + 16);
-
-  double lateral_effort = 0, cmd_stamp = -1;
+  // the operator steers by what reaches the master: the leader's pose in the newest feedback
+  Pose2<double> leader_seen = sc.leader_pose;
+  double lateral_effort = 0, fb_stamp = -std::numeric_limits<double>::infinity();
   HapticTraceSample trace;
   const long steps = slave.steps();
   int last_progress = -1;
@@ -84,11 +102,15 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
     if (slave.done(t)) break;
     slave.sense();
     // master side, at the physics rate
-    double stamp = 0;
-    const Feedback& fb = backward.read(t, sc.backward_delay_at(t, unif(rng)), &stamp);
+    const Feedback& fb = backward.receive(t);
+    const bool fresh = backward.has_sample() && backward.stamp() > fb_stamp;
+    if (fresh) {
+      fb_stamp = backward.stamp();
+      leader_seen = fb.leader;
+    }
     trace.t = t;
     trace.xdot = device.velocity();
-    const V2 v_s = master.step(t, slave.leader_pose(), stamp > -1e300 ? &fb : nullptr);
+    const V2 v_s = master.step(t, leader_seen, fresh ? &fb : nullptr);
     if (opt.haptic_trace) {
       trace.f_h = master.sample().f_h;
       trace.F_recv = master.feedback().F;
@@ -96,14 +118,15 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
       trace.rtt = master.telemetry().rtt;
       opt.haptic_trace(trace);
     }
-    if (unif(rng) >= sc.loss) forward.push(t, v_s);
+    forward.send(t, v_s);
     lateral_effort += std::abs(master.telemetry().intent.y()) * dt;
     // slave side, at the control rate
     if (k % slave.control_ratio() == 0) {
-      const V2 v_cmd = forward.read(t, sc.forward_delay_at(t, unif(rng)), &cmd_stamp);
-      const Feedback out = slave.control(t, v_cmd, cmd_stamp, master.telemetry());
+      const V2& v_cmd = forward.receive(t);
+      const Feedback out =
+          slave.control(t, v_cmd, forward.has_sample() ? forward.stamp() : -1.0, master.telemetry());
       trace.F_slave = out.F;
-      if (unif(rng) >= sc.loss) backward.push(t, out);
+      backward.send(t, out);
     }
     slave.physics(t);
     if (opt.progress) {

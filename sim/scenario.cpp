@@ -291,7 +291,7 @@ YAML::Node resolved_tree(const Scenario& s) {
     n["goal"]["position"] = v2node(s.goal);
     n["goal"]["radius"] = s.goal_radius;
   }
-  n["controller"] = to_string(s.controller);
+  n["controller"] = s.controller.name;
   n["channel"]["forward_delay"] = s.forward_delay;
   n["channel"]["backward_delay"] = s.backward_delay;
   n["channel"]["jitter"] = s.jitter;
@@ -494,8 +494,12 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     if (g["radius"]) s.goal_radius = r.number(g["radius"], "goal.radius", 0, 100, true, false, "m");
   }
   if (root["controller"]) {
-    const std::string c = r.choice(root["controller"], "controller", {"imavm", "apf", "modulation"});
-    parse_strategy(c.c_str(), s.controller);
+    const std::string c = r.text(root["controller"], "controller");
+    const StrategySpec* spec = find_strategy(c.c_str());
+    if (!spec)
+      r.fail(root["controller"], "controller",
+             "'" + c + "' is not allowed (allowed: " + strategy_names(" | ") + ")");
+    s.controller = *spec;
   }
   if (const YAML::Node c = root["channel"]) {
     r.map(c, "channel",

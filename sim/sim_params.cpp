@@ -71,6 +71,8 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("deadlock.t_escape_max", "s", s.leader.deadlock.t_escape_max),
       IMAVM_P("deadlock.t_progress", "s", s.leader.deadlock.t_progress),
       IMAVM_P("deadlock.min_progress_path", "m", s.leader.deadlock.min_progress_path),
+      IMAVM_P("deadlock.open_way_length", "m", s.leader.deadlock.open_way_length),
+      IMAVM_P("deadlock.open_way_margin", "m", s.leader.deadlock.open_way_margin),
       IMAVM_P("escape.window", "rad", s.leader.escape.window),
       IMAVM_P("escape.r_view", "m", s.leader.escape.r_view),
       IMAVM_P("escape.v_base", "m/s", s.leader.escape.v_base),

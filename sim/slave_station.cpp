@@ -38,6 +38,18 @@ std::vector<Pose2<double>> start_poses(const Scenario& sc) {
   return s;
 }
 
+FormationControllerParams<double> formation_params(const Scenario& sc, const SimParams& sp,
+                                                   const RobotModel& model) {
+  FormationControllerParams<double> p;
+  p.leader = sp.leader;
+  p.leader_tracker = sp.tracker;
+  p.robot = model.params;
+  p.follower = sp.follower;
+  p.offsets = sc.follower_offsets;
+  p.leader_heading = sc.leader_pose.theta;
+  return p;
+}
+
 PlantSpec plant_spec(const Scenario& sc) {
   PlantSpec p;
   p.load = sc.load;
@@ -60,8 +72,7 @@ struct SlaveStation::Impl {
         n(1 + n_f),
         world(sc, model, plant_spec(sc)),
         clearance(sc, model),
-        leader(sp.leader),
-        leader_tracker(sp.tracker, model.params),
+        formation(formation_params(sc, sp, model)),
         lidar{sc.lidar_beams, sc.lidar_range, sc.lidar_noise, sc.lidar_fov},
         beam_inc(sc.lidar_fov / sc.lidar_beams),
         beam_min(-0.5 * sc.lidar_fov),
@@ -69,27 +80,16 @@ struct SlaveStation::Impl {
         steps(long(std::ceil(sc.duration / dt - 1e-9))) {
     const auto start = start_poses(sc);
     for (const auto& p : start) world.add_robot(p);
-    leader_tracker.reset(sc.leader_pose.theta);
-    followers.reserve(n_f);
-    trail_slots = sc.controller == Strategy::imavm && sp.follower.formation.trail == 1.0 &&
-                  double(n_f) <= sp.follower.formation.trail_max_followers;
-    const std::vector<double> arcs = column_arcs(sc.follower_offsets, sp.follower.formation.column_spacing);
-    for (std::size_t i = 0; i < n_f; ++i) {
-      FollowerParams<double> fp = sp.follower;
-      fp.offset = sc.follower_offsets[i];
-      fp.column_arc = arcs[i];
-      if (!trail_slots) fp.formation.trail = 0.0;  // Eq. (16) for the whole formation
-      followers.emplace_back(fp);
-      followers.back().reset(start[1 + i]);
-      slot.push_back(start[1 + i].p_W);
-    }
+    formation.reset(start.data());
+    trail_slots = formation.trail_slots();
+    for (std::size_t i = 0; i < n_f; ++i) slot.push_back(start[1 + i].p_W);
     ranges.resize(n);
+    scans.resize(n);
     poses.resize(n);
     vels.resize(n);
     odom_p.resize(n);
     odom_v.resize(n);
     team.resize(n);
-    neighbours.resize(n);
     in_collision.assign(n, false);
     obstacle_contact.assign(n, false);
     pair_contact.assign(n * n, false);
@@ -98,7 +98,7 @@ struct SlaveStation::Impl {
     f_err.assign(n, 0.0);
     f_tau.assign(n, V3::Zero());
     sum.scenario = sc.name;
-    sum.controller = to_string(sc.controller);
+    sum.controller = sc.controller.name;
     sum.min_clearance_m = std::numeric_limits<double>::infinity();
     sum.min_clearance_leader_m = sum.min_clearance_followers_m = sum.min_robot_separation_m =
         std::numeric_limits<double>::infinity();
@@ -152,20 +152,10 @@ struct SlaveStation::Impl {
     return ScanView<double>{ranges[i].data(), ranges[i].size(), beam_min, beam_inc, sc.lidar_range};
   }
 
-  void set_braking(bool on) {
-    if (on && !braking) {  // a mode switch, like entering ESCAPE: Eq. (37)
-      leader_tracker.reset_integral();
-      for (auto& f : followers) f.reset_integral();
-    }
-    braking = on;
-    if (on) {
-      leader_tracker.set_reference(V2::Zero(), std::numeric_limits<double>::quiet_NaN());
-      for (auto& f : followers) f.brake();
-    }
-  }
+  void set_braking(bool on) { formation.set_braking(on); }
 
   Feedback control(double t, const V2& v_cmd_in, double cmd_stamp, const MasterTelemetry& m) {
-    const bool brake = braking;
+    const bool brake = formation.braking();
     const long tick = long(std::lround(t / dt)) / ratio;
     const V2 v_cmd = brake ? V2::Zero() : v_cmd_in;
     if (tick % lidar_every == 0) {
@@ -181,64 +171,24 @@ struct SlaveStation::Impl {
             V3(sc.odom_noise * gauss(rng), sc.odom_noise * gauss(rng), 0.1 * sc.odom_noise * gauss(rng));
       if (sc.odom_vel_noise > 0)
         odom_v[i] += V3(sc.odom_vel_noise * gauss(rng), sc.odom_vel_noise * gauss(rng), 0.0);
-    }
-    // every robot's odometry pose, and for each robot the others' (the formation network)
-    for (std::size_t i = 0; i < n; ++i) {
       team[i].p_W = odom_p[i].head<2>();
       team[i].theta = odom_p[i](2);
+      scans[i] = view(i);
     }
-    auto others = [&](std::size_t i) {
-      std::size_t k = 0;
-      for (std::size_t j = 0; j < n; ++j)
-        if (j != i) neighbours[k++] = team[j];
-      return neighbours.data();
-    };
-    LeaderInput<double> li;
-    li.scan = view(0);
-    li.robots = others(0);
-    li.robot_count = n - 1;
-    li.v_cmd_B = v_cmd;
-    li.pose.p_W = odom_p[0].head<2>();
-    li.pose.theta = odom_p[0](2);
-    li.v_W = odom_v[0].head<2>();
-    lo = leader.step(li);
+    FormationInput<double> in;
+    in.scans = scans.data();
+    in.poses = team.data();
+    in.velocities = odom_v.data();
+    in.v_cmd_B = v_cmd;
+    formation.step(in);
+    lo = formation.leader_output();
     if (!is_ok(lo.status))
       throw Error(std::string("leader controller rejected its input: ") + to_string(lo.status));
-    if (brake)
-      leader_tracker.set_reference(V2::Zero(), std::numeric_limits<double>::quiet_NaN());
-    else
-      leader_tracker.set_reference(lo.v_L_W, sc.leader_pose.theta);
-    if (lo.escape_entered) {  // Eq. (37)
-      leader_tracker.reset_integral();
-      for (auto& f : followers) f.reset_integral();
-    }
-    if (lo.mode == Mode::escape && prev_mode == Mode::assist) ++sum.escape_activations;
-    prev_mode = lo.mode;
-    LeaderState<double> ls;
-    ls.pose = li.pose;
-    ls.v_W = lo.v_L_W;
-    ls.omega = odom_v[0](2);
-    ls.sigma = lo.sigma;
-    ls.k_chi = lo.field.has_obstacle() ? lo.k_chi : 0;
-    if (std::isfinite(lo.w_obs)) ls.w_obs = lo.w_obs;
-    if (!std::isnan(lo.w_ahead)) ls.w_ahead = lo.w_ahead;
-    ls.v_nominal_W = lo.v_nominal_W;
+    sum.escape_activations = formation.escape_activations();
     const Pose2<double> lp = leader_pose();
     for (std::size_t i = 0; i < n_f; ++i) {
-      if (brake) {
-        followers[i].brake();
-      } else {
-        FollowerInput<double> fi;
-        fi.scan = view(1 + i);
-        fi.pose.p_W = odom_p[1 + i].head<2>();
-        fi.pose.theta = odom_p[1 + i](2);
-        fi.leader = ls;
-        fi.robots = others(1 + i);
-        fi.robot_count = n - 1;
-        const FollowerOutput<double> fo =
-            followers[i].step_formation(fi);  // sets the torque loop's reference
-        if (trail_slots && fo.p_d_W.allFinite()) slot[i] = fo.p_d_W;
-      }
+      if (!brake && trail_slots && formation.follower_output(i).p_d_W.allFinite())
+        slot[i] = formation.follower_output(i).p_d_W;
       // true formation error: to the slot of Eq. (16), or to the slot on the leader's trail (point 50)
       const V2 pd =
           trail_slots ? slot[i] : desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
@@ -250,6 +200,7 @@ struct SlaveStation::Impl {
     fb.F = lo.haptic.F_final_B;
     fb.mode = lo.mode;
     fb.echo_stamp = cmd_stamp;
+    fb.leader = lp;
 
     // metrics
     const double min_c = update_contacts(v_cmd, brake);
@@ -370,15 +321,10 @@ struct SlaveStation::Impl {
   }
 
   void physics(double t) {
-    {
-      const auto o = leader_tracker.step(poses[0], vels[0]);
-      world.apply(0, o.tau_wheels,
-                  V3(sc.dist_force * gauss(rng), sc.dist_force * gauss(rng), sc.dist_torque * gauss(rng)));
-    }
-    for (std::size_t i = 0; i < n_f; ++i) {
-      const auto o = followers[i].step_torque(poses[1 + i], vels[1 + i]);
-      f_tau[1 + i] = o.tau_W;
-      world.apply(1 + i, o.tau_wheels,
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto o = formation.step_torque(i, poses[i], vels[i]);
+      if (i > 0) f_tau[i] = o.tau_W;
+      world.apply(i, o.tau_wheels,
                   V3(sc.dist_force * gauss(rng), sc.dist_force * gauss(rng), sc.dist_torque * gauss(rng)));
     }
     world.step(dt);
@@ -439,20 +385,19 @@ struct SlaveStation::Impl {
   std::size_t n_f, n;
   PhysicsWorld world;
   ClearanceMonitor clearance;
-  LeaderController<double> leader;
-  VelocityTracker<double> leader_tracker;
-  std::vector<FollowerController<double>> followers;
+  FormationController<double> formation;
   LidarSpec lidar;
   double beam_inc, beam_min;
   double stop_at;
   long steps;
   std::vector<std::vector<double>> ranges;
   std::vector<V3> poses, vels, odom_p, odom_v;
-  std::vector<Pose2<double>> team, neighbours;  ///< all robots' odometry poses; the others' of one robot
-  std::vector<bool> in_collision;               ///< per robot: touching an obstacle or another robot now
-  std::vector<bool> obstacle_contact;           ///< per robot: touching an obstacle now
-  std::vector<bool> pair_contact;               ///< [i * n + j], i < j: robots i and j touching now
-  std::vector<V2> progress;                     ///< leader positions of the last 10 s (ring)
+  std::vector<ScanView<double>> scans;  ///< every robot's latest scan
+  std::vector<Pose2<double>> team;      ///< every robot's odometry pose (the formation network)
+  std::vector<bool> in_collision;       ///< per robot: touching an obstacle or another robot now
+  std::vector<bool> obstacle_contact;   ///< per robot: touching an obstacle now
+  std::vector<bool> pair_contact;       ///< [i * n + j], i < j: robots i and j touching now
+  std::vector<V2> progress;             ///< leader positions of the last 10 s (ring)
   std::size_t progress_head = 0, progress_count = 0;
   double footprint_radius = 0;
   std::vector<double> f_err;
@@ -465,8 +410,6 @@ struct SlaveStation::Impl {
   long formation_samples = 0;
   double path_len = 0;
   V2 last_leader;
-  Mode prev_mode = Mode::assist;
-  bool braking = false;
   fs::path final_dir, tmp_dir;
   std::ofstream csv;
   std::string row_;
@@ -500,7 +443,7 @@ Feedback SlaveStation::control(double t, const V2& v_cmd, double cmd_stamp, cons
   return d_->control(t, v_cmd, cmd_stamp, m);
 }
 void SlaveStation::set_braking(bool on) { d_->set_braking(on); }
-bool SlaveStation::braking() const { return d_->braking; }
+bool SlaveStation::braking() const { return d_->formation.braking(); }
 void SlaveStation::physics(double t) { d_->physics(t); }
 RunSummary SlaveStation::finish(double wall, double lateral_effort, double min_passivity) {
   return d_->finish(wall, lateral_effort, min_passivity);

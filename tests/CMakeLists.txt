@@ -49,7 +49,7 @@ add_test(NAME consumer_find_package
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 300 LABELS "integration")
 
 # Simulator and imavm_sim: closed-loop scenarios, determinism, the command-line contract.
-if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET imavm_campaign)
+if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET imavm_campaign AND TARGET imavm_render_app)
   add_executable(imavm_sim_tests sim/sim_test.cpp sim/haptic_test.cpp sim/render_test.cpp sim/campaign_test.cpp
                                  test_main.cpp)
   target_include_directories(imavm_sim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -57,8 +57,9 @@ if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET 
   target_compile_definitions(imavm_sim_tests PRIVATE
     IMAVM_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     IMAVM_SIM_EXE="$<TARGET_FILE:imavm_sim_app>"
-    IMAVM_CAMPAIGN_EXE="$<TARGET_FILE:imavm_campaign>")
-  add_dependencies(imavm_sim_tests imavm_sim_app imavm_campaign)
+    IMAVM_CAMPAIGN_EXE="$<TARGET_FILE:imavm_campaign>"
+    IMAVM_RENDER_EXE="$<TARGET_FILE:imavm_render_app>")
+  add_dependencies(imavm_sim_tests imavm_sim_app imavm_campaign imavm_render_app)
   # the smoke campaign test runs about 230 campaign runs (7 min under the sanitizers on 2 cores)
   gtest_discover_tests(imavm_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1500 LABELS "sim")
 endif()

@@ -103,5 +103,77 @@ TEST(Allocation, RealTimeStepsDoNotAllocate) {
   EXPECT_EQ(g_allocations.load() - before, 0);
 }
 
+// A device that only integrates (enough for the station's step).
+class NullDevice final : public HapticDevice<double> {
+ public:
+  const char* name() const override { return "null"; }
+  DeviceSample<double> read(double, const Pose2<double>&) override {
+    DeviceSample<double> s;
+    s.x = x_;
+    s.xdot = v_;
+    s.f_h = V2(0.5, 0.0);
+    return s;
+  }
+  void command(const V2& F, const V2& b, double dt) override {
+    F_ = F;
+    v_ += (V2(0.5, 0.0) + F - b.cwiseProduct(v_)) * dt;
+    x_ += v_ * dt;
+  }
+  V2 position() const override { return x_; }
+  V2 velocity() const override { return v_; }
+  V2 force() const override { return F_; }
+
+ private:
+  V2 x_ = V2::Zero(), v_ = V2::Zero(), F_ = V2::Zero();
+};
+
+// The composition layer too: the formation (leader, two followers, their torque loops, a brake and
+// its release, Eq. (37) on ESCAPE), the master station over a device and a channel each way.
+TEST(Allocation, FormationControllerMasterStationAndChannelDoNotAllocate) {
+  const World trap = World::u_trap(2.0, 0.8, 2.0);
+  std::vector<Scan> scans;
+  for (int i = 0; i < 20; ++i) scans.push_back(make_scan(trap, pose(0.05 * i, 0.0)));
+  FormationControllerParams<double> fp;
+  fp.offsets = {V2(-1.0, 0.8), V2(-1.0, -0.8)};
+  FormationController<double> formation(fp);
+  std::vector<Pose2<double>> poses = {pose(0, 0), pose(-1, 0.8), pose(-1, -0.8)};
+  std::vector<Vec3<double>> vels(3, Vec3<double>(0.1, 0, 0));
+  std::vector<ScanView<double>> views(3);
+  formation.reset(poses.data());
+  NullDevice device;
+  MasterStation<double> master(MasterStationParams<double>{}, device, 1e-3, 0.1);
+  ChannelParams<double> cp;
+  cp.jitter = 0.01;
+  cp.loss = 0.05;
+  Channel<V2> forward(cp, 1e-3, 1);
+  Channel<MasterFeedback<double>> backward(cp, 0.05, 2);
+
+  const long before = g_allocations.load();
+  for (int k = 0; k < 2000; ++k) {
+    const double t = 1e-3 * k;
+    if (k % 50 == 0) {
+      for (int i = 0; i < 3; ++i) views[std::size_t(i)] = scans[std::size_t((k / 50 + i) % 20)].view();
+      poses[0] = pose(0.05 * ((k / 50) % 20), 0.0);
+      formation.set_braking(k % 1000 >= 800);
+      FormationInput<double> in;
+      in.scans = views.data();
+      in.poses = poses.data();
+      in.velocities = vels.data();
+      in.v_cmd_B = forward.receive(t);
+      formation.step(in);
+      MasterFeedback<double> fb;
+      fb.F = formation.leader_output().haptic.F_final_B;
+      fb.mode = formation.leader_output().mode;
+      fb.echo_stamp = forward.stamp();
+      backward.send(t, fb);
+    }
+    for (std::size_t i = 0; i < 3; ++i) formation.step_torque(i, Vec3<double>(0, 0, 0), vels[i]);
+    const MasterFeedback<double>& fb = backward.receive(t);
+    forward.send(t, master.step(t, poses[0], backward.has_sample() ? &fb : nullptr));
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(is_ok(formation.status())) << to_string(formation.status());
+}
+
 }  // namespace
 }  // namespace imavm::test

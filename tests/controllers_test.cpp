@@ -1,4 +1,5 @@
 #include <functional>
+#include <limits>
 #include <random>
 #include "imavm/follower_controller.hpp"
 #include "imavm/leader_controller.hpp"
@@ -36,7 +37,7 @@ struct Drive {
 
 // Kinematic closed loop: the leader moves with v_L exactly (the torque loop is tested elsewhere),
 // the scan is re-cast every 50 ms.
-Drive drive(Strategy s, const World& w, double seconds, std::function<V2(double)> cmd) {
+Drive drive(const StrategySpec& s, const World& w, double seconds, std::function<V2(double)> cmd) {
   LeaderParams<double> p;
   p.strategy = s;
   LeaderController<double> c(p);
@@ -87,9 +88,9 @@ TEST(LeaderController, FreeSpacePassesTheCommandThrough) {
 TEST(LeaderController, ImavmPassesASymmetricObstacleWhereBaselinesStall) {
   const World w = box(V2(3.0, 0.0), 0.3, 0.6);
   auto straight = [](double) { return V2(0.5, 0.0); };
-  const Drive im = drive(Strategy::imavm, w, 30.0, straight);
-  const Drive apf = drive(Strategy::apf, w, 30.0, straight);
-  const Drive mod = drive(Strategy::modulation, w, 30.0, straight);
+  const Drive im = drive(strategies::imavm, w, 30.0, straight);
+  const Drive apf = drive(strategies::apf, w, 30.0, straight);
+  const Drive mod = drive(strategies::modulation, w, 30.0, straight);
   EXPECT_GT(im.final_p.x(), 4.5);
   EXPECT_GT(im.min_clearance, 0.3);  // never closer than the chassis radius
   EXPECT_LT(apf.final_p.x(), 2.7);
@@ -427,6 +428,63 @@ TEST(FollowerController, BadInputBrakes) {
   V3 q = V3::Zero(), qd(0.5, 0, 0);
   const auto t = f.step_torque(q, qd);
   EXPECT_LT(body_force(f.tracker().robot(), t.tau_wheels)(0), 0.0);
+}
+
+}  // namespace
+}  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+
+// The formation as one object: its status is the worst of every robot's, and one brake stops
+// every robot's torque-loop reference (leader and followers), released by one call.
+TEST(FormationController, OneStatusOneBrakeForEveryRobot) {
+  World w;
+  w.segments.push_back({{3.0, -3.0}, {3.0, 3.0}});
+  FormationControllerParams<double> p;
+  p.offsets = {V2(-1.0, 0.8), V2(-1.0, -0.8)};
+  FormationController<double> f(p);
+  ASSERT_EQ(f.robots(), 3u);
+  std::vector<Pose2<double>> poses = {pose(0, 0), pose(-1, 0.8), pose(-1, -0.8)};
+  std::vector<Scan> scans;
+  for (const auto& q : poses) scans.push_back(make_scan(w, q));
+  std::vector<ScanView<double>> views;
+  for (const auto& s : scans) views.push_back(s.view());
+  std::vector<Vec3<double>> vels(3, Vec3<double>::Zero());
+  f.reset(poses.data());
+  FormationInput<double> in;
+  in.scans = views.data();
+  in.poses = poses.data();
+  in.velocities = vels.data();
+  in.v_cmd_B = V2(0.5, 0.0);
+  // the command reaches every torque loop's reference
+  auto refs = [&](int steps) {
+    std::vector<double> r(3);
+    for (int k = 0; k < steps; ++k)
+      for (std::size_t i = 0; i < 3; ++i)
+        r[i] = f.step_torque(i, Vec3<double>(poses[i].p_W.x(), poses[i].p_W.y(), 0), vels[i])
+                   .v_ref.head<2>()
+                   .norm();
+    return r;
+  };
+  EXPECT_TRUE(is_ok(f.step(in)));
+  for (double r : refs(300)) EXPECT_GT(r, 0.1);
+  f.set_braking(true);
+  EXPECT_TRUE(is_ok(f.step(in)));
+  for (double r : refs(300)) EXPECT_LT(r, 1e-3);
+  f.set_braking(false);
+  EXPECT_TRUE(is_ok(f.step(in)));
+  for (double r : refs(300)) EXPECT_GT(r, 0.1);
+  // a follower's bad input is the formation's status; the leader still runs
+  poses[2].p_W.x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(f.step(in), Status::non_finite_input);
+  EXPECT_TRUE(is_ok(f.leader_output().status));
+  EXPECT_EQ(f.follower_output(1).status, Status::non_finite_input);
+  // the leader's bad input stops everyone
+  poses[2] = pose(-1, -0.8);
+  in.v_cmd_B = V2(std::numeric_limits<double>::quiet_NaN(), 0.0);
+  EXPECT_EQ(f.step(in), Status::non_finite_input);
+  for (double r : refs(300)) EXPECT_LT(r, 1e-3);
 }
 
 }  // namespace

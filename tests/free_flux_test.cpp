@@ -223,5 +223,45 @@ TEST(FreeFlux, EscapeVelocityEquation36) {
   EXPECT_EQ(v.x(), 0.0);
 }
 
+// way_ahead_open against the world it scans: a wall across the heading, pierced by a gap, in front
+// of a robot at a random pose. Open exactly when the wall is beyond the strip's length or the gap
+// holds the strip's width (samples within 5 cm of either edge are skipped: the beams are 0.5 deg
+// apart). Nothing behind the robot closes the way.
+TEST(WayAhead, OpenExactlyWhenTheStripAheadHoldsNoReturn) {
+  std::mt19937_64 rng(20261217);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const double L = 1.0, hw = 0.25;
+  int open = 0, closed = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const Pose2<double> p = pose(-2 + 4 * U(rng), -2 + 4 * U(rng), kPi * (2 * U(rng) - 1));
+    const double phi = kPi * (2 * U(rng) - 1);  // heading, world frame
+    const double d = 0.3 + 2.0 * U(rng), g = 0.1 + 1.2 * U(rng), c = -0.6 + 1.2 * U(rng);
+    const V2 u(std::cos(phi), std::sin(phi)), n(-u.y(), u.x());
+    const V2 m = p.p_W + d * u;  // the wall's foot on the heading line
+    World w;
+    w.segments.push_back({m + (c + g / 2) * n, m + 6.0 * n});
+    w.segments.push_back({m + (c - g / 2) * n, m - 6.0 * n});
+    w.circles.push_back({p.p_W - 0.6 * u, 0.2});  // behind: never in the way
+    const double lo = c - g / 2, hi = c + g / 2;  // the gap's lateral extent
+    const bool near_edge = std::abs(d - L) < 0.05 || std::abs(lo + hw) < 0.05 || std::abs(hi - hw) < 0.05;
+    if (near_edge) continue;
+    const bool expect_open = d > L || (lo < -hw && hi > hw);
+    const auto scan = make_scan(w, p, 720);
+    BeamDirections<double> dirs(720);
+    ASSERT_TRUE(dirs.update(scan.view()));
+    EXPECT_EQ(way_ahead_open(scan.view(), dirs, wrap_angle(phi - p.theta), L, hw), expect_open)
+        << "k " << k << " d " << d << " gap [" << lo << ", " << hi << "]";
+    (expect_open ? open : closed) += 1;
+  }
+  EXPECT_GT(open, 500);
+  EXPECT_GT(closed, 500);
+  // length 0 turns the gate off
+  const auto empty = make_scan(World{}, pose(0, 0));
+  BeamDirections<double> dirs(360);
+  ASSERT_TRUE(dirs.update(empty.view()));
+  EXPECT_TRUE(way_ahead_open(empty.view(), dirs, 0.0, L, hw));
+  EXPECT_FALSE(way_ahead_open(empty.view(), dirs, 0.0, 0.0, hw));
+}
+
 }  // namespace
 }  // namespace imavm::test

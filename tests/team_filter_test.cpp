@@ -107,7 +107,7 @@ TEST(TeamFilter, AnImavmFollowerKeepsOffATeammateByItsStateNotItsReturns) {
   const auto c = corners(mate, kHalfLength, kHalfWidth);
   for (std::size_t k = 0; k < 4; ++k) w.segments.push_back({c[k], c[(k + 1) % 4]});
   const Scan s = make_scan(w, self, 360, 5.0);
-  for (Strategy strategy : {Strategy::imavm, Strategy::modulation}) {
+  for (const StrategySpec& strategy : {strategies::imavm, strategies::modulation}) {
     FollowerParams<double> fp;
     fp.strategy = strategy;
     fp.offset = V2(-1.0, 0.0);
@@ -121,7 +121,7 @@ TEST(TeamFilter, AnImavmFollowerKeepsOffATeammateByItsStateNotItsReturns) {
     in.robot_count = 1;
     const auto o = f.step_formation(in);
     ASSERT_TRUE(is_ok(o.status)) << to_string(o.status);
-    if (strategy == Strategy::imavm) {
+    if (strategy.team_barriers) {
       EXPECT_FALSE(o.field.has_obstacle());
       // footprint gap 0.2 m: the barrier allows gamma / 2 (0.2 - d_safe) towards the teammate
       EXPECT_LE(o.v_safe_W.x(), 0.5 * fp.safety.gamma * (0.2 - fp.safety.d_safe) + 1e-9);

@@ -6,9 +6,12 @@
 /// the force feedback out. The first trips are recorded for the stats file; check() never
 /// allocates (the record is reserved at construction) and prints nothing (the caller reports).
 
-#include <cstdio>
+#include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "imavm_sim/json_out.hpp"
 
 namespace imavm::dds {
 
@@ -49,22 +52,18 @@ class LinkWatchdog {
   Trip* current_record() { return long(trips_.size()) == count_ && count_ > 0 ? &trips_.back() : nullptr; }
 
   /// The recorded trips as a JSON array (times to 1 us); `stopped` adds stopped_after_s.
-  std::string trips_json(bool stopped) const {
-    std::string js = "[";
-    for (std::size_t i = 0; i < trips_.size(); ++i) {
-      const Trip& r = trips_[i];
-      char b[200];
-      if (stopped)
-        std::snprintf(
-            b, sizeof b,
-            "%s\n    {\"t\": %.6f, \"silence_s\": %.6f, \"stopped_after_s\": %.6f, \"restored_t\": %.6f}",
-            i ? "," : "", r.t, r.silence_s, r.stopped_after_s, r.restored_t);
-      else
-        std::snprintf(b, sizeof b, "%s\n    {\"t\": %.6f, \"silence_s\": %.6f, \"restored_t\": %.6f}",
-                      i ? "," : "", r.t, r.silence_s, r.restored_t);
-      js += b;
+  sim::Json trips_json(bool stopped) const {
+    auto us = [](double v) { return sim::json_number(std::round(v * 1e6) / 1e6, 15); };
+    sim::Json js = sim::Json::array();
+    for (const Trip& r : trips_) {
+      sim::Json t;
+      t["t"] = us(r.t);
+      t["silence_s"] = us(r.silence_s);
+      if (stopped) t["stopped_after_s"] = us(r.stopped_after_s);
+      t["restored_t"] = us(r.restored_t);
+      js.push_back(std::move(t));
     }
-    return js + (trips_.empty() ? "]" : "\n  ]");
+    return js;
   }
 
  private:

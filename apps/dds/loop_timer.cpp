@@ -98,18 +98,21 @@ double LoopTimer::wait() {
   return std::max(0.0, now - next_);
 }
 
-std::string LoopStats::json() const {
-  char b[512];
+sim::Json LoopStats::json() const {
+  using sim::json_number;
   const double total = double(iterations + missed);
-  std::snprintf(b, sizeof b,
-                "{\"iterations\": %ld, \"missed_deadlines\": %ld, \"missed_fraction\": %.6g, "
-                "\"period_nominal_us\": %.3f, \"period_mean_us\": %.3f, \"jitter_median_us\": %.3f, "
-                "\"jitter_p99_us\": %.3f, \"jitter_max_us\": %.3f, \"latency_p99_us\": %.3f, "
-                "\"latency_max_us\": %.3f}",
-                iterations, missed, total > 0 ? double(missed) / total : 0.0, 1e6 * period_nominal_s,
-                1e6 * period_mean_s, 1e6 * jitter_median_s, 1e6 * jitter_p99_s, 1e6 * jitter_max_s,
-                1e6 * latency_p99_s, 1e6 * latency_max_s);
-  return b;
+  sim::Json j;
+  j["iterations"] = iterations;
+  j["missed_deadlines"] = missed;
+  j["missed_fraction"] = json_number(total > 0 ? double(missed) / total : 0.0);
+  j["period_nominal_us"] = json_number(1e6 * period_nominal_s);
+  j["period_mean_us"] = json_number(1e6 * period_mean_s);
+  j["jitter_median_us"] = json_number(1e6 * jitter_median_s);
+  j["jitter_p99_us"] = json_number(1e6 * jitter_p99_s);
+  j["jitter_max_us"] = json_number(1e6 * jitter_max_s);
+  j["latency_p99_us"] = json_number(1e6 * latency_p99_s);
+  j["latency_max_us"] = json_number(1e6 * latency_max_s);
+  return j;
 }
 
 bool enable_realtime(int priority, std::string* why) {

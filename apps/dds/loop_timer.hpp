@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "imavm_sim/json_out.hpp"
+
 namespace imavm::dds {
 
 struct LoopStats {
@@ -20,7 +22,7 @@ struct LoopStats {
   double jitter_median_s = 0, jitter_p99_s = 0, jitter_max_s = 0;  ///< |T_k - T|
   double latency_p99_s = 0, latency_max_s = 0;                     ///< wake-up after the deadline
   /// {"iterations": ..., ...} with the figures in microseconds.
-  std::string json() const;
+  sim::Json json() const;
 };
 
 /// Records the wake-up times of a periodic activity against its deadlines.

@@ -25,6 +25,7 @@
 #include <string>
 
 #include "imavm_link.h"
+#include "imavm_sim/json_out.hpp"
 
 namespace imavm::dds {
 
@@ -159,7 +160,7 @@ class FeedbackCheck {
     if (!finite(f.stamp) || !finite(f.echo_stamp) || !finite(f.echo_sent) || !finite(f.hold) ||
         !finite(f.sent) || !finite(f.forward_leg) || !finite(f.F_final) || !finite(f.F_avoid) ||
         !finite(f.F_guide) || !finite(f.lambda_stagnation) || !finite(f.lambda_conflict) ||
-        !finite(f.d_lock) || !finite(f.alpha) || !finite(f.sigma))
+        !finite(f.d_lock) || !finite(f.alpha) || !finite(f.sigma) || !finite(f.leader_pose))
       return Reject::non_finite;
     if (f.stamp < 0 || f.stamp > l_.max_stamp || f.echo_stamp > l_.max_stamp ||
         norm2(f.F_final) > l_.max_force || norm2(f.F_avoid) > l_.max_force ||
@@ -199,12 +200,10 @@ class StateCheck {
 };
 
 /// The counts as a JSON object, {"accepted": n, "non_finite": n, ...} (for the stats files).
-inline std::string reject_json(const RejectCounts& c) {
-  std::string s = "{";
-  for (int k = 0; k < kRejectKinds; ++k) {
-    s += std::string(k ? ", \"" : "\"") + reject_name(Reject(k)) + "\": " + std::to_string(c.get(Reject(k)));
-  }
-  return s + "}";
+inline sim::Json reject_json(const RejectCounts& c) {
+  sim::Json j;
+  for (int k = 0; k < kRejectKinds; ++k) j[reject_name(Reject(k))] = c.get(Reject(k));
+  return j;
 }
 
 /// Warns on stderr at most once a second while samples are being rejected, with the counts since

@@ -5,7 +5,10 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
+
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -29,12 +32,17 @@ int usage_error(const char* program, const std::string& msg) {
   return exit_bad_input;
 }
 
-bool to_number(const std::string& s, double lo, double hi, double& out) {
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0' || !(v >= lo && v <= hi)) return false;
-  out = v;
-  return true;
+/// A number in [lo, hi] (an integer when `integer`), else "'TEXT' is out of range (allowed: ...)".
+CLI::Validator in_range(double lo, double hi, const std::string& allowed, bool integer = false) {
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(s.c_str(), &end);
+        if (s.empty() || *end != '\0' || !(v >= lo && v <= hi) || (integer && v != std::floor(v)))
+          return "'" + s + "' is out of range (allowed: " + allowed + ")";
+        return std::string();
+      },
+      allowed);
 }
 }  // namespace
 
@@ -44,97 +52,95 @@ void install_signal_handlers() {
   std::signal(SIGTERM, on_signal);
 }
 
-int parse_session(int argc, char** argv, const char* program, const char* usage, bool master,
+int parse_session(int argc, char** argv, const char* program, const char* about, bool master,
                   SessionOptions& o) {
   if (o.spin_s < 0) o.spin_s = master ? 300e-6 : 0.0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    if (a == "--help" || a == "-h") {
-      std::fputs(usage, stdout);
-      return exit_ok;
-    }
-    if (a == "--version") {
-      std::printf("%s %s\n", program, IMAVM_VERSION_STRING);
-      return exit_ok;
-    }
-    if (a == "--quiet" || a == "-q") {
-      o.quiet = true;
-      continue;
-    }
-    if (a == "--cpu" || a == "--dds-cpu") {
-      const char* v = value();
-      double d = 0;
-      const int ncpu = int(sysconf(_SC_NPROCESSORS_ONLN));
-      if (!v || !to_number(v, -1, ncpu - 1, d) || d != double(int(d)))
-        return usage_error(program, a + " '" + (v ? v : "") + "' is out of range (allowed: integer -1.." +
-                                        std::to_string(ncpu - 1) + " on this machine, -1 = no pinning)");
-      (a == "--cpu" ? o.cpu : o.dds_cpu) = int(d);
-      continue;
-    }
-    if (a == "--no-realtime") {
-      o.realtime = false;
-      continue;
-    }
-    const bool takes_value = a == "--set" || a == "--params" || a == "--out" || a == "--domain" ||
-                             a == "--max-output" || a == "--security" || a == "--wait" ||
-                             a == "--controller" || a == "--spin" || a == "--watchdog" ||
-                             (master && a == "--device") || (!master && a == "--feedback-every");
-    if (takes_value) {
-      const char* v = value();
-      if (!v) return usage_error(program, a + " needs a value");
-      const std::string s = v;
-      double d = 0;
-      if (a == "--set") {
-        o.sets.push_back(s);
-      } else if (a == "--params") {
-        o.params = s;
-      } else if (a == "--out") {
-        o.out = s;
-      } else if (a == "--max-output") {
-        if (!to_number(s, 1, 1e15, d))
-          return usage_error(program, "--max-output '" + s + "' is out of range (allowed: 1..1e15 bytes)");
-        o.max_output = d;
-      } else if (a == "--security") {
-        if (!std::filesystem::is_directory(s))
-          return usage_error(
-              program, "--security '" + s + "' is not a directory (make one with scripts/make_security.sh)");
-        o.security = s;
-      } else if (a == "--controller") {
-        o.sets.push_back("controller=" + s);
-      } else if (a == "--device") {
-        if (s != "virtual" && s.rfind("js", 0) != 0)
-          return usage_error(program,
-                             "--device '" + s + "' is not allowed (allowed: virtual | js | js:PATH)");
-        o.device = s;
-      } else if (a == "--spin") {
-        if (!to_number(s, 0, 900, d))
-          return usage_error(program, "--spin '" + s + "' is out of range (allowed: 0..900 us)");
-        o.spin_s = 1e-6 * d;
-      } else if (a == "--domain") {
-        if (!to_number(s, 0, 230, d) || d != double(int(d)))
-          return usage_error(program, "--domain '" + s + "' is out of range (allowed: integer 0..230)");
-        o.domain = std::uint32_t(d);
-      } else if (a == "--wait") {
-        if (!to_number(s, 0.1, 3600, d))
-          return usage_error(program, "--wait '" + s + "' is out of range (allowed: 0.1..3600 s)");
-        o.wait_s = d;
-      } else if (a == "--feedback-every") {
-        if (!to_number(s, 1, 1000, d) || d != double(int(d)))
-          return usage_error(program,
-                             "--feedback-every '" + s + "' is out of range (allowed: integer 1..1000 ticks)");
-        o.feedback_every = int(d);
-      } else if (a == "--watchdog") {
-        if (!to_number(s, 0.01, 10, d))
-          return usage_error(program, "--watchdog '" + s + "' is out of range (allowed: 0.01..10 s)");
-        o.watchdog_s = d;
-      }
-      continue;
-    }
-    if (!a.empty() && a[0] == '-') return usage_error(program, "unknown option '" + a + "'");
-    if (!o.scenario_file.empty()) return usage_error(program, "one scenario only ('" + a + "' is a second)");
-    o.scenario_file = a;
+  const int ncpu = int(sysconf(_SC_NPROCESSORS_ONLN));
+  double spin_us = 1e6 * o.spin_s;
+  std::string controller;
+  CLI::App app{about, program};
+  app.set_version_flag("--version", std::string(program) + " " + IMAVM_VERSION_STRING);
+  app.add_option("scenario", o.scenario_file, "the scenario YAML (the same file and --set on both sides)");
+  app.add_option("--domain", o.domain, "DDS domain id (default 0)")
+      ->check(in_range(0, 230, "integer 0..230", true));
+  app.add_option("--max-output", o.max_output,
+                 "refuse a session whose files could exceed this many bytes (default 2e9)")
+      ->check(in_range(1, 1e15, "1..1e15 bytes"));
+  app.add_option("--security", o.security,
+                 "DDS Security: authenticated, access-controlled, encrypted (the material of "
+                 "scripts/make_security.sh DIR; the other side needs the same DIR's)")
+      ->check(CLI::Validator(
+          [](std::string& s) -> std::string {
+            return std::filesystem::is_directory(s)
+                       ? std::string()
+                       : "'" + s + "' is not a directory (make one with scripts/make_security.sh)";
+          },
+          "DIR"));
+  app.add_option("--out", o.out,
+                 master ? "writes DIR/master_stats.json and DIR/master_signals.csv, one row per haptic tick "
+                          "(default: out)"
+                        : "output directory (default: out)");
+  app.add_option("--wait", o.wait_s,
+                 master ? "how long to wait for the slave [s] (default 30)"
+                        : "how long to wait for the master's first command [s] (default 30)")
+      ->check(in_range(0.1, 3600, "0.1..3600 s"));
+  app.add_option("--watchdog", o.watchdog_s,
+                 master ? "fade the force feedback out (over 0.1 s) when no feedback arrived for S s, back "
+                          "in when it returns (default 0.2); after 5 s of silence: exit 3"
+                        : "brake the formation when no command arrived for S s (default 0.2)")
+      ->check(in_range(0.01, 10, "0.01..10 s"));
+  app.add_option("--controller", controller,
+                 "overrides the scenario's 'controller': " + strategy_names(" | "));
+  app.add_option("--set", o.sets, "scenario override KEY=VALUE, as imavm_sim --set")
+      ->allow_extra_args(false);  // one KEY=VALUE per --set: the scenario may follow
+  app.add_option("--params", o.params, "parameter defaults (default: config/params/default.yaml)");
+  app.add_option("--spin", spin_us,
+                 master ? "busy-wait the last US microseconds of each period (default 300; 0: sleep only). "
+                          "Timer wake-ups on virtual machines come up to a tick late; bench/dds_bench.sh "
+                          "measures --spin 700 (a dedicated CPU)"
+                        : "busy-wait the last US microseconds of each physics period (default 0: sleep). "
+                          "Keeps this CPU out of idle, whose timer wake-ups come late on a VM; costs a CPU. "
+                          "bench/dds_bench.sh measures --spin 700")
+      ->check(in_range(0, 900, "0..900 us"));
+  const std::string cpus = "integer -1.." + std::to_string(ncpu - 1) + " on this machine, -1 = no pinning";
+  app.add_option("--cpu", o.cpu, "pin the loop to CPU N (default -1: not pinned)")
+      ->check(in_range(-1, ncpu - 1, cpus, true));
+  app.add_option("--dds-cpu", o.dds_cpu,
+                 std::string("pin Cyclone's threads to CPU N (default -1: as --cpu). On one host, the ") +
+                     (master ? "slave's" : "master's") +
+                     " loop CPU: arrivals are then handled on the CPU that sent them")
+      ->check(in_range(-1, ncpu - 1, cpus, true));
+  bool no_realtime = false;
+  app.add_flag("--no-realtime", no_realtime, "do not try SCHED_FIFO");
+  app.add_flag("-q,--quiet", o.quiet, "no progress output");
+  if (master)
+    app.add_option("--device", o.device,
+                   "virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API)")
+        ->check(CLI::Validator(
+            [](std::string& s) -> std::string {
+              return s == "virtual" || s == "js" || s.rfind("js:", 0) == 0
+                         ? std::string()
+                         : "'" + s + "' is not allowed (allowed: virtual | js | js:PATH)";
+            },
+            "DEV"));
+  else
+    app.add_option("--feedback-every", o.feedback_every,
+                   "send the feedback every N physics ticks (default 1: 1 kHz); it always goes out after a "
+                   "control step, so N >= 50 means 20 Hz. Repeats carry the last control step's sample: a "
+                   "lost datagram costs one tick")
+        ->check(in_range(1, 1000, "integer 1..1000 ticks", true));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    return usage_error(program, e.what());
   }
+  o.realtime = !no_realtime;
+  o.spin_s = 1e-6 * spin_us;
+  if (!controller.empty()) o.sets.push_back("controller=" + controller);
   if (o.scenario_file.empty()) return usage_error(program, "no scenario given");
   if (o.params.empty()) o.params = sim::data_dir() + "/config/params/default.yaml";
   return -1;
@@ -151,9 +157,9 @@ bool load_session_scenario(const SessionOptions& o, const char* program, sim::Sc
 }
 }  // namespace
 
-int begin_session(int argc, char** argv, const char* program, const char* usage, bool master,
+int begin_session(int argc, char** argv, const char* program, const char* about, bool master,
                   SessionOptions& o, sim::Scenario& sc) {
-  if (const int rc = parse_session(argc, argv, program, usage, master, o); rc >= 0) return rc;
+  if (const int rc = parse_session(argc, argv, program, about, master, o); rc >= 0) return rc;
   if (!load_session_scenario(o, program, sc)) return exit_bad_input;
   // the slave writes the run's log (a row per control step), the master its 1 kHz log (a row of
   // at most 18 fields of 14 bytes per haptic tick, for the duration and its 30 s of margin)

@@ -41,11 +41,11 @@ struct SessionOptions {
   int feedback_every = 1;  ///< physics ticks between feedback samples (1: every tick)
 };
 
-/// The start of both executables: parses argv into `o`, loads the scenario with the options'
-/// overrides into `sc` and installs the SIGINT / SIGTERM handlers. Returns -1 to go on, else the
+/// The start of both executables: parses argv into `o` (CLI11; `about` heads --help), loads the scenario with
+/// the options' overrides into `sc` and installs the SIGINT / SIGTERM handlers. Returns -1 to go on, else the
 /// exit code: after --help/--version, or on a usage error or a bad scenario, printed as
 /// "PROGRAM: ..." (for a scenario: file, line, key, allowed range).
-int begin_session(int argc, char** argv, const char* program, const char* usage, bool master,
+int begin_session(int argc, char** argv, const char* program, const char* about, bool master,
                   SessionOptions& o, sim::Scenario& sc);
 
 /// SCHED_FIFO priority of Cyclone's threads in both executables: above both loops (master 80,

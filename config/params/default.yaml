@@ -38,6 +38,8 @@ deadlock:
   t_escape_max: 8  # s
   t_progress: 5  # s
   min_progress_path: 1  # m
+  open_way_length: 1  # m
+  open_way_margin: 0.05  # m
 escape:
   window: 0.7  # rad
   r_view: 3  # m

@@ -34,6 +34,11 @@ struct DeadlockParams {
   S t_progress = S(5.0);                 ///< Window of the net-progress index [s], > 0.
   S min_progress_path = S(1.0);          ///< Commanded path over the window below which the progress
                                          ///< index is 0 [m], > 0.
+  S open_way_length = S(1.0);            ///< The progress index counts only while a return lies within
+                                         ///< this far ahead of the robot's centre along the intent, ...
+                                         ///< [m], >= 0 (0: always counts; way_ahead_open()) ...
+  S open_way_margin = S(0.05);           ///< ... and within the footprint's half width + the safety
+                                         ///< filter's d_safe + this of its line [m], >= 0.
 
   void validate() const {
     const char* o = "DeadlockParams";
@@ -52,6 +57,8 @@ struct DeadlockParams {
     check_positive(o, "t_escape_max", t_escape_max, "s");
     check_positive(o, "t_progress", t_progress, "s");
     check_positive(o, "min_progress_path", min_progress_path, "m");
+    check_non_negative(o, "open_way_length", open_way_length, "m");
+    check_non_negative(o, "open_way_margin", open_way_margin, "m");
   }
 };
 

@@ -12,6 +12,7 @@
 #include "imavm/modulation.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
+#include "imavm/strategies/imavm.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm/team_filter.hpp"
 #include "imavm/velocity_tracker.hpp"
@@ -20,8 +21,8 @@ namespace imavm {
 
 template <typename S = double>
 struct FollowerParams {
-  Strategy strategy = Strategy::imavm;
-  Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
+  StrategySpec strategy = strategies::imavm;  ///< Which blocks run (strategy.hpp).
+  Vec2<S> offset = Vec2<S>(-1.0, 0.8);        ///< l_i0 of Eq. (16), leader frame [m].
   /// Arc length behind the leader in single file (point 50; column_arcs() over the whole
   /// formation) [m], >= 0; 0: formation.column_spacing.
   S column_arc = S(0);
@@ -31,7 +32,7 @@ struct FollowerParams {
   FormationParams<S> formation{};
   VelocityTrackerParams<S> tracker{};
   MecanumParams<S> robot{};
-  SafetyFilterParams<S> safety{};  ///< The final safety filter (IM-AVM only).
+  SafetyFilterParams<S> safety{};  ///< The final safety filter (strategies with safety_filter).
   S dt = S(0.05);                  ///< Formation period [s], > 0.
   S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
   std::size_t max_beams = 4096;
@@ -132,9 +133,9 @@ class FollowerController {
         !std::isfinite(L.sigma)) {
       return safe(o, Status::non_finite_input);
     }
-    // point 51: the returns on the teammates are dropped (IM-AVM: all of them, kept apart by the
-    // safety filter; the baselines, as published, see the other followers and drop the leader)
-    const bool whole_team = p_.strategy == Strategy::imavm;
+    // point 51: the returns on the teammates are dropped (with team barriers: all of them, kept
+    // apart by the safety filter; else, as published, the other followers seen, the leader dropped)
+    const bool whole_team = p_.strategy.team_barriers;
     const Status st = perception_.sense(
         team_.apply(in.scan.canonical(), in.pose, whole_team ? in.robots : &L.pose,
                     whole_team ? in.robot_count : 1,
@@ -143,7 +144,7 @@ class FollowerController {
     if (!is_ok(st)) return safe(o, st);
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
-    const bool on_trail = p_.strategy == Strategy::imavm && p_.formation.trail == S(1);
+    const bool on_trail = p_.strategy.trail && p_.formation.trail == S(1);
     if (on_trail) {
       trail_slot(L, in.pose.p_W, o);
     } else {
@@ -154,10 +155,9 @@ class FollowerController {
     if (on_trail) give_way(L, in.pose.p_W, o);
     const S theta_h = heading_.update(Vec2<S>(o.v_ff_W + p_.formation.k_p * o.e_p_W), in.pose.theta);
     o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);
-    if (p_.strategy == Strategy::apf) {
+    if (!p_.strategy.compliant_gain) {
       o.k_p_star = p_.formation.k_p;
       o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
-      o.v_safe_W = apf_velocity(o.v_raw_W, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
     } else {
       // Eq. (51) relaxes the pull *into* the obstacles; a correction that leads away from them
       // (e_p . n >= 0) keeps the full gain, otherwise a follower pressed against a wall could
@@ -167,20 +167,33 @@ class FollowerController {
                        ? p_.formation.k_p
                        : compliant_gain(p_.formation, o.field.F_env_W);
       o.v_raw_W = compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star);
-      const bool chiral = p_.strategy == Strategy::imavm;
-      if (chiral) {
-        o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
-        if (L.k_chi == 1 || L.k_chi == -1) o.k_chi = L.k_chi;  // the leader's side
+    }
+    switch (p_.strategy.shaping) {
+      case Shaping::chiral_modulation:
+      case Shaping::symmetric_modulation: {
+        const bool chiral = p_.strategy.shaping == Shaping::chiral_modulation;
+        if (chiral) {
+          o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
+          if (p_.strategy.leader_side && (L.k_chi == 1 || L.k_chi == -1))
+            o.k_chi = L.k_chi;  // the leader's side
+        }
+        // point 50: steering for a trail point in sight, the straight way there is clear by
+        // trail_clearance; no vortex takes it round to either side
+        o.modulation = modulation_matrix(
+            p_.modulation, o.field, o.k_chi, o.v_raw_W,
+            chiral && !o.on_trail ? ModulationVariant::chiral : ModulationVariant::symmetric);
+        o.v_safe_W = o.modulation.M * o.v_raw_W;
+        break;
       }
-      // point 50: steering for a trail point in sight, the straight way there is clear by
-      // trail_clearance; no vortex takes it round to either side
-      o.modulation =
-          modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
-                            chiral && !o.on_trail ? ModulationVariant::chiral : ModulationVariant::symmetric);
-      o.v_safe_W = o.modulation.M * o.v_raw_W;
+      case Shaping::repulsion:
+        o.v_safe_W = apf_velocity(o.v_raw_W, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
+        break;
+      case Shaping::none:
+        o.v_safe_W = o.v_raw_W;
+        break;
     }
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
-    if (p_.strategy == Strategy::imavm) {
+    if (p_.strategy.safety_filter) {
       const auto& pts = perception_.augmented();
       o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_safe_W = o.safety.v_W;

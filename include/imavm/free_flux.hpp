@@ -206,6 +206,30 @@ bool direction_clear(const ScanView<S>& scan, S heading_B, S window, S range) {
   return clear && n > 0;
 }
 
+/// Whether the way ahead is open (docs/equations.md point 53): no return of `scan` (body frame,
+/// `dirs` its beam directions, matched to it) lies in the strip of `length` ahead of the robot's
+/// centre along the body-frame heading `heading_B` and `half_width` either side of its line.
+/// A leader that crawls through a passage its footprint fits is slow, not stuck, so the
+/// net-progress index does not count while the way ahead is open; a wall, a post or a gap too
+/// narrow for the footprint (or closed by virtual linking, in the scan cut at the links) across
+/// the strip keeps it counting. `length` = 0: never open.
+template <typename S>
+bool way_ahead_open(const ScanView<S>& scan, const BeamDirections<S>& dirs, S heading_B, S length,
+                    S half_width) {
+  if (!(length > S(0)) || !std::isfinite(heading_B)) return false;
+  const Vec2<S> u(std::cos(heading_B), std::sin(heading_B));
+  bool open = true;
+  for_each_beam_within(scan, heading_B, pi<S>() / S(2), [&](std::size_t i) {
+    const S r = scan.ranges[i];
+    if (!(r < scan.range_max) || !(r >= S(0))) return true;  // no return (or unusable): nothing there
+    const Vec2<S> p = r * dirs[i];
+    const S along = p.dot(u);
+    if (along > S(0) && along <= length && std::abs(u.x() * p.y() - u.y() * p.x()) < half_width) open = false;
+    return open;
+  });
+  return open;
+}
+
 /// Eq. (36): v_esc = eta_boost v_base u_esc.
 template <typename S>
 Vec2<S> escape_velocity(const EscapeParams<S>& p, const Vec2<S>& u_esc) {

@@ -25,6 +25,7 @@
 #include "imavm/modulation.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
+#include "imavm/strategies/imavm.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm/team_filter.hpp"
 
@@ -32,7 +33,7 @@ namespace imavm {
 
 template <typename S = double>
 struct LeaderParams {
-  Strategy strategy = Strategy::imavm;
+  StrategySpec strategy = strategies::imavm;  ///< Which blocks run (strategy.hpp).
   AnisotropicFieldParams<S> field{};
   VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
   ModulationParams<S> modulation{};
@@ -41,7 +42,7 @@ struct LeaderParams {
   ArbitrationParams<S> arbitration{};
   HapticFeedbackParams<S> haptic{};
   FormationParams<S> formation{};
-  SafetyFilterParams<S> safety{};  ///< The final safety filter (IM-AVM only; the baselines are as published).
+  SafetyFilterParams<S> safety{};  ///< The final safety filter (strategies with safety_filter).
   S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
   S max_speed = S(1.2);            ///< Saturation of |v_L| [m/s], > 0.
   S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
@@ -90,7 +91,8 @@ struct LeaderOutput {
   S theta_esc = S(0);                    ///< Eq. (34) [rad].
   int k_chi = 1;
   S omega = S(0), lambda_stagnation = S(0), lambda_conflict = S(0), D_lock = S(0), alpha = S(0);
-  S lambda_progress = S(0);  ///< Net-progress index (ProgressMonitor), part of D_lock.
+  S lambda_progress = S(0);  ///< Net-progress index (ProgressMonitor), part of D_lock ...
+  bool way_open = false;     ///< ... unless the way ahead is open (way_ahead_open(), point 53).
   S sigma = S(1);
   S w_obs = std::numeric_limits<S>::quiet_NaN();    ///< Eq. (48); NaN when the step did not sense.
   S w_ahead = std::numeric_limits<S>::quiet_NaN();  ///< Point 50: the passage ahead; NaN: not sensed.
@@ -169,7 +171,7 @@ class LeaderController {
     o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
 
     // deadlock indices against the reference the robot is asked to follow
-    const bool escape = p_.strategy == Strategy::imavm && supervisor_.mode() == Mode::escape;
+    const bool escape = p_.strategy.escape && supervisor_.mode() == Mode::escape;
     const Vec2<S> intent = escape ? o.v_esc_W : o.v_cmd_W;
     const Vec2<S> intent_B = rotation(in.pose.theta).transpose() * intent;
     const S heading_B =
@@ -177,46 +179,48 @@ class LeaderController {
     o.omega = entrapment_index(scan, p_.deadlock, heading_B);
     o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
     o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
-    // Eq. (31), or the net-progress index (point 42) when larger
+    // Eq. (31), or the net-progress index (point 42) when larger; in ASSIST the index counts only
+    // while something lies across the way ahead (point 53)
     o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
-    o.D_lock = std::max(deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict), o.lambda_progress);
-    if (p_.strategy == Strategy::imavm) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
-    if (p_.strategy == Strategy::imavm && p_.escape.follow == S(1)) follow_escape(in, free_scan, o);
-    o.mode = p_.strategy == Strategy::imavm ? supervisor_.mode() : Mode::assist;
+    o.way_open = !escape && intent_B.norm() > p_.deadlock.min_intent &&
+                 way_ahead_open(free_scan, perception_.directions(), heading_B, p_.deadlock.open_way_length,
+                                p_.safety.half_width + p_.safety.d_safe + p_.deadlock.open_way_margin);
+    o.D_lock = std::max(deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict),
+                        o.way_open ? S(0) : o.lambda_progress);
+    if (p_.strategy.escape) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
+    if (p_.strategy.escape && p_.escape.follow == S(1)) follow_escape(in, free_scan, o);
+    o.mode = p_.strategy.escape ? supervisor_.mode() : Mode::assist;
 
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
-    switch (p_.strategy) {
-      case Strategy::imavm: {
+    // the nominal velocity, shaped as the strategy asks (a strategy without escape stays in ASSIST)
+    Vec2<S> v_mod = v_in;
+    switch (p_.strategy.shaping) {
+      case Shaping::chiral_modulation:
         o.k_chi = chirality_.update(o.field.n_W, v_in, o.field.has_obstacle());
         o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::chiral);
-        const Vec2<S> v_mod = o.modulation.M * v_in;
-        o.v_vortex_W = o.mode == Mode::assist ? v_mod : Vec2<S>(o.modulation.M * o.v_cmd_W);
-        o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, o.mode, p_.dt);
-        o.v_L_W = arbitrator_.reference(o.mode, v_mod, v_mod);
-        o.haptic = haptic_.update(o.mode, o.field.F_env_W, o.v_esc_W, in.pose.theta);
+        v_mod = o.modulation.M * v_in;
         break;
-      }
-      case Strategy::modulation: {
+      case Shaping::symmetric_modulation:
         o.k_chi = chirality_.k_chi();  // fixed side
         o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::symmetric);
-        o.v_vortex_W = o.modulation.M * v_in;
-        o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, Mode::assist, p_.dt);
-        o.v_L_W = o.v_vortex_W;
-        o.haptic = haptic_.update(Mode::assist, o.field.F_env_W, o.v_esc_W, in.pose.theta);
+        v_mod = o.modulation.M * v_in;
         break;
-      }
-      case Strategy::apf: {
-        o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, Mode::assist, p_.dt);
-        o.v_L_W = apf_velocity(o.v_cmd_W, o.field.F_env_W, p_.k_apf, p_.max_speed);
-        o.v_vortex_W = o.v_L_W;
-        o.haptic = haptic_.update_raw(o.field.F_env_W, in.pose.theta);
+      case Shaping::repulsion:
+        v_mod = apf_velocity(v_in, o.field.F_env_W, p_.k_apf, p_.max_speed);
         break;
-      }
+      case Shaping::none:
+        break;
     }
+    // in ESCAPE, what the operator's command would have become
+    o.v_vortex_W = o.mode == Mode::assist ? v_mod : Vec2<S>(o.modulation.M * o.v_cmd_W);
+    o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, o.mode, p_.dt);
+    o.v_L_W = p_.strategy.escape ? arbitrator_.reference(o.mode, v_mod, v_mod) : v_mod;
+    o.haptic = p_.strategy.haptics == HapticCue::avoid_and_guide
+                   ? haptic_.update(o.mode, o.field.F_env_W, o.v_esc_W, in.pose.theta)
+                   : haptic_.update_raw(o.field.F_env_W, in.pose.theta);
     o.v_L_W = saturate_norm(o.v_L_W, p_.max_speed);
     o.v_nominal_W = o.v_L_W;
-    if (p_.strategy ==
-        Strategy::imavm) {  // every mode: nothing the arbitration yields can leave the safe set
+    if (p_.strategy.safety_filter) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = perception_.augmented();
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_L_W = o.safety.v_W;

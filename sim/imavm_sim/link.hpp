@@ -4,23 +4,18 @@
 /// station, independent of the transport (the in-process delay line of imavm_sim, or Cyclone DDS).
 
 #include "imavm/common.hpp"
-#include "imavm/deadlock.hpp"
+#include "imavm/master_station.hpp"
 
 namespace imavm::sim {
 
-/// Slave -> master: the environment feedback.
-struct Feedback {
-  Vec2<double> F = Vec2<double>::Zero();  ///< F_final of Eq. (44), leader body frame [N]
-  Mode mode = Mode::assist;
-  double echo_stamp = -1;  ///< stamp of the command the slave used, on the master's clock [s]
+/// Slave -> master: the environment feedback (F_final, mode, the echoed stamp: what the master
+/// station needs) and the leader's pose at the control step (world frame): what the operator sees
+/// of the remote site, as late as the force.
+struct Feedback : MasterFeedback<double> {
+  Pose2<double> leader;
 };
 
 /// Master -> slave, with the command: what the master measured, for the slave's log.
-struct MasterTelemetry {
-  Vec2<double> intent = Vec2<double>::Zero();  ///< operator intent, body frame [m/s]
-  Vec2<double> f_m = Vec2<double>::Zero();     ///< force on the operator's hand [N]
-  double rtt = 0;                              ///< round-trip delay the master uses [s]
-  double passivity_margin = 0;                 ///< passivity observer's margin [J]
-};
+using MasterTelemetry = imavm::MasterTelemetry<double>;
 
 }  // namespace imavm::sim

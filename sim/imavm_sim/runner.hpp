@@ -8,6 +8,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "imavm_sim/scenario.hpp"
 
@@ -80,6 +81,18 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt);
 /// allocation once `out` has the capacity) or returned.
 void append_number(std::string& out, double v);
 std::string format_number(double v);
+
+/// One figure of a run's summary, as summary.json and the campaign's results.csv write it.
+struct SummaryFigure {
+  enum class Kind { boolean, integer, real };
+  const char* name;
+  Kind kind;
+  double (*value)(const RunSummary&);  ///< NaN: not defined (null in JSON, empty in CSV)
+};
+
+/// The figures every run reports, declared once, in their order in both files (success ..
+/// sim_time_s; summary.json adds the scenario and controller before and the timing keys after).
+const std::vector<SummaryFigure>& summary_figures();
 
 /// summary.json text (keys in a fixed order; the timing keys last).
 std::string summary_json(const RunSummary& s);

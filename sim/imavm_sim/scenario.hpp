@@ -13,7 +13,7 @@
 
 #include "imavm/channel.hpp"
 #include "imavm/common.hpp"
-#include "imavm/strategy.hpp"
+#include "imavm/strategy_registry.hpp"
 #include "imavm_sim/sim_params.hpp"
 
 namespace imavm::sim {
@@ -61,7 +61,7 @@ struct Scenario {
   bool has_goal = false;
   V2 goal = V2::Zero();
   double goal_radius = 0.6;
-  Strategy controller = Strategy::imavm;
+  StrategySpec controller = strategies::imavm;
   double forward_delay = 0.05, backward_delay = 0.05, jitter = 0.0, loss = 0.0;
   double delay_amplitude = 0.0, delay_period = 10.0;  ///< time-varying part of the delays [s]
   double dist_force = 0.5, dist_torque = 0.05, load = 0.0;
@@ -70,17 +70,35 @@ struct Scenario {
   double lidar_fov = 2 * 3.14159265358979323846;  ///< centred on the body x axis [rad]
   double odom_noise = 0.0, odom_vel_noise = 0.0;  ///< std dev of odometry position [m] and velocity [m/s]
   double physics_rate = 1000.0, control_rate = 20.0;
-  /// Eq. (12): the one-way delays at time t [s], T(t) = T0 + A sin(2 pi t / P) + jitter u, with u a
-  /// uniform draw in [0, 1) per sample.
-  double forward_delay_at(double t, double u) const {
-    return channel_delay_at(forward_delay, delay_amplitude, delay_period, jitter, t, u);
-  }
-  double backward_delay_at(double t, double u) const {
-    return channel_delay_at(backward_delay, delay_amplitude, delay_period, jitter, t, u);
-  }
+  /// The two directions of the channel of Eq. (12), T(t) = T0 + A sin(2 pi t / P) + jitter u with u
+  /// a uniform draw in [0, 1) per read, each sample lost with probability `loss`. imavm_sim and the
+  /// DDS pair build the same Channel from these, with the same seeds, so a scenario's channel is one
+  /// random stream per direction wherever it runs.
+  ChannelParams<double> forward_channel() const { return channel(forward_delay); }
+  ChannelParams<double> backward_channel() const { return channel(backward_delay); }
+  std::uint64_t forward_channel_seed() const { return mix_seed(seed, 0xF0D1u); }
+  std::uint64_t backward_channel_seed() const { return mix_seed(seed, 0xBAC2u); }
 
   SimParams params;     ///< defaults (config/params/default.yaml) + the scenario's overrides
   YAML::Node resolved;  ///< every key with its value, for DIR/NAME/scenario.yaml
+
+ private:
+  ChannelParams<double> channel(double T0) const {
+    ChannelParams<double> c;
+    c.delay = T0;
+    c.amplitude = delay_amplitude;
+    c.period = delay_period;
+    c.jitter = jitter;
+    c.loss = loss;
+    return c;
+  }
+  /// SplitMix64's finaliser over seed ^ stream: well-separated streams from one scenario seed.
+  static std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream) {
+    std::uint64_t z = seed ^ (stream * 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
 };
 
 /// Distance from p to the segment [a, b] [m].

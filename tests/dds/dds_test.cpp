@@ -642,13 +642,13 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
       {{"--set", "channel.loss=2"}, "channel.loss: 2 is out of range"},
       {{"--set", "channel.delay_amplitude=0.2"}, "channel.delay_amplitude: 0.2 is out of range"},
       {{"--device", "js:/nonexistent/js9"}, "cannot open the joystick /nonexistent/js9"},
-      {{"--device", "haptx"}, "--device 'haptx' is not allowed (allowed: virtual | js | js:PATH)"},
-      {{"--domain", "999"}, "--domain '999' is out of range (allowed: integer 0..230)"},
-      {{"--watchdog", "0"}, "--watchdog '0' is out of range (allowed: 0.01..10 s)"},
-      {{"--feedback-every", "2"}, "unknown option '--feedback-every'"},
+      {{"--device", "haptx"}, "--device: 'haptx' is not allowed (allowed: virtual | js | js:PATH)"},
+      {{"--domain", "999"}, "--domain: '999' is out of range (allowed: integer 0..230)"},
+      {{"--watchdog", "0"}, "--watchdog: '0' is out of range (allowed: 0.01..10 s)"},
+      {{"--feedback-every", "2"}, "The following arguments were not expected: 2 --feedback-every"},
       {{"--max-output", "1e5"}, "the session could write up to 3.02e+07 bytes, more than --max-output 1e+05"},
-      {{"--security", "/nonexistent"}, "--security '/nonexistent' is not a directory"},
-      {{"--bogus"}, "unknown option '--bogus'"}};
+      {{"--security", "/nonexistent"}, "--security: '/nonexistent' is not a directory"},
+      {{"--bogus"}, "The following argument was not expected: --bogus"}};
   int i = 0;
   for (const auto& c : cases) {
     Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out, 24, c.extra), out / ("m" + std::to_string(i++) + ".log"));
@@ -656,12 +656,12 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
     EXPECT_NE(m.output().find(c.message), std::string::npos) << m.output();
   }
   const std::vector<Case> slave_cases{
-      {{"--watchdog", "-1"}, "--watchdog '-1' is out of range (allowed: 0.01..10 s)"},
+      {{"--watchdog", "-1"}, "--watchdog: '-1' is out of range (allowed: 0.01..10 s)"},
       {{"--max-output", "1000"},
        "the session could write up to 1.33e+06 bytes, more than --max-output 1e+03"},
-      {{"--spin", "901"}, "--spin '901' is out of range (allowed: 0..900 us)"},
-      {{"--feedback-every", "0"}, "--feedback-every '0' is out of range (allowed: integer 1..1000 ticks)"},
-      {{"--dds-cpu", "4096"}, "--dds-cpu '4096' is out of range (allowed: integer -1.."}};
+      {{"--spin", "901"}, "--spin: '901' is out of range (allowed: 0..900 us)"},
+      {{"--feedback-every", "0"}, "--feedback-every: '0' is out of range (allowed: integer 1..1000 ticks)"},
+      {{"--dds-cpu", "4096"}, "--dds-cpu: '4096' is out of range (allowed: integer -1.."}};
   for (const auto& c : slave_cases) {
     Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 24, c.extra),
               out / ("s" + std::to_string(i++) + ".log"));

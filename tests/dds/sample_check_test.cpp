@@ -2,6 +2,7 @@
 #include "dds/sample_check.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <limits>
@@ -136,9 +137,12 @@ TEST(SampleCheck, CountsAreJson) {
   CommandCheck check;
   check.check(command(1, 1.0), 1);
   check.check(command(1, 1.0), 2);
-  EXPECT_EQ(reject_json(check.counts()),
-            "{\"accepted\": 1, \"non_finite\": 0, \"out_of_range\": 0, \"seq_back\": 0, \"stamp_back\": 0, "
-            "\"foreign_writer\": 1}");
+  // through the text, as the stats file is read
+  const auto j = nlohmann::json::parse(reject_json(check.counts()).dump());
+  ASSERT_EQ(j.size(), std::size_t(kRejectKinds)) << j;
+  EXPECT_EQ(j.at("accepted"), 1) << j;
+  EXPECT_EQ(j.at("foreign_writer"), 1) << j;
+  for (const char* k : {"non_finite", "out_of_range", "seq_back", "stamp_back"}) EXPECT_EQ(j.at(k), 0) << k;
 }
 
 }  // namespace

@@ -259,7 +259,7 @@ operator: {type: script, commands: [{t: 0, v: [0.5, 0.0]}]}
   EXPECT_LE(b.stuck_time_s, 40.0 - 10.0 + 1e-9);
 }
 
-// The shipped smoke campaign (every family, three controllers) runs without a failure, and the
+// The shipped smoke campaign (every family, every registered controller) runs without a failure, and the
 // shard/merge contract holds on it: shards 1/2 and 2/2, merged, give a results.csv byte-identical
 // to one run of the whole campaign on two processes; GNU parallel with three shards gives the same;
 // merging a shard twice is refused.
@@ -270,7 +270,8 @@ TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
   const Proc full = sh(base + "-j 2 --worst 3 --out " + (dir / "full").string());
   ASSERT_EQ(full.code, 0) << full.out;
   const std::string results = slurp(dir / "full" / "results.csv");
-  EXPECT_EQ(std::count(results.begin(), results.end(), '\n'), 1 + 30 * 3);
+  EXPECT_EQ(std::count(results.begin(), results.end(), '\n'),
+            1 + 30 * long(std::size(imavm::kStrategyRegistry)));
   EXPECT_EQ(results.find(",crashed,"), std::string::npos);
   EXPECT_EQ(results.find(",timeout,"), std::string::npos);
   for (const char* f : {"report.md", "plots/rates_per_family.png", "plots/clearance_cdf.png",

@@ -9,6 +9,7 @@
 #include "imavm_sim/renderer.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "test_files.hpp"
 
 namespace fs = std::filesystem;
 using namespace imavm::sim;
@@ -59,5 +60,38 @@ TEST(Renderer, RobotsAreDrawnWhereTheLogSaysTheyAre) {
   char sig[8];
   png.read(sig, 8);
   EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  fs::remove_all(out);
+}
+
+// imavm_render's command line: a run is required, every value is checked with the allowed range
+// named, exit 2 and nothing written on bad input; a good one writes the snapshot it names.
+TEST(Renderer, CommandLineChecksItsInputAndRendersARun) {
+  const std::string src = IMAVM_TEST_SOURCE_DIR;
+  const fs::path out = fs::temp_directory_path() / ("imavm_render_cli_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const Scenario sc = load_scenario(src + "/config/scenarios/corridor.yaml", {"duration=1"},
+                                    src + "/config/params/default.yaml");
+  RunOptions opt;
+  opt.out_dir = out.string();
+  run_scenario(sc, opt);
+  const std::string run = (out / "corridor").string();
+  const std::string exe = IMAVM_RENDER_EXE;
+  struct Case {
+    std::string args, message;
+  };
+  for (const Case& c :
+       {Case{"", "run is required"}, Case{run + " --view sideways", "--view: sideways not in {"},
+        Case{run + " --size 10x10", "--size: '10x10' is out of range (allowed: WxH from 16x16"},
+        Case{run + " --every -1", "--every: Value -1 not in range"},
+        Case{run + " --frobnicate", "The following argument was not expected: --frobnicate"},
+        Case{(out / "none").string(), "scenario.yaml"}}) {
+    const imavm::test::Proc p = imavm::test::sh(exe + " " + c.args);
+    EXPECT_EQ(p.code, 2) << c.args << ": " << p.out;
+    EXPECT_NE(p.out.find(c.message), std::string::npos) << c.args << ": got\n" << p.out;
+    EXPECT_FALSE(fs::exists(fs::path(run) / "snapshots")) << c.args;
+  }
+  const imavm::test::Proc ok = imavm::test::sh(exe + " " + run + " --view top --size 64x48");
+  ASSERT_EQ(ok.code, 0) << ok.out;
+  EXPECT_TRUE(fs::exists(fs::path(ok.out.substr(0, ok.out.find('\n'))))) << ok.out;
   fs::remove_all(out);
 }

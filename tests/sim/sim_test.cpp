@@ -5,12 +5,14 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 
@@ -364,53 +366,58 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
 // passes through the gap, one at a time (no two inside the wall's band |x - 8| < 0.5 m at once),
 // in the order of the column, nobody touches anything, and no follower ever loses sight of the
 // leader round the wall (formation_split_s = 0). With the rigid slots of Eq. (16)
-// (formation.trail = 0) the line of two is split for 8.9 s.
+// (formation.trail = 0) the line of two is split for 8.9 s. Five seeds of the operator's noise
+// and the channel each: until the net-progress index stopped counting while the way ahead is open
+// (docs/equations.md point 53), the leader crawling into the gap's mouth was judged stuck in 8 of
+// 16 seeds and escaped round the wall's far end.
 TEST(Scenario, AFormationPassesANarrowGapInSingleFile) {
   const std::vector<std::vector<V2>> formations = {{{-1.2, 0.7}, {-1.2, -0.7}},
                                                    {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.0}}};
-  for (const auto& offsets : formations) {
-    std::ostringstream y;
-    const std::string name = "single_file_" + std::to_string(offsets.size());
-    y << "name: " << name << "\nduration: 80.0\nseed: 4\n"
-      << "formation:\n  leader: {pose: [0.0, 0.0, 0.0]}\n  followers:\n";
-    for (const V2& o : offsets) y << "    - {offset: [" << o.x() << ", " << o.y() << "]}\n";
-    y << "world:\n  obstacles:\n"
-      << "    - {type: wall, points: [[8.0, 0.5], [8.0, 6.0]], thickness: 0.15}\n"
-      << "    - {type: wall, points: [[8.0, -0.5], [8.0, -6.0]], thickness: 0.15}\n"
-      << "operator: {type: goal, goal: [16.0, 0.0], speed: 0.5, reaction_time: 0.3, noise: 0.02, "
-         "force_yield: 0.3}\n"
-      << "goal: {position: [16.0, 0.0], radius: 1.0}\ncontroller: imavm\n"
-      << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
-    const fs::path out = scratch(name);
-    const RunSummary sum = run_text(y.str(), out);
-    EXPECT_TRUE(sum.success) << name;
-    EXPECT_EQ(sum.collisions, 0) << name;
-    EXPECT_EQ(sum.formation_split_s, 0.0) << name;
-    const fs::path csv = out / name / "signals.csv";
-    std::vector<std::string> who = {"leader"};
-    for (std::size_t i = 1; i <= offsets.size(); ++i) who.push_back("f" + std::to_string(i));
-    std::vector<std::vector<double>> x, yy;
-    for (const auto& w : who) {
-      x.push_back(column(csv, w + "_x"));
-      yy.push_back(column(csv, w + "_y"));
-    }
-    std::vector<double> crossed(who.size(), -1);
-    for (std::size_t k = 1; k < x[0].size(); ++k) {
-      int inside = 0;
-      for (std::size_t r = 0; r < who.size(); ++r) {
-        inside += std::abs(x[r][k] - 8.0) < 0.5;
-        if (x[r][k - 1] < 8.0 && x[r][k] >= 8.0 && crossed[r] < 0) {
-          crossed[r] = double(k);
-          EXPECT_LT(std::abs(yy[r][k]), 0.5) << name << ": " << who[r] << " crossed outside the gap";
-        }
+  for (const auto& offsets : formations)
+    for (int seed = 1; seed <= 5; ++seed) {
+      std::ostringstream y;
+      const std::string name =
+          "single_file_" + std::to_string(offsets.size()) + "_seed" + std::to_string(seed);
+      y << "name: " << name << "\nduration: 80.0\nseed: " << seed << "\n"
+        << "formation:\n  leader: {pose: [0.0, 0.0, 0.0]}\n  followers:\n";
+      for (const V2& o : offsets) y << "    - {offset: [" << o.x() << ", " << o.y() << "]}\n";
+      y << "world:\n  obstacles:\n"
+        << "    - {type: wall, points: [[8.0, 0.5], [8.0, 6.0]], thickness: 0.15}\n"
+        << "    - {type: wall, points: [[8.0, -0.5], [8.0, -6.0]], thickness: 0.15}\n"
+        << "operator: {type: goal, goal: [16.0, 0.0], speed: 0.5, reaction_time: 0.3, noise: 0.02, "
+           "force_yield: 0.3}\n"
+        << "goal: {position: [16.0, 0.0], radius: 1.0}\ncontroller: imavm\n"
+        << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
+      const fs::path out = scratch(name);
+      const RunSummary sum = run_text(y.str(), out);
+      EXPECT_TRUE(sum.success) << name;
+      EXPECT_EQ(sum.collisions, 0) << name;
+      EXPECT_EQ(sum.formation_split_s, 0.0) << name;
+      const fs::path csv = out / name / "signals.csv";
+      std::vector<std::string> who = {"leader"};
+      for (std::size_t i = 1; i <= offsets.size(); ++i) who.push_back("f" + std::to_string(i));
+      std::vector<std::vector<double>> x, yy;
+      for (const auto& w : who) {
+        x.push_back(column(csv, w + "_x"));
+        yy.push_back(column(csv, w + "_y"));
       }
-      ASSERT_LE(inside, 1) << name << ": two robots in the gap at row " << k;
+      std::vector<double> crossed(who.size(), -1);
+      for (std::size_t k = 1; k < x[0].size(); ++k) {
+        int inside = 0;
+        for (std::size_t r = 0; r < who.size(); ++r) {
+          inside += std::abs(x[r][k] - 8.0) < 0.5;
+          if (x[r][k - 1] < 8.0 && x[r][k] >= 8.0 && crossed[r] < 0) {
+            crossed[r] = double(k);
+            EXPECT_LT(std::abs(yy[r][k]), 0.5) << name << ": " << who[r] << " crossed outside the gap";
+          }
+        }
+        ASSERT_LE(inside, 1) << name << ": two robots in the gap at row " << k;
+      }
+      for (std::size_t r = 0; r < who.size(); ++r) ASSERT_GT(crossed[r], 0) << name << ": " << who[r];
+      // the column's order: f1 (left-front) before f2, the rear follower last
+      for (std::size_t r = 1; r + 1 < who.size(); ++r) EXPECT_LT(crossed[r], crossed[r + 1]) << name;
+      EXPECT_LT(crossed[0], crossed[1]) << name;
     }
-    for (std::size_t r = 0; r < who.size(); ++r) ASSERT_GT(crossed[r], 0) << name << ": " << who[r];
-    // the column's order: f1 (left-front) before f2, the rear follower last
-    for (std::size_t r = 1; r + 1 < who.size(); ++r) EXPECT_LT(crossed[r], crossed[r + 1]) << name;
-    EXPECT_LT(crossed[0], crossed[1]) << name;
-  }
 }
 
 // Section 5.1: the operator's intent reaches the slave through the virtual device (Eq. (10)), the
@@ -450,7 +457,7 @@ TEST(MasterStation, ALostFeedbackLinkFadesTheForceOutAndBackIn) {
   sp.finalize();
   VirtualDevice device(sc, sp);
   const double dt = 1e-3, fade = 0.1;
-  MasterStation m(sp, device, dt, 0.1, fade);
+  MasterStation m(master_station_params(sp, fade), device, dt, 0.1);
   Feedback fb;
   fb.F = V2(-3.0, 1.5);
   double t = 0;
@@ -484,7 +491,7 @@ TEST(MasterStation, ALostFeedbackLinkFadesTheForceOutAndBackIn) {
   for (int n = 0; n < 500; ++n) tick(n % 50 == 0);
   EXPECT_EQ(m.feedback_gain(), 1.0);
   EXPECT_NEAR(m.rendered_force().norm(), received, 0.15 * received);
-  EXPECT_THROW(MasterStation(sp, device, dt, 0.1, 0.0), imavm::Error);
+  EXPECT_THROW(MasterStation(master_station_params(sp, 0.0), device, dt, 0.1), imavm::Error);
 }
 
 // Closed-loop safety on the real physics (ODE, the velocity loop, disturbances): one robot driven
@@ -542,6 +549,55 @@ TEST(Scenario, DeterministicOutputs) {
   EXPECT_GT(slurp(out / "a/corridor/signals.csv").size(), 10000u);
 }
 
+// The registry is the one list of strategies: each name is unique, found by name, accepted by the
+// loader and --help, and runs the paper's U-trap with its followers; a strategy that keeps the
+// safety filter touches nothing, whatever else it does (Theorem 2 holds by the filter alone).
+TEST(Strategies, EveryRegisteredStrategyIsListedLoadedAndRun) {
+  const Proc help = sh(std::string(IMAVM_SIM_EXE) + " --help");
+  ASSERT_EQ(help.code, 0);
+  for (const imavm::StrategySpec* spec : imavm::kStrategyRegistry) {
+    const std::string name = spec->name;
+    EXPECT_EQ(imavm::find_strategy(spec->name), spec) << name;
+    for (const imavm::StrategySpec* other : imavm::kStrategyRegistry) {
+      if (other != spec) {
+        EXPECT_NE(name, other->name);
+      }
+    }
+    EXPECT_NE(help.out.find(name), std::string::npos) << name << " is not in --help";
+    const RunSummary r =
+        run("u_trap.yaml", {"controller=" + name, "duration=30"}, scratch("strategy_" + name));
+    EXPECT_EQ(r.controller, name);
+    EXPECT_TRUE(r.success || r.sim_time_s > 29.0) << name << ": neither reached the goal nor ran the 30 s";
+    if (spec->safety_filter) {
+      EXPECT_EQ(r.collisions, 0) << name;
+      EXPECT_EQ(r.contacts_robot_robot, 0) << name;
+      EXPECT_GT(r.min_robot_separation_m, 0.0) << name;
+    }
+  }
+  EXPECT_EQ(imavm::find_strategy("pid"), nullptr);
+}
+
+// summary.json is JSON whatever the run's name and figures: quotes, backslashes and control
+// characters escaped, a figure that is not finite written as null, a goal never reached as null.
+TEST(Outputs, SummaryJsonParsesForAnyNameAndFigure) {
+  RunSummary s;
+  s.scenario = "a \"quoted\" name\\ with\ttab";
+  s.controller = "imavm";
+  s.time_to_goal_s = -1;
+  s.min_clearance_m = std::numeric_limits<double>::quiet_NaN();
+  s.max_rtt_s = std::numeric_limits<double>::infinity();
+  s.formation_rms_m = 0.123456789;
+  s.collisions = 3;
+  const auto j = nlohmann::json::parse(summary_json(s));
+  EXPECT_EQ(j.at("scenario"), s.scenario);
+  EXPECT_TRUE(j.at("time_to_goal_s").is_null());
+  EXPECT_TRUE(j.at("min_clearance_m").is_null());
+  EXPECT_TRUE(j.at("max_rtt_s").is_null());
+  EXPECT_DOUBLE_EQ(j.at("formation_rms_m").get<double>(), 0.123457);
+  EXPECT_EQ(j.at("collisions"), 3);
+  EXPECT_EQ(j.at("success"), false);
+}
+
 // Each malformed scenario: exit code 2, the message it must give, nothing written.
 struct Bad {
   const char* name;
@@ -588,7 +644,7 @@ const Bad kBad[] = {
     {"center_three_numbers", "world:\n  obstacles:\n    - {type: cylinder, center: [1, 2, 3], radius: 1}\n",
      "world.obstacles[0].center: expected [x, y] (two numbers)"},
     {"bad_controller", "controller: magic\n",
-     "controller: 'magic' is not allowed (allowed: imavm | apf | modulation)"},
+     "controller: 'magic' is not allowed (allowed: imavm | modulation | apf | cbf)"},
     {"loss_one", "channel: {loss: 1.0}\n", "channel.loss: 1.0 is out of range (allowed: [0, 1))"},
     {"delay_too_long", "channel: {forward_delay: 2.5}\n",
      "channel.forward_delay: 2.5 is out of range (allowed: [0, 1] s)"},
@@ -723,7 +779,8 @@ TEST(Cli, UserErrorsOutsideTheFileAreExit2AndNameTheirPlace) {
            " --set rates.physics=10000 --set rates.control=10000 --set duration=100000",
        "the run could write up to 7e+11 bytes (100000 s x 10000 Hz rows of 50 columns), more than "
        "--max-output 2e+09"},
-      {"--out " + (dir / "o3").string() + " --max-output -5", "--max-output '-5' is out of range"},
+      {"--out " + (dir / "o3").string() + " --max-output -5",
+       "--max-output -5 is out of range (allowed: a number of bytes > 0)"},
   };
   for (const Case& c : cases) {
     const Proc p = sh(sim + c.args);
@@ -755,10 +812,12 @@ TEST(Cli, SetOverridesAndOptions) {
   EXPECT_NE(p.out.find("'operator.commands' has no element [4]"), std::string::npos) << p.out;
   p = sh(std::string(IMAVM_SIM_EXE) + " --frobnicate " + sc);
   EXPECT_EQ(p.code, 2);
-  EXPECT_NE(p.out.find("unknown option '--frobnicate'"), std::string::npos);
+  EXPECT_NE(p.out.find("The following argument was not expected: --frobnicate"), std::string::npos) << p.out;
   p = sh(std::string(IMAVM_SIM_EXE) + " --help");
   EXPECT_EQ(p.code, 0);
-  EXPECT_NE(p.out.find("usage: imavm_sim"), std::string::npos);
+  EXPECT_NE(p.out.find("Usage: imavm_sim"), std::string::npos) << p.out;
+  // --help lists every strategy the loader accepts
+  EXPECT_NE(p.out.find(imavm::strategy_names(" | ")), std::string::npos) << p.out;
 }
 
 // config/params/default.yaml is the built-in defaults, key for key.

@@ -1,0 +1,22 @@
+#pragma once
+/// @file strategies/apf.hpp
+/// The paper's first baseline: a conventional artificial potential field (Khatib 1986), the
+/// command plus the repulsion of Eq. (15), with the raw field force on the operator's hand.
+
+#include "imavm/strategy.hpp"
+
+namespace imavm::strategies {
+
+inline constexpr StrategySpec apf{
+    "apf",
+    "APF (Khatib 1986): command plus the repulsion of Eq. (15), raw force haptics",
+    Shaping::repulsion,
+    HapticCue::raw_force,
+    /*escape=*/false,
+    /*safety_filter=*/false,
+    /*team_barriers=*/false,
+    /*leader_side=*/false,
+    /*trail=*/false,
+    /*compliant_gain=*/false};
+
+}  // namespace imavm::strategies

@@ -1,0 +1,22 @@
+#pragma once
+/// @file strategies/modulation.hpp
+/// The paper's second baseline: plain dynamical-system modulation (Khansari-Zadeh & Billard 2012),
+/// a symmetric modulation matrix with a fixed tangent side, no intent chirality and no escape.
+
+#include "imavm/strategy.hpp"
+
+namespace imavm::strategies {
+
+inline constexpr StrategySpec modulation{
+    "modulation",
+    "plain modulation (Khansari-Zadeh & Billard 2012): symmetric M, fixed tangent side, no escape",
+    Shaping::symmetric_modulation,
+    HapticCue::avoid_and_guide,
+    /*escape=*/false,
+    /*safety_filter=*/false,
+    /*team_barriers=*/false,
+    /*leader_side=*/false,
+    /*trail=*/false,
+    /*compliant_gain=*/true};
+
+}  // namespace imavm::strategies
