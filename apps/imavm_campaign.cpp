@@ -26,6 +26,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_parse.hpp"
 #include "imavm/version.hpp"
 #include "imavm_sim/campaign.hpp"
 #include "imavm_sim/input_error.hpp"
@@ -694,15 +695,7 @@ int main(int argc, char** argv) {
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   merge_cmd->add_option("--params", params, "parameter defaults (default: config/params/default.yaml)");
   merge_cmd->add_flag("-q,--quiet", quiet, "no progress output");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    return usage_error(e.what());
-  }
+  if (const int rc = imavm::apps::parse_command_line(app, argc, argv, "imavm_campaign"); rc >= 0) return rc;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   try {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_parse.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/renderer.hpp"
 #include "imavm_sim/scenario.hpp"
@@ -42,14 +43,7 @@ int main(int argc, char** argv) {
             return std::string();
           },
           "WxH"));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "imavm_render: %s\n(try imavm_render --help)\n", e.what());
-    return 2;
-  }
+  if (const int rc = imavm::apps::parse_command_line(app, argc, argv, "imavm_render"); rc >= 0) return rc;
   try {
     const imavm::sim::Scenario sc = imavm::sim::load_scenario(
         run + "/scenario.yaml", {}, imavm::sim::data_dir() + "/config/params/default.yaml");

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_parse.hpp"
 #include "imavm/version.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/runner.hpp"
@@ -57,15 +58,7 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "no progress output");
   app.add_flag("--print-params", print_params,
                "print every parameter with its built-in default (YAML) and exit");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    return usage_error(e.what());
-  }
+  if (const int rc = imavm::apps::parse_command_line(app, argc, argv, "imavm_sim"); rc >= 0) return rc;
   if (print_params) {
     std::fputs(imavm::sim::default_params_yaml().c_str(), stdout);
     return 0;

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 
 #include "imavm/imavm.hpp"
@@ -56,7 +57,53 @@ PlantSpec plant_spec(const Scenario& sc) {
   return p;
 }
 
+/// What a control tick's leader block of signals.csv is read from.
+struct Tick {
+  const V2& v_cmd;           ///< the delayed command the leader used
+  const MasterTelemetry& m;  ///< what the master measured
+  const LeaderOutput<double>& lo;
+  V2 leader_err;  ///< the leader's velocity against v_L
+};
+
+/// The leader's block of signals.csv, each column's name beside its value: the header and every
+/// row are written from this one table.
+struct LeaderColumn {
+  const char* name;
+  double (*value)(const Tick&);
+};
+using TickRef = const Tick&;
+const LeaderColumn kLeaderColumns[] = {
+    {"intent_long", [](TickRef k) { return k.m.intent.x(); }},
+    {"intent_lat", [](TickRef k) { return k.m.intent.y(); }},
+    {"cmd_long", [](TickRef k) { return k.v_cmd.x(); }},
+    {"cmd_lat", [](TickRef k) { return k.v_cmd.y(); }},
+    {"vL_x", [](TickRef k) { return k.lo.v_L_W.x(); }},
+    {"vL_y", [](TickRef k) { return k.lo.v_L_W.y(); }},
+    {"mode", [](TickRef k) { return double(k.lo.mode); }},
+    {"k_chi", [](TickRef k) { return double(k.lo.k_chi); }},
+    {"omega_index", [](TickRef k) { return k.lo.omega; }},
+    {"lambda_stagnation", [](TickRef k) { return k.lo.lambda_stagnation; }},
+    {"lambda_conflict", [](TickRef k) { return k.lo.lambda_conflict; }},
+    {"D_lock", [](TickRef k) { return k.lo.D_lock; }},
+    {"alpha", [](TickRef k) { return k.lo.alpha; }},
+    {"sigma", [](TickRef k) { return k.lo.sigma; }},
+    {"F_avoid_x", [](TickRef k) { return k.lo.haptic.F_avoid_B.x(); }},
+    {"F_avoid_y", [](TickRef k) { return k.lo.haptic.F_avoid_B.y(); }},
+    {"F_guide_x", [](TickRef k) { return k.lo.haptic.F_guide_B.x(); }},
+    {"F_guide_y", [](TickRef k) { return k.lo.haptic.F_guide_B.y(); }},
+    {"F_master_x", [](TickRef k) { return k.m.f_m.x(); }},
+    {"F_master_y", [](TickRef k) { return k.m.f_m.y(); }},
+    {"rtt", [](TickRef k) { return k.m.rtt; }},
+    {"passivity_margin", [](TickRef k) { return k.m.passivity_margin; }},
+    {"leader_err_x", [](TickRef k) { return k.leader_err.x(); }},
+    {"leader_err_y", [](TickRef k) { return k.leader_err.y(); }},
+};
+
 }  // namespace
+
+std::size_t signals_columns(std::size_t robots) {
+  return 1 + 6 * robots + std::size(kLeaderColumns) + 3 * (robots - 1) + 1;
+}
 
 struct SlaveStation::Impl {
   Impl(const Scenario& s, std::mt19937_64& noise, const RunOptions& o)
@@ -123,9 +170,7 @@ struct SlaveStation::Impl {
       const std::string r = i == 0 ? "leader" : "f" + std::to_string(i);
       csv << "," << r << "_x," << r << "_y," << r << "_theta," << r << "_vx," << r << "_vy," << r << "_omega";
     }
-    csv << ",intent_long,intent_lat,cmd_long,cmd_lat,vL_x,vL_y,mode,k_chi,omega_index,lambda_stagnation,"
-           "lambda_conflict,D_lock,alpha,sigma,F_avoid_x,F_avoid_y,F_guide_x,F_guide_y,F_master_x,F_master_y,"
-           "rtt,passivity_margin,leader_err_x,leader_err_y";
+    for (const LeaderColumn& c : kLeaderColumns) csv << "," << c.name;
     for (std::size_t i = 1; i < n; ++i) {
       const std::string r = "f" + std::to_string(i);
       csv << "," << r << "_formation_err," << r << "_tau_x," << r << "_tau_y";
@@ -280,32 +325,8 @@ struct SlaveStation::Impl {
       for (int c = 0; c < 3; ++c) put(poses[i](c));
       for (int c = 0; c < 3; ++c) put(vels[i](c));
     }
-    const V2 lerr = vels[0].head<2>() - lo.v_L_W;
-    const double vals[] = {m.intent.x(),
-                           m.intent.y(),
-                           v_cmd.x(),
-                           v_cmd.y(),
-                           lo.v_L_W.x(),
-                           lo.v_L_W.y(),
-                           double(lo.mode),
-                           double(lo.k_chi),
-                           lo.omega,
-                           lo.lambda_stagnation,
-                           lo.lambda_conflict,
-                           lo.D_lock,
-                           lo.alpha,
-                           lo.sigma,
-                           lo.haptic.F_avoid_B.x(),
-                           lo.haptic.F_avoid_B.y(),
-                           lo.haptic.F_guide_B.x(),
-                           lo.haptic.F_guide_B.y(),
-                           m.f_m.x(),
-                           m.f_m.y(),
-                           m.rtt,
-                           m.passivity_margin,
-                           lerr.x(),
-                           lerr.y()};
-    for (double v : vals) put(v);
+    const Tick tick{v_cmd, m, lo, vels[0].head<2>() - lo.v_L_W};
+    for (const LeaderColumn& c : kLeaderColumns) put(c.value(tick));
     for (std::size_t i = 1; i < n; ++i) {
       put(f_err[i]);
       put(f_tau[i](0));

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "cli_parse.hpp"
 #include "imavm/version.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "loop_timer.hpp"
@@ -129,15 +130,7 @@ int parse_session(int argc, char** argv, const char* program, const char* about,
                    "control step, so N >= 50 means 20 Hz. Repeats carry the last control step's sample: a "
                    "lost datagram costs one tick")
         ->check(in_range(1, 1000, "integer 1..1000 ticks", true));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    return usage_error(program, e.what());
-  }
+  if (const int rc = apps::parse_command_line(app, argc, argv, program); rc >= 0) return rc;
   o.realtime = !no_realtime;
   o.spin_s = 1e-6 * spin_us;
   if (!controller.empty()) o.sets.push_back("controller=" + controller);

@@ -65,8 +65,10 @@ struct RunOptions {
   std::function<void(const HapticTraceSample&)> haptic_trace;
 };
 
-/// Columns of signals.csv for `robots` robots (leader included).
-constexpr std::size_t signals_columns(std::size_t robots) { return 23 + 9 * robots; }
+/// Columns of signals.csv for `robots` robots (leader included): t, six per robot, the leader's
+/// block (slave_station.cpp declares it once for the header and the rows), three per follower,
+/// min_clearance.
+std::size_t signals_columns(std::size_t robots);
 /// An upper bound of the bytes a run of the full duration writes: a signals.csv row per control
 /// step, each number at most 13 characters and its comma (summary and scenario files are a few kB).
 inline double estimated_output_bytes(const Scenario& sc) {
