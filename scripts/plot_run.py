@@ -16,6 +16,7 @@ import csv
 import math
 import os
 import sys
+import xml.etree.ElementTree as ET
 
 import matplotlib
 
@@ -32,7 +33,21 @@ def load_csv(path):
     return {h: data[:, i] for i, h in enumerate(head)}
 
 
-def footprint(ax, x, y, th, color, length=0.5, width=0.4):
+def urdf_footprint(scenario):
+    """[length, width] of the robot's base_link collision box in the run's URDF (the footprint the
+    physics and the safety filter use)."""
+    path = scenario.get("robot")
+    root = ET.parse(path).getroot()
+    for link in root.iter("link"):
+        if link.get("name") == "base_link":
+            box = link.find("collision/geometry/box")
+            if box is not None:
+                size = [float(v) for v in box.get("size").split()]
+                return size[0], size[1]
+    raise SystemExit("plot_run.py: %s: no base_link collision box" % path)
+
+
+def footprint(ax, x, y, th, color, length, width):
     c, s = math.cos(th), math.sin(th)
     pts = [(-length / 2, -width / 2), (length / 2, -width / 2), (length / 2, width / 2), (-length / 2, width / 2)]
     xs = [x + c * px - s * py for px, py in pts] + [x + c * pts[0][0] - s * pts[0][1]]
@@ -90,6 +105,7 @@ def plot_run(run):
     robots = ["leader"] + sorted({k.split("_")[0] for k in s if k.startswith("f") and k.endswith("_x") and k[1].isdigit()},
                                  key=lambda r: int(r[1:]))
     colors = [robot_color(i) for i in range(len(robots))]
+    size = urdf_footprint(scenario)
     many = len(robots) > 10  # a legend entry per robot only for small formations
     written = []
 
@@ -99,7 +115,7 @@ def plot_run(run):
         ax.plot(s[r + "_x"], s[r + "_y"], color=col, lw=1.4,
                 label=(r if not many or r == "leader" else ("followers f1-f%d" % (len(robots) - 1) if r == "f1" else None)))
         for k in np.linspace(0, len(t) - 1, 8).astype(int):
-            footprint(ax, s[r + "_x"][k], s[r + "_y"][k], s[r + "_theta"][k], col)
+            footprint(ax, s[r + "_x"][k], s[r + "_y"][k], s[r + "_theta"][k], col, *size)
     g = scenario.get("goal")
     if g:
         ax.add_patch(plt.Circle(g["position"], g["radius"], fill=False, ls="--", color="k"))

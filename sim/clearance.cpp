@@ -97,10 +97,7 @@ ClearanceMonitor::ClearanceMonitor(const Scenario& sc, const RobotModel& robot)
       s.r = o.radius;
       impl_->shapes.push_back(s);
     } else {
-      for (std::size_t k = 1; k < o.points.size(); ++k) {
-        const V2 a = o.points[k - 1], b = o.points[k], d = b - a;
-        impl_->add_box(0.5 * (a + b), V2(d.norm() + o.thickness, o.thickness), std::atan2(d.y(), d.x()));
-      }
+      for (const Box2& w : wall_boxes(o)) impl_->add_box(w.center, w.size, w.yaw);
     }
   }
 }

@@ -45,12 +45,8 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
       dGeomSetPosition(g, o.center.x(), o.center.y(), 0.0);
       made.push_back(g);
     } else {
-      for (std::size_t k = 1; k < o.points.size(); ++k) {
-        const V2 a = o.points[k - 1], b = o.points[k], d = b - a;
-        // extend each segment by half the thickness so that corners close
-        made.push_back(
-            make_box(space_, 0.5 * (a + b), d.norm() + o.thickness, o.thickness, std::atan2(d.y(), d.x())));
-      }
+      for (const Box2& w : wall_boxes(o))
+        made.push_back(make_box(space_, w.center, w.size.x(), w.size.y(), w.yaw));
     }
     for (dGeomID g : made) {  // the LiDAR's 2-D copy of the geom
       Shape sh;

@@ -1,4 +1,5 @@
 #include "imavm_sim/renderer.hpp"
+#include "imavm_sim/robot_model.hpp"
 
 #include <GL/gl.h>
 #include <GL/osmesa.h>
@@ -15,6 +16,8 @@ namespace imavm::sim {
 struct Renderer::Impl {
   OSMesaContext ctx = nullptr;
   std::vector<std::uint8_t> buffer;  // bottom-up, as OSMesa writes it
+  std::string robot;                 // the URDF the footprint was read from
+  V2 footprint = V2::Zero();         // its collision box [length, width] [m]
 };
 
 std::array<std::uint8_t, 3> robot_color(std::size_t i) {
@@ -122,6 +125,13 @@ void cylinder(double cx, double cy, double r, double h, bool top_only) {
 }  // namespace
 
 const std::vector<std::uint8_t>& Renderer::render(const Scenario& sc, const Frame& f, View view) {
+  // the robots drawn as the URDF's footprint, as the physics and the safety filter use it
+  if (impl_->robot != sc.robot) {
+    const RobotModel m = load_robot_model(sc.robot);
+    impl_->footprint = V2(m.length, m.width);
+    impl_->robot = sc.robot;
+  }
+  const V2 footprint = impl_->footprint;
   // window: everything (obstacles, trails) with a margin, aspect of the image
   double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
   auto grow = [&](double x, double y) {
@@ -189,10 +199,8 @@ const std::vector<std::uint8_t>& Renderer::render(const Scenario& sc, const Fram
     } else if (o.type == Obstacle::Type::cylinder) {
       cylinder(o.center.x(), o.center.y(), o.radius, 0.5, top);
     } else {
-      for (std::size_t k = 1; k < o.points.size(); ++k) {
-        const V2 a = o.points[k - 1], b = o.points[k], d = b - a, c = 0.5 * (a + b);
-        box_prism(c.x(), c.y(), d.norm() + o.thickness, o.thickness, std::atan2(d.y(), d.x()), 0.5, top);
-      }
+      for (const Box2& w : wall_boxes(o))
+        box_prism(w.center.x(), w.center.y(), w.size.x(), w.size.y(), w.yaw, 0.5, top);
     }
   }
   // trails and robots
@@ -203,7 +211,7 @@ const std::vector<std::uint8_t>& Renderer::render(const Scenario& sc, const Fram
     glBegin(GL_LINE_STRIP);
     for (const auto& p : f.trails[i]) glVertex3d(p.x(), p.y(), 0.01);
     glEnd();
-    box_prism(f.poses[i](0), f.poses[i](1), 0.5, 0.4, f.poses[i](2), 0.25, top);
+    box_prism(f.poses[i](0), f.poses[i](1), footprint.x(), footprint.y(), f.poses[i](2), 0.25, top);
   }
   glFinish();
   // flip to row 0 at the top

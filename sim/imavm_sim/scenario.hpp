@@ -30,6 +30,25 @@ struct Obstacle {
   double thickness = 0.15;  ///< wall [m]
 };
 
+/// A rectangle in the plane: centre, [x, y] extent along its own axes, yaw [m, m, rad].
+struct Box2 {
+  V2 center = V2::Zero();
+  V2 size = V2::Zero();
+  double yaw = 0.0;
+};
+
+/// The boxes a wall is made of, one per segment of its polyline, each extended by half the
+/// thickness at both ends so that corners close. The one geometry of walls: the physics, the
+/// clearance metric and the renderer all build them from here.
+inline std::vector<Box2> wall_boxes(const Obstacle& wall) {
+  std::vector<Box2> out;
+  for (std::size_t k = 1; k < wall.points.size(); ++k) {
+    const V2 a = wall.points[k - 1], b = wall.points[k], d = b - a;
+    out.push_back({0.5 * (a + b), V2(d.norm() + wall.thickness, wall.thickness), std::atan2(d.y(), d.x())});
+  }
+  return out;
+}
+
 struct OperatorCommand {
   double t = 0.0;     ///< from this time on [s]
   V2 v = V2::Zero();  ///< body-frame intent [v_long, v_lat] [m/s]

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "imavm_sim/renderer.hpp"
 #include "imavm_sim/runner.hpp"
@@ -60,6 +62,46 @@ TEST(Renderer, RobotsAreDrawnWhereTheLogSaysTheyAre) {
   char sig[8];
   png.read(sig, 8);
   EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  fs::remove_all(out);
+}
+
+// The robots are drawn as the URDF's footprint: a robot whose collision box is twice as long
+// covers the pixel 0.4 m ahead of its centre, which the shipped 0.5 m box leaves as background.
+TEST(Renderer, RobotsAreDrawnWithTheUrdfsFootprint) {
+  const std::string src = IMAVM_TEST_SOURCE_DIR;
+  const fs::path out = fs::temp_directory_path() / ("imavm_render_fp_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  fs::create_directories(out);
+  std::ifstream in(src + "/urdf/mecanum.urdf");
+  std::stringstream urdf;
+  urdf << in.rdbuf();
+  std::string text = urdf.str();
+  const std::string box = "<box size=\"0.50 0.40 0.20\"/>";
+  ASSERT_NE(text.find(box), std::string::npos);
+  text.replace(text.find(box), box.size(), "<box size=\"1.00 0.40 0.20\"/>");
+  std::ofstream(out / "long.urdf") << text;
+  Scenario sc = load_scenario(src + "/config/scenarios/corridor.yaml", {"duration=1"},
+                              src + "/config/params/default.yaml");
+  RunOptions opt;
+  opt.out_dir = out.string();
+  run_scenario(sc, opt);
+  const auto frames = load_frames((out / "corridor").string());
+  ASSERT_FALSE(frames.empty());
+  const auto& f = frames.back();
+  const double th = f.poses[0](2);
+  const V2 ahead = f.poses[0].head<2>() + 0.4 * V2(std::cos(th), std::sin(th));
+  auto leader_at = [&](const std::string& robot) {
+    sc.robot = robot;
+    Renderer r(640, 400);
+    const auto& img = r.render(sc, f, View::top);
+    const auto px = r.to_pixel(ahead);
+    const std::size_t o = (std::size_t(px[1]) * 640 + std::size_t(px[0])) * 4;
+    const auto c = robot_color(0);
+    return std::abs(int(img[o]) - c[0]) <= 3 && std::abs(int(img[o + 1]) - c[1]) <= 3 &&
+           std::abs(int(img[o + 2]) - c[2]) <= 3;
+  };
+  EXPECT_FALSE(leader_at(src + "/urdf/mecanum.urdf"));
+  EXPECT_TRUE(leader_at((out / "long.urdf").string()));
   fs::remove_all(out);
 }
 
