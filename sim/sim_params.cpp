@@ -6,6 +6,8 @@
 namespace imavm::sim {
 
 void SimParams::finalize() {
+  // one knob per paper symbol: rho_0 of Eqs. (15) and (21) is the field's
+  leader.modulation.rho_0 = leader.field.rho_0;
   follower.field = leader.field;
   follower.linking = leader.linking;
   follower.modulation = leader.modulation;
@@ -50,7 +52,6 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("linking.min_spacing", "m", s.leader.linking.min_spacing),
       IMAVM_P("linking.pocket_width", "m", s.leader.linking.pocket_width),
       IMAVM_P("linking.pocket_depth", "m", s.leader.linking.pocket_depth),
-      IMAVM_P("modulation.rho_0", "m", s.leader.modulation.rho_0),
       IMAVM_P("modulation.r_safe", "m", s.leader.modulation.r_safe),
       IMAVM_P("modulation.kappa_t", "", s.leader.modulation.kappa_t),
       IMAVM_P("modulation.phi_max", "rad", s.leader.modulation.phi_max),
@@ -115,7 +116,6 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("safety.enabled", "", s.safety_enabled),
       IMAVM_P("safety.d_safe", "m", s.leader.safety.d_safe),
       IMAVM_P("safety.gamma", "1/s", s.leader.safety.gamma),
-      IMAVM_P("leader.max_speed", "m/s", s.leader.max_speed),
       IMAVM_P("leader.k_apf", "m/s", s.leader.k_apf),
       IMAVM_P("anftsmc.c1", "1/s", s.tracker.anftsmc.c1),
       IMAVM_P("anftsmc.c2", "", s.tracker.anftsmc.c2),

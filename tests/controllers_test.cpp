@@ -489,3 +489,27 @@ TEST(FormationController, OneStatusOneBrakeForEveryRobot) {
 
 }  // namespace
 }  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+
+// One knob per symbol (docs/equations.md point 55): rho_0 of Eqs. (15) and (21) cannot differ
+// between the field and the modulation, in the leader's parameters or a follower's.
+TEST(Params, RhoZeroIsOneSymbol) {
+  LeaderParams<double> lp;
+  EXPECT_NO_THROW(lp.validate());
+  lp.modulation.rho_0 = lp.field.rho_0 + 0.3;
+  try {
+    lp.validate();
+    ADD_FAILURE() << "differing rho_0 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("LeaderParams: field.rho_0"), std::string::npos) << e.what();
+  }
+  FollowerParams<double> fp;
+  EXPECT_NO_THROW(fp.validate());
+  fp.field.rho_0 = 2.0;
+  EXPECT_THROW(fp.validate(), Error);
+}
+
+}  // namespace
+}  // namespace imavm::test

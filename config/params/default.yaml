@@ -16,7 +16,6 @@ linking:
   pocket_width: 2.6  # m
   pocket_depth: 0.3  # m
 modulation:
-  rho_0: 1.2  # m
   r_safe: 0.4  # m
   kappa_t: 0.6
   phi_max: 0.7854  # rad
@@ -88,7 +87,6 @@ safety:
   d_safe: 0.1  # m
   gamma: 2  # 1/s
 leader:
-  max_speed: 1.2  # m/s
   k_apf: 0.05  # m/s
 anftsmc:
   c1: 2  # 1/s

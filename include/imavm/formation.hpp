@@ -27,7 +27,7 @@ struct FormationParams {
   S sector_center = S(1.5707963267948966);  ///< Centre of the left sector of Eq. (48) [rad]; the
                                             ///< right sector is its mirror. In (0, pi).
   S sector_half_width = S(0.5236);          ///< Half width of each lateral sector [rad], in (0, pi/2].
-  S max_speed = S(1.2);                     ///< Saturation of v_raw [m/s], > 0.
+  S max_speed = S(1.2);                     ///< Every robot's speed limit: |v_L| and v_raw [m/s], > 0.
   // The slots along the leader's trail (docs/equations.md point 50, leader_trail.hpp):
   S trail = S(1);                ///< 1: slots along the leader's trail; 0: Eq. (16) as printed (rigid).
   S trail_max_followers = S(8);  ///< Formations of more followers keep Eq. (16) (a file of many

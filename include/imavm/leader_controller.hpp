@@ -44,7 +44,6 @@ struct LeaderParams {
   FormationParams<S> formation{};
   SafetyFilterParams<S> safety{};  ///< The final safety filter (strategies with safety_filter).
   S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
-  S max_speed = S(1.2);            ///< Saturation of |v_L| [m/s], > 0.
   S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
   std::size_t max_beams = 4096;    ///< Largest scan accepted.
   std::size_t max_points = 16384;  ///< Capacity of the augmented point set.
@@ -60,7 +59,11 @@ struct LeaderParams {
     formation.validate();
     check_positive("LeaderParams", "dt", dt, "s");
     safety.validate(dt);
-    check_positive("LeaderParams", "max_speed", max_speed, "m/s");
+    if (field.rho_0 != modulation.rho_0)
+      throw Error("LeaderParams: field.rho_0 = " + std::to_string(field.rho_0) +
+                  " and modulation.rho_0 = " + std::to_string(modulation.rho_0) +
+                  " differ: allowed equal (one symbol, rho_0 of Eqs. (15) and (21): the field acts where "
+                  "the modulation does)");
     check_non_negative("LeaderParams", "k_apf", k_apf, "m/s");
     check_capacity("LeaderParams", max_beams, max_points);
   }
@@ -206,7 +209,7 @@ class LeaderController {
         v_mod = o.modulation.M * v_in;
         break;
       case Shaping::repulsion:
-        v_mod = apf_velocity(v_in, o.field.F_env_W, p_.k_apf, p_.max_speed);
+        v_mod = apf_velocity(v_in, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
         break;
       case Shaping::none:
         break;
@@ -218,7 +221,7 @@ class LeaderController {
     o.haptic = p_.strategy.haptics == HapticCue::avoid_and_guide
                    ? haptic_.update(o.mode, o.field.F_env_W, o.v_esc_W, in.pose.theta)
                    : haptic_.update_raw(o.field.F_env_W, in.pose.theta);
-    o.v_L_W = saturate_norm(o.v_L_W, p_.max_speed);
+    o.v_L_W = saturate_norm(o.v_L_W, p_.formation.max_speed);  // every robot's limit, |v_L| too
     o.v_nominal_W = o.v_L_W;
     if (p_.strategy.safety_filter) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = perception_.augmented();
