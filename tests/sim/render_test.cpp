@@ -134,6 +134,14 @@ TEST(Renderer, CommandLineChecksItsInputAndRendersARun) {
   }
   const imavm::test::Proc ok = imavm::test::sh(exe + " " + run + " --view top --size 64x48");
   ASSERT_EQ(ok.code, 0) << ok.out;
-  EXPECT_TRUE(fs::exists(fs::path(ok.out.substr(0, ok.out.find('\n'))))) << ok.out;
+  // the path it prints (stdout and stderr are merged: a sanitizer's report may come first)
+  std::istringstream lines(ok.out);
+  int written = 0;
+  for (std::string l; std::getline(lines, l);)
+    if (l.size() > 4 && l.compare(l.size() - 4, 4, ".png") == 0) {
+      EXPECT_TRUE(fs::exists(l)) << l;
+      ++written;
+    }
+  EXPECT_EQ(written, 1) << ok.out;
   fs::remove_all(out);
 }
