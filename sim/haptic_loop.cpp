@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include "imavm/teleop_mapping.hpp"
 #include "imavm_sim/master_station.hpp"
@@ -158,15 +157,12 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
   HapticRunResult r;
   double energy = 0, sum_e2 = 0, sum_F2 = 0, sum_osc2 = 0;
   long changed = 0;
-  double fb_stamp = -std::numeric_limits<double>::infinity();
   const long steps = std::lround(spec.duration / dt);
   for (long k = 0; k < steps; ++k) {
     const double t = double(k) * dt;
     // a feedback sample enters the master once, when it arrives (as in imavm_sim and imavm_master)
     const Feedback& fb = backward.receive(t);
-    const bool fresh = backward.has_sample() && backward.stamp() > fb_stamp;
-    if (fresh) fb_stamp = backward.stamp();
-    const Feedback* arrived = fresh ? &fb : nullptr;
+    const Feedback* arrived = backward.fresh() ? &fb : nullptr;
     const V2 v_s = master.step(t, Pose2<double>{}, arrived);
     forward.send(t, Command{v_s, t});
     // the ideal slave integrates the same commands through a constant delay, without loss

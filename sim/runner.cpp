@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <limits>
 #include <random>
 
 #include "imavm/channel.hpp"
@@ -93,7 +92,7 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
 
   // the operator steers by what reaches the master: the leader's pose in the newest feedback
   Pose2<double> leader_seen = sc.leader_pose;
-  double lateral_effort = 0, fb_stamp = -std::numeric_limits<double>::infinity();
+  double lateral_effort = 0;
   HapticTraceSample trace;
   const long steps = slave.steps();
   int last_progress = -1;
@@ -103,11 +102,8 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
     slave.sense();
     // master side, at the physics rate
     const Feedback& fb = backward.receive(t);
-    const bool fresh = backward.has_sample() && backward.stamp() > fb_stamp;
-    if (fresh) {
-      fb_stamp = backward.stamp();
-      leader_seen = fb.leader;
-    }
+    const bool fresh = backward.fresh();
+    if (fresh) leader_seen = fb.leader;
     trace.t = t;
     trace.xdot = device.velocity();
     const V2 v_s = master.step(t, leader_seen, fresh ? &fb : nullptr);

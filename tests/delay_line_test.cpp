@@ -94,6 +94,32 @@ TEST(Channel, DeliversByTheDelayLawAndLosesTheConfiguredShare) {
     const double share = 1.0 - double(sent) / offered;
     EXPECT_NEAR(share, loss, 4.0 * std::sqrt(loss * (1 - loss) / offered) + 1e-12);
   }
+  // fresh(): a receiver that takes in each sample once, when it arrives, sees every distinct value
+  // the channel delivered once (values are their send times, so distinct values count deliveries)
+  {
+    ChannelParams<double> p;
+    p.delay = 0.08;
+    p.jitter = 0.01;
+    p.loss = 0.2;
+    Channel<double> ch(p, 0.05, 7);
+    int fresh = 0, distinct = 0;
+    double last = -1;
+    for (int k = 0; k < 20000; ++k) {
+      const double t = k * 1e-3;
+      if (k % 50 == 0) ch.send(t, t);  // a control-rate sender
+      const double v = ch.receive(t);
+      if (ch.fresh()) ++fresh;
+      if (ch.has_sample() && v != last) {
+        ++distinct;
+        last = v;
+      }
+      if (!ch.has_sample()) {
+        EXPECT_FALSE(ch.fresh());
+      }
+    }
+    EXPECT_EQ(fresh, distinct);
+    EXPECT_GT(fresh, 250);  // about 0.8 of the 400 samples sent
+  }
   ChannelParams<double> bad;
   bad.amplitude = 0.1;  // more than the delay: T(t) would go negative
   EXPECT_THROW(bad.validate(), Error);

@@ -63,6 +63,7 @@ class Channel {
     line_.reset();
     rng_.seed(seed);
     stamp_ = -std::numeric_limits<S>::infinity();
+    fresh_ = false;
   }
 
   /// Offers the sample taken at time t; it is lost with probability `loss`. Returns whether it was
@@ -73,7 +74,15 @@ class Channel {
   }
 
   /// The newest sample due at time t (sent at or before t - T(t)), held when none is newer.
-  const T& receive(S t) { return line_.read(t, p_.delay_at(t, unif_(rng_)), &stamp_); }
+  const T& receive(S t) {
+    const S before = stamp_;
+    const T& v = line_.read(t, p_.delay_at(t, unif_(rng_)), &stamp_);
+    fresh_ = stamp_ > before;
+    return v;
+  }
+  /// Whether the last receive() delivered a sample newer than the one before (a held sample is
+  /// not fresh): what a receiver takes in once, when it arrives.
+  bool fresh() const { return fresh_; }
   /// Whether receive() has delivered any sample yet.
   bool has_sample() const { return stamp_ > -std::numeric_limits<S>::infinity(); }
   /// Send time of the sample the last receive() returned [s] (-inf before the first).
@@ -90,6 +99,7 @@ class Channel {
   std::mt19937_64 rng_;
   std::uniform_real_distribution<S> unif_{S(0), S(1)};
   S stamp_ = -std::numeric_limits<S>::infinity();
+  bool fresh_ = false;
 };
 
 }  // namespace imavm

@@ -45,11 +45,7 @@ struct FollowerParams {
     field.validate();
     linking.validate();
     modulation.validate();
-    if (field.rho_0 != modulation.rho_0)
-      throw Error("FollowerParams: field.rho_0 = " + std::to_string(field.rho_0) +
-                  " and modulation.rho_0 = " + std::to_string(modulation.rho_0) +
-                  " differ: allowed equal (one symbol, rho_0 of Eqs. (15) and (21): the field acts where "
-                  "the modulation does)");
+    check_one_rho_0("FollowerParams", field, modulation);
     formation.validate();
     tracker.validate();
     robot.validate();

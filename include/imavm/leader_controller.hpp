@@ -59,11 +59,7 @@ struct LeaderParams {
     formation.validate();
     check_positive("LeaderParams", "dt", dt, "s");
     safety.validate(dt);
-    if (field.rho_0 != modulation.rho_0)
-      throw Error("LeaderParams: field.rho_0 = " + std::to_string(field.rho_0) +
-                  " and modulation.rho_0 = " + std::to_string(modulation.rho_0) +
-                  " differ: allowed equal (one symbol, rho_0 of Eqs. (15) and (21): the field acts where "
-                  "the modulation does)");
+    check_one_rho_0("LeaderParams", field, modulation);
     check_non_negative("LeaderParams", "k_apf", k_apf, "m/s");
     check_capacity("LeaderParams", max_beams, max_points);
   }

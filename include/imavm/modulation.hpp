@@ -27,6 +27,7 @@
 /// changes multiply n . v, so the modulated velocity stays continuous in v.
 
 #include <cmath>
+#include <string>
 
 #include "imavm/anisotropic_field.hpp"
 
@@ -64,6 +65,18 @@ struct ModulationParams {
                   " is out of range: allowed -1 or 1");
   }
 };
+
+/// rho_0 is one symbol of Eqs. (15) and (21): the field acts where the modulation does. Throws
+/// imavm::Error naming `owner` when the field's and the modulation's differ (docs/equations.md
+/// point 55).
+template <typename S>
+void check_one_rho_0(const char* owner, const AnisotropicFieldParams<S>& field,
+                     const ModulationParams<S>& m) {
+  if (field.rho_0 != m.rho_0)
+    throw Error(std::string(owner) + ": field.rho_0 = " + std::to_string(field.rho_0) +
+                " and modulation.rho_0 = " + std::to_string(m.rho_0) +
+                " differ: allowed equal (one symbol, rho_0 of Eqs. (15) and (21))");
+}
 
 /// M and its ingredients at one position for one command.
 template <typename S = double>
