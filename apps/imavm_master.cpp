@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -22,6 +23,7 @@
 #include "imavm/channel.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/master_station.hpp"
+#include "imavm_sim/teleop_loop.hpp"
 
 namespace {
 
@@ -126,6 +128,206 @@ struct Arrived {
   double arrival;  ///< master clock [s]
 };
 
+/// imavm_master's transport: feedback from the DDS link through the backward half of the
+/// scenario's channel, the formation state (the run's end), the feedback watchdog, commands out
+/// over the link and the tick rows of master_signals.csv.
+class DdsMasterTransport {
+ public:
+  DdsMasterTransport(Link& link, sim::MasterStation& master, const sim::Scenario& sc, const SessionOptions& o,
+                     const LoopTimer& timer, std::size_t cap)
+      : link_(link),
+        master_(master),
+        timer_(timer),
+        // the backward half of the scenario's channel, as imavm_sim runs it (same law, same seed);
+        // one sample per control step, sized for four times that rate (loopback bursts)
+        backward_(sc.backward_channel(), 0.25 / sc.control_rate, sc.backward_channel_seed()),
+        watchdog_(o.watchdog_s),
+        stream_(o.out + "/master_signals.csv", (rows_.reserve(cap), rows_.data())) {
+    rtt_control_.reserve(std::size_t((sc.duration + 30) * sc.control_rate));
+    rtt_link_.reserve(cap);
+    leg_forward_.reserve(cap);
+    leg_backward_.reserve(cap);
+  }
+
+  bool poll(long, double t) {
+    if (g_stop) return false;
+    if (heard_ && t - last_heard_ > 5.0) {
+      lost_slave_ = true;
+      return false;
+    }
+    rejected_fb_.poll(link_.feedback_check().counts(), t);
+    rejected_st_.poll(link_.state_check().counts(), t);
+    // feedback: every sample measures the link; the first arrival of each control step's
+    // sample enters the emulated backward channel (its loss drawn once per control step, as
+    // imavm_sim draws it), the repeats only stand in for a lost datagram
+    double arr = 0;
+    if (link_.feedback().take(fb_in_, &arr)) {
+      last_heard_ = t;
+      heard_ = true;
+      ++feedback_samples_;
+      if (rtt_link_.size() < rtt_link_.capacity()) {
+        rtt_link_.push_back(float(arr - fb_in_.echo_sent - fb_in_.hold));
+        leg_forward_.push_back(float(fb_in_.forward_leg));
+        leg_backward_.push_back(float(arr - fb_in_.sent));
+      }
+      if (fb_in_.seq != last_arrived_seq_) {
+        last_arrived_seq_ = fb_in_.seq;
+        if (!backward_.send(arr - timer_.start_time(), Arrived{fb_in_, arr - timer_.start_time()})) ++lost_;
+      }
+    }
+    if (link_.state().take(state_)) {
+      last_heard_ = t;
+      heard_ = true;
+      goal_ = state_.goal_reached;
+      if (state_.finished) {
+        finished_ = true;
+        return false;
+      }
+    }
+    // feedback watchdog, every tick once the slave has been heard: the force fades out when the
+    // link falls silent and back in when it returns (MasterStation::set_feedback_lost)
+    if (heard_) {
+      const double silence = t - last_heard_;
+      switch (watchdog_.check(t, silence)) {
+        case LinkWatchdog::Event::tripped:
+          master_.set_feedback_lost(true);
+          std::fprintf(stderr,
+                       "imavm_master: watchdog: no feedback for %.0f ms at t = %.3f s, fading the force "
+                       "feedback out\n",
+                       1e3 * silence, t);
+          break;
+        case LinkWatchdog::Event::restored:
+          master_.set_feedback_lost(false);
+          std::fprintf(stderr,
+                       "imavm_master: feedback restored at t = %.3f s, fading the force feedback in\n", t);
+          break;
+        case LinkWatchdog::Event::none:
+          break;
+      }
+    }
+    return true;
+  }
+  const sim::Feedback* feedback(double t) {
+    const Arrived& a = backward_.receive(t);
+    fresh_ = backward_.has_sample() && a.fb.seq != last_fb_seq_;
+    if (!fresh_) return nullptr;
+    last_fb_seq_ = a.fb.seq;
+    fb_.F = sim::V2(a.fb.F_final[0], a.fb.F_final[1]);
+    fb_.mode = a.fb.mode == 1 ? Mode::escape : Mode::assist;
+    fb_.echo_stamp = a.fb.echo_stamp;
+    fb_.leader.p_W = sim::V2(a.fb.leader_pose[0], a.fb.leader_pose[1]);
+    fb_.leader.theta = a.fb.leader_pose[2];
+    if (a.fb.echo_stamp >= 0 && rtt_control_.size() < rtt_control_.capacity())
+      rtt_control_.push_back(float(t - a.fb.echo_stamp));
+    return &fb_;
+  }
+  void send_command(long k, double t, const sim::Command& cmd) {
+    imavm_msgs_OperatorCommand c{};
+    c.seq = seq_++;
+    c.stamp = cmd.stamp;
+    c.v_s[0] = cmd.v_s.x();
+    c.v_s[1] = cmd.v_s.y();
+    const auto& tel = cmd.telemetry;
+    c.intent[0] = tel.intent.x();
+    c.intent[1] = tel.intent.y();
+    c.f_m[0] = tel.f_m.x();
+    c.f_m[1] = tel.f_m.y();
+    c.rtt = tel.rtt;
+    c.passivity_margin = tel.passivity_margin;
+    c.sent = monotonic_now();
+    if (!link_.send(c)) ++send_failures_;
+    // the tick for master_signals.csv, after the write (off the command's path)
+    if (rows_.size() < rows_.capacity()) {
+      const sim::DeviceSample& ds = master_.sample();
+      HapticRow r{};
+      r.t = t;
+      for (int i = 0; i < 2; ++i) {
+        r.x[i] = float(ds.x(i));
+        r.xdot[i] = float(ds.xdot(i));
+        r.f_h[i] = float(ds.f_h(i));
+        r.F[i] = float(master_.rendered_force()(i));
+        r.b[i] = float(master_.rendered_damping()(i));
+        r.f_m[i] = float(tel.f_m(i));
+      }
+      r.gain = float(master_.feedback_gain());
+      r.rtt = float(tel.rtt);
+      r.margin = float(tel.passivity_margin);
+      r.mode = master_.feedback().mode == Mode::escape ? 1 : 0;
+      r.fresh = fresh_ ? 1 : 0;
+      rows_.push_back(r);
+      stream_.publish(rows_.size());
+    }
+    if (k % 100 == 0) link_.heartbeat(true);
+  }
+  const sim::Command* command(double) { return nullptr; }  // the slave is in the other process
+  void send_feedback(long, double, const sim::Feedback&) {}
+  void idle(long, double) {}
+
+  /// Tells the slave the session is over (best effort: a few samples) unless it ended it.
+  void send_bye() {
+    imavm_msgs_OperatorCommand bye{};
+    bye.seq = seq_;
+    bye.stamp = monotonic_now() - timer_.start_time();
+    bye.stop = true;
+    for (int i = 0; i < 5 && !finished_; ++i) {
+      link_.send(bye);
+      struct timespec ts {
+        0, 5000000
+      };
+      nanosleep(&ts, nullptr);
+    }
+  }
+  /// master_stats.json's link figures.
+  void write_stats(sim::Json& js) const {
+    auto us = [](double s) { return 1e6 * s; };
+    using sim::json_number;
+    js["rtt_control_ms"] = {{"samples", rtt_control_.size()},
+                            {"median", json_number(1e3 * percentile(rtt_control_, 0.5))},
+                            {"p99", json_number(1e3 * percentile(rtt_control_, 0.99))}};
+    js["rtt_link_us"] = {{"samples", rtt_link_.size()},
+                         {"median", json_number(us(percentile(rtt_link_, 0.5)))},
+                         {"p99", json_number(us(percentile(rtt_link_, 0.99)))}};
+    js["one_way_us"] = {{"note", "valid only when master and slave share CLOCK_MONOTONIC (one host)"},
+                        {"forward_median", json_number(us(percentile(leg_forward_, 0.5)))},
+                        {"backward_median", json_number(us(percentile(leg_backward_, 0.5)))}};
+    js["feedback_samples"] = {{"arrived", link_.feedback().count()}, {"taken", feedback_samples_}};
+    js["commands_sent"] = seq_;
+    js["send_failures"] = send_failures_;
+    js["feedback_dropped_by_emulation"] = lost_;
+    js["slave_finished"] = finished_;
+    js["goal_reached"] = goal_;
+    js["feedback_checked"] = dds::reject_json(link_.feedback_check().counts());
+    js["state_checked"] = dds::reject_json(link_.state_check().counts());
+    js["feedback_watchdog"] = {{"timeout_s", json_number(watchdog_.timeout())},
+                               {"trip_count", watchdog_.trip_count()},
+                               {"trips", watchdog_.trips_json(false)}};
+  }
+  bool finish_stream() { return stream_.finish(); }
+  bool lost_slave() const { return lost_slave_; }
+  double rtt_control_median() const { return percentile(rtt_control_, 0.5); }
+  double rtt_link_median() const { return percentile(rtt_link_, 0.5); }
+
+ private:
+  Link& link_;
+  sim::MasterStation& master_;
+  const LoopTimer& timer_;  ///< its start_time() is the loop clock's zero
+  Channel<Arrived> backward_;
+  LinkWatchdog watchdog_;
+  std::vector<HapticRow> rows_;
+  RowStreamer stream_;
+  std::vector<float> rtt_control_, rtt_link_;
+  std::vector<float> leg_forward_, leg_backward_;  // one-way: meaningful on one host only
+  dds::RejectWarner rejected_fb_{"imavm_master", "feedback samples"};
+  dds::RejectWarner rejected_st_{"imavm_master", "state samples"};
+  imavm_msgs_EnvironmentFeedback fb_in_{};
+  imavm_msgs_FormationState state_{};
+  sim::Feedback fb_;
+  std::uint64_t seq_ = 0, last_fb_seq_ = ~0ull, last_arrived_seq_ = ~0ull, lost_ = 0, send_failures_ = 0;
+  std::uint64_t feedback_samples_ = 0;
+  bool finished_ = false, goal_ = false, lost_slave_ = false, heard_ = false, fresh_ = false;
+  double last_heard_ = 0;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -178,28 +380,9 @@ int main(int argc, char** argv) {
 
     sim::MasterStation master(sim::master_station_params(sp), *device, dt,
                               sc.forward_delay + sc.backward_delay);
-    // the backward half of the scenario's channel, as imavm_sim runs it (same law, same seed); one
-    // sample per control step, sized for four times that rate (loopback bursts)
-    Channel<Arrived> backward(sc.backward_channel(), 0.25 / sc.control_rate, sc.backward_channel_seed());
     const std::size_t cap = std::size_t((sc.duration + 30) * sc.physics_rate);
     LoopTimer timer(dt, cap);
     timer.set_spin(std::min(o.spin_s, 0.9 * dt));
-    std::vector<float> rtt_control, rtt_link;
-    rtt_control.reserve(std::size_t((sc.duration + 30) * sc.control_rate));
-    rtt_link.reserve(cap);
-    std::vector<float> leg_forward, leg_backward;  // one-way: meaningful on one host only
-    leg_forward.reserve(cap);
-    leg_backward.reserve(cap);
-    imavm_msgs_EnvironmentFeedback fb_in{};
-    imavm_msgs_FormationState state{};
-    Pose2<double> leader = sc.leader_pose;
-    std::uint64_t seq = 0, last_fb_seq = ~0ull, last_arrived_seq = ~0ull, lost = 0, send_failures = 0;
-    std::uint64_t feedback_samples = 0;
-    bool finished = false, goal = false, lost_slave = false, heard = false;
-    double last_heard = 0;
-    LinkWatchdog watchdog(o.watchdog_s);
-    std::vector<HapticRow> rows;
-    rows.reserve(cap);
     // the files exist from the start: the stats say "partial" until the run ends
     std::error_code ec;
     std::filesystem::create_directories(o.out, ec);
@@ -208,133 +391,11 @@ int main(int argc, char** argv) {
                                       {"note",
                                        "the master has not finished (or was killed): "
                                        "master_signals.csv is valid up to its last complete line"}}));
-    RowStreamer stream(o.out + "/master_signals.csv", rows.data());
+    DdsMasterTransport transport(link, master, sc, o, timer, cap);
     timer.start();
-    const double t0 = monotonic_now();
-    dds::RejectWarner rejected_fb("imavm_master", "feedback samples"),
-        rejected_st("imavm_master", "state samples");
-    for (long k = 0; !g_stop; ++k) {
-      const double t = monotonic_now() - t0;
-      rejected_fb.poll(link.feedback_check().counts(), t);
-      rejected_st.poll(link.state_check().counts(), t);
-      // feedback: every sample measures the link; the first arrival of each control step's
-      // sample enters the emulated backward channel (its loss drawn once per control step, as
-      // imavm_sim draws it), the repeats only stand in for a lost datagram
-      double arr = 0;
-      if (link.feedback().take(fb_in, &arr)) {
-        last_heard = t;
-        heard = true;
-        ++feedback_samples;
-        if (rtt_link.size() < rtt_link.capacity()) {
-          rtt_link.push_back(float(arr - fb_in.echo_sent - fb_in.hold));
-          leg_forward.push_back(float(fb_in.forward_leg));
-          leg_backward.push_back(float(arr - fb_in.sent));
-        }
-        if (fb_in.seq != last_arrived_seq) {
-          last_arrived_seq = fb_in.seq;
-          if (!backward.send(arr - t0, Arrived{fb_in, arr - t0})) ++lost;
-        }
-      }
-      const Arrived& a = backward.receive(t);
-      sim::Feedback fb;
-      const bool fresh = backward.has_sample() && a.fb.seq != last_fb_seq;
-      if (fresh) {
-        last_fb_seq = a.fb.seq;
-        fb.F = sim::V2(a.fb.F_final[0], a.fb.F_final[1]);
-        fb.mode = a.fb.mode == 1 ? Mode::escape : Mode::assist;
-        fb.echo_stamp = a.fb.echo_stamp;
-        // the operator steers by what reaches the master over the channel, as in imavm_sim
-        leader.p_W = sim::V2(a.fb.leader_pose[0], a.fb.leader_pose[1]);
-        leader.theta = a.fb.leader_pose[2];
-        fb.leader = leader;
-        if (a.fb.echo_stamp >= 0 && rtt_control.size() < rtt_control.capacity())
-          rtt_control.push_back(float(t - a.fb.echo_stamp));
-      }
-      if (link.state().take(state)) {
-        last_heard = t;
-        heard = true;
-        goal = state.goal_reached;
-        if (state.finished) {
-          finished = true;
-          break;
-        }
-      }
-      // feedback watchdog, every tick once the slave has been heard: the force fades out when the
-      // link falls silent and back in when it returns (MasterStation::set_feedback_lost)
-      if (heard) {
-        const double silence = t - last_heard;
-        switch (watchdog.check(t, silence)) {
-          case LinkWatchdog::Event::tripped:
-            master.set_feedback_lost(true);
-            std::fprintf(stderr,
-                         "imavm_master: watchdog: no feedback for %.0f ms at t = %.3f s, fading the force "
-                         "feedback out\n",
-                         1e3 * silence, t);
-            break;
-          case LinkWatchdog::Event::restored:
-            master.set_feedback_lost(false);
-            std::fprintf(stderr,
-                         "imavm_master: feedback restored at t = %.3f s, fading the force feedback in\n", t);
-            break;
-          case LinkWatchdog::Event::none:
-            break;
-        }
-      }
-      const sim::V2 v_s = master.step(t, leader, fresh ? &fb : nullptr);
-      imavm_msgs_OperatorCommand c{};
-      c.seq = seq++;
-      c.stamp = t;
-      c.v_s[0] = v_s.x();
-      c.v_s[1] = v_s.y();
-      const auto& tel = master.telemetry();
-      c.intent[0] = tel.intent.x();
-      c.intent[1] = tel.intent.y();
-      c.f_m[0] = tel.f_m.x();
-      c.f_m[1] = tel.f_m.y();
-      c.rtt = tel.rtt;
-      c.passivity_margin = tel.passivity_margin;
-      c.sent = monotonic_now();
-      if (!link.send(c)) ++send_failures;
-      // the tick for master_signals.csv, after the write (off the command's path)
-      if (rows.size() < rows.capacity()) {
-        const sim::DeviceSample& ds = master.sample();
-        HapticRow r{};
-        r.t = t;
-        for (int i = 0; i < 2; ++i) {
-          r.x[i] = float(ds.x(i));
-          r.xdot[i] = float(ds.xdot(i));
-          r.f_h[i] = float(ds.f_h(i));
-          r.F[i] = float(master.rendered_force()(i));
-          r.b[i] = float(master.rendered_damping()(i));
-          r.f_m[i] = float(tel.f_m(i));
-        }
-        r.gain = float(master.feedback_gain());
-        r.rtt = float(tel.rtt);
-        r.margin = float(tel.passivity_margin);
-        r.mode = master.feedback().mode == Mode::escape ? 1 : 0;
-        r.fresh = fresh ? 1 : 0;
-        rows.push_back(r);
-        stream.publish(rows.size());
-      }
-      if (k % 100 == 0) link.heartbeat(true);
-      if (t - last_heard > 5.0) {
-        lost_slave = true;
-        break;
-      }
-      timer.wait();
-    }
-    // tell the slave the session is over (best effort: a few samples)
-    imavm_msgs_OperatorCommand bye{};
-    bye.seq = seq;
-    bye.stamp = monotonic_now() - t0;
-    bye.stop = true;
-    for (int i = 0; i < 5 && !finished; ++i) {
-      link.send(bye);
-      struct timespec ts {
-        0, 5000000
-      };
-      nanosleep(&ts, nullptr);
-    }
+    TeleopClock clock(timer, false);
+    sim::run_teleop({nullptr, &master, sc.leader_pose}, transport, clock, std::numeric_limits<long>::max());
+    transport.send_bye();
 
     const LoopStats ls = timer.stats();
     auto us = [](double s) { return 1e6 * s; };
@@ -343,39 +404,21 @@ int main(int argc, char** argv) {
     js["partial"] = false;
     js["device"] = device->name();
     js["haptic_loop"] = ls.json();
-    js["rtt_control_ms"] = {{"samples", rtt_control.size()},
-                            {"median", json_number(1e3 * percentile(rtt_control, 0.5))},
-                            {"p99", json_number(1e3 * percentile(rtt_control, 0.99))}};
-    js["rtt_link_us"] = {{"samples", rtt_link.size()},
-                         {"median", json_number(us(percentile(rtt_link, 0.5)))},
-                         {"p99", json_number(us(percentile(rtt_link, 0.99)))}};
-    js["one_way_us"] = {{"note", "valid only when master and slave share CLOCK_MONOTONIC (one host)"},
-                        {"forward_median", json_number(us(percentile(leg_forward, 0.5)))},
-                        {"backward_median", json_number(us(percentile(leg_backward, 0.5)))}};
-    js["feedback_samples"] = {{"arrived", link.feedback().count()}, {"taken", feedback_samples}};
-    js["commands_sent"] = seq;
-    js["send_failures"] = send_failures;
-    js["feedback_dropped_by_emulation"] = lost;
+    transport.write_stats(js);
     js["min_passivity_margin_j"] = json_number(master.min_passivity_margin());
-    js["slave_finished"] = finished;
-    js["goal_reached"] = goal;
     js["force_feedback_gain_at_stop"] = json_number(master.feedback_gain());
     js["env_force_at_stop_n"] = json_number(master.rendered_force().norm());
-    js["feedback_checked"] = dds::reject_json(link.feedback_check().counts());
-    js["state_checked"] = dds::reject_json(link.state_check().counts());
-    js["feedback_watchdog"] = {{"timeout_s", json_number(watchdog.timeout())},
-                               {"trip_count", watchdog.trip_count()},
-                               {"trips", watchdog.trips_json(false)}};
-    if (!stream.finish()) throw std::runtime_error("writing " + o.out + "/master_signals.csv failed");
+    if (!transport.finish_stream())
+      throw std::runtime_error("writing " + o.out + "/master_signals.csv failed");
     write_file_atomic(o.out + "/master_stats.json", sim::json_text(js));
     if (!o.quiet)
       std::printf(
           "imavm_master: %ld ticks, period %.1f us mean, jitter p99 %.1f us max %.1f us, %ld missed; "
           "RTT control median %.2f ms, link median %.1f us -> %s/master_stats.json\n",
           ls.iterations, us(ls.period_mean_s), us(ls.jitter_p99_s), us(ls.jitter_max_s), ls.missed,
-          1e3 * percentile(rtt_control, 0.5), us(percentile(rtt_link, 0.5)), o.out.c_str());
+          1e3 * transport.rtt_control_median(), us(transport.rtt_link_median()), o.out.c_str());
     if (g_stop) return exit_interrupted;
-    if (lost_slave) {
+    if (transport.lost_slave()) {
       std::fprintf(stderr, "imavm_master: error: the slave went silent for 5 s; stopped\n");
       return exit_link;
     }

@@ -15,6 +15,7 @@
 #include "imavm/channel.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/slave_station.hpp"
+#include "imavm_sim/teleop_loop.hpp"
 
 namespace {
 
@@ -41,6 +42,191 @@ void sleep_s(double s) {
   timespec ts{time_t(s), long((s - std::floor(s)) * 1e9)};
   nanosleep(&ts, nullptr);
 }
+
+/// imavm_slave's transport: commands from the DDS link through the forward half of the scenario's
+/// channel, feedback and formation state back over the link, the command watchdog. The feedback
+/// goes out after every control step and, between them, every `feedback_every` physics ticks: the
+/// latest control step's content (its seq tells the master whether it is new) with the link stamps
+/// of the newest command received. A lost datagram then costs one tick, not one control period,
+/// and the receive path stays warm (docs/performance.md).
+class DdsSlaveTransport {
+ public:
+  DdsSlaveTransport(Link& link, sim::SlaveStation& slave, const sim::Scenario& sc, const SessionOptions& o,
+                    const imavm_msgs_OperatorCommand& first, double first_arrival, const LoopTimer& timer)
+      : link_(link),
+        slave_(slave),
+        o_(o),
+        timer_(timer),
+        // the forward half of the scenario's channel, as imavm_sim runs it (same law, same seed);
+        // sized for commands arriving twice as fast as the master sends them (loopback bursts)
+        forward_(sc.forward_channel(), slave.dt() / 2, sc.forward_channel_seed()),
+        watchdog_(o.watchdog_s),
+        control_stats_(slave.dt() * slave.control_ratio(), std::size_t(sc.duration * sc.control_rate) + 16),
+        last_arrival_(first_arrival),
+        last_sent_(first.sent) {
+    control_cost_.reserve(std::size_t(sc.duration * sc.control_rate) + 16);
+    forward_.send(first_arrival - timer.start_time(), Arrived{first, first_arrival});
+  }
+
+  bool poll(long, double t) {
+    if (g_stop) return false;
+    double arr = 0;
+    if (link_.commands().take(in_, &arr)) {
+      if (in_.stop) {
+        master_stopped_ = true;
+        return false;
+      }
+      ++received_;
+      last_arrival_ = arr;
+      last_sent_ = in_.sent;
+      if (!forward_.send(arr - timer_.start_time(), Arrived{in_, arr})) ++dropped_;
+    }
+    // watchdog, every physics tick: brake within one period of the timeout
+    now_ = monotonic_now();
+    rejected_.poll(link_.command_check().counts(), now_);
+    const double silence = now_ - last_arrival_;
+    switch (watchdog_.check(t, silence)) {
+      case LinkWatchdog::Event::tripped:
+        slave_.set_braking(true);
+        std::fprintf(stderr,
+                     "imavm_slave: watchdog: no command for %.0f ms at t = %.3f s, braking the formation\n",
+                     1e3 * silence, t);
+        break;
+      case LinkWatchdog::Event::restored:
+        slave_.set_braking(false);
+        std::fprintf(stderr, "imavm_slave: link restored at t = %.3f s, resuming\n", t);
+        break;
+      case LinkWatchdog::Event::none:
+        break;
+    }
+    return true;
+  }
+  const sim::Feedback* feedback(double) { return nullptr; }  // the master is in the other process
+  void send_command(long, double, const sim::Command&) {}
+  const sim::Command* command(double t) {
+    control_stats_.record(now_, timer_.start_time() + t);
+    const Arrived& a = forward_.receive(now_ - timer_.start_time());
+    control_start_ = monotonic_now();
+    if (!forward_.has_sample()) return nullptr;
+    cmd_.v_s = sim::V2(a.cmd.v_s[0], a.cmd.v_s[1]);
+    cmd_.stamp = a.cmd.stamp;
+    cmd_.telemetry.intent = sim::V2(a.cmd.intent[0], a.cmd.intent[1]);
+    cmd_.telemetry.f_m = sim::V2(a.cmd.f_m[0], a.cmd.f_m[1]);
+    cmd_.telemetry.rtt = a.cmd.rtt;
+    cmd_.telemetry.passivity_margin = a.cmd.passivity_margin;
+    return &cmd_;
+  }
+  void send_feedback(long k, double t, const sim::Feedback& f) {
+    if (control_cost_.size() < control_cost_.capacity())
+      control_cost_.push_back(float(monotonic_now() - control_start_));
+    const auto& lo = slave_.leader_output();
+    fb_.seq = fb_seq_++;
+    fb_.stamp = t;
+    fb_.echo_stamp = f.echo_stamp;
+    fb_.F_final[0] = f.F.x();
+    fb_.F_final[1] = f.F.y();
+    fb_.F_avoid[0] = lo.haptic.F_avoid_B.x();
+    fb_.F_avoid[1] = lo.haptic.F_avoid_B.y();
+    fb_.F_guide[0] = lo.haptic.F_guide_B.x();
+    fb_.F_guide[1] = lo.haptic.F_guide_B.y();
+    fb_.mode = int(f.mode);
+    fb_.lambda_stagnation = lo.lambda_stagnation;
+    fb_.lambda_conflict = lo.lambda_conflict;
+    fb_.d_lock = lo.D_lock;
+    fb_.alpha = lo.alpha;
+    fb_.sigma = lo.sigma;
+    fb_.leader_pose[0] = f.leader.p_W.x();
+    fb_.leader_pose[1] = f.leader.p_W.y();
+    fb_.leader_pose[2] = f.leader.theta;
+    resend_feedback();
+    imavm_msgs_FormationState st{};
+    st.seq = state_seq_++;
+    st.t = t;
+    st.sigma = lo.sigma;
+    st.mode = int(lo.mode);
+    st.braking = slave_.braking();
+    st.goal_reached = slave_.summary().success;
+    static_assert(sim::kMaxFollowers + 1 <= imavm_msgs_MAX_ROBOTS, "the link must carry every robot");
+    st.robot_count = std::uint32_t(slave_.robots());
+    double vmax = 0;
+    for (std::uint32_t i = 0; i < st.robot_count; ++i) {
+      const sim::RobotState r = slave_.robot(i);
+      for (int c = 0; c < 3; ++c) {
+        st.robots[i].pose[c] = r.pose(c);
+        st.robots[i].velocity[c] = r.velocity(c);
+      }
+      st.robots[i].in_contact = r.in_contact;
+      vmax = std::max(vmax, r.velocity.head<2>().norm());
+    }
+    link_.send(st);
+    if (LinkWatchdog::Trip* trip = watchdog_.tripped() ? watchdog_.current_record() : nullptr;
+        trip && trip->stopped_after_s < 0 && vmax < 0.02)
+      trip->stopped_after_s = t - trip->t;
+    if (k % (slave_.control_ratio() * 2) == 0) link_.heartbeat(true);
+  }
+  void idle(long k, double) {
+    if (fb_seq_ > 0 && k % o_.feedback_every == 0) resend_feedback();
+  }
+
+  /// The run is over: say so (reliable state, a few samples).
+  void send_finished(double t) {
+    imavm_msgs_FormationState fin{};
+    fin.seq = state_seq_++;
+    fin.t = t;
+    fin.finished = true;
+    fin.goal_reached = slave_.summary().success;
+    fin.robot_count = 1;
+    const sim::RobotState r0 = slave_.robot(0);
+    for (int c = 0; c < 3; ++c) fin.robots[0].pose[c] = r0.pose(c);
+    for (int i = 0; i < 5; ++i) {
+      link_.send(fin);
+      sleep_s(0.01);
+    }
+  }
+  /// slave_stats.json's link and control-loop figures.
+  void write_stats(sim::Json& js) const {
+    const LoopStats ctrl = control_stats_.stats();
+    js["control_loop"] = ctrl.json();
+    js["control_step_us"] = {{"median", sim::json_number(1e6 * percentile(control_cost_, 0.5))},
+                             {"p99", sim::json_number(1e6 * percentile(control_cost_, 0.99))}};
+    js["commands_received"] = received_;
+    js["commands_dropped_by_emulation"] = dropped_;
+    js["master_ended_session"] = master_stopped_;
+    js["commands_checked"] = dds::reject_json(link_.command_check().counts());
+    js["watchdog_timeout_s"] = sim::json_number(o_.watchdog_s);
+    js["watchdog_trip_count"] = watchdog_.trip_count();
+    js["watchdog_trips"] = watchdog_.trips_json(true);
+  }
+  double control_jitter_p99() const { return control_stats_.stats().jitter_p99_s; }
+  long watchdog_trips() const { return watchdog_.trip_count(); }
+
+ private:
+  void resend_feedback() {
+    fb_.echo_sent = last_sent_;
+    fb_.forward_leg = last_arrival_ - last_sent_;
+    fb_.sent = monotonic_now();
+    fb_.hold = fb_.sent - last_arrival_;
+    link_.send(fb_);
+  }
+
+  Link& link_;
+  sim::SlaveStation& slave_;
+  const SessionOptions& o_;
+  const LoopTimer& timer_;  ///< its start_time() is the loop clock's zero
+  Channel<Arrived> forward_;
+  LinkWatchdog watchdog_;
+  PeriodStats control_stats_;
+  std::vector<float> control_cost_;
+  dds::RejectWarner rejected_{"imavm_slave", "commands"};
+  imavm_msgs_OperatorCommand in_{};
+  imavm_msgs_EnvironmentFeedback fb_{};
+  sim::Command cmd_;
+  double now_ = 0, control_start_ = 0;
+  double last_arrival_;
+  double last_sent_;  ///< the newest command's master-clock write time
+  std::uint64_t received_ = 1, dropped_ = 0, fb_seq_ = 0, state_seq_ = 0;
+  bool master_stopped_ = false;
+};
 
 }  // namespace
 
@@ -84,172 +270,22 @@ int main(int argc, char** argv) {
       return exit_link;
     }
 
-    const double dt = slave->dt();
-    const int ratio = slave->control_ratio();
-    const double dt_c = dt * ratio;
-    // the forward half of the scenario's channel, as imavm_sim runs it (same law, same seed); sized
-    // for commands arriving twice as fast as the master sends them (loopback bursts)
-    Channel<Arrived> forward(sc.forward_channel(), dt / 2, sc.forward_channel_seed());
     const std::size_t cap = std::size_t(sc.duration * sc.physics_rate) + 16;
-    LoopTimer timer(dt, cap, LoopTimer::Overrun::catch_up);
-    std::vector<float> control_cost;
-    control_cost.reserve(std::size_t(sc.duration * sc.control_rate) + 16);
-    PeriodStats control_stats(dt_c, std::size_t(sc.duration * sc.control_rate) + 16);
-    LinkWatchdog watchdog(o.watchdog_s);
-    timer.set_spin(std::min(o.spin_s, 0.9 * dt));
+    LoopTimer timer(slave->dt(), cap, LoopTimer::Overrun::catch_up);
+    timer.set_spin(std::min(o.spin_s, 0.9 * slave->dt()));
     timer.start();
-    const double t0 = monotonic_now();
-    forward.send(first_arrival - t0, Arrived{first, first_arrival});
-    double last_arrival = first_arrival;
-    imavm_msgs_OperatorCommand in{};
-    std::uint64_t received = 1, dropped = 0, fb_seq = 0, state_seq = 0;
-    double lateral_effort = 0, min_passivity = std::numeric_limits<double>::infinity();
-    bool master_stopped = false;
-    double t = 0;
-    double last_sent = first.sent;  // the newest command's master-clock write time
-    // The feedback goes out every o.feedback_every physics ticks and after every control step:
-    // the latest control step's content (its seq tells the master whether it is new) with the
-    // link stamps of the newest command received. A lost datagram then costs one tick, not one
-    // control period, and the receive path stays warm (docs/performance.md).
-    imavm_msgs_EnvironmentFeedback fb{};
-    auto send_feedback = [&]() {
-      fb.echo_sent = last_sent;
-      fb.forward_leg = last_arrival - last_sent;
-      fb.sent = monotonic_now();
-      fb.hold = fb.sent - last_arrival;
-      link.send(fb);
-    };
-    dds::RejectWarner rejected("imavm_slave", "commands");
-    for (long k = 0; k < slave->steps() && !g_stop; ++k) {
-      t = double(k) * dt;
-      if (slave->done(t)) break;
-      slave->sense();
-      double arr = 0;
-      if (link.commands().take(in, &arr)) {
-        if (in.stop) {
-          master_stopped = true;
-          break;
-        }
-        ++received;
-        last_arrival = arr;
-        last_sent = in.sent;
-        if (!forward.send(arr - t0, Arrived{in, arr})) ++dropped;
-      }
-      // watchdog, every physics tick: brake within one period of the timeout
-      const double now = monotonic_now();
-      rejected.poll(link.command_check().counts(), now);
-      const double silence = now - last_arrival;
-      switch (watchdog.check(t, silence)) {
-        case LinkWatchdog::Event::tripped:
-          slave->set_braking(true);
-          std::fprintf(stderr,
-                       "imavm_slave: watchdog: no command for %.0f ms at t = %.3f s, braking the formation\n",
-                       1e3 * silence, t);
-          break;
-        case LinkWatchdog::Event::restored:
-          slave->set_braking(false);
-          std::fprintf(stderr, "imavm_slave: link restored at t = %.3f s, resuming\n", t);
-          break;
-        case LinkWatchdog::Event::none:
-          break;
-      }
-      if (k % ratio == 0) {
-        control_stats.record(now, t0 + t);
-        const Arrived& a = forward.receive(now - t0);
-        const bool have = forward.has_sample();
-        sim::MasterTelemetry m;
-        m.intent = sim::V2(a.cmd.intent[0], a.cmd.intent[1]);
-        m.f_m = sim::V2(a.cmd.f_m[0], a.cmd.f_m[1]);
-        m.rtt = a.cmd.rtt;
-        m.passivity_margin = a.cmd.passivity_margin;
-        if (have) {
-          lateral_effort += std::abs(m.intent.y()) * dt_c;
-          min_passivity = std::min(min_passivity, m.passivity_margin);
-        }
-        const sim::V2 v_cmd = have ? sim::V2(a.cmd.v_s[0], a.cmd.v_s[1]) : sim::V2::Zero();
-        const double c0 = monotonic_now();
-        const sim::Feedback f = slave->control(t, v_cmd, have ? a.cmd.stamp : -1.0, m);
-        if (control_cost.size() < control_cost.capacity())
-          control_cost.push_back(float(monotonic_now() - c0));
-        const auto& lo = slave->leader_output();
-        fb.seq = fb_seq++;
-        fb.stamp = t;
-        fb.echo_stamp = f.echo_stamp;
-        fb.F_final[0] = f.F.x();
-        fb.F_final[1] = f.F.y();
-        fb.F_avoid[0] = lo.haptic.F_avoid_B.x();
-        fb.F_avoid[1] = lo.haptic.F_avoid_B.y();
-        fb.F_guide[0] = lo.haptic.F_guide_B.x();
-        fb.F_guide[1] = lo.haptic.F_guide_B.y();
-        fb.mode = int(f.mode);
-        fb.lambda_stagnation = lo.lambda_stagnation;
-        fb.lambda_conflict = lo.lambda_conflict;
-        fb.d_lock = lo.D_lock;
-        fb.alpha = lo.alpha;
-        fb.sigma = lo.sigma;
-        fb.leader_pose[0] = f.leader.p_W.x();
-        fb.leader_pose[1] = f.leader.p_W.y();
-        fb.leader_pose[2] = f.leader.theta;
-        send_feedback();
-        imavm_msgs_FormationState st{};
-        st.seq = state_seq++;
-        st.t = t;
-        st.sigma = lo.sigma;
-        st.mode = int(lo.mode);
-        st.braking = slave->braking();
-        st.goal_reached = slave->summary().success;
-        static_assert(sim::kMaxFollowers + 1 <= imavm_msgs_MAX_ROBOTS, "the link must carry every robot");
-        st.robot_count = std::uint32_t(slave->robots());
-        double vmax = 0;
-        for (std::uint32_t i = 0; i < st.robot_count; ++i) {
-          const sim::RobotState r = slave->robot(i);
-          for (int c = 0; c < 3; ++c) {
-            st.robots[i].pose[c] = r.pose(c);
-            st.robots[i].velocity[c] = r.velocity(c);
-          }
-          st.robots[i].in_contact = r.in_contact;
-          vmax = std::max(vmax, r.velocity.head<2>().norm());
-        }
-        link.send(st);
-        if (LinkWatchdog::Trip* trip = watchdog.tripped() ? watchdog.current_record() : nullptr;
-            trip && trip->stopped_after_s < 0 && vmax < 0.02)
-          trip->stopped_after_s = t - trip->t;
-        if (k % (ratio * 2) == 0) link.heartbeat(true);
-      } else if (fb_seq > 0 && k % o.feedback_every == 0) {
-        send_feedback();
-      }
-      slave->physics(t);
-      timer.wait();
-    }
+    DdsSlaveTransport transport(link, *slave, sc, o, first, first_arrival, timer);
+    TeleopClock clock(timer, true);
+    const sim::TeleopRecord rec =
+        sim::run_teleop({slave.get(), nullptr, sc.leader_pose}, transport, clock, slave->steps());
     const bool interrupted = g_stop.load();
-    // the run is over: say so (reliable state), then write
-    imavm_msgs_FormationState fin{};
-    fin.seq = state_seq++;
-    fin.t = t;
-    fin.finished = true;
-    fin.goal_reached = slave->summary().success;
-    fin.robot_count = 1;
-    const sim::RobotState r0 = slave->robot(0);
-    for (int c = 0; c < 3; ++c) fin.robots[0].pose[c] = r0.pose(c);
-    for (int i = 0; i < 5; ++i) {
-      link.send(fin);
-      sleep_s(0.01);
-    }
+    // the run is over: say so, then write
+    transport.send_finished(rec.t_end);
     const sim::RunSummary s =
-        slave->finish(timer.elapsed(), lateral_effort, std::isfinite(min_passivity) ? min_passivity : 0.0);
-    const LoopStats phys = timer.stats(), ctrl = control_stats.stats();
+        slave->finish(timer.elapsed(), rec.operator_lateral_effort, rec.min_passivity_margin);
     sim::Json js;
-    js["physics_loop"] = phys.json();
-    js["control_loop"] = ctrl.json();
-    js["control_step_us"] = {{"median", sim::json_number(1e6 * percentile(control_cost, 0.5))},
-                             {"p99", sim::json_number(1e6 * percentile(control_cost, 0.99))}};
-    js["commands_received"] = received;
-    js["commands_dropped_by_emulation"] = dropped;
-    js["master_ended_session"] = master_stopped;
-    js["commands_checked"] = dds::reject_json(link.command_check().counts());
-    js["watchdog_timeout_s"] = sim::json_number(o.watchdog_s);
-    js["watchdog_trip_count"] = watchdog.trip_count();
-    js["watchdog_trips"] = watchdog.trips_json(true);
+    js["physics_loop"] = timer.stats().json();
+    transport.write_stats(js);
     write_file_atomic(s.output_dir + "/slave_stats.json", sim::json_text(js));
     if (!o.quiet)
       std::printf(
@@ -257,7 +293,7 @@ int main(int argc, char** argv) {
           "%.1f us, %ld watchdog trips -> %s\n",
           sc.name.c_str(), s.controller.c_str(), s.success ? "goal reached" : "goal not reached",
           s.success ? s.time_to_goal_s : s.sim_time_s, s.collisions, s.min_clearance_m,
-          1e6 * ctrl.jitter_p99_s, watchdog.trip_count(), s.output_dir.c_str());
+          1e6 * transport.control_jitter_p99(), transport.watchdog_trips(), s.output_dir.c_str());
     return interrupted ? exit_interrupted : exit_ok;
   } catch (const LinkError& e) {
     std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());

@@ -115,11 +115,6 @@ class HighPass {
   double b0_, b1_, b2_, a1_, a2_, x1_ = 0, x2_ = 0, y1_ = 0, y2_ = 0;
 };
 
-struct Command {
-  V2 v = V2::Zero();
-  double stamp = -1;
-};
-
 }  // namespace
 
 HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
@@ -164,12 +159,15 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
     const Feedback& fb = backward.receive(t);
     const Feedback* arrived = backward.fresh() ? &fb : nullptr;
     const V2 v_s = master.step(t, Pose2<double>{}, arrived);
-    forward.send(t, Command{v_s, t});
+    Command cmd;
+    cmd.v_s = v_s;
+    cmd.stamp = t;
+    forward.send(t, cmd);
     // the ideal slave integrates the same commands through a constant delay, without loss
     ideal_cmd.push(t, v_s);
     if (k % ratio == 0) {
       const Command& c = forward.receive(t);
-      if (forward.has_sample()) x_s += c.v * dt_c;
+      if (forward.has_sample()) x_s += c.v_s * dt_c;
       x_ideal += ideal_cmd.read(t, cp.delay) * dt_c;
       F_env = saturate_norm(spec.env.force(t, x_s), F_max);
       Feedback out;

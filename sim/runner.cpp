@@ -9,6 +9,7 @@
 #include "imavm_sim/json_out.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/slave_station.hpp"
+#include "imavm_sim/teleop_loop.hpp"
 
 namespace imavm::sim {
 
@@ -76,66 +77,86 @@ std::string summary_json(const RunSummary& s) {
   return json_text(j);
 }
 
+namespace {
+
+/// imavm_sim's transport: both halves of the channel of Eq. (12) in memory, the haptic trace and
+/// the progress bar.
+class InProcessTransport {
+ public:
+  InProcessTransport(const Scenario& sc, double dt, int control_ratio, const HapticDevice& device,
+                     const MasterStation& master, const RunOptions& opt, long steps)
+      : forward_(sc.forward_channel(), dt, sc.forward_channel_seed()),
+        backward_(sc.backward_channel(), dt * control_ratio, sc.backward_channel_seed()),
+        device_(device),
+        master_(master),
+        opt_(opt),
+        steps_(steps) {}
+
+  bool poll(long k, double) {
+    if (opt_.progress) {
+      const int pct = int(50.0 * double(k) / double(steps_));
+      if (pct != last_progress_) {
+        last_progress_ = pct;
+        opt_.progress(double(k) / double(steps_));
+      }
+    }
+    return true;
+  }
+  const Feedback* feedback(double t) {
+    const Feedback& fb = backward_.receive(t);
+    trace_.t = t;
+    trace_.xdot = device_.velocity();  // before the tick
+    return backward_.fresh() ? &fb : nullptr;
+  }
+  void send_command(long, double t, const Command& c) {
+    if (opt_.haptic_trace) {
+      trace_.f_h = master_.sample().f_h;
+      trace_.F_recv = master_.feedback().F;
+      trace_.mode = master_.feedback().mode;
+      trace_.rtt = master_.telemetry().rtt;
+      opt_.haptic_trace(trace_);
+    }
+    forward_.send(t, c);
+  }
+  const Command* command(double t) {
+    const Command& c = forward_.receive(t);
+    return forward_.has_sample() ? &c : nullptr;
+  }
+  void send_feedback(long, double t, const Feedback& f) {
+    trace_.F_slave = f.F;
+    backward_.send(t, f);
+  }
+  void idle(long, double) {}
+
+ private:
+  Channel<Command> forward_;
+  Channel<Feedback> backward_;
+  const HapticDevice& device_;
+  const MasterStation& master_;
+  const RunOptions& opt_;
+  long steps_;
+  HapticTraceSample trace_;
+  int last_progress_ = -1;
+};
+
+}  // namespace
+
 RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   // the slave's noise (sensors, disturbances) and each direction of the channel draw from their
   // own streams, seeded as imavm_slave and imavm_master seed theirs
   std::mt19937_64 rng(sc.seed);
   SlaveStation slave(sc, rng, opt);
-  const double dt = slave.dt();
   SimParams sp = sc.params;
   sp.finalize();
   VirtualDevice device(sc, sp);
-  MasterStation master(master_station_params(sp), device, dt, sc.forward_delay + sc.backward_delay);
-  Channel<V2> forward(sc.forward_channel(), dt, sc.forward_channel_seed());
-  Channel<Feedback> backward(sc.backward_channel(), dt * slave.control_ratio(), sc.backward_channel_seed());
-
-  // the operator steers by what reaches the master: the leader's pose in the newest feedback
-  Pose2<double> leader_seen = sc.leader_pose;
-  double lateral_effort = 0;
-  HapticTraceSample trace;
-  const long steps = slave.steps();
-  int last_progress = -1;
-  for (long k = 0; k < steps; ++k) {
-    const double t = double(k) * dt;
-    if (slave.done(t)) break;
-    slave.sense();
-    // master side, at the physics rate
-    const Feedback& fb = backward.receive(t);
-    const bool fresh = backward.fresh();
-    if (fresh) leader_seen = fb.leader;
-    trace.t = t;
-    trace.xdot = device.velocity();
-    const V2 v_s = master.step(t, leader_seen, fresh ? &fb : nullptr);
-    if (opt.haptic_trace) {
-      trace.f_h = master.sample().f_h;
-      trace.F_recv = master.feedback().F;
-      trace.mode = master.feedback().mode;
-      trace.rtt = master.telemetry().rtt;
-      opt.haptic_trace(trace);
-    }
-    forward.send(t, v_s);
-    lateral_effort += std::abs(master.telemetry().intent.y()) * dt;
-    // slave side, at the control rate
-    if (k % slave.control_ratio() == 0) {
-      const V2& v_cmd = forward.receive(t);
-      const Feedback out =
-          slave.control(t, v_cmd, forward.has_sample() ? forward.stamp() : -1.0, master.telemetry());
-      trace.F_slave = out.F;
-      backward.send(t, out);
-    }
-    slave.physics(t);
-    if (opt.progress) {
-      const int pct = int(50.0 * double(k) / double(steps));
-      if (pct != last_progress) {
-        last_progress = pct;
-        opt.progress(double(k) / double(steps));
-      }
-    }
-  }
+  MasterStation master(master_station_params(sp), device, slave.dt(), sc.forward_delay + sc.backward_delay);
+  InProcessTransport transport(sc, slave.dt(), slave.control_ratio(), device, master, opt, slave.steps());
+  SimulatedClock clock{slave.dt()};
+  const TeleopRecord rec = run_teleop({&slave, &master, sc.leader_pose}, transport, clock, slave.steps());
   if (opt.progress) opt.progress(1.0);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  return slave.finish(wall, lateral_effort, master.min_passivity_margin());
+  return slave.finish(wall, rec.operator_lateral_effort, rec.min_passivity_margin);
 }
 
 }  // namespace imavm::sim

@@ -8,13 +8,6 @@ namespace imavm::sim {
 void SimParams::finalize() {
   // one knob per paper symbol: rho_0 of Eqs. (15) and (21) is the field's
   leader.modulation.rho_0 = leader.field.rho_0;
-  follower.field = leader.field;
-  follower.linking = leader.linking;
-  follower.modulation = leader.modulation;
-  follower.formation = leader.formation;
-  follower.tracker = tracker;
-  follower.dt = leader.dt;
-  follower.k_apf = leader.k_apf;
   if (safety_enabled != 0.0 && safety_enabled != 1.0)
     throw Error("SimParams.safety.enabled = " + std::to_string(safety_enabled) +
                 " is out of range: allowed 0 or 1");
@@ -23,7 +16,10 @@ void SimParams::finalize() {
     throw Error("SimParams.damping.passivity_control = " + std::to_string(passivity_control) +
                 " is out of range: allowed 0 (off), 1 (energy tank) or 2 (TDPA)");
   damping.passivity_control = static_cast<PassivityControl>(int(passivity_control));
-  follower.safety = leader.safety;
+  // every robot runs the leader's shared blocks (strategy, field, linking, modulation, formation,
+  // safety filter, period, APF gain, capacities), in one assignment
+  static_cast<SharedControlParams<double>&>(follower) = leader;
+  follower.tracker = tracker;
   leader.validate();
   tracker.validate();
   teleop.validate();

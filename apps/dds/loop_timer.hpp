@@ -62,6 +62,8 @@ class LoopTimer {
   double wait();
   /// Seconds since start() on CLOCK_MONOTONIC.
   double elapsed() const;
+  /// The CLOCK_MONOTONIC time of start() [s].
+  double start_time() const { return t0_; }
   double period() const { return period_; }
   LoopStats stats() const { return stats_.stats(); }
 
@@ -71,6 +73,22 @@ class LoopTimer {
   double spin_ = 0;
   double t0_ = 0, next_ = 0;
   PeriodStats stats_;
+};
+
+/// A LoopTimer as the teleoperation loop's clock (run_teleop, sim/imavm_sim/teleop_loop.hpp).
+/// `simulated`: tick k is at k periods (a simulation paced to the wall clock: its time never jumps,
+/// a late tick is caught up); otherwise tick k is at the seconds since start() (a haptic loop on the
+/// wall clock).
+class TeleopClock {
+ public:
+  TeleopClock(LoopTimer& timer, bool simulated) : timer_(timer), simulated_(simulated) {}
+  double time(long k) const { return simulated_ ? double(k) * timer_.period() : timer_.elapsed(); }
+  double period() const { return timer_.period(); }
+  void wait() { timer_.wait(); }
+
+ private:
+  LoopTimer& timer_;
+  bool simulated_;
 };
 
 /// Locks memory and switches the calling thread to SCHED_FIFO at `priority`. Returns false with

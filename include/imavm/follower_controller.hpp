@@ -12,6 +12,7 @@
 #include "imavm/modulation.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
+#include "imavm/shared_control_params.hpp"
 #include "imavm/strategies/imavm.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm/team_filter.hpp"
@@ -19,40 +20,24 @@
 
 namespace imavm {
 
+/// A follower's Params: the formation's shared blocks (the leader's, SharedControlParams) and its
+/// own.
 template <typename S = double>
-struct FollowerParams {
-  StrategySpec strategy = strategies::imavm;  ///< Which blocks run (strategy.hpp).
-  Vec2<S> offset = Vec2<S>(-1.0, 0.8);        ///< l_i0 of Eq. (16), leader frame [m].
+struct FollowerParams : SharedControlParams<S> {
+  Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
   /// Arc length behind the leader in single file (point 50; column_arcs() over the whole
   /// formation) [m], >= 0; 0: formation.column_spacing.
   S column_arc = S(0);
-  AnisotropicFieldParams<S> field{};
-  VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
-  ModulationParams<S> modulation{};
-  FormationParams<S> formation{};
   VelocityTrackerParams<S> tracker{};
   MecanumParams<S> robot{};
-  SafetyFilterParams<S> safety{};  ///< The final safety filter (strategies with safety_filter).
-  S dt = S(0.05);                  ///< Formation period [s], > 0.
-  S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
-  std::size_t max_beams = 4096;
-  std::size_t max_points = 16384;
 
   void validate() const {
     if (!offset.allFinite())
       throw Error("FollowerParams.offset is out of range: allowed finite [x, y] in metres");
     check_non_negative("FollowerParams", "column_arc", column_arc, "m");
-    field.validate();
-    linking.validate();
-    modulation.validate();
-    check_one_rho_0("FollowerParams", field, modulation);
-    formation.validate();
+    this->validate_shared("FollowerParams");
     tracker.validate();
     robot.validate();
-    check_positive("FollowerParams", "dt", dt, "s");
-    safety.validate(dt);
-    check_non_negative("FollowerParams", "k_apf", k_apf, "m/s");
-    check_capacity("FollowerParams", max_beams, max_points);
   }
 };
 

@@ -27,6 +27,7 @@
 #include "imavm/passivity_observer.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/scan.hpp"
+#include "imavm/shared_control_params.hpp"
 #include "imavm/smith_predictor.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm/strategy_registry.hpp"

@@ -25,43 +25,27 @@
 #include "imavm/modulation.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
+#include "imavm/shared_control_params.hpp"
 #include "imavm/strategies/imavm.hpp"
 #include "imavm/strategy.hpp"
 #include "imavm/team_filter.hpp"
 
 namespace imavm {
 
+/// The leader's Params: the formation's shared blocks and its own.
 template <typename S = double>
-struct LeaderParams {
-  StrategySpec strategy = strategies::imavm;  ///< Which blocks run (strategy.hpp).
-  AnisotropicFieldParams<S> field{};
-  VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
-  ModulationParams<S> modulation{};
+struct LeaderParams : SharedControlParams<S> {
   DeadlockParams<S> deadlock{};
   EscapeParams<S> escape{};
   ArbitrationParams<S> arbitration{};
   HapticFeedbackParams<S> haptic{};
-  FormationParams<S> formation{};
-  SafetyFilterParams<S> safety{};  ///< The final safety filter (strategies with safety_filter).
-  S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
-  S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
-  std::size_t max_beams = 4096;    ///< Largest scan accepted.
-  std::size_t max_points = 16384;  ///< Capacity of the augmented point set.
 
   void validate() const {
-    field.validate();
-    linking.validate();
-    modulation.validate();
+    this->validate_shared("LeaderParams");
     deadlock.validate();
     escape.validate();
     arbitration.validate();
     haptic.validate();
-    formation.validate();
-    check_positive("LeaderParams", "dt", dt, "s");
-    safety.validate(dt);
-    check_one_rho_0("LeaderParams", field, modulation);
-    check_non_negative("LeaderParams", "k_apf", k_apf, "m/s");
-    check_capacity("LeaderParams", max_beams, max_points);
   }
 };
 

@@ -8,6 +8,8 @@
 
 namespace imavm::sim {
 
+using V2 = Vec2<double>;
+
 /// Slave -> master: the environment feedback (F_final, mode, the echoed stamp: what the master
 /// station needs) and the leader's pose at the control step (world frame): what the operator sees
 /// of the remote site, as late as the force.
@@ -17,5 +19,13 @@ struct Feedback : MasterFeedback<double> {
 
 /// Master -> slave, with the command: what the master measured, for the slave's log.
 using MasterTelemetry = imavm::MasterTelemetry<double>;
+
+/// Master -> slave: one haptic tick's command v_s of Eq. (8), stamped on the master's clock, with
+/// the telemetry of that tick.
+struct Command {
+  V2 v_s = V2::Zero();
+  MasterTelemetry telemetry;
+  double stamp = -1;  ///< master time of the tick [s]; < 0: none
+};
 
 }  // namespace imavm::sim

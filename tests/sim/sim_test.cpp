@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -21,6 +22,8 @@
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "imavm_sim/slave_station.hpp"
+#include "imavm_sim/teleop_loop.hpp"
 #include "scan_fixtures.hpp"
 #include "test_files.hpp"
 
@@ -492,6 +495,160 @@ TEST(MasterStation, ALostFeedbackLinkFadesTheForceOutAndBackIn) {
   EXPECT_EQ(m.feedback_gain(), 1.0);
   EXPECT_NEAR(m.rendered_force().norm(), received, 0.15 * received);
   EXPECT_THROW(MasterStation(master_station_params(sp, 0.0), device, dt, 0.1), imavm::Error);
+}
+
+namespace {
+
+/// A device that records the leader pose each read() is given (what the operator is shown).
+class RecordingDevice final : public HapticDevice {
+ public:
+  const char* name() const override { return "recording"; }
+  DeviceSample read(double, const imavm::Pose2<double>& leader) override {
+    shown.push_back(leader.p_W.x());
+    DeviceSample s;
+    s.x = V2(0.02, 0.0);  // a steady push forward
+    return s;
+  }
+  void command(const V2&, const V2&, double) override {}
+  V2 position() const override { return V2(0.02, 0.0); }
+  V2 velocity() const override { return V2::Zero(); }
+  V2 force() const override { return V2::Zero(); }
+  std::vector<double> shown;
+};
+
+/// A transport that logs every call of a tick and loops the master's commands to the slave and
+/// the slave's feedback to the master with no delay; the feedback's leader pose is replaced by a
+/// marker (its x = the tick it was sent at), so the operator's view can be traced.
+struct RecordingTransport {
+  long end_at = -1;            ///< poll() returns false at this tick
+  bool serve_commands = true;  ///< false: command() never has one (a master in the other process)
+  Command fixed;               ///< served when no master is in the process
+  bool master_here = true;
+  std::vector<std::string> calls;
+  std::vector<double> echoes, stamps_served;
+  bool have_cmd = false, have_fb = false, fb_new = false;
+  Command last_cmd;
+  Feedback last_fb;
+
+  bool poll(long k, double) {
+    calls.push_back("poll " + std::to_string(k));
+    return k != end_at;
+  }
+  const Feedback* feedback(double) {
+    calls.push_back("feedback");
+    const bool f = fb_new;
+    fb_new = false;
+    return f ? &last_fb : nullptr;
+  }
+  void send_command(long, double, const Command& c) {
+    calls.push_back("send_command");
+    last_cmd = c;
+    have_cmd = true;
+  }
+  const Command* command(double) {
+    calls.push_back("command");
+    const Command* c = master_here ? (have_cmd ? &last_cmd : nullptr) : (serve_commands ? &fixed : nullptr);
+    stamps_served.push_back(c ? c->stamp : -1.0);
+    return c;
+  }
+  void send_feedback(long k, double, const Feedback& f) {
+    calls.push_back("send_feedback");
+    echoes.push_back(f.echo_stamp);
+    last_fb = f;
+    last_fb.leader.p_W = V2(double(k), 0.0);
+    fb_new = true;
+  }
+  void idle(long, double) { calls.push_back("idle"); }
+};
+
+struct CountingClock {
+  double dt;
+  long waits = 0;
+  double time(long k) const { return double(k) * dt; }
+  double period() const { return dt; }
+  void wait() { ++waits; }
+};
+
+}  // namespace
+
+// The one loop of imavm_sim, imavm_slave and imavm_master (teleop_loop.hpp): the order of a tick,
+// the control step every control_ratio() ticks, the slave echoing the stamp of the command it
+// used, the operator shown the leader pose of the newest feedback (and the start before any), a
+// transport ending the run before the tick's stations run, and the operator's figures from the
+// commands when the master is in the other process.
+TEST(TeleopLoop, OneTickOrderForEveryProcess) {
+  const Scenario sc = load_scenario(kSource + "/config/scenarios/u_trap.yaml", {"duration=1"}, kParams);
+  RunOptions opt;
+  opt.write = false;
+  std::mt19937_64 noise(sc.seed);
+  SlaveStation slave(sc, noise, opt);
+  SimParams sp = sc.params;
+  sp.finalize();
+  RecordingDevice device;
+  MasterStation master(master_station_params(sp), device, slave.dt(), 0.1);
+  const int ratio = slave.control_ratio();
+  ASSERT_GT(ratio, 1);
+
+  RecordingTransport tr;
+  tr.end_at = 5 * ratio + 3;
+  CountingClock clock{slave.dt()};
+  const TeleopRecord rec = run_teleop({&slave, &master, sc.leader_pose}, tr, clock, slave.steps());
+  EXPECT_TRUE(rec.ended_by_transport);
+  EXPECT_EQ(rec.ticks, tr.end_at);
+  EXPECT_EQ(clock.waits, tr.end_at);
+  // the calls, tick by tick
+  std::vector<std::string> want;
+  for (long k = 0; k <= tr.end_at; ++k) {
+    want.push_back("poll " + std::to_string(k));
+    if (k == tr.end_at) break;  // nothing of the tick runs after a false poll
+    want.push_back("feedback");
+    want.push_back("send_command");
+    if (k % ratio == 0) {
+      want.push_back("command");
+      want.push_back("send_feedback");
+    } else {
+      want.push_back("idle");
+    }
+  }
+  EXPECT_EQ(tr.calls, want);
+  // the slave echoes the stamp of the command it used: the master's tick time, zero delay here
+  ASSERT_EQ(tr.echoes.size(), 6u);
+  for (std::size_t i = 0; i < tr.echoes.size(); ++i) EXPECT_DOUBLE_EQ(tr.echoes[i], tr.stamps_served[i]) << i;
+  EXPECT_DOUBLE_EQ(tr.echoes[1], double(ratio) * slave.dt());
+  // the operator is shown the start until the first feedback arrives (tick 1), then the pose of
+  // the newest feedback (marked with the tick it was sent at)
+  ASSERT_EQ(device.shown.size(), std::size_t(tr.end_at));
+  EXPECT_DOUBLE_EQ(device.shown[0], sc.leader_pose.p_W.x());
+  for (long k = 1; k < tr.end_at; ++k)
+    EXPECT_DOUBLE_EQ(device.shown[std::size_t(k)], double(((k - 1) / ratio) * ratio)) << k;
+  EXPECT_EQ(rec.min_passivity_margin, master.min_passivity_margin());
+
+  // the master in the other process: the slave's figures from the commands it received, one
+  // control period each; before the first command the slave runs on none (echo < 0)
+  std::mt19937_64 noise2(sc.seed);
+  SlaveStation slave2(sc, noise2, opt);
+  RecordingTransport remote;
+  remote.master_here = false;
+  remote.fixed.stamp = 0.25;
+  remote.fixed.telemetry.intent = V2(0.3, -0.2);
+  remote.fixed.telemetry.passivity_margin = 0.7;
+  remote.end_at = 4 * ratio;
+  const TeleopRecord r2 = run_teleop({&slave2, nullptr, sc.leader_pose}, remote, clock, slave2.steps());
+  EXPECT_EQ(std::count(remote.calls.begin(), remote.calls.end(), "feedback"), 0);
+  EXPECT_NEAR(r2.operator_lateral_effort, 4 * 0.2 * ratio * slave2.dt(), 1e-12);
+  EXPECT_DOUBLE_EQ(r2.min_passivity_margin, 0.7);
+  for (double e : remote.echoes) EXPECT_DOUBLE_EQ(e, 0.25);
+  remote.calls.clear();
+  remote.echoes.clear();
+  remote.serve_commands = false;
+  remote.end_at = -1;
+  std::mt19937_64 noise3(sc.seed);
+  SlaveStation slave3(sc, noise3, opt);
+  const TeleopRecord r3 = run_teleop({&slave3, nullptr, sc.leader_pose}, remote, clock, 3 * ratio);
+  EXPECT_FALSE(r3.ended_by_transport);
+  EXPECT_EQ(r3.ticks, 3 * ratio);
+  for (double e : remote.echoes) EXPECT_LT(e, 0.0);
+  EXPECT_EQ(r3.operator_lateral_effort, 0.0);
 }
 
 // Closed-loop safety on the real physics (ODE, the velocity loop, disturbances): one robot driven

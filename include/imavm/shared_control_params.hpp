@@ -1,0 +1,48 @@
+#pragma once
+/// @file shared_control_params.hpp
+/// The parameter blocks every robot of the formation runs with the same values, defined once: the
+/// strategy, the anisotropic field (13), (15), virtual linking (14), the modulation (20)-(30), the
+/// formation geometry (48)-(50), the safety filter, the control period, the APF gain and the scan
+/// capacities. LeaderParams and FollowerParams extend it with what is each one's own (the leader's
+/// deadlock, escape, arbitration and haptics; a follower's offset, tracker and chassis), so one
+/// assignment hands a follower the leader's blocks and no field is listed twice.
+
+#include <cstddef>
+
+#include "imavm/formation.hpp"
+#include "imavm/modulation.hpp"
+#include "imavm/perception.hpp"
+#include "imavm/safety_filter.hpp"
+#include "imavm/strategies/imavm.hpp"
+#include "imavm/strategy.hpp"
+
+namespace imavm {
+
+template <typename S = double>
+struct SharedControlParams {
+  StrategySpec strategy = strategies::imavm;  ///< Which blocks run (strategy.hpp).
+  AnisotropicFieldParams<S> field{};
+  VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
+  ModulationParams<S> modulation{};
+  FormationParams<S> formation{};
+  SafetyFilterParams<S> safety{};  ///< The final safety filter (strategies with safety_filter).
+  S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
+  S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
+  std::size_t max_beams = 4096;    ///< Largest scan accepted.
+  std::size_t max_points = 16384;  ///< Capacity of the augmented point set.
+
+  /// The shared blocks as a part of `owner`'s Params (named in the errors).
+  void validate_shared(const char* owner) const {
+    field.validate();
+    linking.validate();
+    modulation.validate();
+    check_one_rho_0(owner, field, modulation);
+    formation.validate();
+    check_positive(owner, "dt", dt, "s");
+    safety.validate(dt);
+    check_non_negative(owner, "k_apf", k_apf, "m/s");
+    check_capacity(owner, max_beams, max_points);
+  }
+};
+
+}  // namespace imavm
