@@ -1,13 +1,17 @@
 // The haptic benchmark: the master chain of Fig. 1 (Smith predictor (45), damping injection
 // (46)-(47) and a passivity layer) closed over a delayed channel (12) and an environment, for every
 // passivity layer side by side.
-//   build/release/bench/imavm_bench_haptic [--out DIR] [--duration S] [--threads N]
+//   build/release/bench/imavm_bench_haptic [--out DIR] [--duration S] [--threads N] [--grid tuning]
+//                                          [--gamma-T G,...] [--force-scale F,...] [--layers NAME;...]
 // Grid: environments (stiff wall, soft wall, spring, force streams recorded from u_trap_escape and
 // corridor) x operator hands (soft, medium, stiff, pushing and pulling; medium and stiff, holding) x round
 // trips 0-1 s x channels (constant delay; delay varying by 20 % with 10 ms jitter and 5 % loss, two seeds;
 // both again with a device whose damping is 60 % and mass 120 % of the model's). Writes DIR/runs.csv (one row
 // per run) and DIR/summary.csv (per layer and round trip), prints the summary and the default the benchmark
 // picks: passive in every run, then the lowest mean transparency error.
+// --grid tuning: a second grid with other walls, spring, hands, channel seeds and streams recorded
+// from other scenarios (comprehensive, four_robots), on which a parameter is chosen before the
+// standard grid reports it. --gamma-T adds the default with each gamma of Eq. (47).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
@@ -27,10 +31,12 @@ using namespace imavm::sim;
 
 namespace {
 
-std::vector<HapticLayer> layers() {
+std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::vector<double>& scales) {
   // the paper's values: b_base, gamma_T of Eq. (47); the model gains of Eq. (45) = K_h, k_guide
   DampingInjectionParams<double> paper;
   paper.b_base = 1.0;
+  paper.gamma_T = 5.0;
+  paper.force_scale = 0.0;  // Eq. (47) as printed
   SmithPredictorParams<double> smith;
   smith.k_assist = 1.0;
   smith.k_escape = 0.25;
@@ -53,7 +59,7 @@ std::vector<HapticLayer> layers() {
   def.name = "default";
   def.damping = SimParams{}.damping;
   def.smith = SimParams{}.smith;
-  return {
+  std::vector<HapticLayer> v = {
       make("none", false, PassivityControl::off, true),
       make("(46)-(47)", true, PassivityControl::off, true),
       make("(46)-(47)+tank", true, PassivityControl::energy_tank, true),
@@ -68,6 +74,23 @@ std::vector<HapticLayer> layers() {
       make("(46)-(47)+tank+B_m, no Smith", true, PassivityControl::energy_tank, false, true),
       def,
   };
+  for (double g : gammas) {
+    HapticLayer l = def;
+    char name[64];
+    std::snprintf(name, sizeof name, "default, gamma_T=%g", g);
+    l.name = name;
+    l.damping.gamma_T = g;
+    v.push_back(l);
+  }
+  for (double f : scales) {
+    HapticLayer l = def;
+    char name[64];
+    std::snprintf(name, sizeof name, "default, force_scale=%g", f);
+    l.name = name;
+    l.damping.force_scale = f;
+    v.push_back(l);
+  }
+  return v;
 }
 
 struct Row {
@@ -86,24 +109,48 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "Output directory (runs.csv, summary.csv)");
   app.add_option("--duration", duration, "Seconds per run")->check(CLI::Range(1.0, 600.0));
   app.add_option("--threads", threads, "Worker threads")->check(CLI::Range(1u, 64u));
+  std::string grid = "standard";
+  std::vector<double> gammas, scales;
+  std::string only;
+  app.add_option("--grid", grid,
+                 "standard (the reported grid) or tuning (a disjoint one to choose parameters on)")
+      ->check(CLI::IsMember({"standard", "tuning"}));
+  app.add_option("--gamma-T", gammas, "also run the default with each gamma of Eq. (47) [1/s]")
+      ->delimiter(',')
+      ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--force-scale", scales, "also run the default with each force_scale of Eq. (47) [N]")
+      ->delimiter(',')
+      ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--layers", only, "run only these layers (names separated by ';'; default: all)");
   CLI11_PARSE(app, argc, argv);
+  const bool tuning = grid == "tuning";
 
   const std::string dir = data_dir();
   std::fprintf(stderr, "recording force streams from the simulator...\n");
-  static const ForceStream u_trap = record_stream(dir + "/config/scenarios/u_trap_escape.yaml", duration);
-  static const ForceStream corridor = record_stream(dir + "/config/scenarios/corridor.yaml", duration);
+  const char* stream_a = tuning ? "comprehensive" : "u_trap_escape";
+  const char* stream_b = tuning ? "four_robots" : "corridor";
+  static const ForceStream u_trap = record_stream(dir + "/config/scenarios/" + stream_a + ".yaml", duration);
+  static const ForceStream corridor =
+      record_stream(dir + "/config/scenarios/" + stream_b + ".yaml", duration);
 
   std::vector<HapticEnvironment> envs(5);
-  envs[0] = {"stiff wall", HapticEnvironment::Kind::wall, 400.0, 0.1, nullptr};
-  envs[1] = {"soft wall", HapticEnvironment::Kind::wall, 40.0, 0.1, nullptr};
-  envs[2] = {"spring", HapticEnvironment::Kind::spring, 4.0, 0.0, nullptr};
-  envs[3] = {"stream u_trap_escape", HapticEnvironment::Kind::stream, 0.0, 0.0, &u_trap};
-  envs[4] = {"stream corridor", HapticEnvironment::Kind::stream, 0.0, 0.0, &corridor};
-  const std::vector<HandModel> hands = {{"soft", 60.0, 0.5},
-                                        {"medium", 150.0, 1.0},
-                                        {"stiff", 400.0, 2.0},
-                                        {"holding medium", 150.0, 1.0, true, 1.0},
-                                        {"holding stiff", 400.0, 2.0, true, 1.0}};
+  envs[0] = {"stiff wall", HapticEnvironment::Kind::wall, tuning ? 250.0 : 400.0, tuning ? 0.15 : 0.1,
+             nullptr};
+  envs[1] = {"soft wall", HapticEnvironment::Kind::wall, tuning ? 70.0 : 40.0, tuning ? 0.05 : 0.1, nullptr};
+  envs[2] = {"spring", HapticEnvironment::Kind::spring, tuning ? 2.5 : 4.0, 0.0, nullptr};
+  envs[3] = {std::string("stream ") + stream_a, HapticEnvironment::Kind::stream, 0.0, 0.0, &u_trap};
+  envs[4] = {std::string("stream ") + stream_b, HapticEnvironment::Kind::stream, 0.0, 0.0, &corridor};
+  const std::vector<HandModel> hands = tuning
+                                           ? std::vector<HandModel>{{"soft", 90.0, 0.7},
+                                                                    {"medium", 220.0, 1.5},
+                                                                    {"stiff", 320.0, 1.2},
+                                                                    {"holding soft", 90.0, 0.7, true, 0.8},
+                                                                    {"holding stiff", 320.0, 1.2, true, 1.3}}
+                                           : std::vector<HandModel>{{"soft", 60.0, 0.5},
+                                                                    {"medium", 150.0, 1.0},
+                                                                    {"stiff", 400.0, 2.0},
+                                                                    {"holding medium", 150.0, 1.0, true, 1.0},
+                                                                    {"holding stiff", 400.0, 2.0, true, 1.0}};
   const std::vector<double> rtts = {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
   // channels, and the real device against the master's model of it (Eq. (10)): nominal, or a
   // device with 60 % of the modelled damping and 120 % of the modelled mass
@@ -113,12 +160,19 @@ int main(int argc, char** argv) {
     std::uint64_t seed;
     double damping_scale, mass_scale;
   };
-  const std::vector<ChannelCase> channels = {{"constant", 0.0, 0.0, 0.0, 1, 1.0, 1.0},
-                                             {"varying/seed1", 0.2, 0.01, 0.05, 1, 1.0, 1.0},
-                                             {"varying/seed2", 0.2, 0.01, 0.05, 2, 1.0, 1.0},
-                                             {"constant/mismatch", 0.0, 0.0, 0.0, 1, 0.6, 1.2},
-                                             {"varying/mismatch", 0.2, 0.01, 0.05, 3, 0.6, 1.2}};
-  const auto lay = layers();
+  const std::uint64_t s0 = tuning ? 10 : 0;  // the tuning grid's channels draw other streams
+  const std::vector<ChannelCase> channels = {{"constant", 0.0, 0.0, 0.0, s0 + 1, 1.0, 1.0},
+                                             {"varying/seed1", 0.2, 0.01, 0.05, s0 + 1, 1.0, 1.0},
+                                             {"varying/seed2", 0.2, 0.01, 0.05, s0 + 2, 1.0, 1.0},
+                                             {"constant/mismatch", 0.0, 0.0, 0.0, s0 + 1, 0.6, 1.2},
+                                             {"varying/mismatch", 0.2, 0.01, 0.05, s0 + 3, 0.6, 1.2}};
+  std::vector<HapticLayer> lay;
+  for (const HapticLayer& l : layers(gammas, scales))
+    if (only.empty() || (";" + only + ";").find(";" + l.name + ";") != std::string::npos) lay.push_back(l);
+  if (lay.empty()) {
+    std::fprintf(stderr, "imavm_bench_haptic: error: --layers '%s' names no layer\n", only.c_str());
+    return 2;
+  }
 
   std::vector<HapticRunSpec> specs;
   std::vector<Row> rows;
@@ -211,29 +265,32 @@ int main(int argc, char** argv) {
   std::printf("\nDefault by the benchmark (passive in every run, lowest mean RMS error): %s\n",
               pick.empty() ? "none passive" : pick.c_str());
 
-  // the default against each TDPA baseline on the runs where that baseline is passive (the same
-  // environment, hand and channel): transparency where both keep the operator port passive
+  // every default (with each gamma swept) against each TDPA baseline on the runs where that
+  // baseline is passive (the same environment, hand and channel): transparency where both keep
+  // the operator port passive
+  const std::size_t per_layer = rows.size() / lay.size();
   for (const char* base : {"TDPA", "TDPA, no Smith"}) {
-    std::printf("\nDefault against %s, on the runs where %s is passive:\n%6s %6s %12s %12s\n", base, base,
-                "RTT", "runs", "default [N]", "baseline [N]");
-    const std::size_t per_layer = rows.size() / lay.size();
-    std::size_t b0 = 0, d0 = 0;
-    for (std::size_t k = 0; k < lay.size(); ++k) {
-      if (lay[k].name == base) b0 = k * per_layer;
-      if (lay[k].name == "default") d0 = k * per_layer;
-    }
-    for (double rtt : rtts) {
-      int n = 0;
-      double e_def = 0, e_base = 0;
-      for (std::size_t j = 0; j < per_layer; ++j) {
-        const Row& b = rows[b0 + j];
-        const Row& d = rows[d0 + j];
-        if (b.rtt != rtt || !b.r.passive()) continue;
-        ++n;
-        e_def += d.r.rms_error_n;
-        e_base += b.r.rms_error_n;
+    std::size_t b0 = lay.size();
+    for (std::size_t k = 0; k < lay.size(); ++k)
+      if (lay[k].name == base) b0 = k;
+    if (b0 == lay.size()) continue;
+    for (std::size_t d = 0; d < lay.size(); ++d) {
+      if (lay[d].name.rfind("default", 0) != 0) continue;
+      std::printf("\n%s against %s, on the runs where %s is passive:\n%6s %6s %12s %12s\n",
+                  lay[d].name.c_str(), base, base, "RTT", "runs", "default [N]", "baseline [N]");
+      for (double rtt : rtts) {
+        int n = 0;
+        double e_def = 0, e_base = 0;
+        for (std::size_t j = 0; j < per_layer; ++j) {
+          const Row& br = rows[b0 * per_layer + j];
+          const Row& dr = rows[d * per_layer + j];
+          if (br.rtt != rtt || !br.r.passive()) continue;
+          ++n;
+          e_def += dr.r.rms_error_n;
+          e_base += br.r.rms_error_n;
+        }
+        if (n) std::printf("%6.2f %6d %12.4f %12.4f\n", rtt, n, e_def / n, e_base / n);
       }
-      if (n) std::printf("%6.2f %6d %12.4f %12.4f\n", rtt, n, e_def / n, e_base / n);
     }
   }
 

@@ -187,7 +187,9 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
     const double ox = hp_x.step(xdot.x()), oy = hp_y.step(xdot.y());
     sum_osc2 += ox * ox + oy * oy;
     // changed: the rendered force differs from F* or the damping from Eq. (47)'s B_inj
-    const double b_inj = std::min(injected_damping(sp.damping, master.telemetry().rtt), sp.damping.b_max);
+    const double b_inj =
+        std::min(injected_damping(sp.damping, master.telemetry().rtt, master.predicted_force().norm()),
+                 sp.damping.b_max);
     if ((master.rendered_force() - master.predicted_force()).norm() > 1e-12 ||
         ((master.rendered_damping().array() - b_inj).abs() > 1e-12).any())
       ++changed;

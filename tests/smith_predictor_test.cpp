@@ -35,6 +35,31 @@ TEST(DampingInjection, BinjIsMonotoneInRtt) {
   EXPECT_DOUBLE_EQ(injected_damping(p, 0.2), p.b_base * (1 + p.gamma_T * 0.2));
 }
 
+// Point 56: with force_scale F_s the delay term of (47) is in proportion to |F*|: b_base alone in
+// free space at any round trip, Eq. (47) as printed from |F*| = F_s on, monotone in between, and
+// F_s = 0 is Eq. (47) at any force.
+TEST(DampingInjection, ForceScaledDelayTermIsBbaseInFreeSpaceAndEquation47UnderForce) {
+  DampingInjectionParams<double> p = paper_damping();
+  p.force_scale = 0.2;
+  DampingInjectionParams<double> printed = paper_damping();
+  for (int i = 0; i <= 20; ++i) {
+    const double rtt = 0.05 * i;
+    EXPECT_DOUBLE_EQ(injected_damping(p, rtt, 0.0), p.b_base) << rtt;
+    EXPECT_DOUBLE_EQ(injected_damping(p, rtt, 0.2), injected_damping(printed, rtt)) << rtt;
+    EXPECT_DOUBLE_EQ(injected_damping(p, rtt, 1.7), injected_damping(printed, rtt)) << rtt;
+    EXPECT_DOUBLE_EQ(injected_damping(printed, rtt, 0.0), injected_damping(printed, rtt)) << rtt;
+    double prev = 0;
+    for (int k = 0; k <= 10; ++k) {
+      const double b = injected_damping(p, rtt, 0.03 * k);
+      EXPECT_GE(b, prev);
+      prev = b;
+    }
+  }
+  EXPECT_DOUBLE_EQ(injected_damping(p, 0.4, std::nan("")), injected_damping(printed, 0.4));
+  p.force_scale = -0.1;
+  EXPECT_THROW(p.validate(), Error);
+}
+
 TEST(SmithPredictor, ModelHasTheDcGainAndPoleOfEquation45) {
   SmithPredictorParams<double> sp = paper_smith();
   MasterDeviceParams<double> m;

@@ -39,6 +39,7 @@ deadlock:
   min_progress_path: 1  # m
   open_way_length: 1  # m
   open_way_margin: 0.05  # m
+  open_way_max_stagnation: 1
 escape:
   window: 0.7  # rad
   r_view: 3  # m
@@ -117,6 +118,7 @@ smith:
 damping:
   b_base: 1  # N s/m
   gamma_T: 5  # 1/s
+  force_scale: 0  # N
   b_max: 20  # N s/m
   passivity_control: 1  # 0 off, 1 energy tank, 2 TDPA
 operator_hand:

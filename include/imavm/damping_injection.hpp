@@ -48,6 +48,12 @@ struct DampingInjectionParams {
   S gamma_T = S(5.0);  ///< gamma of Eq. (47) [1/s], >= 0 (B_inj doubles at a 200 ms RTT).
   PassivityControl passivity_control = PassivityControl::energy_tank;  ///< See PassivityControl.
   S b_max = S(20.0);  ///< Upper bound of the total injected damping [N s/m], > 0 (also the TDPA's alpha_max).
+  /// The delay term of Eq. (47) in proportion to the force rendered: B_inj = b_base (1 + gamma_T
+  /// T_RTT min(1, |F*| / force_scale)) [N], >= 0; 0: as printed (the full delay term always). With
+  /// no force to render the delayed channel returns no energy, so the delay-scaled damping only
+  /// brakes the hand in free space; b_base still fills the tank and the tank still makes the port
+  /// passive whatever B_inj is (docs/equations.md point 56).
+  S force_scale = S(0);
   /// The energy tank counts the device's own damping B_m (Eq. (10)) as dissipation, as Theorem 1's
   /// P_diss = xdot^T (B_m + B_inj) xdot does: passive as long as the real B_m is not below the model's.
   bool credit_device_damping = false;
@@ -56,6 +62,7 @@ struct DampingInjectionParams {
     const char* o = "DampingInjectionParams";
     check_non_negative(o, "b_base", b_base, "N s/m");
     check_non_negative(o, "gamma_T", gamma_T, "1/s");
+    check_non_negative(o, "force_scale", force_scale, "N");
     check_positive(o, "b_max", b_max, "N s/m");
     const auto c = static_cast<int>(passivity_control);
     if (c < 0 || c > 2)
@@ -64,10 +71,14 @@ struct DampingInjectionParams {
   }
 };
 
-/// Eq. (47): the scalar of B_inj = b_inj I.
+/// Eq. (47): the scalar of B_inj = b_inj I, with the force rendered |F*| = `force` [N] (the delay
+/// term in proportion to it when force_scale > 0).
 template <typename S>
-S injected_damping(const DampingInjectionParams<S>& p, S rtt) {
-  return p.b_base * (S(1) + p.gamma_T * (std::isfinite(rtt) && rtt > S(0) ? rtt : S(0)));
+S injected_damping(const DampingInjectionParams<S>& p, S rtt, S force = S(0)) {
+  const S T = std::isfinite(rtt) && rtt > S(0) ? rtt : S(0);
+  const S share =
+      p.force_scale > S(0) ? (std::isfinite(force) ? std::min(S(1), force / p.force_scale) : S(1)) : S(1);
+  return p.b_base * (S(1) + p.gamma_T * T * share);
 }
 
 template <typename S = double>
@@ -98,7 +109,7 @@ class DampingInjection {
     const Vec2<S> F = F_star.allFinite() ? F_star : Vec2<S>::Zero();
     const Vec2<S> v = xdot.allFinite() ? xdot : Vec2<S>::Zero();
     const Vec2<S> fh = f_h.allFinite() ? f_h : Vec2<S>::Zero();
-    b_inj_ = std::min(injected_damping(p_, rtt), p_.b_max);
+    b_inj_ = std::min(injected_damping(p_, rtt, F.norm()), p_.b_max);
     const S mass[2] = {m_.m_x, m_.m_y}, bm[2] = {m_.b_x, m_.b_y};
     if (p_.passivity_control == PassivityControl::tdpa) {
       // the observer sees the one-port's force F - B_inj v at the measured velocity

@@ -38,7 +38,9 @@ struct DeadlockParams {
                                          ///< this far ahead of the robot's centre along the intent, ...
                                          ///< [m], >= 0 (0: always counts; way_ahead_open()) ...
   S open_way_margin = S(0.05);           ///< ... and within the footprint's half width + the safety
-                                         ///< filter's d_safe + this of its line [m], >= 0.
+                                         ///< filter's d_safe + this of its line [m], >= 0, ...
+  S open_way_max_stagnation = S(1.0);    ///< ... while the robot moves: lambda_stag of Eq. (25) below
+                                         ///< this, (0, 1] (1: the open way gates whether or not it moves).
 
   void validate() const {
     const char* o = "DeadlockParams";
@@ -59,6 +61,7 @@ struct DeadlockParams {
     check_positive(o, "min_progress_path", min_progress_path, "m");
     check_non_negative(o, "open_way_length", open_way_length, "m");
     check_non_negative(o, "open_way_margin", open_way_margin, "m");
+    check_range(o, "open_way_max_stagnation", open_way_max_stagnation, S(0), S(1), true, false);
   }
 };
 

@@ -6,6 +6,7 @@
 
 #include <random>
 
+#include "imavm/smith_predictor.hpp"
 #include "imavm_sim/haptic_loop.hpp"
 #include "imavm_sim/scenario.hpp"
 
@@ -50,8 +51,16 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
   ASSERT_GT(stream.F.size(), 7000u);
   const auto specs = seeded_sweep(300, stream);
   int not_passive_without_layer = 0;
+  double changed = 0, changed_tdpa = 0;
   for (std::size_t k = 0; k < specs.size(); ++k) {
     const HapticRunResult r = run_haptic(specs[k]);
+    changed += r.changed_fraction;
+    // Ryu & Hannaford's observer and controller on the same run (alpha up to 2 M_m / dt)
+    HapticRunSpec tdpa = specs[k];
+    tdpa.layer.damping.passivity_control = PassivityControl::tdpa;
+    tdpa.layer.damping.b_base = 0.0;
+    tdpa.layer.damping.b_max = 200.0;
+    changed_tdpa += run_haptic(tdpa).changed_fraction;
     EXPECT_GE(r.min_energy_j, -1e-9) << "run " << k << " (" << specs[k].env.name << ", RTT " << specs[k].rtt
                                      << ")";
     EXPECT_TRUE(std::isfinite(r.rms_error_n));
@@ -64,7 +73,65 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
   // sweep hands energy back to the operator in a large share of the runs (about half), so the
   // sweep does reach the conditions the layer is there for
   EXPECT_GT(not_passive_without_layer, int(specs.size()) / 5);
+  // the layer changes what (46)-(47) render in fewer ticks than the published TDPA changes its
+  // own on the same runs (the tank acts only when the port would otherwise turn active:
+  // DampingInjection.TankActsExactlyWhenNeededAndMinimally)
+  EXPECT_LT(changed, changed_tdpa);
+  RecordProperty("mean_changed_fraction", std::to_string(changed / double(specs.size())));
+  RecordProperty("mean_changed_fraction_tdpa", std::to_string(changed_tdpa / double(specs.size())));
   RecordProperty("runs_not_passive_without_the_layer", not_passive_without_layer);
+}
+
+// Eq. (45)'s Smith predictor against the force it is meant to anticipate. Where the environment
+// is the predictor's own model (it resists the hand as G^ = K / (M_m s + B_m + K) says, F_env =
+// -G^ f_h), F* is the present force to round-off, for random hand forces and round trips, and
+// the delayed force is far from it: the Smith structure is exact under its model. On a force
+// stream recorded from the simulator (u_trap_escape: imavm's force is a field of the leader's
+// place among obstacles, which the hand does not set within a round trip) the paper's gains move
+// F* away from the present force, farther than the delayed force itself: why the default gains
+// are 0 (F* = the received force; docs/equations.md point 20, docs/performance.md).
+TEST(Haptic, SmithPredictorIsExactUnderItsModelAndTheDefaultKeepsTheReceivedForce) {
+  const double dt = 1e-3;
+  const MasterDeviceParams<double> m;
+  std::mt19937_64 rng(4507);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  SmithPredictorParams<double> paper;
+  paper.k_assist = 1.0;
+  paper.k_escape = 0.25;
+  for (int trial = 0; trial < 40; ++trial) {
+    const double rtt = 0.05 + 0.95 * u(rng);
+    const auto lag = std::size_t(std::lround(rtt / dt));
+    const double w1 = 0.2 + 3.0 * u(rng), w2 = 0.2 + 3.0 * u(rng), a1 = 2.0 * u(rng), a2 = 2.0 * u(rng);
+    SmithPredictor<double> smith(paper, m, dt), model(paper, m, dt);  // model: the environment
+    std::vector<V2> F_env;
+    double e_star = 0, e_recv = 0;
+    for (std::size_t k = 0; k < 6000; ++k) {
+      const double t = double(k) * dt;
+      const V2 f_h(a1 * std::sin(w1 * t), a2 * std::sin(w2 * t + 1.0));
+      model.step(f_h, V2::Zero(), Mode::assist, 0.0);
+      F_env.push_back(-model.model_output());  // the environment resists the push as G^ says
+      const V2 F_recv = k >= lag ? F_env[k - lag] : V2::Zero();
+      const V2 F_star = smith.step(f_h, F_recv, Mode::assist, rtt);
+      if (k < lag) continue;
+      e_star = std::max(e_star, (F_star - F_env[k]).norm());
+      e_recv = std::max(e_recv, (F_recv - F_env[k]).norm());
+    }
+    EXPECT_LT(e_star, 1e-9) << "trial " << trial << ", RTT " << rtt;
+    EXPECT_GT(e_recv, 100 * std::max(e_star, 1e-6)) << "trial " << trial;
+  }
+
+  const ForceStream st = record_stream(data_dir() + "/config/scenarios/u_trap_escape.yaml", 20.0);
+  ASSERT_GT(st.F.size(), 19000u);
+  SmithPredictor<double> with_paper(paper, m, st.dt), with_default(SimParams{}.smith, m, st.dt);
+  double e_recv = 0, e_paper = 0, e_default = 0;
+  for (std::size_t k = 0; k < st.F.size(); ++k) {
+    e_recv += (st.F_recv[k] - st.F[k]).squaredNorm();
+    e_paper += (with_paper.step(st.f_h[k], st.F_recv[k], st.mode[k], st.rtt[k]) - st.F[k]).squaredNorm();
+    e_default += (with_default.step(st.f_h[k], st.F_recv[k], st.mode[k], st.rtt[k]) - st.F[k]).squaredNorm();
+  }
+  ASSERT_GT(e_recv, 0.0);               // the channel delays a force that changes
+  EXPECT_GT(e_paper, 1.5 * e_recv);     // the paper's gains: farther than the delayed force itself
+  EXPECT_DOUBLE_EQ(e_default, e_recv);  // the default renders what arrived
 }
 
 }  // namespace
