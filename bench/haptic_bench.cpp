@@ -74,22 +74,20 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
       make("(46)-(47)+tank+B_m, no Smith", true, PassivityControl::energy_tank, false, true),
       def,
   };
-  for (double g : gammas) {
-    HapticLayer l = def;
-    char name[64];
-    std::snprintf(name, sizeof name, "default, gamma_T=%g", g);
-    l.name = name;
-    l.damping.gamma_T = g;
-    v.push_back(l);
-  }
-  for (double f : scales) {
-    HapticLayer l = def;
-    char name[64];
-    std::snprintf(name, sizeof name, "default, force_scale=%g", f);
-    l.name = name;
-    l.damping.force_scale = f;
-    v.push_back(l);
-  }
+  // the default with one damping parameter swept
+  auto sweep = [&](const char* key, const std::vector<double>& values,
+                   double DampingInjectionParams<double>::*field) {
+    for (double x : values) {
+      HapticLayer l = def;
+      char name[64];
+      std::snprintf(name, sizeof name, "default, %s=%g", key, x);
+      l.name = name;
+      l.damping.*field = x;
+      v.push_back(l);
+    }
+  };
+  sweep("gamma_T", gammas, &DampingInjectionParams<double>::gamma_T);
+  sweep("force_scale", scales, &DampingInjectionParams<double>::force_scale);
   return v;
 }
 
@@ -124,6 +122,13 @@ int main(int argc, char** argv) {
   app.add_option("--layers", only, "run only these layers (names separated by ';'; default: all)");
   CLI11_PARSE(app, argc, argv);
   const bool tuning = grid == "tuning";
+  std::vector<HapticLayer> lay;
+  for (const HapticLayer& l : layers(gammas, scales))
+    if (only.empty() || (";" + only + ";").find(";" + l.name + ";") != std::string::npos) lay.push_back(l);
+  if (lay.empty()) {
+    std::fprintf(stderr, "imavm_bench_haptic: error: --layers '%s' names no layer\n", only.c_str());
+    return 2;
+  }
 
   const std::string dir = data_dir();
   std::fprintf(stderr, "recording force streams from the simulator...\n");
@@ -166,13 +171,6 @@ int main(int argc, char** argv) {
                                              {"varying/seed2", 0.2, 0.01, 0.05, s0 + 2, 1.0, 1.0},
                                              {"constant/mismatch", 0.0, 0.0, 0.0, s0 + 1, 0.6, 1.2},
                                              {"varying/mismatch", 0.2, 0.01, 0.05, s0 + 3, 0.6, 1.2}};
-  std::vector<HapticLayer> lay;
-  for (const HapticLayer& l : layers(gammas, scales))
-    if (only.empty() || (";" + only + ";").find(";" + l.name + ";") != std::string::npos) lay.push_back(l);
-  if (lay.empty()) {
-    std::fprintf(stderr, "imavm_bench_haptic: error: --layers '%s' names no layer\n", only.c_str());
-    return 2;
-  }
 
   std::vector<HapticRunSpec> specs;
   std::vector<Row> rows;
