@@ -153,6 +153,48 @@ TEST(LeaderController, DeepTrapTriggersEscapeTowardsTheOpening) {
   EXPECT_LT(o.v_L_W.x(), 0.0);
 }
 
+// Point 53: the open-way gate withholds the net-progress index from a leader that crawls through
+// a passage, not from one at rest. In the mouth of a wide U whose back wall lies beyond the strip
+// the gate looks along (an equilibrium of the modulation short of the wall, as in a tuning world),
+// a leader at rest under a steady push sees the way ahead open and Eq. (31) below D_th; with the gate
+// as it was (open_way_max_stagnation = 1) it waits for ever, with the default the stagnation of
+// Eq. (25) closes the gate and the progress index enters ESCAPE within its window and T_trig.
+TEST(LeaderController, AtRestWithTheWayAheadOpenIsStuckNotSlow) {
+  const World trap = World::u_trap(1.6, 1.4, 1.0);
+  const Scan sc = make_scan(trap, pose(0.0, 0.0));
+  auto run = [&](double max_stagnation, int steps, bool& saw_open, double& max_eq31) {
+    LeaderParams<double> p;
+    p.deadlock.open_way_max_stagnation = max_stagnation;
+    LeaderController<double> c(p);
+    LeaderInput<double> in;
+    in.scan = sc.view();
+    in.pose = pose(0.0, 0.0);
+    in.v_cmd_B = V2(0.5, 0.0);
+    in.v_W = V2::Zero();  // at rest
+    saw_open = false;
+    max_eq31 = 0;
+    for (int k = 0; k < steps; ++k) {
+      const LeaderOutput<double> o = c.step(in);
+      if (o.mode == Mode::escape) return k;
+      saw_open = saw_open || o.way_open;
+      max_eq31 = std::max(max_eq31, deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict));
+    }
+    return -1;
+  };
+  const LeaderParams<double> defaults;
+  ASSERT_LT(defaults.deadlock.open_way_max_stagnation, 1.0);
+  bool open = false;
+  double eq31 = 0;
+  const int steps = int(30.0 / defaults.dt);
+  // the premise: the gate sees the way open, Eq. (31) alone never reaches D_th, so the old gate waits
+  EXPECT_EQ(run(1.0, steps, open, eq31), -1);
+  EXPECT_TRUE(open);
+  EXPECT_LT(eq31, defaults.deadlock.d_th);
+  const int k = run(defaults.deadlock.open_way_max_stagnation, steps, open, eq31);
+  ASSERT_GE(k, 0);
+  EXPECT_LE(k * defaults.dt, defaults.deadlock.t_progress + defaults.deadlock.t_w + defaults.deadlock.t_trig + 0.5);
+}
+
 // A wall across the path (6 m, off-centre) and an operator who only pushes towards the goal behind
 // it: the leader stalls, the net-progress index confirms the deadlock, the escape retreats and then
 // follows the wall on one side until the way the operator asks for is clear, and the leader ends up

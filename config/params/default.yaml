@@ -39,7 +39,7 @@ deadlock:
   min_progress_path: 1  # m
   open_way_length: 1  # m
   open_way_margin: 0.05  # m
-  open_way_max_stagnation: 1
+  open_way_max_stagnation: 0.7
 escape:
   window: 0.7  # rad
   r_view: 3  # m
