@@ -192,7 +192,8 @@ TEST(LeaderController, AtRestWithTheWayAheadOpenIsStuckNotSlow) {
   EXPECT_LT(eq31, defaults.deadlock.d_th);
   const int k = run(defaults.deadlock.open_way_max_stagnation, steps, open, eq31);
   ASSERT_GE(k, 0);
-  EXPECT_LE(k * defaults.dt, defaults.deadlock.t_progress + defaults.deadlock.t_w + defaults.deadlock.t_trig + 0.5);
+  EXPECT_LE(k * defaults.dt,
+            defaults.deadlock.t_progress + defaults.deadlock.t_w + defaults.deadlock.t_trig + 0.5);
 }
 
 // A wall across the path (6 m, off-centre) and an operator who only pushes towards the goal behind
@@ -529,6 +530,52 @@ TEST(FormationController, OneStatusOneBrakeForEveryRobot) {
   for (double r : refs(300)) EXPECT_LT(r, 1e-3);
 }
 
+// The formation's shared blocks are defined once (shared_control_params.hpp): every follower
+// runs the leader's field, modulation, formation and safety filter, whatever the follower block
+// holds, and a change of the leader's reaches the followers.
+TEST(FormationController, FollowersRunTheLeadersSharedBlocks) {
+  World w;
+  w.segments.push_back({{2.5, -0.5}, {2.5, 3.0}});
+  // the followers off their slots, so the formation gain k_p of Eq. (18) acts
+  const std::vector<Pose2<double>> poses = {pose(0, 0), pose(-1.4, 0.8), pose(-1, -1.2)};
+  std::vector<Scan> scans;
+  for (const auto& q : poses) scans.push_back(make_scan(w, q));
+  std::vector<ScanView<double>> views;
+  for (const auto& s : scans) views.push_back(s.view());
+  const std::vector<Vec3<double>> vels(3, Vec3<double>(0.3, 0.0, 0.0));
+  auto run = [&](const FormationControllerParams<double>& p) {
+    FormationController<double> f(p);
+    f.reset(poses.data());
+    FormationInput<double> in;
+    in.scans = views.data();
+    in.poses = poses.data();
+    in.velocities = vels.data();
+    in.v_cmd_B = V2(0.5, 0.2);
+    std::vector<V2> out;
+    for (int k = 0; k < 40; ++k) {
+      EXPECT_TRUE(is_ok(f.step(in)));
+      for (std::size_t i = 0; i < 2; ++i) out.push_back(f.follower_output(i).v_safe_W);
+    }
+    return out;
+  };
+  FormationControllerParams<double> base;
+  base.offsets = {V2(-1.0, 0.8), V2(-1.0, -0.8)};
+  FormationControllerParams<double> scrambled = base;  // the follower block's copies differ
+  scrambled.follower.field.eta = 7.0;
+  scrambled.follower.field.rho_0 = 3.0;  // differs from its modulation's too: not its knob
+  scrambled.follower.safety.d_safe = 0.3;
+  scrambled.follower.formation.k_p = 4.0;
+  EXPECT_NO_THROW(scrambled.validate());
+  const std::vector<V2> a = run(base), b = run(scrambled);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k], b[k]) << k;
+  FormationControllerParams<double> leader_changed = base;
+  leader_changed.leader.formation.k_p = 4.0;
+  const std::vector<V2> c = run(leader_changed);
+  double diff = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) diff = std::max(diff, (a[k] - c[k]).norm());
+  EXPECT_GT(diff, 1e-3);
+}
 }  // namespace
 }  // namespace imavm::test
 

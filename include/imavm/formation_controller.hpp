@@ -30,22 +30,34 @@ struct FormationControllerParams {
   LeaderParams<S> leader{};
   VelocityTrackerParams<S> leader_tracker{};  ///< The leader's torque loop.
   MecanumParams<S> robot{};                   ///< Every robot's model (the leader's tracker too).
-  FollowerParams<S> follower{};  ///< Every follower's; offset and column_arc are set per follower.
+  /// Every follower's own blocks (the tracker); its shared blocks (SharedControlParams: strategy,
+  /// field, linking, modulation, formation, safety filter, period) are the leader's, its chassis is
+  /// `robot`, and offset and column_arc are set per follower: see follower_params().
+  FollowerParams<S> follower{};
   std::vector<Vec2<S>> offsets;  ///< l_i0 of Eq. (16) per follower, leader frame [m]; 0 to any number.
   S leader_heading = S(0);       ///< The yaw the leader's torque loop holds [rad].
 
   /// Whether the followers hold slots along the leader's trail (point 50): the strategy and
   /// formation.trail allow it and the formation has at most formation.trail_max_followers.
   bool trail_slots() const {
-    return follower.strategy.trail && follower.formation.trail == S(1) &&
-           S(offsets.size()) <= follower.formation.trail_max_followers;
+    return leader.strategy.trail && leader.formation.trail == S(1) &&
+           S(offsets.size()) <= leader.formation.trail_max_followers;
+  }
+
+  /// A follower's Params before its offset and column place: `follower` with the leader's shared
+  /// blocks and `robot` (one value of each paper symbol for the whole formation).
+  FollowerParams<S> follower_params() const {
+    FollowerParams<S> f = follower;
+    static_cast<SharedControlParams<S>&>(f) = leader;
+    f.robot = robot;
+    return f;
   }
 
   void validate() const {
     leader.validate();
     leader_tracker.validate();
     robot.validate();
-    follower.validate();
+    follower_params().validate();
     if (!std::isfinite(leader_heading))
       throw Error("FormationControllerParams.leader_heading is out of range: allowed a finite angle in rad");
     for (std::size_t i = 0; i < offsets.size(); ++i)
@@ -75,11 +87,10 @@ class FormationController {
         trail_(p.trail_slots()),
         neighbours_(n_),
         follower_out_(p.offsets.size()) {
-    const std::vector<S> arcs = column_arcs(p.offsets, p.follower.formation.column_spacing);
+    const std::vector<S> arcs = column_arcs(p.offsets, p.leader.formation.column_spacing);
     followers_.reserve(p.offsets.size());
     for (std::size_t i = 0; i < p.offsets.size(); ++i) {
-      FollowerParams<S> fp = p.follower;
-      fp.robot = p.robot;
+      FollowerParams<S> fp = p.follower_params();
       fp.offset = p.offsets[i];
       fp.column_arc = arcs[i];
       if (!trail_) fp.formation.trail = S(0);  // Eq. (16) for the whole formation
