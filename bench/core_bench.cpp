@@ -57,21 +57,19 @@ void BM_FollowerTorqueStep(benchmark::State& st) {
 }
 BENCHMARK(BM_FollowerTorqueStep);
 
+// The 1 kHz master step as imavm_master runs it: MasterStation (Smith predictor (45), damping
+// injection (46)-(47) with the energy tank, passivity observer, mapping (8)) over the device model.
 void BM_MasterHapticStep(benchmark::State& st) {
-  const double dt = 1e-3;
-  MasterDeviceParams<double> mp;
-  MasterDevice<double> dev(mp);
-  SmithPredictor<double> smith(SmithPredictorParams<double>{}, mp, dt);
-  DampingInjection<double> inj(DampingInjectionParams<double>{}, mp);
-  PassivityObserver<double> obs(mp);
-  TeleopMapping<double> map;
-  const V2 f_h(0.5, 0.1), F_recv(-0.3, 0.05);
+  ModelHapticDevice<double> device;
+  device.set_hand_force(V2(0.5, 0.1));
+  MasterStation<double> master(MasterStationParams<double>{}, device, 1e-3, 0.2);
+  MasterFeedback<double> fb;
+  fb.F = V2(-0.3, 0.05);
+  master.step(0.0, pose(0, 0), &fb);
+  double t = 0;
   for (auto _ : st) {
-    const V2 F = smith.step(f_h, F_recv, Mode::assist, 0.2);
-    const auto& c = inj.step(F, dev.xdot(), f_h, 0.2, dt);
-    dev.step(f_h, c.F, c.b, dt);
-    obs.update(dev.xdot(), f_h, c.F, c.b, dt);
-    auto v = map.map_task(dev.x());
+    t += 1e-3;
+    auto v = master.step(t, pose(0, 0), nullptr);
     benchmark::DoNotOptimize(v);
   }
 }

@@ -1,6 +1,7 @@
 // Zero heap allocations per real-time step, shown with a counting global allocator: the
-// controllers, the torque loop and the master chain run thousands of steps after construction
-// and the allocation counter must not move.
+// controllers and the torque loop, then the composition layer (the formation, the master station
+// over the device model, a channel each way) run thousands of steps after construction and the
+// allocation counter must not move.
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -53,14 +54,6 @@ TEST(Allocation, RealTimeStepsDoNotAllocate) {
   LeaderController<double> leader;
   FollowerController<double> follower;
   follower.reset(pose(-1, 0.8));
-  const double dt = 1e-3;
-  MasterDeviceParams<double> mp;
-  MasterDevice<double> dev(mp);
-  SmithPredictor<double> smith(SmithPredictorParams<double>{}, mp, dt);
-  DampingInjection<double> inj(DampingInjectionParams<double>{}, mp);
-  PassivityObserver<double> obs(mp);
-  TeleopMapping<double> map;
-  DelayLine<V2> line(1000);
 
   // the other robots (team filter, point 51, and the safety filter's robot barriers)
   std::vector<Pose2<double>> leader_team = {pose(-1, 0.8), pose(-1, -0.8)};
@@ -89,43 +82,9 @@ TEST(Allocation, RealTimeStepsDoNotAllocate) {
     fi.robot_count = follower_team.size();
     follower.step_formation(fi);
     follower.step_torque(Vec3<double>(-1, 0.8, 0), Vec3<double>(0.1, 0, 0));
-    // master chain at 1 kHz
-    const double t = k * dt;
-    line.push(t, map.map_task(dev.x()));
-    const V2 v_cmd = line.read(t, 0.1);
-    (void)v_cmd;
-    const V2 f_h(0.5, 0.0);
-    const V2 F = smith.step(f_h, lo.haptic.F_final_B, lo.mode, 0.2);
-    const auto& c = inj.step(F, dev.xdot(), f_h, 0.2, dt);
-    dev.step(f_h, c.F, c.b, dt);
-    obs.update(dev.xdot(), f_h, c.F, c.b, dt);
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
 }
-
-// A device that only integrates (enough for the station's step).
-class NullDevice final : public HapticDevice<double> {
- public:
-  const char* name() const override { return "null"; }
-  DeviceSample<double> read(double, const Pose2<double>&) override {
-    DeviceSample<double> s;
-    s.x = x_;
-    s.xdot = v_;
-    s.f_h = V2(0.5, 0.0);
-    return s;
-  }
-  void command(const V2& F, const V2& b, double dt) override {
-    F_ = F;
-    v_ += (V2(0.5, 0.0) + F - b.cwiseProduct(v_)) * dt;
-    x_ += v_ * dt;
-  }
-  V2 position() const override { return x_; }
-  V2 velocity() const override { return v_; }
-  V2 force() const override { return F_; }
-
- private:
-  V2 x_ = V2::Zero(), v_ = V2::Zero(), F_ = V2::Zero();
-};
 
 // The composition layer too: the formation (leader, two followers, their torque loops, a brake and
 // its release, Eq. (37) on ESCAPE), the master station over a device and a channel each way.
@@ -140,7 +99,8 @@ TEST(Allocation, FormationControllerMasterStationAndChannelDoNotAllocate) {
   std::vector<Vec3<double>> vels(3, Vec3<double>(0.1, 0, 0));
   std::vector<ScanView<double>> views(3);
   formation.reset(poses.data());
-  NullDevice device;
+  ModelHapticDevice<double> device;
+  device.set_hand_force(V2(0.5, 0.0));
   MasterStation<double> master(MasterStationParams<double>{}, device, 1e-3, 0.1);
   ChannelParams<double> cp;
   cp.jitter = 0.01;

@@ -23,6 +23,7 @@
 #include "imavm/master_device.hpp"
 #include "imavm/master_station.hpp"
 #include "imavm/mecanum.hpp"
+#include "imavm/model_haptic_device.hpp"
 #include "imavm/modulation.hpp"
 #include "imavm/passivity_observer.hpp"
 #include "imavm/perception.hpp"
