@@ -151,7 +151,7 @@ class DdsMasterTransport {
 
   bool poll(long, double t) {
     if (g_stop) return false;
-    if (heard_ && t - last_heard_ > 5.0) {
+    if (t - last_heard_ > 5.0) {  // silent for 5 s, or never heard in the first 5 s
       lost_slave_ = true;
       return false;
     }

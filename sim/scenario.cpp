@@ -571,7 +571,6 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   }
   check_start(r, root, s, model);
   s.params.leader.strategy = s.controller;
-  s.params.follower.strategy = s.controller;
   s.params.leader.dt = 1.0 / s.control_rate;
   s.params.tracker.dt = 1.0 / s.physics_rate;
   try {

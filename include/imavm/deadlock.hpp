@@ -39,8 +39,8 @@ struct DeadlockParams {
                                          ///< [m], >= 0 (0: always counts; way_ahead_open()) ...
   S open_way_margin = S(0.05);           ///< ... and within the footprint's half width + the safety
                                          ///< filter's d_safe + this of its line [m], >= 0, ...
-  S open_way_max_stagnation = S(0.7);    ///< ... while the robot moves: lambda_stag of Eq. (25) below
-                                         ///< this, (0, 1] (1: the open way gates whether or not it moves).
+  S open_way_max_stagnation = S(0.7);    ///< ... while the robot moves: lambda_stag of Eq. (25) at
+                                         ///< or below this, (0, 1] (1: whether or not it moves).
 
   void validate() const {
     const char* o = "DeadlockParams";

@@ -166,8 +166,7 @@ class LeaderController {
     // while something lies across the way ahead or the robot is at rest (point 53)
     o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
     o.way_open = !escape && intent_B.norm() > p_.deadlock.min_intent &&
-                 (p_.deadlock.open_way_max_stagnation >= S(1) ||
-                  o.lambda_stagnation < p_.deadlock.open_way_max_stagnation) &&
+                 o.lambda_stagnation <= p_.deadlock.open_way_max_stagnation &&
                  way_ahead_open(free_scan, perception_.directions(), heading_B, p_.deadlock.open_way_length,
                                 p_.safety.half_width + p_.safety.d_safe + p_.deadlock.open_way_margin);
     o.D_lock = std::max(deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict),
