@@ -120,6 +120,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("anftsmc.Phi", "", s.tracker.anftsmc.Phi),
       IMAVM_P("anftsmc.eta", "N", s.tracker.anftsmc.eta),
       IMAVM_P("anftsmc.delta_max", "N", s.tracker.anftsmc.delta_max),
+      IMAVM_P("anftsmc.integral_max", "m/s", s.tracker.anftsmc.integral_max),
       IMAVM_P("td.r", "m/s^2", s.tracker.td.r),
       IMAVM_P("td.h0", "s", s.tracker.td.h0),
       IMAVM_P("tracker.k_yaw", "1/s", s.tracker.k_yaw),

@@ -102,7 +102,7 @@ const LeaderColumn kLeaderColumns[] = {
 }  // namespace
 
 std::size_t signals_columns(std::size_t robots) {
-  return 1 + 6 * robots + std::size(kLeaderColumns) + 3 * (robots - 1) + 1;
+  return 1 + 6 * robots + std::size(kLeaderColumns) + 5 * (robots - 1) + 1;
 }
 
 struct SlaveStation::Impl {
@@ -144,6 +144,7 @@ struct SlaveStation::Impl {
     footprint_radius = 0.5 * std::hypot(model.length, model.width);
     f_err.assign(n, 0.0);
     f_tau.assign(n, V3::Zero());
+    f_vref.assign(n, V2::Zero());
     sum.scenario = sc.name;
     sum.controller = sc.controller.name;
     sum.min_clearance_m = std::numeric_limits<double>::infinity();
@@ -173,7 +174,8 @@ struct SlaveStation::Impl {
     for (const LeaderColumn& c : kLeaderColumns) csv << "," << c.name;
     for (std::size_t i = 1; i < n; ++i) {
       const std::string r = "f" + std::to_string(i);
-      csv << "," << r << "_formation_err," << r << "_tau_x," << r << "_tau_y";
+      csv << "," << r << "_formation_err," << r << "_tau_x," << r << "_tau_y," << r << "_vref_x," << r
+          << "_vref_y";
     }
     csv << ",min_clearance\n";
     {
@@ -238,6 +240,7 @@ struct SlaveStation::Impl {
       const V2 pd =
           trail_slots ? slot[i] : desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
       f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();
+      f_vref[1 + i] = brake ? V2::Zero() : formation.follower_output(i).v_safe_W;
       formation_sq += f_err[1 + i] * f_err[1 + i];
       ++formation_samples;
     }
@@ -331,6 +334,8 @@ struct SlaveStation::Impl {
       put(f_err[i]);
       put(f_tau[i](0));
       put(f_tau[i](1));
+      put(f_vref[i].x());
+      put(f_vref[i].y());
     }
     put(min_c);
     row_.back() = '\n';
@@ -423,6 +428,7 @@ struct SlaveStation::Impl {
   double footprint_radius = 0;
   std::vector<double> f_err;
   std::vector<V3> f_tau;
+  std::vector<V2> f_vref;  ///< the follower's velocity reference (after the safety filter) [m/s]
   LeaderOutput<double> lo;
   RunSummary sum;
   double formation_sq = 0;

@@ -51,11 +51,13 @@ std::vector<V2> random_points(std::mt19937_64& rng) {
   return pts;
 }
 
-/// The exact QP over every point's constraint (all candidates: v_des, projections, pairwise
-/// intersections), independent of the filter's sector selection.
-bool exact_qp(const V2& v_des, const std::vector<V2>& a, const std::vector<double>& b, V2& best) {
+/// The exact QP over every point's constraint and the speed disc |v| <= r (all candidates: v_des,
+/// projections, pairwise intersections, each line's two points on the circle), independent of the
+/// filter's sector selection.
+bool exact_qp(const V2& v_des, const std::vector<V2>& a, const std::vector<double>& b, double r, V2& best) {
   double best_cost = 1e300;
   auto ok = [&](const V2& v) {
+    if (v.norm() > r * (1 + 1e-12)) return false;
     for (std::size_t i = 0; i < a.size(); ++i)
       if (a[i].dot(v) > b[i] + 1e-9) return false;
     return true;
@@ -70,6 +72,11 @@ bool exact_qp(const V2& v_des, const std::vector<V2>& a, const std::vector<doubl
   for (std::size_t i = 0; i < a.size(); ++i) {
     const double e = a[i].dot(v_des) - b[i];
     if (e > 0) take(V2(v_des - e * a[i]));
+    if (std::abs(b[i]) <= r) {
+      const double h = std::sqrt(r * r - b[i] * b[i]);
+      take(V2(b[i] * a[i] + h * V2(a[i].y(), -a[i].x())));
+      take(V2(b[i] * a[i] - h * V2(a[i].y(), -a[i].x())));
+    }
     for (std::size_t j = i + 1; j < a.size(); ++j) {
       const double det = a[i].x() * a[j].y() - a[i].y() * a[j].x();
       if (std::abs(det) < 1e-12) continue;
@@ -102,7 +109,9 @@ TEST(SafetyFilter, FootprintDistanceMatchesThePolygonAndItsGradient) {
 // held for one period keeps every point's distance above d_safe + (1 - gamma dt)(d - d_safe) (so a
 // point outside the margin stays outside and one inside is never approached), measured with the
 // independent oracle at the new pose; whenever no point starts inside the margin the problem is
-// feasible; and, unless the filter had to shrink, the output is the exact optimum over all points.
+// feasible and the output no faster than the command; never faster than the disc r = max(|v_des|,
+// 2 gamma d_safe); and, unless the filter had to shrink, the output is the exact optimum over all
+// points and the disc.
 TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
   const SP p;
   SafetyFilter<double> sf(p, kDt);
@@ -129,8 +138,11 @@ TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
       a.push_back(f.n_W);
       b.push_back(p.gamma * (d - p.d_safe));
     }
+    const double r = std::max(v_des.norm(), 2 * p.gamma * p.d_safe);
+    ASSERT_LE(out.v_W.norm(), r * (1 + 1e-12)) << trial;
     if (outside) {
       ASSERT_TRUE(out.feasible) << trial;
+      ASSERT_LE(out.v_W.norm(), v_des.norm() * (1 + 1e-12)) << trial;
     }
     if (!out.feasible) continue;
     const V2 next = pose.p_W + kDt * out.v_W;
@@ -141,15 +153,41 @@ TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
     }
     if (!out.shrunk) {
       V2 best;
-      ASSERT_TRUE(exact_qp(v_des, a, b, best)) << trial;
+      ASSERT_TRUE(exact_qp(v_des, a, b, r, best)) << trial;
       ASSERT_LE((out.v_W - best).norm(), 1e-7) << "trial " << trial;
       ++compared;
     }
   }
   // the sample exercises the filter: most commands are changed, and most are compared exactly
   EXPECT_GT(modified, 3000);
-  EXPECT_GT(compared, 9000);
+  EXPECT_GT(compared, 8000);
   RecordProperty("shrunk", shrunk);
+}
+
+// Squeezed inside the margin between a wall below and a point just off the top-right corner
+// (normals phi from opposite): the two half-planes meet in a vertex 0.2 / phi m/s away, which the
+// filter without its speed disc returned (a follower pressed against a wall by a teammate was sent
+// off at 1.7 km/s). With the disc the way out is no faster than 2 gamma d_safe, for every tilt.
+TEST(SafetyFilter, SqueezedBetweenNearlyOppositeConstraintsTheWayOutIsBounded) {
+  const SP p;
+  SafetyFilter<double> sf(p, kDt);
+  const double r = 2 * p.gamma * p.d_safe;
+  for (double phi : {0.1, 0.03, 0.01, 0.003}) {
+    std::vector<V2> pts;
+    for (int i = -20; i <= 20; ++i) pts.emplace_back(0.05 * i, -(p.half_width + 0.05));  // 0.05 m below
+    pts.push_back(V2(p.half_length, p.half_width) + 0.05 * V2(std::sin(phi), std::cos(phi)));
+    Pose2<double> pose;
+    for (const V2& v_des : {V2(0.0, 0.0), V2(0.1, 0.0), V2(-0.05, 0.02)}) {
+      const auto out = sf.filter(v_des, pose, pts.data(), pts.size());
+      ASSERT_TRUE(out.v_W.allFinite());
+      EXPECT_LE(out.v_W.norm(), r * (1 + 1e-12)) << "phi " << phi;
+      // the unbounded problem's vertex is feasible and far: the disc is what bounds the answer
+      const V2 a(std::sin(phi), std::cos(phi));
+      const double b_wall = -p.gamma * (0.05 - p.d_safe), b_pt = p.gamma * (0.05 - p.d_safe);
+      const double vx = (b_pt - a.y() * b_wall) / a.x();
+      EXPECT_GT(std::hypot(vx, b_wall), 2 * r) << "phi " << phi;
+    }
+  }
 }
 
 // Far from everything the command passes bit for bit; so does one that already satisfies every

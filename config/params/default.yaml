@@ -96,6 +96,7 @@ anftsmc:
   Phi: 0.05
   eta: 0.5  # N
   delta_max: 50  # N
+  integral_max: 0.1  # m/s
 td:
   r: 40  # m/s^2
   h0: 0.01  # s

@@ -24,6 +24,16 @@
 /// Adaptation is frozen inside the boundary layer |s| <= Phi (there sat() is linear and the
 /// estimate would otherwise drift upwards with noise); Eq. (37): reset_integral() on entering
 /// ESCAPE.
+///
+/// Anti-windup (docs/equations.md point 58): each component of the integral of (56) is held within
+/// +-integral_max (conditional integration: a component at its bound stops while its integrand
+/// points outwards). Equation (57) is kept as printed, so on a held axis k, M sdot_k = tau_rob,k -
+/// tau_d,k - M_k w_k with w_k = c1 e_k + c2 sig(e)^rho_k; held, w_k, e_k and s_k = e_k +- integral_max
+/// share one sign, so s_k M_k w_k >= 0 and dV/dt <= s^T (tau_rob - tau_d): the reaching argument of
+/// (76)-(80) holds as an inequality (M is diagonal). On the surface s = 0 no component is held
+/// (there e = -integral, and w, of the sign of e, points inwards), so (84) is unchanged. Without the
+/// bound a robot held back (by the safety filter's neighbour, by a teammate it touches) winds the
+/// integral up, metres per second of it, and pays it back by running faster than its reference.
 
 #include <cmath>
 
@@ -33,14 +43,15 @@ namespace imavm {
 
 template <typename S = double>
 struct AnftsmcParams {
-  S c1 = S(2.0);          ///< c1 (= alpha of Eq. (56)) (Table 2) [1/s], > 0.
-  S c2 = S(1.0);          ///< c2 (= beta of Eq. (56)) (Table 2), > 0.
-  int p = 5;              ///< Exponent numerator; 0 < p < q (see file comment).
-  int q = 6;              ///< Exponent denominator.
-  S mu = S(1.5);          ///< Adaptation rate mu (Table 2), >= 0.
-  S Phi = S(0.05);        ///< Boundary layer Phi (Table 2), > 0.
-  S eta = S(0.5);         ///< Switching gain eta of Eq. (58) [N], >= 0.
-  S delta_max = S(50.0);  ///< Upper bound of delta^ [N], >= 0.
+  S c1 = S(2.0);            ///< c1 (= alpha of Eq. (56)) (Table 2) [1/s], > 0.
+  S c2 = S(1.0);            ///< c2 (= beta of Eq. (56)) (Table 2), > 0.
+  int p = 5;                ///< Exponent numerator; 0 < p < q (see file comment).
+  int q = 6;                ///< Exponent denominator.
+  S mu = S(1.5);            ///< Adaptation rate mu (Table 2), >= 0.
+  S Phi = S(0.05);          ///< Boundary layer Phi (Table 2), > 0.
+  S eta = S(0.5);           ///< Switching gain eta of Eq. (58) [N], >= 0.
+  S delta_max = S(50.0);    ///< Upper bound of delta^ [N], >= 0.
+  S integral_max = S(0.1);  ///< Bound of each component of the integral of (56) [m/s, rad/s], > 0.
 
   void validate() const {
     const char* o = "AnftsmcParams";
@@ -53,6 +64,7 @@ struct AnftsmcParams {
     check_positive(o, "Phi", Phi);
     check_non_negative(o, "eta", eta, "N");
     check_non_negative(o, "delta_max", delta_max, "N");
+    check_positive(o, "integral_max", integral_max, "m/s");
   }
   S rho() const { return S(p) / S(q); }
 };
@@ -102,13 +114,15 @@ class Anftsmc {
     const S rho = p_.rho();
     const Vec3<S> e = qdot - v_ref;  // (54)
     const Vec3<S> nl = sig_pow(e, rho);
-    integral_ += dt * (p_.c1 * e + p_.c2 * nl);  // (56)
-    s_ = e + integral_;
+    const Vec3<S> w = p_.c1 * e + p_.c2 * nl;  // the integrand of (56)
+    for (int k = 0; k < 3; ++k)                // conditional integration within +-integral_max
+      integral_(k) = clamp(integral_(k) + dt * w(k), -p_.integral_max, p_.integral_max);
+    s_ = e + integral_;  // (56)
     const S sn = s_.norm();
     if (sn > p_.Phi) delta_hat_ = std::min(delta_hat_ + dt * p_.mu * sn, p_.delta_max);
-    const Vec3<S> tau_eq = model_.C(q, qdot) * qdot + model_.D(q(2)) * qdot +
-                           model_.M() * (vdot_ref - p_.c1 * e - p_.c2 * nl);  // (57)
-    const Vec3<S> tau_rob = -(delta_hat_ + p_.eta) * sat_layer(s_, p_.Phi);   // (58)
+    const Vec3<S> tau_eq =
+        model_.C(q, qdot) * qdot + model_.D(q(2)) * qdot + model_.M() * (vdot_ref - w);  // (57)
+    const Vec3<S> tau_rob = -(delta_hat_ + p_.eta) * sat_layer(s_, p_.Phi);              // (58)
     if (status) *status = Status::ok;
     return tau_eq + tau_rob;  // (59)
   }

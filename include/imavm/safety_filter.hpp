@@ -20,8 +20,14 @@
 /// (and the virtual points of Eq. (14)); between samples the margin d_safe covers the sampling,
 /// and the velocity tracker's error and the heading's drift are covered by it too.
 ///
-/// The problem min |v - v_des|^2 subject to the half-planes is solved exactly in closed form: the
-/// optimum is v_des, its projection onto one constraint line, or the intersection of two. Only
+/// The problem min |v - v_des|^2 subject to the half-planes and the speed disc |v| <= r is solved
+/// exactly in closed form: the optimum is v_des, its projection onto one constraint line, the
+/// intersection of two, or where one line meets the disc's circle. The disc, r = max(|v_des|,
+/// 2 gamma d_safe), changes nothing while standing still is feasible (the optimum is then no faster
+/// than v_des, as the projection onto a convex set holding 0); inside the margin it bounds the way
+/// out to twice the fastest retreat one constraint asks of a robot that touches nothing (without it
+/// two nearly opposite constraints, a wall behind and a neighbour ahead, meet in a vertex metres per
+/// second away, and the robot was sent there: docs/equations.md point 57). Only
 /// constraints that can be active enter it: the tightest point per direction sector (`sectors`)
 /// plus, after a check over every point, the most violated remaining ones (at most `max_extra`;
 /// should that not suffice, v is shrunk until every constraint holds). The first pass skips points
@@ -252,7 +258,8 @@ class SafetyFilter {
     for (int k = 0; k < p_.sectors; ++k)
       if (std::isfinite(sector[std::size_t(k)].b)) set[std::size_t(m++)] = sector[std::size_t(k)];
     if (m == 0) return out;
-    Vec2<S> v = solve(v_des, set.data(), m, out.feasible);
+    const S r = std::max(vmax, S(2) * p_.gamma * p_.d_safe);  // the speed disc
+    Vec2<S> v = solve(v_des, set.data(), m, r, out.feasible);
     // every point in range must hold; add the most violated ones and solve again
     const bool near_only = zero_feasible && !overflow;
     for (int extra = 0;; ++extra) {
@@ -280,7 +287,7 @@ class SafetyFilter {
         break;
       }
       set[std::size_t(m++)] = add;
-      v = solve(v_des, set.data(), m, out.feasible);
+      v = solve(v_des, set.data(), m, r, out.feasible);
     }
     out.constraints = m;
     out.modified = (v - v_des).squaredNorm() > S(1e-24);
@@ -321,14 +328,19 @@ class SafetyFilter {
     return w;
   }
 
-  /// min |v - v_des|^2 s.t. a_i . v <= b_i: the best feasible candidate among v_des, the
-  /// projections onto each line and the pairwise intersections; if none is feasible, the
-  /// candidate (0 included) with the smallest worst violation.
-  static Vec2<S> solve(const Vec2<S>& v_des, const Constraint* c, int m, bool& feasible) {
+  /// min |v - v_des|^2 s.t. a_i . v <= b_i and |v| <= r (|v_des| <= r): the best feasible
+  /// candidate among v_des, the projections onto each line, the pairwise intersections and the
+  /// points where each line meets the circle |v| = r, a candidate outside the disc taken at the
+  /// circle on its ray; if none is feasible, the candidate (0 included) with the smallest worst
+  /// violation. With the disc active only with a line (v_des lies inside it), the optimum is one
+  /// of these.
+  static Vec2<S> solve(const Vec2<S>& v_des, const Constraint* c, int m, S r, bool& feasible) {
     constexpr S tol = S(1e-9);
     Vec2<S> best = v_des, least = v_des;
     S best_cost = std::numeric_limits<S>::infinity(), least_viol = violation(v_des, c, m);
-    auto consider = [&](const Vec2<S>& v) {
+    auto consider = [&](Vec2<S> v) {
+      const S n2 = v.squaredNorm();
+      if (n2 > r * r) v *= r / std::sqrt(n2);
       const S viol = violation(v, c, m);
       if (viol <= tol) {
         const S cost = (v - v_des).squaredNorm();
@@ -350,6 +362,12 @@ class SafetyFilter {
     for (int i = 0; i < m; ++i) {
       const S e = c[i].a.dot(v_des) - c[i].b;
       if (e > S(0)) consider(Vec2<S>(v_des - e * c[i].a));
+      if (std::abs(c[i].b) <= r) {  // the line meets the circle at b a +- h a_perp
+        const S h = std::sqrt(r * r - c[i].b * c[i].b);
+        const Vec2<S> foot = c[i].b * c[i].a, along(-c[i].a.y(), c[i].a.x());
+        consider(Vec2<S>(foot + h * along));
+        consider(Vec2<S>(foot - h * along));
+      }
       for (int j = i + 1; j < m; ++j) {
         const S det = c[i].a.x() * c[j].a.y() - c[i].a.y() * c[j].a.x();
         if (std::abs(det) < S(1e-9)) continue;

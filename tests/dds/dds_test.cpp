@@ -208,7 +208,7 @@ TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   EXPECT_EQ(json_number(s, "success"), 1) << s;
   EXPECT_EQ(json_number(s, "collisions"), 0) << s;
   EXPECT_NEAR(json_number(s, "time_to_goal_s"), ref.time_to_goal_s, 1.5) << s;
-  EXPECT_GT(json_number(s, "min_clearance_m"), 0.15) << s;
+  EXPECT_GT(json_number(s, "min_clearance_m"), 0.5 * ref.min_clearance_m) << s;  // the same pass
   EXPECT_EQ(json_number(s, "escape_activations"), ref.escape_activations) << s;
   // the same log format as imavm_sim
   const std::string head_sim = slurp(out / "sim/u_trap/signals.csv").substr(0, 400);
@@ -658,7 +658,7 @@ TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
   const std::vector<Case> slave_cases{
       {{"--watchdog", "-1"}, "--watchdog: '-1' is out of range (allowed: 0.01..10 s)"},
       {{"--max-output", "1000"},
-       "the session could write up to 1.33e+06 bytes, more than --max-output 1e+03"},
+       "the session could write up to 1.43e+06 bytes, more than --max-output 1e+03"},
       {{"--spin", "901"}, "--spin: '901' is out of range (allowed: 0..900 us)"},
       {{"--feedback-every", "0"}, "--feedback-every: '0' is out of range (allowed: integer 1..1000 ticks)"},
       {{"--dds-cpu", "4096"}, "--dds-cpu: '4096' is out of range (allowed: integer -1.."}};
