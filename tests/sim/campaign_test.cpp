@@ -162,6 +162,29 @@ families:
   EXPECT_EQ(gaps, 400);
 }
 
+// Every campaign file shipped in config/campaigns/ loads, and its first and last worlds of every
+// family are scenarios the strict loader accepts.
+TEST(CampaignWorlds, EveryShippedCampaignLoadsAndItsWorldsAreValid) {
+  const fs::path dir = scratch("shipped");
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(kSource + "/config/campaigns")) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++files;
+    const CampaignSpec c = load_campaign(entry.path().string(), 0.8);
+    ASSERT_GT(c.total(), 0) << entry.path();
+    long first = 0;
+    for (const FamilySpec& f : c.families) {
+      for (long i : {first, first + f.count - 1}) {
+        const fs::path w = write(dir / "w.yaml", generate_world(c, i).scenario);
+        EXPECT_NO_THROW(load_scenario(w.string(), {}, kParams)) << entry.path() << " world " << i;
+      }
+      first += f.count;
+    }
+    EXPECT_EQ(first, c.total()) << entry.path();
+  }
+  EXPECT_GE(files, 3);  // smoke, standard, large_formations
+}
+
 // segment_blocked (the formation-split metric) against an exact oracle (orientation tests and
 // point-segment distances), over 20000 seeded segments and obstacles of every type.
 TEST(CampaignMetrics, SegmentBlockedMatchesExactGeometry) {
