@@ -328,13 +328,21 @@ class SafetyFilter {
     return w;
   }
 
-  /// min |v - v_des|^2 s.t. a_i . v <= b_i and |v| <= r (|v_des| <= r): the best feasible
-  /// candidate among v_des, the projections onto each line, the pairwise intersections and the
-  /// points where each line meets the circle |v| = r, a candidate outside the disc taken at the
-  /// circle on its ray; if none is feasible, the candidate (0 included) with the smallest worst
-  /// violation. With the disc active only with a line (v_des lies inside it), the optimum is one
-  /// of these.
+  /// min |v - v_des|^2 s.t. a_i . v <= b_i and |v| <= r (|v_des| <= r). Without the disc first:
+  /// when that optimum lies in the disc it is the answer (always so while standing still is
+  /// feasible), and the solve costs what it did before the disc.
   static Vec2<S> solve(const Vec2<S>& v_des, const Constraint* c, int m, S r, bool& feasible) {
+    const Vec2<S> v = solve_in(v_des, c, m, std::numeric_limits<S>::infinity(), feasible);
+    if (feasible && v.squaredNorm() <= r * r) return v;
+    return solve_in(v_des, c, m, r, feasible);
+  }
+
+  /// The best feasible candidate among v_des, the projections onto each line, the pairwise
+  /// intersections and, for a finite r, the points where each line meets the circle |v| = r (a
+  /// candidate outside the disc taken at the circle on its ray); if none is feasible, the
+  /// candidate (0 included) with the smallest worst violation. With the disc active only with a
+  /// line (v_des lies inside it), the optimum is one of these.
+  static Vec2<S> solve_in(const Vec2<S>& v_des, const Constraint* c, int m, S r, bool& feasible) {
     constexpr S tol = S(1e-9);
     Vec2<S> best = v_des, least = v_des;
     S best_cost = std::numeric_limits<S>::infinity(), least_viol = violation(v_des, c, m);
@@ -362,7 +370,7 @@ class SafetyFilter {
     for (int i = 0; i < m; ++i) {
       const S e = c[i].a.dot(v_des) - c[i].b;
       if (e > S(0)) consider(Vec2<S>(v_des - e * c[i].a));
-      if (std::abs(c[i].b) <= r) {  // the line meets the circle at b a +- h a_perp
+      if (std::isfinite(r) && std::abs(c[i].b) <= r) {  // the line meets the circle at b a +- h a_perp
         const S h = std::sqrt(r * r - c[i].b * c[i].b);
         const Vec2<S> foot = c[i].b * c[i].a, along(-c[i].a.y(), c[i].a.x());
         consider(Vec2<S>(foot + h * along));
