@@ -158,16 +158,18 @@ DEVIATIONS = {
               "followers taking the leader's side (docs/equations.md point 47) keep the formation on one "
               "side. One ESCAPE since session 7: a pass past the trap resets the net-progress index "
               "(point 46). Since session 10 the followers' slots lie along the leader's trail "
-              "(docs/equations.md point 50) and the RMS is to those slots: 0.24 m (0.41 m in session 10, "
+              "(docs/equations.md point 50) and the RMS is to those slots: 0.35 m (0.25 m before the torque "
+              "loop's integral was bounded in session 14, point 58: a follower no longer catches up its "
+              "lag by outrunning its reference; 0.41 m in session 10, "
               "before the followers stopped taking each other for obstacles, point 51; 0.24 m to the rigid "
               "slots of Eq. (16) before), the followers closing into single file behind the leader "
               "and following it out of the trap.",
-    "mapping": "the formation RMS (0.207 m) is to the slots along the leader's trail (docs/equations.md "
+    "mapping": "the formation RMS (0.15 m; 0.20 m before point 58) is to the slots along the leader's trail (docs/equations.md "
                "point 50): when the leader backs up or moves sideways the slots follow its way, where the "
                "rigid slots of Eq. (16) would translate with it (0.009 m to those before session 10).",
     "u_trap_escape": "ESCAPE fires more than once: after the free-flux retreat of Eqs. (33)-(36) the "
                      "leader follows the trap's boundary (point 43) instead of handing back to the operator "
-                     "0.5 m out of the mouth. The formation RMS (0.73 m; 0.83 m in session 10) is to the slots along the "
+                     "0.5 m out of the mouth. The formation RMS (0.51 m; 0.70 m before point 58, 0.83 m in session 10) is to the slots along the "
                      "leader's trail (point 50): the followers enter the trap behind the leader and back "
                      "out with it, each slot moving back along the trail as the leader retreats. The "
                      "goal region is past the trap on either side (centre (10, 0), radius 3.5 m; it was "
@@ -181,15 +183,15 @@ DEVIATIONS = {
                      "ESCAPE takes over at the U opening and at the long wall (net progress stalls there, "
                      "point 42) where the paper stays assisted; in exchange the formation stays whole: "
                      "formation split time 16.5 -> 0 s (follower F1 used to go round the far end of the "
-                     "long wall); RMS 0.19 m to the slots along the leader's trail (point 50; 0.36 m in session 10, "
-                     "before point 51).",
+                     "long wall); RMS 0.36 m to the slots along the leader's trail (point 50; 0.19 m before point "
+                     "58 bounded the torque loop's integral, 0.36 m in session 10, before point 51).",
     "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
                    "pillars. ESCAPE takes over at the U (as in u_trap); every follower stays on the "
                    "leader's side. Session 10 (slots along the leader's trail, point 50) left the "
                    "formation split for 0.7 s: at 17 s the rear follower, held at the trap's mouth behind "
                    "the one ahead of it, lost sight of the leader past the end of the upper arm. Since "
                    "session 11 the followers do not take each other for obstacles (point 51) and the "
-                   "split is 0 s; RMS 0.24 m to the trail's slots (0.49 m in session 10), the "
+                   "split is 0 s; RMS 0.28 m to the trail's slots (0.23 m before point 58, 0.49 m in session 10), the "
                    "last pillar 4 m before the goal, so the run ends while the followers, released from "
                    "single file, close in (the test asserts they do).",
 }
