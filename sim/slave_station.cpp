@@ -144,7 +144,6 @@ struct SlaveStation::Impl {
     footprint_radius = 0.5 * std::hypot(model.length, model.width);
     f_err.assign(n, 0.0);
     f_tau.assign(n, V3::Zero());
-    f_vref.assign(n, V2::Zero());
     sum.scenario = sc.name;
     sum.controller = sc.controller.name;
     sum.min_clearance_m = std::numeric_limits<double>::infinity();
@@ -240,7 +239,6 @@ struct SlaveStation::Impl {
       const V2 pd =
           trail_slots ? slot[i] : desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
       f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();
-      f_vref[1 + i] = brake ? V2::Zero() : formation.follower_output(i).v_safe_W;
       formation_sq += f_err[1 + i] * f_err[1 + i];
       ++formation_samples;
     }
@@ -334,8 +332,10 @@ struct SlaveStation::Impl {
       put(f_err[i]);
       put(f_tau[i](0));
       put(f_tau[i](1));
-      put(f_vref[i].x());
-      put(f_vref[i].y());
+      // the velocity reference its torque loop tracks (after the safety filter); zero while braking
+      const V2 v_ref = formation.braking() ? V2::Zero() : V2(formation.follower_output(i - 1).v_safe_W);
+      put(v_ref.x());
+      put(v_ref.y());
     }
     put(min_c);
     row_.back() = '\n';
@@ -428,7 +428,6 @@ struct SlaveStation::Impl {
   double footprint_radius = 0;
   std::vector<double> f_err;
   std::vector<V3> f_tau;
-  std::vector<V2> f_vref;  ///< the follower's velocity reference (after the safety filter) [m/s]
   LeaderOutput<double> lo;
   RunSummary sum;
   double formation_sq = 0;

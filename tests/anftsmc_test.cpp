@@ -109,8 +109,8 @@ TEST(Anftsmc, IntegralResetEquation37) {
 // every component, and after the release the robot never runs faster than its (zero) reference by
 // more than |s| just after the release plus sqrt(2) integral_max: with the bound dV/dt <= s^T
 // (tau_rob - tau_d), so |s| does not grow while delta^ + eta exceeds the disturbance, and e = s -
-// integral. Without the bound the integral
-// winds up to c1 |v_ref| T and the robot pays it back at several times that speed.
+// integral. Without the bound the integral winds up to c1 |v_ref| T and the robot pays it back at
+// several times that speed.
 TEST(Anftsmc, AHeldBackRobotDoesNotPayBackItsLagOnRelease) {
   MecanumParams<double> rp;
   MecanumDynamics<double> dyn(rp);

@@ -182,10 +182,11 @@ TEST(SafetyFilter, SqueezedBetweenNearlyOppositeConstraintsTheWayOutIsBounded) {
       ASSERT_TRUE(out.v_W.allFinite());
       EXPECT_LE(out.v_W.norm(), r * (1 + 1e-12)) << "phi " << phi;
       // the unbounded problem's vertex is feasible and far: the disc is what bounds the answer
+      // (the wall asks for v_y >= gamma (d_safe - d), the corner point for a . v <= gamma (d - d_safe))
       const V2 a(std::sin(phi), std::cos(phi));
-      const double b_wall = -p.gamma * (0.05 - p.d_safe), b_pt = p.gamma * (0.05 - p.d_safe);
-      const double vx = (b_pt - a.y() * b_wall) / a.x();
-      EXPECT_GT(std::hypot(vx, b_wall), 2 * r) << "phi " << phi;
+      const double vy = p.gamma * (p.d_safe - 0.05), b_pt = p.gamma * (0.05 - p.d_safe);
+      const double vx = (b_pt - a.y() * vy) / a.x();
+      EXPECT_GT(std::hypot(vx, vy), 2 * r) << "phi " << phi;
     }
   }
 }

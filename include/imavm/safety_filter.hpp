@@ -346,9 +346,8 @@ class SafetyFilter {
     constexpr S tol = S(1e-9);
     Vec2<S> best = v_des, least = v_des;
     S best_cost = std::numeric_limits<S>::infinity(), least_viol = violation(v_des, c, m);
-    auto consider = [&](Vec2<S> v) {
-      const S n2 = v.squaredNorm();
-      if (n2 > r * r) v *= r / std::sqrt(n2);
+    auto consider = [&](const Vec2<S>& v_in) {
+      const Vec2<S> v = saturate_norm(v_in, r);  // a candidate outside the disc: on its circle
       const S viol = violation(v, c, m);
       if (viol <= tol) {
         const S cost = (v - v_des).squaredNorm();

@@ -208,7 +208,9 @@ TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   EXPECT_EQ(json_number(s, "success"), 1) << s;
   EXPECT_EQ(json_number(s, "collisions"), 0) << s;
   EXPECT_NEAR(json_number(s, "time_to_goal_s"), ref.time_to_goal_s, 1.5) << s;
-  EXPECT_GT(json_number(s, "min_clearance_m"), 0.5 * ref.min_clearance_m) << s;  // the same pass
+  // the same pass: no nearer than imavm_sim's by more than the 0.045 m this test allowed when that
+  // was 0.195 m (a fixed 0.15 m then)
+  EXPECT_GT(json_number(s, "min_clearance_m"), ref.min_clearance_m - 0.045) << s;
   EXPECT_EQ(json_number(s, "escape_activations"), ref.escape_activations) << s;
   // the same log format as imavm_sim
   const std::string head_sim = slurp(out / "sim/u_trap/signals.csv").substr(0, 400);
