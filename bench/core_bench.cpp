@@ -57,6 +57,28 @@ void BM_FollowerTorqueStep(benchmark::State& st) {
 }
 BENCHMARK(BM_FollowerTorqueStep);
 
+// The safety filter alone between two walls of points 5 cm apart (242 points), the robot driven
+// along them: with the walls 0.3 m off its sides (the common step: every barrier can be kept) and
+// squeezed 0.05 m off them (inside d_safe of both: the margin found by bisection, point 59).
+void safety_filter_between_walls(benchmark::State& st, double gap) {
+  SafetyFilter<double> sf(SafetyFilterParams<double>{}, 0.05);
+  std::vector<V2> pts;
+  for (int i = -60; i <= 60; ++i) {
+    pts.emplace_back(0.05 * i, 0.2 + gap);
+    pts.emplace_back(0.05 * i, -0.2 - gap);
+  }
+  const Pose2<double> at = pose(0.0, 0.0);
+  const V2 v_des(0.4, 0.15);
+  for (auto _ : st) {
+    auto out = sf.filter(v_des, at, pts.data(), pts.size());
+    benchmark::DoNotOptimize(out);
+  }
+}
+void BM_SafetyFilterClear(benchmark::State& st) { safety_filter_between_walls(st, 0.3); }
+void BM_SafetyFilterSqueezed(benchmark::State& st) { safety_filter_between_walls(st, 0.05); }
+BENCHMARK(BM_SafetyFilterClear);
+BENCHMARK(BM_SafetyFilterSqueezed);
+
 // The 1 kHz master step as imavm_master runs it: MasterStation (Smith predictor (45), damping
 // injection (46)-(47) with the energy tank, passivity observer, mapping (8)) over the device model.
 void BM_MasterHapticStep(benchmark::State& st) {

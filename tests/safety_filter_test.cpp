@@ -111,13 +111,15 @@ TEST(SafetyFilter, FootprintDistanceMatchesThePolygonAndItsGradient) {
 // independent oracle at the new pose; whenever no point starts inside the margin the problem is
 // feasible and the output no faster than the command; never faster than the disc r = max(|v_des|,
 // 2 gamma d_safe); and, unless the filter had to shrink, the output is the exact optimum over all
-// points and the disc.
+// points and the disc. Where no velocity keeps every barrier (squeezed), the margin kept is the
+// largest that can be (never below the clearance d_min), the output the exact optimum for it (with
+// the disc), and every point keeps that margin's barrier.
 TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
   const SP p;
   SafetyFilter<double> sf(p, kDt);
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  int modified = 0, shrunk = 0, compared = 0;
+  int modified = 0, shrunk = 0, compared = 0, squeezed = 0;
   for (int trial = 0; trial < 10000; ++trial) {
     const auto pts = random_points(rng);
     Pose2<double> pose;
@@ -128,11 +130,13 @@ TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
     modified += out.modified;
     shrunk += out.shrunk;
     bool outside = true;
+    double d_min = 1e300;
     std::vector<V2> a;
     std::vector<double> b;
     for (const auto& q : pts) {
       const double d = oracle_distance(q, pose.p_W, pose.theta, p.half_length, p.half_width);
       outside = outside && d >= p.d_safe;
+      d_min = std::min(d_min, d);
       const auto f = footprint_distance(q, pose.p_W, std::cos(pose.theta), std::sin(pose.theta),
                                         p.half_length, p.half_width);
       a.push_back(f.n_W);
@@ -144,23 +148,46 @@ TEST(SafetyFilter, EveryPointKeepsTheDiscreteBarrierAndTheOutputIsOptimal) {
       ASSERT_TRUE(out.feasible) << trial;
       ASSERT_LE(out.v_W.norm(), v_des.norm() * (1 + 1e-12)) << trial;
     }
-    if (!out.feasible) continue;
+    V2 best;
+    ASSERT_EQ(out.feasible, exact_qp(v_des, a, b, r, best)) << trial;  // squeezed exactly when no v fits
+    ASSERT_EQ(out.relaxed, !out.feasible) << trial;
+    const double margin = out.margin;
+    if (out.relaxed) {
+      // the margin kept: at least the clearance, and the largest that can be kept (to the
+      // bisection's resolution, (d_safe - d_min) / 4096)
+      ++squeezed;
+      ASSERT_GE(margin, std::min(p.d_safe, d_min) - 1e-12) << trial;
+      ASSERT_LT(margin, p.d_safe) << trial;
+      auto lowered = [&](double m) {
+        std::vector<double> bm(b);
+        for (double& bi : bm) bi += p.gamma * (p.d_safe - m);
+        return bm;
+      };
+      const double step = (p.d_safe - std::min(p.d_safe, d_min)) / 4096 * 1.01 + 1e-9;
+      V2 unused;
+      ASSERT_FALSE(exact_qp(v_des, a, lowered(margin + step), r, unused)) << trial;
+      b = lowered(margin);
+      ASSERT_TRUE(exact_qp(v_des, a, b, r, best)) << trial;
+    } else {
+      ASSERT_EQ(margin, p.d_safe) << trial;
+    }
     const V2 next = pose.p_W + kDt * out.v_W;
     for (const auto& q : pts) {
       const double d0 = oracle_distance(q, pose.p_W, pose.theta, p.half_length, p.half_width);
       const double d1 = oracle_distance(q, next, pose.theta, p.half_length, p.half_width);
-      ASSERT_GE(d1, p.d_safe + (1 - p.gamma * kDt) * (d0 - p.d_safe) - 1e-9) << "trial " << trial;
+      ASSERT_GE(d1, margin + (1 - p.gamma * kDt) * (d0 - margin) - 1e-9) << "trial " << trial;
     }
     if (!out.shrunk) {
-      V2 best;
-      ASSERT_TRUE(exact_qp(v_des, a, b, r, best)) << trial;
       ASSERT_LE((out.v_W - best).norm(), 1e-7) << "trial " << trial;
       ++compared;
     }
   }
-  // the sample exercises the filter: most commands are changed, and most are compared exactly
+  // the sample exercises the filter: most commands are changed, most are compared exactly, and
+  // some are squeezed
   EXPECT_GT(modified, 3000);
   EXPECT_GT(compared, 8000);
+  EXPECT_GT(squeezed, 500);
+  RecordProperty("squeezed", squeezed);
   RecordProperty("shrunk", shrunk);
 }
 
@@ -187,6 +214,63 @@ TEST(SafetyFilter, SqueezedBetweenNearlyOppositeConstraintsTheWayOutIsBounded) {
       const double vy = p.gamma * (p.d_safe - 0.05), b_pt = p.gamma * (0.05 - p.d_safe);
       const double vx = (b_pt - a.y() * vy) / a.x();
       EXPECT_GT(std::hypot(vx, vy), 2 * r) << "phi " << phi;
+    }
+  }
+}
+
+// Squeezed inside the margin from both sides no velocity keeps both barriers: each asks to retreat
+// at gamma (d_safe - d) towards the other. With the margin lowered to the clearance d_min the robot
+// never closes in, and it keeps the part of the command that takes it nearer nothing. Between two
+// posts 0.05 m above and below (inside d_safe = 0.1 m of each) it slides out along the squeeze at
+// the commanded speed, in either direction, and never closer than it started; between two walls
+// (points 0.05 m apart) it does not close in either, and a command into a wall is cut to zero across
+// it (moving along, the wall's next point would come nearer than d_min: the robot creeps, which is
+// what the one-step argument allows on a sampled wall).
+TEST(SafetyFilter, SqueezedFromBothSidesTheRobotNeverClosesIn) {
+  const SP p;
+  SafetyFilter<double> sf(p, kDt);
+  const double gap = 0.05;
+  auto clearance = [&](const std::vector<V2>& pts, const V2& x) {
+    double d = 1e300;
+    for (const V2& q : pts) d = std::min(d, oracle_distance(q, x, 0.0, p.half_length, p.half_width));
+    return d;
+  };
+  const std::vector<V2> posts = {V2(0.0, p.half_width + gap), V2(0.0, -(p.half_width + gap))};
+  std::vector<V2> walls;
+  for (int i = -30; i <= 30; ++i) {
+    walls.emplace_back(0.05 * i, p.half_width + gap);
+    walls.emplace_back(0.05 * i, -(p.half_width + gap));
+  }
+  for (const double dir : {1.0, -1.0}) {
+    for (const double lateral : {0.0, 0.3, -0.3}) {
+      const V2 v_des(0.5 * dir, lateral);
+      // between the posts: out at the commanded speed along the squeeze
+      Pose2<double> pose;
+      const auto out = sf.filter(v_des, pose, posts.data(), posts.size());
+      ASSERT_TRUE(out.relaxed);
+      ASSERT_FALSE(out.feasible);
+      EXPECT_NEAR(out.v_W.x(), v_des.x(), 1e-9);
+      EXPECT_NEAR(out.v_W.y(), 0.0, 1e-9);
+      int relaxed = 0;
+      for (double t = 0; t < 2.0; t += kDt) {
+        const auto o = sf.filter(v_des, pose, posts.data(), posts.size());
+        relaxed += o.relaxed;
+        pose.p_W += kDt * o.v_W;
+        ASSERT_GE(clearance(posts, pose.p_W), gap - 1e-9) << t;
+      }
+      EXPECT_GT(relaxed, 5);
+      EXPECT_GT(std::abs(pose.p_W.x()), p.half_length + p.d_safe);  // out of the squeeze
+      // between the walls: never closer than it started, never across a wall
+      pose = Pose2<double>();
+      for (double t = 0; t < 5.0; t += kDt) {
+        const auto o = sf.filter(v_des, pose, walls.data(), walls.size());
+        ASSERT_TRUE(o.relaxed);
+        ASSERT_LE(o.v_W.norm(), v_des.norm() * (1 + 1e-12));
+        ASSERT_NEAR(o.v_W.y(), 0.0, 1e-9);
+        ASSERT_GE(o.v_W.x() * dir, 0.0);
+        pose.p_W += kDt * o.v_W;
+        ASSERT_GE(clearance(walls, pose.p_W), gap - 1e-9) << t;
+      }
     }
   }
 }

@@ -34,8 +34,9 @@
 /// with b_i >= a_i . v_des + |v_des| (when standing still is feasible, every v the solves return
 /// lies within |v_des| of v_des, so these hold for it and cannot be active; points behind the
 /// motion mostly go); the check skips only those with b_i >= |v|, which v satisfies. When the
-/// constraints cannot all hold (squeezed inside the margin from opposite sides) the candidate with
-/// the smallest worst violation is returned and the output says so. No allocation, no exception.
+/// constraints cannot all hold (squeezed inside the margin from opposite sides) the problem is
+/// solved with the largest margin that can be kept, never below the present clearance (which
+/// standing still keeps), and the output says so. No allocation, no exception.
 
 #include <algorithm>
 #include <array>
@@ -163,6 +164,8 @@ struct SafetyOutput {
   bool modified = false;                         ///< v_W differs from the input.
   bool feasible = true;                          ///< Every constraint holds (false: squeezed).
   bool shrunk = false;                           ///< The extra constraints ran out and v was scaled down.
+  bool relaxed = false;                          ///< Squeezed: solved with the margin lowered to `margin`.
+  S margin = S(0);                               ///< The margin kept [m]: d_safe unless relaxed.
   int constraints = 0;                           ///< Constraints in the final solve.
   S d_min = std::numeric_limits<S>::infinity();  ///< Smallest footprint distance to a point [m].
 };
@@ -171,6 +174,7 @@ template <typename S = double>
 class SafetyFilter {
  public:
   static constexpr int kMax = 28;
+  static constexpr int kBisections = 12;  ///< of the squeezed margin: to (d_safe - d_min) / 4096
 
   /// `capacity`: constraints kept from the first pass for the checks (allocated here, once); a
   /// scene with more near points than that is checked by recomputing every point.
@@ -187,6 +191,15 @@ class SafetyFilter {
   /// both robots run it, their relative velocity keeps the full barrier (the reciprocal form of
   /// Wang, Ames and Egerstedt 2017), with the same one-step guarantee, since the distance between
   /// two convex sets is convex in their relative translation.
+  ///
+  ///
+  /// Squeezed (the constraints cannot all hold: inside the margin from opposite sides), the problem
+  /// is solved with the margin d_safe lowered to the largest m that can be kept (found by bisection
+  /// between d_safe and the robot's present clearance d_min, its smallest distance to a point or a
+  /// robot, where every b_i >= 0 and standing still is feasible). The one-step argument with m for
+  /// d_safe gives d_i(t + dt) >= m + (1 - gamma dt) (d_i(t) - m) >= min(d_i(t), m) >= d_min(t): the
+  /// clearance never shrinks, no point is approached below m, and the robot may still slide along
+  /// the squeeze or leave it (docs/equations.md point 59).
   SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
                          const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) {
     SafetyOutput<S> out;
@@ -198,19 +211,74 @@ class SafetyFilter {
       out.feasible = false;
       return out;
     }
+    out = solve_all(v_des, pose, pts, n, robots, n_robots, p_.d_safe);
+    if (out.feasible) return out;
+    // squeezed: the largest margin in [min(d_safe, d_min), d_safe] that can be kept, by bisection
+    // (feasibility only grows as the margin falls; at d_min standing still is feasible)
+    S lo = std::min(p_.d_safe, out.d_min), hi = p_.d_safe;
+    SafetyOutput<S> kept = solve_all(v_des, pose, pts, n, robots, n_robots, lo);
+    for (int k = 0; k < kBisections; ++k) {
+      const S mid = S(0.5) * (lo + hi);
+      const SafetyOutput<S> o = solve_all(v_des, pose, pts, n, robots, n_robots, mid);
+      if (o.feasible) {
+        lo = mid;
+        kept = o;
+      } else {
+        hi = mid;
+      }
+    }
+    kept.feasible = false;
+    kept.relaxed = true;
+    kept.margin = lo;
+    return kept;
+  }
+
+  const SafetyFilterParams<S>& params() const { return p_; }
+
+  /// The sector k of a unit direction a: its angle lies in [-pi + k w, -pi + (k + 1) w), w = 2 pi /
+  /// sectors (as floor((atan2(a) + pi) / w), without atan2). A pseudo-angle within 0.071 rad of the
+  /// angle picks a sector at most one away (w >= pi / 8); the sector boundaries then settle it.
+  int sector_of(const Vec2<S>& a) const {
+    const int last = p_.sectors - 1;
+    const S l1 = std::abs(a.x()) + std::abs(a.y());
+    if (!(l1 > S(0))) return p_.sectors / 2;  // atan2(0, 0) = 0
+    const S q = a.y() / l1 * (S(0.5) * pi<S>());
+    const S phi = a.x() >= S(0) ? q : (a.y() >= S(0) ? pi<S>() - q : -pi<S>() - q);
+    int k = std::min(std::max(int((phi + pi<S>()) * (S(p_.sectors) / (S(2) * pi<S>()))), 0), last);
+    auto past = [&](int b) {  // a at or counter-clockwise of boundary b (they are < pi apart)
+      const Vec2<S>& e = bound_[std::size_t(b)];
+      return e.x() * a.y() - e.y() * a.x() >= S(0);
+    };
+    while (k > 0 && !past(k)) --k;
+    while (k < last && past(k + 1)) ++k;
+    return k;
+  }
+
+ private:
+  struct Constraint {
+    Vec2<S> a = Vec2<S>::Zero();  ///< unit normal: a . v <= b
+    S b = S(0);
+  };
+
+  /// The filter's problem over every point and robot, with the barrier's margin `margin`.
+  SafetyOutput<S> solve_all(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
+                            const Pose2<S>* robots, std::size_t n_robots, S margin) {
+    SafetyOutput<S> out;
+    out.v_W = v_des;
+    out.margin = margin;
     const S c = std::cos(pose.theta), s = std::sin(pose.theta);
     const S vmax = v_des.norm();
     // constraint i: the points first, then the robots
     auto of_point = [&](const FootprintDistance<S>& f) {
-      return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - p_.d_safe)}, f.d);
+      return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - margin)}, f.d);
     };
     auto constraint = [&](std::size_t i) {
       if (i < n) return of_point(footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width));
       const FootprintDistance<S> f = footprint_separation(pose, robots[i - n], p_.half_length, p_.half_width);
-      return std::make_pair(Constraint{Vec2<S>(-f.n_W), S(0.5) * p_.gamma * (f.d - p_.d_safe)}, f.d);
+      return std::make_pair(Constraint{Vec2<S>(-f.n_W), S(0.5) * p_.gamma * (f.d - margin)}, f.d);
     };
     const std::size_t total = n + (robots ? n_robots : 0);
-    // tightest constraint per sector: smallest b_i = gamma (d_i - d_safe)
+    // tightest constraint per sector: smallest b_i = gamma (d_i - margin)
     std::array<Constraint, SafetyFilterParams<S>::kMaxSectors> sector{};
     for (auto& k : sector) k.b = std::numeric_limits<S>::infinity();
     // The near constraints are kept for the checks below. With standing still feasible (every
@@ -223,7 +291,7 @@ class SafetyFilter {
     // + R from the centre (R: the footprint's circumradius) changes neither d_min nor the near set,
     // and is passed over on its squared centre distance (1e-9 m covers the bound's round-off).
     const S circumradius = std::sqrt(p_.half_length * p_.half_length + p_.half_width * p_.half_width);
-    const S d_near = p_.d_safe + S(2) * ball / p_.gamma;  // beyond it gamma (d - d_safe) >= 2 |v_des|
+    const S d_near = margin + S(2) * ball / p_.gamma;  // beyond it gamma (d - margin) >= 2 |v_des|
     // (and the same bound without R on the distance outside the footprint, before its root)
     S far2 = std::numeric_limits<S>::infinity(), out2 = far2;
     for (std::size_t i = 0; i < total; ++i) {
@@ -260,6 +328,7 @@ class SafetyFilter {
     if (m == 0) return out;
     const S r = std::max(vmax, S(2) * p_.gamma * p_.d_safe);  // the speed disc
     Vec2<S> v = solve(v_des, set.data(), m, r, out.feasible);
+    if (!out.feasible) return out;  // squeezed (never so when relaxed: 0 satisfies every constraint)
     // every point in range must hold; add the most violated ones and solve again
     const bool near_only = zero_feasible && !overflow;
     for (int extra = 0;; ++extra) {
@@ -288,39 +357,13 @@ class SafetyFilter {
       }
       set[std::size_t(m++)] = add;
       v = solve(v_des, set.data(), m, r, out.feasible);
+      if (!out.feasible) return out;
     }
     out.constraints = m;
     out.modified = (v - v_des).squaredNorm() > S(1e-24);
     out.v_W = v;
     return out;
   }
-
-  const SafetyFilterParams<S>& params() const { return p_; }
-
-  /// The sector k of a unit direction a: its angle lies in [-pi + k w, -pi + (k + 1) w), w = 2 pi /
-  /// sectors (as floor((atan2(a) + pi) / w), without atan2). A pseudo-angle within 0.071 rad of the
-  /// angle picks a sector at most one away (w >= pi / 8); the sector boundaries then settle it.
-  int sector_of(const Vec2<S>& a) const {
-    const int last = p_.sectors - 1;
-    const S l1 = std::abs(a.x()) + std::abs(a.y());
-    if (!(l1 > S(0))) return p_.sectors / 2;  // atan2(0, 0) = 0
-    const S q = a.y() / l1 * (S(0.5) * pi<S>());
-    const S phi = a.x() >= S(0) ? q : (a.y() >= S(0) ? pi<S>() - q : -pi<S>() - q);
-    int k = std::min(std::max(int((phi + pi<S>()) * (S(p_.sectors) / (S(2) * pi<S>()))), 0), last);
-    auto past = [&](int b) {  // a at or counter-clockwise of boundary b (they are < pi apart)
-      const Vec2<S>& e = bound_[std::size_t(b)];
-      return e.x() * a.y() - e.y() * a.x() >= S(0);
-    };
-    while (k > 0 && !past(k)) --k;
-    while (k < last && past(k + 1)) ++k;
-    return k;
-  }
-
- private:
-  struct Constraint {
-    Vec2<S> a = Vec2<S>::Zero();  ///< unit normal: a . v <= b
-    S b = S(0);
-  };
 
   static S violation(const Vec2<S>& v, const Constraint* c, int m) {
     S w = -std::numeric_limits<S>::infinity();
@@ -339,25 +382,20 @@ class SafetyFilter {
 
   /// The best feasible candidate among v_des, the projections onto each line, the pairwise
   /// intersections and, for a finite r, the points where each line meets the circle |v| = r (a
-  /// candidate outside the disc taken at the circle on its ray); if none is feasible, the
-  /// candidate (0 included) with the smallest worst violation. With the disc active only with a
-  /// line (v_des lies inside it), the optimum is one of these.
+  /// candidate outside the disc taken at the circle on its ray); if none is feasible, 0 with
+  /// `feasible` false. With the disc active only with a line (v_des lies inside it), the optimum is
+  /// one of these.
   static Vec2<S> solve_in(const Vec2<S>& v_des, const Constraint* c, int m, S r, bool& feasible) {
     constexpr S tol = S(1e-9);
-    Vec2<S> best = v_des, least = v_des;
-    S best_cost = std::numeric_limits<S>::infinity(), least_viol = violation(v_des, c, m);
+    Vec2<S> best = Vec2<S>::Zero();
+    S best_cost = std::numeric_limits<S>::infinity();
     auto consider = [&](const Vec2<S>& v_in) {
       const Vec2<S> v = saturate_norm(v_in, r);  // a candidate outside the disc: on its circle
-      const S viol = violation(v, c, m);
-      if (viol <= tol) {
-        const S cost = (v - v_des).squaredNorm();
-        if (cost < best_cost) {
-          best_cost = cost;
-          best = v;
-        }
-      } else if (viol < least_viol) {
-        least_viol = viol;
-        least = v;
+      if (violation(v, c, m) > tol) return;
+      const S cost = (v - v_des).squaredNorm();
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = v;
       }
     };
     consider(v_des);
@@ -383,7 +421,7 @@ class SafetyFilter {
       }
     }
     feasible = std::isfinite(best_cost);
-    return feasible ? best : least;
+    return best;
   }
 
   SafetyFilterParams<S> p_;
