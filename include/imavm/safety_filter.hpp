@@ -167,7 +167,7 @@ struct SafetyOutput {
   bool relaxed = false;                          ///< Squeezed: solved with the margin lowered to `margin`.
   S margin = S(0);                               ///< The margin kept [m]: d_safe unless relaxed.
   int constraints = 0;                           ///< Constraints in the final solve.
-  S d_min = std::numeric_limits<S>::infinity();  ///< Smallest footprint distance to a point [m].
+  S d_min = std::numeric_limits<S>::infinity();  ///< Smallest footprint distance to a point or robot [m].
 };
 
 template <typename S = double>
@@ -191,7 +191,6 @@ class SafetyFilter {
   /// both robots run it, their relative velocity keeps the full barrier (the reciprocal form of
   /// Wang, Ames and Egerstedt 2017), with the same one-step guarantee, since the distance between
   /// two convex sets is convex in their relative translation.
-  ///
   ///
   /// Squeezed (the constraints cannot all hold: inside the margin from opposite sides), the problem
   /// is solved with the margin d_safe lowered to the largest m that can be kept (found by bisection
@@ -328,7 +327,7 @@ class SafetyFilter {
     if (m == 0) return out;
     const S r = std::max(vmax, S(2) * p_.gamma * p_.d_safe);  // the speed disc
     Vec2<S> v = solve(v_des, set.data(), m, r, out.feasible);
-    if (!out.feasible) return out;  // squeezed (never so when relaxed: 0 satisfies every constraint)
+    if (!out.feasible) return out;  // squeezed at this margin (never at d_min: 0 satisfies all)
     // every point in range must hold; add the most violated ones and solve again
     const bool near_only = zero_feasible && !overflow;
     for (int extra = 0;; ++extra) {

@@ -317,10 +317,12 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 // slots laid along the leader's trail, docs/equations.md point 50; with the rigid slots of Eq. (16)
 // the rear-right one of 4 went round the other end). The 16-follower grid keeps Eq. (16)
 // (formation.trail_max_followers) and reaches the goal at both without a contact, but its sides are
-// not asserted: over operator seeds 3-8, two or three of it go round the wall's other end in one
-// seed of six, and at the U-trap one of sixteen in one seed of six (seed 3, since the bounded
-// integral of point 58; none before it); the trail for sixteen puts all on the leader's side at the
-// wall but leaves seven in the U-trap (issue 14).
+// not asserted: over operator seeds 3-8, two of it go round the wall's other end in one seed of
+// six, and at the U-trap one of sixteen in one seed of six (seed 3, since the bounded integral of
+// point 58; none before it); and the run ends 2 s after the leader's goal with 7-9 of the sixteen
+// still short of the wall (x < 8) in every seed, one at the U-trap in one seed (the grid's rear
+// rows queue at the wall's end). The trail for sixteen puts all on the leader's side at the wall
+// but leaves seven in the U-trap (issue 14).
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
       {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
