@@ -79,12 +79,17 @@ def stats(rows):
     split = [num(r["formation_split_s"]) / max(num(r["sim_time_s"]), 1e-9) for r in ok]
     out["split_pct"] = 100.0 * float(np.mean(split))
     out["split_ok"] = 100.0 * sum(1 for s in split if s < 0.01) / n
+    # the longest split stretch of a run: how long the formation took to rejoin at worst (a
+    # results.csv written before the figure existed has no column: nan)
+    rejoin = np.array([num(r.get("formation_rejoin_s", "nan")) for r in ok])
+    out["rejoin_p95"] = float(np.percentile(rejoin, 95)) if np.isfinite(rejoin).all() else math.nan
+    out["rejoin_max"] = float(rejoin.max()) if np.isfinite(rejoin).all() else math.nan
     return out
 
 
 HEAD = ("| {key} | runs | goal | contact-free | leader-obstacle | follower-obstacle | robot-robot | "
         "clearance median / p5 [m] | time to goal (median) [s] | escapes / run | stuck [s / run] | "
-        "split [% of time] | split < 1 % of time |")
+        "split [% of time] | split < 1 % of time | rejoin p95 / max [s] |")
 
 
 def fmt_row(label, s):
@@ -92,9 +97,10 @@ def fmt_row(label, s):
         return "| %s | %d | (no completed run) |" % (label, s["runs"])
     runs = "%d" % s["runs"] if s["completed"] == s["runs"] else "%d (%d completed)" % (s["runs"], s["completed"])
     return ("| %s | %s | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.3f / %.3f | %.1f | %.2f | %.1f | %.2f | "
-            "%.1f %% |") % (label, runs, s["goal"], s["contact_free"], s["leader_obstacle"], s["follower_obstacle"],
-                            s["robot_robot"], s["clear_med"], s["clear_p5"], s["ttg_med"], s["escapes"], s["stuck"],
-                            s["split_pct"], s["split_ok"])
+            "%.1f %% | %.1f / %.1f |") % (label, runs, s["goal"], s["contact_free"], s["leader_obstacle"],
+                                          s["follower_obstacle"], s["robot_robot"], s["clear_med"], s["clear_p5"],
+                                          s["ttg_med"], s["escapes"], s["stuck"], s["split_pct"], s["split_ok"],
+                                          s["rejoin_p95"], s["rejoin_max"])
 
 
 def table(key, groups):

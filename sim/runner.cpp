@@ -41,6 +41,7 @@ const std::vector<SummaryFigure>& summary_figures() {
       {"min_robot_separation_m", K::real, [](R s) { return s.min_robot_separation_m; }},
       {"stuck_time_s", K::real, [](R s) { return s.stuck_time_s; }},
       {"formation_split_s", K::real, [](R s) { return s.formation_split_s; }},
+      {"formation_rejoin_s", K::real, [](R s) { return s.formation_rejoin_s; }},
       {"formation_rms_m", K::real, [](R s) { return s.formation_rms_m; }},
       {"escape_activations", K::integer, [](R s) { return double(s.escape_activations); }},
       {"max_haptic_force_n", K::real, [](R s) { return s.max_haptic_force_n; }},

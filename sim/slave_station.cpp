@@ -304,11 +304,11 @@ struct SlaveStation::Impl {
     progress_head = (progress_head + 1) % progress.size();
     ++progress_count;
     if (full && !brake && v_cmd.norm() > 0.05 && (p - old).norm() < 0.5) sum.stuck_time_s += tick;
-    for (std::size_t i = 1; i < n; ++i)
-      if (clearance.segment_blocked(poses[i].head<2>(), p)) {
-        sum.formation_split_s += tick;
-        break;
-      }
+    bool split = false;
+    for (std::size_t i = 1; i < n && !split; ++i) split = clearance.segment_blocked(poses[i].head<2>(), p);
+    split_stretch_s = split ? split_stretch_s + tick : 0.0;
+    if (split) sum.formation_split_s += tick;
+    sum.formation_rejoin_s = std::max(sum.formation_rejoin_s, split_stretch_s);
     return min_c;
   }
 
@@ -434,6 +434,7 @@ struct SlaveStation::Impl {
   std::vector<V2> slot;  ///< each follower's latest slot (point 50)
   bool trail_slots = false;
   long formation_samples = 0;
+  double split_stretch_s = 0;  ///< the split stretch in progress [s]
   double path_len = 0;
   V2 last_leader;
   fs::path final_dir, tmp_dir;

@@ -31,6 +31,10 @@ struct RunSummary {
   double stuck_time_s = 0;
   /// Time [s] in which the straight segment from some follower to the leader crosses an obstacle.
   double formation_split_s = 0;
+  /// The longest stretch [s] of split time without a break: how long the formation took, at worst,
+  /// to rejoin (every follower in sight of the leader again) after it split; a split still open
+  /// when the run ends counts to the end.
+  double formation_rejoin_s = 0;
   double formation_rms_m = 0;
   int escape_activations = 0;
   double max_haptic_force_n = 0;

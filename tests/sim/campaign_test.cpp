@@ -282,6 +282,52 @@ operator: {type: script, commands: [{t: 0, v: [0.5, 0.0]}]}
   EXPECT_LE(b.stuck_time_s, 40.0 - 10.0 + 1e-9);
 }
 
+// Split and rejoin time follow their definitions. A follower held at its slot with a wall between
+// it and the leader is split for the whole run, in one stretch: both figures are the duration, to
+// one control tick. Two followers, one behind a wall, one in the open: the same (the formation is
+// split while any follower is). Nothing between them: both zero. The leader strafing out of the
+// wall's shadow and back after 5 s still: the follower comes into sight and goes out of it again,
+// so the longest stretch (at least the first 5 s) is shorter than the split time.
+TEST(CampaignMetrics, SplitAndRejoinTimeFollowTheirDefinitions) {
+  const fs::path dir = scratch("split");
+  const std::string head = R"(duration: 20
+operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
+)";
+  const std::string wall = R"(world:
+  obstacles:
+    - {type: wall, points: [[-0.75, -1.0], [-0.75, 1.0]], thickness: 0.1}
+)";
+  const fs::path behind = write(
+      dir / "b.yaml", "name: behind\n" + head + "formation: {followers: [{offset: [-1.5, 0.0]}]}\n" + wall);
+  const fs::path one = write(
+      dir / "one.yaml", "name: one\n" + head +
+                            "formation: {followers: [{offset: [-1.5, 0.0]}, {offset: [0.0, 2.0]}]}\n" + wall);
+  const fs::path open =
+      write(dir / "o.yaml", "name: open\n" + head + "formation: {followers: [{offset: [-1.5, 0.0]}]}\n");
+  RunOptions opt;
+  opt.write = false;
+  for (const fs::path& f : {behind, one}) {
+    const RunSummary s = run_scenario(load_scenario(f.string(), {}, kParams), opt);
+    EXPECT_GE(s.formation_split_s, 20.0 - 0.05 - 1e-9) << f;
+    EXPECT_LE(s.formation_split_s, 20.0 + 1e-9) << f;
+    EXPECT_DOUBLE_EQ(s.formation_rejoin_s, s.formation_split_s) << f;
+  }
+  const RunSummary o = run_scenario(load_scenario(open.string(), {}, kParams), opt);
+  EXPECT_EQ(o.formation_split_s, 0.0);
+  EXPECT_EQ(o.formation_rejoin_s, 0.0);
+  const fs::path twice =
+      write(dir / "t.yaml",
+            "name: twice\nduration: 25\n"
+            "operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}, {t: 5, v: [0.0, 0.5]}, "
+            "{t: 10, v: [0.0, -0.5]}, {t: 15, v: [0.0, 0.0]}]}\n"
+            "formation: {followers: [{offset: [-1.5, 0.0]}]}\n" +
+                wall);
+  const RunSummary t = run_scenario(load_scenario(twice.string(), {}, kParams), opt);
+  EXPECT_GE(t.formation_rejoin_s, 5.0 - 0.05 - 1e-9);
+  EXPECT_LT(t.formation_rejoin_s, t.formation_split_s);
+  EXPECT_LT(t.formation_split_s, 25.0);
+}
+
 // The shipped smoke campaign (every family, every registered controller) runs without a failure, and the
 // shard/merge contract holds on it: shards 1/2 and 2/2, merged, give a results.csv byte-identical
 // to one run of the whole campaign on two processes; GNU parallel with three shards gives the same;
@@ -351,6 +397,7 @@ TEST(CampaignCli, OnlyWritesAWorldThatImavmSimRerunsIdentically) {
   EXPECT_EQ(field("collisions"), std::to_string(s.collisions));
   EXPECT_EQ(field("min_clearance_m"), format_number(s.min_clearance_m));
   EXPECT_EQ(field("formation_rms_m"), format_number(s.formation_rms_m));
+  EXPECT_EQ(field("formation_rejoin_s"), format_number(s.formation_rejoin_s));
   EXPECT_EQ(field("sim_time_s"), format_number(s.sim_time_s));
 }
 
