@@ -313,9 +313,10 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 // Formation-level passage choice (issue 14): a wall across the path and an open U-trap, both
 // wider than any of the formations, off the leader's line so that one end is nearer; a naive
 // goal-seeking operator behind them. Every follower passes the obstacle by the same end as the
-// leader, and nobody touches anything: with 1, 2 and 4 followers at the U-trap and at the wall (the
-// slots laid along the leader's trail, docs/equations.md point 50; with the rigid slots of Eq. (16)
-// the rear-right one of 4 went round the other end). The 16-follower grid keeps Eq. (16)
+// leader, and nobody touches anything: with 1, 2 and 4 followers at the U-trap and at the wall,
+// for operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on these scenarios). The
+// slots are laid along the leader's trail (docs/equations.md point 50); with the rigid slots of
+// Eq. (16) the rear-right one of 4 went round the other end. The 16-follower grid keeps Eq. (16)
 // (formation.trail_max_followers) and reaches the goal at both without a contact, but its sides are
 // not asserted: over operator seeds 3-8, two of it go round the wall's other end in one seed of
 // six, and at the U-trap one of sixteen in one seed of six (seed 3, since the bounded integral of
@@ -336,37 +337,41 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   for (std::size_t f = 0; f < formations.size(); ++f) {
     const std::vector<V2>& offsets = f + 1 < formations.size() ? formations[f] : grid;
     for (const auto& [kind, obstacle] : obstacles) {
-      std::ostringstream y;
-      y << "name: side_" << kind << "_" << offsets.size() << "\nduration: 110.0\nseed: 3\n"
-        << "formation:\n  leader: {pose: [0.0, 0.0, 0.0]}\n  followers:\n";
-      for (const V2& o : offsets) y << "    - {offset: [" << o.x() << ", " << o.y() << "]}\n";
-      y << "world:\n  obstacles:\n"
-        << obstacle
-        << "operator: {type: goal, goal: [18.0, 0.0], speed: 0.5, reaction_time: 0.3, noise: 0.02, "
-           "force_yield: 0.3}\n"
-        << "goal: {position: [18.0, 0.0], radius: 1.5}\ncontroller: imavm\n"
-        << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
-      const fs::path out = scratch("side_" + kind + std::to_string(offsets.size()));
-      const RunSummary sum = run_text(y.str(), out);
-      const std::string what = kind + " with " + std::to_string(offsets.size()) + " followers";
-      EXPECT_TRUE(sum.success) << what;
-      EXPECT_EQ(sum.collisions, 0) << what;
-      // the side of y = 0.9 (the obstacles' centre line) on which each robot last crosses x = 8
-      // forwards: the crossing that passes the obstacle (a robot that went into the U-trap crossed
-      // it inside first, then backed out)
-      const fs::path csv = out / ("side_" + kind + "_" + std::to_string(offsets.size())) / "signals.csv";
-      auto side = [&](const std::string& who) {
-        const std::vector<double> x = column(csv, who + "_x"), yv = column(csv, who + "_y");
-        int last = 0;  // 0: never crossed
-        for (std::size_t k = 1; k < x.size(); ++k)
-          if (x[k - 1] < 8.0 && x[k] >= 8.0) last = yv[k] > 0.9 ? 1 : -1;
-        return last;
-      };
-      const int leader = side("leader");
-      ASSERT_NE(leader, 0) << what;
-      if (offsets.size() > 4) continue;  // see above
-      for (std::size_t i = 1; i <= offsets.size(); ++i)
-        EXPECT_EQ(side("f" + std::to_string(i)), leader) << what << ": f" << i;
+      for (const int seed : offsets.size() > 4 ? std::vector<int>{3} : std::vector<int>{3, 4, 5}) {
+        std::ostringstream y;
+        y << "name: side_" << kind << "_" << offsets.size() << "\nduration: 110.0\nseed: " << seed << "\n"
+          << "formation:\n  leader: {pose: [0.0, 0.0, 0.0]}\n  followers:\n";
+        for (const V2& o : offsets) y << "    - {offset: [" << o.x() << ", " << o.y() << "]}\n";
+        y << "world:\n  obstacles:\n"
+          << obstacle
+          << "operator: {type: goal, goal: [18.0, 0.0], speed: 0.5, reaction_time: 0.3, noise: 0.02, "
+             "force_yield: 0.3}\n"
+          << "goal: {position: [18.0, 0.0], radius: 1.5}\ncontroller: imavm\n"
+          << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
+        const fs::path out =
+            scratch("side_" + kind + std::to_string(offsets.size()) + "_s" + std::to_string(seed));
+        const RunSummary sum = run_text(y.str(), out);
+        const std::string what =
+            kind + " with " + std::to_string(offsets.size()) + " followers, seed " + std::to_string(seed);
+        EXPECT_TRUE(sum.success) << what;
+        EXPECT_EQ(sum.collisions, 0) << what;
+        // the side of y = 0.9 (the obstacles' centre line) on which each robot last crosses x = 8
+        // forwards: the crossing that passes the obstacle (a robot that went into the U-trap crossed
+        // it inside first, then backed out)
+        const fs::path csv = out / ("side_" + kind + "_" + std::to_string(offsets.size())) / "signals.csv";
+        auto side = [&](const std::string& who) {
+          const std::vector<double> x = column(csv, who + "_x"), yv = column(csv, who + "_y");
+          int last = 0;  // 0: never crossed
+          for (std::size_t k = 1; k < x.size(); ++k)
+            if (x[k - 1] < 8.0 && x[k] >= 8.0) last = yv[k] > 0.9 ? 1 : -1;
+          return last;
+        };
+        const int leader = side("leader");
+        ASSERT_NE(leader, 0) << what;
+        if (offsets.size() > 4) continue;  // see above
+        for (std::size_t i = 1; i <= offsets.size(); ++i)
+          EXPECT_EQ(side("f" + std::to_string(i)), leader) << what << ": f" << i;
+      }
     }
   }
 }
