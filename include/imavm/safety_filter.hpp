@@ -215,20 +215,22 @@ class SafetyFilter {
     // squeezed: the largest margin in [min(d_safe, d_min), d_safe] that can be kept, by bisection
     // (feasibility only grows as the margin falls; at d_min standing still is feasible)
     S lo = std::min(p_.d_safe, out.d_min), hi = p_.d_safe;
-    SafetyOutput<S> kept = solve_all(v_des, pose, pts, n, robots, n_robots, lo);
+    SafetyOutput<S> kept;
+    bool found = false;  // a feasible margin above lo; else the solve at lo (always feasible)
     for (int k = 0; k < kBisections; ++k) {
       const S mid = S(0.5) * (lo + hi);
       const SafetyOutput<S> o = solve_all(v_des, pose, pts, n, robots, n_robots, mid);
       if (o.feasible) {
         lo = mid;
         kept = o;
+        found = true;
       } else {
         hi = mid;
       }
     }
+    if (!found) kept = solve_all(v_des, pose, pts, n, robots, n_robots, lo);
     kept.feasible = false;
-    kept.relaxed = true;
-    kept.margin = lo;
+    kept.relaxed = true;  // kept.margin: the margin it was solved with
     return kept;
   }
 
