@@ -1,17 +1,19 @@
 // The haptic benchmark: the master chain of Fig. 1 (Smith predictor (45), damping injection
 // (46)-(47) and a passivity layer) closed over a delayed channel (12) and an environment, for every
 // passivity layer side by side.
-//   build/release/bench/imavm_bench_haptic [--out DIR] [--duration S] [--threads N] [--grid tuning]
+//   build/release/bench/imavm_bench_haptic [--out DIR] [--duration S] [--threads N]
+//                                          [--grid standard|tuning|held_out]
 //                                          [--gamma-T G,...] [--force-scale F,...] [--layers NAME;...]
 // Grid: environments (stiff wall, soft wall, spring, force streams recorded from u_trap_escape and
 // corridor) x operator hands (soft, medium, stiff, pushing and pulling; medium and stiff, holding) x round
 // trips 0-1 s x channels (constant delay; delay varying by 20 % with 10 ms jitter and 5 % loss, two seeds;
 // both again with a device whose damping is 60 % and mass 120 % of the model's). Writes DIR/runs.csv (one row
 // per run) and DIR/summary.csv (per layer and round trip), prints the summary and the default the benchmark
-// picks: passive in every run, then the lowest mean transparency error.
-// --grid tuning: a second grid with other walls, spring, hands, channel seeds and streams recorded
-// from other scenarios (comprehensive, four_robots), on which a parameter is chosen before the
-// standard grid reports it. --gamma-T adds the default with each gamma of Eq. (47).
+// picks: passive in every run and at or below both TDPA baselines at every round trip (on the runs
+// where the baseline is passive), then the lowest mean transparency error.
+// --grid tuning and --grid held_out: two more grids with other walls, spring, hands, channel seeds
+// and streams recorded from other scenarios (tuning: comprehensive, four_robots; held_out: u_trap,
+// mapping). --gamma-T and --force-scale add the default with each value of that parameter of (47).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
@@ -111,8 +113,8 @@ int main(int argc, char** argv) {
   std::vector<double> gammas, scales;
   std::string only;
   app.add_option("--grid", grid,
-                 "standard (the reported grid) or tuning (a disjoint one to choose parameters on)")
-      ->check(CLI::IsMember({"standard", "tuning"}));
+                 "standard (the grid the default is chosen on), tuning or held_out (two disjoint ones)")
+      ->check(CLI::IsMember({"standard", "tuning", "held_out"}));
   app.add_option("--gamma-T", gammas, "also run the default with each gamma of Eq. (47) [1/s]")
       ->delimiter(',')
       ->check(CLI::Range(0.0, 100.0));
@@ -121,7 +123,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 100.0));
   app.add_option("--layers", only, "run only these layers (names separated by ';'; default: all)");
   CLI11_PARSE(app, argc, argv);
-  const bool tuning = grid == "tuning";
+  const bool tuning = grid == "tuning", held = grid == "held_out";
   std::vector<HapticLayer> lay;
   for (const HapticLayer& l : layers(gammas, scales))
     if (only.empty() || (";" + only + ";").find(";" + l.name + ";") != std::string::npos) lay.push_back(l);
@@ -132,30 +134,48 @@ int main(int argc, char** argv) {
 
   const std::string dir = data_dir();
   std::fprintf(stderr, "recording force streams from the simulator...\n");
-  const char* stream_a = tuning ? "comprehensive" : "u_trap_escape";
-  const char* stream_b = tuning ? "four_robots" : "corridor";
+  const char* stream_a = tuning ? "comprehensive" : held ? "u_trap" : "u_trap_escape";
+  const char* stream_b = tuning ? "four_robots" : held ? "mapping" : "corridor";
   static const ForceStream u_trap = record_stream(dir + "/config/scenarios/" + stream_a + ".yaml", duration);
   static const ForceStream corridor =
       record_stream(dir + "/config/scenarios/" + stream_b + ".yaml", duration);
 
   std::vector<HapticEnvironment> envs(5);
-  envs[0] = {"stiff wall", HapticEnvironment::Kind::wall, tuning ? 250.0 : 400.0, tuning ? 0.15 : 0.1,
+  envs[0] = {"stiff wall", HapticEnvironment::Kind::wall,
+             tuning ? 250.0
+             : held ? 320.0
+                    : 400.0,
+             tuning ? 0.15
+             : held ? 0.12
+                    : 0.1,
              nullptr};
-  envs[1] = {"soft wall", HapticEnvironment::Kind::wall, tuning ? 70.0 : 40.0, tuning ? 0.05 : 0.1, nullptr};
-  envs[2] = {"spring", HapticEnvironment::Kind::spring, tuning ? 2.5 : 4.0, 0.0, nullptr};
+  envs[1] = {"soft wall", HapticEnvironment::Kind::wall,
+             tuning ? 70.0
+             : held ? 55.0
+                    : 40.0,
+             tuning ? 0.05
+             : held ? 0.08
+                    : 0.1,
+             nullptr};
+  envs[2] = {"spring", HapticEnvironment::Kind::spring, tuning ? 2.5 : held ? 3.2 : 4.0, 0.0, nullptr};
   envs[3] = {std::string("stream ") + stream_a, HapticEnvironment::Kind::stream, 0.0, 0.0, &u_trap};
   envs[4] = {std::string("stream ") + stream_b, HapticEnvironment::Kind::stream, 0.0, 0.0, &corridor};
-  const std::vector<HandModel> hands = tuning
-                                           ? std::vector<HandModel>{{"soft", 90.0, 0.7},
-                                                                    {"medium", 220.0, 1.5},
-                                                                    {"stiff", 320.0, 1.2},
-                                                                    {"holding soft", 90.0, 0.7, true, 0.8},
-                                                                    {"holding stiff", 320.0, 1.2, true, 1.3}}
-                                           : std::vector<HandModel>{{"soft", 60.0, 0.5},
-                                                                    {"medium", 150.0, 1.0},
-                                                                    {"stiff", 400.0, 2.0},
-                                                                    {"holding medium", 150.0, 1.0, true, 1.0},
-                                                                    {"holding stiff", 400.0, 2.0, true, 1.0}};
+  const std::vector<HandModel> hands =
+      tuning ? std::vector<HandModel>{{"soft", 90.0, 0.7},
+                                      {"medium", 220.0, 1.5},
+                                      {"stiff", 320.0, 1.2},
+                                      {"holding soft", 90.0, 0.7, true, 0.8},
+                                      {"holding stiff", 320.0, 1.2, true, 1.3}}
+      : held ? std::vector<HandModel>{{"soft", 75.0, 0.6},
+                                      {"medium", 180.0, 1.3},
+                                      {"stiff", 360.0, 1.6},
+                                      {"holding medium", 180.0, 1.3, true, 0.9},
+                                      {"holding stiff", 360.0, 1.6, true, 1.2}}
+             : std::vector<HandModel>{{"soft", 60.0, 0.5},
+                                      {"medium", 150.0, 1.0},
+                                      {"stiff", 400.0, 2.0},
+                                      {"holding medium", 150.0, 1.0, true, 1.0},
+                                      {"holding stiff", 400.0, 2.0, true, 1.0}};
   const std::vector<double> rtts = {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
   // channels, and the real device against the master's model of it (Eq. (10)): nominal, or a
   // device with 60 % of the modelled damping and 120 % of the modelled mass
@@ -165,7 +185,7 @@ int main(int argc, char** argv) {
     std::uint64_t seed;
     double damping_scale, mass_scale;
   };
-  const std::uint64_t s0 = tuning ? 10 : 0;  // the tuning grid's channels draw other streams
+  const std::uint64_t s0 = tuning ? 10 : held ? 20 : 0;  // each grid's channels draw other streams
   const std::vector<ChannelCase> channels = {{"constant", 0.0, 0.0, 0.0, s0 + 1, 1.0, 1.0},
                                              {"varying/seed1", 0.2, 0.01, 0.05, s0 + 1, 1.0, 1.0},
                                              {"varying/seed2", 0.2, 0.01, 0.05, s0 + 2, 1.0, 1.0},
@@ -248,34 +268,23 @@ int main(int argc, char** argv) {
                   rtt, a.passive, a.n, a.min_energy, a.rms / a.n, a.peak, a.drift, 1e3 * a.osc / a.n,
                   100 * a.changed / a.n, 100 * a.changed_max);
     }
-  std::printf("\n%-16s %8s %10s %9s %8s\n", "layer (all)", "passive", "minE [J]", "RMS e [N]", "changed");
-  std::string pick;
-  double best = 1e300;
-  for (const auto& l : lay) {
-    const Agg& a = total[l.name];
-    std::printf("%-16s %4d/%-4d %10.3g %9.4f %7.1f%%\n", l.name.c_str(), a.passive, a.n, a.min_energy,
-                a.rms / a.n, 100 * a.changed / a.n);
-    if (a.passive == a.n && a.rms / a.n < best) {
-      best = a.rms / a.n;
-      pick = l.name;
-    }
-  }
-  std::printf("\nDefault by the benchmark (passive in every run, lowest mean RMS error): %s\n",
-              pick.empty() ? "none passive" : pick.c_str());
-
-  // every default (with each gamma swept) against each TDPA baseline on the runs where that
-  // baseline is passive (the same environment, hand and channel): transparency where both keep
-  // the operator port passive
+  // every layer against each TDPA baseline on the runs where that baseline is passive (the same
+  // environment, hand and channel): transparency where both keep the operator port passive. A
+  // layer meets the target when it is at or below both baselines at every round trip.
   const std::size_t per_layer = rows.size() / lay.size();
+  std::vector<bool> meets(lay.size(), true);
+  int baselines = 0;
   for (const char* base : {"TDPA", "TDPA, no Smith"}) {
     std::size_t b0 = lay.size();
     for (std::size_t k = 0; k < lay.size(); ++k)
       if (lay[k].name == base) b0 = k;
     if (b0 == lay.size()) continue;
+    ++baselines;
     for (std::size_t d = 0; d < lay.size(); ++d) {
-      if (lay[d].name.rfind("default", 0) != 0) continue;
-      std::printf("\n%s against %s, on the runs where %s is passive:\n%6s %6s %12s %12s\n",
-                  lay[d].name.c_str(), base, base, "RTT", "runs", "default [N]", "baseline [N]");
+      const bool shown = lay[d].name.rfind("default", 0) == 0;
+      if (shown)
+        std::printf("\n%s against %s, on the runs where %s is passive:\n%6s %6s %12s %12s\n",
+                    lay[d].name.c_str(), base, base, "RTT", "runs", "default [N]", "baseline [N]");
       for (double rtt : rtts) {
         int n = 0;
         double e_def = 0, e_base = 0;
@@ -287,10 +296,35 @@ int main(int argc, char** argv) {
           e_def += dr.r.rms_error_n;
           e_base += br.r.rms_error_n;
         }
-        if (n) std::printf("%6.2f %6d %12.4f %12.4f\n", rtt, n, e_def / n, e_base / n);
+        if (n && e_def > e_base) meets[d] = false;
+        if (n && shown) std::printf("%6.2f %6d %12.4f %12.4f\n", rtt, n, e_def / n, e_base / n);
       }
     }
   }
+
+  std::printf("\n%-16s %8s %10s %9s %8s %s\n", "layer (all)", "passive", "minE [J]", "RMS e [N]", "changed",
+              baselines == 2 ? " <= TDPA at every RTT" : "");
+  std::string pick;
+  double best = 1e300;
+  for (std::size_t k = 0; k < lay.size(); ++k) {
+    const Agg& a = total[lay[k].name];
+    std::printf("%-16s %4d/%-4d %10.3g %9.4f %7.1f%% %s\n", lay[k].name.c_str(), a.passive, a.n, a.min_energy,
+                a.rms / a.n, 100 * a.changed / a.n, baselines == 2 ? (meets[k] ? " yes" : " no") : "");
+    if (a.passive == a.n && (baselines < 2 || meets[k]) && a.rms / a.n < best) {
+      best = a.rms / a.n;
+      pick = lay[k].name;
+    }
+  }
+  if (baselines == 2)
+    std::printf(
+        "\nDefault by the benchmark (passive in every run, at or below both TDPA baselines at every round "
+        "trip, then the lowest mean RMS error): %s\n",
+        pick.empty() ? "none" : pick.c_str());
+  else
+    std::printf(
+        "\nDefault by the benchmark (passive in every run, lowest mean RMS error; run both TDPA baselines "
+        "to check the round trips too): %s\n",
+        pick.empty() ? "none passive" : pick.c_str());
 
   // the Smith predictor's F* on the recorded streams, replayed with their own f_h, F_recv and
   // RTT: distance to the force the slave computed at the same instant, against the received force

@@ -14,6 +14,8 @@ namespace {
 DampingInjectionParams<double> paper_damping() {
   DampingInjectionParams<double> p;
   p.b_base = 1.0;
+  p.gamma_T = 5.0;
+  p.force_scale = 0.0;  // Eq. (47) as printed
   return p;
 }
 SmithPredictorParams<double> paper_smith() {

@@ -119,7 +119,7 @@ smith:
 damping:
   b_base: 1  # N s/m
   gamma_T: 5  # 1/s
-  force_scale: 0  # N
+  force_scale: 2  # N
   b_max: 20  # N s/m
   passivity_control: 1  # 0 off, 1 energy tank, 2 TDPA
 operator_hand:

@@ -13,8 +13,8 @@
 namespace imavm::sim {
 namespace {
 
-std::vector<HapticRunSpec> seeded_sweep(int n, const ForceStream& stream) {
-  std::mt19937_64 rng(1215);
+std::vector<HapticRunSpec> seeded_sweep(int n, const ForceStream& stream, std::uint64_t seed = 1215) {
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   auto log_u = [&](double lo, double hi) { return lo * std::pow(hi / lo, u(rng)); };
   const SimParams defaults;
@@ -80,6 +80,74 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
   RecordProperty("mean_changed_fraction", std::to_string(changed / double(specs.size())));
   RecordProperty("mean_changed_fraction_tdpa", std::to_string(changed_tdpa / double(specs.size())));
   RecordProperty("runs_not_passive_without_the_layer", not_passive_without_layer);
+}
+
+// Transparency against Ryu & Hannaford's TDPA, on a seeded sweep no parameter was chosen on
+// (random walls, springs, hands, devices and channels, not the benchmark's grids), in its two
+// regimes:
+// - where the environment pushes back (a force is rendered) and the TDPA keeps the operator port
+//   passive, the default's force error is at or below the TDPA's in every quarter of the 0-1 s
+//   round-trip range, against the TDPA with the default's predictor setting (F* = the received
+//   force) and with the paper's predictor gains;
+// - in free motion (no force anywhere in the run) the TDPA renders nothing, so its error is 0 and
+//   the default's is the damping b_base xdot it renders to fill the tank: with the delay term in
+//   proportion to the force (point 60) that is the same at every round trip (the run at its round
+//   trip equals the run at none), while Eq. (47) as printed brakes the hand more the longer the
+//   round trip. That b_base xdot is where the default stays above the TDPA (docs/performance.md).
+TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
+  const ForceStream stream = record_stream(data_dir() + "/config/scenarios/u_trap_escape.yaml", 8.0);
+  const auto specs = seeded_sweep(600, stream, 7331);
+  SmithPredictorParams<double> paper;
+  paper.k_assist = 1.0;
+  paper.k_escape = 0.25;
+  int free_runs = 0, printed_slower = 0, printed_free_runs = 0;
+  for (const bool paper_gains : {false, true}) {
+    double e_def[4] = {}, e_tdpa[4] = {};
+    int n[4] = {};
+    for (const HapticRunSpec& spec : specs) {
+      HapticRunSpec tdpa = spec;
+      tdpa.layer.damping.passivity_control = PassivityControl::tdpa;
+      tdpa.layer.damping.b_base = 0.0;
+      tdpa.layer.damping.b_max = 200.0;  // alpha up to 2 M_m / dt, as in imavm_bench_haptic
+      if (paper_gains) tdpa.layer.smith = paper;
+      const HapticRunResult base = run_haptic(tdpa);
+      const HapticRunResult def = run_haptic(spec);
+      if (!(base.rms_env_force_n > 0.0)) {
+        if (paper_gains) continue;         // (the paper's predictor renders its model's force even here)
+        EXPECT_EQ(base.rms_error_n, 0.0);  // the TDPA renders nothing in free motion
+        HapticRunSpec no_delay = spec;
+        no_delay.rtt = 0.0;
+        no_delay.variation = no_delay.jitter = no_delay.loss = 0.0;
+        const HapticRunResult def0 = run_haptic(no_delay);
+        // free motion at both round trips (without the delay the slave may reach a wall)
+        if (!(def.rms_env_force_n == 0.0 && def0.rms_env_force_n == 0.0)) continue;
+        ++free_runs;
+        EXPECT_EQ(def.rms_error_n, def0.rms_error_n) << "free motion, RTT " << spec.rtt;
+        if (spec.rtt < 0.2) continue;
+        ++printed_free_runs;
+        HapticRunSpec printed = spec, printed_no_delay = no_delay;
+        printed.layer.damping.force_scale = printed_no_delay.layer.damping.force_scale = 0.0;
+        if (run_haptic(printed).rms_error_n > 1.01 * run_haptic(printed_no_delay).rms_error_n)
+          ++printed_slower;
+        continue;
+      }
+      if (!base.passive()) continue;
+      const int q = std::min(3, int(4.0 * spec.rtt));
+      e_def[q] += def.rms_error_n;
+      e_tdpa[q] += base.rms_error_n;
+      ++n[q];
+    }
+    for (int q = 0; q < 4; ++q) {
+      ASSERT_GE(n[q], 10) << "round trips " << 0.25 * q << "-" << 0.25 * (q + 1) << " s";
+      EXPECT_LE(e_def[q] / n[q], e_tdpa[q] / n[q])
+          << (paper_gains ? "TDPA with the paper's predictor" : "TDPA, F* = received force")
+          << ", round trips " << 0.25 * q << "-" << 0.25 * (q + 1) << " s, " << n[q]
+          << " runs with a force where it is passive";
+    }
+  }
+  ASSERT_GE(free_runs, 50);  // the sweep has free motion in it (the stream's first 8 s, unreached walls)
+  EXPECT_EQ(printed_slower, printed_free_runs);  // Eq. (47) as printed: more drag at every such run
+  RecordProperty("free_motion_runs", free_runs);
 }
 
 // Eq. (45)'s Smith predictor against the force it is meant to anticipate. Where the environment
