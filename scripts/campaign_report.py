@@ -84,15 +84,29 @@ def stats(rows):
     rejoin = np.array([num(r.get("formation_rejoin_s", "nan")) for r in ok])
     out["rejoin_p95"] = float(np.percentile(rejoin, 95)) if np.isfinite(rejoin).all() else math.nan
     out["rejoin_max"] = float(rejoin.max()) if np.isfinite(rejoin).all() else math.nan
+    # with goal.formation_tolerance: the share of the runs that reached the goal in which the
+    # formation arrived too, and how long after the leader (none measured: nan)
+    goal_rows = [r for r in ok if r["success"] == "1"]
+    after = np.array([num(r.get("formation_arrival_s", "nan")) - num(r["time_to_goal_s"]) for r in goal_rows])
+    measured = bool(goal_rows) and bool(np.isfinite(after).any())
+    out["arrived"] = 100.0 * float(np.isfinite(after).mean()) if measured else math.nan
+    out["arrival_p95"] = float(np.percentile(after[np.isfinite(after)], 95)) if measured else math.nan
     return out
 
 
 HEAD = ("| {key} | runs | goal | contact-free | leader-obstacle | follower-obstacle | robot-robot | "
         "clearance median / p5 [m] | time to goal (median) [s] | escapes / run | stuck [s / run] | "
         "split [% of time] | split < 1 % of time | rejoin p95 / max [s] |")
+ARRIVAL_HEAD = " formation arrived / after the leader p95 [s] |"
 
 
-def fmt_row(label, s):
+def arrival(s):
+    if not math.isfinite(s.get("arrived", math.nan)):
+        return "not measured"
+    return "%.1f %% / %.1f" % (s["arrived"], s["arrival_p95"])
+
+
+def fmt_row(label, s, with_arrival=False):
     if s.get("completed", 0) == 0:
         return "| %s | %d | (no completed run) |" % (label, s["runs"])
     runs = "%d" % s["runs"] if s["completed"] == s["runs"] else "%d (%d completed)" % (s["runs"], s["completed"])
@@ -100,13 +114,17 @@ def fmt_row(label, s):
             "%.1f %% | %.1f / %.1f |") % (label, runs, s["goal"], s["contact_free"], s["leader_obstacle"],
                                           s["follower_obstacle"], s["robot_robot"], s["clear_med"], s["clear_p5"],
                                           s["ttg_med"], s["escapes"], s["stuck"], s["split_pct"], s["split_ok"],
-                                          s["rejoin_p95"], s["rejoin_max"])
+                                          s["rejoin_p95"], s["rejoin_max"]) + (" %s |" % arrival(s) if with_arrival else "")
 
 
 def table(key, groups):
-    lines = [HEAD.format(key=key), "|" + "---|" * (HEAD.count("|") - 1)]
-    for label, rows in groups:
-        lines.append(fmt_row(label, stats(rows)))
+    # the arrival column only where the campaign measured it (formation_tolerance)
+    st = [(label, stats(rows)) for label, rows in groups]
+    with_arrival = any(math.isfinite(x.get("arrived", math.nan)) for _, x in st)
+    head = HEAD.format(key=key) + (ARRIVAL_HEAD if with_arrival else "")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for label, x in st:
+        lines.append(fmt_row(label, x, with_arrival))
     return lines
 
 

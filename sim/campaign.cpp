@@ -67,6 +67,7 @@ const NumberKey kNumberKeys[] = {
     {"high_delay_fraction", &FamilySpec::high_delay_fraction, 0, 1, ""},
     {"duration_factor", &FamilySpec::duration_factor, 1, 20, ""},
     {"duration_extra", &FamilySpec::duration_extra, 0, 1000, "s"},
+    {"formation_tolerance", &FamilySpec::formation_tolerance, 0, 10, "m"},
 };
 
 std::string allowed_family_keys(bool with_identity) {
@@ -488,7 +489,9 @@ World generate_world(const CampaignSpec& c, long index) {
       << "], speed: " << fmt(speed) << ", reaction_time: " << fmt(reaction) << ", noise: " << fmt(noise)
       << ", force_yield: " << fmt(yield) << "}\n";
   }
-  y << "goal: {position: [" << fmt(goal_w.x()) << ", " << fmt(goal_w.y()) << "], radius: 1.0}\n";
+  y << "goal: {position: [" << fmt(goal_w.x()) << ", " << fmt(goal_w.y()) << "], radius: 1.0";
+  if (f.formation_tolerance > 0) y << ", formation_tolerance: " << fmt(f.formation_tolerance);
+  y << "}\n";
   y << "channel: {forward_delay: " << fmt(fwd) << ", backward_delay: " << fmt(bwd)
     << ", jitter: " << fmt(jitter) << ", loss: " << fmt(loss) << "}\n";
   y << "disturbance: {force: " << fmt(dforce) << ", torque: " << fmt(dtorque) << "}\n";

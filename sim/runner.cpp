@@ -42,6 +42,8 @@ const std::vector<SummaryFigure>& summary_figures() {
       {"stuck_time_s", K::real, [](R s) { return s.stuck_time_s; }},
       {"formation_split_s", K::real, [](R s) { return s.formation_split_s; }},
       {"formation_rejoin_s", K::real, [](R s) { return s.formation_rejoin_s; }},
+      {"formation_arrival_s", K::real,
+       [](R s) { return s.formation_arrival_s < 0 ? std::nan("") : s.formation_arrival_s; }},
       {"formation_rms_m", K::real, [](R s) { return s.formation_rms_m; }},
       {"escape_activations", K::integer, [](R s) { return double(s.escape_activations); }},
       {"max_haptic_force_n", K::real, [](R s) { return s.max_haptic_force_n; }},

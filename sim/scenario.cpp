@@ -290,6 +290,7 @@ YAML::Node resolved_tree(const Scenario& s) {
   if (s.has_goal) {
     n["goal"]["position"] = v2node(s.goal);
     n["goal"]["radius"] = s.goal_radius;
+    n["goal"]["formation_tolerance"] = s.formation_tolerance;
   }
   n["controller"] = s.controller.name;
   n["channel"]["forward_delay"] = s.forward_delay;
@@ -487,11 +488,14 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     }
   }
   if (const YAML::Node g = root["goal"]) {
-    r.map(g, "goal", {"position", "radius"});
+    r.map(g, "goal", {"position", "radius", "formation_tolerance"});
     if (!g["position"]) r.fail(g, "goal", "missing key 'position'");
     s.has_goal = true;
     s.goal = r.vec2(g["position"], "goal.position");
     if (g["radius"]) s.goal_radius = r.number(g["radius"], "goal.radius", 0, 100, true, false, "m");
+    if (g["formation_tolerance"])
+      s.formation_tolerance =
+          r.number(g["formation_tolerance"], "goal.formation_tolerance", 0, 100, false, false, "m");
   }
   if (root["controller"]) {
     const std::string c = r.text(root["controller"], "controller");

@@ -1,5 +1,6 @@
 #include "imavm_sim/slave_station.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -259,6 +260,13 @@ struct SlaveStation::Impl {
     if (sc.has_goal && !sum.success && (lp.p_W - sc.goal).norm() <= sc.goal_radius) {
       sum.success = true;
       sum.time_to_goal_s = t;
+      if (!(sc.formation_tolerance > 0.0)) stop_at = std::min(sc.duration, t + 2.0);
+    }
+    // goal.formation_tolerance: the run lasts until the formation has arrived too (every follower
+    // within the tolerance of its slot, none split from the leader), then 2 s
+    if (sum.success && sc.formation_tolerance > 0.0 && sum.formation_arrival_s < 0.0 && !split_now &&
+        std::all_of(f_err.begin() + 1, f_err.end(), [&](double e) { return e <= sc.formation_tolerance; })) {
+      sum.formation_arrival_s = t;
       stop_at = std::min(sc.duration, t + 2.0);
     }
     if (log_open) write_row(t, v_cmd, m, min_c);
@@ -306,6 +314,7 @@ struct SlaveStation::Impl {
     if (full && !brake && v_cmd.norm() > 0.05 && (p - old).norm() < 0.5) sum.stuck_time_s += tick;
     bool split = false;
     for (std::size_t i = 1; i < n && !split; ++i) split = clearance.segment_blocked(poses[i].head<2>(), p);
+    split_now = split;
     split_stretch_s = split ? split_stretch_s + tick : 0.0;
     if (split) sum.formation_split_s += tick;
     sum.formation_rejoin_s = std::max(sum.formation_rejoin_s, split_stretch_s);
@@ -435,6 +444,7 @@ struct SlaveStation::Impl {
   bool trail_slots = false;
   long formation_samples = 0;
   double split_stretch_s = 0;  ///< the split stretch in progress [s]
+  bool split_now = false;      ///< some follower split from the leader at the last control tick
   double path_len = 0;
   V2 last_leader;
   fs::path final_dir, tmp_dir;

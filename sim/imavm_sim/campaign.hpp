@@ -66,6 +66,8 @@ struct FamilySpec {
   Range disturbance_torque{0.0, 0.1};
   // run length: duration = duration_factor * goal_distance / speed + duration_extra
   double duration_factor = 1.8, duration_extra = 15.0;
+  // > 0: the run lasts until the formation has arrived too (Scenario::formation_tolerance) [m]
+  double formation_tolerance = 0.0;
 };
 
 struct CampaignSpec {

@@ -35,6 +35,10 @@ struct RunSummary {
   /// to rejoin (every follower in sight of the leader again) after it split; a split still open
   /// when the run ends counts to the end.
   double formation_rejoin_s = 0;
+  /// With goal.formation_tolerance > 0: when [s] the formation arrived after the leader reached the
+  /// goal (every follower within the tolerance of its slot and in sight of the leader); < 0: not
+  /// measured (tolerance 0) or not arrived when the run ended.
+  double formation_arrival_s = -1;
   double formation_rms_m = 0;
   int escape_activations = 0;
   double max_haptic_force_n = 0;

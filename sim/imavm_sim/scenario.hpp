@@ -80,6 +80,10 @@ struct Scenario {
   bool has_goal = false;
   V2 goal = V2::Zero();
   double goal_radius = 0.6;
+  /// > 0: the run lasts after the leader's goal until every follower is within this distance of
+  /// its slot and in sight of the leader (RunSummary::formation_arrival_s), then 2 s; 0: it ends
+  /// 2 s after the leader's goal [m].
+  double formation_tolerance = 0.0;
   StrategySpec controller = strategies::imavm;
   double forward_delay = 0.05, backward_delay = 0.05, jitter = 0.0, loss = 0.0;
   double delay_amplitude = 0.0, delay_period = 10.0;  ///< time-varying part of the delays [s]

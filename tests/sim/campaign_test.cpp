@@ -328,6 +328,56 @@ operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
   EXPECT_LT(t.formation_split_s, 25.0);
 }
 
+// goal.formation_tolerance: the run lasts after the leader's goal until the formation has arrived
+// (every follower within the tolerance of its slot and in sight of the leader), then 2 s. The
+// leader drives 4 m to its goal and stops, its follower starting 2 m off its slot: the formation
+// arrives after the leader and the run ends 2 s after that, one control tick at most; without
+// the tolerance it ends 2 s after the leader's goal, whatever the follower does. A follower held
+// behind a wall (the leader at its goal from the start) never arrives: the run lasts its duration.
+TEST(CampaignMetrics, AFormationToleranceRunsUntilTheFormationHasArrived) {
+  const fs::path dir = scratch("arrival");
+  const double tick = 0.05;
+  const fs::path drive = write(dir / "d.yaml", R"(name: drive
+duration: 40
+operator: {type: script, commands: [{t: 0, v: [0.5, 0.0]}, {t: 8, v: [0.0, 0.0]}]}
+formation: {followers: [{offset: [-1.2, 0.0]}]}
+goal: {position: [3.5, 0.0], radius: 0.3}
+)");
+  RunOptions opt;
+  opt.write = false;
+  const RunSummary plain = run_scenario(load_scenario(drive.string(), {}, kParams), opt);
+  ASSERT_TRUE(plain.success);
+  EXPECT_LT(plain.formation_arrival_s, 0.0);  // not measured
+  EXPECT_NEAR(plain.sim_time_s, plain.time_to_goal_s + 2.0, tick + 1e-9);
+  for (const double tol : {0.5, 0.1}) {
+    const RunSummary s = run_scenario(
+        load_scenario(drive.string(), {"goal.formation_tolerance=" + std::to_string(tol)}, kParams), opt);
+    ASSERT_TRUE(s.success) << tol;
+    EXPECT_DOUBLE_EQ(s.time_to_goal_s, plain.time_to_goal_s) << tol;  // nothing else changes before the goal
+    ASSERT_GE(s.formation_arrival_s, s.time_to_goal_s) << tol;
+    EXPECT_NEAR(s.sim_time_s, s.formation_arrival_s + 2.0, tick + 1e-9) << tol;
+    if (tol < 0.5) {  // a tighter tolerance is met no earlier
+      const RunSummary loose =
+          run_scenario(load_scenario(drive.string(), {"goal.formation_tolerance=0.5"}, kParams), opt);
+      EXPECT_GE(s.formation_arrival_s, loose.formation_arrival_s);
+    }
+  }
+  const fs::path held = write(dir / "h.yaml", R"(name: held
+duration: 12
+operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
+formation: {followers: [{offset: [-1.5, 0.0]}]}
+goal: {position: [0.0, 0.0], radius: 0.5, formation_tolerance: 0.5}
+world:
+  obstacles:
+    - {type: wall, points: [[-0.75, -1.0], [-0.75, 1.0]], thickness: 0.1}
+)");
+  const RunSummary h = run_scenario(load_scenario(held.string(), {}, kParams), opt);
+  ASSERT_TRUE(h.success);
+  EXPECT_LT(h.formation_arrival_s, 0.0);
+  EXPECT_NEAR(h.sim_time_s, 12.0, tick + 1e-9);
+  EXPECT_GE(h.formation_split_s, 12.0 - tick - 1e-9);
+}
+
 // The shipped smoke campaign (every family, every registered controller) runs without a failure, and the
 // shard/merge contract holds on it: shards 1/2 and 2/2, merged, give a results.csv byte-identical
 // to one run of the whole campaign on two processes; GNU parallel with three shards gives the same;

@@ -845,6 +845,8 @@ const Bad kBad[] = {
     {"name_with_a_quote", "name: 'a\"b'\n",
      "name: 'a\"b' is not allowed (allowed: 1 to 64 of A-Z a-z 0-9 _ - ."},
     {"robot_is_a_device", "robot: /dev/zero\n", "bad.yaml:1:8: robot: '/dev/zero' is not a regular file"},
+    {"negative_formation_tolerance", "goal: {position: [5, 0], formation_tolerance: -0.5}\n",
+     "bad.yaml:1:47: goal.formation_tolerance: -0.5 is out of range (allowed: [0, 100] m)"},
     {"goal_in_an_obstacle",
      "world:\n  obstacles:\n    - {type: box, center: [5, 0], size: [2, 2]}\ngoal: {position: [5.2, 0.3]}\n",
      "bad.yaml:4:18: goal.position: inside world.obstacles[0] (a box)"},
