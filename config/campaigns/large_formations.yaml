@@ -2,7 +2,7 @@
 # above formation.trail_max_followers), through clutter, past walls across the way and at U-traps,
 # with the standard campaign's operator, channel and disturbances. What the standard campaign's
 # twenty sixteen-follower worlds (clutter only) do not press: many robots squeezed between a wall
-# and each other.
+# and each other. Each run lasts until the formation has arrived, not only the leader.
 #
 #   imavm_campaign config/campaigns/large_formations.yaml --out out/large                  # tuning seeds
 #   imavm_campaign config/campaigns/large_formations.yaml --out out/large_held_out --seed 2000000
@@ -31,6 +31,10 @@ defaults:
   loss: [0.0, 0.05]
   disturbance_force: [0.0, 1.0]
   disturbance_torque: [0.0, 0.1]
+  # the run lasts until the formation has arrived too (every follower within 0.5 m of its slot and
+  # in sight of the leader), then 2 s, within the duration: what the rear rows do after the leader's
+  # goal is measured, not cut off
+  formation_tolerance: 0.5
 families:
   - {name: clutter, kind: clutter, count: 100}
   - {name: wall, kind: wall, count: 60, wall_length: [3, 10], obstacles: [0, 6]}
