@@ -158,7 +158,7 @@ DEVIATIONS = {
               "followers taking the leader's side (docs/equations.md point 47) keep the formation on one "
               "side. One ESCAPE since session 7: a pass past the trap resets the net-progress index "
               "(point 46). Since session 10 the followers' slots lie along the leader's trail "
-              "(docs/equations.md point 50) and the RMS is to those slots: 0.35 m (0.25 m before the torque "
+              "(docs/equations.md point 50) and the RMS is to those slots: 0.36 m (0.25 m before the torque "
               "loop's integral was bounded in session 14, point 58: a follower no longer catches up its "
               "lag by outrunning its reference; 0.41 m in session 10, "
               "before the followers stopped taking each other for obstacles, point 51; 0.24 m to the rigid "
@@ -183,8 +183,10 @@ DEVIATIONS = {
                      "ESCAPE takes over at the U opening and at the long wall (net progress stalls there, "
                      "point 42) where the paper stays assisted; in exchange the formation stays whole: "
                      "formation split time 16.5 -> 0 s (follower F1 used to go round the far end of the "
-                     "long wall); RMS 0.36 m to the slots along the leader's trail (point 50; 0.19 m before point "
-                     "58 bounded the torque loop's integral, 0.36 m in session 10, before point 51).",
+                     "long wall); RMS 0.23 m to the slots along the leader's trail (point 50; 0.36 m before point "
+                     "60 changed the damping the operator model feels, and with it the operator's path past the "
+                     "long wall; 0.19 m before point 58 bounded the torque loop's integral, 0.36 m in session 10, "
+                     "before point 51).",
     "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
                    "pillars. ESCAPE takes over at the U (as in u_trap); every follower stays on the "
                    "leader's side. Session 10 (slots along the leader's trail, point 50) left the "
