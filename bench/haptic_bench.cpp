@@ -99,6 +99,47 @@ struct Row {
   HapticRunResult r;
 };
 
+// One grid of the benchmark: the walls (stiffness [N/m], distance ahead of the slave [m]), the
+// spring [N/m], the two scenarios whose force streams are replayed, the hands and the first seed of
+// the channels. The standard grid chooses the default; the tuning and held-out grids are disjoint
+// from it (docs/performance.md).
+struct GridSpec {
+  double stiff_wall[2], soft_wall[2], spring;
+  const char* streams[2];
+  std::vector<HandModel> hands;
+  std::uint64_t seed0;
+};
+const GridSpec kStandard{{400.0, 0.1},
+                         {40.0, 0.1},
+                         4.0,
+                         {"u_trap_escape", "corridor"},
+                         {{"soft", 60.0, 0.5},
+                          {"medium", 150.0, 1.0},
+                          {"stiff", 400.0, 2.0},
+                          {"holding medium", 150.0, 1.0, true, 1.0},
+                          {"holding stiff", 400.0, 2.0, true, 1.0}},
+                         0};
+const GridSpec kTuning{{250.0, 0.15},
+                       {70.0, 0.05},
+                       2.5,
+                       {"comprehensive", "four_robots"},
+                       {{"soft", 90.0, 0.7},
+                        {"medium", 220.0, 1.5},
+                        {"stiff", 320.0, 1.2},
+                        {"holding soft", 90.0, 0.7, true, 0.8},
+                        {"holding stiff", 320.0, 1.2, true, 1.3}},
+                       10};
+const GridSpec kHeldOut{{320.0, 0.12},
+                        {55.0, 0.08},
+                        3.2,
+                        {"u_trap", "mapping"},
+                        {{"soft", 75.0, 0.6},
+                         {"medium", 180.0, 1.3},
+                         {"stiff", 360.0, 1.6},
+                         {"holding medium", 180.0, 1.3, true, 0.9},
+                         {"holding stiff", 360.0, 1.6, true, 1.2}},
+                        20};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -123,7 +164,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 100.0));
   app.add_option("--layers", only, "run only these layers (names separated by ';'; default: all)");
   CLI11_PARSE(app, argc, argv);
-  const bool tuning = grid == "tuning", held = grid == "held_out";
+  const GridSpec& g = grid == "tuning" ? kTuning : grid == "held_out" ? kHeldOut : kStandard;
   std::vector<HapticLayer> lay;
   for (const HapticLayer& l : layers(gammas, scales))
     if (only.empty() || (";" + only + ";").find(";" + l.name + ";") != std::string::npos) lay.push_back(l);
@@ -134,48 +175,17 @@ int main(int argc, char** argv) {
 
   const std::string dir = data_dir();
   std::fprintf(stderr, "recording force streams from the simulator...\n");
-  const char* stream_a = tuning ? "comprehensive" : held ? "u_trap" : "u_trap_escape";
-  const char* stream_b = tuning ? "four_robots" : held ? "mapping" : "corridor";
-  static const ForceStream u_trap = record_stream(dir + "/config/scenarios/" + stream_a + ".yaml", duration);
-  static const ForceStream corridor =
-      record_stream(dir + "/config/scenarios/" + stream_b + ".yaml", duration);
-
-  std::vector<HapticEnvironment> envs(5);
-  envs[0] = {"stiff wall", HapticEnvironment::Kind::wall,
-             tuning ? 250.0
-             : held ? 320.0
-                    : 400.0,
-             tuning ? 0.15
-             : held ? 0.12
-                    : 0.1,
-             nullptr};
-  envs[1] = {"soft wall", HapticEnvironment::Kind::wall,
-             tuning ? 70.0
-             : held ? 55.0
-                    : 40.0,
-             tuning ? 0.05
-             : held ? 0.08
-                    : 0.1,
-             nullptr};
-  envs[2] = {"spring", HapticEnvironment::Kind::spring, tuning ? 2.5 : held ? 3.2 : 4.0, 0.0, nullptr};
-  envs[3] = {std::string("stream ") + stream_a, HapticEnvironment::Kind::stream, 0.0, 0.0, &u_trap};
-  envs[4] = {std::string("stream ") + stream_b, HapticEnvironment::Kind::stream, 0.0, 0.0, &corridor};
-  const std::vector<HandModel> hands =
-      tuning ? std::vector<HandModel>{{"soft", 90.0, 0.7},
-                                      {"medium", 220.0, 1.5},
-                                      {"stiff", 320.0, 1.2},
-                                      {"holding soft", 90.0, 0.7, true, 0.8},
-                                      {"holding stiff", 320.0, 1.2, true, 1.3}}
-      : held ? std::vector<HandModel>{{"soft", 75.0, 0.6},
-                                      {"medium", 180.0, 1.3},
-                                      {"stiff", 360.0, 1.6},
-                                      {"holding medium", 180.0, 1.3, true, 0.9},
-                                      {"holding stiff", 360.0, 1.6, true, 1.2}}
-             : std::vector<HandModel>{{"soft", 60.0, 0.5},
-                                      {"medium", 150.0, 1.0},
-                                      {"stiff", 400.0, 2.0},
-                                      {"holding medium", 150.0, 1.0, true, 1.0},
-                                      {"holding stiff", 400.0, 2.0, true, 1.0}};
+  static const ForceStream stream_a =
+      record_stream(dir + "/config/scenarios/" + g.streams[0] + ".yaml", duration);
+  static const ForceStream stream_b =
+      record_stream(dir + "/config/scenarios/" + g.streams[1] + ".yaml", duration);
+  const std::vector<HapticEnvironment> envs = {
+      {"stiff wall", HapticEnvironment::Kind::wall, g.stiff_wall[0], g.stiff_wall[1], nullptr},
+      {"soft wall", HapticEnvironment::Kind::wall, g.soft_wall[0], g.soft_wall[1], nullptr},
+      {"spring", HapticEnvironment::Kind::spring, g.spring, 0.0, nullptr},
+      {std::string("stream ") + g.streams[0], HapticEnvironment::Kind::stream, 0.0, 0.0, &stream_a},
+      {std::string("stream ") + g.streams[1], HapticEnvironment::Kind::stream, 0.0, 0.0, &stream_b}};
+  const std::vector<HandModel>& hands = g.hands;
   const std::vector<double> rtts = {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
   // channels, and the real device against the master's model of it (Eq. (10)): nominal, or a
   // device with 60 % of the modelled damping and 120 % of the modelled mass
@@ -185,7 +195,7 @@ int main(int argc, char** argv) {
     std::uint64_t seed;
     double damping_scale, mass_scale;
   };
-  const std::uint64_t s0 = tuning ? 10 : held ? 20 : 0;  // each grid's channels draw other streams
+  const std::uint64_t s0 = g.seed0;
   const std::vector<ChannelCase> channels = {{"constant", 0.0, 0.0, 0.0, s0 + 1, 1.0, 1.0},
                                              {"varying/seed1", 0.2, 0.01, 0.05, s0 + 1, 1.0, 1.0},
                                              {"varying/seed2", 0.2, 0.01, 0.05, s0 + 2, 1.0, 1.0},
@@ -331,7 +341,7 @@ int main(int argc, char** argv) {
   std::printf(
       "\nSmith predictor (45) on the recorded streams (RMS distance to the slave's present force):\n");
   std::printf("%-16s %12s %14s %14s\n", "stream", "F_recv [N]", "F*, K=K_h [N]", "F*, K=0 [N]");
-  for (const ForceStream* st : {&u_trap, &corridor}) {
+  for (const ForceStream* st : {&stream_a, &stream_b}) {
     double e_recv = 0, e_paper = 0, e_zero = 0;
     SmithPredictorParams<double> paper;
     paper.k_assist = 1.0;
