@@ -88,9 +88,10 @@ def stats(rows):
     # formation arrived too, and how long after the leader (none measured: nan)
     goal_rows = [r for r in ok if r["success"] == "1"]
     after = np.array([num(r.get("formation_arrival_s", "nan")) - num(r["time_to_goal_s"]) for r in goal_rows])
-    measured = bool(goal_rows) and bool(np.isfinite(after).any())
-    out["arrived"] = 100.0 * float(np.isfinite(after).mean()) if measured else math.nan
-    out["arrival_p95"] = float(np.percentile(after[np.isfinite(after)], 95)) if measured else math.nan
+    arrived = np.isfinite(after)
+    out["arrival_measured"] = bool(arrived.any())
+    out["arrived"] = 100.0 * float(arrived.mean()) if goal_rows else math.nan
+    out["arrival_p95"] = float(np.percentile(after[arrived], 95)) if arrived.any() else math.nan
     return out
 
 
@@ -102,7 +103,9 @@ ARRIVAL_HEAD = " formation arrived / after the leader p95 [s] |"
 
 def arrival(s):
     if not math.isfinite(s.get("arrived", math.nan)):
-        return "not measured"
+        return "(no goal reached)"
+    if not math.isfinite(s["arrival_p95"]):
+        return "%.1f %% / -" % s["arrived"]
     return "%.1f %% / %.1f" % (s["arrived"], s["arrival_p95"])
 
 
@@ -120,7 +123,7 @@ def fmt_row(label, s, with_arrival=False):
 def table(key, groups):
     # the arrival column only where the campaign measured it (formation_tolerance)
     st = [(label, stats(rows)) for label, rows in groups]
-    with_arrival = any(math.isfinite(x.get("arrived", math.nan)) for _, x in st)
+    with_arrival = any(x.get("arrival_measured", False) for _, x in st)
     head = HEAD.format(key=key) + (ARRIVAL_HEAD if with_arrival else "")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for label, x in st:
