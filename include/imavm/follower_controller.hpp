@@ -48,8 +48,8 @@ struct LeaderState {
   Vec2<S> v_W = Vec2<S>::Zero();  ///< v_L of Eq. (17), world frame.
   S omega = S(0);                 ///< omega_L [rad/s].
   S sigma = S(1);                 ///< Current formation scaling.
-  int k_chi = 0;                  ///< The leader's side (Eq. (19)) while an obstacle is in its range,
-                                  ///< else 0: the followers turn the same way (docs/equations.md point 47).
+  int k_chi = 0;                  ///< The side the leader last took (Eq. (19)), 0: not known: the
+                                  ///< followers turn the same way (docs/equations.md points 47, 61).
   /// The leader's velocity before its safety filter (Eq. (39)); NaN when not known. Where it
   /// backs up towards the followers they give way along the trail (point 50).
   Vec2<S> v_nominal_W = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());

@@ -132,7 +132,9 @@ class FormationController {
     ls_.v_W = lo_.v_L_W;
     ls_.omega = in.velocities[0](2);
     ls_.sigma = lo_.sigma;
-    ls_.k_chi = lo_.field.has_obstacle() ? lo_.k_chi : 0;
+    // point 61: the side the leader last took, also once its obstacle is out of its range (the rear
+    // rows of a large formation reach the obstacle after the leader has left it)
+    ls_.k_chi = lo_.k_chi;
     if (std::isfinite(lo_.w_obs)) ls_.w_obs = lo_.w_obs;
     if (!std::isnan(lo_.w_ahead)) ls_.w_ahead = lo_.w_ahead;
     ls_.v_nominal_W = lo_.v_nominal_W;

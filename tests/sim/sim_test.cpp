@@ -312,18 +312,17 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 
 // Formation-level passage choice (issue 14): a wall across the path and an open U-trap, both
 // wider than any of the formations, off the leader's line so that one end is nearer; a naive
-// goal-seeking operator behind them. Every follower passes the obstacle by the same end as the
-// leader, and nobody touches anything: with 1, 2 and 4 followers at the U-trap and at the wall,
-// for operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on these scenarios). The
-// slots are laid along the leader's trail (docs/equations.md point 50); with the rigid slots of
-// Eq. (16) the rear-right one of 4 went round the other end. The 16-follower grid keeps Eq. (16)
-// (formation.trail_max_followers) and reaches the goal at both without a contact, but its sides are
-// not asserted: over operator seeds 3-8, two of it go round the wall's other end in one seed of
-// six, and at the U-trap one of sixteen in one seed of six (seed 3, since the bounded integral of
-// point 58; none before it); and the run ends 2 s after the leader's goal with 7-9 of the sixteen
-// still short of the wall (x < 8) in every seed, one at the U-trap in one seed (the grid's rear
-// rows queue at the wall's end). The trail for sixteen puts all on the leader's side at the wall
-// but leaves seven in the U-trap (issue 14).
+// goal-seeking operator behind them; each run lasts until the formation has arrived
+// (goal.formation_tolerance). Every follower passes the obstacle by the same end as the leader,
+// and nobody touches anything: with 1, 2 and 4 followers at the U-trap and at the wall, for
+// operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on these scenarios). The slots
+// are laid along the leader's trail (docs/equations.md point 50); with the rigid slots of Eq. (16)
+// the rear-right one of 4 went round the other end. The 16-follower grid keeps Eq. (16)
+// (formation.trail_max_followers): at the wall none of it goes round the other end (the followers
+// keep the side the leader last took, point 61; before it two to five of sixteen did in 16 of
+// operator seeds 1-20 once the leader had passed), though one to three of the rear rows are still
+// short of the wall when the run ends in 12 seeds of 20; at the U-trap its sides are not asserted:
+// one or two of the rear rows (f9, f13, f14) take the other side in 7 seeds of 20 (issue 14).
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
       {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
@@ -346,7 +345,7 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
           << obstacle
           << "operator: {type: goal, goal: [18.0, 0.0], speed: 0.5, reaction_time: 0.3, noise: 0.02, "
              "force_yield: 0.3}\n"
-          << "goal: {position: [18.0, 0.0], radius: 1.5}\ncontroller: imavm\n"
+          << "goal: {position: [18.0, 0.0], radius: 1.5, formation_tolerance: 0.5}\ncontroller: imavm\n"
           << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
         const fs::path out =
             scratch("side_" + kind + std::to_string(offsets.size()) + "_s" + std::to_string(seed));
@@ -368,7 +367,14 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
         };
         const int leader = side("leader");
         ASSERT_NE(leader, 0) << what;
-        if (offsets.size() > 4) continue;  // see above
+        if (offsets.size() > 4) {  // see above: at the wall nobody round the other end
+          if (kind == "wall") {
+            for (std::size_t i = 1; i <= offsets.size(); ++i) {
+              EXPECT_NE(side("f" + std::to_string(i)), -leader) << what << ": f" << i;
+            }
+          }
+          continue;
+        }
         for (std::size_t i = 1; i <= offsets.size(); ++i)
           EXPECT_EQ(side("f" + std::to_string(i)), leader) << what << ": f" << i;
       }
