@@ -264,7 +264,8 @@ struct SlaveStation::Impl {
     }
     // goal.formation_tolerance: the run lasts until the formation has arrived too (every follower
     // within the tolerance of its slot, none split from the leader), then 2 s
-    if (sum.success && sc.formation_tolerance > 0.0 && sum.formation_arrival_s < 0.0 && !split_now &&
+    if (sum.success && sc.formation_tolerance > 0.0 && sum.formation_arrival_s < 0.0 &&
+        !(split_stretch_s > 0.0) &&
         std::all_of(f_err.begin() + 1, f_err.end(), [&](double e) { return e <= sc.formation_tolerance; })) {
       sum.formation_arrival_s = t;
       stop_at = std::min(sc.duration, t + 2.0);
@@ -314,7 +315,6 @@ struct SlaveStation::Impl {
     if (full && !brake && v_cmd.norm() > 0.05 && (p - old).norm() < 0.5) sum.stuck_time_s += tick;
     bool split = false;
     for (std::size_t i = 1; i < n && !split; ++i) split = clearance.segment_blocked(poses[i].head<2>(), p);
-    split_now = split;
     split_stretch_s = split ? split_stretch_s + tick : 0.0;
     if (split) sum.formation_split_s += tick;
     sum.formation_rejoin_s = std::max(sum.formation_rejoin_s, split_stretch_s);
@@ -443,8 +443,7 @@ struct SlaveStation::Impl {
   std::vector<V2> slot;  ///< each follower's latest slot (point 50)
   bool trail_slots = false;
   long formation_samples = 0;
-  double split_stretch_s = 0;  ///< the split stretch in progress [s]
-  bool split_now = false;      ///< some follower split from the leader at the last control tick
+  double split_stretch_s = 0;  ///< the split stretch in progress [s] (> 0: split at the last tick)
   double path_len = 0;
   V2 last_leader;
   fs::path final_dir, tmp_dir;

@@ -101,17 +101,20 @@ TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
   paper.k_assist = 1.0;
   paper.k_escape = 0.25;
   int free_runs = 0, printed_slower = 0, printed_free_runs = 0;
+  std::vector<HapticRunResult> defaults;  // the default's runs, the same against both baselines
+  for (const HapticRunSpec& spec : specs) defaults.push_back(run_haptic(spec));
   for (const bool paper_gains : {false, true}) {
     double e_def[4] = {}, e_tdpa[4] = {};
     int n[4] = {};
-    for (const HapticRunSpec& spec : specs) {
+    for (std::size_t k = 0; k < specs.size(); ++k) {
+      const HapticRunSpec& spec = specs[k];
       HapticRunSpec tdpa = spec;
       tdpa.layer.damping.passivity_control = PassivityControl::tdpa;
       tdpa.layer.damping.b_base = 0.0;
       tdpa.layer.damping.b_max = 200.0;  // alpha up to 2 M_m / dt, as in imavm_bench_haptic
       if (paper_gains) tdpa.layer.smith = paper;
       const HapticRunResult base = run_haptic(tdpa);
-      const HapticRunResult def = run_haptic(spec);
+      const HapticRunResult& def = defaults[k];
       if (!(base.rms_env_force_n > 0.0)) {
         if (paper_gains) continue;         // (the paper's predictor renders its model's force even here)
         EXPECT_EQ(base.rms_error_n, 0.0);  // the TDPA renders nothing in free motion
