@@ -100,6 +100,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("formation.max_speed", "m/s", s.leader.formation.max_speed),
       IMAVM_P("formation.trail", "", s.leader.formation.trail),
       IMAVM_P("formation.trail_max_followers", "", s.leader.formation.trail_max_followers),
+      IMAVM_P("formation.trail_sight", "", s.leader.formation.trail_sight),
       IMAVM_P("formation.trail_spacing", "m", s.leader.formation.trail_spacing),
       IMAVM_P("formation.trail_erase", "m", s.leader.formation.trail_erase),
       IMAVM_P("formation.trail_chord", "m", s.leader.formation.trail_chord),

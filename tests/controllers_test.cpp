@@ -395,9 +395,11 @@ TEST(FollowerController, ConvergesToItsSlotOnTheDynamicModel) {
 /// leader at `leader` moving at `v_L` (with side `k_chi`, 0: none).
 FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L,
                                           int k_chi = 0) {
-  // the slot of Eq. (16) as printed: these tests are of Eqs. (51)-(53) and point 47 on it
+  // the slot of Eq. (16) as printed, no trail in sight (point 62): these tests are of Eqs.
+  // (51)-(53) and point 47 on it
   FollowerParams<double> fp;
   fp.formation.trail = 0;
+  fp.formation.trail_sight = 0;
   FollowerController<double> f(fp);
   const Pose2<double> me = pose(0.0, 0.0);
   f.reset(me);

@@ -177,5 +177,52 @@ TEST(LeaderTrail, AFollowerGivesWayToALeaderBackingUp) {
   }
 }
 
+// Point 62: a formation that keeps Eq. (16)'s slots (formation.trail = 0 here, as a formation of
+// more than trail_max_followers has it) steers a follower whose slot is out of sight for the
+// leader's trail. The leader drove along y = 0 through a 1.2 m gap in a wall at x = 0 and stands
+// at (2, 0); the follower's slot (0.8, -1.8) lies beyond the wall, the follower at (-1, -1.8)
+// before it. With the rule it steers for the gap's mouth on the leader's trail, this side of the
+// wall and in sight of it, at full gain; without it (trail_sight = 0) it pulls at its slot across
+// the wall. Through the gap, the slot in sight, its reference is Eq. (16)'s exactly.
+TEST(LeaderTrail, AHiddenEquation16SlotSteersForTheTrailInSight) {
+  World w;
+  w.segments.push_back({{0.0, 0.6}, {0.0, 6.0}});
+  w.segments.push_back({{0.0, -0.6}, {0.0, -6.0}});
+  auto run = [&](double sight, const Pose2<double>& me) {
+    FollowerParams<double> fp;
+    fp.formation.trail = 0;
+    fp.formation.trail_sight = sight;
+    fp.offset = V2(-1.2, -1.8);
+    FollowerController<double> f(fp);
+    f.reset(me);
+    const Scan sc = make_scan(w, me);
+    FollowerOutput<double> o;
+    for (double x = -8.0; x <= 2.0 + 1e-9; x += 0.1) {
+      FollowerInput<double> in;
+      in.scan = sc.view();
+      in.pose = me;
+      in.leader.pose = pose(x, 0.0);
+      in.leader.v_W = V2(0.5, 0.0);
+      o = f.step_formation(in);
+    }
+    EXPECT_TRUE(is_ok(o.status));
+    return o;
+  };
+  const V2 slot = desired_position(V2(2.0, 0.0), 0.0, 1.0, V2(-1.2, -1.8));
+  const FollowerOutput<double> with = run(1.0, pose(-1.0, -1.8)), without = run(0.0, pose(-1.0, -1.8));
+  EXPECT_LE((without.p_ref_W - slot).norm(), 1e-12);
+  EXPECT_FALSE(without.on_trail);
+  EXPECT_LE((with.p_d_W - slot).norm(), 1e-12);  // the slot is still Eq. (16)'s
+  EXPECT_TRUE(with.on_trail);
+  EXPECT_LT(std::abs(with.p_ref_W.y()), 0.05);  // on the leader's way ...
+  EXPECT_LT(with.p_ref_W.x(), 0.0);             // ... this side of the wall ...
+  EXPECT_GT(with.p_ref_W.x(), -1.0);            // ... at the gap's mouth, not back along the trail
+  EXPECT_EQ(with.k_p_star, FollowerParams<double>{}.formation.k_p);
+  EXPECT_GT(with.v_safe_W.y(), 0.0);  // towards the gap
+  const FollowerOutput<double> through = run(1.0, pose(1.0, -1.0));
+  EXPECT_FALSE(through.on_trail);
+  EXPECT_LE((through.p_ref_W - slot).norm(), 1e-12);
+}
+
 }  // namespace
 }  // namespace imavm::test

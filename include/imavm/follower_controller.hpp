@@ -131,14 +131,16 @@ class FollowerController {
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
     const bool on_trail = p_.strategy.trail && p_.formation.trail == S(1);
+    const bool sight = !on_trail && p_.strategy.trail && p_.formation.trail_sight == S(1);
     if (on_trail) {
       trail_slot(L, in.pose.p_W, o);
     } else {
       o.p_d_W = o.p_ref_W = desired_position(L.pose.p_W, L.pose.theta, sigma, p_.offset);
       o.v_ff_W = feedforward_velocity(L.v_W, L.omega, L.pose.theta, sigma, p_.offset);
+      if (sight) sight_of_trail(L, in.pose.p_W, o);
     }
     o.e_p_W = o.p_ref_W - in.pose.p_W;
-    if (on_trail) give_way(L, in.pose.p_W, o);
+    if (on_trail || sight) give_way(L, in.pose.p_W, o);
     const S theta_h = heading_.update(Vec2<S>(o.v_ff_W + p_.formation.k_p * o.e_p_W), in.pose.theta);
     o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);
     if (!p_.strategy.compliant_gain) {
@@ -221,10 +223,7 @@ class FollowerController {
     S sig;
     bool narrow_ahead;
     trail_.scan(S(0), std::max(s_form, s_col) + f.trail_lookahead, sig, narrow_ahead);
-    const auto& pts = perception_.augmented();
-    auto clear = [&](const Vec2<S>& a, const Vec2<S>& b) {
-      return segment_clear(a, b, pts.data(), pts.size(), f.trail_clearance);
-    };
+    auto clear = [this](const Vec2<S>& a, const Vec2<S>& b) { return way_clear(a, b); };
     // the slot laid off the trail at arc length a, lateral offset l: off the trail only as far as
     // the way there is clear (the trail itself is: the leader passed) and the leader stays in
     // sight from the slot; returns the lateral offset kept
@@ -268,8 +267,59 @@ class FollowerController {
     o.v_ff_W = s_dot * q.t_W;
     o.column = column_;
     o.p_ref_W = o.p_d_W;
-    // slot hidden: steer for the point of the trail in sight that is nearest the slot, looking
-    // back along the trail as far as the point nearest the follower (at most 20 looks a step)
+    steer_in_sight(p_i, s, s_dot, o);
+  }
+
+  /// Point 62: a formation that keeps Eq. (16)'s slots (more followers than
+  /// trail_max_followers) still records the leader's trail, and a follower whose slot is out of
+  /// sight (the way there not clear of the obstacle points by trail_clearance) follows the trail
+  /// instead of finding its own way round: from the trail's point nearest the follower it looks
+  /// forward, towards the leader, one trail_spacing at a time (at most 40 looks, never past the
+  /// slot's arc length), and steers for the last point in sight before the first one hidden, at
+  /// the leader's speed along its trail. The target always lies ahead along the leader's way, so
+  /// a follower left in a dead end the leader backed out of walks out along the trail rather than
+  /// waiting at the point nearest it. In sight, the slot and feedforward are Eq. (16)-(17)'s,
+  /// untouched.
+  void sight_of_trail(const LeaderState<S>& L, const Vec2<S>& p_i, FollowerOutput<S>& o) {
+    const FormationParams<S>& f = p_.formation;
+    const S s_form = std::max(-p_.offset.x(), S(0));
+    trail_.update(L.pose.p_W, L.pose.theta, L.sigma, false, f.trail_spacing, f.trail_erase,
+                  s_form + S(2) * f.column_spacing);
+    auto clear = [this](const Vec2<S>& a, const Vec2<S>& b) { return way_clear(a, b); };
+    if (clear(p_i, o.p_d_W)) return;
+    const S s_self = trail_.nearest_arc(p_i, s_form + S(50));
+    bool seen = false;
+    TrailSample<S> target;
+    for (int k = 0; k < 40; ++k) {
+      const S a = s_self - S(k) * f.trail_spacing;
+      if (a < s_form && k > 0) break;
+      const TrailSample<S> w = trail_.sample(std::max(a, S(0)), f.trail_chord);
+      if (!clear(p_i, w.p_W)) {
+        if (seen) break;
+        continue;
+      }
+      seen = true;
+      target = w;
+    }
+    if (!seen) return;
+    const Vec2<S> t = trail_.sample(S(0), f.trail_chord).t_W;
+    S s_dot = L.v_W.dot(t);
+    if (L.v_nominal_W.allFinite()) s_dot = std::min(s_dot, L.v_nominal_W.dot(t));
+    o.p_ref_W = target.p_W;
+    const Vec2<S> e = target.p_W - p_i;
+    const S len = e.norm();
+    o.v_ff_W = len > S(1e-6) ? Vec2<S>(std::max(s_dot, S(0)) * e / len)
+                             : Vec2<S>(std::max(s_dot, S(0)) * target.t_W);
+    o.on_trail = true;
+  }
+
+  /// Point 50: the trail slot o.p_d_W hidden (the way there not clear of the obstacle points by
+  /// trail_clearance), steer for the point of the trail in sight that is nearest the slot, from
+  /// its arc length s looking back along the trail as far as the point nearest the follower (at
+  /// most 20 looks a step), at the leader's speed along its trail, s_dot.
+  void steer_in_sight(const Vec2<S>& p_i, S s, S s_dot, FollowerOutput<S>& o) const {
+    const FormationParams<S>& f = p_.formation;
+    auto clear = [this](const Vec2<S>& a, const Vec2<S>& b) { return way_clear(a, b); };
     if (clear(p_i, o.p_d_W)) return;
     const S s_self = trail_.nearest_arc(p_i, s + S(50));
     const S stride = std::max((s_self - s) / S(20), S(0.25));
@@ -301,6 +351,13 @@ class FollowerController {
     o.v_ff_W = L.v_nominal_W;
     o.e_p_W -= std::min(o.e_p_W.dot(u), S(0)) * u;
     o.giving_way = true;
+  }
+
+  /// Whether the straight way from a to b is clear of this step's obstacle points by
+  /// formation.trail_clearance (points 50, 62).
+  bool way_clear(const Vec2<S>& a, const Vec2<S>& b) const {
+    const auto& pts = perception_.augmented();
+    return segment_clear(a, b, pts.data(), pts.size(), p_.formation.trail_clearance);
   }
 
   FollowerOutput<S>& safe(FollowerOutput<S>& o, Status st) {

@@ -93,7 +93,10 @@ class FormationController {
       FollowerParams<S> fp = p.follower_params();
       fp.offset = p.offsets[i];
       fp.column_arc = arcs[i];
-      if (!trail_) fp.formation.trail = S(0);  // Eq. (16) for the whole formation
+      if (!trail_) {  // Eq. (16) for the whole formation; with trail = 0 as printed, no sight rule
+        if (fp.formation.trail == S(0)) fp.formation.trail_sight = S(0);
+        fp.formation.trail = S(0);
+      }
       followers_.emplace_back(fp);
     }
   }

@@ -367,10 +367,10 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
         };
         const int leader = side("leader");
         ASSERT_NE(leader, 0) << what;
-        if (offsets.size() > 4) {  // see above: at the wall nobody round the other end
+        if (offsets.size() > 4) {  // see above: at the wall everybody past, on the leader's side
           if (kind == "wall") {
             for (std::size_t i = 1; i <= offsets.size(); ++i) {
-              EXPECT_NE(side("f" + std::to_string(i)), -leader) << what << ": f" << i;
+              EXPECT_EQ(side("f" + std::to_string(i)), leader) << what << ": f" << i;
             }
           }
           continue;
