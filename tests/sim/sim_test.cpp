@@ -318,11 +318,13 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 // operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on these scenarios). The slots
 // are laid along the leader's trail (docs/equations.md point 50); with the rigid slots of Eq. (16)
 // the rear-right one of 4 went round the other end. The 16-follower grid keeps Eq. (16)
-// (formation.trail_max_followers): at the wall none of it goes round the other end (the followers
-// keep the side the leader last took, point 61; before it two to five of sixteen did in 16 of
-// operator seeds 1-20 once the leader had passed), though one to three of the rear rows are still
-// short of the wall when the run ends in 12 seeds of 20; at the U-trap its sides are not asserted:
-// one or two of the rear rows (f9, f13, f14) take the other side in 7 seeds of 20 (issue 14).
+// (formation.trail_max_followers): at the wall every follower gets past on the leader's side. It
+// keeps the side the leader last took (point 61; before it two to five of sixteen went round the
+// other end in 16 of operator seeds 1-20), and a follower whose slot is hidden follows the
+// leader's trail (point 62; before it one to three of the rear rows, here f13-f15, were still
+// short of the wall when the run ended in 12 seeds of 20). At the U-trap its sides are not
+// asserted: f13 takes the other side in 5 seeds of 20, and one to four followers are still inside
+// the trap's mouth after 110 s in 6 (issue 14).
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
       {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
