@@ -73,7 +73,7 @@ formation:
   max_speed: 1.2  # m/s
   trail: 1
   trail_max_followers: 8
-  trail_sight: 1
+  trail_sight: 0
   trail_spacing: 0.2  # m
   trail_erase: 0.3  # m
   trail_chord: 0.5  # m

@@ -32,11 +32,12 @@ struct FormationParams {
   S trail = S(1);                ///< 1: slots along the leader's trail; 0: Eq. (16) as printed (rigid).
   S trail_max_followers = S(8);  ///< Formations of more followers keep Eq. (16) (a file of many
                                  ///< lengths must back out whole from a dead end), >= 0.
-  S trail_sight = S(1);        ///< 1: in a formation that keeps Eq. (16) with trail = 1 (more followers than
-                               ///< trail_max_followers), a follower whose slot is out of sight steers for
-                               ///< the leader's trail (point 62); 0: it finds its own way round.
-  S trail_spacing = S(0.2);    ///< A trail point is kept every this much of the leader's travel [m], > 0.
-  S trail_erase = S(0.3);      ///< The leader back within this of its trail cuts the loop [m], > 0.
+  S trail_sight = S(0);          ///< 1: in a formation that keeps Eq. (16) with trail = 1 (more followers
+                                 ///< than trail_max_followers), a follower whose slot is out of sight
+                                 ///< follows the leader's trail (point 62); 0 (the default, point 62
+                                 ///< says why): it finds its own way round.
+  S trail_spacing = S(0.2);      ///< A trail point is kept every this much of the leader's travel [m], > 0.
+  S trail_erase = S(0.3);        ///< The leader back within this of its trail cuts the loop [m], > 0.
   S trail_chord = S(0.5);      ///< Half chord of the trail's tangent [m], > 0: smooths the leader's chatter.
   S trail_lookahead = S(1.0);  ///< A follower compresses / closes up for what the trail meets this far
                                ///< ahead of its slot [m], >= 0.

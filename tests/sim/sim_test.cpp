@@ -320,11 +320,11 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 // the rear-right one of 4 went round the other end. The 16-follower grid keeps Eq. (16)
 // (formation.trail_max_followers): at the wall every follower gets past on the leader's side. It
 // keeps the side the leader last took (point 61; before it two to five of sixteen went round the
-// other end in 16 of operator seeds 1-20), and a follower whose slot is hidden follows the
-// leader's trail (point 62; before it one to three of the rear rows, here f13-f15, were still
-// short of the wall when the run ended in 12 seeds of 20). At the U-trap its sides are not
-// asserted: f13 takes the other side in 5 seeds of 20, and one to four followers are still inside
-// the trap's mouth after 110 s in 6 (issue 14).
+// other end in 16 of operator seeds 1-20), and, with formation.trail_sight: 1 (point 62, opt-in),
+// a follower whose slot is hidden follows the leader's trail (without it one to three of the rear
+// rows, here f13-f15, were still short of the wall when the run ended in 12 seeds of 20). At the
+// U-trap its sides are not asserted: f13 takes the other side in 5 seeds of 20, and one to four
+// followers are still inside the trap's mouth after 110 s in 6 (issue 14).
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
       {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
@@ -349,6 +349,7 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
              "force_yield: 0.3}\n"
           << "goal: {position: [18.0, 0.0], radius: 1.5, formation_tolerance: 0.5}\ncontroller: imavm\n"
           << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
+        if (offsets.size() > 4) y << "params: {formation: {trail_sight: 1}}\n";  // point 62, opt-in
         const fs::path out =
             scratch("side_" + kind + std::to_string(offsets.size()) + "_s" + std::to_string(seed));
         const RunSummary sum = run_text(y.str(), out);
