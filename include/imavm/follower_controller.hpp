@@ -262,8 +262,7 @@ class FollowerController {
       lateral = lay(s, (S(1) - column_) * sigma * p_.offset.y(), q, base, left);
     }
     o.p_d_W = base + lateral * left;
-    S s_dot = L.v_W.dot(lead.t_W);
-    if (L.v_nominal_W.allFinite()) s_dot = std::min(s_dot, L.v_nominal_W.dot(lead.t_W));
+    const S s_dot = trail_speed(L, lead.t_W);
     o.v_ff_W = s_dot * q.t_W;
     o.column = column_;
     o.p_ref_W = o.p_d_W;
@@ -301,16 +300,7 @@ class FollowerController {
       seen = true;
       target = w;
     }
-    if (!seen) return;
-    const Vec2<S> t = trail_.sample(S(0), f.trail_chord).t_W;
-    S s_dot = L.v_W.dot(t);
-    if (L.v_nominal_W.allFinite()) s_dot = std::min(s_dot, L.v_nominal_W.dot(t));
-    o.p_ref_W = target.p_W;
-    const Vec2<S> e = target.p_W - p_i;
-    const S len = e.norm();
-    o.v_ff_W = len > S(1e-6) ? Vec2<S>(std::max(s_dot, S(0)) * e / len)
-                             : Vec2<S>(std::max(s_dot, S(0)) * target.t_W);
-    o.on_trail = true;
+    if (seen) steer_for(target, p_i, trail_speed(L, trail_.sample(S(0), f.trail_chord).t_W), o);
   }
 
   /// Point 50: the trail slot o.p_d_W hidden (the way there not clear of the obstacle points by
@@ -326,14 +316,27 @@ class FollowerController {
     for (S a = s; a <= s_self + stride; a += stride) {
       const TrailSample<S> w = trail_.sample(std::min(a, s_self), f.trail_chord);
       if (!clear(p_i, w.p_W)) continue;
-      o.p_ref_W = w.p_W;
-      const Vec2<S> e = w.p_W - p_i;
-      const S len = e.norm();
-      o.v_ff_W =
-          len > S(1e-6) ? Vec2<S>(std::max(s_dot, S(0)) * e / len) : Vec2<S>(std::max(s_dot, S(0)) * w.t_W);
-      o.on_trail = true;
+      steer_for(w, p_i, s_dot, o);
       return;
     }
+  }
+
+  /// The leader's speed along its trail's tangent t at the leader: the smaller of its actual and
+  /// its nominal (before its safety filter) speed, so that a leader that means to back up towards
+  /// the followers, and is held by them, has them give way (points 50, 62).
+  static S trail_speed(const LeaderState<S>& L, const Vec2<S>& t) {
+    const S s_dot = L.v_W.dot(t);
+    return L.v_nominal_W.allFinite() ? std::min(s_dot, L.v_nominal_W.dot(t)) : s_dot;
+  }
+
+  /// Steering for the trail point w in sight (points 50, 62): the reference is w, the feedforward
+  /// the leader's trail speed s_dot (never backwards) along the straight way there.
+  static void steer_for(const TrailSample<S>& w, const Vec2<S>& p_i, S s_dot, FollowerOutput<S>& o) {
+    o.p_ref_W = w.p_W;
+    const Vec2<S> e = w.p_W - p_i;
+    const S len = e.norm(), v = std::max(s_dot, S(0));
+    o.v_ff_W = len > S(1e-6) ? Vec2<S>(v * e / len) : Vec2<S>(v * w.t_W);
+    o.on_trail = true;
   }
 
   /// Point 50: a follower standing in the way of the leader's nominal motion (within
