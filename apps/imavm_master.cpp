@@ -213,6 +213,8 @@ class DdsMasterTransport {
     if (!fresh_) return nullptr;
     last_fb_seq_ = a.fb.seq;
     fb_.F = sim::V2(a.fb.F_final[0], a.fb.F_final[1]);
+    // Eq. (43)'s input, F_avoid + F_guide (HapticOutput::F_target_B), for the predictor's lead
+    fb_.F_target = sim::V2(a.fb.F_avoid[0] + a.fb.F_guide[0], a.fb.F_avoid[1] + a.fb.F_guide[1]);
     fb_.mode = a.fb.mode == 1 ? Mode::escape : Mode::assist;
     fb_.echo_stamp = a.fb.echo_stamp;
     fb_.leader.p_W = sim::V2(a.fb.leader_pose[0], a.fb.leader_pose[1]);

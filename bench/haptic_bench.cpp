@@ -27,13 +27,15 @@
 
 #include "imavm/smith_predictor.hpp"
 #include "imavm_sim/haptic_loop.hpp"
+#include "imavm_sim/master_station.hpp"
 
 using namespace imavm;
 using namespace imavm::sim;
 
 namespace {
 
-std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::vector<double>& scales) {
+std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::vector<double>& scales,
+                                const std::vector<double>& leads) {
   // the paper's values: b_base, gamma_T of Eq. (47); the model gains of Eq. (45) = K_h, k_guide
   DampingInjectionParams<double> paper;
   paper.b_base = 1.0;
@@ -52,6 +54,7 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
     l.damping.credit_device_damping = credit;
     l.damping.b_max = b_max;
     if (with_smith) l.smith = smith;
+    l.lead.share = 0.0;  // the published chains: no lead along the slave's filter (point 63)
     l.smith.k_assist = with_smith ? smith.k_assist : 0.0;
     l.smith.k_escape = with_smith ? smith.k_escape : 0.0;
     return l;
@@ -61,6 +64,7 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
   def.name = "default";
   def.damping = SimParams{}.damping;
   def.smith = SimParams{}.smith;
+  def.lead = SimParams{}.lead;
   std::vector<HapticLayer> v = {
       make("none", false, PassivityControl::off, true),
       make("(46)-(47)", true, PassivityControl::off, true),
@@ -90,6 +94,14 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
   };
   sweep("gamma_T", gammas, &DampingInjectionParams<double>::gamma_T);
   sweep("force_scale", scales, &DampingInjectionParams<double>::force_scale);
+  for (double x : leads) {  // the predictor's lead along Eq. (43) (point 63)
+    HapticLayer l = def;
+    char name[64];
+    std::snprintf(name, sizeof name, "default, lead=%g", x);
+    l.name = name;
+    l.lead.share = x;
+    v.push_back(l);
+  }
   return v;
 }
 
@@ -151,7 +163,7 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Seconds per run")->check(CLI::Range(1.0, 600.0));
   app.add_option("--threads", threads, "Worker threads")->check(CLI::Range(1u, 64u));
   std::string grid = "standard";
-  std::vector<double> gammas, scales;
+  std::vector<double> gammas, scales, leads;
   std::string only;
   app.add_option("--grid", grid,
                  "standard (the grid the default is chosen on), tuning or held_out (two disjoint ones)")
@@ -162,11 +174,15 @@ int main(int argc, char** argv) {
   app.add_option("--force-scale", scales, "also run the default with each force_scale of Eq. (47) [N]")
       ->delimiter(',')
       ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--lead", leads,
+                 "also run the default with each share of the lead along Eq. (43) (point 63)")
+      ->delimiter(',')
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--layers", only, "run only these layers (names separated by ';'; default: all)");
   CLI11_PARSE(app, argc, argv);
   const GridSpec& g = grid == "tuning" ? kTuning : grid == "held_out" ? kHeldOut : kStandard;
   std::vector<HapticLayer> lay;
-  for (const HapticLayer& l : layers(gammas, scales))
+  for (const HapticLayer& l : layers(gammas, scales, leads))
     if (only.empty() || (";" + only + ";").find(";" + l.name + ";") != std::string::npos) lay.push_back(l);
   if (lay.empty()) {
     std::fprintf(stderr, "imavm_bench_haptic: error: --layers '%s' names no layer\n", only.c_str());
@@ -336,27 +352,24 @@ int main(int argc, char** argv) {
         "to check the round trips too): %s\n",
         pick.empty() ? "none passive" : pick.c_str());
 
-  // the Smith predictor's F* on the recorded streams, replayed with their own f_h, F_recv and
-  // RTT: distance to the force the slave computed at the same instant, against the received force
-  std::printf(
-      "\nSmith predictor (45) on the recorded streams (RMS distance to the slave's present force):\n");
-  std::printf("%-16s %12s %14s %14s\n", "stream", "F_recv [N]", "F*, K=K_h [N]", "F*, K=0 [N]");
-  for (const ForceStream* st : {&stream_a, &stream_b}) {
-    double e_recv = 0, e_paper = 0, e_zero = 0;
-    SmithPredictorParams<double> paper;
-    paper.k_assist = 1.0;
-    paper.k_escape = 0.25;
-    SmithPredictor<double> p1(paper, SimParams{}.master, st->dt),
-        p0(SmithPredictorParams<double>{}, SimParams{}.master, st->dt);
-    for (std::size_t k = 0; k < st->F.size(); ++k) {
-      e_recv += (st->F_recv[k] - st->F[k]).squaredNorm();
-      e_paper += (p1.step(st->f_h[k], st->F_recv[k], st->mode[k], st->rtt[k]) - st->F[k]).squaredNorm();
-      e_zero += (p0.step(st->f_h[k], st->F_recv[k], st->mode[k], st->rtt[k]) - st->F[k]).squaredNorm();
+  // the Smith predictor's F* on streams recorded from the two scenarios at one-way delays of
+  // 0.05-0.5 s, replayed with their own f_h, F_recv, target and RTT: distance to the force the
+  // slave computed at the same instant, against the received force
+  std::printf("\nSmith predictor (45) on recorded streams (RMS distance to the slave's present force):\n");
+  std::printf("%-16s %8s %12s %14s %16s %12s\n", "stream", "T_b [s]", "F_recv [N]", "F*, K=K_h [N]",
+              "F*, default [N]", "default/F_recv");
+  SimParams sp;
+  sp.finalize();
+  const MasterStationParams<double> ms = master_station_params(sp);
+  for (const char* name : g.streams)
+    for (double Tb : {0.05, 0.15, 0.25, 0.5}) {
+      const std::string d = format_number(Tb);
+      const ForceStream st = record_stream(dir + "/config/scenarios/" + name + ".yaml", duration,
+                                           {"channel.forward_delay=" + d, "channel.backward_delay=" + d});
+      const SmithReplay r = replay_smith(st, ms.lead, ms.smith);
+      std::printf("%-16s %8.2f %12.4f %14.4f %16.4f %12.3f\n", name, Tb, r.recv, r.paper, r.predictor,
+                  r.predictor / std::max(r.recv, 1e-300));
     }
-    const double n = double(std::max<std::size_t>(1, st->F.size()));
-    std::printf("%-16s %12.4f %14.4f %14.4f\n", st->name.c_str(), std::sqrt(e_recv / n),
-                std::sqrt(e_paper / n), std::sqrt(e_zero / n));
-  }
   std::printf("Files: %s/runs.csv, %s/summary.csv\n", out.c_str(), out.c_str());
   return 0;
 }

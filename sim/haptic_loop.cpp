@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "imavm/teleop_mapping.hpp"
 #include "imavm_sim/master_station.hpp"
@@ -9,16 +10,23 @@
 
 namespace imavm::sim {
 
-V2 ForceStream::at(double t) const {
-  if (F.empty()) return V2::Zero();
+namespace {
+V2 held(const std::vector<V2>& v, double dt, double t) {
+  if (v.empty()) return V2::Zero();
   const auto k = static_cast<std::size_t>(std::max(0.0, std::floor(t / dt + 1e-9)));
-  return F[std::min(k, F.size() - 1)];
+  return v[std::min(k, v.size() - 1)];
 }
+}  // namespace
 
-ForceStream record_stream(const std::string& scenario, double seconds) {
+V2 ForceStream::at(double t) const { return held(F, dt, t); }
+V2 ForceStream::target_at(double t) const { return held(F_target, dt, t); }
+
+ForceStream record_stream(const std::string& scenario, double seconds,
+                          const std::vector<std::string>& overrides) {
   const std::string dir = data_dir();
-  Scenario sc =
-      load_scenario(scenario, {"duration=" + format_number(seconds)}, dir + "/config/params/default.yaml");
+  std::vector<std::string> set = overrides;
+  set.push_back("duration=" + format_number(seconds));
+  Scenario sc = load_scenario(scenario, set, dir + "/config/params/default.yaml");
   ForceStream s;
   s.name = sc.name;
   s.dt = 1.0 / sc.physics_rate;
@@ -26,6 +34,9 @@ ForceStream record_stream(const std::string& scenario, double seconds) {
   s.F.reserve(n);
   s.f_h.reserve(n);
   s.F_recv.reserve(n);
+  s.F_target.reserve(n);
+  s.F_target_recv.reserve(n);
+  s.since.reserve(n);
   s.rtt.reserve(n);
   s.mode.reserve(n);
   RunOptions opt;
@@ -34,6 +45,9 @@ ForceStream record_stream(const std::string& scenario, double seconds) {
     s.F.push_back(h.F_slave);
     s.f_h.push_back(h.f_h);
     s.F_recv.push_back(h.F_recv);
+    s.F_target.push_back(h.F_target_slave);
+    s.F_target_recv.push_back(h.F_target_recv);
+    s.since.push_back(h.since);
     s.rtt.push_back(h.rtt);
     s.mode.push_back(h.mode);
   };
@@ -51,6 +65,31 @@ V2 HapticEnvironment::force(double t, const V2& x_s) const {
       return stream ? stream->at(t) : V2::Zero();
   }
   return V2::Zero();
+}
+
+SmithReplay replay_smith(const ForceStream& st, const ForceLeadParams<double>& lead,
+                         const SmithPredictorParams<double>& smith) {
+  SmithPredictorParams<double> paper;
+  paper.k_assist = 1.0;
+  paper.k_escape = 0.25;
+  const MasterDeviceParams<double> m = SimParams{}.master;
+  SmithPredictor<double> p1(paper, m, st.dt), p2(smith, m, st.dt);
+  ForceLead<double> fl(lead);
+  double e_recv = 0, e_paper = 0, e_pred = 0;
+  for (std::size_t k = 0; k < st.F.size(); ++k) {
+    if (st.since[k] == 0.0) fl.arrive(st.F_target_recv[k]);  // the sample the master holds arrived now
+    e_recv += (st.F_recv[k] - st.F[k]).squaredNorm();
+    e_paper += (p1.step(st.f_h[k], st.F_recv[k], st.mode[k], st.rtt[k]) - st.F[k]).squaredNorm();
+    const V2 led = fl.step(st.F_recv[k], st.rtt[k], st.since[k]);
+    e_pred += (p2.step(st.f_h[k], led, st.mode[k], st.rtt[k]) - st.F[k]).squaredNorm();
+  }
+  const double n = double(std::max<std::size_t>(1, st.F.size()));
+  return {std::sqrt(e_recv / n), std::sqrt(e_paper / n), std::sqrt(e_pred / n)};
+}
+
+V2 HapticEnvironment::target(double t) const {
+  if (kind == Kind::stream && stream) return stream->target_at(t);
+  return V2::Constant(std::numeric_limits<double>::quiet_NaN());
 }
 
 V2 HandModel::target(double t) const {
@@ -121,6 +160,7 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
   SimParams sp = params;
   sp.damping = spec.layer.damping;
   sp.smith = spec.layer.smith;
+  sp.lead = spec.layer.lead;
   check_positive("HapticRunSpec", "haptic_rate", spec.haptic_rate, "Hz");
   check_positive("HapticRunSpec", "control_rate", spec.control_rate, "Hz");
   check_non_negative("HapticRunSpec", "rtt", spec.rtt, "s");
@@ -172,6 +212,7 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
       F_env = saturate_norm(spec.env.force(t, x_s), F_max);
       Feedback out;
       out.F = F_env;
+      out.F_target = spec.env.target(t);
       out.echo_stamp = forward.has_sample() ? c.stamp : -1.0;
       backward.send(t, out);
     }

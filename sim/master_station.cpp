@@ -51,6 +51,11 @@ MasterStationParams<double> master_station_params(const SimParams& sp, double fa
   p.teleop = sp.teleop;
   p.device = sp.master;
   p.smith = sp.smith;
+  // the lead's model of the slave's output filter is the slave's own (point 63)
+  p.lead = sp.lead;
+  p.lead.lambda = sp.leader.haptic.lambda;
+  p.lead.period = sp.leader.dt;
+  p.lead.F_max = sp.leader.haptic.F_max;
   p.damping = sp.damping;
   p.fade_s = fade_s;
   return p;

@@ -93,7 +93,8 @@ class InProcessTransport {
         device_(device),
         master_(master),
         opt_(opt),
-        steps_(steps) {}
+        steps_(steps),
+        dt_(dt) {}
 
   bool poll(long k, double) {
     if (opt_.progress) {
@@ -109,12 +110,14 @@ class InProcessTransport {
     const Feedback& fb = backward_.receive(t);
     trace_.t = t;
     trace_.xdot = device_.velocity();  // before the tick
+    trace_.since = backward_.fresh() ? 0.0 : trace_.since + dt_;
     return backward_.fresh() ? &fb : nullptr;
   }
   void send_command(long, double t, const Command& c) {
     if (opt_.haptic_trace) {
       trace_.f_h = master_.sample().f_h;
       trace_.F_recv = master_.feedback().F;
+      trace_.F_target_recv = master_.feedback().F_target;
       trace_.mode = master_.feedback().mode;
       trace_.rtt = master_.telemetry().rtt;
       opt_.haptic_trace(trace_);
@@ -127,6 +130,7 @@ class InProcessTransport {
   }
   void send_feedback(long, double t, const Feedback& f) {
     trace_.F_slave = f.F;
+    trace_.F_target_slave = f.F_target;
     backward_.send(t, f);
   }
   void idle(long, double) {}
@@ -138,6 +142,7 @@ class InProcessTransport {
   const MasterStation& master_;
   const RunOptions& opt_;
   long steps_;
+  double dt_;
   HapticTraceSample trace_;
   int last_progress_ = -1;
 };

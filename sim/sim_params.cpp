@@ -24,6 +24,7 @@ void SimParams::finalize() {
   tracker.validate();
   teleop.validate();
   master.validate();
+  lead.validate();
   smith.validate();
   damping.validate();
   check_positive("SimParams", "hand_stiffness", hand_stiffness, "N/m");
@@ -134,6 +135,10 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("master.m_y", "kg", s.master.m_y),
       IMAVM_P("master.b_x", "N s/m", s.master.b_x),
       IMAVM_P("master.b_y", "N s/m", s.master.b_y),
+      IMAVM_P("lead.share", "", s.lead.share),
+      IMAVM_P("lead.target_smoothing", "", s.lead.target_smoothing),
+      IMAVM_P("lead.noise_weight", "", s.lead.noise_weight),
+      IMAVM_P("lead.noise_smoothing", "", s.lead.noise_smoothing),
       IMAVM_P("smith.k_assist", "N s/m", s.smith.k_assist),
       IMAVM_P("smith.k_escape", "N s/m", s.smith.k_escape),
       IMAVM_P("damping.b_base", "N s/m", s.damping.b_base),

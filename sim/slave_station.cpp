@@ -245,6 +245,7 @@ struct SlaveStation::Impl {
     }
     Feedback fb;
     fb.F = lo.haptic.F_final_B;
+    fb.F_target = lo.haptic.F_target_B;
     fb.mode = lo.mode;
     fb.echo_stamp = cmd_stamp;
     fb.leader = lp;

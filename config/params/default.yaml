@@ -114,6 +114,11 @@ master:
   m_y: 0.1  # kg
   b_x: 0.5  # N s/m
   b_y: 0.5  # N s/m
+lead:
+  share: 1
+  target_smoothing: 0.6
+  noise_weight: 1
+  noise_smoothing: 0.1
 smith:
   k_assist: 0  # N s/m
   k_escape: 0  # N s/m

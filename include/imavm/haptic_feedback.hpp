@@ -55,6 +55,9 @@ struct HapticOutput {
   Vec2<S> F_avoid_B = Vec2<S>::Zero();  ///< Eq. (41) (zero in ESCAPE: the channel is blocked).
   Vec2<S> F_guide_B = Vec2<S>::Zero();  ///< Eq. (42) (zero in ASSIST).
   Vec2<S> F_final_B = Vec2<S>::Zero();  ///< Eqs. (43)-(44), what is sent to the master.
+  /// Eq. (43)'s input, the force the low-pass is converging to (F_avoid + F_guide): sent with
+  /// F_final so that the master's predictor can lead it along the filter (point 63).
+  Vec2<S> F_target_B = Vec2<S>::Zero();
 };
 
 /// Eqs. (40)-(44) as one stateful stage at the leader's control rate.
@@ -73,6 +76,7 @@ class HapticFeedback {
       o.F_avoid_B = avoidance_force(world_to_body(F_env_W, theta), p_.K_h);
     }
     const Vec2<S> target = o.F_avoid_B + o.F_guide_B;
+    o.F_target_B = target;
     if (target.allFinite()) F_out_ = (S(1) - p_.lambda) * F_out_ + p_.lambda * target;
     o.F_final_B = saturate_norm(F_out_, p_.F_max);
     return o;
@@ -82,6 +86,7 @@ class HapticFeedback {
   HapticOutput<S> update_raw(const Vec2<S>& F_env_W, S theta) {
     HapticOutput<S> o;
     o.F_avoid_B = p_.K_h * world_to_body(F_env_W, theta);
+    o.F_target_B = o.F_avoid_B;
     if (o.F_avoid_B.allFinite()) F_out_ = (S(1) - p_.lambda) * F_out_ + p_.lambda * o.F_avoid_B;
     o.F_final_B = saturate_norm(F_out_, p_.F_max);
     return o;

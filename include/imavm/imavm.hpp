@@ -15,6 +15,7 @@
 #include "imavm/follower_controller.hpp"
 #include "imavm/formation.hpp"
 #include "imavm/formation_controller.hpp"
+#include "imavm/force_lead.hpp"
 #include "imavm/free_flux.hpp"
 #include "imavm/haptic_device.hpp"
 #include "imavm/haptic_feedback.hpp"

@@ -1,17 +1,20 @@
 #pragma once
 /// @file master_station.hpp
-/// The operator side of Fig. 1 at the haptic rate, over any HapticDevice: the Smith predictor
-/// (45)-(46), the damping injection (47) with the passivity layer the benchmark picked
-/// (docs/equations.md point 49), the passivity observer (62)-(68) and the mapping (8) that turns
-/// the device's displacement into the task-space command v_s. imavm_sim and imavm_master run this
-/// same station; a user's master (a vendor device, a gamepad) links imavm::core alone.
+/// The operator side of Fig. 1 at the haptic rate, over any HapticDevice: the received force led
+/// along the slave's output filter (force_lead.hpp, point 63), the Smith predictor (45)-(46), the damping
+/// injection (47) with the passivity layer the benchmark picked (docs/equations.md point 49), the passivity
+/// observer (62)-(68) and the mapping (8) that turns the device's displacement into the task-space command
+/// v_s. imavm_sim and imavm_master run this same station; a user's master (a vendor device, a gamepad) links
+/// imavm::core alone.
 ///
 /// step() neither allocates nor throws.
 
 #include <algorithm>
+#include <limits>
 
 #include "imavm/damping_injection.hpp"
 #include "imavm/deadlock.hpp"
+#include "imavm/force_lead.hpp"
 #include "imavm/haptic_device.hpp"
 #include "imavm/master_device.hpp"
 #include "imavm/passivity_observer.hpp"
@@ -24,6 +27,7 @@ template <typename S = double>
 struct MasterStationParams {
   TeleopMappingParams<S> teleop{};      ///< Eq. (8).
   MasterDeviceParams<S> device{};       ///< The device model of Eq. (10) the predictor and the layer use.
+  ForceLeadParams<S> lead{};            ///< The received force led along Eq. (43) (point 63).
   SmithPredictorParams<S> smith{};      ///< Eqs. (45)-(46).
   DampingInjectionParams<S> damping{};  ///< Eq. (47) and the passivity layer.
   S fade_s = S(0.1);  ///< How long the environment force takes to fade out (and back in) when the
@@ -32,6 +36,7 @@ struct MasterStationParams {
   void validate() const {
     teleop.validate();
     device.validate();
+    lead.validate();
     smith.validate();
     damping.validate();
     check_positive("MasterStationParams", "fade_s", fade_s, "s");
@@ -42,6 +47,9 @@ struct MasterStationParams {
 template <typename S = double>
 struct MasterFeedback {
   Vec2<S> F = Vec2<S>::Zero();  ///< F_final of Eq. (44), leader body frame [N].
+  /// The target the slave's low-pass of Eq. (43) was converging to at that step (F_avoid + F_guide,
+  /// leader body frame) [N]; not finite: unknown (F_recv is not led, point 63).
+  Vec2<S> F_target = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());
   Mode mode = Mode::assist;
   S echo_stamp = S(-1);  ///< Stamp of the command the slave used, on the master's clock [s]; < 0: none.
 };
@@ -63,6 +71,7 @@ class MasterStation {
       : device_(device),
         dt_(dt),
         mapping_((p.validate(), check_positive("MasterStation", "dt", dt, "s"), p.teleop)),
+        lead_(p.lead),
         smith_(p.smith, p.device, dt),
         injection_(p.damping, p.device),
         passivity_(p.device),
@@ -79,10 +88,14 @@ class MasterStation {
     const DeviceSample<S>& s = sample_;
     if (fb) {
       fb_ = *fb;
+      since_ = S(0);
+      lead_.arrive(fb_.F_target);
       if (fb_.echo_stamp >= S(0) && t >= fb_.echo_stamp) tel_.rtt = t - fb_.echo_stamp;
+    } else {
+      since_ += dt_;
     }
     gain_ = lost_ ? std::max(S(0), gain_ - fade_step_) : std::min(S(1), gain_ + fade_step_);
-    F_star_ = gain_ * smith_.step(s.f_h, fb_.F, fb_.mode, tel_.rtt);
+    F_star_ = gain_ * smith_.step(s.f_h, lead_.step(fb_.F, tel_.rtt, since_), fb_.mode, tel_.rtt);
     const auto& cmd = injection_.step(F_star_, s.xdot, s.f_h, tel_.rtt, dt_);
     device_.command(cmd.F, cmd.b, dt_);
     passivity_.update(device_.velocity(), s.f_h, cmd.F, cmd.b, dt_);
@@ -122,6 +135,7 @@ class MasterStation {
   HapticDevice<S>& device_;
   S dt_;
   TeleopMapping<S> mapping_;
+  ForceLead<S> lead_;
   SmithPredictor<S> smith_;
   DampingInjection<S> injection_;
   PassivityObserver<S> passivity_;
@@ -129,7 +143,8 @@ class MasterStation {
   MasterTelemetry<S> tel_;
   DeviceSample<S> sample_;
   Vec2<S> F_star_ = Vec2<S>::Zero();
-  S fade_step_;  // gain change per tick, dt / fade_s
+  S fade_step_;     // gain change per tick, dt / fade_s
+  S since_ = S(0);  // time since the last feedback arrived [s]
   S gain_ = S(1);
   bool lost_ = false;
 };

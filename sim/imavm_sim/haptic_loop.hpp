@@ -26,6 +26,7 @@
 
 #include "imavm/channel.hpp"
 #include "imavm/damping_injection.hpp"
+#include "imavm/force_lead.hpp"
 #include "imavm/smith_predictor.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/sim_params.hpp"
@@ -35,18 +36,35 @@ namespace imavm::sim {
 /// A recorded force stream: samples of the slave's feedback force, as the slave computed it.
 struct ForceStream {
   std::string name;
-  double dt = 1e-3;        ///< sample period [s]
-  std::vector<V2> F;       ///< F_final of Eq. (44), leader body frame [N]
-  std::vector<V2> f_h;     ///< the operator force of the recorded run [N]
-  std::vector<V2> F_recv;  ///< what the master received [N]
+  double dt = 1e-3;               ///< sample period [s]
+  std::vector<V2> F;              ///< F_final of Eq. (44), leader body frame [N]
+  std::vector<V2> f_h;            ///< the operator force of the recorded run [N]
+  std::vector<V2> F_recv;         ///< what the master received [N]
+  std::vector<V2> F_target;       ///< Eq. (43)'s input at the slave (point 63) [N]
+  std::vector<V2> F_target_recv;  ///< Eq. (43)'s input the master received with F_recv [N]
+  std::vector<double> since;      ///< time since the master's feedback arrived [s]
   std::vector<double> rtt;
   std::vector<Mode> mode;
   /// The stream's force at time t (held between samples, the last sample after the end).
   V2 at(double t) const;
+  /// Eq. (43)'s input at time t, held the same way.
+  V2 target_at(double t) const;
 };
 
 /// Records the master's view of a run of `scenario` (a path to a YAML file) for up to `seconds`.
-ForceStream record_stream(const std::string& scenario, double seconds);
+/// `overrides`: scenario keys as imavm_sim --set takes them (e.g. "channel.backward_delay=0.2").
+ForceStream record_stream(const std::string& scenario, double seconds,
+                          const std::vector<std::string>& overrides = {});
+
+/// RMS distance to the slave's present force (ForceStream::F) over a stream [N]: of the received
+/// force, of Eq. (45)'s F* with the paper's gains (K_h, k_guide, no lead) and of F* through `lead`
+/// and `smith` (as MasterStation chains them), each replayed with the stream's own f_h, F_recv,
+/// target, RTT and arrival times.
+struct SmithReplay {
+  double recv = 0, paper = 0, predictor = 0;
+};
+SmithReplay replay_smith(const ForceStream& stream, const ForceLeadParams<double>& lead,
+                         const SmithPredictorParams<double>& smith);
 
 struct HapticEnvironment {
   enum class Kind { wall, spring, stream };
@@ -57,6 +75,9 @@ struct HapticEnvironment {
   const ForceStream* stream = nullptr;  ///< Kind::stream
   /// The environment force at time t on a slave at x_s [N], before saturation.
   V2 force(double t, const V2& x_s) const;
+  /// Eq. (43)'s input the slave sends with the force (point 63): the stream's; NaN for a wall or a
+  /// spring, which have no output filter.
+  V2 target(double t) const;
 };
 
 /// The operator's hand: a spring-damper pulling the handle to a target, f_h = K (x_target - x) -
@@ -77,6 +98,7 @@ struct HandModel {
 struct HapticLayer {
   std::string name;
   DampingInjectionParams<double> damping;
+  ForceLeadParams<double> lead;
   SmithPredictorParams<double> smith;
 };
 

@@ -10,6 +10,7 @@
 
 #include "imavm/damping_injection.hpp"
 #include "imavm/follower_controller.hpp"
+#include "imavm/force_lead.hpp"
 #include "imavm/leader_controller.hpp"
 #include "imavm/smith_predictor.hpp"
 #include "imavm/teleop_mapping.hpp"
@@ -22,6 +23,9 @@ struct SimParams {
   VelocityTrackerParams<double> tracker{};
   TeleopMappingParams<double> teleop{};
   MasterDeviceParams<double> master{};
+  /// The received force led along Eq. (43) (point 63); its model of the slave's filter (lambda,
+  /// period, F_max) is the leader's own, set by master_station_params.
+  ForceLeadParams<double> lead{};
   SmithPredictorParams<double> smith{};
   DampingInjectionParams<double> damping{};
   double hand_stiffness = 150.0;  ///< virtual operator's hand [N/m]

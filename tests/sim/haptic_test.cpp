@@ -8,6 +8,7 @@
 
 #include "imavm/smith_predictor.hpp"
 #include "imavm_sim/haptic_loop.hpp"
+#include "imavm_sim/master_station.hpp"
 #include "imavm_sim/scenario.hpp"
 
 namespace imavm::sim {
@@ -32,7 +33,7 @@ std::vector<HapticRunSpec> seeded_sweep(int n, const ForceStream& stream, std::u
         s.env = {"stream", HapticEnvironment::Kind::stream, 0.0, 0.0, &stream};
     }
     s.hand = {"random", log_u(20.0, 800.0), log_u(0.1, 4.0)};
-    s.layer = {"default", defaults.damping, defaults.smith};
+    s.layer = {"default", defaults.damping, defaults.lead, defaults.smith};
     s.rtt = u(rng);  // 0-1 s
     s.variation = 0.3 * u(rng);
     s.jitter = 0.02 * u(rng);
@@ -156,12 +157,16 @@ TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
 // Eq. (45)'s Smith predictor against the force it is meant to anticipate. Where the environment
 // is the predictor's own model (it resists the hand as G^ = K / (M_m s + B_m + K) says, F_env =
 // -G^ f_h), F* is the present force to round-off, for random hand forces and round trips, and
-// the delayed force is far from it: the Smith structure is exact under its model. On a force
-// stream recorded from the simulator (u_trap_escape: imavm's force is a field of the leader's
-// place among obstacles, which the hand does not set within a round trip) the paper's gains move
-// F* away from the present force, farther than the delayed force itself: why the default gains
-// are 0 (F* = the received force; docs/equations.md point 20, docs/performance.md).
-TEST(Haptic, SmithPredictorIsExactUnderItsModelAndTheDefaultKeepsTheReceivedForce) {
+// the delayed force is far from it: the Smith structure is exact under its model. On force
+// streams recorded from the simulator imavm's force is a field of the leader's place among
+// obstacles, which the hand does not set within a round trip: the paper's gains move F* away from
+// the slave's present force, farther than the delayed force itself (why their defaults are 0,
+// docs/equations.md point 20). The default chain leads the received force along the slave's
+// output filter (point 63) and is closer to the slave's present force than the delayed force is,
+// by 5 % or more at one-way delays of 0.05-0.25 s and closer at 0.5 s, on streams from u_trap and
+// sixteen, which the lead's parameters were not chosen on (imavm_bench_haptic's tuning streams are
+// u_trap_escape, corridor, comprehensive and four_robots).
+TEST(Haptic, SmithPredictorIsExactUnderItsModelAndTheDefaultLeadsRecordedStreams) {
   const double dt = 1e-3;
   const MasterDeviceParams<double> m;
   std::mt19937_64 rng(4507);
@@ -191,18 +196,22 @@ TEST(Haptic, SmithPredictorIsExactUnderItsModelAndTheDefaultKeepsTheReceivedForc
     EXPECT_GT(e_recv, 100 * std::max(e_star, 1e-6)) << "trial " << trial;
   }
 
-  const ForceStream st = record_stream(data_dir() + "/config/scenarios/u_trap_escape.yaml", 20.0);
-  ASSERT_GT(st.F.size(), 19000u);
-  SmithPredictor<double> with_paper(paper, m, st.dt), with_default(SimParams{}.smith, m, st.dt);
-  double e_recv = 0, e_paper = 0, e_default = 0;
-  for (std::size_t k = 0; k < st.F.size(); ++k) {
-    e_recv += (st.F_recv[k] - st.F[k]).squaredNorm();
-    e_paper += (with_paper.step(st.f_h[k], st.F_recv[k], st.mode[k], st.rtt[k]) - st.F[k]).squaredNorm();
-    e_default += (with_default.step(st.f_h[k], st.F_recv[k], st.mode[k], st.rtt[k]) - st.F[k]).squaredNorm();
-  }
-  ASSERT_GT(e_recv, 0.0);               // the channel delays a force that changes
-  EXPECT_GT(e_paper, 1.5 * e_recv);     // the paper's gains: farther than the delayed force itself
-  EXPECT_DOUBLE_EQ(e_default, e_recv);  // the default renders what arrived
+  SimParams sp;
+  sp.finalize();
+  const MasterStationParams<double> ms = master_station_params(sp);
+  const std::pair<const char*, double> streams[] = {{"u_trap", 20.0}, {"sixteen", 60.0}};  // [s]
+  for (const auto& [name, seconds] : streams)
+    for (const double Tb : {0.05, 0.15, 0.25, 0.5}) {
+      const std::string d = format_number(Tb);
+      const ForceStream st = record_stream(data_dir() + "/config/scenarios/" + name + ".yaml", seconds,
+                                           {"channel.forward_delay=" + d, "channel.backward_delay=" + d});
+      ASSERT_GT(double(st.F.size()) * st.dt, seconds - 0.01);
+      const SmithReplay r = replay_smith(st, ms.lead, ms.smith);
+      ASSERT_GT(r.recv, 0.01) << name << ", T_b " << Tb;     // the channel delays a force that changes
+      EXPECT_GT(r.paper, r.recv) << name << ", T_b " << Tb;  // the paper's gains: farther
+      EXPECT_LT(r.predictor, (Tb <= 0.25 ? 0.95 : 1.0) * r.recv) << name << ", T_b " << Tb;
+      RecordProperty(std::string(name) + "_" + d + "_ratio", format_number(r.predictor / r.recv));
+    }
 }
 
 }  // namespace
