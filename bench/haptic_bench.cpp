@@ -3,7 +3,8 @@
 // passivity layer side by side.
 //   build/release/bench/imavm_bench_haptic [--out DIR] [--duration S] [--threads N]
 //                                          [--grid standard|tuning|held_out]
-//                                          [--gamma-T G,...] [--force-scale F,...] [--layers NAME;...]
+//                                          [--gamma-T G,...] [--force-scale F,...] [--lead S,...]
+//                                          [--layers NAME;...]
 // Grid: environments (stiff wall, soft wall, spring, force streams recorded from u_trap_escape and
 // corridor) x operator hands (soft, medium, stiff, pushing and pulling; medium and stiff, holding) x round
 // trips 0-1 s x channels (constant delay; delay varying by 20 % with 10 ms jitter and 5 % loss, two seeds;
@@ -13,7 +14,10 @@
 // where the baseline is passive), then the lowest mean transparency error.
 // --grid tuning and --grid held_out: two more grids with other walls, spring, hands, channel seeds
 // and streams recorded from other scenarios (tuning: comprehensive, four_robots; held_out: u_trap,
-// mapping). --gamma-T and --force-scale add the default with each value of that parameter of (47).
+// mapping). --gamma-T and --force-scale add the default with each value of that parameter of (47),
+// --lead with each share of the lead along Eq. (43) (point 63). Last, a table of the Smith
+// predictor's F* against the slave's present force on the grid's two streams, each recorded again
+// at one-way delays of 0.05-0.5 s.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
