@@ -183,10 +183,12 @@ DEVIATIONS = {
                      "ESCAPE takes over at the U opening and at the long wall (net progress stalls there, "
                      "point 42) where the paper stays assisted; in exchange the formation stays whole: "
                      "formation split time 16.5 -> 0 s (follower F1 used to go round the far end of the "
-                     "long wall); RMS 0.23 m to the slots along the leader's trail (point 50; 0.36 m before point "
-                     "60 changed the damping the operator model feels, and with it the operator's path past the "
-                     "long wall; 0.19 m before point 58 bounded the torque loop's integral, 0.36 m in session 10, "
-                     "before point 51).",
+                     "long wall); RMS 0.36 m to the slots along the leader's trail (point 50). The figure moves "
+                     "with what the operator model feels: 0.23 m in sessions 16-17, 0.36 m before point 60 changed "
+                     "the damping; since point 63 leads the force, the operator's approach to the long wall is a "
+                     "little different and follower F2 first heads up towards the wall's face, then follows the "
+                     "leader round its lower end (1.8 m behind its slot at 74 s, never split; 0.19 m before point "
+                     "58 bounded the torque loop's integral, 0.36 m in session 10, before point 51).",
     "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
                    "pillars. ESCAPE takes over at the U (as in u_trap); every follower stays on the "
                    "leader's side. Session 10 (slots along the leader's trail, point 50) left the "

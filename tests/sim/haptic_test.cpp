@@ -61,6 +61,7 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
     tdpa.layer.damping.passivity_control = PassivityControl::tdpa;
     tdpa.layer.damping.b_base = 0.0;
     tdpa.layer.damping.b_max = 200.0;
+    tdpa.layer.lead.share = 0.0;  // the published TDPA: no lead along the slave's filter (point 63)
     changed_tdpa += run_haptic(tdpa).changed_fraction;
     EXPECT_GE(r.min_energy_j, -1e-9) << "run " << k << " (" << specs[k].env.name << ", RTT " << specs[k].rtt
                                      << ")";
@@ -88,8 +89,8 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
 // regimes:
 // - where the environment pushes back (a force is rendered) and the TDPA keeps the operator port
 //   passive, the default's force error is at or below the TDPA's in every quarter of the 0-1 s
-//   round-trip range, against the TDPA with the default's predictor setting (F* = the received
-//   force) and with the paper's predictor gains;
+//   round-trip range, against the TDPA as published (F* = the received force, no lead along the
+//   slave's filter) and with the paper's predictor gains;
 // - in free motion (no force anywhere in the run) the TDPA renders nothing, so its error is 0 and
 //   the default's is the damping b_base xdot it renders to fill the tank: with the delay term in
 //   proportion to the force (point 60) that is the same at every round trip (the run at its round
@@ -113,6 +114,7 @@ TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
       tdpa.layer.damping.passivity_control = PassivityControl::tdpa;
       tdpa.layer.damping.b_base = 0.0;
       tdpa.layer.damping.b_max = 200.0;  // alpha up to 2 M_m / dt, as in imavm_bench_haptic
+      tdpa.layer.lead.share = 0.0;       // as published: F* = the received force (no lead, point 63)
       if (paper_gains) tdpa.layer.smith = paper;
       const HapticRunResult base = run_haptic(tdpa);
       const HapticRunResult& def = defaults[k];
