@@ -45,9 +45,7 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
   paper.b_base = 1.0;
   paper.gamma_T = 5.0;
   paper.force_scale = 0.0;  // Eq. (47) as printed
-  SmithPredictorParams<double> smith;
-  smith.k_assist = 1.0;
-  smith.k_escape = 0.25;
+  const SmithPredictorParams<double> smith = SmithPredictorParams<double>::paper();
   auto make = [&](const char* name, bool inject, PassivityControl pc, bool with_smith, bool credit = false,
                   double b_max = 20.0) {
     HapticLayer l;

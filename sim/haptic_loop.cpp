@@ -69,9 +69,7 @@ V2 HapticEnvironment::force(double t, const V2& x_s) const {
 
 SmithReplay replay_smith(const ForceStream& st, const ForceLeadParams<double>& lead,
                          const SmithPredictorParams<double>& smith) {
-  SmithPredictorParams<double> paper;
-  paper.k_assist = 1.0;
-  paper.k_escape = 0.25;
+  const SmithPredictorParams<double> paper = SmithPredictorParams<double>::paper();
   const MasterDeviceParams<double> m = SimParams{}.master;
   SmithPredictor<double> p1(paper, m, st.dt), p2(smith, m, st.dt);
   ForceLead<double> fl(lead);

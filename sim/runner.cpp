@@ -93,8 +93,7 @@ class InProcessTransport {
         device_(device),
         master_(master),
         opt_(opt),
-        steps_(steps),
-        dt_(dt) {}
+        steps_(steps) {}
 
   bool poll(long k, double) {
     if (opt_.progress) {
@@ -110,7 +109,6 @@ class InProcessTransport {
     const Feedback& fb = backward_.receive(t);
     trace_.t = t;
     trace_.xdot = device_.velocity();  // before the tick
-    trace_.since = backward_.fresh() ? 0.0 : trace_.since + dt_;
     return backward_.fresh() ? &fb : nullptr;
   }
   void send_command(long, double t, const Command& c) {
@@ -118,6 +116,7 @@ class InProcessTransport {
       trace_.f_h = master_.sample().f_h;
       trace_.F_recv = master_.feedback().F;
       trace_.F_target_recv = master_.feedback().F_target;
+      trace_.since = master_.feedback_age();
       trace_.mode = master_.feedback().mode;
       trace_.rtt = master_.telemetry().rtt;
       opt_.haptic_trace(trace_);
@@ -142,7 +141,6 @@ class InProcessTransport {
   const MasterStation& master_;
   const RunOptions& opt_;
   long steps_;
-  double dt_;
   HapticTraceSample trace_;
   int last_progress_ = -1;
 };

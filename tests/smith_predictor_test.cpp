@@ -22,12 +22,7 @@ DampingInjectionParams<double> paper_damping() {
   p.force_scale = 0.0;  // Eq. (47) as printed
   return p;
 }
-SmithPredictorParams<double> paper_smith() {
-  SmithPredictorParams<double> p;
-  p.k_assist = 1.0;
-  p.k_escape = 0.25;
-  return p;
-}
+SmithPredictorParams<double> paper_smith() { return SmithPredictorParams<double>::paper(); }
 
 TEST(DampingInjection, BinjIsMonotoneInRtt) {
   DampingInjectionParams<double> p = paper_damping();

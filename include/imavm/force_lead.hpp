@@ -57,7 +57,8 @@ struct ForceLeadParams {
 template <typename S = double>
 class ForceLead {
  public:
-  explicit ForceLead(const ForceLeadParams<S>& p = {}) : p_(p) { p_.validate(); }
+  explicit ForceLead(const ForceLeadParams<S>& p = {})
+      : p_((p.validate(), p)), log_keep_(p.lambda < S(1) ? std::log1p(-p.lambda) : S(0)) {}
 
   void reset() { have_ = false; }
 
@@ -89,7 +90,7 @@ class ForceLead {
     // the slave's force is held between its control steps: n whole steps have passed
     const S n = std::floor(h / p_.period + S(1e-6));
     if (!(n > S(0)) || !(p_.lambda > S(0))) return F_recv;
-    const S moved = p_.lambda < S(1) ? -std::expm1(n * std::log1p(-p_.lambda)) : S(1);
+    const S moved = p_.lambda < S(1) ? -std::expm1(n * log_keep_) : S(1);
     const Vec2<S> d = u_bar_ - F_recv;
     Vec2<S> s;
     for (int i = 0; i < 2; ++i) {
@@ -105,6 +106,7 @@ class ForceLead {
 
  private:
   ForceLeadParams<S> p_;
+  S log_keep_;  // ln(1 - lambda), once (lambda < 1)
   Vec2<S> u_bar_ = Vec2<S>::Zero(), u_prev_ = Vec2<S>::Zero(), var_ = Vec2<S>::Zero();
   bool have_ = false;
 };

@@ -128,6 +128,8 @@ class MasterStation {
   const DeviceSample<S>& sample() const { return sample_; }
   const MasterTelemetry<S>& telemetry() const { return tel_; }
   S min_passivity_margin() const { return passivity_.min_passivity_margin(); }
+  /// Time since the feedback in use arrived [s] (the lead's hold, point 63).
+  S feedback_age() const { return since_; }
   /// The feedback in use (the last that arrived).
   const MasterFeedback<S>& feedback() const { return fb_; }
 

@@ -36,6 +36,14 @@ struct SmithPredictorParams {
   S k_escape = S(0.0);  ///< K in ESCAPE [N s/m], >= 0 (the paper's reading: k_guide = 0.25).
   S max_rtt = S(1.0);   ///< Longest round trip the ring covers [s], > 0.
 
+  /// The paper's reading: K = K_h in ASSIST and k_guide in ESCAPE (Table 1, read in N s/m).
+  static SmithPredictorParams paper() {
+    SmithPredictorParams p;
+    p.k_assist = S(1.0);
+    p.k_escape = S(0.25);
+    return p;
+  }
+
   void validate() const {
     const char* o = "SmithPredictorParams";
     check_non_negative(o, "k_assist", k_assist, "N s/m");

@@ -99,9 +99,7 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
 TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
   const ForceStream stream = record_stream(data_dir() + "/config/scenarios/u_trap_escape.yaml", 8.0);
   const auto specs = seeded_sweep(600, stream, 7331);
-  SmithPredictorParams<double> paper;
-  paper.k_assist = 1.0;
-  paper.k_escape = 0.25;
+  const SmithPredictorParams<double> paper = SmithPredictorParams<double>::paper();
   int free_runs = 0, printed_slower = 0, printed_free_runs = 0;
   std::vector<HapticRunResult> defaults;  // the default's runs, the same against both baselines
   for (const HapticRunSpec& spec : specs) defaults.push_back(run_haptic(spec));
@@ -173,9 +171,7 @@ TEST(Haptic, SmithPredictorIsExactUnderItsModelAndTheDefaultLeadsRecordedStreams
   const MasterDeviceParams<double> m;
   std::mt19937_64 rng(4507);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  SmithPredictorParams<double> paper;
-  paper.k_assist = 1.0;
-  paper.k_escape = 0.25;
+  const SmithPredictorParams<double> paper = SmithPredictorParams<double>::paper();
   for (int trial = 0; trial < 40; ++trial) {
     const double rtt = 0.05 + 0.95 * u(rng);
     const auto lag = std::size_t(std::lround(rtt / dt));
