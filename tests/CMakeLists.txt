@@ -18,6 +18,7 @@ add_executable(imavm_core_tests
   smith_predictor_test.cpp
   formation_test.cpp
   leader_trail_test.cpp
+  obstacle_memory_test.cpp
   team_filter_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp

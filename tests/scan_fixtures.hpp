@@ -3,6 +3,7 @@
 // scans of segments and circles (so the core tests need no simulator), and a random-input sweep.
 
 #include <Eigen/LU>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -108,6 +109,19 @@ inline Pose2<double> pose(double x, double y, double th = 0) {
   p.p_W = V2(x, y);
   p.theta = th;
   return p;
+}
+
+/// The corners of a rectangle of half extents (hx, hy) at pose q, counter-clockwise.
+inline std::array<V2, 4> footprint_corners(const Pose2<double>& q, double hx, double hy) {
+  const V2 ax(std::cos(q.theta), std::sin(q.theta)), ay(-ax.y(), ax.x());
+  return {q.p_W + hx * ax + hy * ay, q.p_W - hx * ax + hy * ay, q.p_W - hx * ax - hy * ay,
+          q.p_W + hx * ax - hy * ay};
+}
+
+/// A robot's footprint added to the world as its four sides (a teammate the scan sees).
+inline void add_footprint(World& w, const Pose2<double>& q, double hx, double hy) {
+  const auto c = footprint_corners(q, hx, hy);
+  for (std::size_t k = 0; k < 4; ++k) w.segments.push_back({c[k], c[(k + 1) % 4]});
 }
 
 /// Values for random sweeps, with NaN, +-Inf, zero, tiny and huge magnitudes mixed in.

@@ -13,12 +13,6 @@ namespace {
 
 constexpr double kHalfLength = 0.25, kHalfWidth = 0.20;
 
-std::array<V2, 4> corners(const Pose2<double>& q, double hx, double hy) {
-  const V2 ax(std::cos(q.theta), std::sin(q.theta)), ay(-ax.y(), ax.x());
-  return {q.p_W + hx * ax + hy * ay, q.p_W - hx * ax + hy * ay, q.p_W - hx * ax - hy * ay,
-          q.p_W + hx * ax - hy * ay};
-}
-
 // Signed distance of x from the convex polygon's edges (> 0 inside by that much, < 0 outside),
 // the corners taken counter-clockwise: an independent test from the filter's body-frame one.
 double inside_by(const std::array<V2, 4>& c, const V2& x) {
@@ -49,7 +43,7 @@ TEST(TeamFilter, DropsExactlyTheReturnsOnATeammate) {
     std::vector<Pose2<double>> team(1 + std::size_t(m01(rng) * 3.999));
     for (auto& q : team) {
       q = pose(2.5 * u(rng), 2.5 * u(rng), kPi * u(rng));
-      const auto c = corners(q, kHalfLength, kHalfWidth);
+      const auto c = footprint_corners(q, kHalfLength, kHalfWidth);
       for (std::size_t k = 0; k < 4; ++k) w.segments.push_back({c[k], c[(k + 1) % 4]});
     }
     const Pose2<double> self = pose(0.3 * u(rng), 0.3 * u(rng), kPi * u(rng));
@@ -68,7 +62,8 @@ TEST(TeamFilter, DropsExactlyTheReturnsOnATeammate) {
       const V2 hit = self.p_W + r * V2(std::cos(a), std::sin(a));
       double best = -std::numeric_limits<double>::infinity();
       for (const auto& q : team)
-        best = std::max(best, inside_by(corners(q, kHalfLength + margin, kHalfWidth + margin), hit));
+        best =
+            std::max(best, inside_by(footprint_corners(q, kHalfLength + margin, kHalfWidth + margin), hit));
       if (std::abs(best) < 1e-9) continue;
       if (best > 0) {
         ASSERT_EQ(out.ranges[i], std::numeric_limits<double>::infinity())
@@ -104,7 +99,7 @@ TEST(TeamFilter, WithoutTeammatesTheScanIsUnchanged) {
 TEST(TeamFilter, AnImavmFollowerKeepsOffATeammateByItsStateNotItsReturns) {
   const Pose2<double> self = pose(0, 0), mate = pose(0.7, 0.0);
   World w;
-  const auto c = corners(mate, kHalfLength, kHalfWidth);
+  const auto c = footprint_corners(mate, kHalfLength, kHalfWidth);
   for (std::size_t k = 0; k < 4; ++k) w.segments.push_back({c[k], c[(k + 1) % 4]});
   const Scan s = make_scan(w, self, 360, 5.0);
   for (const StrategySpec& strategy : {strategies::imavm, strategies::modulation}) {

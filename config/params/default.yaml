@@ -83,7 +83,13 @@ formation:
   ahead_distance: 2  # m
   give_way_range: 2  # m
   give_way_width: 0.8  # m
+  give_way_ramp: 0.2  # m
+  away_ramp: 0.25
+  accel_max: 4  # m/s^2
   team_margin: 0.1  # m
+memory:
+  time: 30  # s
+  cell: 0.1  # m
 safety:
   enabled: 1
   d_safe: 0.1  # m

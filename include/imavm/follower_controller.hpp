@@ -10,6 +10,7 @@
 #include "imavm/formation.hpp"
 #include "imavm/leader_trail.hpp"
 #include "imavm/modulation.hpp"
+#include "imavm/obstacle_memory.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/safety_filter.hpp"
 #include "imavm/shared_control_params.hpp"
@@ -30,12 +31,14 @@ struct FollowerParams : SharedControlParams<S> {
   S column_arc = S(0);
   VelocityTrackerParams<S> tracker{};
   MecanumParams<S> robot{};
+  ObstacleMemoryParams<S> memory{};  ///< For the trail's sight tests (point 65).
 
   void validate() const {
     if (!offset.allFinite())
       throw Error("FollowerParams.offset is out of range: allowed finite [x, y] in metres");
     check_non_negative("FollowerParams", "column_arc", column_arc, "m");
     this->validate_shared("FollowerParams");
+    memory.validate();
     tracker.validate();
     robot.validate();
   }
@@ -83,6 +86,7 @@ struct FollowerOutput {
   S column = S(0);                     ///< Point 50: 0 in formation, 1 in single file.
   bool on_trail = false;               ///< Point 50: slot hidden, steering for the trail.
   bool giving_way = false;             ///< Point 50: in the leader's way, moving on ahead of it.
+  S give_way = S(0);                   ///< Point 64: the give-way rule's weight, in [0, 1].
   int k_chi = 1;
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
@@ -96,6 +100,7 @@ class FollowerController {
       : p_((p.validate(), p)),
         perception_(p.linking, p.max_beams, p.max_points),
         team_(p.max_beams),
+        memory_(p.memory),
         chirality_(p.modulation, p.dt),
         tracker_(p.tracker, p.robot),
         safety_(p.safety, p.dt) {}
@@ -104,6 +109,7 @@ class FollowerController {
     heading_ = HeadingTracker<S>();
     heading_.reset(pose.theta);
     chirality_.reset();
+    memory_.reset();
     tracker_.reset(pose.theta);
     trail_.reset();
     column_ = hemmed_ = S(0);
@@ -132,6 +138,8 @@ class FollowerController {
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
     const bool on_trail = p_.strategy.trail && p_.formation.trail == S(1);
     const bool sight = !on_trail && p_.strategy.trail && p_.formation.trail_sight == S(1);
+    // point 65: what a teammate hides, for the sight tests of the trail (none without them)
+    if (on_trail || sight) memory_.update(in.scan.canonical(), in.pose, perception_.points(), p_.dt);
     if (on_trail) {
       trail_slot(L, in.pose.p_W, o);
     } else {
@@ -149,11 +157,16 @@ class FollowerController {
     } else {
       // Eq. (51) relaxes the pull *into* the obstacles; a correction that leads away from them
       // (e_p . n >= 0) keeps the full gain, otherwise a follower pressed against a wall could
-      // never be pulled off it (k_p* -> 0 exactly where the correction is needed).
-      // a trail point in sight (point 50) is clear of the obstacles by construction: full gain
-      o.k_p_star = o.on_trail || (o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle())
-                       ? p_.formation.k_p
-                       : compliant_gain(p_.formation, o.field.F_env_W);
+      // never be pulled off it (k_p* -> 0 exactly where the correction is needed). Point 64: the
+      // full gain fades in over cos(e_p, n) in [0, away_ramp], so the gain is continuous where the
+      // correction turns along the wall. A trail point in sight (point 50) is clear of the
+      // obstacles by construction: full gain.
+      const S k_c = compliant_gain(p_.formation, o.field.F_env_W);
+      const S e_norm = o.e_p_W.norm();
+      const S away = o.field.has_obstacle() && e_norm > S(1e-9)
+                         ? clamp(o.e_p_W.dot(o.field.n_W) / (e_norm * p_.formation.away_ramp), S(0), S(1))
+                         : S(0);
+      o.k_p_star = o.on_trail ? p_.formation.k_p : k_c + (p_.formation.k_p - k_c) * away;
       o.v_raw_W = compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star);
     }
     switch (p_.strategy.shaping) {
@@ -181,6 +194,11 @@ class FollowerController {
         break;
     }
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
+    // point 64: the command changes from the reference last given by at most accel_max dt
+    if (p_.formation.accel_max > S(0)) {
+      const Vec2<S>& last = tracker_.reference();
+      o.v_safe_W = last + saturate_norm(Vec2<S>(o.v_safe_W - last), p_.formation.accel_max * p_.dt);
+    }
     if (p_.strategy.safety_filter) {
       const auto& pts = perception_.augmented();
       o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
@@ -343,24 +361,36 @@ class FollowerController {
   /// give_way_range ahead of it and give_way_width of its line) moves on ahead at the leader's
   /// nominal velocity and drops the part of its slot correction that points back at the leader;
   /// otherwise a leader that turns back along its trail (an escape, a retreat from a dead end)
-  /// and the followers on that trail would each wait for the other.
+  /// and the followers on that trail would each wait for the other. Point 64: the rule takes
+  /// full effect in that zone, and outside it with a weight w in [0, 1] that falls linearly to 0
+  /// over give_way_ramp beyond the zone's edges (and over a nominal speed of 0.05 down to 0.025
+  /// m/s), so the reference is continuous in the follower's position: a follower on the zone's
+  /// edge, switched in and out by its own motion, swung its reference by up to 1.5 m/s between
+  /// control steps.
   void give_way(const LeaderState<S>& L, const Vec2<S>& p_i, FollowerOutput<S>& o) const {
     if (!L.v_nominal_W.allFinite()) return;
+    const FormationParams<S>& f = p_.formation;
     const S vn = L.v_nominal_W.norm();
-    if (vn < S(0.05)) return;
-    const Vec2<S> u = L.v_nominal_W / vn, r = p_i - L.pose.p_W;
+    const Vec2<S> u = L.v_nominal_W / std::max(vn, S(1e-9)), r = p_i - L.pose.p_W;
     const S a = r.dot(u), b = (r - a * u).norm();
-    if (a <= S(0) || a > p_.formation.give_way_range || b > p_.formation.give_way_width) return;
-    o.v_ff_W = L.v_nominal_W;
-    o.e_p_W -= std::min(o.e_p_W.dot(u), S(0)) * u;
+    auto ramp = [](S x) { return clamp(x, S(0), S(1)); };
+    const S g = f.give_way_ramp;
+    const S w = ramp(vn / S(0.025) - S(1)) * ramp((a + g) / g) * ramp((f.give_way_range + g - a) / g) *
+                ramp((f.give_way_width + g - b) / g);
+    if (!(w > S(0))) return;
+    o.v_ff_W += w * (L.v_nominal_W - o.v_ff_W);
+    o.e_p_W -= w * std::min(o.e_p_W.dot(u), S(0)) * u;
     o.giving_way = true;
+    o.give_way = w;
   }
 
   /// Whether the straight way from a to b is clear of this step's obstacle points by
   /// formation.trail_clearance (points 50, 62).
   bool way_clear(const Vec2<S>& a, const Vec2<S>& b) const {
     const auto& pts = perception_.augmented();
-    return segment_clear(a, b, pts.data(), pts.size(), p_.formation.trail_clearance);
+    const auto& old = memory_.recalled();  // point 65: what a teammate hides
+    return segment_clear(a, b, pts.data(), pts.size(), p_.formation.trail_clearance) &&
+           segment_clear(a, b, old.data(), old.size(), p_.formation.trail_clearance);
   }
 
   FollowerOutput<S>& safe(FollowerOutput<S>& o, Status st) {
@@ -372,6 +402,7 @@ class FollowerController {
   FollowerParams<S> p_;
   ObstaclePerception<S> perception_;
   TeamFilter<S> team_;
+  ObstacleMemory<S> memory_;
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   VelocityTracker<S> tracker_;

@@ -49,6 +49,12 @@ struct FormationParams {
                                ///< nominal motion (0: not at all) [m], >= 0.
   S give_way_range = S(2.0);   ///< A follower this far or nearer ahead of the leader's nominal motion ...
   S give_way_width = S(0.8);   ///< ... and this near its line gives way (moves on ahead) [m], > 0 both.
+  S accel_max = S(4.0);        ///< A follower's command changes by at most this [m/s^2] before its
+                               ///< safety filter (point 64), >= 0; 0: no limit.
+  S away_ramp = S(0.25);       ///< Eq. (51)'s compliance fades out as cos(e_p, n) rises from 0 to
+                               ///< this (point 64), in (0, 1].
+  S give_way_ramp = S(0.2);    ///< Beyond the give-way zone's edges the rule fades out linearly
+                               ///< over this (point 64) [m], > 0.
   S team_margin = S(0.1);      ///< Returns this near a teammate's footprint are its own, not an
                                ///< obstacle's (point 51, team_filter.hpp) [m], >= 0.
 
@@ -78,6 +84,9 @@ struct FormationParams {
     check_non_negative(o, "ahead_distance", ahead_distance, "m");
     check_positive(o, "give_way_range", give_way_range, "m");
     check_positive(o, "give_way_width", give_way_width, "m");
+    check_positive(o, "give_way_ramp", give_way_ramp, "m");
+    check_non_negative(o, "accel_max", accel_max, "m/s^2");
+    check_range<S>(o, "away_ramp", away_ramp, S(0), S(1), true, false);
     check_non_negative(o, "team_margin", team_margin, "m");
   }
 };

@@ -60,6 +60,8 @@ class ObstaclePerception {
 
   /// P_aug of the last sense(), for logging and plots.
   const PointBuffer<S>& augmented() const { return augmented_; }
+  /// The scan's returns of the last sense() (world frame), without the virtual points.
+  const PointBuffer<S>& points() const { return points_; }
   /// The virtual links of the last sense() (segments, world frame) and the scan's beam directions.
   const LinkScratch<S>& links() const { return scratch_; }
   const BeamDirections<S>& directions() const { return directions_; }

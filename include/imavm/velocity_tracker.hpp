@@ -59,6 +59,8 @@ class VelocityTracker {
     if (v_W.allFinite()) v_ref_raw_ = v_W;
     if (std::isfinite(theta_ref)) theta_ref_ = theta_ref;
   }
+  /// The planar velocity reference (W) last set.
+  const Vec2<S>& reference() const { return v_ref_raw_; }
   /// Eq. (37).
   void reset_integral() { smc_.reset_integral(); }
 

@@ -314,17 +314,19 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 // wider than any of the formations, off the leader's line so that one end is nearer; a naive
 // goal-seeking operator behind them; each run lasts until the formation has arrived
 // (goal.formation_tolerance). Every follower passes the obstacle by the same end as the leader,
-// and nobody touches anything: with 1, 2 and 4 followers at the U-trap and at the wall, for
-// operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on these scenarios). The slots
-// are laid along the leader's trail (docs/equations.md point 50); with the rigid slots of Eq. (16)
-// the rear-right one of 4 went round the other end. The 16-follower grid keeps Eq. (16)
-// (formation.trail_max_followers): at the wall every follower gets past on the leader's side. It
-// keeps the side the leader last took (point 61; before it two to five of sixteen went round the
-// other end in 16 of operator seeds 1-20), and, with formation.trail_sight: 1 (point 62, opt-in),
-// a follower whose slot is hidden follows the leader's trail (without it one to three of the rear
-// rows, here f13-f15, were still short of the wall when the run ended in 12 seeds of 20). At the
-// U-trap its sides are not asserted: f13 takes the other side in 5 seeds of 20, and one to four
-// followers are still inside the trap's mouth after 110 s in 6 (issue 14).
+// the whole formation arrives, and nobody touches anything: with 1, 2 and 4 followers at the
+// U-trap and at the wall, for operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on
+// these scenarios). The slots are laid along the leader's trail (docs/equations.md point 50); with
+// the rigid slots of Eq. (16) the rear-right one of 4 went round the other end. The 16-follower
+// grid keeps Eq. (16) (formation.trail_max_followers), seed 3: it keeps the side the leader last
+// took (point 61; before it two to five of sixteen went round the other end in 16 of operator
+// seeds 1-20), and, with formation.trail_sight: 1 (point 62), a follower whose slot is hidden
+// follows the leader's trail (without it one to three of the rear rows were still short of the
+// wall when the run ended in 12 seeds of 20). Its sight tests remember what a teammate hides
+// (point 65): without that, at the U-trap, f13 took the other side in 4 seeds of 20 and one to
+// four followers were held inside the trap's mouth, pulling at slots that looked in sight through
+// the trap's far wall, in 8 (seed 3 among them); with it every follower passes on the leader's
+// side and the formation arrives in all 20 seeds, at the wall too.
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
       {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
@@ -357,6 +359,7 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
             kind + " with " + std::to_string(offsets.size()) + " followers, seed " + std::to_string(seed);
         EXPECT_TRUE(sum.success) << what;
         EXPECT_EQ(sum.collisions, 0) << what;
+        EXPECT_GE(sum.formation_arrival_s, 0.0) << what << ": the formation did not arrive";
         // the side of y = 0.9 (the obstacles' centre line) on which each robot last crosses x = 8
         // forwards: the crossing that passes the obstacle (a robot that went into the U-trap crossed
         // it inside first, then backed out)
@@ -370,14 +373,6 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
         };
         const int leader = side("leader");
         ASSERT_NE(leader, 0) << what;
-        if (offsets.size() > 4) {  // see above: at the wall everybody past, on the leader's side
-          if (kind == "wall") {
-            for (std::size_t i = 1; i <= offsets.size(); ++i) {
-              EXPECT_EQ(side("f" + std::to_string(i)), leader) << what << ": f" << i;
-            }
-          }
-          continue;
-        }
         for (std::size_t i = 1; i <= offsets.size(); ++i)
           EXPECT_EQ(side("f" + std::to_string(i)), leader) << what << ": f" << i;
       }
