@@ -112,7 +112,6 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("formation.give_way_range", "m", s.leader.formation.give_way_range),
       IMAVM_P("formation.give_way_width", "m", s.leader.formation.give_way_width),
       IMAVM_P("formation.give_way_ramp", "m", s.leader.formation.give_way_ramp),
-      IMAVM_P("formation.away_ramp", "", s.leader.formation.away_ramp),
       IMAVM_P("formation.accel_max", "m/s^2", s.leader.formation.accel_max),
       IMAVM_P("formation.team_margin", "m", s.leader.formation.team_margin),
       IMAVM_P("memory.time", "s", s.follower.memory.time),

@@ -459,19 +459,14 @@ TEST(FollowerController, FallsBackToItsSlotAlongAWallWithTheFullGain) {
   EXPECT_LT(o.v_safe_W.x(), 0.5);  // slower than the leader, even with lambda_t > 1
 }
 
-// Point 64: the follower's reference is continuous in its position and its slot.
-// (a) Across the give-way zone's side edge: a follower 0.5 m behind its slot, behind a leader
-// that backs up towards it (so giving way drops the correction that points back at the leader),
-// moved sideways out of the zone in 2 mm steps. v_raw moves by no more than the rule's weight can
-// move it, (|v_nominal - v_ff| + k_p |e_p|) / give_way_ramp + k_p per metre; deep inside the zone
-// the follower gives way fully, beyond the ramp not at all.
-// (b) Across e_p . n = 0 beside a wall: the slot turned through the wall's tangent in 0.1 degree
-// steps. k_p* moves by no more than (k_p - k_c) / away_ramp per unit of cos(e_p, n), plus k_c's
-// own change (Eq. (51) with the field's heading): Eq. (51)'s k_c into the wall, k_p away from it.
-// Neighbouring samples differ by at most 0.05 m/s and a tenth of k_p - k_c. Before the point both
-// jumped: v_raw by 0.7 m/s at the zone's edge, k_p* by all of k_p - k_c at the tangent (with
-// either ramp at 1e-9 this test fails).
-TEST(FollowerController, ReferenceIsContinuousAcrossTheGiveWayZoneAndTheCompliantGain) {
+// Point 64: the follower's reference is continuous in its position across the give-way zone's
+// side edge: a follower 0.5 m behind its slot, behind a leader that backs up towards it (so giving
+// way drops the correction that points back at the leader), moved sideways out of the zone in
+// 2 mm steps. v_raw moves by no more than the rule's weight can move it, (|v_nominal - v_ff| +
+// k_p |e_p|) / give_way_ramp + k_p per metre, and neighbouring samples differ by at most
+// 0.05 m/s; deep inside the zone the follower gives way fully, beyond the ramp not at all. Before
+// the point v_raw jumped by 0.7 m/s at the zone's edge (with the ramp at 1e-9 this test fails).
+TEST(FollowerController, ReferenceIsContinuousAcrossTheGiveWayZone) {
   const Scan empty = make_scan(World{}, pose(0, 0));
   const FollowerParams<double> defaults;
   const FormationParams<double>& fm = defaults.formation;
@@ -509,48 +504,6 @@ TEST(FollowerController, ReferenceIsContinuousAcrossTheGiveWayZoneAndTheComplian
     }
     prev = o;
   }
-  // (b) beside a wall 0.45 m to the left (n = -y): the slot at 0.6 m from the follower at angle phi
-  World w;
-  w.segments.push_back({{-5, 0.45}, {5, 0.45}});
-  const V2 offset = defaults.offset;
-  auto at = [&](double phi_deg) {
-    const double phi = phi_deg * kPi / 180;
-    const V2 slot = 0.6 * V2(std::cos(phi), std::sin(phi));
-    return follower_step_near(w, pose(slot.x() - offset.x(), slot.y() - offset.y()), V2::Zero());
-  };
-  const auto into = at(30.0);  // towards the wall: Eq. (51)'s gain
-  ASSERT_LT(into.e_p_W.dot(into.field.n_W), 0.0);
-  const double k_c = into.k_p_star;
-  ASSERT_LT(k_c, fm.k_p);
-  double prev_k = -1, prev_cos = 0, prev_kc = 0;
-  int below = 0, above = 0;
-  for (double phi_deg = -30; phi_deg <= 30; phi_deg += 0.1) {
-    const auto o = at(phi_deg);
-    ASSERT_TRUE(is_ok(o.status));
-    ASSERT_TRUE(o.field.has_obstacle());
-    const double c = o.e_p_W.normalized().dot(o.field.n_W);
-    if (c <= 0) {
-      EXPECT_DOUBLE_EQ(o.k_p_star, compliant_gain(fm, o.field.F_env_W));
-      ++below;
-    }
-    if (c >= fm.away_ramp) {
-      EXPECT_DOUBLE_EQ(o.k_p_star, fm.k_p);
-      ++above;
-    }
-    const double kc = compliant_gain(fm, o.field.F_env_W);  // Eq. (51) here
-    if (prev_k >= 0) {
-      EXPECT_LE(std::abs(o.k_p_star - prev_k),
-                (fm.k_p - std::min(kc, prev_kc)) / fm.away_ramp * std::abs(c - prev_cos) +
-                    std::abs(kc - prev_kc) + 1e-12)
-          << "phi = " << phi_deg << " deg";
-      EXPECT_LE(std::abs(o.k_p_star - prev_k), 0.1 * (fm.k_p - kc)) << "phi = " << phi_deg << " deg";
-    }
-    prev_k = o.k_p_star;
-    prev_cos = c;
-    prev_kc = kc;
-  }
-  EXPECT_GT(below, 50);
-  EXPECT_GT(above, 50);
 }
 
 TEST(FollowerController, BadInputBrakes) {

@@ -73,7 +73,7 @@ formation:
   max_speed: 1.2  # m/s
   trail: 1
   trail_max_followers: 8
-  trail_sight: 0
+  trail_sight: 1
   trail_spacing: 0.2  # m
   trail_erase: 0.3  # m
   trail_chord: 0.5  # m
@@ -84,7 +84,6 @@ formation:
   give_way_range: 2  # m
   give_way_width: 0.8  # m
   give_way_ramp: 0.2  # m
-  away_ramp: 0.25
   accel_max: 4  # m/s^2
   team_margin: 0.1  # m
 memory:

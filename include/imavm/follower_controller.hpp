@@ -157,16 +157,11 @@ class FollowerController {
     } else {
       // Eq. (51) relaxes the pull *into* the obstacles; a correction that leads away from them
       // (e_p . n >= 0) keeps the full gain, otherwise a follower pressed against a wall could
-      // never be pulled off it (k_p* -> 0 exactly where the correction is needed). Point 64: the
-      // full gain fades in over cos(e_p, n) in [0, away_ramp], so the gain is continuous where the
-      // correction turns along the wall. A trail point in sight (point 50) is clear of the
-      // obstacles by construction: full gain.
-      const S k_c = compliant_gain(p_.formation, o.field.F_env_W);
-      const S e_norm = o.e_p_W.norm();
-      const S away = o.field.has_obstacle() && e_norm > S(1e-9)
-                         ? clamp(o.e_p_W.dot(o.field.n_W) / (e_norm * p_.formation.away_ramp), S(0), S(1))
-                         : S(0);
-      o.k_p_star = o.on_trail ? p_.formation.k_p : k_c + (p_.formation.k_p - k_c) * away;
+      // never be pulled off it (k_p* -> 0 exactly where the correction is needed).
+      // a trail point in sight (point 50) is clear of the obstacles by construction: full gain
+      o.k_p_star = o.on_trail || (o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle())
+                       ? p_.formation.k_p
+                       : compliant_gain(p_.formation, o.field.F_env_W);
       o.v_raw_W = compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star);
     }
     switch (p_.strategy.shaping) {
@@ -195,7 +190,7 @@ class FollowerController {
     }
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
     // point 64: the command changes from the reference last given by at most accel_max dt
-    if (p_.formation.accel_max > S(0)) {
+    if (p_.strategy.slew_limit && p_.formation.accel_max > S(0)) {
       const Vec2<S>& last = tracker_.reference();
       o.v_safe_W = last + saturate_norm(Vec2<S>(o.v_safe_W - last), p_.formation.accel_max * p_.dt);
     }

@@ -32,10 +32,10 @@ struct FormationParams {
   S trail = S(1);                ///< 1: slots along the leader's trail; 0: Eq. (16) as printed (rigid).
   S trail_max_followers = S(8);  ///< Formations of more followers keep Eq. (16) (a file of many
                                  ///< lengths must back out whole from a dead end), >= 0.
-  S trail_sight = S(0);          ///< 1: in a formation that keeps Eq. (16) with trail = 1 (more followers
-                                 ///< than trail_max_followers), a follower whose slot is out of sight
-                                 ///< follows the leader's trail (point 62); 0 (the default, point 62
-                                 ///< says why): it finds its own way round.
+  S trail_sight = S(1);          ///< 1 (the default since point 65): in a formation that keeps Eq. (16)
+                                 ///< with trail = 1 (more followers than trail_max_followers), a
+                                 ///< follower whose slot is out of sight follows the leader's trail
+                                 ///< (point 62); 0: it finds its own way round.
   S trail_spacing = S(0.2);      ///< A trail point is kept every this much of the leader's travel [m], > 0.
   S trail_erase = S(0.3);        ///< The leader back within this of its trail cuts the loop [m], > 0.
   S trail_chord = S(0.5);      ///< Half chord of the trail's tangent [m], > 0: smooths the leader's chatter.
@@ -51,8 +51,6 @@ struct FormationParams {
   S give_way_width = S(0.8);   ///< ... and this near its line gives way (moves on ahead) [m], > 0 both.
   S accel_max = S(4.0);        ///< A follower's command changes by at most this [m/s^2] before its
                                ///< safety filter (point 64), >= 0; 0: no limit.
-  S away_ramp = S(0.25);       ///< Eq. (51)'s compliance fades out as cos(e_p, n) rises from 0 to
-                               ///< this (point 64), in (0, 1].
   S give_way_ramp = S(0.2);    ///< Beyond the give-way zone's edges the rule fades out linearly
                                ///< over this (point 64) [m], > 0.
   S team_margin = S(0.1);      ///< Returns this near a teammate's footprint are its own, not an
@@ -86,7 +84,6 @@ struct FormationParams {
     check_positive(o, "give_way_width", give_way_width, "m");
     check_positive(o, "give_way_ramp", give_way_ramp, "m");
     check_non_negative(o, "accel_max", accel_max, "m/s^2");
-    check_range<S>(o, "away_ramp", away_ramp, S(0), S(1), true, false);
     check_non_negative(o, "team_margin", team_margin, "m");
   }
 };

@@ -40,6 +40,8 @@ struct StrategySpec {
   bool leader_side;     ///< Followers take the leader's chirality (point 47).
   bool trail;           ///< Followers may hold slots along the leader's trail (point 50).
   bool compliant_gain;  ///< Followers relax the formation pull into obstacles (Eq. (51)).
+  bool slew_limit;      ///< A follower's command changes by at most formation.accel_max per
+                        ///< second before its safety filter (point 64).
 
   bool operator==(const StrategySpec& o) const { return std::strcmp(name, o.name) == 0; }
   bool operator!=(const StrategySpec& o) const { return !(*this == o); }

@@ -17,6 +17,7 @@ inline constexpr StrategySpec apf{
     /*team_barriers=*/false,
     /*leader_side=*/false,
     /*trail=*/false,
-    /*compliant_gain=*/false};
+    /*compliant_gain=*/false,
+    /*slew_limit=*/false};
 
 }  // namespace imavm::strategies

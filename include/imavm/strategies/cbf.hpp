@@ -23,6 +23,7 @@ inline constexpr StrategySpec cbf{"cbf",
                                   /*team_barriers=*/true,
                                   /*leader_side=*/false,
                                   /*trail=*/false,
-                                  /*compliant_gain=*/false};
+                                  /*compliant_gain=*/false,
+                                  /*slew_limit=*/false};
 
 }  // namespace imavm::strategies

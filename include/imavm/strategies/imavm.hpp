@@ -18,6 +18,7 @@ inline constexpr StrategySpec imavm{
     /*team_barriers=*/true,
     /*leader_side=*/true,
     /*trail=*/true,
-    /*compliant_gain=*/true};
+    /*compliant_gain=*/true,
+    /*slew_limit=*/true};
 
 }  // namespace imavm::strategies

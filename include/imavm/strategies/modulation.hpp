@@ -17,6 +17,7 @@ inline constexpr StrategySpec modulation{
     /*team_barriers=*/false,
     /*leader_side=*/false,
     /*trail=*/false,
-    /*compliant_gain=*/true};
+    /*compliant_gain=*/true,
+    /*slew_limit=*/false};
 
 }  // namespace imavm::strategies
