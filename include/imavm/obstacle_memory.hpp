@@ -132,7 +132,7 @@ class ObstacleMemory {
 
  private:
   struct Entry {
-    std::int64_t key = 0;
+    std::uint64_t key = 0;
     Vec2<S> p = Vec2<S>::Zero();
     S t = S(0);
   };
@@ -142,13 +142,15 @@ class ObstacleMemory {
     while (n < 2 * capacity) n *= 2;
     return n;
   }
-  static std::int64_t key_of(const Vec2<S>& p, S inv) {
-    const auto ix = static_cast<std::int64_t>(std::floor(p.x() * inv));
-    const auto iy = static_cast<std::int64_t>(std::floor(p.y() * inv));
-    return (ix << 32) ^ (iy & 0xffffffffLL);
+  /// The cell of p (coordinates clamped to +-2^40 cells, so the conversion is defined anywhere).
+  static std::uint64_t key_of(const Vec2<S>& p, S inv) {
+    const S lim = S(1099511627776.0);
+    const auto ix = static_cast<std::int64_t>(clamp(std::floor(p.x() * inv), -lim, lim));
+    const auto iy = static_cast<std::int64_t>(clamp(std::floor(p.y() * inv), -lim, lim));
+    return (static_cast<std::uint64_t>(ix) << 32) ^ (static_cast<std::uint64_t>(iy) & 0xffffffffULL);
   }
-  std::size_t home(std::int64_t key) const {
-    const auto h = static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ULL;
+  std::size_t home(std::uint64_t key) const {
+    const std::uint64_t h = key * 0x9E3779B97F4A7C15ULL;
     return static_cast<std::size_t>(h >> 20) & (index_.size() - 1);
   }
   /// The table slot that holds entry e.
@@ -158,7 +160,7 @@ class ObstacleMemory {
     while (index_[k] != static_cast<std::int32_t>(e)) k = (k + 1) & mask;
     return k;
   }
-  void insert(std::int64_t key, const Vec2<S>& p) {
+  void insert(std::uint64_t key, const Vec2<S>& p) {
     const std::size_t mask = index_.size() - 1;
     for (std::size_t k = home(key);; k = (k + 1) & mask) {
       const std::int32_t e = index_[k];

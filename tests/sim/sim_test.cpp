@@ -325,7 +325,7 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 // wall when the run ended in 12 seeds of 20). Its sight tests remember what a teammate hides
 // (point 65): without that, at the U-trap, f13 took the other side in 4 seeds of 20 and one to
 // four followers were held inside the trap's mouth, pulling at slots that looked in sight through
-// the trap's far wall, in 8 (seed 3 among them); with it every follower passes on the leader's
+// the trap's far wall, in 7 (seed 3 among them); with it every follower passes on the leader's
 // side and the formation arrives in all 20 seeds, at the wall too.
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
