@@ -311,47 +311,55 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 }
 
 // Formation-level passage choice (issue 14): a wall across the path and an open U-trap, both
-// wider than any of the formations, off the leader's line so that one end is nearer; a naive
-// goal-seeking operator behind them; each run lasts until the formation has arrived
-// (goal.formation_tolerance). Every follower passes the obstacle by the same end as the leader,
-// the whole formation arrives, and nobody touches anything: with 1, 2 and 4 followers at the
-// U-trap and at the wall, for operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on
-// these scenarios). The slots are laid along the leader's trail (docs/equations.md point 50); with
-// the rigid slots of Eq. (16) the rear-right one of 4 went round the other end. The 16-follower
-// grid keeps Eq. (16) (formation.trail_max_followers), seed 3: it keeps the side the leader last
-// took (point 61; before it two to five of sixteen went round the other end in 16 of operator
-// seeds 1-20), and, with formation.trail_sight: 1 (point 62), a follower whose slot is hidden
-// follows the leader's trail (without it one to three of the rear rows were still short of the
-// wall when the run ended in 12 seeds of 20). Its sight tests remember what a teammate hides
-// (point 65): without that, at the U-trap, f13 took the other side in 4 seeds of 20 and one to
-// four followers were held inside the trap's mouth, pulling at slots that looked in sight through
-// the trap's far wall, in 7 (seed 3 among them); with it every follower passes on the leader's
-// side and the formation arrives in all 20 seeds, at the wall too.
+// wider than any of the formations, and a post 1.6 m across, each off the leader's line so that
+// one side is nearer; a naive goal-seeking operator behind them; each run lasts until the
+// formation has arrived (goal.formation_tolerance). Every follower passes the obstacle on the
+// leader's side, the whole formation arrives, and nobody touches anything: with 1, 2 and 4
+// followers, for operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on these
+// scenarios). The slots are laid along the leader's trail (docs/equations.md point 50); with the
+// rigid slots of Eq. (16) the rear-right one of 4 went round the U-trap's other end. The
+// 16-follower grid keeps Eq. (16) (formation.trail_max_followers), seed 3: it keeps the side the
+// leader last took (point 61; before it two to five of sixteen went round the wall's other end in
+// 16 of operator seeds 1-20), and, with formation.trail_sight: 1 (point 62, the default), a
+// follower whose slot is hidden follows the leader's trail (without it one to three of the rear
+// rows were still short of the wall when the run ended in 12 seeds of 20). Its sight tests
+// remember what a teammate hides (point 65): without that, at the U-trap, f13 took the other side
+// in 4 seeds of 20 and one to four followers were held inside the trap's mouth, pulling at slots
+// that looked in sight through the trap's far wall, in 7 (seed 3 among them); with it every
+// follower passes on the leader's side and the formation arrives in all 20 seeds, at the wall and
+// at the post too (the grid is split for 7.5-10.8 s while it goes round the post).
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
       {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
   std::vector<V2> grid;
   for (int r = 1; r <= 4; ++r)
     for (double y : {-1.8, -0.6, 0.6, 1.8}) grid.push_back(V2(-1.2 * r, y));
-  const std::vector<std::pair<std::string, std::string>> obstacles = {
-      {"wall", "    - {type: wall, points: [[8.0, -3.5], [8.0, 5.0]], thickness: 0.15}\n"},
+  struct Obstacle {
+    std::string kind, yaml;
+    double centre_y;  ///< the obstacle's centre line: the side a robot passes on
+  };
+  const std::vector<Obstacle> obstacles = {
+      {"wall", "    - {type: wall, points: [[8.0, -3.5], [8.0, 5.0]], thickness: 0.15}\n", 0.9},
       {"u_trap",
-       "    - {type: wall, points: [[6.0, 3.4], [9.0, 3.4], [9.0, -2.2], [6.0, -2.2]], thickness: 0.15}\n"}};
+       "    - {type: wall, points: [[6.0, 3.4], [9.0, 3.4], [9.0, -2.2], [6.0, -2.2]], thickness: 0.15}\n",
+       0.9},
+      {"post", "    - {type: cylinder, center: [8.0, 0.3], radius: 0.8}\n", 0.3}};
   for (std::size_t f = 0; f < formations.size(); ++f) {
     const std::vector<V2>& offsets = f + 1 < formations.size() ? formations[f] : grid;
-    for (const auto& [kind, obstacle] : obstacles) {
+    for (const Obstacle& ob : obstacles) {
+      const std::string& kind = ob.kind;
+      const double centre_y = ob.centre_y;
       for (const int seed : offsets.size() > 4 ? std::vector<int>{3} : std::vector<int>{3, 4, 5}) {
         std::ostringstream y;
         y << "name: side_" << kind << "_" << offsets.size() << "\nduration: 110.0\nseed: " << seed << "\n"
           << "formation:\n  leader: {pose: [0.0, 0.0, 0.0]}\n  followers:\n";
         for (const V2& o : offsets) y << "    - {offset: [" << o.x() << ", " << o.y() << "]}\n";
         y << "world:\n  obstacles:\n"
-          << obstacle
+          << ob.yaml
           << "operator: {type: goal, goal: [18.0, 0.0], speed: 0.5, reaction_time: 0.3, noise: 0.02, "
              "force_yield: 0.3}\n"
           << "goal: {position: [18.0, 0.0], radius: 1.5, formation_tolerance: 0.5}\ncontroller: imavm\n"
           << "channel: {forward_delay: 0.05, backward_delay: 0.05, jitter: 0.0, loss: 0.0}\n";
-        if (offsets.size() > 4) y << "params: {formation: {trail_sight: 1}}\n";  // point 62, opt-in
         const fs::path out =
             scratch("side_" + kind + std::to_string(offsets.size()) + "_s" + std::to_string(seed));
         const RunSummary sum = run_text(y.str(), out);
@@ -360,7 +368,7 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
         EXPECT_TRUE(sum.success) << what;
         EXPECT_EQ(sum.collisions, 0) << what;
         EXPECT_GE(sum.formation_arrival_s, 0.0) << what << ": the formation did not arrive";
-        // the side of y = 0.9 (the obstacles' centre line) on which each robot last crosses x = 8
+        // the side of the obstacle's centre line on which each robot last crosses x = 8
         // forwards: the crossing that passes the obstacle (a robot that went into the U-trap crossed
         // it inside first, then backed out)
         const fs::path csv = out / ("side_" + kind + "_" + std::to_string(offsets.size())) / "signals.csv";
@@ -368,7 +376,7 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
           const std::vector<double> x = column(csv, who + "_x"), yv = column(csv, who + "_y");
           int last = 0;  // 0: never crossed
           for (std::size_t k = 1; k < x.size(); ++k)
-            if (x[k - 1] < 8.0 && x[k] >= 8.0) last = yv[k] > 0.9 ? 1 : -1;
+            if (x[k - 1] < 8.0 && x[k] >= 8.0) last = yv[k] > centre_y ? 1 : -1;
           return last;
         };
         const int leader = side("leader");
