@@ -48,10 +48,7 @@ TEST(ObstacleMemory, RecallsWhatATeammateHidesAndForgetsWhatIsSeenThrough) {
     mp.cell = 0.05 + 0.1 * m01(rng);
     mp.time = 5.0;
     ObstacleMemory<double> memory(mp);
-    World walls;
-    for (int k = 0; k < 3; ++k)
-      walls.segments.push_back({V2(4 * u(rng), 4 * u(rng)), V2(4 * u(rng), 4 * u(rng))});
-    walls.circles.push_back({V2(3 * u(rng), 3 * u(rng)), 0.1 + 0.4 * m01(rng)});
+    const World walls = random_walls_and_post(rng, 0.4);
     const Pose2<double> self = pose(0.3 * u(rng), 0.3 * u(rng), kPi * u(rng));
     const double bearing = kPi * u(rng), dist = 0.7 + 0.8 * m01(rng);
     const Pose2<double> mate =

@@ -111,6 +111,16 @@ inline Pose2<double> pose(double x, double y, double th = 0) {
   return p;
 }
 
+/// A random scene for the scan sweeps: three segments with ends in [-4, 4]^2 and a post centred
+/// in [-3, 3]^2, radius 0.1 to 0.1 + r_span.
+inline World random_walls_and_post(std::mt19937& rng, double r_span = 0.5) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0), m01(0.0, 1.0);
+  World w;
+  for (int k = 0; k < 3; ++k) w.segments.push_back({V2(4 * u(rng), 4 * u(rng)), V2(4 * u(rng), 4 * u(rng))});
+  w.circles.push_back({V2(3 * u(rng), 3 * u(rng)), 0.1 + r_span * m01(rng)});
+  return w;
+}
+
 /// The corners of a rectangle of half extents (hx, hy) at pose q, counter-clockwise.
 inline std::array<V2, 4> footprint_corners(const Pose2<double>& q, double hx, double hy) {
   const V2 ax(std::cos(q.theta), std::sin(q.theta)), ay(-ax.y(), ax.x());

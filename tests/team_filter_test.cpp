@@ -36,10 +36,7 @@ TEST(TeamFilter, DropsExactlyTheReturnsOnATeammate) {
   TeamFilter<double> filter(360);
   long dropped = 0, kept_near = 0;
   for (int trial = 0; trial < 10000; ++trial) {
-    World w;
-    for (int k = 0; k < 3; ++k)
-      w.segments.push_back({V2(4 * u(rng), 4 * u(rng)), V2(4 * u(rng), 4 * u(rng))});
-    w.circles.push_back({V2(3 * u(rng), 3 * u(rng)), 0.1 + 0.5 * m01(rng)});
+    World w = random_walls_and_post(rng);
     std::vector<Pose2<double>> team(1 + std::size_t(m01(rng) * 3.999));
     for (auto& q : team) {
       q = pose(2.5 * u(rng), 2.5 * u(rng), kPi * u(rng));
