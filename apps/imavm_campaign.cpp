@@ -411,11 +411,14 @@ int exit_for(std::size_t failed) { return failed == 0 ? 0 : 100 + int(std::min<s
 std::string controllers_of(const std::string& list, std::vector<std::string>& out) {
   out = split(list, ',');
   if (out.empty()) return "--controllers is empty (allowed: " + imavm::strategy_names() + ")";
-  for (const auto& c : out) {
-    if (!imavm::find_strategy(c.c_str()))
-      return "--controllers: '" + c + "' is not allowed (allowed: " + imavm::strategy_names() + ")";
-    if (std::count(out.begin(), out.end(), c) > 1) return "--controllers: '" + c + "' is listed twice";
+  for (auto& c : out) {
+    std::string why;
+    const auto spec = imavm::parse_strategy(c, &why);
+    if (!spec) return "--controllers: " + why;
+    c = spec->name;  // canonical: the stages in kStages order
   }
+  for (const auto& c : out)
+    if (std::count(out.begin(), out.end(), c) > 1) return "--controllers: '" + c + "' is listed twice";
   return "";
 }
 
@@ -666,7 +669,8 @@ int main(int argc, char** argv) {
   app.add_option("-j,--jobs", jobs, "parallel runs (default: the number of CPUs)")
       ->check(CLI::Range(1, 1024));
   app.add_option("--controllers", controllers,
-                 "comma-separated, of: " + imavm::strategy_names() + " (default: all of them)");
+                 "comma-separated, each BASE[-STAGE|+STAGE]..., BASE one of: " + imavm::strategy_names() +
+                     " (default: every base); STAGE one of: " + imavm::stage_names());
   app.add_option("--only", only, "write world I's scenario YAML to --out and run nothing")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--shard", shard, "run the worlds I with I mod N == K - 1 (K/N, 1-based)");

@@ -38,7 +38,7 @@ int usage_error(const std::string& msg) {
 int main(int argc, char** argv) {
   std::vector<std::string> files, sets;
   std::string out = "out", controller, params;
-  bool quiet = false, print_params = false;
+  bool quiet = false, print_params = false, list_stages = false;
   double max_output = 2e9;
   CLI::App app{kAbout, "imavm_sim"};
   app.footer(kFooter);
@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
   app.add_option("scenarios", files, "scenario YAML files (config/scenarios/)");
   app.add_option("--out", out, "output directory (default: out)");
   app.add_option("--controller", controller,
-                 std::string("overrides the scenario's 'controller': ") + imavm::strategy_names(" | "));
+                 std::string("overrides the scenario's 'controller': BASE[-STAGE|+STAGE]..., BASE one of ") +
+                     imavm::strategy_names(" | ") + ", STAGE one of " + imavm::stage_names(" | "));
   app.add_option("--set", sets,
                  "override any scenario key, e.g. --set duration=30, --set operator.commands[1].t=20, "
                  "--set params.field.eta=1.5")
@@ -58,7 +59,20 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "no progress output");
   app.add_flag("--print-params", print_params,
                "print every parameter with its built-in default (YAML) and exit");
+  app.add_flag("--stages", list_stages,
+               "print every controller base and every stage (name, where it sits, what it does) and exit");
   if (const int rc = imavm::apps::parse_command_line(app, argc, argv, "imavm_sim"); rc >= 0) return rc;
+  if (list_stages) {
+    for (const imavm::StrategySpec* s : imavm::kStrategyRegistry) {
+      std::string stages;
+      for (const imavm::StageInfo& st : imavm::kStages)
+        if (s->has(st.stage)) stages += (stages.empty() ? "" : ",") + std::string(st.name);
+      std::printf("base\t%s\t%s\t%s\n", s->name, stages.empty() ? "-" : stages.c_str(), s->summary);
+    }
+    for (const imavm::StageInfo& st : imavm::kStages)
+      std::printf("stage\t%s\t%s\t%s\n", st.name, st.where, st.summary);
+    return 0;
+  }
   if (print_params) {
     std::fputs(imavm::sim::default_params_yaml().c_str(), stdout);
     return 0;
@@ -68,9 +82,8 @@ int main(int argc, char** argv) {
                        " is out of range (allowed: a number of bytes > 0)");
   if (files.empty()) return usage_error("no scenario given");
   if (!controller.empty()) {
-    if (!imavm::find_strategy(controller.c_str()))
-      return usage_error("--controller '" + controller +
-                         "' is not allowed (allowed: " + imavm::strategy_names(" | ") + ")");
+    std::string why;
+    if (!imavm::parse_strategy(controller, &why)) return usage_error("--controller: " + why);
     sets.push_back("controller=" + controller);
   }
   if (params.empty()) params = imavm::sim::data_dir() + "/config/params/default.yaml";

@@ -64,9 +64,10 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
   // the library's defaults (SimParams), whatever they are: the pick below checks them
   HapticLayer def;
   def.name = "default";
-  def.damping = SimParams{}.damping;
-  def.smith = SimParams{}.smith;
-  def.lead = SimParams{}.lead;
+  const SimParams d = SimParams::finalized_defaults();  // with the default controller's stages
+  def.damping = d.damping;
+  def.smith = d.smith;
+  def.lead = d.lead;
   std::vector<HapticLayer> v = {
       make("none", false, PassivityControl::off, true),
       make("(46)-(47)", true, PassivityControl::off, true),

@@ -499,10 +499,9 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   }
   if (root["controller"]) {
     const std::string c = r.text(root["controller"], "controller");
-    const StrategySpec* spec = find_strategy(c.c_str());
-    if (!spec)
-      r.fail(root["controller"], "controller",
-             "'" + c + "' is not allowed (allowed: " + strategy_names(" | ") + ")");
+    std::string why;
+    const std::optional<StrategySpec> spec = parse_strategy(c, &why);
+    if (!spec) r.fail(root["controller"], "controller", why);
     s.controller = *spec;
   }
   if (const YAML::Node c = root["channel"]) {

@@ -8,14 +8,18 @@ namespace imavm::sim {
 void SimParams::finalize() {
   // one knob per paper symbol: rho_0 of Eqs. (15) and (21) is the field's
   leader.modulation.rho_0 = leader.field.rho_0;
-  if (safety_enabled != 0.0 && safety_enabled != 1.0)
-    throw Error("SimParams.safety.enabled = " + std::to_string(safety_enabled) +
-                " is out of range: allowed 0 or 1");
-  leader.safety.enabled = safety_enabled == 1.0;
   if (passivity_control != 0.0 && passivity_control != 1.0 && passivity_control != 2.0)
     throw Error("SimParams.damping.passivity_control = " + std::to_string(passivity_control) +
                 " is out of range: allowed 0 (off), 1 (energy tank) or 2 (TDPA)");
   damping.passivity_control = static_cast<PassivityControl>(int(passivity_control));
+  // the master's stages: the lead replaces the internal model of Eq. (45); without the passivity
+  // layer the port has the paper's damping injection (46)-(47) alone
+  if (leader.strategy.has(Stage::force_lead)) {
+    smith.k_assist = smith.k_escape = 0.0;
+  } else {
+    lead.share = 0.0;
+  }
+  if (!leader.strategy.has(Stage::passivity_layer)) damping.passivity_control = PassivityControl::off;
   // every robot runs the leader's shared blocks (strategy, field, linking, modulation, formation,
   // safety filter, period, APF gain, capacities), in one assignment
   static_cast<SharedControlParams<double>&>(follower) = leader;
@@ -76,7 +80,6 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("escape.r_view", "m", s.leader.escape.r_view),
       IMAVM_P("escape.v_base", "m/s", s.leader.escape.v_base),
       IMAVM_P("escape.eta_boost", "", s.leader.escape.eta_boost),
-      IMAVM_P("escape.follow", "", s.leader.escape.follow),
       IMAVM_P("escape.follow_distance", "m", s.leader.escape.follow_distance),
       IMAVM_P("escape.clear_range", "m", s.leader.escape.clear_range),
       IMAVM_P("escape.clear_window", "rad", s.leader.escape.clear_window),
@@ -99,9 +102,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("formation.sigma_min", "", s.leader.formation.sigma_min),
       IMAVM_P("formation.beta", "", s.leader.formation.beta),
       IMAVM_P("formation.max_speed", "m/s", s.leader.formation.max_speed),
-      IMAVM_P("formation.trail", "", s.leader.formation.trail),
       IMAVM_P("formation.trail_max_followers", "", s.leader.formation.trail_max_followers),
-      IMAVM_P("formation.trail_sight", "", s.leader.formation.trail_sight),
       IMAVM_P("formation.trail_spacing", "m", s.leader.formation.trail_spacing),
       IMAVM_P("formation.trail_erase", "m", s.leader.formation.trail_erase),
       IMAVM_P("formation.trail_chord", "m", s.leader.formation.trail_chord),
@@ -116,7 +117,6 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("formation.team_margin", "m", s.leader.formation.team_margin),
       IMAVM_P("memory.time", "s", s.follower.memory.time),
       IMAVM_P("memory.cell", "m", s.follower.memory.cell),
-      IMAVM_P("safety.enabled", "", s.safety_enabled),
       IMAVM_P("safety.d_safe", "m", s.leader.safety.d_safe),
       IMAVM_P("safety.gamma", "1/s", s.leader.safety.gamma),
       IMAVM_P("leader.k_apf", "m/s", s.leader.k_apf),
@@ -139,17 +139,18 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("master.m_y", "kg", s.master.m_y),
       IMAVM_P("master.b_x", "N s/m", s.master.b_x),
       IMAVM_P("master.b_y", "N s/m", s.master.b_y),
-      IMAVM_P("lead.share", "", s.lead.share),
+      IMAVM_P("lead.share", "0 without the force_lead stage", s.lead.share),
       IMAVM_P("lead.target_smoothing", "", s.lead.target_smoothing),
       IMAVM_P("lead.noise_weight", "", s.lead.noise_weight),
       IMAVM_P("lead.noise_smoothing", "", s.lead.noise_smoothing),
-      IMAVM_P("smith.k_assist", "N s/m", s.smith.k_assist),
-      IMAVM_P("smith.k_escape", "N s/m", s.smith.k_escape),
+      IMAVM_P("smith.k_assist", "N s/m; 0 with the force_lead stage", s.smith.k_assist),
+      IMAVM_P("smith.k_escape", "N s/m; 0 with the force_lead stage", s.smith.k_escape),
       IMAVM_P("damping.b_base", "N s/m", s.damping.b_base),
       IMAVM_P("damping.gamma_T", "1/s", s.damping.gamma_T),
       IMAVM_P("damping.force_scale", "N", s.damping.force_scale),
       IMAVM_P("damping.b_max", "N s/m", s.damping.b_max),
-      IMAVM_P("damping.passivity_control", "0 off, 1 energy tank, 2 TDPA", s.passivity_control),
+      IMAVM_P("damping.passivity_control",
+              "0 off, 1 energy tank, 2 TDPA; 0 without the passivity_layer stage", s.passivity_control),
       IMAVM_P("operator_hand.stiffness", "N/m", s.hand_stiffness),
       IMAVM_P("operator_hand.damping", "N s/m", s.hand_damping),
   };

@@ -23,6 +23,7 @@ add_executable(imavm_core_tests
   tracking_differentiator_test.cpp
   anftsmc_test.cpp
   controllers_test.cpp
+  strategy_test.cpp
   robustness_test.cpp
   allocation_test.cpp)
 target_link_libraries(imavm_core_tests PRIVATE imavm::core GTest::gtest imavm_warnings_basic)

@@ -74,6 +74,52 @@ TEST(Anftsmc, ReachesTheBoundaryLayerWithinTheLemma1Bound) {
   EXPECT_LE(r.delta_hat, p.delta_max);
 }
 
+// Theorem 3 as it holds: inside the boundary layer sat(s, Phi) = s / Phi is linear, so on the exact
+// plant M sdot = -(delta^ + eta) s / Phi (delta^ frozen there): the surface decays exponentially at
+// r = (delta^ + eta) / (Phi m), never reaching s = 0 in finite time. The velocity error is driven
+// by sdot through e = s - int w: edot = -(c1 e + c2 sig(e)^rho) - r s, so once the finite-time
+// dynamics of Eq. (84) have settled |e| follows s, between (r |s| / c1) and (r |s| / c2)^(1/rho),
+// and decays at a rate between r and r / rho. Over 50 seeded initial errors inside the layer, s(t)
+// is that exponential within 0.5 % for 8 s, and over [6, 8] s, well after the time T84 by which
+// Lemma 1 would have Eq. (84) at zero, |e| is still positive and falls at a rate in [r, r / rho]:
+// exponential, not finite-time.
+TEST(Anftsmc, InsideTheBoundaryLayerTheSurfaceDecaysExponentially) {
+  AnftsmcParams<double> p;
+  MecanumParams<double> rp;
+  MecanumDynamics<double> dyn(rp);
+  const double dt = 2e-4, rate = p.eta / (p.Phi * rp.mass);
+  const double rho = p.rho(), alpha = (1 + rho) / 2;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    Anftsmc<double> c(p, dyn);
+    V3 e0(u(rng), u(rng), 0.0);
+    e0 *= 0.9 * p.Phi * std::abs(u(rng)) / std::max(e0.norm(), 1e-9);
+    if (e0.norm() < 1e-4) continue;
+    // Lemma 1 on Eq. (84): T84 <= V_e(0)^(1 - alpha) / (c (1 - alpha)), c = c2 2^alpha
+    const double T84 =
+        std::pow(0.5 * e0.squaredNorm(), 1 - alpha) / (p.c2 * std::pow(2.0, alpha) * (1 - alpha));
+    V3 q = V3::Zero(), qd = e0;
+    double e6 = 0, e8 = 0;
+    for (int k = 0; k < int(8.0 / dt); ++k) {
+      const double t = k * dt;
+      const V3 tau = c.step(q, qd, V3::Zero(), V3::Zero(), dt);
+      ASSERT_LT(c.s().norm(), p.Phi) << "left the layer";
+      const double want = e0.norm() * std::exp(-rate * (t + dt));
+      ASSERT_NEAR(c.s().norm(), want, 5e-3 * want) << "trial " << trial << " t " << t;
+      qd += dt * dyn.acceleration(q, qd, tau, V3::Zero());
+      q += dt * qd;
+      if (k + 1 == int(6.0 / dt)) e6 = qd.norm();
+    }
+    e8 = qd.norm();
+    ASSERT_LT(T84, 6.0) << "the finite-time bound of (84) is not before the measured window";
+    ASSERT_GT(e8, 0.0) << "trial " << trial;
+    const double measured = -std::log(e8 / e6) / 2.0;  // [1/s]
+    EXPECT_GE(measured, 0.98 * rate) << "trial " << trial;
+    EXPECT_LE(measured, 1.02 * rate / rho) << "trial " << trial;
+  }
+}
+
 TEST(Anftsmc, BoundaryLayerRemovesChattering) {
   AnftsmcParams<double> smooth;
   AnftsmcParams<double> sign = smooth;

@@ -398,8 +398,7 @@ FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& l
   // the slot of Eq. (16) as printed, no trail in sight (point 62): these tests are of Eqs.
   // (51)-(53) and point 47 on it
   FollowerParams<double> fp;
-  fp.formation.trail = 0;
-  fp.formation.trail_sight = 0;
+  fp.strategy.stages = fp.strategy.stages.without(Stage::trail).without(Stage::trail_sight);
   FollowerController<double> f(fp);
   const Pose2<double> me = pose(0.0, 0.0);
   f.reset(me);

@@ -177,21 +177,21 @@ TEST(LeaderTrail, AFollowerGivesWayToALeaderBackingUp) {
   }
 }
 
-// Point 62: a formation that keeps Eq. (16)'s slots (formation.trail = 0 here, as a formation of
-// more than trail_max_followers has it) steers a follower whose slot is out of sight for the
+// The trail_sight stage: a formation that keeps Eq. (16)'s slots (no trail stage here, as a
+// formation of more than trail_max_followers has it) steers a follower whose slot is out of sight for the
 // leader's trail. The leader drove along y = 0 through a 1.2 m gap in a wall at x = 0 and stands
 // at (2, 0); the follower's slot (0.8, -1.8) lies beyond the wall, the follower at (-1, -1.8)
 // before it. With the rule it steers for the gap's mouth on the leader's trail, this side of the
-// wall and in sight of it, at full gain; without it (trail_sight = 0) it pulls at its slot across
+// wall and in sight of it, at full gain; without the stage it pulls at its slot across
 // the wall. Through the gap, the slot in sight, its reference is Eq. (16)'s exactly.
 TEST(LeaderTrail, AHiddenEquation16SlotSteersForTheTrailInSight) {
   World w;
   w.segments.push_back({{0.0, 0.6}, {0.0, 6.0}});
   w.segments.push_back({{0.0, -0.6}, {0.0, -6.0}});
-  auto run = [&](double sight, const Pose2<double>& me) {
+  auto run = [&](bool sight, const Pose2<double>& me) {
     FollowerParams<double> fp;
-    fp.formation.trail = 0;
-    fp.formation.trail_sight = sight;
+    fp.strategy.stages = fp.strategy.stages.without(Stage::trail);
+    if (!sight) fp.strategy.stages = fp.strategy.stages.without(Stage::trail_sight);
     fp.offset = V2(-1.2, -1.8);
     FollowerController<double> f(fp);
     f.reset(me);
@@ -209,7 +209,7 @@ TEST(LeaderTrail, AHiddenEquation16SlotSteersForTheTrailInSight) {
     return o;
   };
   const V2 slot = desired_position(V2(2.0, 0.0), 0.0, 1.0, V2(-1.2, -1.8));
-  const FollowerOutput<double> with = run(1.0, pose(-1.0, -1.8)), without = run(0.0, pose(-1.0, -1.8));
+  const FollowerOutput<double> with = run(true, pose(-1.0, -1.8)), without = run(false, pose(-1.0, -1.8));
   EXPECT_LE((without.p_ref_W - slot).norm(), 1e-12);
   EXPECT_FALSE(without.on_trail);
   EXPECT_LE((with.p_d_W - slot).norm(), 1e-12);  // the slot is still Eq. (16)'s
@@ -219,7 +219,7 @@ TEST(LeaderTrail, AHiddenEquation16SlotSteersForTheTrailInSight) {
   EXPECT_GT(with.p_ref_W.x(), -1.0);            // ... at the gap's mouth, not back along the trail
   EXPECT_EQ(with.k_p_star, FollowerParams<double>{}.formation.k_p);
   EXPECT_GT(with.v_safe_W.y(), 0.0);  // towards the gap
-  const FollowerOutput<double> through = run(1.0, pose(1.0, -1.0));
+  const FollowerOutput<double> through = run(true, pose(1.0, -1.0));
   EXPECT_FALSE(through.on_trail);
   EXPECT_LE((through.p_ref_W - slot).norm(), 1e-12);
 }

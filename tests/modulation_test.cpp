@@ -100,9 +100,14 @@ TEST(Modulation, ModulatedVelocityNeverDecreasesDminOnTheBoundary) {
     ASSERT_NEAR(f.D_min, mp.r_safe, 1e-9);
     const V2 v = 0.5 * V2(u(rng), u(rng));
     const int k = u(rng) > 0 ? 1 : -1;
-    const V2 w = modulation_matrix(mp, f, k, v).M * v;
-    const double rate = (D_min(x + eps * w) - D_min(x)) / eps;
-    EXPECT_GE(rate, -1e-4) << "trial " << trial;
+    // every variant on the normal of Theorem 2: IM-AVM's, and the straight one of a follower
+    // steering for a trail point
+    for (const ModulationVariant variant : {ModulationVariant::chiral, ModulationVariant::straight}) {
+      const V2 w = modulation_matrix(mp, f, k, v, variant).M * v;
+      const double rate = (D_min(x + eps * w) - D_min(x)) / eps;
+      EXPECT_GE(rate, -1e-4) << "trial " << trial
+                             << (variant == ModulationVariant::chiral ? " chiral" : " straight");
+    }
     ++checked;
     FieldSample<double> summed = f;  // the normal taken from F_env alone
     summed.n_nearest_W = f.n_W;
@@ -163,6 +168,8 @@ TEST(Modulation, SymmetricVariantIsSymmetricAndChiralIsNot) {
   const auto f = sample(0.6, V2(-1, 0.2));
   const auto s = modulation_matrix(p, f, 1, V2(1, 0), ModulationVariant::symmetric);
   EXPECT_EIGEN_NEAR(s.M, Mat2<double>(s.M.transpose()), 1e-14);
+  const auto st = modulation_matrix(p, f, 1, V2(1, 0), ModulationVariant::straight);
+  EXPECT_EIGEN_NEAR(st.M, Mat2<double>(st.M.transpose()), 1e-14);
   const auto c = modulation_matrix(p, f, 1, V2(1, 0), ModulationVariant::chiral);
   EXPECT_GT((c.M - c.M.transpose()).norm(), 1e-3);
 }
@@ -245,15 +252,16 @@ TEST(Chirality, NeverFlipsUnderNoiseBelowThreshold) {
   }
 }
 
-// Point 40 of docs/equations.md: a lean given before the obstacle is in range chooses the side of
-// the next obstacle (the same k_chi a lean in range would give), mirrored leans give mirrored
-// sides, the return from a lean is not a lean the other way, and an old lean is forgotten.
+// The early_intent stage: a lean given before the obstacle is in range chooses the side of the
+// next obstacle (the same k_chi a lean in range would give), mirrored leans give mirrored sides,
+// the return from a lean is not a lean the other way, and an old lean is forgotten. Without the
+// stage (Eq. (19) as printed) no lean out of range chooses anything.
 TEST(Chirality, ALeanBeforeTheObstacleChoosesItsSide) {
   MP p;
   const double dt = 0.05;
   const V2 n_ahead(-1, 0);  // the obstacle's normal once it is in range, straight ahead
-  auto run = [&](double lat, int wait_steps) {
-    ChiralitySelector<double> c(p, dt);
+  auto run = [&](double lat, int wait_steps, bool early = true) {
+    ChiralitySelector<double> c(p, dt, early);
     for (int i = 0; i < 40; ++i) c.update(n_ahead, V2(0.5, 0.0), false);  // cruising
     for (int i = 0; i < 10; ++i) c.update(n_ahead, V2(0.5, lat), false);  // a 0.5 s lean
     for (int i = 0; i < wait_steps; ++i) c.update(n_ahead, V2(0.5, 0.0), false);
@@ -266,10 +274,11 @@ TEST(Chirality, ALeanBeforeTheObstacleChoosesItsSide) {
     return c.update(n_ahead, V2(0.5, lat), true);
   };
   for (double lat : {0.25, -0.25, 0.4, -0.4}) {
-    EXPECT_EQ(run(lat, 20), in_range(lat)) << lat;     // 1 s later
-    EXPECT_EQ(run(lat, 80), in_range(lat)) << lat;     // 4 s later: still within intent_memory
-    EXPECT_EQ(run(lat, 20), -run(-lat, 20)) << lat;    // mirror symmetry
-    EXPECT_EQ(run(lat, 200), p.initial_k_chi) << lat;  // 10 s later: forgotten
+    EXPECT_EQ(run(lat, 20), in_range(lat)) << lat;           // 1 s later
+    EXPECT_EQ(run(lat, 80), in_range(lat)) << lat;           // 4 s later: still within intent_memory
+    EXPECT_EQ(run(lat, 20), -run(-lat, 20)) << lat;          // mirror symmetry
+    EXPECT_EQ(run(lat, 200), p.initial_k_chi) << lat;        // 10 s later: forgotten
+    EXPECT_EQ(run(lat, 20, false), p.initial_k_chi) << lat;  // without the stage: Eq. (19) alone
   }
   // a lean below delta_hyst is not a lean
   EXPECT_EQ(run(-0.05, 20), p.initial_k_chi);

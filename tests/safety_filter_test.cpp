@@ -300,9 +300,6 @@ TEST(SafetyFilter, ACommandThatKeepsTheBarrierIsUnchanged) {
   const V2 towards(0.8, 0.0);
   const auto f = sf.filter(towards, pose, wall.data(), wall.size());
   EXPECT_NEAR(f.v_W.x(), p.gamma * (0.15 - p.d_safe), 1e-9);  // exactly the barrier's rate
-  p.enabled = false;
-  SafetyFilter<double> off(p, kDt);
-  EXPECT_EQ(off.filter(towards, pose, wall.data(), wall.size()).v_W, towards);
   // a non-finite command stops the robot
   const auto nan = sf.filter(V2(std::nan(""), 0.0), pose, wall.data(), wall.size());
   EXPECT_EQ(nan.v_W, V2::Zero());

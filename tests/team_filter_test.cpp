@@ -113,7 +113,7 @@ TEST(TeamFilter, AnImavmFollowerKeepsOffATeammateByItsStateNotItsReturns) {
     in.robot_count = 1;
     const auto o = f.step_formation(in);
     ASSERT_TRUE(is_ok(o.status)) << to_string(o.status);
-    if (strategy.team_barriers) {
+    if (strategy.has(Stage::team_filter)) {
       EXPECT_FALSE(o.field.has_obstacle());
       // footprint gap 0.2 m: the barrier allows gamma / 2 (0.2 - d_safe) towards the teammate
       EXPECT_LE(o.v_safe_W.x(), 0.5 * fp.safety.gamma * (0.2 - fp.safety.d_safe) + 1e-9);

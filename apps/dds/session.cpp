@@ -91,7 +91,8 @@ int parse_session(int argc, char** argv, const char* program, const char* about,
                         : "brake the formation when no command arrived for S s (default 0.2)")
       ->check(in_range(0.01, 10, "0.01..10 s"));
   app.add_option("--controller", controller,
-                 "overrides the scenario's 'controller': " + strategy_names(" | "));
+                 "overrides the scenario's 'controller': BASE[-STAGE|+STAGE]..., BASE one of " +
+                     strategy_names(" | ") + ", STAGE one of " + stage_names(" | "));
   app.add_option("--set", o.sets, "scenario override KEY=VALUE, as imavm_sim --set")
       ->allow_extra_args(false);  // one KEY=VALUE per --set: the scenario may follow
   app.add_option("--params", o.params, "parameter defaults (default: config/params/default.yaml)");

@@ -45,7 +45,6 @@ escape:
   r_view: 3  # m
   v_base: 0.5  # m/s
   eta_boost: 1.5
-  follow: 1
   follow_distance: 0.6  # m
   clear_range: 3  # m
   clear_window: 0.6  # rad
@@ -71,9 +70,7 @@ formation:
   sigma_min: 0.35
   beta: 0.3
   max_speed: 1.2  # m/s
-  trail: 1
   trail_max_followers: 8
-  trail_sight: 1
   trail_spacing: 0.2  # m
   trail_erase: 0.3  # m
   trail_chord: 0.5  # m
@@ -90,7 +87,6 @@ memory:
   time: 30  # s
   cell: 0.1  # m
 safety:
-  enabled: 1
   d_safe: 0.1  # m
   gamma: 2  # 1/s
 leader:
@@ -120,19 +116,19 @@ master:
   b_x: 0.5  # N s/m
   b_y: 0.5  # N s/m
 lead:
-  share: 1
+  share: 1  # 0 without the force_lead stage
   target_smoothing: 0.6
   noise_weight: 1
   noise_smoothing: 0.1
 smith:
-  k_assist: 0  # N s/m
-  k_escape: 0  # N s/m
+  k_assist: 1  # N s/m; 0 with the force_lead stage
+  k_escape: 0.25  # N s/m; 0 with the force_lead stage
 damping:
   b_base: 1  # N s/m
   gamma_T: 5  # 1/s
   force_scale: 2  # N
   b_max: 20  # N s/m
-  passivity_control: 1  # 0 off, 1 energy tank, 2 TDPA
+  passivity_control: 1  # 0 off, 1 energy tank, 2 TDPA; 0 without the passivity_layer stage
 operator_hand:
   stiffness: 150  # N/m
   damping: 2  # N s/m

@@ -98,10 +98,10 @@ class FollowerController {
  public:
   explicit FollowerController(const FollowerParams<S>& p = {})
       : p_((p.validate(), p)),
-        perception_(p.linking, p.max_beams, p.max_points),
+        perception_(p.linking_in_use(), p.max_beams, p.max_points),
         team_(p.max_beams),
         memory_(p.memory),
-        chirality_(p.modulation, p.dt),
+        chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
         tracker_(p.tracker, p.robot),
         safety_(p.safety, p.dt) {}
 
@@ -127,7 +127,7 @@ class FollowerController {
     }
     // point 51: the returns on the teammates are dropped (with team barriers: all of them, kept
     // apart by the safety filter; else, as published, the other followers seen, the leader dropped)
-    const bool whole_team = p_.strategy.team_barriers;
+    const bool whole_team = p_.strategy.has(Stage::team_filter);
     const Status st = perception_.sense(
         team_.apply(in.scan.canonical(), in.pose, whole_team ? in.robots : &L.pose,
                     whole_team ? in.robot_count : 1,
@@ -136,10 +136,11 @@ class FollowerController {
     if (!is_ok(st)) return safe(o, st);
 
     const S sigma = clamp(L.sigma, p_.formation.sigma_min, S(1));
-    const bool on_trail = p_.strategy.trail && p_.formation.trail == S(1);
-    const bool sight = !on_trail && p_.strategy.trail && p_.formation.trail_sight == S(1);
-    // point 65: what a teammate hides, for the sight tests of the trail (none without them)
-    if (on_trail || sight) memory_.update(in.scan.canonical(), in.pose, perception_.points(), p_.dt);
+    const bool on_trail = p_.strategy.has(Stage::trail);
+    const bool sight = !on_trail && p_.strategy.has(Stage::trail_sight);
+    // what a teammate hides, for the sight tests of the trail (none without them)
+    if ((on_trail || sight) && p_.strategy.has(Stage::obstacle_memory))
+      memory_.update(in.scan.canonical(), in.pose, perception_.points(), p_.dt);
     if (on_trail) {
       trail_slot(L, in.pose.p_W, o);
     } else {
@@ -148,21 +149,25 @@ class FollowerController {
       if (sight) sight_of_trail(L, in.pose.p_W, o);
     }
     o.e_p_W = o.p_ref_W - in.pose.p_W;
-    if (on_trail || sight) give_way(L, in.pose.p_W, o);
+    if ((on_trail || sight) && p_.strategy.has(Stage::give_way)) give_way(L, in.pose.p_W, o);
     const S theta_h = heading_.update(Vec2<S>(o.v_ff_W + p_.formation.k_p * o.e_p_W), in.pose.theta);
     o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);
     if (!p_.strategy.compliant_gain) {
       o.k_p_star = p_.formation.k_p;
       o.v_raw_W = raw_reference(p_.formation, o.v_ff_W, o.p_d_W, in.pose.p_W, o.k_p_star);
     } else {
-      // Eq. (51) relaxes the pull *into* the obstacles; a correction that leads away from them
-      // (e_p . n >= 0) keeps the full gain, otherwise a follower pressed against a wall could
-      // never be pulled off it (k_p* -> 0 exactly where the correction is needed).
-      // a trail point in sight (point 50) is clear of the obstacles by construction: full gain
-      o.k_p_star = o.on_trail || (o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle())
-                       ? p_.formation.k_p
-                       : compliant_gain(p_.formation, o.field.F_env_W);
-      o.v_raw_W = compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star);
+      // Eq. (51) and (52). With the directional_gain stage the compliance relaxes only the pull
+      // *into* the obstacles: a correction that leads away from them (e_p . n >= 0) keeps the full
+      // gain, otherwise a follower pressed against a wall could never be pulled off it (k_p* -> 0
+      // exactly where the correction is needed), and so does the braking of a follower ahead of
+      // its slot (compliant_reference). A trail point in sight is clear of the obstacles by
+      // construction: full gain.
+      const bool directional = p_.strategy.has(Stage::directional_gain);
+      const bool away = directional && o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle();
+      o.k_p_star = o.on_trail || away ? p_.formation.k_p : compliant_gain(p_.formation, o.field.F_env_W);
+      o.v_raw_W = directional
+                      ? compliant_reference(p_.formation, o.v_ff_W, o.e_p_W, o.k_p_star)
+                      : saturate_norm(Vec2<S>(o.v_ff_W + o.k_p_star * o.e_p_W), p_.formation.max_speed);
     }
     switch (p_.strategy.shaping) {
       case Shaping::chiral_modulation:
@@ -170,14 +175,16 @@ class FollowerController {
         const bool chiral = p_.strategy.shaping == Shaping::chiral_modulation;
         if (chiral) {
           o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
-          if (p_.strategy.leader_side && (L.k_chi == 1 || L.k_chi == -1))
+          if (p_.strategy.has(Stage::leader_side) && (L.k_chi == 1 || L.k_chi == -1))
             o.k_chi = L.k_chi;  // the leader's side
         }
-        // point 50: steering for a trail point in sight, the straight way there is clear by
-        // trail_clearance; no vortex takes it round to either side
-        o.modulation = modulation_matrix(
-            p_.modulation, o.field, o.k_chi, o.v_raw_W,
-            chiral && !o.on_trail ? ModulationVariant::chiral : ModulationVariant::symmetric);
+        // steering for a trail point in sight, the straight way there is clear by
+        // trail_clearance: no vortex takes it round to either side, and M keeps the normal of
+        // Theorem 2
+        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
+                                         !chiral      ? ModulationVariant::symmetric
+                                         : o.on_trail ? ModulationVariant::straight
+                                                      : ModulationVariant::chiral);
         o.v_safe_W = o.modulation.M * o.v_raw_W;
         break;
       }
@@ -189,12 +196,12 @@ class FollowerController {
         break;
     }
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
-    // point 64: the command changes from the reference last given by at most accel_max dt
-    if (p_.strategy.slew_limit && p_.formation.accel_max > S(0)) {
+    // the command changes from the reference last given by at most accel_max dt
+    if (p_.strategy.has(Stage::slew_limit)) {
       const Vec2<S>& last = tracker_.reference();
       o.v_safe_W = last + saturate_norm(Vec2<S>(o.v_safe_W - last), p_.formation.accel_max * p_.dt);
     }
-    if (p_.strategy.safety_filter) {
+    if (p_.strategy.has(Stage::safety_filter)) {
       const auto& pts = perception_.augmented();
       o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_safe_W = o.safety.v_W;

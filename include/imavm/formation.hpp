@@ -28,14 +28,9 @@ struct FormationParams {
                                             ///< right sector is its mirror. In (0, pi).
   S sector_half_width = S(0.5236);          ///< Half width of each lateral sector [rad], in (0, pi/2].
   S max_speed = S(1.2);                     ///< Every robot's speed limit: |v_L| and v_raw [m/s], > 0.
-  // The slots along the leader's trail (docs/equations.md point 50, leader_trail.hpp):
-  S trail = S(1);                ///< 1: slots along the leader's trail; 0: Eq. (16) as printed (rigid).
+  // The trail and trail_sight stages (leader_trail.hpp):
   S trail_max_followers = S(8);  ///< Formations of more followers keep Eq. (16) (a file of many
                                  ///< lengths must back out whole from a dead end), >= 0.
-  S trail_sight = S(1);          ///< 1 (the default since point 65): in a formation that keeps Eq. (16)
-                                 ///< with trail = 1 (more followers than trail_max_followers), a
-                                 ///< follower whose slot is out of sight follows the leader's trail
-                                 ///< (point 62); 0: it finds its own way round.
   S trail_spacing = S(0.2);      ///< A trail point is kept every this much of the leader's travel [m], > 0.
   S trail_erase = S(0.3);        ///< The leader back within this of its trail cuts the loop [m], > 0.
   S trail_chord = S(0.5);      ///< Half chord of the trail's tangent [m], > 0: smooths the leader's chatter.
@@ -49,8 +44,8 @@ struct FormationParams {
                                ///< nominal motion (0: not at all) [m], >= 0.
   S give_way_range = S(2.0);   ///< A follower this far or nearer ahead of the leader's nominal motion ...
   S give_way_width = S(0.8);   ///< ... and this near its line gives way (moves on ahead) [m], > 0 both.
-  S accel_max = S(4.0);        ///< A follower's command changes by at most this [m/s^2] before its
-                               ///< safety filter (point 64), >= 0; 0: no limit.
+  S accel_max = S(4.0);        ///< The slew_limit stage: a follower's command changes by at most
+                               ///< this [m/s^2] before its safety filter, > 0.
   S give_way_ramp = S(0.2);    ///< Beyond the give-way zone's edges the rule fades out linearly
                                ///< over this (point 64) [m], > 0.
   S team_margin = S(0.1);      ///< Returns this near a teammate's footprint are its own, not an
@@ -67,12 +62,7 @@ struct FormationParams {
     check_range(o, "sector_center", sector_center, S(0), pi<S>(), true, true, "rad");
     check_range(o, "sector_half_width", sector_half_width, S(0), pi<S>() / S(2), true, false, "rad");
     check_positive(o, "max_speed", max_speed, "m/s");
-    if (trail != S(0) && trail != S(1))
-      throw Error("FormationParams.trail = " + std::to_string(trail) + " is out of range: allowed 0 or 1");
     check_non_negative(o, "trail_max_followers", trail_max_followers);
-    if (trail_sight != S(0) && trail_sight != S(1))
-      throw Error("FormationParams.trail_sight = " + std::to_string(trail_sight) +
-                  " is out of range: allowed 0 or 1");
     check_positive(o, "trail_spacing", trail_spacing, "m");
     check_positive(o, "trail_erase", trail_erase, "m");
     check_positive(o, "trail_chord", trail_chord, "m");
@@ -83,7 +73,7 @@ struct FormationParams {
     check_positive(o, "give_way_range", give_way_range, "m");
     check_positive(o, "give_way_width", give_way_width, "m");
     check_positive(o, "give_way_ramp", give_way_ramp, "m");
-    check_non_negative(o, "accel_max", accel_max, "m/s^2");
+    check_positive(o, "accel_max", accel_max, "m/s^2");
     check_non_negative(o, "team_margin", team_margin, "m");
   }
 };

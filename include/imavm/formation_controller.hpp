@@ -37,11 +37,10 @@ struct FormationControllerParams {
   std::vector<Vec2<S>> offsets;  ///< l_i0 of Eq. (16) per follower, leader frame [m]; 0 to any number.
   S leader_heading = S(0);       ///< The yaw the leader's torque loop holds [rad].
 
-  /// Whether the followers hold slots along the leader's trail (point 50): the strategy and
-  /// formation.trail allow it and the formation has at most formation.trail_max_followers.
+  /// Whether the followers hold slots along the leader's trail: the strategy has the trail stage
+  /// and the formation has at most formation.trail_max_followers.
   bool trail_slots() const {
-    return leader.strategy.trail && leader.formation.trail == S(1) &&
-           S(offsets.size()) <= leader.formation.trail_max_followers;
+    return leader.strategy.has(Stage::trail) && S(offsets.size()) <= leader.formation.trail_max_followers;
   }
 
   /// A follower's Params before its offset and column place: `follower` with the leader's shared
@@ -93,10 +92,8 @@ class FormationController {
       FollowerParams<S> fp = p.follower_params();
       fp.offset = p.offsets[i];
       fp.column_arc = arcs[i];
-      if (!trail_) {  // Eq. (16) for the whole formation; with trail = 0 as printed, no sight rule
-        if (fp.formation.trail == S(0)) fp.formation.trail_sight = S(0);
-        fp.formation.trail = S(0);
-      }
+      if (!trail_)  // Eq. (16) for the whole formation (trail_sight, if the strategy has it)
+        fp.strategy.stages = fp.strategy.stages.without(Stage::trail);
       followers_.emplace_back(fp);
     }
   }

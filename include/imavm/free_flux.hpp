@@ -17,9 +17,7 @@ struct EscapeParams {
   S r_view = S(3.0);     ///< R_view of Eq. (33) [m], > 0.
   S v_base = S(0.5);     ///< v_base of Eq. (36) [m/s], > 0.
   S eta_boost = S(1.5);  ///< eta_boost of Eq. (36), >= 1.
-  // boundary following (docs/equations.md point 43): after the retreat of Eqs. (33)-(36) ...
-  S follow = S(1);             ///< 1: follow the obstacle's boundary on one side until the operator's
-                               ///< direction is clear; 0: the paper's escape alone.
+  // the boundary_follow stage: after the retreat of Eqs. (33)-(36), along the boundary ...
   S follow_distance = S(0.6);  ///< ... keeping D_min at this distance [m], > 0 ...
   S clear_range = S(3.0);      ///< ... until every beam within clear_window of the operator's
                                ///< direction reaches this far [m], > 0 ...
@@ -37,8 +35,6 @@ struct EscapeParams {
     check_positive(o, "r_view", r_view, "m");
     check_positive(o, "v_base", v_base, "m/s");
     check_range(o, "eta_boost", eta_boost, S(1), S(10), false, false);
-    if (follow != S(0) && follow != S(1))
-      throw Error("EscapeParams.follow = " + std::to_string(follow) + " is out of range: allowed 0 or 1");
     check_positive(o, "follow_distance", follow_distance, "m");
     check_positive(o, "clear_range", clear_range, "m");
     check_range(o, "clear_window", clear_window, S(0), pi<S>(), true, false, "rad");

@@ -90,11 +90,11 @@ class LeaderController {
  public:
   explicit LeaderController(const LeaderParams<S>& p = {})
       : p_((p.validate(), p)),
-        perception_(p.linking, p.max_beams, p.max_points),
+        perception_(p.linking_in_use(), p.max_beams, p.max_points),
         team_(p.max_beams),
         flux_work_(p.max_beams),
         free_ranges_(p.max_beams),
-        chirality_(p.modulation, p.dt),
+        chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
         stagnation_(p.deadlock, p.dt),
         progress_(p.deadlock, p.dt),
         supervisor_(p.deadlock),
@@ -162,17 +162,18 @@ class LeaderController {
     o.omega = entrapment_index(scan, p_.deadlock, heading_B);
     o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
     o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
-    // Eq. (31), or the net-progress index (point 42) when larger; in ASSIST the index counts only
-    // while something lies across the way ahead or the robot is at rest (point 53)
+    // Eq. (31); with the progress stage, the net-progress index when larger, which in ASSIST counts
+    // only while something lies across the way ahead or the robot is at rest
     o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
     o.way_open = !escape && intent_B.norm() > p_.deadlock.min_intent &&
                  o.lambda_stagnation <= p_.deadlock.open_way_max_stagnation &&
                  way_ahead_open(free_scan, perception_.directions(), heading_B, p_.deadlock.open_way_length,
                                 p_.safety.half_width + p_.safety.d_safe + p_.deadlock.open_way_margin);
-    o.D_lock = std::max(deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict),
-                        o.way_open ? S(0) : o.lambda_progress);
+    o.D_lock = deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict);
+    if (p_.strategy.has(Stage::progress))
+      o.D_lock = std::max(o.D_lock, o.way_open ? S(0) : o.lambda_progress);
     if (p_.strategy.escape) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
-    if (p_.strategy.escape && p_.escape.follow == S(1)) follow_escape(in, free_scan, o);
+    if (p_.strategy.escape && p_.strategy.has(Stage::boundary_follow)) follow_escape(in, free_scan, o);
     o.mode = p_.strategy.escape ? supervisor_.mode() : Mode::assist;
 
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
@@ -204,7 +205,8 @@ class LeaderController {
                    : haptic_.update_raw(o.field.F_env_W, in.pose.theta);
     o.v_L_W = saturate_norm(o.v_L_W, p_.formation.max_speed);  // every robot's limit, |v_L| too
     o.v_nominal_W = o.v_L_W;
-    if (p_.strategy.safety_filter) {  // every mode: nothing the arbitration yields can leave the safe set
+    if (p_.strategy.has(
+            Stage::safety_filter)) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = perception_.augmented();
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_L_W = o.safety.v_W;

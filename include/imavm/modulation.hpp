@@ -35,8 +35,11 @@ namespace imavm {
 
 /// Which modulation to build.
 enum class ModulationVariant {
-  chiral,     ///< IM-AVM: asymmetric (tilted) matrix on the operator's side.
-  symmetric,  ///< Baseline: orthonormal E (Khansari-Zadeh & Billard 2012), fixed tangent side.
+  chiral,     ///< IM-AVM: asymmetric (tilted) matrix on the operator's side, normal of Theorem 2.
+  straight,   ///< Orthonormal E on the normal of Theorem 2: no vortex to either side (a follower
+              ///< steering for a trail point in sight).
+  symmetric,  ///< Baseline: orthonormal E (Khansari-Zadeh & Billard 2012) on the F_env direction,
+              ///< fixed tangent side.
 };
 
 template <typename S = double>
@@ -128,7 +131,7 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
   ModulationFrame<S> m;
   // IM-AVM builds M on the normal Theorem 2 needs; the plain-modulation baseline stays as it was
   // compared (the F_env direction), so that its figures are those of the method as published here
-  m.n = variant == ModulationVariant::chiral ? modulation_normal(p, f) : f.n_W;
+  m.n = variant == ModulationVariant::symmetric ? f.n_W : modulation_normal(p, f);
   m.t = chiral_tangent(m.n, k_chi);
   m.h = f.D_min - p.r_safe;
   if (!f.has_obstacle() || !(f.D_min < p.rho_0)) return m;  // M = I
@@ -156,17 +159,18 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
 /// oscillates). Holding the engagement normal keeps Eq. (19) a test of the operator's intent, which
 /// is what the paper asks of it ("inheriting the topological detour direction").
 ///
-/// Early intent (the paper is silent): an operator leans before the obstacle is in range (Fig. 15c:
-/// a brief lateral intent "before the long wall"). While no obstacle is in range, the command's lean
-/// is measured against its own recent direction (an average over ~1 s of the commands that did not
-/// lean): a lean beyond delta_hyst is remembered, and the next obstacle met within intent_memory takes that
-/// side. With the obstacle ahead (n ~ -forward) this is the k_chi Eq. (19) would give for the same lean in
-/// range.
+/// Early intent (the early_intent stage; the paper is silent): an operator leans before the obstacle is in
+/// range (Fig. 15c: a brief lateral intent "before the long wall"). While no obstacle is in range, the
+/// command's lean is measured against its own recent direction (an average over ~1 s of the commands that did
+/// not lean): a lean beyond delta_hyst is remembered, and the next obstacle met within intent_memory takes
+/// that side. With the obstacle ahead (n ~ -forward) this is the k_chi Eq. (19) would give for the same lean
+/// in range.
 template <typename S = double>
 class ChiralitySelector {
  public:
-  explicit ChiralitySelector(const ModulationParams<S>& p = {}, S dt = S(0.05))
-      : delta_(p.delta_hyst), k0_(p.initial_k_chi), memory_(p.intent_memory), dt_(dt) {
+  /// `early_intent`: remember a lean given before the obstacle is in range (see above).
+  explicit ChiralitySelector(const ModulationParams<S>& p = {}, S dt = S(0.05), bool early_intent = true)
+      : delta_(p.delta_hyst), k0_(p.initial_k_chi), memory_(p.intent_memory), dt_(dt), early_(early_intent) {
     k_ = k0_;
   }
   void reset() {
@@ -205,7 +209,7 @@ class ChiralitySelector {
     if (!engaged_) {
       n_ref_ = n;
       engaged_ = true;
-      if (pending_age_ <= memory_) k_ = pending_;
+      if (early_ && pending_age_ <= memory_) k_ = pending_;
       pending_age_ = std::numeric_limits<S>::infinity();
     }
     if (!moving) return k_;
@@ -227,6 +231,7 @@ class ChiralitySelector {
   S delta_;
   int k0_;
   S memory_, dt_;
+  bool early_;
   int k_ = 1, pending_ = 1;
   S pending_age_ = std::numeric_limits<S>::infinity();
   bool engaged_ = false;

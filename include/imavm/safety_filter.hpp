@@ -52,7 +52,6 @@ namespace imavm {
 
 template <typename S = double>
 struct SafetyFilterParams {
-  bool enabled = true;      ///< false: the command passes unchanged.
   S d_safe = S(0.10);       ///< Margin kept between the footprint and every obstacle point [m], >= 0.
   S gamma = S(2.0);         ///< CBF rate [1/s], > 0 and gamma dt <= 1.
   S half_length = S(0.25);  ///< Footprint half extent along the body x axis [m], > 0 (the URDF's).
@@ -203,7 +202,6 @@ class SafetyFilter {
                          const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) {
     SafetyOutput<S> out;
     out.v_W = v_des;
-    if (!p_.enabled) return out;
     if (!v_des.allFinite()) {  // nothing sensible to keep: stand still
       out.v_W = Vec2<S>::Zero();
       out.modified = true;

@@ -20,16 +20,24 @@ namespace imavm {
 
 template <typename S = double>
 struct SharedControlParams {
-  StrategySpec strategy = strategies::imavm;  ///< Which blocks run (strategy.hpp).
+  StrategySpec strategy = strategies::imavm;  ///< Which blocks and stages run (strategy.hpp).
   AnisotropicFieldParams<S> field{};
   VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
   ModulationParams<S> modulation{};
   FormationParams<S> formation{};
-  SafetyFilterParams<S> safety{};  ///< The final safety filter (strategies with safety_filter).
+  SafetyFilterParams<S> safety{};  ///< The safety_filter stage's.
   S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
   S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
   std::size_t max_beams = 4096;    ///< Largest scan accepted.
   std::size_t max_points = 16384;  ///< Capacity of the augmented point set.
+
+  /// The linking the perception runs: `linking`, its pocket closing only with the pocket_closing
+  /// stage.
+  VirtualLinkingParams<S> linking_in_use() const {
+    VirtualLinkingParams<S> l = linking;
+    if (!strategy.has(Stage::pocket_closing)) l.pocket_width = S(0);
+    return l;
+  }
 
   /// The shared blocks as a part of `owner`'s Params (named in the errors).
   void validate_shared(const char* owner) const {

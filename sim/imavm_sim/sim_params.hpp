@@ -26,16 +26,24 @@ struct SimParams {
   /// The received force led along Eq. (43) (point 63); its model of the slave's filter (lambda,
   /// period, F_max) is the leader's own, set by master_station_params.
   ForceLeadParams<double> lead{};
-  SmithPredictorParams<double> smith{};
+  /// Eq. (45) at the paper's gains (K_h, k_guide); K = 0 with the force_lead stage (finalize).
+  SmithPredictorParams<double> smith = SmithPredictorParams<double>::paper();
   DampingInjectionParams<double> damping{};
   double hand_stiffness = 150.0;  ///< virtual operator's hand [N/m]
   double hand_damping = 2.0;      ///< [N s/m]
-  double safety_enabled = 1.0;    ///< 1: the safety filter guards IM-AVM's commands, 0: off (for A/B runs)
   /// The master's passivity layer (PassivityControl): 0 off, 1 energy tank, 2 TDPA.
   double passivity_control = 1.0;
 
-  /// Copies the shared sub-structs into the follower/tracker structs and validates all.
+  /// Copies the shared sub-structs into the follower/tracker structs, applies the master's stages
+  /// of leader.strategy (force_lead, passivity_layer) and validates all.
   void finalize();
+
+  /// The built-in defaults, finalized (the default controller's master stages applied).
+  static SimParams finalized_defaults() {
+    SimParams s;
+    s.finalize();
+    return s;
+  }
 };
 
 /// One addressable parameter.

@@ -18,7 +18,7 @@ std::vector<HapticRunSpec> seeded_sweep(int n, const ForceStream& stream, std::u
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   auto log_u = [&](double lo, double hi) { return lo * std::pow(hi / lo, u(rng)); };
-  const SimParams defaults;
+  const SimParams defaults = SimParams::finalized_defaults();  // the master's stages applied
   std::vector<HapticRunSpec> specs;
   for (int k = 0; k < n; ++k) {
     HapticRunSpec s;

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
@@ -731,7 +732,7 @@ TEST(Scenario, DeterministicOutputs) {
   EXPECT_GT(slurp(out / "a/corridor/signals.csv").size(), 10000u);
 }
 
-// The registry is the one list of strategies: each name is unique, found by name, accepted by the
+// The registry is the one list of bases: each name is unique, found by name, accepted by the
 // loader and --help, and runs the paper's U-trap with its followers; a strategy that keeps the
 // safety filter touches nothing, whatever else it does (Theorem 2 holds by the filter alone).
 TEST(Strategies, EveryRegisteredStrategyIsListedLoadedAndRun) {
@@ -739,7 +740,8 @@ TEST(Strategies, EveryRegisteredStrategyIsListedLoadedAndRun) {
   ASSERT_EQ(help.code, 0);
   for (const imavm::StrategySpec* spec : imavm::kStrategyRegistry) {
     const std::string name = spec->name;
-    EXPECT_EQ(imavm::find_strategy(spec->name), spec) << name;
+    EXPECT_EQ(imavm::find_base(spec->name), spec) << name;
+    EXPECT_EQ(imavm::parse_strategy(name)->stages, spec->stages) << name;
     for (const imavm::StrategySpec* other : imavm::kStrategyRegistry) {
       if (other != spec) {
         EXPECT_NE(name, other->name);
@@ -750,13 +752,40 @@ TEST(Strategies, EveryRegisteredStrategyIsListedLoadedAndRun) {
         run("u_trap.yaml", {"controller=" + name, "duration=30"}, scratch("strategy_" + name));
     EXPECT_EQ(r.controller, name);
     EXPECT_TRUE(r.success || r.sim_time_s > 29.0) << name << ": neither reached the goal nor ran the 30 s";
-    if (spec->safety_filter) {
+    if (spec->has(imavm::Stage::safety_filter)) {
       EXPECT_EQ(r.collisions, 0) << name;
       EXPECT_EQ(r.contacts_robot_robot, 0) << name;
       EXPECT_GT(r.min_robot_separation_m, 0.0) << name;
     }
   }
-  EXPECT_EQ(imavm::find_strategy("pid"), nullptr);
+  EXPECT_EQ(imavm::find_base("pid"), nullptr);
+}
+
+// No stage is dead: leaving any one out of imavm changes the run it acts in (the paper's
+// comprehensive course for most; sixteen followers, more than trail_max_followers, for
+// trail_sight; the deep trap's escape for the passivity layer). A stage whose gate were never
+// read would leave signals.csv byte-identical.
+TEST(Strategies, LeavingOutAnyStageChangesTheRunItActsIn) {
+  auto signals = [](const fs::path& dir, const std::string& name) {
+    return slurp(dir / name / "signals.csv");
+  };
+  std::map<std::string, std::string> with;
+  for (const char* sc : {"comprehensive", "sixteen", "u_trap_escape"}) {
+    const fs::path d = scratch(std::string("live_imavm_") + sc);
+    run(std::string(sc) + ".yaml", {}, d);
+    with[sc] = signals(d, sc);
+    ASSERT_GT(with[sc].size(), 10000u) << sc;
+  }
+  for (const imavm::StageInfo& st : imavm::kStages) {
+    const std::string sc = st.stage == imavm::Stage::trail_sight       ? "sixteen"
+                           : st.stage == imavm::Stage::passivity_layer ? "u_trap_escape"
+                                                                       : "comprehensive";
+    const std::string name = std::string("imavm-") + st.name;
+    const fs::path d = scratch("live_" + std::string(st.name));
+    const RunSummary r = run(sc + ".yaml", {"controller=" + name}, d);
+    EXPECT_EQ(r.controller, name);
+    EXPECT_NE(signals(d, sc), with[sc]) << name << " runs " << sc << " exactly as imavm: the stage is dead";
+  }
 }
 
 // summary.json is JSON whatever the run's name and figures: quotes, backslashes and control
@@ -826,7 +855,7 @@ const Bad kBad[] = {
     {"center_three_numbers", "world:\n  obstacles:\n    - {type: cylinder, center: [1, 2, 3], radius: 1}\n",
      "world.obstacles[0].center: expected [x, y] (two numbers)"},
     {"bad_controller", "controller: magic\n",
-     "controller: 'magic' is not allowed (allowed: imavm | modulation | apf | cbf)"},
+     "controller: 'magic' is not a controller (allowed: imavm | paper | modulation | apf | cbf)"},
     {"loss_one", "channel: {loss: 1.0}\n", "channel.loss: 1.0 is out of range (allowed: [0, 1))"},
     {"delay_too_long", "channel: {forward_delay: 2.5}\n",
      "channel.forward_delay: 2.5 is out of range (allowed: [0, 1] s)"},

@@ -13,11 +13,7 @@ inline constexpr StrategySpec apf{
     Shaping::repulsion,
     HapticCue::raw_force,
     /*escape=*/false,
-    /*safety_filter=*/false,
-    /*team_barriers=*/false,
-    /*leader_side=*/false,
-    /*trail=*/false,
     /*compliant_gain=*/false,
-    /*slew_limit=*/false};
+    StageSet().with(Stage::pocket_closing).with(Stage::force_lead).with(Stage::passivity_layer)};
 
 }  // namespace imavm::strategies

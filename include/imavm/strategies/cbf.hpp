@@ -19,11 +19,12 @@ inline constexpr StrategySpec cbf{"cbf",
                                   Shaping::none,
                                   HapticCue::raw_force,
                                   /*escape=*/false,
-                                  /*safety_filter=*/true,
-                                  /*team_barriers=*/true,
-                                  /*leader_side=*/false,
-                                  /*trail=*/false,
                                   /*compliant_gain=*/false,
-                                  /*slew_limit=*/false};
+                                  StageSet()
+                                      .with(Stage::safety_filter)
+                                      .with(Stage::team_filter)
+                                      .with(Stage::pocket_closing)
+                                      .with(Stage::force_lead)
+                                      .with(Stage::passivity_layer)};
 
 }  // namespace imavm::strategies

@@ -13,11 +13,11 @@ inline constexpr StrategySpec modulation{
     Shaping::symmetric_modulation,
     HapticCue::avoid_and_guide,
     /*escape=*/false,
-    /*safety_filter=*/false,
-    /*team_barriers=*/false,
-    /*leader_side=*/false,
-    /*trail=*/false,
     /*compliant_gain=*/true,
-    /*slew_limit=*/false};
+    StageSet()
+        .with(Stage::pocket_closing)
+        .with(Stage::directional_gain)
+        .with(Stage::force_lead)
+        .with(Stage::passivity_layer)};
 
 }  // namespace imavm::strategies
