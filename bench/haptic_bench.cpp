@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "imavm/smith_predictor.hpp"
+#include "imavm/strategy_registry.hpp"
 #include "imavm_sim/haptic_loop.hpp"
 #include "imavm_sim/master_station.hpp"
 
@@ -83,6 +84,22 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
       make("(46)-(47)+tank+B_m, no Smith", true, PassivityControl::energy_tank, false, true),
       def,
   };
+  // the master's chain as the controllers run it (SimParams::finalize applies their stages): the
+  // paper's, and the default with each master stage left out (docs/stages.md)
+  std::vector<std::string> chains = {"paper"};
+  for (const StageInfo& st : kStages)
+    if (std::string(st.where) == "master") chains.push_back(std::string("imavm-") + st.name);
+  for (const std::string& name : chains) {
+    SimParams s;
+    s.leader.strategy = *parse_strategy(name);
+    s.finalize();
+    HapticLayer l;
+    l.name = "controller " + name;
+    l.damping = s.damping;
+    l.smith = s.smith;
+    l.lead = s.lead;
+    v.push_back(l);
+  }
   // the default with one damping parameter swept
   auto sweep = [&](const char* key, const std::vector<double>& values,
                    double DampingInjectionParams<double>::*field) {

@@ -30,7 +30,10 @@ cmake --preset release >/dev/null
 cmake --build --preset release --target imavm_campaign imavm_sim
 bin=build/release/apps
 stages=$("$bin/imavm_sim" --stages | awk -F'\t' '$1 == "stage" {print $2}')
-follower_stages=$("$bin/imavm_sim" --stages | awk -F'\t' '$1 == "stage" && $3 ~ /followers|every robot/ {print $2}')
+# the large campaign leaves out the stages of the followers and their torque loops; not the trail,
+# which acts only in formations of at most formation.trail_max_followers (its 16 keep Eq. (16))
+follower_stages=$("$bin/imavm_sim" --stages |
+  awk -F'\t' '$1 == "stage" && $3 ~ /followers|every robot|torque loops/ && $2 != "trail" {print $2}')
 list="paper,imavm"
 for s in $stages; do list="$list,imavm-$s"; done
 list="$list,modulation,apf,cbf"

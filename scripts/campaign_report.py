@@ -28,7 +28,7 @@ try:
 except ImportError:  # the report is still written, without plots
     plt = None
 
-COLORS = {"imavm": "tab:blue", "modulation": "tab:orange", "apf": "tab:green", "cbf": "tab:red"}
+COLORS = {"imavm": "tab:blue", "paper": "tab:purple", "modulation": "tab:orange", "apf": "tab:green", "cbf": "tab:red"}
 
 
 def num(v):

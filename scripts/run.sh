@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's main job: installs what it needs, builds, runs every experiment of the paper's
 # Section 5 (config/scenarios/: mapping, u_trap, u_trap_escape, corridor, comprehensive, four_robots)
-# with IM-AVM and with the APF baseline, plots every run, renders snapshots of the comprehensive
+# with imavm, with the paper as printed (--controller paper) and with the APF baseline, plots every run, renders snapshots of the comprehensive
 # run (top-down and 3-D; an MP4 too when ffmpeg is installed), and writes docs/results.md: the
 # paper's claims beside the measured figures, with the figures embedded.
 #
@@ -18,8 +18,9 @@ experiments=(mapping u_trap u_trap_escape corridor comprehensive four_robots)
 files=()
 for e in "${experiments[@]}"; do files+=("config/scenarios/$e.yaml"); done
 "$sim" "${files[@]}" --out "$out/imavm" --controller imavm
+"$sim" "${files[@]}" --out "$out/paper" --controller paper
 "$sim" "${files[@]}" --out "$out/apf" --controller apf
-/usr/bin/python3 scripts/plot_run.py "$out"/imavm/* "$out"/apf/* >/dev/null
+/usr/bin/python3 scripts/plot_run.py "$out"/imavm/* "$out"/paper/* "$out"/apf/* >/dev/null
 "$render" "$out/imavm/comprehensive" --t 12 --t 40 --t 70 >/dev/null
 "$render" "$out/imavm/u_trap" --t 10 --t 20 >/dev/null
 if command -v ffmpeg >/dev/null 2>&1; then
@@ -31,7 +32,7 @@ fi
 echo
 echo "results:"
 echo "  docs/results.md (paper's claims beside the measured figures, plots embedded)"
-for d in "$out"/imavm/* "$out"/apf/*; do
+for d in "$out"/imavm/* "$out"/paper/* "$out"/apf/*; do
   echo "  $d/summary.json, $d/signals.csv, $d/plots/*.png"
 done
 echo "  snapshots (top-down and 3-D): $out/imavm/comprehensive/snapshots/*.png"

@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """Writes docs/results.md from the runs of scripts/run.sh: per experiment of the paper's Section 5,
-the paper's claim beside the figures measured with IM-AVM and with the APF baseline, and the plots.
+the paper's claim beside the figures measured with imavm, the paper as printed and the APF baseline,
+and the plots.
 
-    scripts/write_results.py OUT_DIR DOCS_DIR     (reads OUT_DIR/{imavm,apf}/NAME, writes DOCS_DIR/results.md
+    scripts/write_results.py OUT_DIR DOCS_DIR     (reads OUT_DIR/{imavm,paper,apf}/NAME, writes DOCS_DIR/results.md
                                                     and copies the figures to DOCS_DIR/results/)
 Uses only the standard library and numpy (Debian's python3-numpy), run with /usr/bin/python3.
 """
@@ -73,6 +74,10 @@ def figures(summary, d):
     return out
 
 
+# the controllers of the paper's experiments, in the tables' column order, with their headings
+CONTROLLERS = {"imavm": "imavm (full)", "paper": "paper (as printed)", "apf": "APF"}
+
+
 def main(argv):
     if len(argv) != 3:
         print(__doc__, file=sys.stderr)
@@ -82,7 +87,8 @@ def main(argv):
     os.makedirs(figdir, exist_ok=True)
     lines = ["# Results: the paper's experiments reproduced", "",
              "Written by `scripts/run.sh` (the README's main job) from the runs it makes: every scenario of",
-             "`config/scenarios/` with IM-AVM and with the APF baseline in the ODE simulator (1 kHz physics,",
+             "`config/scenarios/` with `imavm` (the full system), `paper` (the method as printed, no stage:",
+             "docs/stages.md) and the APF baseline in the ODE simulator (1 kHz physics,",
              "20 Hz control, 50 ms each way on the channel). The figures are the plots of `scripts/plot_run.py`;",
              "every number below is read from the run's `summary.json` and `signals.csv`. Re-running the",
              "command regenerates this page; runs are deterministic, so the numbers repeat. The index peaks",
@@ -90,24 +96,28 @@ def main(argv):
              "not an obstacle.", ""]
     for name, title, claim in EXPERIMENTS:
         runs = {}
-        for ctl in ("imavm", "apf"):
+        summaries = {}
+        for ctl in CONTROLLERS:
             run = os.path.join(out_dir, ctl, name)
             if os.path.isfile(os.path.join(run, "summary.json")):
-                runs[ctl] = figures(*load(run))
+                summary, data = load(run)
+                runs[ctl] = figures(summary, data)
+                summaries[ctl] = summary
         if not runs:
             continue
         lines += ["## " + title, "", "**Paper:** " + claim, ""]
         keys = list(runs.get("imavm", runs.get("apf")).keys())
         for r in runs.values():
             keys += [k for k in r if k not in keys]
-        lines += ["| figure | IM-AVM | APF |", "|---|---|---|"]
+        lines += ["| figure | " + " | ".join(CONTROLLERS[c] for c in CONTROLLERS) + " |",
+                  "|---|" + "---|" * len(CONTROLLERS)]
         for k in keys:
-            lines.append("| %s | %s | %s |" % (k, runs.get("imavm", {}).get(k, "–"), runs.get("apf", {}).get(k, "–")))
+            lines.append("| %s | %s |" % (k, " | ".join(str(runs.get(c, {}).get(k, "–")) for c in CONTROLLERS)))
         lines.append("")
-        for ctl in ("imavm", "apf"):
+        for ctl in CONTROLLERS:
             for panel in ("trajectory", "indices", "force", "formation"):
                 src = os.path.join(out_dir, ctl, name, "plots", panel + ".png")
-                if ctl == "apf" and panel != "trajectory":
+                if ctl != "imavm" and panel != "trajectory":
                     continue
                 if os.path.isfile(src):
                     dst = "%s_%s_%s.png" % (name, ctl, panel)
@@ -124,6 +134,14 @@ def main(argv):
         notes = DEVIATIONS.get(name)
         if notes:
             lines += ["**Where this differs from the paper:** " + notes, ""]
+        paper = summaries.get("paper")
+        if paper and paper["collisions"] > 0:
+            lines += ["**The paper as printed touches here:** %d contact onsets (leader-obstacle %d, "
+                      "follower-obstacle %d, robot-robot %d). Without the `safety_filter` stage nothing keeps "
+                      "the footprint off a concave corner, where the modulation acts on the nearest wall "
+                      "only, or off a teammate (docs/stages.md, Theorem 2)." % (
+                          paper["collisions"], paper["contacts_leader_obstacle"],
+                          paper["contacts_follower_obstacle"], paper["contacts_robot_robot"]), ""]
     # the campaign section is written by scripts/campaign.sh; keep it when regenerating the rest
     lines += kept_campaign_section(os.path.join(docs, "results.md"))
     with open(os.path.join(docs, "results.md.tmp"), "w") as f:

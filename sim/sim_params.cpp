@@ -20,6 +20,7 @@ void SimParams::finalize() {
     lead.share = 0.0;
   }
   if (!leader.strategy.has(Stage::passivity_layer)) damping.passivity_control = PassivityControl::off;
+  if (!leader.strategy.has(Stage::force_scaled_damping)) damping.force_scale = 0.0;  // Eq. (47) as printed
   // every robot runs the leader's shared blocks (strategy, field, linking, modulation, formation,
   // safety filter, period, APF gain, capacities), in one assignment
   static_cast<SharedControlParams<double>&>(follower) = leader;
@@ -126,7 +127,8 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("anftsmc.Phi", "", s.tracker.anftsmc.Phi),
       IMAVM_P("anftsmc.eta", "N", s.tracker.anftsmc.eta),
       IMAVM_P("anftsmc.delta_max", "N", s.tracker.anftsmc.delta_max),
-      IMAVM_P("anftsmc.integral_max", "m/s", s.tracker.anftsmc.integral_max),
+      IMAVM_P("anftsmc.integral_max", "m/s; unbounded without the bounded_integral stage",
+              s.tracker.anftsmc.integral_max),
       IMAVM_P("td.r", "m/s^2", s.tracker.td.r),
       IMAVM_P("td.h0", "s", s.tracker.td.h0),
       IMAVM_P("tracker.k_yaw", "1/s", s.tracker.k_yaw),
@@ -147,7 +149,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("smith.k_escape", "N s/m; 0 with the force_lead stage", s.smith.k_escape),
       IMAVM_P("damping.b_base", "N s/m", s.damping.b_base),
       IMAVM_P("damping.gamma_T", "1/s", s.damping.gamma_T),
-      IMAVM_P("damping.force_scale", "N", s.damping.force_scale),
+      IMAVM_P("damping.force_scale", "N; 0 without the force_scaled_damping stage", s.damping.force_scale),
       IMAVM_P("damping.b_max", "N s/m", s.damping.b_max),
       IMAVM_P("damping.passivity_control",
               "0 off, 1 energy tank, 2 TDPA; 0 without the passivity_layer stage", s.passivity_control),

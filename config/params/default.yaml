@@ -98,7 +98,7 @@ anftsmc:
   Phi: 0.05
   eta: 0.5  # N
   delta_max: 50  # N
-  integral_max: 0.1  # m/s
+  integral_max: 0.1  # m/s; unbounded without the bounded_integral stage
 td:
   r: 40  # m/s^2
   h0: 0.01  # s
@@ -126,7 +126,7 @@ smith:
 damping:
   b_base: 1  # N s/m
   gamma_T: 5  # 1/s
-  force_scale: 2  # N
+  force_scale: 2  # N; 0 without the force_scaled_damping stage
   b_max: 20  # N s/m
   passivity_control: 1  # 0 off, 1 energy tank, 2 TDPA; 0 without the passivity_layer stage
 operator_hand:

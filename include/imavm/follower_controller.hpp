@@ -102,7 +102,7 @@ class FollowerController {
         team_(p.max_beams),
         memory_(p.memory),
         chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
-        tracker_(p.tracker, p.robot),
+        tracker_(p.tracker_in_use(p.tracker), p.robot),
         safety_(p.safety, p.dt) {}
 
   void reset(const Pose2<S>& pose) {

@@ -82,7 +82,7 @@ class FormationController {
       : p_((p.validate(), p)),
         n_(1 + p.offsets.size()),
         leader_(p.leader),
-        leader_tracker_(p.leader_tracker, p.robot),
+        leader_tracker_(p.leader.tracker_in_use(p.leader_tracker), p.robot),
         trail_(p.trail_slots()),
         neighbours_(n_),
         follower_out_(p.offsets.size()) {

@@ -15,6 +15,7 @@
 #include "imavm/safety_filter.hpp"
 #include "imavm/strategies/imavm.hpp"
 #include "imavm/strategy.hpp"
+#include "imavm/velocity_tracker.hpp"
 
 namespace imavm {
 
@@ -37,6 +38,13 @@ struct SharedControlParams {
     VirtualLinkingParams<S> l = linking;
     if (!strategy.has(Stage::pocket_closing)) l.pocket_width = S(0);
     return l;
+  }
+
+  /// A torque loop's parameters as this strategy runs them: without the bounded_integral stage
+  /// the integral of Eq. (56) is unbounded, as printed.
+  VelocityTrackerParams<S> tracker_in_use(VelocityTrackerParams<S> t) const {
+    if (!strategy.has(Stage::bounded_integral)) t.anftsmc.integral_max = std::numeric_limits<S>::max();
+    return t;
   }
 
   /// The shared blocks as a part of `owner`'s Params (named in the errors).

@@ -45,24 +45,26 @@ enum class HapticCue : int {
 /// The additions to the paper's pipeline. Each is on or off as a whole; none is gated again by a
 /// parameter.
 enum class Stage : int {
-  safety_filter,     ///< Leader, followers: the CBF safety filter on the final velocity.
-  team_filter,       ///< Every robot: every teammate's returns dropped, robot barriers in the filter.
-  pocket_closing,    ///< Perception: pockets narrower than the formation closed like Eq. (14) gaps.
-  progress,          ///< Leader: the net-progress index in D_lock, gated by the open way ahead.
-  boundary_follow,   ///< Leader: after the escape's retreat, follow the boundary until the way is clear.
-  early_intent,      ///< Leader, followers: a lean given before an obstacle is in range picks its side.
-  leader_side,       ///< Followers: the leader's chirality k_chi instead of their own.
-  trail,             ///< Followers (small formations): slots laid along the leader's trail.
-  trail_sight,       ///< Followers (large formations): a hidden slot is reached along the trail.
-  obstacle_memory,   ///< Followers: the trail's sight tests remember what a teammate hides.
-  give_way,          ///< Followers on the trail: move on ahead of a leader backing towards them.
-  directional_gain,  ///< Followers: Eq. (51)'s compliance spares corrections away from the obstacle
-                     ///< and the braking of a follower ahead of its slot.
-  slew_limit,        ///< Followers: the reference changes by at most formation.accel_max per second.
-  force_lead,        ///< Master: the received force led along the slave's output filter, instead of
-                     ///< the internal model of Eq. (45).
-  passivity_layer,   ///< Master: the passivity layer (damping.passivity_control: the energy tank).
-  count_             ///< Not a stage: their number.
+  safety_filter,         ///< Leader, followers: the CBF safety filter on the final velocity.
+  team_filter,           ///< Every robot: every teammate's returns dropped, robot barriers in the filter.
+  pocket_closing,        ///< Perception: pockets narrower than the formation closed like Eq. (14) gaps.
+  progress,              ///< Leader: the net-progress index in D_lock, gated by the open way ahead.
+  boundary_follow,       ///< Leader: after the escape's retreat, follow the boundary until the way is clear.
+  early_intent,          ///< Leader, followers: a lean given before an obstacle is in range picks its side.
+  leader_side,           ///< Followers: the leader's chirality k_chi instead of their own.
+  trail,                 ///< Followers (small formations): slots laid along the leader's trail.
+  trail_sight,           ///< Followers (large formations): a hidden slot is reached along the trail.
+  obstacle_memory,       ///< Followers: the trail's sight tests remember what a teammate hides.
+  give_way,              ///< Followers on the trail: move on ahead of a leader backing towards them.
+  directional_gain,      ///< Followers: Eq. (51)'s compliance spares corrections away from the obstacle
+                         ///< and the braking of a follower ahead of its slot.
+  slew_limit,            ///< Followers: the reference changes by at most formation.accel_max per second.
+  bounded_integral,      ///< Torque loops: each component of the integral of Eq. (56) within +-integral_max.
+  force_lead,            ///< Master: the received force led along the slave's output filter, instead of
+                         ///< the internal model of Eq. (45).
+  passivity_layer,       ///< Master: the passivity layer (damping.passivity_control: the energy tank).
+  force_scaled_damping,  ///< Master: the delay term of Eq. (47) in proportion to the force.
+  count_                 ///< Not a stage: their number.
 };
 
 /// A stage's name (as controllers spell it), where it sits and what it does.
@@ -108,12 +110,18 @@ inline constexpr StageInfo kStages[] = {
      "the braking of a follower ahead of its slot, keep k_p (formation.hpp compliant_reference)"},
     {Stage::slew_limit, "slew_limit", "followers",
      "the follower's reference changes by at most formation.accel_max per second"},
+    {Stage::bounded_integral, "bounded_integral", "torque loops",
+     "each component of the ANFTSMC's integral of Eq. (56) is held within anftsmc.integral_max "
+     "(conditional integration), so a robot held back does not pay back its lag (anftsmc.hpp)"},
     {Stage::force_lead, "force_lead", "master",
      "the received force led along the slave's output filter by the sample's age (force_lead.hpp); "
      "the internal model of Eq. (45) is off"},
     {Stage::passivity_layer, "passivity_layer", "master",
      "the passivity layer of damping.passivity_control (the energy tank) keeps the port passive "
      "(damping_injection.hpp)"},
+    {Stage::force_scaled_damping, "force_scaled_damping", "master",
+     "the delay term of Eq. (47) grows with the rendered force, b_base (1 + gamma T_RTT min(1, |F*| / "
+     "damping.force_scale)), so free motion is not braked more the longer the round trip"},
 };
 static_assert(sizeof(kStages) / sizeof(kStages[0]) == std::size_t(Stage::count_), "one entry per stage");
 

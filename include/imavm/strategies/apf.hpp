@@ -14,6 +14,11 @@ inline constexpr StrategySpec apf{
     HapticCue::raw_force,
     /*escape=*/false,
     /*compliant_gain=*/false,
-    StageSet().with(Stage::pocket_closing).with(Stage::force_lead).with(Stage::passivity_layer)};
+    StageSet()
+        .with(Stage::pocket_closing)
+        .with(Stage::force_lead)
+        .with(Stage::passivity_layer)
+        .with(Stage::force_scaled_damping)
+        .with(Stage::bounded_integral)};
 
 }  // namespace imavm::strategies

@@ -25,6 +25,8 @@ inline constexpr StrategySpec cbf{"cbf",
                                       .with(Stage::team_filter)
                                       .with(Stage::pocket_closing)
                                       .with(Stage::force_lead)
-                                      .with(Stage::passivity_layer)};
+                                      .with(Stage::passivity_layer)
+                                      .with(Stage::force_scaled_damping)
+                                      .with(Stage::bounded_integral)};
 
 }  // namespace imavm::strategies

@@ -18,6 +18,8 @@ inline constexpr StrategySpec modulation{
         .with(Stage::pocket_closing)
         .with(Stage::directional_gain)
         .with(Stage::force_lead)
-        .with(Stage::passivity_layer)};
+        .with(Stage::passivity_layer)
+        .with(Stage::force_scaled_damping)
+        .with(Stage::bounded_integral)};
 
 }  // namespace imavm::strategies
