@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -76,6 +77,24 @@ struct FormationParams {
     check_positive(o, "accel_max", accel_max, "m/s^2");
     check_non_negative(o, "team_margin", team_margin, "m");
   }
+};
+
+/// What the follower knows of the leader (over the formation network).
+template <typename S = double>
+struct LeaderState {
+  Pose2<S> pose{};
+  Vec2<S> v_W = Vec2<S>::Zero();  ///< v_L of Eq. (17), world frame.
+  S omega = S(0);                 ///< omega_L [rad/s].
+  S sigma = S(1);                 ///< Current formation scaling.
+  int k_chi = 0;                  ///< The side the leader last took (Eq. (19)), 0: not known: the
+                                  ///< followers turn the same way (docs/equations.md points 47, 61).
+  /// The leader's velocity before its safety filter (Eq. (39)); NaN when not known. Where it
+  /// backs up towards the followers they give way along the trail (point 50).
+  Vec2<S> v_nominal_W = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());
+  /// The passage width w_obs of Eq. (48) at the leader [m]; +inf when not known (never narrow).
+  S w_obs = std::numeric_limits<S>::infinity();
+  /// The passage width ahead of the leader (passage_width_ahead()) [m]; +inf when not known.
+  S w_ahead = std::numeric_limits<S>::infinity();
 };
 
 /// Eq. (16): p_id = p_L + R(theta_L) Lambda l_i0, Lambda = diag(1, sigma) (lateral only).

@@ -35,6 +35,7 @@
 #include "imavm/strategy.hpp"
 #include "imavm/strategy_registry.hpp"
 #include "imavm/team_filter.hpp"
+#include "imavm/trail_steering.hpp"
 #include "imavm/teleop_mapping.hpp"
 #include "imavm/time_domain_passivity.hpp"
 #include "imavm/tracking_differentiator.hpp"
