@@ -2,11 +2,14 @@
 /// @file leader_controller.hpp
 /// The leader's shared controller at the formation rate (20 Hz): scan + delayed operator command +
 /// odometry -> leader reference v_L (Eq. (39)), mode, deadlock indices, haptic force and the
-/// formation scaling sigma. Pipeline, in order:
-///   scan -> points -> virtual linking (14) -> anisotropic field (13, 15)
-///   -> Omega (23), stagnation (24-25), conflict (27-30), D_lock (31), escape supervisor (32)
-///   -> escape heading (33-36) -> chirality (19) -> modulation (20-22) -> arbitration (38-39)
-///   -> haptics (40-44); sigma (48-50) from the same scan.
+/// formation scaling sigma. step() is the paper's pipeline (Fig. 3), the strategy's stages
+/// (strategy.hpp, docs/stages.md) in brackets:
+///   scan -> points -> virtual linking (14) [pocket_closing] -> anisotropic field (13), (15)
+///   -> escape heading (33)-(36) over P_aug's free space
+///   -> Omega (23), stagnation (24)-(25), conflict (26)-(30), D_lock (31) [progress], trigger (32)
+///      and exit rule [boundary_follow]
+///   -> chirality (19) [early_intent] -> modulation (20)-(22) -> arbitration (38)-(39)
+///   -> haptics (40)-(44) -> [safety_filter]; sigma (48)-(50) from the same scan.
 /// In ESCAPE the indices are measured against the escape reference (the operator is masked, so
 /// "conflict" is between the robot and the reference it is given), and v_esc is passed through the
 /// modulation too, so that Theorem 2 holds for the leader in both modes.
@@ -117,6 +120,7 @@ class LeaderController {
     t_follow_ = S(0);
   }
 
+  /// One control step: the paper's leader pipeline, with the strategy's stages in brackets.
   LeaderOutput<S> step(const LeaderInput<S>& in) {
     LeaderOutput<S> o;
     o.mode = supervisor_.mode();
@@ -127,7 +131,8 @@ class LeaderController {
       o.status = Status::non_finite_input;
       return o;
     }
-    // a repeated last beam dropped (a full circle), the returns on the teammates dropped (point 51)
+    // scan (a repeated last beam and the followers' returns dropped) -> points -> virtual
+    // linking (14) [pocket_closing] -> P_aug
     const ScanView<S> scan =
         team_.apply(in.scan.canonical(), in.pose, in.robots, in.robot_count,
                     {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin});
@@ -136,71 +141,18 @@ class LeaderController {
       o.status = st;
       return o;
     }
-
-    const Vec2<S>& x = in.pose.p_W;
     o.v_cmd_W = rotation(in.pose.theta) * in.v_cmd_B;
     const S theta_h = heading_.update(o.v_cmd_W, in.pose.theta);
-    o.field = perception_.field_at(p_.field, x, theta_h);
-
-    // escape heading (Eqs. (33)-(36)) over the free space of P_aug (a gap closed by virtual
-    // linking is not free: point 48); evaluated every step so that it can be logged
-    const LinkScratch<S>& links = perception_.links();
-    cut_at_links(scan, perception_.directions(), in.pose, links.link_from.data(), links.link_to.data(),
-                 links.links, free_ranges_.data());
-    ScanView<S> free_scan = scan;
-    free_scan.ranges = free_ranges_.data();
-    const FluxHeading<S> flux = max_flux_heading(free_scan, p_.escape, in.pose.theta, flux_work_.data());
-    o.theta_esc = flux.theta_esc_W;
-    o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
-
-    // deadlock indices against the reference the robot is asked to follow
-    const bool escape = p_.strategy.escape && supervisor_.mode() == Mode::escape;
-    const Vec2<S> intent = escape ? o.v_esc_W : o.v_cmd_W;
-    const Vec2<S> intent_B = rotation(in.pose.theta).transpose() * intent;
-    const S heading_B =
-        intent_B.norm() > p_.deadlock.min_intent ? std::atan2(intent_B.y(), intent_B.x()) : S(0);
-    o.omega = entrapment_index(scan, p_.deadlock, heading_B);
-    o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
-    o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
-    // Eq. (31); with the progress stage, the net-progress index when larger, which in ASSIST counts
-    // only while something lies across the way ahead or the robot is at rest
-    o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
-    o.way_open = !escape && intent_B.norm() > p_.deadlock.min_intent &&
-                 o.lambda_stagnation <= p_.deadlock.open_way_max_stagnation &&
-                 way_ahead_open(free_scan, perception_.directions(), heading_B, p_.deadlock.open_way_length,
-                                p_.safety.half_width + p_.safety.d_safe + p_.deadlock.open_way_margin);
-    o.D_lock = deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict);
-    if (p_.strategy.has(Stage::progress))
-      o.D_lock = std::max(o.D_lock, o.way_open ? S(0) : o.lambda_progress);
-    if (p_.strategy.escape) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
-    if (p_.strategy.escape && p_.strategy.has(Stage::boundary_follow)) follow_escape(in, free_scan, o);
-    o.mode = p_.strategy.escape ? supervisor_.mode() : Mode::assist;
-
+    o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);  // (13), (15)
+    const ScanView<S> free_scan = escape_heading(scan, in.pose, o);  // (33)-(36)
+    deadlock(in, scan, free_scan, o);  // (23)-(31) [progress], (32) and the exit rule [boundary_follow]
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
-    // the nominal velocity, shaped as the strategy asks (a strategy without escape stays in ASSIST)
-    Vec2<S> v_mod = v_in;
-    switch (p_.strategy.shaping) {
-      case Shaping::chiral_modulation:
-        o.k_chi = chirality_.update(o.field.n_W, v_in, o.field.has_obstacle());
-        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::chiral);
-        v_mod = o.modulation.M * v_in;
-        break;
-      case Shaping::symmetric_modulation:
-        o.k_chi = chirality_.k_chi();  // fixed side
-        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::symmetric);
-        v_mod = o.modulation.M * v_in;
-        break;
-      case Shaping::repulsion:
-        v_mod = apf_velocity(v_in, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
-        break;
-      case Shaping::none:
-        break;
-    }
+    const Vec2<S> v_mod = shape(v_in, o);  // (19)-(22) [early_intent]
     // in ESCAPE, what the operator's command would have become
     o.v_vortex_W = o.mode == Mode::assist ? v_mod : Vec2<S>(o.modulation.M * o.v_cmd_W);
-    o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, o.mode, p_.dt);
-    o.v_L_W = p_.strategy.escape ? arbitrator_.reference(o.mode, v_mod, v_mod) : v_mod;
-    o.haptic = p_.strategy.haptics == HapticCue::avoid_and_guide
+    o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, o.mode, p_.dt);  // (38)
+    o.v_L_W = p_.strategy.escape ? arbitrator_.reference(o.mode, v_mod, v_mod) : v_mod;            // (39)
+    o.haptic = p_.strategy.haptics == HapticCue::avoid_and_guide  // (40)-(44)
                    ? haptic_.update(o.mode, o.field.F_env_W, o.v_esc_W, in.pose.theta)
                    : haptic_.update_raw(o.field.F_env_W, in.pose.theta);
     o.v_L_W = saturate_norm(o.v_L_W, p_.formation.max_speed);  // every robot's limit, |v_L| too
@@ -211,16 +163,7 @@ class LeaderController {
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_L_W = o.safety.v_W;
     }
-    o.w_obs = passage_width(scan, p_.formation);
-    o.sigma = scaler_.update(o.w_obs);
-    {
-      const S speed = o.v_nominal_W.norm();
-      const auto& pts = perception_.augmented();
-      o.w_ahead = speed > S(0.05) ? passage_width_ahead(
-                                        pts.data(), pts.size(), in.pose.p_W, Vec2<S>(o.v_nominal_W / speed),
-                                        p_.formation.ahead_distance, scan.range_max, p_.formation.d_off)
-                                  : std::numeric_limits<S>::infinity();
-    }
+    scaling(scan, in.pose, o);  // (48)-(50), and the passage ahead for the trail stages
     o.status = o.safety.feasible ? st : worst(st, Status::blocked);
     return o;
   }
@@ -233,6 +176,84 @@ class LeaderController {
   const PointBuffer<S>& augmented_points() const { return perception_.augmented(); }
 
  private:
+  /// Eqs. (33)-(36): the escape heading over the free space of P_aug (a gap closed by virtual
+  /// linking is not free: docs/equations.md point 48), evaluated every step so that it can be
+  /// logged. Returns the scan cut at the virtual links.
+  ScanView<S> escape_heading(const ScanView<S>& scan, const Pose2<S>& pose, LeaderOutput<S>& o) {
+    const LinkScratch<S>& links = perception_.links();
+    cut_at_links(scan, perception_.directions(), pose, links.link_from.data(), links.link_to.data(),
+                 links.links, free_ranges_.data());
+    ScanView<S> free_scan = scan;
+    free_scan.ranges = free_ranges_.data();
+    const FluxHeading<S> flux = max_flux_heading(free_scan, p_.escape, pose.theta, flux_work_.data());
+    o.theta_esc = flux.theta_esc_W;
+    o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
+    return free_scan;
+  }
+
+  /// Eqs. (23)-(32): the indices (Omega over the scan, the way ahead over its free space) against the
+  /// reference the robot is asked to follow (in ESCAPE the operator is masked, so "conflict" is between the
+  /// robot and the escape reference), D_lock (31) or, with the progress stage, the net-progress index when
+  /// larger (in ASSIST it counts only while something lies across the way ahead or the robot is at rest), the
+  /// trigger (32) and the exit rule; the boundary_follow stage after the retreat.
+  void deadlock(const LeaderInput<S>& in, const ScanView<S>& scan, const ScanView<S>& free_scan,
+                LeaderOutput<S>& o) {
+    const Vec2<S>& x = in.pose.p_W;
+    const bool escape = p_.strategy.escape && supervisor_.mode() == Mode::escape;
+    const Vec2<S> intent = escape ? o.v_esc_W : o.v_cmd_W;
+    const Vec2<S> intent_B = rotation(in.pose.theta).transpose() * intent;
+    const S heading_B =
+        intent_B.norm() > p_.deadlock.min_intent ? std::atan2(intent_B.y(), intent_B.x()) : S(0);
+    o.omega = entrapment_index(scan, p_.deadlock, heading_B);
+    o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
+    o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
+    o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
+    o.way_open = !escape && intent_B.norm() > p_.deadlock.min_intent &&
+                 o.lambda_stagnation <= p_.deadlock.open_way_max_stagnation &&
+                 way_ahead_open(free_scan, perception_.directions(), heading_B, p_.deadlock.open_way_length,
+                                p_.safety.half_width + p_.safety.d_safe + p_.deadlock.open_way_margin);
+    o.D_lock = deadlock_index(o.omega, o.lambda_stagnation, o.lambda_conflict);
+    if (p_.strategy.has(Stage::progress))
+      o.D_lock = std::max(o.D_lock, o.way_open ? S(0) : o.lambda_progress);
+    if (p_.strategy.escape) o.escape_entered = supervisor_.update(o.D_lock, p_.dt, x);
+    if (p_.strategy.escape && p_.strategy.has(Stage::boundary_follow)) follow_escape(in, free_scan, o);
+    o.mode = p_.strategy.escape ? supervisor_.mode() : Mode::assist;
+  }
+
+  /// The nominal velocity, shaped as the strategy asks: Eqs. (19)-(22) for IM-AVM (a strategy
+  /// without escape stays in ASSIST). v_esc passes through the modulation too, so that Theorem 2
+  /// holds for the leader in both modes.
+  Vec2<S> shape(const Vec2<S>& v_in, LeaderOutput<S>& o) {
+    switch (p_.strategy.shaping) {
+      case Shaping::chiral_modulation:
+        o.k_chi = chirality_.update(o.field.n_W, v_in, o.field.has_obstacle());
+        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::chiral);
+        return o.modulation.M * v_in;
+      case Shaping::symmetric_modulation:
+        o.k_chi = chirality_.k_chi();  // fixed side
+        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::symmetric);
+        return o.modulation.M * v_in;
+      case Shaping::repulsion:
+        return apf_velocity(v_in, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
+      case Shaping::none:
+        break;
+    }
+    return v_in;
+  }
+
+  /// Eqs. (48)-(50): w_obs and sigma from the same scan; and the passage ahead of the leader's
+  /// nominal motion, which the trail stages read.
+  void scaling(const ScanView<S>& scan, const Pose2<S>& pose, LeaderOutput<S>& o) {
+    o.w_obs = passage_width(scan, p_.formation);
+    o.sigma = scaler_.update(o.w_obs);
+    const S speed = o.v_nominal_W.norm();
+    const auto& pts = perception_.augmented();
+    o.w_ahead = speed > S(0.05)
+                    ? passage_width_ahead(pts.data(), pts.size(), pose.p_W, Vec2<S>(o.v_nominal_W / speed),
+                                          p_.formation.ahead_distance, scan.range_max, p_.formation.d_off)
+                    : std::numeric_limits<S>::infinity();
+  }
+
   /// Boundary-following escape (docs/equations.md point 43). On entering ESCAPE it picks a side:
   /// the one with clearly more free flux at +-90 degrees from the operator's direction, else the
   /// side the operator's chirality already chose. It first retreats along the free-flux heading of
