@@ -27,7 +27,7 @@ done
 [ "$seed" = 2000000 ] || docs=0
 scripts/bootstrap.sh core sim apps plots
 cmake --preset release >/dev/null
-cmake --build --preset release --target imavm_campaign imavm_sim
+cmake --build --preset release --target imavm_campaign imavm_sim imavm_bench_haptic
 bin=build/release/apps
 stages=$("$bin/imavm_sim" --stages | awk -F'\t' '$1 == "stage" {print $2}')
 # the large campaign leaves out the stages of the followers and their torque loops; not the trail,
@@ -51,6 +51,12 @@ run config/campaigns/standard.yaml --seed "$seed" --shard "$shard" --controllers
   --out "$out/standard"
 run config/campaigns/large_formations.yaml --seed "$seed" --shard "$large_shard" --controllers "$large" \
   --worst 0 --out "$out/large"
+# the master's chain of paper and of imavm with each master stage left out, on the held-out grid
+layers="default;controller paper"
+for s in $("$bin/imavm_sim" --stages | awk -F'\t' '$1 == "stage" && $3 == "master" {print $2}'); do
+  layers="$layers;controller imavm-$s"
+done
+build/release/bench/imavm_bench_haptic --grid held_out --layers "$layers" --out "$out/haptic" >"$out/haptic.txt"
 if [ "$docs" = 1 ]; then
   /usr/bin/python3 scripts/ablation_report.py "$out" docs/stages.md
 else

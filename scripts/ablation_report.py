@@ -9,7 +9,11 @@ baselines. For every controller the figures are campaign_report.py's (goal, cont
 clearance, split, stuck, time to goal), and for every `imavm-STAGE` the paired change against
 `imavm` on the same worlds: worlds whose goal was lost / won, worlds with a contact gained / lost.
 A stage *buys* something where leaving it out loses more worlds than it wins on a figure (goal,
-contact-free, split < 1 %) beyond the paired noise: the sign test's two-sided p < 0.05.
+contact-free, split < 1 %, a clearance smaller by more than 1 cm, a time to goal longer by more
+than 1 s) beyond the paired noise: the sign test's two-sided p < 0.05.
+
+OUT_DIR/haptic/runs.csv, when present, is imavm_bench_haptic's run table of the controllers' master
+chains (`default` is imavm's, `controller NAME` the others'): passive runs and the force error.
 
 Writes OUT_DIR/ablation.md, and, with DOCS_FILE, the text between the markers
 `<!-- ablation:begin -->` and `<!-- ablation:end -->` of DOCS_FILE.
@@ -66,6 +70,32 @@ def paired(ref, other, key):
     return lost, won
 
 
+def paired_value(ref, other, key, tol):
+    """(worlds where `other`'s figure is worse than the reference's by more than tol, better by more
+    than tol) for a figure where larger is better (key returns None where it does not apply)."""
+    worse = better = 0
+    for w, r in ref.items():
+        o = other.get(w)
+        if o is None:
+            continue
+        a, b = key(r), key(o)
+        if a is None or b is None:
+            continue
+        worse += b < a - tol
+        better += b > a + tol
+    return worse, better
+
+
+def clearance(r):
+    v = num(r["min_clearance_m"])
+    return v if r["status"] == "ok" and math.isfinite(v) else None
+
+
+def quickness(r):
+    """Minus the time to goal (larger is better), where the goal was reached."""
+    return -num(r["time_to_goal_s"]) if goal(r) else None
+
+
 def fmt(x, spec="%.1f"):
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else spec % x
 
@@ -106,17 +136,47 @@ def campaign_section(name, rows, manifest):
         ref = ctrl["imavm"]
         lines += ["Leaving one stage out of `imavm`, paired on the same worlds (worlds lost / won against "
                   "`imavm`; *significant*: two-sided sign test p < 0.05):", "",
-                  "| left out | goal lost / won | contact-free lost / won | split < 1 % lost / won | verdict |",
-                  "|---|---|---|---|---|"]
+                  "| left out | goal lost / won | contact-free lost / won | split < 1 % lost / won | "
+                  "clearance smaller / larger (by > 1 cm) | time to goal longer / shorter (by > 1 s) | verdict |",
+                  "|---|---|---|---|---|---|---|"]
         for c in order:
             if not c.startswith("imavm-") or c not in ctrl:
                 continue
             ch = {"goal": paired(ref, ctrl[c], goal), "contact-free": paired(ref, ctrl[c], clean),
-                  "split < 1 %": paired(ref, ctrl[c], together)}
-            lines.append("| %s | %d / %d | %d / %d | %d / %d | %s |" % (
-                c[len("imavm-"):], *ch["goal"], *ch["contact-free"], *ch["split < 1 %"], verdict(ch)))
+                  "split < 1 %": paired(ref, ctrl[c], together),
+                  "clearance": paired_value(ref, ctrl[c], clearance, 0.01),
+                  "time to goal": paired_value(ref, ctrl[c], quickness, 1.0)}
+            lines.append("| %s | %d / %d | %d / %d | %d / %d | %d / %d | %d / %d | %s |" % (
+                c[len("imavm-"):], *ch["goal"], *ch["contact-free"], *ch["split < 1 %"], *ch["clearance"],
+                *ch["time to goal"], verdict(ch)))
         lines.append("")
     return lines
+
+
+def haptic_section(path):
+    """The master's chain of each controller (imavm_bench_haptic --grid held_out): passive runs,
+    the least energy the operator port held, the force error on the hand."""
+    import csv
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    layers = []
+    for r in rows:
+        if r["layer"] not in layers:
+            layers.append(r["layer"])
+    lines = ["### master (imavm_bench_haptic --grid held_out: walls, a spring and recorded force streams, "
+             "hands, round trips 0-1 s, constant and varying channels)", "",
+             "| controller's master chain | passive runs | least port energy [J] | RMS force error [N] | "
+             "RMS force error, round trip >= 0.3 s [N] |", "|---|---|---|---|---|"]
+    for name in layers:
+        rs = [r for r in rows if r["layer"] == name]
+        label = "imavm" if name == "default" else name.replace("controller ", "")
+        passive = sum(r["passive"] == "1" for r in rs)
+        least = min(num(r["min_energy_j"]) for r in rs)
+        err = sum(num(r["rms_error_n"]) for r in rs) / len(rs)
+        slow = [num(r["rms_error_n"]) for r in rs if num(r["rtt_s"]) >= 0.3]
+        lines.append("| %s | %d / %d | %.3g | %.4f | %s |" % (label, passive, len(rs), least, err,
+                                                           fmt(sum(slow) / len(slow), "%.4f") if slow else "-"))
+    return lines + [""]
 
 
 def main(argv):
@@ -131,8 +191,11 @@ def main(argv):
             continue
         rows, manifest, _ = load(d)
         lines += campaign_section(name, rows, manifest)
+    hp = os.path.join(out, "haptic", "runs.csv")
+    if os.path.exists(hp):
+        lines += haptic_section(hp)
     if not lines:
-        print("ablation_report: no campaign under %s (expected standard/ or large/)" % out, file=sys.stderr)
+        print("ablation_report: no campaign under %s (expected standard/, large/ or haptic/)" % out, file=sys.stderr)
         return 2
     text = "\n".join(lines) + "\n"
     with open(os.path.join(out, "ablation.md"), "w") as f:
