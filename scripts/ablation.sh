@@ -8,7 +8,7 @@
 #
 # Defaults: out/ablation, the held-out seed 2000000 (no parameter and no stage was chosen on it),
 # a third of each campaign (--shard 1/3: 340 standard worlds, 67 of sixteen followers); --shard
-# 1/1 runs them whole. About 40 minutes on 2 cores with the defaults. --seed 0 runs the tuning
+# 1/1 runs them whole. About an hour on 2 cores with the defaults. --seed 0 runs the tuning
 # seeds instead (and, like --no-docs, leaves docs/stages.md alone).
 set -euo pipefail
 cd "$(dirname "$0")/.."

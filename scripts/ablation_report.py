@@ -9,8 +9,8 @@ baselines. For every controller the figures are campaign_report.py's (goal, cont
 clearance, split, stuck, time to goal), and for every `imavm-STAGE` the paired change against
 `imavm` on the same worlds: worlds whose goal was lost / won, worlds with a contact gained / lost.
 A stage *buys* something where leaving it out loses more worlds than it wins on a figure (goal,
-contact-free, split < 1 %, a clearance smaller by more than 1 cm, a time to goal longer by more
-than 1 s) beyond the paired noise: the sign test's two-sided p < 0.05.
+contact-free, split < 1 %, a split longer by more than 1 s, a clearance smaller by more than 1 cm,
+a time to goal longer by more than 1 s) beyond the paired noise: the sign test's two-sided p < 0.05.
 
 OUT_DIR/haptic/runs.csv, when present, is imavm_bench_haptic's run table of the controllers' master
 chains (`default` is imavm's, `controller NAME` the others'): passive runs and the force error.
@@ -96,6 +96,11 @@ def quickness(r):
     return -num(r["time_to_goal_s"]) if goal(r) else None
 
 
+def togetherness(r):
+    """Minus the time the formation was split (larger is better)."""
+    return -num(r["formation_split_s"]) if r["status"] == "ok" else None
+
+
 def fmt(x, spec="%.1f"):
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else spec % x
 
@@ -137,18 +142,20 @@ def campaign_section(name, rows, manifest):
         lines += ["Leaving one stage out of `imavm`, paired on the same worlds (worlds lost / won against "
                   "`imavm`; *significant*: two-sided sign test p < 0.05):", "",
                   "| left out | goal lost / won | contact-free lost / won | split < 1 % lost / won | "
-                  "clearance smaller / larger (by > 1 cm) | time to goal longer / shorter (by > 1 s) | verdict |",
-                  "|---|---|---|---|---|---|---|"]
+                  "split longer / shorter (by > 1 s) | clearance smaller / larger (by > 1 cm) | "
+                  "time to goal longer / shorter (by > 1 s) | verdict |",
+                  "|---|---|---|---|---|---|---|---|"]
         for c in order:
             if not c.startswith("imavm-") or c not in ctrl:
                 continue
             ch = {"goal": paired(ref, ctrl[c], goal), "contact-free": paired(ref, ctrl[c], clean),
                   "split < 1 %": paired(ref, ctrl[c], together),
+                  "split time": paired_value(ref, ctrl[c], togetherness, 1.0),
                   "clearance": paired_value(ref, ctrl[c], clearance, 0.01),
                   "time to goal": paired_value(ref, ctrl[c], quickness, 1.0)}
-            lines.append("| %s | %d / %d | %d / %d | %d / %d | %d / %d | %d / %d | %s |" % (
-                c[len("imavm-"):], *ch["goal"], *ch["contact-free"], *ch["split < 1 %"], *ch["clearance"],
-                *ch["time to goal"], verdict(ch)))
+            lines.append("| %s | %d / %d | %d / %d | %d / %d | %d / %d | %d / %d | %d / %d | %s |" % (
+                c[len("imavm-"):], *ch["goal"], *ch["contact-free"], *ch["split < 1 %"], *ch["split time"],
+                *ch["clearance"], *ch["time to goal"], verdict(ch)))
         lines.append("")
     return lines
 
