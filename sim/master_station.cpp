@@ -51,7 +51,7 @@ MasterStationParams<double> master_station_params(const SimParams& sp, double fa
   p.teleop = sp.teleop;
   p.device = sp.master;
   p.smith = sp.smith;
-  // the lead's model of the slave's output filter is the slave's own (point 63)
+  // the lead's model of the slave's output filter is the slave's own (“The master leads the received force”)
   p.lead = sp.lead;
   p.lead.lambda = sp.leader.haptic.lambda;
   p.lead.period = sp.leader.dt;

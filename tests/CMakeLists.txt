@@ -10,6 +10,7 @@ add_executable(imavm_core_tests
   anisotropic_field_test.cpp
   virtual_linking_test.cpp
   modulation_test.cpp
+  half_planes_test.cpp
   safety_filter_test.cpp
   deadlock_test.cpp
   free_flux_test.cpp

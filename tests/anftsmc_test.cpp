@@ -149,7 +149,7 @@ TEST(Anftsmc, IntegralResetEquation37) {
   EXPECT_EQ(c.integral(), V3::Zero());
 }
 
-// Point 58, anti-windup: a robot held at rest (by a teammate it touches, by an obstacle) for 1-6 s
+// “The ANFTSMC's integral is bounded”, anti-windup: a robot held at rest (by a teammate it touches, by an obstacle) for 1-6 s
 // while its reference asks for 0.1-0.6 m/s, then released as the reference drops to zero, over 60
 // seeded holds, directions and disturbances. The integral of (56) stays within +-integral_max in
 // every component, and after the release the robot never runs faster than its (zero) reference by

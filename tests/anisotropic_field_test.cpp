@@ -57,6 +57,59 @@ TEST(AnisotropicField, RepulsionIsMinusGradientOfPotential) {
   EXPECT_GT(checked, 100);
 }
 
+// FieldSample::constraints are the local minima of D_i along the point order (above neither
+// neighbour) with D_i < rho_0, nearest first, at most kMaxConstraints:
+// checked against that definition evaluated point by point, over 3000 seeded point sets (walls
+// with corners, arcs, clusters; sets longer than one of field()'s chunks included).
+TEST(AnisotropicField, ConstraintsAreTheNearestLocalMinimaAlongTheOrder) {
+  Params p;
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<V2> pts;
+  int with_two = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    pts.clear();
+    const int kind = trial % 3;
+    const int n = 1 + int(150 * std::abs(u(rng))) + (trial % 7 == 0 ? 300 : 0);
+    V2 q(u(rng), u(rng));
+    for (int i = 0; i < n; ++i) {
+      if (kind == 0) q += 0.03 * V2(1.0, 0.3 * u(rng));           // a wavy wall
+      else if (kind == 1) q = 0.8 * V2(std::cos(0.05 * i), std::sin(0.05 * i));  // an arc
+      else q = V2(u(rng), u(rng));                                 // a cluster
+      pts.push_back(q);
+    }
+    const V2 x(0.5 * u(rng), 0.5 * u(rng));
+    const double th = 3 * u(rng);
+    const Mat2<double> A = field_metric(p, th);
+    const bool closed = trial % 2 == 1;  // the order wraps round (a full-circle scan)
+    const auto f = field(p, x, th, pts.data(), pts.size(), closed);
+    std::vector<std::pair<double, std::size_t>> ref;
+    const std::size_t m = pts.size();
+    for (std::size_t i = 0; i < m; ++i) {
+      const double D = anisotropic_distance(A, x, pts[i]);
+      const std::size_t ip = (i + m - 1) % m, in = (i + 1) % m;
+      const bool has_prev = (i > 0 || (closed && m > 1)) && (pts[i] - pts[ip]).norm() < p.spacing_cap;
+      const bool has_next = (i + 1 < m || (closed && m > 1)) && (pts[i] - pts[in]).norm() < p.spacing_cap;
+      const bool below_prev = !has_prev || D <= anisotropic_distance(A, x, pts[(i + m - 1) % m]);
+      const bool not_above_next = !has_next || D <= anisotropic_distance(A, x, pts[(i + 1) % m]);
+      if (below_prev && not_above_next && D < p.rho_0) ref.emplace_back(D, i);
+    }
+    std::stable_sort(ref.begin(), ref.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    const std::size_t expect = std::min(ref.size(), FieldSample<double>::kMaxConstraints);
+    ASSERT_EQ(f.n_constraints, expect) << "trial " << trial;
+    for (std::size_t k = 0; k < expect; ++k) {
+      EXPECT_NEAR(f.constraints[k].D, ref[k].first, 1e-9) << "trial " << trial << " k " << k;
+      const V2 g = anisotropic_distance_gradient(A, x, pts[f.constraints[k].index]).normalized();
+      EXPECT_EIGEN_NEAR(f.constraints[k].n_W, g, 1e-12);
+    }
+    if (expect > 0) {
+      EXPECT_NEAR(f.constraints[0].D, f.D_min, 1e-12);  // the nearest point is a local minimum
+    }
+    with_two += expect >= 2;
+  }
+  EXPECT_GT(with_two, 500);
+}
+
 TEST(AnisotropicField, IsotropicCaseIsEquation15WithUnitNormals) {
   Params p;
   p.lambda_long = p.lambda_lat = 1.0;

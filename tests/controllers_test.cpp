@@ -153,7 +153,7 @@ TEST(LeaderController, DeepTrapTriggersEscapeTowardsTheOpening) {
   EXPECT_LT(o.v_L_W.x(), 0.0);
 }
 
-// Point 53: the open-way gate withholds the net-progress index from a leader that crawls through
+// “Slow is not stuck”: the open-way gate withholds the net-progress index from a leader that crawls through
 // a passage, not from one at rest. In the mouth of a wide U whose back wall lies beyond the strip
 // the gate looks along (an equilibrium of the modulation short of the wall, as in a tuning world),
 // a leader at rest under a steady push sees the way ahead open and Eq. (31) below D_th; with the gate
@@ -200,7 +200,7 @@ TEST(LeaderController, AtRestWithTheWayAheadOpenIsStuckNotSlow) {
 // it: the leader stalls, the net-progress index confirms the deadlock, the escape retreats and then
 // follows the wall on one side until the way the operator asks for is clear, and the leader ends up
 // past the wall without coming closer than the safety margin (kinematic loop: the leader moves as
-// commanded; docs/equations.md points 42-43).
+// commanded; docs/equations.md, “Deadlocks the one-second indices miss” and “Leaving a trap instead of looping”).
 TEST(LeaderController, AWallAcrossThePathIsPassedByFollowingIt) {
   LeaderParams<double> p;
   LeaderController<double> c(p);
@@ -395,8 +395,8 @@ TEST(FollowerController, ConvergesToItsSlotOnTheDynamicModel) {
 /// leader at `leader` moving at `v_L` (with side `k_chi`, 0: none).
 FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L,
                                           int k_chi = 0) {
-  // the slot of Eq. (16) as printed, no trail in sight (point 62): these tests are of Eqs.
-  // (51)-(53) and point 47 on it
+  // the slot of Eq. (16) as printed, no trail in sight (“Following the trail out of sight”): these tests are of Eqs.
+  // (51)-(53) and “A follower takes the leader's side” on it
   FollowerParams<double> fp;
   fp.strategy.stages = fp.strategy.stages.without(Stage::trail).without(Stage::trail_sight);
   FollowerController<double> f(fp);
@@ -424,7 +424,7 @@ TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
   EXPECT_LT(o.k_p_star, fp.formation.k_p);
 }
 
-// A follower turns round an obstacle the way the leader turns round its own (point 47): a post
+// A follower turns round an obstacle the way the leader turns round its own (“A follower takes the leader's side”): a post
 // straight between the follower and its slot, the leader passing with k_chi = +1 or -1 gives the
 // follower that side, and the two references go round the post on opposite sides; with no side
 // from the leader (0) the follower's own chirality decides, as before.
@@ -458,7 +458,7 @@ TEST(FollowerController, FallsBackToItsSlotAlongAWallWithTheFullGain) {
   EXPECT_LT(o.v_safe_W.x(), 0.5);  // slower than the leader, even with lambda_t > 1
 }
 
-// Point 64: the follower's reference is continuous in its position across the give-way zone's
+// “A follower's reference changes continuously”: the follower's reference is continuous in its position across the give-way zone's
 // side edge: a follower 0.5 m behind its slot, behind a leader that backs up towards it (so giving
 // way drops the correction that points back at the leader), moved sideways out of the zone in
 // 2 mm steps. v_raw moves by no more than the rule's weight can move it, (|v_nominal - v_ff| +
@@ -630,7 +630,7 @@ TEST(FormationController, FollowersRunTheLeadersSharedBlocks) {
 namespace imavm::test {
 namespace {
 
-// One knob per symbol (docs/equations.md point 55): rho_0 of Eqs. (15) and (21) cannot differ
+// One knob per symbol (docs/equations.md, “One knob per symbol”): rho_0 of Eqs. (15) and (21) cannot differ
 // between the field and the modulation, in the leader's parameters or a follower's.
 TEST(Params, RhoZeroIsOneSymbol) {
   LeaderParams<double> lp;

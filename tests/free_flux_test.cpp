@@ -193,7 +193,7 @@ TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
 
 // A dead end whose far wall has a slot narrower than W_safe, open beyond it: the raw returns see
 // the most free space through the slot, P_aug (the slot closed by Eq. (14)) sees it back down the
-// corridor, and the leader's escape heading takes the way out (point 48).
+// corridor, and the leader's escape heading takes the way out (“The free flux is that of P_aug”).
 TEST(FreeFlux, AGapClosedByVirtualLinkingIsNotFreeFlux) {
   World w;
   w.segments = {{{-4.0, 1.0}, {2.0, 1.0}},

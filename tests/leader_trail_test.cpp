@@ -1,4 +1,4 @@
-// The leader's trail and the slots laid along it (docs/equations.md point 50).
+// The leader's trail and the slots laid along it (docs/equations.md, “The followers' slots lie along the leader's trail”).
 #include "imavm/leader_trail.hpp"
 
 #include <random>

@@ -118,6 +118,171 @@ TEST(Modulation, ModulatedVelocityNeverDecreasesDminOnTheBoundary) {
   EXPECT_GT(summed_violations, checked / 20) << "the check would not catch the summed-repulsion normal";
 }
 
+// A concave corner: two walls of length `length` from `apex` at headings mid +- alpha / 2, sampled
+// every 0.02 m in boundary order (the far end of wall A to the apex, then the apex to the far end
+// of wall B), as a scan round the inside of the corner orders them. `split` is where wall B starts.
+struct Wedge {
+  std::vector<V2> pts;
+  std::size_t split = 0;
+};
+Wedge wedge(const V2& apex, double mid, double alpha, double length = 3.0) {
+  Wedge w;
+  const V2 a(std::cos(mid + alpha / 2), std::sin(mid + alpha / 2));
+  const V2 b(std::cos(mid - alpha / 2), std::sin(mid - alpha / 2));
+  const int n = int(length / 0.02);
+  for (int i = n; i >= 0; --i) w.pts.push_back(apex + 0.02 * i * a);
+  w.split = w.pts.size();
+  for (int i = 1; i <= n; ++i) w.pts.push_back(apex + 0.02 * i * b);
+  return w;
+}
+double min_distance(const Mat2<double>& A, const V2& x, const V2* q, std::size_t n) {
+  double d = 1e9;
+  for (std::size_t i = 0; i < n; ++i) d = std::min(d, anisotropic_distance(A, x, q[i]));
+  return d;
+}
+
+// Theorem 2 where D_min is not smooth: at a concave corner (wedges of 30-150 deg, random
+// orientation, metric heading, command and chirality) and on the boundary of one wall or of both
+// at once (a tie, found by bisection and scaled onto the boundary), moving along the modulated
+// velocity decreases neither wall's distance to first order, for both variants on the normal of
+// Theorem 2. M v alone (the nearest wall's normal only) closes on the other wall in a large share
+// of the ties, so the test can tell the two apart.
+TEST(Modulation, EveryActiveConstraintHoldsOnTheBoundaryOfAConcaveCorner) {
+  AnisotropicFieldParams<double> fp;
+  MP mp;
+  std::mt19937_64 rng(4242);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  const double eps = 1e-7, pi = 3.14159265358979;
+  int ties = 0, m_alone_closes = 0;
+  for (int trial = 0; trial < 5000; ++trial) {
+    const double alpha = (30 + 120 * u01(rng)) * pi / 180, mid = pi * u(rng);
+    Wedge w = wedge(V2::Zero(), mid, alpha);
+    const double theta_h = pi * u(rng);
+    const Mat2<double> A = field_metric(fp, theta_h);
+    const std::size_t nA = w.split, nB = w.pts.size() - w.split;
+    auto DA = [&](const V2& y) { return min_distance(A, y, w.pts.data(), nA); };
+    auto DB = [&](const V2& y) { return min_distance(A, y, w.pts.data() + nA, nB); };
+    // a position inside the corner: on the bisector's side of wall A (DA < DB), of wall B, or on
+    // the tie between them (bisection along the arc at radius r from the apex)
+    const double r = 0.3 + 1.5 * u01(rng);
+    auto at = [&](double s) { return V2(r * std::cos(mid + s * alpha / 2), r * std::sin(mid + s * alpha / 2)); };
+    const int where = trial % 3;  // 0: tie, 1: nearer A, 2: nearer B
+    V2 x;
+    if (where == 0) {
+      double lo = -0.95, hi = 0.95;  // DA - DB < 0 towards A (s > 0)
+      if ((DA(at(hi)) - DB(at(hi))) * (DA(at(lo)) - DB(at(lo))) > 0) continue;
+      for (int it = 0; it < 60; ++it) {
+        const double m = 0.5 * (lo + hi);
+        ((DA(at(m)) - DB(at(m))) < 0) == ((DA(at(hi)) - DB(at(hi))) < 0) ? hi = m : lo = m;
+      }
+      x = at(0.5 * (lo + hi));
+    } else {
+      x = at((where == 1 ? 1 : -1) * (0.1 + 0.85 * u01(rng)));
+    }
+    const double D0 = std::min(DA(x), DB(x));
+    if (D0 < 1e-3) continue;
+    for (auto& q : w.pts) q = x + (q - x) * (mp.r_safe / D0);  // onto the boundary
+    const auto f = field(fp, x, theta_h, w.pts.data(), w.pts.size());
+    ASSERT_NEAR(f.D_min, mp.r_safe, 1e-9);
+    const V2 v = 0.5 * V2(u(rng), u(rng));
+    const int k = u(rng) > 0 ? 1 : -1;
+    const bool tie = std::abs(DA(x) - DB(x)) < 1e-9;
+    for (const ModulationVariant variant : {ModulationVariant::chiral, ModulationVariant::straight}) {
+      const auto m = modulation_matrix(mp, f, k, v, variant);
+      const V2 out = modulated_velocity(mp, f, m, v, variant);
+      EXPECT_LE(out.norm(), (m.M * v).norm() + 1e-12);
+      for (int wall = 0; wall < 2; ++wall) {
+        auto D = [&](const V2& y) { return wall == 0 ? DA(y) : DB(y); };
+        if (D(x) > mp.r_safe + 1e-9) continue;  // not on this wall's boundary
+        EXPECT_GE((D(x + eps * out) - D(x)) / eps, -1e-4)
+            << "trial " << trial << " wall " << wall << " alpha " << alpha * 180 / pi;
+        if (tie && variant == ModulationVariant::chiral && (D(x + eps * (m.M * v)) - D(x)) / eps < -1e-3)
+          ++m_alone_closes;
+      }
+    }
+    if (tie) ++ties;
+  }
+  EXPECT_GE(ties, 1200);
+  EXPECT_GT(m_alone_closes, ties / 10) << "the check would not catch M v alone";
+}
+
+// Theorem 2 in closed loop at a concave corner: a point robot commanded into wedges of 30-150 deg
+// (random orientation, start, command and chirality; the field's heading follows the command, as
+// the leader's does) and moved along the modulated velocity with nothing else between them (no
+// safety filter). Theorem 2 is a statement in continuous time; integrated at a step dt, sliding
+// along a wall sampled every 0.02 m loses a little at each hop of the nearest point (the point's
+// normal is not the wall's), so the check is that the deepest excursion inside the boundary
+// D_min = r_safe vanishes with dt: from 50 Hz to 400 Hz it shrinks by more than the factor 8 of
+// the step. Along M v alone more than a quarter of the runs end more than 5 cm inside at 50 Hz
+// (most of them at the apex), four times the deepest excursion of the modulated velocity there.
+TEST(Modulation, APointRobotDrivenIntoAConcaveCornerStaysOnTheFreeSide) {
+  AnisotropicFieldParams<double> fp;
+  MP mp;
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  const double pi = 3.14159265358979;
+  const double steps[] = {0.02, 0.0025};
+  double deepest[2] = {0, 0};
+  int runs = 0, entered_without = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    const double alpha = (30 + 120 * u01(rng)) * pi / 180, mid = pi * u(rng);
+    const Wedge w = wedge(V2::Zero(), mid, alpha, 6.0);
+    const V2 bisector(std::cos(mid), std::sin(mid));
+    // from 0.3-1.3 m beyond the boundary of both walls, up to 0.3 m off the bisector
+    const double d0 = (mp.r_safe + 0.3 + u01(rng)) / std::sin(alpha / 2) + 0.3;
+    const V2 x0 = d0 * bisector + 0.3 * u(rng) * V2(-bisector.y(), bisector.x());
+    const V2 v_cmd = 0.5 * rotation(0.35 * u(rng)) * Vec2<double>(-bisector);  // into the corner
+    const double theta_h = std::atan2(v_cmd.y(), v_cmd.x());
+    const Mat2<double> A = field_metric(fp, theta_h);
+    if (min_distance(A, x0, w.pts.data(), w.pts.size()) < mp.r_safe + 0.2) continue;
+    const int k = u(rng) > 0 ? 1 : -1;
+    auto lowest = [&](double dt, bool constrained) {  // over 10 s
+      V2 x = x0;
+      double low = 1e9;
+      for (int step = 0; step < int(10.0 / dt); ++step) {
+        const auto f = field(fp, x, theta_h, w.pts.data(), w.pts.size());
+        low = std::min(low, f.D_min);
+        const auto m = modulation_matrix(mp, f, k, v_cmd, ModulationVariant::chiral);
+        x += dt * (constrained ? modulated_velocity(mp, f, m, v_cmd, ModulationVariant::chiral) : V2(m.M * v_cmd));
+      }
+      return low;
+    };
+    for (int i = 0; i < 2; ++i) deepest[i] = std::max(deepest[i], mp.r_safe - lowest(steps[i], true));
+    if (lowest(steps[0], false) < mp.r_safe - 0.05) ++entered_without;
+    ++runs;
+  }
+  EXPECT_GE(runs, 95);
+  EXPECT_LT(4 * deepest[0], 0.05);
+  EXPECT_GT(deepest[0], 0.0) << "no excursion at all: the runs do not slide along the walls";
+  EXPECT_LE(deepest[1], deepest[0] / 8) << deepest[0] << " m at 50 Hz, " << deepest[1] << " m at 400 Hz";
+  EXPECT_GT(entered_without, runs / 4) << "M v alone should enter the corner";
+  RecordProperty("deepest_50Hz", std::to_string(deepest[0]));
+  RecordProperty("deepest_400Hz", std::to_string(deepest[1]));
+}
+
+// With one wall in range nothing changes: the modulated velocity is M v exactly (the constraints
+// only act where a second local minimum of D_i is in range), and the symmetric baseline is M v
+// always.
+TEST(Modulation, OneWallInRangeLeavesMvUnchanged) {
+  AnisotropicFieldParams<double> fp;
+  MP mp;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<V2> wall;
+  for (int i = -100; i <= 100; ++i) wall.emplace_back(0.02 * i, 0.0);
+  for (int i = 0; i < 2000; ++i) {
+    const V2 x(u(rng), mp.r_safe + (mp.rho_0 - mp.r_safe) * (0.5 + 0.5 * u(rng)));
+    const double theta_h = 3 * u(rng);
+    const auto f = field(fp, x, theta_h, wall.data(), wall.size());
+    ASSERT_EQ(f.n_constraints, 1u);
+    const V2 v = V2(u(rng), u(rng));
+    for (const auto variant : {ModulationVariant::chiral, ModulationVariant::straight, ModulationVariant::symmetric}) {
+      const auto m = modulation_matrix(mp, f, 1, v, variant);
+      EXPECT_EQ(modulated_velocity(mp, f, m, v, variant), V2(m.M * v));
+    }
+  }
+}
+
 TEST(Modulation, ClosedFormEqualsEigenDecomposition) {
   MP p;
   std::mt19937 rng(22);

@@ -54,9 +54,20 @@ struct AnisotropicFieldParams {
   }
 };
 
+/// One local minimum of D_i along the boundary order: a wall's or an object's nearest point. Where
+/// D_min is not smooth (two walls of a concave corner at the same distance) Theorem 2 needs every
+/// one of them, not the nearest alone (see modulated_velocity()).
+template <typename S = double>
+struct FieldConstraint {
+  S D = std::numeric_limits<S>::infinity();  ///< D_i at the local minimum [m].
+  Vec2<S> n_W = Vec2<S>::UnitX();            ///< grad D_i / |grad D_i| there.
+  std::size_t index = 0;                     ///< The point's index.
+};
+
 /// The field at one position.
 template <typename S = double>
 struct FieldSample {
+  static constexpr std::size_t kMaxConstraints = 6;
   Vec2<S> F_env_W = Vec2<S>::Zero();             ///< Eq. (15), world frame.
   Vec2<S> n_W = Vec2<S>::UnitX();                ///< Direction of F_env (see field()).
   Vec2<S> n_nearest_W = Vec2<S>::UnitX();        ///< grad D_min / |grad D_min|: (13b) at the nearest point.
@@ -64,6 +75,11 @@ struct FieldSample {
   S D_min = std::numeric_limits<S>::infinity();  ///< min_i D_i (anisotropic distance) [m].
   std::size_t nearest = 0;                       ///< Index of the point achieving D_min.
   std::size_t contributors = 0;                  ///< Points with D_i < rho_0.
+  /// The local minima of D_i in the point order (above neither neighbour, consecutive points
+  /// nearer than spacing_cap being neighbours) with D_i < rho_0, nearest first (the nearest point
+  /// among them), at most kMaxConstraints of them.
+  FieldConstraint<S> constraints[kMaxConstraints];
+  std::size_t n_constraints = 0;
   bool has_obstacle() const { return contributors > 0; }
 };
 
@@ -115,9 +131,12 @@ S point_weight(const AnisotropicFieldParams<S>& p, const Vec2<S>* pts, std::size
 /// vectorises it: the square roots and divisions, the costly part, go two or more at a time), the
 /// second sums the contributions in point order. No allocation; the chunk (8 KiB) lives on the
 /// stack.
+///
+/// `closed`: the order wraps round (a full-circle scan), so that the last point neighbours the
+/// first (when nearer than spacing_cap) for the local minima of FieldSample::constraints.
 template <typename S>
 FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, nd<S> theta_h,
-                     const nd<Vec2<S>>* pts, std::size_t n) {
+                     const nd<Vec2<S>>* pts, std::size_t n, bool closed = false) {
   FieldSample<S> out;
   const Mat2<S> A = field_metric(p, theta_h);
   const S a00 = A(0, 0), a01 = A(0, 1), a10 = A(1, 0), a11 = A(1, 1);
@@ -129,6 +148,27 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
   S U = S(0), Fx = S(0), Fy = S(0), magnitude_sum = S(0);
   std::size_t contributors = 0, nearest = 0;
   S D2_min = std::numeric_limits<S>::infinity();
+
+  // the local minima of D_i^2 along the order, the smallest kMaxConstraints kept sorted
+  S min2[FieldSample<S>::kMaxConstraints];
+  std::size_t min_index[FieldSample<S>::kMaxConstraints], n_min = 0;
+  auto keep_minimum = [&](S D2, std::size_t i) {
+    std::size_t k = n_min < FieldSample<S>::kMaxConstraints ? n_min++ : n_min;
+    if (k == FieldSample<S>::kMaxConstraints) {  // full: replaces the largest if smaller
+      if (!(D2 < min2[k - 1])) return;
+      --k;
+    }
+    for (; k > 0 && min2[k - 1] > D2; --k) {
+      min2[k] = min2[k - 1];
+      min_index[k] = min_index[k - 1];
+    }
+    min2[k] = D2;
+    min_index[k] = i;
+  };
+  S prev2 = std::numeric_limits<S>::infinity();
+  bool left_ok = true;  // the point is not above its predecessor (or has none)
+  bool linked01 = false;
+  S first2 = S(0), second2 = S(0);
 
   constexpr std::size_t kChunk = 128;
   S adx[kChunk], ady[kChunk], d2[kChunk], dt[kChunk], inv_dt[kChunk], u[kChunk], gains[kChunk];
@@ -183,6 +223,19 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
         D2_min = D2;
         nearest = i0 + k;
       }
+      // point i0 + k - 1 is a local minimum: above neither neighbour on its surface (a point is
+      // a neighbour when it is nearer than spacing_cap, as for w_i), so that the set does not
+      // depend on the direction of the order or on where it starts; a plateau's points are all kept
+      const bool linked = i0 + k > 0 && h[k] < half_cap;
+      if (i0 + k == 0) first2 = D2;
+      if (i0 + k == 1) {
+        second2 = D2;
+        linked01 = linked;
+      }
+      if (i0 + k > (closed ? 1 : 0) && left_ok && (!linked || prev2 <= D2) && prev2 < rho2)
+        keep_minimum(prev2, i0 + k - 1);
+      left_ok = !linked || D2 <= prev2;
+      prev2 = D2;
       if (!(D2 < rho2)) continue;
       ++contributors;
       U += u[k];
@@ -191,6 +244,22 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
       magnitude_sum += gains[k];  // |grad D| >= 1 / lambda_long: scale for the cancellation test
     }
   }
+  if (closed && n >= 2) {  // the last point and the first are neighbours when near
+    const bool wrap = (pts[0] - pts[n - 1]).norm() < p.spacing_cap;
+    if (left_ok && (!wrap || prev2 <= first2) && prev2 < rho2) keep_minimum(prev2, n - 1);
+    if ((!wrap || first2 <= prev2) && (!linked01 || first2 <= second2) && first2 < rho2) keep_minimum(first2, 0);
+  } else if (n > 0 && left_ok && prev2 < rho2) {
+    keep_minimum(prev2, n - 1);  // the last point
+  }
+  for (std::size_t k = 0; k < n_min; ++k) {
+    FieldConstraint<S>& c = out.constraints[k];
+    c.D = std::sqrt(min2[k]);
+    c.index = min_index[k];
+    const Vec2<S> g = anisotropic_distance_gradient(A, x, pts[c.index]);
+    const S gn = g.norm();
+    if (gn > S(0)) c.n_W = g / gn;
+  }
+  out.n_constraints = n_min;
   out.F_env_W = Vec2<S>(Fx, Fy);
   out.U = U;
   out.contributors = contributors;

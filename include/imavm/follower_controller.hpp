@@ -26,12 +26,12 @@ namespace imavm {
 template <typename S = double>
 struct FollowerParams : SharedControlParams<S> {
   Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
-  /// Arc length behind the leader in single file (point 50; column_arcs() over the whole
+  /// Arc length behind the leader in single file (“The followers' slots lie along the leader's trail”; column_arcs() over the whole
   /// formation) [m], >= 0; 0: formation.column_spacing.
   S column_arc = S(0);
   VelocityTrackerParams<S> tracker{};
   MecanumParams<S> robot{};
-  ObstacleMemoryParams<S> memory{};  ///< For the trail's sight tests (point 65).
+  ObstacleMemoryParams<S> memory{};  ///< For the trail's sight tests (“A follower remembers what a teammate hides”).
 
   void validate() const {
     if (!offset.allFinite())
@@ -59,16 +59,16 @@ template <typename S = double>
 struct FollowerOutput {
   Status status = Status::ok;
   Vec2<S> p_d_W = Vec2<S>::Zero();     ///< Eq. (16).
-  Vec2<S> p_ref_W = Vec2<S>::Zero();   ///< Where it steers: p_d, or a trail point in sight (point 50).
+  Vec2<S> p_ref_W = Vec2<S>::Zero();   ///< Where it steers: p_d, or a trail point in sight (“The followers' slots lie along the leader's trail”).
   Vec2<S> e_p_W = Vec2<S>::Zero();     ///< p_ref - p_i.
   Vec2<S> v_ff_W = Vec2<S>::Zero();    ///< Eq. (17).
   Vec2<S> v_raw_W = Vec2<S>::Zero();   ///< Eq. (52).
   Vec2<S> v_safe_W = Vec2<S>::Zero();  ///< Eq. (53).
   S k_p_star = S(0);                   ///< Eq. (51).
-  S column = S(0);                     ///< Point 50: 0 in formation, 1 in single file.
-  bool on_trail = false;               ///< Point 50: slot hidden, steering for the trail.
-  bool giving_way = false;             ///< Point 50: in the leader's way, moving on ahead of it.
-  S give_way = S(0);                   ///< Point 64: the give-way rule's weight, in [0, 1].
+  S column = S(0);                     ///< “The followers' slots lie along the leader's trail”: 0 in formation, 1 in single file.
+  bool on_trail = false;               ///< “The followers' slots lie along the leader's trail”: slot hidden, steering for the trail.
+  bool giving_way = false;             ///< “The followers' slots lie along the leader's trail”: in the leader's way, moving on ahead of it.
+  S give_way = S(0);                   ///< “A follower's reference changes continuously”: the give-way rule's weight, in [0, 1].
   int k_chi = 1;
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
@@ -210,10 +210,10 @@ class FollowerController {
           o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
           if (p_.strategy.has(Stage::leader_side) && (L.k_chi == 1 || L.k_chi == -1)) o.k_chi = L.k_chi;
         }
-        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W,
-                                         !chiral      ? ModulationVariant::symmetric
-                                         : o.on_trail ? ModulationVariant::straight
-                                                      : ModulationVariant::chiral);
+        const ModulationVariant variant = !chiral      ? ModulationVariant::symmetric
+                                          : o.on_trail ? ModulationVariant::straight
+                                                       : ModulationVariant::chiral;
+        o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W, variant);
         o.v_safe_W = o.modulation.M * o.v_raw_W;
         break;
       }

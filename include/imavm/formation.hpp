@@ -48,9 +48,9 @@ struct FormationParams {
   S accel_max = S(4.0);        ///< The slew_limit stage: a follower's command changes by at most
                                ///< this [m/s^2] before its safety filter, > 0.
   S give_way_ramp = S(0.2);    ///< Beyond the give-way zone's edges the rule fades out linearly
-                               ///< over this (point 64) [m], > 0.
+                               ///< over this (“A follower's reference changes continuously”) [m], > 0.
   S team_margin = S(0.1);      ///< Returns this near a teammate's footprint are its own, not an
-                               ///< obstacle's (point 51, team_filter.hpp) [m], >= 0.
+                               ///< obstacle's (“The robots are not obstacles of each other's scans”, team_filter.hpp) [m], >= 0.
 
   void validate() const {
     const char* o = "FormationParams";
@@ -87,9 +87,9 @@ struct LeaderState {
   S omega = S(0);                 ///< omega_L [rad/s].
   S sigma = S(1);                 ///< Current formation scaling.
   int k_chi = 0;                  ///< The side the leader last took (Eq. (19)), 0: not known: the
-                                  ///< followers turn the same way (docs/equations.md points 47, 61).
+                                  ///< followers turn the same way (docs/equations.md, “A follower takes the leader's side”, “The followers keep the side the leader last took”).
   /// The leader's velocity before its safety filter (Eq. (39)); NaN when not known. Where it
-  /// backs up towards the followers they give way along the trail (point 50).
+  /// backs up towards the followers they give way along the trail (“The followers' slots lie along the leader's trail”).
   Vec2<S> v_nominal_W = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());
   /// The passage width w_obs of Eq. (48) at the leader [m]; +inf when not known (never narrow).
   S w_obs = std::numeric_limits<S>::infinity();
@@ -103,7 +103,7 @@ Vec2<S> desired_position(const Vec2<S>& p_L, S theta_L, S sigma, const Vec2<S>& 
   return p_L + rotation(theta_L) * Vec2<S>(l_i0.x(), sigma * l_i0.y());
 }
 
-/// Point 50: where each follower stands in single file, as arc length behind the leader along its
+/// “The followers' slots lie along the leader's trail”: where each follower stands in single file, as arc length behind the leader along its
 /// trail: the followers ranked by how far behind the leader their slots are (then by the lateral
 /// offset, left first, then by index), the k-th (from 1) at k column_spacing. Configuration time
 /// only (allocates).
@@ -177,7 +177,7 @@ S passage_width(const ScanView<S>& scan, const FormationParams<S>& p) {
   return nearest(p.sector_center) + nearest(-p.sector_center);
 }
 
-/// Point 50: the width of the passage ahead, so that the formation closes up before the leader
+/// “The followers' slots lie along the leader's trail”: the width of the passage ahead, so that the formation closes up before the leader
 /// is in it rather than after. At stations x_k = p + k (d / 4) u, k = 1..4, along the unit
 /// direction of motion u, the points within 0.25 m of the station's cross line are split by the
 /// side of the line p + t u they lie on; the width at a station is the nearest lateral distance

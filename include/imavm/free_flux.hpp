@@ -159,7 +159,7 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
 /// The scan's ranges, each beam that crosses one of the segments [from_i, to_i] (world frame; the
 /// virtual links of Eq. (14)) cut where it crosses: the free space of P_aug rather than of the raw
 /// returns, so that a gap closed by virtual linking is not free flux in Eq. (33)
-/// (docs/equations.md point 48). The sensor is at the robot's position; `dirs` holds the scan's
+/// (docs/equations.md, “The free flux is that of P_aug”). The sensor is at the robot's position; `dirs` holds the scan's
 /// beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
 /// values.
 template <typename S>
@@ -202,7 +202,7 @@ bool direction_clear(const ScanView<S>& scan, S heading_B, S window, S range) {
   return clear && n > 0;
 }
 
-/// Whether the way ahead is open (docs/equations.md point 53): no return of `scan` (body frame,
+/// Whether the way ahead is open (docs/equations.md, “Slow is not stuck”): no return of `scan` (body frame,
 /// `dirs` its beam directions, matched to it) lies in the strip of `length` ahead of the robot's
 /// centre along the body-frame heading `heading_B` and `half_width` either side of its line.
 /// A leader that crawls through a passage its footprint fits is slow, not stuck, so the

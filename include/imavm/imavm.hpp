@@ -17,6 +17,7 @@
 #include "imavm/formation.hpp"
 #include "imavm/formation_controller.hpp"
 #include "imavm/free_flux.hpp"
+#include "imavm/half_planes.hpp"
 #include "imavm/haptic_device.hpp"
 #include "imavm/haptic_feedback.hpp"
 #include "imavm/leader_controller.hpp"

@@ -1,8 +1,8 @@
 #pragma once
 /// @file master_station.hpp
 /// The operator side of Fig. 1 at the haptic rate, over any HapticDevice: the received force led
-/// along the slave's output filter (force_lead.hpp, point 63), the Smith predictor (45)-(46), the damping
-/// injection (47) with the passivity layer the benchmark picked (docs/equations.md point 49), the passivity
+/// along the slave's output filter (force_lead.hpp, “The master leads the received force”), the Smith predictor (45)-(46), the damping
+/// injection (47) with the passivity layer the benchmark picked (docs/equations.md, “The passivity layer is chosen by measurement”), the passivity
 /// observer (62)-(68) and the mapping (8) that turns the device's displacement into the task-space command
 /// v_s. imavm_sim and imavm_master run this same station; a user's master (a vendor device, a gamepad) links
 /// imavm::core alone.
@@ -27,7 +27,7 @@ template <typename S = double>
 struct MasterStationParams {
   TeleopMappingParams<S> teleop{};      ///< Eq. (8).
   MasterDeviceParams<S> device{};       ///< The device model of Eq. (10) the predictor and the layer use.
-  ForceLeadParams<S> lead{};            ///< The received force led along Eq. (43) (point 63).
+  ForceLeadParams<S> lead{};            ///< The received force led along Eq. (43) (“The master leads the received force”).
   SmithPredictorParams<S> smith{};      ///< Eqs. (45)-(46).
   DampingInjectionParams<S> damping{};  ///< Eq. (47) and the passivity layer.
   S fade_s = S(0.1);  ///< How long the environment force takes to fade out (and back in) when the
@@ -48,7 +48,7 @@ template <typename S = double>
 struct MasterFeedback {
   Vec2<S> F = Vec2<S>::Zero();  ///< F_final of Eq. (44), leader body frame [N].
   /// The target the slave's low-pass of Eq. (43) was converging to at that step (F_avoid + F_guide,
-  /// leader body frame) [N]; not finite: unknown (F_recv is not led, point 63).
+  /// leader body frame) [N]; not finite: unknown (F_recv is not led, “The master leads the received force”).
   Vec2<S> F_target = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());
   Mode mode = Mode::assist;
   S echo_stamp = S(-1);  ///< Stamp of the command the slave used, on the master's clock [s]; < 0: none.
@@ -128,7 +128,7 @@ class MasterStation {
   const DeviceSample<S>& sample() const { return sample_; }
   const MasterTelemetry<S>& telemetry() const { return tel_; }
   S min_passivity_margin() const { return passivity_.min_passivity_margin(); }
-  /// Time since the feedback in use arrived [s] (the lead's hold, point 63).
+  /// Time since the feedback in use arrived [s] (the lead's hold, “The master leads the received force”).
   S feedback_age() const { return since_; }
   /// The feedback in use (the last that arrived).
   const MasterFeedback<S>& feedback() const { return fb_; }

@@ -26,10 +26,12 @@
 /// obstacle (n . v >= 0) lambda_n = 1 and phi = 0 (nothing damps or deflects a retreat); both
 /// changes multiply n . v, so the modulated velocity stays continuous in v.
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
 #include "imavm/anisotropic_field.hpp"
+#include "imavm/half_planes.hpp"
 
 namespace imavm {
 
@@ -71,7 +73,7 @@ struct ModulationParams {
 
 /// rho_0 is one symbol of Eqs. (15) and (21): the field acts where the modulation does. Throws
 /// imavm::Error naming `owner` when the field's and the modulation's differ (docs/equations.md
-/// point 55).
+/// “One knob per symbol”).
 template <typename S>
 void check_one_rho_0(const char* owner, const AnisotropicFieldParams<S>& field,
                      const ModulationParams<S>& m) {
@@ -146,6 +148,48 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
   m.M = m.lambda_n * m.n * m.n.transpose() + m.lambda_t * m.t * m.t.transpose() +
         (m.lambda_n - m.lambda_t) * std::tan(m.phi) * m.t * m.n.transpose();
   return m;
+}
+
+/// Eq. (22) wherever D_min is not smooth: v = M v_in, then the velocity nearest to it that keeps
+/// every active constraint of the field (FieldSample::constraints, the local minima of D_i: one
+/// per wall or object in range) from closing faster than its own eigenvalue allows,
+///
+///   n_j . v >= lambda_n(D_j) min(0, n_j . v_in, n_j . M v_in)   for every other minimum j,
+///   n_0 . v >= min(0, n_0 . M v_in)                               for the nearest (M's own),
+///
+/// with lambda_n(D) = 1 - w(D) the schedule of modulation_matrix(). M is built on the nearest
+/// point's normal, so on the boundary of that point alone Eq. (21) gives n_0 . M v_in >= 0; at a
+/// concave corner a second wall j is then approached at whatever rate the vortex's tangent
+/// has towards it, and D_min (the smaller of the two) decreases once the two are tied: the corner's
+/// apex attracts (Theorem 2 holds for a smooth D_min only). The constraints make Theorem 2 hold for
+/// every active constraint: on the boundary of wall j lambda_n(D_j) = 0, so n_j . v >= 0 (Nagumo's
+/// condition for the non-smooth D_min = min_j D_j), while far from it lambda_n -> 1 and the
+/// bound is slack (it never cuts M v_in at rho_0, so v is continuous in x). M's own constraint keeps
+/// what Eq. (21) gave for the nearest. Every bound is <= 0, so standing still is always feasible and
+/// |v| <= |M v_in|; with one wall in range v = M v_in exactly. Only the modulations on the normal of
+/// Theorem 2 (chiral, straight) carry the constraints; the symmetric baseline is M v_in as
+/// published.
+template <typename S>
+Vec2<S> modulated_velocity(const ModulationParams<S>& p, const FieldSample<S>& f, const ModulationFrame<S>& m,
+                           const Vec2<S>& v_in, ModulationVariant variant) {
+  const Vec2<S> v = m.M * v_in;
+  if (variant == ModulationVariant::symmetric || f.n_constraints < 2 || !(f.D_min < p.rho_0)) return v;
+  HalfPlane<S> c[FieldSample<S>::kMaxConstraints];  // -n_j . v <= -bound_j
+  int k = 0;
+  bool binding = false;
+  for (std::size_t j = 0; j < f.n_constraints; ++j) {
+    const FieldConstraint<S>& fc = f.constraints[j];
+    const S nv = fc.n_W.dot(v);
+    const S bound = fc.index == f.nearest
+                        ? std::min(S(0), nv)
+                        : (S(1) - modulation_weight(p, fc.D)) * std::min({S(0), fc.n_W.dot(v_in), nv});
+    c[k++] = HalfPlane<S>{Vec2<S>(-fc.n_W), -bound};
+    binding = binding || nv < bound;
+  }
+  if (!binding) return v;
+  bool feasible = false;
+  const Vec2<S> out = closest_in_half_planes(v, c, k, std::numeric_limits<S>::infinity(), feasible);
+  return feasible ? out : Vec2<S>::Zero();  // 0 satisfies every bound
 }
 
 /// Eq. (19): the chirality factor with hysteresis. The cross product uses the normalised command,

@@ -50,12 +50,13 @@ class ObstaclePerception {
     const ScanView<S> scan = raw.canonical();
     const Status st = scan_to_points(scan, pose, directions_, points_);
     if (!is_ok(st)) return st;
-    return worst(st, link_points(points_, scan.is_full_circle(), linking_, augmented_, pose.p_W, scratch_));
+    closed_ = scan.is_full_circle();
+    return worst(st, link_points(points_, closed_, linking_, augmented_, pose.p_W, scratch_));
   }
 
   /// Eqs. (13), (15) over P_aug at x with field heading theta_h.
   FieldSample<S> field_at(const AnisotropicFieldParams<S>& p, const Vec2<S>& x, S theta_h) const {
-    return field(p, x, theta_h, augmented_.data(), augmented_.size());
+    return field(p, x, theta_h, augmented_.data(), augmented_.size(), closed_);
   }
 
   /// P_aug of the last sense(), for logging and plots.
@@ -70,6 +71,7 @@ class ObstaclePerception {
   VirtualLinkingParams<S> linking_;
   BeamDirections<S> directions_;
   PointBuffer<S> points_, augmented_;
+  bool closed_ = false;  ///< P_aug wraps round (a full-circle scan)
   LinkScratch<S> scratch_;
 };
 

@@ -27,7 +27,7 @@
 /// than v_des, as the projection onto a convex set holding 0); inside the margin it bounds the way
 /// out to twice the fastest retreat one constraint asks of a robot that touches nothing (without it
 /// two nearly opposite constraints, a wall behind and a neighbour ahead, meet in a vertex metres per
-/// second away, and the robot was sent there: docs/equations.md point 57). Only
+/// second away, and the robot was sent there: docs/equations.md, “The safety filter's speed disc”). Only
 /// constraints that can be active enter it: the tightest point per direction sector (`sectors`)
 /// plus, after a check over every point, the most violated remaining ones (at most `max_extra`;
 /// should that not suffice, v is shrunk until every constraint holds). The first pass skips points
@@ -47,6 +47,7 @@
 #include <vector>
 
 #include "imavm/common.hpp"
+#include "imavm/half_planes.hpp"
 
 namespace imavm {
 
@@ -197,7 +198,7 @@ class SafetyFilter {
   /// robot, where every b_i >= 0 and standing still is feasible). The one-step argument with m for
   /// d_safe gives d_i(t + dt) >= m + (1 - gamma dt) (d_i(t) - m) >= min(d_i(t), m) >= d_min(t): the
   /// clearance never shrinks, no point is approached below m, and the robot may still slide along
-  /// the squeeze or leave it (docs/equations.md point 59).
+  /// the squeeze or leave it (docs/equations.md, “Squeezed: the largest margin that can be kept”).
   SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
                          const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) {
     SafetyOutput<S> out;
@@ -254,10 +255,7 @@ class SafetyFilter {
   }
 
  private:
-  struct Constraint {
-    Vec2<S> a = Vec2<S>::Zero();  ///< unit normal: a . v <= b
-    S b = S(0);
-  };
+  using Constraint = HalfPlane<S>;  ///< a . v <= b, a the unit normal
 
   /// The filter's problem over every point and robot, with the barrier's margin `margin`.
   SafetyOutput<S> solve_all(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
@@ -326,7 +324,7 @@ class SafetyFilter {
       if (std::isfinite(sector[std::size_t(k)].b)) set[std::size_t(m++)] = sector[std::size_t(k)];
     if (m == 0) return out;
     const S r = std::max(vmax, S(2) * p_.gamma * p_.d_safe);  // the speed disc
-    Vec2<S> v = solve(v_des, set.data(), m, r, out.feasible);
+    Vec2<S> v = closest_in_half_planes(v_des, set.data(), m, r, out.feasible);
     if (!out.feasible) return out;  // squeezed at this margin (never at d_min: 0 satisfies all)
     // every point in range must hold; add the most violated ones and solve again
     const bool near_only = zero_feasible && !overflow;
@@ -355,72 +353,13 @@ class SafetyFilter {
         break;
       }
       set[std::size_t(m++)] = add;
-      v = solve(v_des, set.data(), m, r, out.feasible);
+      v = closest_in_half_planes(v_des, set.data(), m, r, out.feasible);
       if (!out.feasible) return out;
     }
     out.constraints = m;
     out.modified = (v - v_des).squaredNorm() > S(1e-24);
     out.v_W = v;
     return out;
-  }
-
-  static S violation(const Vec2<S>& v, const Constraint* c, int m) {
-    S w = -std::numeric_limits<S>::infinity();
-    for (int i = 0; i < m; ++i) w = std::max(w, c[i].a.dot(v) - c[i].b);
-    return w;
-  }
-
-  /// min |v - v_des|^2 s.t. a_i . v <= b_i and |v| <= r (|v_des| <= r). Without the disc first:
-  /// when that optimum lies in the disc it is the answer (always so while standing still is
-  /// feasible), and the solve costs what it did before the disc.
-  static Vec2<S> solve(const Vec2<S>& v_des, const Constraint* c, int m, S r, bool& feasible) {
-    const Vec2<S> v = solve_in(v_des, c, m, std::numeric_limits<S>::infinity(), feasible);
-    if (feasible && v.squaredNorm() <= r * r) return v;
-    return solve_in(v_des, c, m, r, feasible);
-  }
-
-  /// The best feasible candidate among v_des, the projections onto each line, the pairwise
-  /// intersections and, for a finite r, the points where each line meets the circle |v| = r (a
-  /// candidate outside the disc taken at the circle on its ray); if none is feasible, 0 with
-  /// `feasible` false. With the disc active only with a line (v_des lies inside it), the optimum is
-  /// one of these.
-  static Vec2<S> solve_in(const Vec2<S>& v_des, const Constraint* c, int m, S r, bool& feasible) {
-    constexpr S tol = S(1e-9);
-    Vec2<S> best = Vec2<S>::Zero();
-    S best_cost = std::numeric_limits<S>::infinity();
-    auto consider = [&](const Vec2<S>& v_in) {
-      const Vec2<S> v = saturate_norm(v_in, r);  // a candidate outside the disc: on its circle
-      if (violation(v, c, m) > tol) return;
-      const S cost = (v - v_des).squaredNorm();
-      if (cost < best_cost) {
-        best_cost = cost;
-        best = v;
-      }
-    };
-    consider(v_des);
-    if (best_cost == S(0)) {
-      feasible = true;
-      return v_des;
-    }
-    consider(Vec2<S>::Zero());
-    for (int i = 0; i < m; ++i) {
-      const S e = c[i].a.dot(v_des) - c[i].b;
-      if (e > S(0)) consider(Vec2<S>(v_des - e * c[i].a));
-      if (std::isfinite(r) && std::abs(c[i].b) <= r) {  // the line meets the circle at b a +- h a_perp
-        const S h = std::sqrt(r * r - c[i].b * c[i].b);
-        const Vec2<S> foot = c[i].b * c[i].a, along(-c[i].a.y(), c[i].a.x());
-        consider(Vec2<S>(foot + h * along));
-        consider(Vec2<S>(foot - h * along));
-      }
-      for (int j = i + 1; j < m; ++j) {
-        const S det = c[i].a.x() * c[j].a.y() - c[i].a.y() * c[j].a.x();
-        if (std::abs(det) < S(1e-9)) continue;
-        consider(Vec2<S>((c[i].b * c[j].a.y() - c[j].b * c[i].a.y()) / det,
-                         (c[i].a.x() * c[j].b - c[j].a.x() * c[i].b) / det));
-      }
-    }
-    feasible = std::isfinite(best_cost);
-    return best;
   }
 
   SafetyFilterParams<S> p_;

@@ -31,7 +31,7 @@ struct SmithPredictorParams {
   /// imavm_bench_haptic: the model of Eq. (45) does not predict imavm's force. On force streams
   /// recorded from the simulator F* with K = K_h = 1 is 1.9 and 9.4 times farther from the slave's
   /// present force than the delayed force itself, and in the benchmark's loops it raises the mean
-  /// transparency error from 0.49 N to 0.61 N (docs/equations.md, point 20).
+  /// transparency error from 0.49 N to 0.61 N (docs/equations.md, “The predictor (45)”).
   S k_assist = S(0.0);
   S k_escape = S(0.0);  ///< K in ESCAPE [N s/m], >= 0 (the paper's reading: k_guide = 0.25).
   S max_rtt = S(1.0);   ///< Longest round trip the ring covers [s], > 0.

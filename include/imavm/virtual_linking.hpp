@@ -9,7 +9,7 @@
 /// full circle. A gap narrower than W_safe through which the sensor sees something farther away
 /// (two wall ends with a wall behind) has no consecutive returns across it; where a chain of
 /// returns ends, the nearest later return within W_safe is therefore linked too
-/// (docs/equations.md point 44).
+/// (docs/equations.md, “Which points Eq. (14) links”).
 ///
 /// Pocket closing (an extension, off by default; the controllers turn it on): a concave pocket
 /// whose mouth is narrower than pocket_width (a U-shaped trap the formation cannot pass) and whose
@@ -175,7 +175,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   };
 
   // a link that would pass within W_safe / 2 of the sensor is not made: the robot is in that gap
-  // already, and closing it would fence the robot in (docs/equations.md point 44)
+  // already, and closing it would fence the robot in (docs/equations.md, “Which points Eq. (14) links”)
   const S self2 = S(0.25) * w2;
   auto around_self = [&](long i, long k) {
     const Vec2<S> e = P[k] - P[i], q = sensor - P[i];
