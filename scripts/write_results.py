@@ -137,9 +137,10 @@ def main(argv):
         paper = summaries.get("paper")
         if paper and paper["collisions"] > 0:
             lines += ["**The paper as printed touches here:** %d contact onsets (leader-obstacle %d, "
-                      "follower-obstacle %d, robot-robot %d). Without the `safety_filter` stage nothing keeps "
-                      "the footprint off a concave corner, where the modulation acts on the nearest wall "
-                      "only, or off a teammate (docs/stages.md, Theorem 2)." % (
+                      "follower-obstacle %d, robot-robot %d). Theorem 2 is for a point robot in continuous time: "
+                      "without the `safety_filter` stage nothing keeps the 0.5 x 0.4 m footprint, moved "
+                      "at 20 Hz and tracked by the torque loop, off the obstacles, nor a robot off a "
+                      "teammate (docs/stages.md, Theorem 2)." % (
                           paper["collisions"], paper["contacts_leader_obstacle"],
                           paper["contacts_follower_obstacle"], paper["contacts_robot_robot"]), ""]
     # the campaign section is written by scripts/campaign.sh; keep it when regenerating the rest

@@ -59,6 +59,7 @@ const std::vector<ParamBinding>& param_bindings() {
       IMAVM_P("modulation.phi_max", "rad", s.leader.modulation.phi_max),
       IMAVM_P("modulation.delta_hyst", "", s.leader.modulation.delta_hyst),
       IMAVM_P("modulation.intent_memory", "s", s.leader.modulation.intent_memory),
+      IMAVM_P("modulation.corner_band", "m", s.leader.modulation.corner_band),
       IMAVM_P("deadlock.r_max", "m", s.leader.deadlock.r_max),
       IMAVM_P("deadlock.omega_window", "rad", s.leader.deadlock.omega_window),
       IMAVM_P("deadlock.omega_saturation", "", s.leader.deadlock.omega_saturation),

@@ -94,7 +94,7 @@ TEST(AnisotropicField, ConstraintsAreTheNearestLocalMinimaAlongTheOrder) {
       const bool not_above_next = !has_next || D <= anisotropic_distance(A, x, pts[(i + 1) % m]);
       if (below_prev && not_above_next && D < p.rho_0) ref.emplace_back(D, i);
     }
-    std::stable_sort(ref.begin(), ref.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::sort(ref.begin(), ref.end());  // by D, ties by index (as the field keeps them)
     const std::size_t expect = std::min(ref.size(), FieldSample<double>::kMaxConstraints);
     ASSERT_EQ(f.n_constraints, expect) << "trial " << trial;
     for (std::size_t k = 0; k < expect; ++k) {

@@ -177,13 +177,14 @@ TEST(Strategies, PaperLeaderRunsEquations31And39AsPrinted) {
 // (random walls and a post, random leader poses, velocities and scalings): the slot is Eq. (16),
 // the feedforward Eq. (17), k_p* = k_p / (1 + lambda_c |F_env|) whatever the direction of the
 // error, v_raw = v_ff + k_p* e_p (saturated at the robot's limit) and v_safe = M v_raw (53),
-// nothing after it.
+// with the constraints of the other walls in range where the post and a wall are both near (the
+// reading of Theorem 2 where D_min is not smooth), nothing after it.
 TEST(Strategies, PaperFollowerRunsEquations16To18And51To53AsPrinted) {
   std::mt19937 rng(77);
   std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
   FollowerParams<double> fp;
   fp.strategy = strategies::paper;
-  int near = 0;
+  int near = 0, corners = 0;
   for (int trial = 0; trial < 3000; ++trial) {
     const World w = random_walls_and_post(rng);
     FollowerController<double> f(fp);
@@ -214,11 +215,16 @@ TEST(Strategies, PaperFollowerRunsEquations16To18And51To53AsPrinted) {
     ASSERT_EQ(o.k_p_star, compliant_gain(fm, o.field.F_env_W)) << trial;
     const V2 v_raw = saturate_norm(V2(v_ff + o.k_p_star * (p_d - me.p_W)), fm.max_speed);
     ASSERT_EQ(o.v_raw_W, v_raw) << trial;
-    ASSERT_EQ(o.v_safe_W, saturate_norm(V2(o.modulation.M * v_raw), fm.max_speed)) << trial;
+    // Eq. (53), M v_raw, with the constraint of every other wall in range (Theorem 2 where D_min
+    // is not smooth; M v_raw itself with one wall)
+    const V2 v_safe = modulated_velocity(fp.modulation, o.field, o.modulation, v_raw, ModulationVariant::chiral);
+    ASSERT_EQ(o.v_safe_W, saturate_norm(v_safe, fm.max_speed)) << trial;
+    corners += !(v_safe == V2(o.modulation.M * v_raw));
     ASSERT_FALSE(o.safety.modified);
     near += o.field.has_obstacle() && o.k_p_star < fm.k_p;
   }
   EXPECT_GT(near, 300) << "too few scenes with an obstacle in range: the sweep tests little";
+  EXPECT_GT(corners, 0) << "no scene with another wall's constraint active";
 }
 
 }  // namespace

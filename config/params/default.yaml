@@ -21,6 +21,7 @@ modulation:
   phi_max: 0.7854  # rad
   delta_hyst: 0.15
   intent_memory: 5  # s
+  corner_band: 0.1  # m
 deadlock:
   r_max: 2.5  # m
   omega_window: 3.141592654  # rad

@@ -214,7 +214,7 @@ class FollowerController {
                                           : o.on_trail ? ModulationVariant::straight
                                                        : ModulationVariant::chiral;
         o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, o.v_raw_W, variant);
-        o.v_safe_W = o.modulation.M * o.v_raw_W;
+        o.v_safe_W = modulated_velocity(p_.modulation, o.field, o.modulation, o.v_raw_W, variant);
         break;
       }
       case Shaping::repulsion:

@@ -228,7 +228,7 @@ class LeaderController {
       case Shaping::chiral_modulation:
         o.k_chi = chirality_.update(o.field.n_W, v_in, o.field.has_obstacle());
         o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::chiral);
-        return o.modulation.M * v_in;
+        return modulated_velocity(p_.modulation, o.field, o.modulation, v_in, ModulationVariant::chiral);
       case Shaping::symmetric_modulation:
         o.k_chi = chirality_.k_chi();  // fixed side
         o.modulation = modulation_matrix(p_.modulation, o.field, o.k_chi, v_in, ModulationVariant::symmetric);

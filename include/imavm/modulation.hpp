@@ -56,6 +56,9 @@ struct ModulationParams {
   S intent_memory = S(5.0);  ///< A lean given while no obstacle is in range chooses the side of
                              ///< the next one met within this long [s], >= 0 (0: forgotten).
   bool tail_effect = false;  ///< true: damp the normal component also when moving away.
+  S corner_band = S(0.1);    ///< Clearance [m] beyond r_safe within which a second wall in range
+                             ///< constrains the modulated velocity (modulated_velocity(): the
+                             ///< speed towards it is cut in proportion to h_j / corner_band). > 0.
 
   void validate() const {
     const char* o = "ModulationParams";
@@ -65,6 +68,7 @@ struct ModulationParams {
     check_range(o, "phi_max", phi_max, S(0), S(1.4), false, false, "rad");
     check_range(o, "delta_hyst", delta_hyst, S(0), S(1), false, true);
     check_non_negative(o, "intent_memory", intent_memory, "s");
+    check_positive(o, "corner_band", corner_band, "m");
     if (initial_k_chi != 1 && initial_k_chi != -1)
       throw Error("ModulationParams.initial_k_chi = " + std::to_string(initial_k_chi) +
                   " is out of range: allowed -1 or 1");
@@ -152,23 +156,23 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
 
 /// Eq. (22) wherever D_min is not smooth: v = M v_in, then the velocity nearest to it that keeps
 /// every active constraint of the field (FieldSample::constraints, the local minima of D_i: one
-/// per wall or object in range) from closing faster than its own eigenvalue allows,
+/// per wall or object in range) from closing faster than its clearance allows,
 ///
-///   n_j . v >= lambda_n(D_j) min(0, n_j . v_in, n_j . M v_in)   for every other minimum j,
-///   n_0 . v >= min(0, n_0 . M v_in)                               for the nearest (M's own),
+///   n_j . v >= c(h_j) min(0, n_j . v_in, n_j . M v_in)   for every other minimum j,
+///   n_0 . v >= min(0, n_0 . M v_in)                       for the nearest (M's own),
 ///
-/// with lambda_n(D) = 1 - w(D) the schedule of modulation_matrix(). M is built on the nearest
+/// with h_j = D_j - r_safe and c(h) = clamp(h / corner_band, 0, 1), 0 on the boundary like
+/// lambda_n and 1 from corner_band on (the bound is then slack). M is built on the nearest
 /// point's normal, so on the boundary of that point alone Eq. (21) gives n_0 . M v_in >= 0; at a
 /// concave corner a second wall j is then approached at whatever rate the vortex's tangent
 /// has towards it, and D_min (the smaller of the two) decreases once the two are tied: the corner's
 /// apex attracts (Theorem 2 holds for a smooth D_min only). The constraints make Theorem 2 hold for
-/// every active constraint: on the boundary of wall j lambda_n(D_j) = 0, so n_j . v >= 0 (Nagumo's
-/// condition for the non-smooth D_min = min_j D_j), while far from it lambda_n -> 1 and the
-/// bound is slack (it never cuts M v_in at rho_0, so v is continuous in x). M's own constraint keeps
-/// what Eq. (21) gave for the nearest. Every bound is <= 0, so standing still is always feasible and
+/// every active constraint: on the boundary of wall j c = 0, so n_j . v >= 0 (Nagumo's condition
+/// for the non-smooth D_min = min_j D_j), while beyond corner_band the bound is slack (so v is
+/// continuous in x). M's own constraint keeps what Eq. (21) gave for the nearest. Every bound is <= 0, so standing still is always feasible and
 /// |v| <= |M v_in|; with one wall in range v = M v_in exactly. Only the modulations on the normal of
 /// Theorem 2 (chiral, straight) carry the constraints; the symmetric baseline is M v_in as
-/// published.
+/// published. docs/equations.md, "Theorem 2 where D_min is not smooth".
 template <typename S>
 Vec2<S> modulated_velocity(const ModulationParams<S>& p, const FieldSample<S>& f, const ModulationFrame<S>& m,
                            const Vec2<S>& v_in, ModulationVariant variant) {
@@ -182,7 +186,7 @@ Vec2<S> modulated_velocity(const ModulationParams<S>& p, const FieldSample<S>& f
     const S nv = fc.n_W.dot(v);
     const S bound = fc.index == f.nearest
                         ? std::min(S(0), nv)
-                        : (S(1) - modulation_weight(p, fc.D)) * std::min({S(0), fc.n_W.dot(v_in), nv});
+                        : clamp((fc.D - p.r_safe) / p.corner_band, S(0), S(1)) * std::min({S(0), fc.n_W.dot(v_in), nv});
     c[k++] = HalfPlane<S>{Vec2<S>(-fc.n_W), -bound};
     binding = binding || nv < bound;
   }
