@@ -15,8 +15,8 @@
 // --grid tuning and --grid held_out: two more grids with other walls, spring, hands, channel seeds
 // and streams recorded from other scenarios (tuning: comprehensive, four_robots; held_out: u_trap,
 // mapping). --gamma-T and --force-scale add the default with each value of that parameter of (47),
-// --lead with each share of the lead along Eq. (43) (“The master leads the received force”). Last, a table of the Smith
-// predictor's F* against the slave's present force on the grid's two streams, each recorded again
+// --lead with each share of the lead along Eq. (43) (“The master leads the received force”). Last, a table of
+// the Smith predictor's F* against the slave's present force on the grid's two streams, each recorded again
 // at one-way delays of 0.05-0.5 s.
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -57,7 +57,8 @@ std::vector<HapticLayer> layers(const std::vector<double>& gammas, const std::ve
     l.damping.credit_device_damping = credit;
     l.damping.b_max = b_max;
     if (with_smith) l.smith = smith;
-    l.lead.share = 0.0;  // the published chains: no lead along the slave's filter (“The master leads the received force”)
+    l.lead.share = 0.0;  // the published chains: no lead along the slave's filter (“The master leads the
+                         // received force”)
     l.smith.k_assist = with_smith ? smith.k_assist : 0.0;
     l.smith.k_escape = with_smith ? smith.k_escape : 0.0;
     return l;
@@ -195,7 +196,8 @@ int main(int argc, char** argv) {
       ->delimiter(',')
       ->check(CLI::Range(0.0, 100.0));
   app.add_option("--lead", leads,
-                 "also run the default with each share of the lead along Eq. (43) (“The master leads the received force”)")
+                 "also run the default with each share of the lead along Eq. (43) (“The master leads the "
+                 "received force”)")
       ->delimiter(',')
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--layers", only, "run only these layers (names separated by ';'; default: all)");

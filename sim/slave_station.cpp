@@ -206,7 +206,8 @@ struct SlaveStation::Impl {
     const long tick = long(std::lround(t / dt)) / ratio;
     const V2 v_cmd = brake ? V2::Zero() : v_cmd_in;
     if (tick % lidar_every == 0) {
-      // every LiDAR sees the other robots too; the controllers drop those returns (“The robots are not obstacles of each other's scans”)
+      // every LiDAR sees the other robots too; the controllers drop those returns (“The robots are not
+      // obstacles of each other's scans”)
       for (std::size_t i = 0; i < n; ++i) world.scan(i, lidar, rng, ranges[i]);
     }
     // odometry as the controllers see it (optional noise); the truth stays in poses/vels
@@ -236,7 +237,8 @@ struct SlaveStation::Impl {
     for (std::size_t i = 0; i < n_f; ++i) {
       if (!brake && trail_slots && formation.follower_output(i).p_d_W.allFinite())
         slot[i] = formation.follower_output(i).p_d_W;
-      // true formation error: to the slot of Eq. (16), or to the slot on the leader's trail (“The followers' slots lie along the leader's trail”)
+      // true formation error: to the slot of Eq. (16), or to the slot on the leader's trail (“The followers'
+      // slots lie along the leader's trail”)
       const V2 pd =
           trail_slots ? slot[i] : desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
       f_err[1 + i] = (pd - poses[1 + i].head<2>()).norm();
@@ -441,7 +443,8 @@ struct SlaveStation::Impl {
   LeaderOutput<double> lo;
   RunSummary sum;
   double formation_sq = 0;
-  std::vector<V2> slot;  ///< each follower's latest slot (“The followers' slots lie along the leader's trail”)
+  std::vector<V2>
+      slot;  ///< each follower's latest slot (“The followers' slots lie along the leader's trail”)
   bool trail_slots = false;
   long formation_samples = 0;
   double split_stretch_s = 0;  ///< the split stretch in progress [s] (> 0: split at the last tick)

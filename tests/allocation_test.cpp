@@ -55,7 +55,8 @@ TEST(Allocation, RealTimeStepsDoNotAllocate) {
   FollowerController<double> follower;
   follower.reset(pose(-1, 0.8));
 
-  // the other robots (team filter, “The robots are not obstacles of each other's scans”, and the safety filter's robot barriers)
+  // the other robots (team filter, “The robots are not obstacles of each other's scans”, and the safety
+  // filter's robot barriers)
   std::vector<Pose2<double>> leader_team = {pose(-1, 0.8), pose(-1, -0.8)};
   std::vector<Pose2<double>> follower_team(2);
 

@@ -149,9 +149,9 @@ TEST(Anftsmc, IntegralResetEquation37) {
   EXPECT_EQ(c.integral(), V3::Zero());
 }
 
-// “The ANFTSMC's integral is bounded”, anti-windup: a robot held at rest (by a teammate it touches, by an obstacle) for 1-6 s
-// while its reference asks for 0.1-0.6 m/s, then released as the reference drops to zero, over 60
-// seeded holds, directions and disturbances. The integral of (56) stays within +-integral_max in
+// “The ANFTSMC's integral is bounded”, anti-windup: a robot held at rest (by a teammate it touches, by an
+// obstacle) for 1-6 s while its reference asks for 0.1-0.6 m/s, then released as the reference drops to zero,
+// over 60 seeded holds, directions and disturbances. The integral of (56) stays within +-integral_max in
 // every component, and after the release the robot never runs faster than its (zero) reference by
 // more than |s| just after the release plus sqrt(2) integral_max: with the bound dV/dt <= s^T
 // (tau_rob - tau_d), so |s| does not grow while delta^ + eta exceeds the disturbance, and e = s -

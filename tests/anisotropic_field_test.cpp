@@ -73,9 +73,12 @@ TEST(AnisotropicField, ConstraintsAreTheNearestLocalMinimaAlongTheOrder) {
     const int n = 1 + int(150 * std::abs(u(rng))) + (trial % 7 == 0 ? 300 : 0);
     V2 q(u(rng), u(rng));
     for (int i = 0; i < n; ++i) {
-      if (kind == 0) q += 0.03 * V2(1.0, 0.3 * u(rng));           // a wavy wall
-      else if (kind == 1) q = 0.8 * V2(std::cos(0.05 * i), std::sin(0.05 * i));  // an arc
-      else q = V2(u(rng), u(rng));                                 // a cluster
+      if (kind == 0)
+        q += 0.03 * V2(1.0, 0.3 * u(rng));  // a wavy wall
+      else if (kind == 1)
+        q = 0.8 * V2(std::cos(0.05 * i), std::sin(0.05 * i));  // an arc
+      else
+        q = V2(u(rng), u(rng));  // a cluster
       pts.push_back(q);
     }
     const V2 x(0.5 * u(rng), 0.5 * u(rng));

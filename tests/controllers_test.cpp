@@ -200,7 +200,8 @@ TEST(LeaderController, AtRestWithTheWayAheadOpenIsStuckNotSlow) {
 // it: the leader stalls, the net-progress index confirms the deadlock, the escape retreats and then
 // follows the wall on one side until the way the operator asks for is clear, and the leader ends up
 // past the wall without coming closer than the safety margin (kinematic loop: the leader moves as
-// commanded; docs/equations.md, “Deadlocks the one-second indices miss” and “Leaving a trap instead of looping”).
+// commanded; docs/equations.md, “Deadlocks the one-second indices miss” and “Leaving a trap instead of
+// looping”).
 TEST(LeaderController, AWallAcrossThePathIsPassedByFollowingIt) {
   LeaderParams<double> p;
   LeaderController<double> c(p);
@@ -395,8 +396,8 @@ TEST(FollowerController, ConvergesToItsSlotOnTheDynamicModel) {
 /// leader at `leader` moving at `v_L` (with side `k_chi`, 0: none).
 FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L,
                                           int k_chi = 0) {
-  // the slot of Eq. (16) as printed, no trail in sight (“Following the trail out of sight”): these tests are of Eqs.
-  // (51)-(53) and “A follower takes the leader's side” on it
+  // the slot of Eq. (16) as printed, no trail in sight (“Following the trail out of sight”): these tests are
+  // of Eqs. (51)-(53) and “A follower takes the leader's side” on it
   FollowerParams<double> fp;
   fp.strategy.stages = fp.strategy.stages.without(Stage::trail).without(Stage::trail_sight);
   FollowerController<double> f(fp);
@@ -424,10 +425,10 @@ TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {
   EXPECT_LT(o.k_p_star, fp.formation.k_p);
 }
 
-// A follower turns round an obstacle the way the leader turns round its own (“A follower takes the leader's side”): a post
-// straight between the follower and its slot, the leader passing with k_chi = +1 or -1 gives the
-// follower that side, and the two references go round the post on opposite sides; with no side
-// from the leader (0) the follower's own chirality decides, as before.
+// A follower turns round an obstacle the way the leader turns round its own (“A follower takes the leader's
+// side”): a post straight between the follower and its slot, the leader passing with k_chi = +1 or -1 gives
+// the follower that side, and the two references go round the post on opposite sides; with no side from the
+// leader (0) the follower's own chirality decides, as before.
 TEST(FollowerController, TakesTheLeadersSideRoundAnObstacle) {
   World w;
   w.circles.push_back({{1.0, 0.0}, 0.3});
@@ -458,13 +459,13 @@ TEST(FollowerController, FallsBackToItsSlotAlongAWallWithTheFullGain) {
   EXPECT_LT(o.v_safe_W.x(), 0.5);  // slower than the leader, even with lambda_t > 1
 }
 
-// “A follower's reference changes continuously”: the follower's reference is continuous in its position across the give-way zone's
-// side edge: a follower 0.5 m behind its slot, behind a leader that backs up towards it (so giving
-// way drops the correction that points back at the leader), moved sideways out of the zone in
-// 2 mm steps. v_raw moves by no more than the rule's weight can move it, (|v_nominal - v_ff| +
-// k_p |e_p|) / give_way_ramp + k_p per metre, and neighbouring samples differ by at most
-// 0.05 m/s; deep inside the zone the follower gives way fully, beyond the ramp not at all. Before
-// the point v_raw jumped by 0.7 m/s at the zone's edge (with the ramp at 1e-9 this test fails).
+// “A follower's reference changes continuously”: the follower's reference is continuous in its position
+// across the give-way zone's side edge: a follower 0.5 m behind its slot, behind a leader that backs up
+// towards it (so giving way drops the correction that points back at the leader), moved sideways out of the
+// zone in 2 mm steps. v_raw moves by no more than the rule's weight can move it, (|v_nominal - v_ff| + k_p
+// |e_p|) / give_way_ramp + k_p per metre, and neighbouring samples differ by at most 0.05 m/s; deep inside
+// the zone the follower gives way fully, beyond the ramp not at all. Before the point v_raw jumped by 0.7 m/s
+// at the zone's edge (with the ramp at 1e-9 this test fails).
 TEST(FollowerController, ReferenceIsContinuousAcrossTheGiveWayZone) {
   const Scan empty = make_scan(World{}, pose(0, 0));
   const FollowerParams<double> defaults;

@@ -77,9 +77,9 @@ TEST(Stagnation, StuckIsHighMovingIsLowIdleIsZero) {
   EXPECT_EQ(idle.lambda(), 0.0);
 }
 
-// The net-progress index (docs/equations.md, “Deadlocks the one-second indices miss”): a leader chattering in place under a steady
-// command moves at every step, so Eqs. (24)-(25) over 1 s see motion, but over 5 s it got nowhere:
-// lambda_progress -> 1. Moving as commanded gives 0, backing away from the command 1, and no
+// The net-progress index (docs/equations.md, “Deadlocks the one-second indices miss”): a leader chattering in
+// place under a steady command moves at every step, so Eqs. (24)-(25) over 1 s see motion, but over 5 s it
+// got nowhere: lambda_progress -> 1. Moving as commanded gives 0, backing away from the command 1, and no
 // command 0.
 TEST(Progress, ChatteringInPlaceIsNoProgressWhereStagnationSeesMotion) {
   DP p;

@@ -1,4 +1,5 @@
-// The leader's trail and the slots laid along it (docs/equations.md, “The followers' slots lie along the leader's trail”).
+// The leader's trail and the slots laid along it (docs/equations.md, “The followers' slots lie along the
+// leader's trail”).
 #include "imavm/leader_trail.hpp"
 
 #include <random>

@@ -165,7 +165,9 @@ TEST(Modulation, EveryActiveConstraintHoldsOnTheBoundaryOfAConcaveCorner) {
     // a position inside the corner: on the bisector's side of wall A (DA < DB), of wall B, or on
     // the tie between them (bisection along the arc at radius r from the apex)
     const double r = 0.3 + 1.5 * u01(rng);
-    auto at = [&](double s) { return V2(r * std::cos(mid + s * alpha / 2), r * std::sin(mid + s * alpha / 2)); };
+    auto at = [&](double s) {
+      return V2(r * std::cos(mid + s * alpha / 2), r * std::sin(mid + s * alpha / 2));
+    };
     const int where = trial % 3;  // 0: tie, 1: nearer A, 2: nearer B
     V2 x;
     if (where == 0) {
@@ -243,7 +245,8 @@ TEST(Modulation, APointRobotDrivenIntoAConcaveCornerStaysOnTheFreeSide) {
         const auto f = field(fp, x, theta_h, w.pts.data(), w.pts.size());
         low = std::min(low, f.D_min);
         const auto m = modulation_matrix(mp, f, k, v_cmd, ModulationVariant::chiral);
-        x += dt * (constrained ? modulated_velocity(mp, f, m, v_cmd, ModulationVariant::chiral) : V2(m.M * v_cmd));
+        x += dt *
+             (constrained ? modulated_velocity(mp, f, m, v_cmd, ModulationVariant::chiral) : V2(m.M * v_cmd));
       }
       return low;
     };
@@ -276,7 +279,8 @@ TEST(Modulation, OneWallInRangeLeavesMvUnchanged) {
     const auto f = field(fp, x, theta_h, wall.data(), wall.size());
     ASSERT_EQ(f.n_constraints, 1u);
     const V2 v = V2(u(rng), u(rng));
-    for (const auto variant : {ModulationVariant::chiral, ModulationVariant::straight, ModulationVariant::symmetric}) {
+    for (const auto variant :
+         {ModulationVariant::chiral, ModulationVariant::straight, ModulationVariant::symmetric}) {
       const auto m = modulation_matrix(mp, f, 1, v, variant);
       EXPECT_EQ(modulated_velocity(mp, f, m, v, variant), V2(m.M * v));
     }

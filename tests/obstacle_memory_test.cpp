@@ -1,5 +1,6 @@
-// “A follower remembers what a teammate hides” (obstacle_memory.hpp): a robot remembers the obstacle returns it has seen, gives back
-// those a teammate now hides, and forgets those a beam passes through or not seen for `time`.
+// “A follower remembers what a teammate hides” (obstacle_memory.hpp): a robot remembers the obstacle returns
+// it has seen, gives back those a teammate now hides, and forgets those a beam passes through or not seen for
+// `time`.
 #include "imavm/obstacle_memory.hpp"
 
 #include <array>

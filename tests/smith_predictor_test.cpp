@@ -36,9 +36,9 @@ TEST(DampingInjection, BinjIsMonotoneInRtt) {
   EXPECT_DOUBLE_EQ(injected_damping(p, 0.2), p.b_base * (1 + p.gamma_T * 0.2));
 }
 
-// “The delay term of Eq. (47) in proportion to the force”: with force_scale F_s the delay term of (47) is in proportion to |F*|: b_base alone in
-// free space at any round trip, Eq. (47) as printed from |F*| = F_s on, monotone in between, and
-// F_s = 0 is Eq. (47) at any force.
+// “The delay term of Eq. (47) in proportion to the force”: with force_scale F_s the delay term of (47) is in
+// proportion to |F*|: b_base alone in free space at any round trip, Eq. (47) as printed from |F*| = F_s on,
+// monotone in between, and F_s = 0 is Eq. (47) at any force.
 TEST(DampingInjection, ForceScaledDelayTermIsBbaseInFreeSpaceAndEquation47UnderForce) {
   DampingInjectionParams<double> p = paper_damping();
   p.force_scale = 0.2;
@@ -94,11 +94,11 @@ TEST(SmithPredictor, LeadsTheDelayedForceAndIsTransparentAtSteadyState) {
   EXPECT_EIGEN_NEAR(F, F_recv, 1e-9);
 }
 
-// “The master leads the received force”: the slave's output filter, Eqs. (43)-(44), run by HapticFeedback itself; the master
-// gets its samples some whole control steps late (the slave holds its force between steps). With
-// the target held, n steps after the sample the slave renders exactly what the lead predicts, for
-// random lambda, F_max, periods, targets and ages, with the default smoothing and shrink (a held
-// target has no noise): the lead is exact under its model, and the received force is not.
+// “The master leads the received force”: the slave's output filter, Eqs. (43)-(44), run by HapticFeedback
+// itself; the master gets its samples some whole control steps late (the slave holds its force between
+// steps). With the target held, n steps after the sample the slave renders exactly what the lead predicts,
+// for random lambda, F_max, periods, targets and ages, with the default smoothing and shrink (a held target
+// has no noise): the lead is exact under its model, and the received force is not.
 TEST(ForceLead, IsExactForTheSlavesOutputFilterWhileItsTargetIsHeld) {
   std::mt19937_64 rng(6301);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -142,11 +142,11 @@ TEST(ForceLead, IsExactForTheSlavesOutputFilterWhileItsTargetIsHeld) {
 
 // The lead stays on the segment from the received force to the smoothed target (before
 // saturation) and within F_max, for random target streams; a target that trends is led almost
-// fully, one that only jitters about the received force is not (the shrink of “The master leads the received force”: with a
-// ramp of b per step the gap is the filter's lag less the smoothing's, ((1 - lambda) / lambda -
-// (1 - beta) / beta) b = 1.67 b, against a noise of b^2 / 2: s = 0.85 > 0.8; an alternating +-a about F_recv
-// leaves a gap of beta / (2 - beta) a against a noise of 2 a^2: s = 0.084 < 0.1); an unknown target (NaN) is
-// not led.
+// fully, one that only jitters about the received force is not (the shrink of “The master leads the received
+// force”: with a ramp of b per step the gap is the filter's lag less the smoothing's, ((1 - lambda) / lambda
+// - (1 - beta) / beta) b = 1.67 b, against a noise of b^2 / 2: s = 0.85 > 0.8; an alternating +-a about
+// F_recv leaves a gap of beta / (2 - beta) a against a noise of 2 a^2: s = 0.084 < 0.1); an unknown target
+// (NaN) is not led.
 TEST(ForceLead, StaysBetweenTheForceAndTheTargetAndLeadsTrendsNotJitter) {
   std::mt19937_64 rng(6302);
   std::uniform_real_distribution<double> u(-1.0, 1.0);

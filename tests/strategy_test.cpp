@@ -217,7 +217,8 @@ TEST(Strategies, PaperFollowerRunsEquations16To18And51To53AsPrinted) {
     ASSERT_EQ(o.v_raw_W, v_raw) << trial;
     // Eq. (53), M v_raw, with the constraint of every other wall in range (Theorem 2 where D_min
     // is not smooth; M v_raw itself with one wall)
-    const V2 v_safe = modulated_velocity(fp.modulation, o.field, o.modulation, v_raw, ModulationVariant::chiral);
+    const V2 v_safe =
+        modulated_velocity(fp.modulation, o.field, o.modulation, v_raw, ModulationVariant::chiral);
     ASSERT_EQ(o.v_safe_W, saturate_norm(v_safe, fm.max_speed)) << trial;
     corners += !(v_safe == V2(o.modulation.M * v_raw));
     ASSERT_FALSE(o.safety.modified);

@@ -1,4 +1,5 @@
-// “The robots are not obstacles of each other's scans” (team_filter.hpp): the returns on the teammates' footprints are dropped, and only them.
+// “The robots are not obstacles of each other's scans” (team_filter.hpp): the returns on the teammates'
+// footprints are dropped, and only them.
 #include "imavm/team_filter.hpp"
 
 #include <array>
@@ -90,9 +91,10 @@ TEST(TeamFilter, WithoutTeammatesTheScanIsUnchanged) {
   for (std::size_t i = 0; i < v.count; ++i) ASSERT_EQ(v.ranges[i], -1.0);
 }
 
-// The policy of “The robots are not obstacles of each other's scans” in the follower: an IM-AVM follower whose only return is a teammate 0.7 m
-// ahead sees no obstacle (its P_aug is empty) and is kept off the teammate by the safety filter's
-// robot barrier instead; a baseline follower (as published) sees the teammate as an obstacle.
+// The policy of “The robots are not obstacles of each other's scans” in the follower: an IM-AVM follower
+// whose only return is a teammate 0.7 m ahead sees no obstacle (its P_aug is empty) and is kept off the
+// teammate by the safety filter's robot barrier instead; a baseline follower (as published) sees the teammate
+// as an obstacle.
 TEST(TeamFilter, AnImavmFollowerKeepsOffATeammateByItsStateNotItsReturns) {
   const Pose2<double> self = pose(0, 0), mate = pose(0.7, 0.0);
   World w;

@@ -258,7 +258,8 @@ TEST(Perception, AMirroredWorldGivesTheMirroredField) {
     ASSERT_TRUE(is_ok(c.sense(s.view(), at)));
     if (a.augmented().size() > c.augmented().size()) ++closed_pockets;
     // the property holds where the returns have a break of W_safe somewhere (not enclosed on all
-    // sides, where the point buffer's seam has to cut the boundary: docs/equations.md, “Which points Eq. (14) links”)
+    // sides, where the point buffer's seam has to cut the boundary: docs/equations.md, “Which points Eq. (14)
+    // links”)
     PointBuffer<double> pts(400);
     scan_to_points(s.view(), at, pts);
     bool has_break = false;

@@ -25,7 +25,8 @@
 /// estimate would otherwise drift upwards with noise); Eq. (37): reset_integral() on entering
 /// ESCAPE.
 ///
-/// Anti-windup (docs/equations.md, “The ANFTSMC's integral is bounded”): each component of the integral of (56) is held within
+/// Anti-windup (docs/equations.md, “The ANFTSMC's integral is bounded”): each component of the integral of
+/// (56) is held within
 /// +-integral_max (conditional integration: a component at its bound stops while its integrand
 /// points outwards). Equation (57) is kept as printed, so on a held axis k, M sdot_k = tau_rob,k -
 /// tau_d,k - M_k w_k with w_k = c1 e_k + c2 sig(e)^rho_k; held, w_k, e_k and s_k = e_k +- integral_max

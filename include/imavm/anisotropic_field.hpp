@@ -247,7 +247,8 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
   if (closed && n >= 2) {  // the last point and the first are neighbours when near
     const bool wrap = (pts[0] - pts[n - 1]).norm() < p.spacing_cap;
     if (left_ok && (!wrap || prev2 <= first2) && prev2 < rho2) keep_minimum(prev2, n - 1);
-    if ((!wrap || first2 <= prev2) && (!linked01 || first2 <= second2) && first2 < rho2) keep_minimum(first2, 0);
+    if ((!wrap || first2 <= prev2) && (!linked01 || first2 <= second2) && first2 < rho2)
+      keep_minimum(first2, 0);
   } else if (n > 0 && left_ok && prev2 < rho2) {
     keep_minimum(prev2, n - 1);  // the last point
   }

@@ -21,7 +21,8 @@
 /// The passivity layer is selectable (PassivityControl): the predictive energy tank above (the
 /// default, the one imavm_bench_haptic picks), the reactive observer/controller of Ryu & Hannaford
 /// (time_domain_passivity.hpp, the baseline), or none, in which case (46)-(47) act alone and are
-/// not passive (docs/equations.md, “Theorem 1 assumes P_diss ≥ P_active” and “The passivity layer is chosen by measurement”).
+/// not passive (docs/equations.md, “Theorem 1 assumes P_diss ≥ P_active” and “The passivity layer is chosen
+/// by measurement”).
 
 #include <cmath>
 #include <cstdint>
@@ -52,9 +53,10 @@ struct DampingInjectionParams {
   /// T_RTT min(1, |F*| / force_scale)) [N], >= 0; 0: as printed (the full delay term always). With
   /// no force to render the delayed channel returns no energy, so the delay-scaled damping only
   /// brakes the hand in free space; b_base still fills the tank and the tank still makes the port
-  /// passive whatever B_inj is (docs/equations.md, “The delay term of Eq. (47) in proportion to the force” and “The default's delay term”). 2 N, the saturation F_max of
-  /// Eq. (44): the delay term in proportion to |F*| / F_max, which imavm_bench_haptic picks (passive
-  /// in every run and at or below both TDPA baselines at every round trip, then the lowest error).
+  /// passive whatever B_inj is (docs/equations.md, “The delay term of Eq. (47) in proportion to the force”
+  /// and “The default's delay term”). 2 N, the saturation F_max of Eq. (44): the delay term in proportion to
+  /// |F*| / F_max, which imavm_bench_haptic picks (passive in every run and at or below both TDPA baselines
+  /// at every round trip, then the lowest error).
   S force_scale = S(2.0);
   /// The energy tank counts the device's own damping B_m (Eq. (10)) as dissipation, as Theorem 1's
   /// P_diss = xdot^T (B_m + B_inj) xdot does: passive as long as the real B_m is not below the model's.

@@ -178,8 +178,8 @@ class StagnationMonitor {
   S eta_ = S(0), lambda_ = S(0);
 };
 
-/// Net-progress index (an addition to Eqs. (24)-(30), see docs/equations.md, “Deadlocks the one-second indices miss”): over a
-/// window of t_progress, the share of the commanded motion the leader achieved on net,
+/// Net-progress index (an addition to Eqs. (24)-(30), see docs/equations.md, “Deadlocks the one-second
+/// indices miss”): over a window of t_progress, the share of the commanded motion the leader achieved on net,
 ///   x = (P(t) - P(t - T_p)) . c / |c|^2,  c = sum of v_cmd dt over the window,
 /// mapped through the conflict function of Eqs. (28)-(30): lambda_progress = 1 when no net progress
 /// was made along the mean commanded direction (x <= 0), 0 when all of it was (x >= 1). Below

@@ -26,12 +26,13 @@ namespace imavm {
 template <typename S = double>
 struct FollowerParams : SharedControlParams<S> {
   Vec2<S> offset = Vec2<S>(-1.0, 0.8);  ///< l_i0 of Eq. (16), leader frame [m].
-  /// Arc length behind the leader in single file (“The followers' slots lie along the leader's trail”; column_arcs() over the whole
-  /// formation) [m], >= 0; 0: formation.column_spacing.
+  /// Arc length behind the leader in single file (“The followers' slots lie along the leader's trail”;
+  /// column_arcs() over the whole formation) [m], >= 0; 0: formation.column_spacing.
   S column_arc = S(0);
   VelocityTrackerParams<S> tracker{};
   MecanumParams<S> robot{};
-  ObstacleMemoryParams<S> memory{};  ///< For the trail's sight tests (“A follower remembers what a teammate hides”).
+  ObstacleMemoryParams<S>
+      memory{};  ///< For the trail's sight tests (“A follower remembers what a teammate hides”).
 
   void validate() const {
     if (!offset.allFinite())
@@ -59,16 +60,21 @@ template <typename S = double>
 struct FollowerOutput {
   Status status = Status::ok;
   Vec2<S> p_d_W = Vec2<S>::Zero();     ///< Eq. (16).
-  Vec2<S> p_ref_W = Vec2<S>::Zero();   ///< Where it steers: p_d, or a trail point in sight (“The followers' slots lie along the leader's trail”).
+  Vec2<S> p_ref_W = Vec2<S>::Zero();   ///< Where it steers: p_d, or a trail point in sight (“The followers'
+                                       ///< slots lie along the leader's trail”).
   Vec2<S> e_p_W = Vec2<S>::Zero();     ///< p_ref - p_i.
   Vec2<S> v_ff_W = Vec2<S>::Zero();    ///< Eq. (17).
   Vec2<S> v_raw_W = Vec2<S>::Zero();   ///< Eq. (52).
   Vec2<S> v_safe_W = Vec2<S>::Zero();  ///< Eq. (53).
   S k_p_star = S(0);                   ///< Eq. (51).
-  S column = S(0);                     ///< “The followers' slots lie along the leader's trail”: 0 in formation, 1 in single file.
-  bool on_trail = false;               ///< “The followers' slots lie along the leader's trail”: slot hidden, steering for the trail.
-  bool giving_way = false;             ///< “The followers' slots lie along the leader's trail”: in the leader's way, moving on ahead of it.
-  S give_way = S(0);                   ///< “A follower's reference changes continuously”: the give-way rule's weight, in [0, 1].
+  S column =
+      S(0);  ///< “The followers' slots lie along the leader's trail”: 0 in formation, 1 in single file.
+  bool on_trail =
+      false;  ///< “The followers' slots lie along the leader's trail”: slot hidden, steering for the trail.
+  bool giving_way = false;  ///< “The followers' slots lie along the leader's trail”: in the leader's way,
+                            ///< moving on ahead of it.
+  S give_way =
+      S(0);  ///< “A follower's reference changes continuously”: the give-way rule's weight, in [0, 1].
   int k_chi = 1;
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};

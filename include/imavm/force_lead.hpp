@@ -1,7 +1,8 @@
 #pragma once
 /// @file force_lead.hpp
-/// The master's model of the slave's output filter (docs/equations.md, “The master leads the received force”): the received
-/// force led along Eq. (43) by the age of the sample, before the Smith predictor of Eq. (45).
+/// The master's model of the slave's output filter (docs/equations.md, “The master leads the received
+/// force”): the received force led along Eq. (43) by the age of the sample, before the Smith predictor of Eq.
+/// (45).
 ///
 /// The force that arrives is F_final of Eqs. (43)-(44) at a control step some time h ago; with it the
 /// slave sends the target u that step's low-pass was converging to (Eq. (43)'s input, F_avoid +
@@ -34,7 +35,8 @@ struct ForceLeadParams {
   /// beta: weight of a new target in u_bar, in (0, 1]; 1: the last target. 0.6, chosen on the
   /// tuning streams of imavm_bench_haptic (“The master leads the received force”).
   S target_smoothing = S(0.6);
-  /// c: weight of the target's noise against the gap, >= 0; 0: no shrink. 1 (“The master leads the received force”).
+  /// c: weight of the target's noise against the gap, >= 0; 0: no shrink. 1 (“The master leads the received
+  /// force”).
   S noise_weight = S(1.0);
   /// mu: weight of a new step in sigma^2, in (0, 1] (about 1 / mu arrivals of memory).
   S noise_smoothing = S(0.1);

@@ -50,7 +50,8 @@ struct FormationParams {
   S give_way_ramp = S(0.2);    ///< Beyond the give-way zone's edges the rule fades out linearly
                                ///< over this (“A follower's reference changes continuously”) [m], > 0.
   S team_margin = S(0.1);      ///< Returns this near a teammate's footprint are its own, not an
-                               ///< obstacle's (“The robots are not obstacles of each other's scans”, team_filter.hpp) [m], >= 0.
+                               ///< obstacle's (“The robots are not obstacles of each other's scans”,
+                               ///< team_filter.hpp) [m], >= 0.
 
   void validate() const {
     const char* o = "FormationParams";
@@ -87,9 +88,11 @@ struct LeaderState {
   S omega = S(0);                 ///< omega_L [rad/s].
   S sigma = S(1);                 ///< Current formation scaling.
   int k_chi = 0;                  ///< The side the leader last took (Eq. (19)), 0: not known: the
-                                  ///< followers turn the same way (docs/equations.md, “A follower takes the leader's side”, “The followers keep the side the leader last took”).
+                  ///< followers turn the same way (docs/equations.md, “A follower takes the leader's side”,
+                  ///< “The followers keep the side the leader last took”).
   /// The leader's velocity before its safety filter (Eq. (39)); NaN when not known. Where it
-  /// backs up towards the followers they give way along the trail (“The followers' slots lie along the leader's trail”).
+  /// backs up towards the followers they give way along the trail (“The followers' slots lie along the
+  /// leader's trail”).
   Vec2<S> v_nominal_W = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());
   /// The passage width w_obs of Eq. (48) at the leader [m]; +inf when not known (never narrow).
   S w_obs = std::numeric_limits<S>::infinity();
@@ -103,10 +106,10 @@ Vec2<S> desired_position(const Vec2<S>& p_L, S theta_L, S sigma, const Vec2<S>& 
   return p_L + rotation(theta_L) * Vec2<S>(l_i0.x(), sigma * l_i0.y());
 }
 
-/// “The followers' slots lie along the leader's trail”: where each follower stands in single file, as arc length behind the leader along its
-/// trail: the followers ranked by how far behind the leader their slots are (then by the lateral
-/// offset, left first, then by index), the k-th (from 1) at k column_spacing. Configuration time
-/// only (allocates).
+/// “The followers' slots lie along the leader's trail”: where each follower stands in single file, as arc
+/// length behind the leader along its trail: the followers ranked by how far behind the leader their slots
+/// are (then by the lateral offset, left first, then by index), the k-th (from 1) at k column_spacing.
+/// Configuration time only (allocates).
 template <typename S>
 std::vector<S> column_arcs(const std::vector<Vec2<S>>& offsets, S column_spacing) {
   std::vector<std::size_t> order(offsets.size());
@@ -177,14 +180,13 @@ S passage_width(const ScanView<S>& scan, const FormationParams<S>& p) {
   return nearest(p.sector_center) + nearest(-p.sector_center);
 }
 
-/// “The followers' slots lie along the leader's trail”: the width of the passage ahead, so that the formation closes up before the leader
-/// is in it rather than after. At stations x_k = p + k (d / 4) u, k = 1..4, along the unit
-/// direction of motion u, the points within 0.25 m of the station's cross line are split by the
-/// side of the line p + t u they lie on; the width at a station is the nearest lateral distance
-/// on the left plus that on the right (a side with no point counts `range_max`), and the result
-/// is the smallest over the stations: Eq. (48) measured across the way ahead. A station narrower
-/// than w_block is an obstacle across the way, not a passage, and is left out (the leader will
-/// turn). Points world frame.
+/// “The followers' slots lie along the leader's trail”: the width of the passage ahead, so that the formation
+/// closes up before the leader is in it rather than after. At stations x_k = p + k (d / 4) u, k = 1..4, along
+/// the unit direction of motion u, the points within 0.25 m of the station's cross line are split by the side
+/// of the line p + t u they lie on; the width at a station is the nearest lateral distance on the left plus
+/// that on the right (a side with no point counts `range_max`), and the result is the smallest over the
+/// stations: Eq. (48) measured across the way ahead. A station narrower than w_block is an obstacle across
+/// the way, not a passage, and is left out (the leader will turn). Points world frame.
 template <typename S>
 S passage_width_ahead(const Vec2<S>* pts, std::size_t n, const Vec2<S>& p, const Vec2<S>& u, S d, S range_max,
                       S w_block) {

@@ -132,8 +132,9 @@ class FormationController {
     ls_.v_W = lo_.v_L_W;
     ls_.omega = in.velocities[0](2);
     ls_.sigma = lo_.sigma;
-    // “The followers keep the side the leader last took”: the side the leader last took, also once its obstacle is out of its range (the rear
-    // rows of a large formation reach the obstacle after the leader has left it)
+    // “The followers keep the side the leader last took”: the side the leader last took, also once its
+    // obstacle is out of its range (the rear rows of a large formation reach the obstacle after the leader
+    // has left it)
     ls_.k_chi = lo_.k_chi;
     if (std::isfinite(lo_.w_obs)) ls_.w_obs = lo_.w_obs;
     if (!std::isnan(lo_.w_ahead)) ls_.w_ahead = lo_.w_ahead;
@@ -177,7 +178,8 @@ class FormationController {
   }
 
   std::size_t robots() const { return n_; }
-  /// The followers hold trail slots (“The followers' slots lie along the leader's trail”) rather than Eq. (16)'s.
+  /// The followers hold trail slots (“The followers' slots lie along the leader's trail”) rather than Eq.
+  /// (16)'s.
   bool trail_slots() const { return trail_; }
   /// The worst status of the last step over every robot.
   Status status() const { return status_; }

@@ -159,8 +159,8 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
 /// The scan's ranges, each beam that crosses one of the segments [from_i, to_i] (world frame; the
 /// virtual links of Eq. (14)) cut where it crosses: the free space of P_aug rather than of the raw
 /// returns, so that a gap closed by virtual linking is not free flux in Eq. (33)
-/// (docs/equations.md, “The free flux is that of P_aug”). The sensor is at the robot's position; `dirs` holds the scan's
-/// beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
+/// (docs/equations.md, “The free flux is that of P_aug”). The sensor is at the robot's position; `dirs` holds
+/// the scan's beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
 /// values.
 template <typename S>
 void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const Pose2<S>& pose,

@@ -56,7 +56,8 @@ struct HapticOutput {
   Vec2<S> F_guide_B = Vec2<S>::Zero();  ///< Eq. (42) (zero in ASSIST).
   Vec2<S> F_final_B = Vec2<S>::Zero();  ///< Eqs. (43)-(44), what is sent to the master.
   /// Eq. (43)'s input, the force the low-pass is converging to (F_avoid + F_guide): sent with
-  /// F_final so that the master's predictor can lead it along the filter (“The master leads the received force”).
+  /// F_final so that the master's predictor can lead it along the filter (“The master leads the received
+  /// force”).
   Vec2<S> F_target_B = Vec2<S>::Zero();
 };
 

@@ -78,10 +78,11 @@ struct LeaderOutput {
   int k_chi = 1;
   S omega = S(0), lambda_stagnation = S(0), lambda_conflict = S(0), D_lock = S(0), alpha = S(0);
   S lambda_progress = S(0);  ///< Net-progress index (ProgressMonitor), part of D_lock ...
-  bool way_open = false;     ///< ... unless the way ahead is open (way_ahead_open(), “Slow is not stuck”).
+  bool way_open = false;  ///< ... unless the way ahead is open (way_ahead_open(), “Slow is not stuck”).
   S sigma = S(1);
-  S w_obs = std::numeric_limits<S>::quiet_NaN();    ///< Eq. (48); NaN when the step did not sense.
-  S w_ahead = std::numeric_limits<S>::quiet_NaN();  ///< “The followers' slots lie along the leader's trail”: the passage ahead; NaN: not sensed.
+  S w_obs = std::numeric_limits<S>::quiet_NaN();  ///< Eq. (48); NaN when the step did not sense.
+  S w_ahead = std::numeric_limits<S>::quiet_NaN();  ///< “The followers' slots lie along the leader's trail”:
+                                                    ///< the passage ahead; NaN: not sensed.
   FieldSample<S> field{};
   ModulationFrame<S> modulation{};
   HapticOutput<S> haptic{};
@@ -177,8 +178,8 @@ class LeaderController {
 
  private:
   /// Eqs. (33)-(36): the escape heading over the free space of P_aug (a gap closed by virtual
-  /// linking is not free: docs/equations.md, “The free flux is that of P_aug”), evaluated every step so that it can be
-  /// logged. Returns the scan cut at the virtual links.
+  /// linking is not free: docs/equations.md, “The free flux is that of P_aug”), evaluated every step so that
+  /// it can be logged. Returns the scan cut at the virtual links.
   ScanView<S> escape_heading(const ScanView<S>& scan, const Pose2<S>& pose, LeaderOutput<S>& o) {
     const LinkScratch<S>& links = perception_.links();
     cut_at_links(scan, perception_.directions(), pose, links.link_from.data(), links.link_to.data(),
@@ -254,13 +255,13 @@ class LeaderController {
                     : std::numeric_limits<S>::infinity();
   }
 
-  /// Boundary-following escape (docs/equations.md, “Leaving a trap instead of looping”). On entering ESCAPE it picks a side:
-  /// the one with clearly more free flux at +-90 degrees from the operator's direction, else the
-  /// side the operator's chirality already chose. It first retreats along the free-flux heading of
-  /// Eqs. (33)-(36) for exit_distance (the paper's escape); then, until the operator's direction is
-  /// clear (direction_clear), or t_follow_max, v_esc runs along the
-  /// nearest boundary on that side, regulating D_min to follow_distance; the side is handed to the
-  /// chirality for side_hold after it, so ASSIST does not turn back into the obstacle.
+  /// Boundary-following escape (docs/equations.md, “Leaving a trap instead of looping”). On entering ESCAPE
+  /// it picks a side: the one with clearly more free flux at +-90 degrees from the operator's direction, else
+  /// the side the operator's chirality already chose. It first retreats along the free-flux heading of Eqs.
+  /// (33)-(36) for exit_distance (the paper's escape); then, until the operator's direction is clear
+  /// (direction_clear), or t_follow_max, v_esc runs along the nearest boundary on that side, regulating D_min
+  /// to follow_distance; the side is handed to the chirality for side_hold after it, so ASSIST does not turn
+  /// back into the obstacle.
   void follow_escape(const LeaderInput<S>& in, const ScanView<S>& scan, LeaderOutput<S>& o) {
     const EscapeParams<S>& e = p_.escape;
     const Vec2<S>& x = in.pose.p_W;

@@ -3,7 +3,8 @@
 /// The leader's trail as a follower records it from the leader states it receives: a loop-free
 /// polyline of the leader's positions with the formation scaling sigma and the passage flag of
 /// each, read back by arc length behind the leader. It is what lets the formation pass where the
-/// leader passed (docs/equations.md, “The followers' slots lie along the leader's trail”, an addition to Eqs. (16)-(18)):
+/// leader passed (docs/equations.md, “The followers' slots lie along the leader's trail”, an addition to Eqs.
+/// (16)-(18)):
 ///  - a follower's slot is laid along the trail, s = -l_x behind the leader and sigma l_y across
 ///    the trail's tangent, so the formation bends round the leader's way instead of cutting its
 ///    corners (on a straight trail this is Eq. (16) exactly);

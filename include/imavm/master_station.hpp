@@ -1,11 +1,11 @@
 #pragma once
 /// @file master_station.hpp
 /// The operator side of Fig. 1 at the haptic rate, over any HapticDevice: the received force led
-/// along the slave's output filter (force_lead.hpp, “The master leads the received force”), the Smith predictor (45)-(46), the damping
-/// injection (47) with the passivity layer the benchmark picked (docs/equations.md, “The passivity layer is chosen by measurement”), the passivity
-/// observer (62)-(68) and the mapping (8) that turns the device's displacement into the task-space command
-/// v_s. imavm_sim and imavm_master run this same station; a user's master (a vendor device, a gamepad) links
-/// imavm::core alone.
+/// along the slave's output filter (force_lead.hpp, “The master leads the received force”), the Smith
+/// predictor (45)-(46), the damping injection (47) with the passivity layer the benchmark picked
+/// (docs/equations.md, “The passivity layer is chosen by measurement”), the passivity observer (62)-(68) and
+/// the mapping (8) that turns the device's displacement into the task-space command v_s. imavm_sim and
+/// imavm_master run this same station; a user's master (a vendor device, a gamepad) links imavm::core alone.
 ///
 /// step() neither allocates nor throws.
 
@@ -25,9 +25,10 @@ namespace imavm {
 
 template <typename S = double>
 struct MasterStationParams {
-  TeleopMappingParams<S> teleop{};      ///< Eq. (8).
-  MasterDeviceParams<S> device{};       ///< The device model of Eq. (10) the predictor and the layer use.
-  ForceLeadParams<S> lead{};            ///< The received force led along Eq. (43) (“The master leads the received force”).
+  TeleopMappingParams<S> teleop{};  ///< Eq. (8).
+  MasterDeviceParams<S> device{};   ///< The device model of Eq. (10) the predictor and the layer use.
+  ForceLeadParams<S>
+      lead{};  ///< The received force led along Eq. (43) (“The master leads the received force”).
   SmithPredictorParams<S> smith{};      ///< Eqs. (45)-(46).
   DampingInjectionParams<S> damping{};  ///< Eq. (47) and the passivity layer.
   S fade_s = S(0.1);  ///< How long the environment force takes to fade out (and back in) when the

@@ -169,10 +169,10 @@ ModulationFrame<S> modulation_matrix(const ModulationParams<S>& p, const FieldSa
 /// apex attracts (Theorem 2 holds for a smooth D_min only). The constraints make Theorem 2 hold for
 /// every active constraint: on the boundary of wall j c = 0, so n_j . v >= 0 (Nagumo's condition
 /// for the non-smooth D_min = min_j D_j), while beyond corner_band the bound is slack (so v is
-/// continuous in x). M's own constraint keeps what Eq. (21) gave for the nearest. Every bound is <= 0, so standing still is always feasible and
-/// |v| <= |M v_in|; with one wall in range v = M v_in exactly. Only the modulations on the normal of
-/// Theorem 2 (chiral, straight) carry the constraints; the symmetric baseline is M v_in as
-/// published. docs/equations.md, "Theorem 2 where D_min is not smooth".
+/// continuous in x). M's own constraint keeps what Eq. (21) gave for the nearest. Every bound is <= 0, so
+/// standing still is always feasible and |v| <= |M v_in|; with one wall in range v = M v_in exactly. Only the
+/// modulations on the normal of Theorem 2 (chiral, straight) carry the constraints; the symmetric baseline is
+/// M v_in as published. docs/equations.md, "Theorem 2 where D_min is not smooth".
 template <typename S>
 Vec2<S> modulated_velocity(const ModulationParams<S>& p, const FieldSample<S>& f, const ModulationFrame<S>& m,
                            const Vec2<S>& v_in, ModulationVariant variant) {
@@ -184,9 +184,9 @@ Vec2<S> modulated_velocity(const ModulationParams<S>& p, const FieldSample<S>& f
   for (std::size_t j = 0; j < f.n_constraints; ++j) {
     const FieldConstraint<S>& fc = f.constraints[j];
     const S nv = fc.n_W.dot(v);
-    const S bound = fc.index == f.nearest
-                        ? std::min(S(0), nv)
-                        : clamp((fc.D - p.r_safe) / p.corner_band, S(0), S(1)) * std::min({S(0), fc.n_W.dot(v_in), nv});
+    const S bound = fc.index == f.nearest ? std::min(S(0), nv)
+                                          : clamp((fc.D - p.r_safe) / p.corner_band, S(0), S(1)) *
+                                                std::min({S(0), fc.n_W.dot(v_in), nv});
     c[k++] = HalfPlane<S>{Vec2<S>(-fc.n_W), -bound};
     binding = binding || nv < bound;
   }

@@ -1,13 +1,14 @@
 #pragma once
 /// @file obstacle_memory.hpp
-/// What a robot has seen of the obstacles and cannot see now (docs/equations.md, “A follower remembers what a teammate hides”). A
-/// follower's scan has its teammates' returns dropped (“The robots are not obstacles of each other's scans”, team_filter.hpp), so an obstacle
-/// behind a teammate is not in its point set: a slot or a trail point beyond it looks in sight, and
-/// the follower pulls towards it through the obstacle (in the 16-follower U-trap, five followers
-/// held against the trap's inside for the rest of the run, each with its way out hidden by the
-/// next). The memory keeps one point per grid cell of every obstacle return seen, and gives back
-/// those not seen in the present scan, for the sight tests of the trail (“The followers' slots lie along the leader's trail”, “Following the trail out of sight”); the field,
-/// the modulation and the safety filter keep using the present scan alone.
+/// What a robot has seen of the obstacles and cannot see now (docs/equations.md, “A follower remembers what a
+/// teammate hides”). A follower's scan has its teammates' returns dropped (“The robots are not obstacles of
+/// each other's scans”, team_filter.hpp), so an obstacle behind a teammate is not in its point set: a slot or
+/// a trail point beyond it looks in sight, and the follower pulls towards it through the obstacle (in the
+/// 16-follower U-trap, five followers held against the trap's inside for the rest of the run, each with its
+/// way out hidden by the next). The memory keeps one point per grid cell of every obstacle return seen, and
+/// gives back those not seen in the present scan, for the sight tests of the trail (“The followers' slots lie
+/// along the leader's trail”, “Following the trail out of sight”); the field, the modulation and the safety
+/// filter keep using the present scan alone.
 ///
 /// A remembered point is forgotten when a beam of the present scan (teammates' returns included,
 /// so a teammate in front of it hides it rather than clearing it) passes beyond it, together with

@@ -1,12 +1,12 @@
 #pragma once
 /// @file team_filter.hpp
-/// “The robots are not obstacles of each other's scans” of docs/equations.md: the robots of the formation are not obstacles of each other's
-/// scans. A LiDAR sees its teammates; their poses are known from the formation network, so the
-/// returns that fall on a teammate's footprint are dropped before perception (Eqs. (13)-(15) and
-/// the free flux of (33) see only the world), and the robots are kept apart from their known
-/// states by the safety filter's robot barriers (“Theorem 2 for the rectangular robot”) instead. Seen as obstacles, a follower
-/// in a single file took the one ahead of it for a wall across the passage: the way along the
-/// trail was never in sight, and the modulation turned it back.
+/// “The robots are not obstacles of each other's scans” of docs/equations.md: the robots of the formation are
+/// not obstacles of each other's scans. A LiDAR sees its teammates; their poses are known from the formation
+/// network, so the returns that fall on a teammate's footprint are dropped before perception (Eqs. (13)-(15)
+/// and the free flux of (33) see only the world), and the robots are kept apart from their known states by
+/// the safety filter's robot barriers (“Theorem 2 for the rectangular robot”) instead. Seen as obstacles, a
+/// follower in a single file took the one ahead of it for a wall across the passage: the way along the trail
+/// was never in sight, and the modulation turned it back.
 ///
 /// Each teammate is tested only against the beams its bounding circle subtends (for_each_beam_within),
 /// so the cost grows with the beams that can hold it, not with the scan. No allocation after

@@ -80,15 +80,15 @@ class TrailSteering {
   const TrailSteeringParams<S>& params() const { return p_; }
 
  private:
-  /// “The followers' slots lie along the leader's trail”: the slot laid along the leader's trail. The follower's arc length behind the
-  /// leader blends from -l_x (in formation) to its column_arc (single file) as the column factor
-  /// c goes 0 -> 1; c follows, at the rate beta of Eq. (50), whether the trail from the leader to
-  /// trail_lookahead behind the slot met a passage narrower than the formation at sigma_min.
-  /// Across the trail's tangent it stands (1 - c) sigma l_y off, sigma the smallest the trail
-  /// recorded from trail_lookahead ahead of the slot to the slot. Feedforward: the leader's speed
-  /// along its trail, carried along the tangent at the slot; the smaller of its actual and its
-  /// nominal speed (before its safety filter), so that a leader that means to back up towards the
-  /// followers, and is held by them, has them give way.
+  /// “The followers' slots lie along the leader's trail”: the slot laid along the leader's trail. The
+  /// follower's arc length behind the leader blends from -l_x (in formation) to its column_arc (single file)
+  /// as the column factor c goes 0 -> 1; c follows, at the rate beta of Eq. (50), whether the trail from the
+  /// leader to trail_lookahead behind the slot met a passage narrower than the formation at sigma_min. Across
+  /// the trail's tangent it stands (1 - c) sigma l_y off, sigma the smallest the trail recorded from
+  /// trail_lookahead ahead of the slot to the slot. Feedforward: the leader's speed along its trail, carried
+  /// along the tangent at the slot; the smaller of its actual and its nominal speed (before its safety
+  /// filter), so that a leader that means to back up towards the followers, and is held by them, has them
+  /// give way.
   void trail_slot(const LeaderState<S>& L, const Vec2<S>& p_i, SlotReference<S>& o) {
     const FormationParams<S>& f = p_.formation;
     const S s_form = std::max(-p_.offset.x(), S(0));
@@ -179,10 +179,10 @@ class TrailSteering {
     if (seen) steer_for(target, p_i, trail_speed(L, trail_.sample(S(0), f.trail_chord).t_W), o);
   }
 
-  /// “The followers' slots lie along the leader's trail”: the trail slot o.p_d_W hidden (the way there not clear of the obstacle points by
-  /// trail_clearance), steer for the point of the trail in sight that is nearest the slot, from
-  /// its arc length s looking back along the trail as far as the point nearest the follower (at
-  /// most 20 looks a step), at the leader's speed along its trail, s_dot.
+  /// “The followers' slots lie along the leader's trail”: the trail slot o.p_d_W hidden (the way there not
+  /// clear of the obstacle points by trail_clearance), steer for the point of the trail in sight that is
+  /// nearest the slot, from its arc length s looking back along the trail as far as the point nearest the
+  /// follower (at most 20 looks a step), at the leader's speed along its trail, s_dot.
   void steer_in_sight(const Vec2<S>& p_i, S s, S s_dot, SlotReference<S>& o) const {
     const FormationParams<S>& f = p_.formation;
     auto clear = [this](const Vec2<S>& a, const Vec2<S>& b) { return way_clear(a, b); };
@@ -199,14 +199,16 @@ class TrailSteering {
 
   /// The leader's speed along its trail's tangent t at the leader: the smaller of its actual and
   /// its nominal (before its safety filter) speed, so that a leader that means to back up towards
-  /// the followers, and is held by them, has them give way (“The followers' slots lie along the leader's trail”, “Following the trail out of sight”).
+  /// the followers, and is held by them, has them give way (“The followers' slots lie along the leader's
+  /// trail”, “Following the trail out of sight”).
   static S trail_speed(const LeaderState<S>& L, const Vec2<S>& t) {
     const S s_dot = L.v_W.dot(t);
     return L.v_nominal_W.allFinite() ? std::min(s_dot, L.v_nominal_W.dot(t)) : s_dot;
   }
 
-  /// Steering for the trail point w in sight (“The followers' slots lie along the leader's trail”, “Following the trail out of sight”): the reference is w, the feedforward
-  /// the leader's trail speed s_dot (never backwards) along the straight way there.
+  /// Steering for the trail point w in sight (“The followers' slots lie along the leader's trail”, “Following
+  /// the trail out of sight”): the reference is w, the feedforward the leader's trail speed s_dot (never
+  /// backwards) along the straight way there.
   static void steer_for(const TrailSample<S>& w, const Vec2<S>& p_i, S s_dot, SlotReference<S>& o) {
     o.p_ref_W = w.p_W;
     const Vec2<S> e = w.p_W - p_i;
@@ -215,16 +217,15 @@ class TrailSteering {
     o.on_trail = true;
   }
 
-  /// “The followers' slots lie along the leader's trail”: a follower standing in the way of the leader's nominal motion (within
-  /// give_way_range ahead of it and give_way_width of its line) moves on ahead at the leader's
-  /// nominal velocity and drops the part of its slot correction that points back at the leader;
+  /// “The followers' slots lie along the leader's trail”: a follower standing in the way of the leader's
+  /// nominal motion (within give_way_range ahead of it and give_way_width of its line) moves on ahead at the
+  /// leader's nominal velocity and drops the part of its slot correction that points back at the leader;
   /// otherwise a leader that turns back along its trail (an escape, a retreat from a dead end)
-  /// and the followers on that trail would each wait for the other. “A follower's reference changes continuously”: the rule takes
-  /// full effect in that zone, and outside it with a weight w in [0, 1] that falls linearly to 0
-  /// over give_way_ramp beyond the zone's edges (and over a nominal speed of 0.05 down to 0.025
-  /// m/s), so the reference is continuous in the follower's position: a follower on the zone's
-  /// edge, switched in and out by its own motion, swung its reference by up to 1.5 m/s between
-  /// control steps.
+  /// and the followers on that trail would each wait for the other. “A follower's reference changes
+  /// continuously”: the rule takes full effect in that zone, and outside it with a weight w in [0, 1] that
+  /// falls linearly to 0 over give_way_ramp beyond the zone's edges (and over a nominal speed of 0.05 down to
+  /// 0.025 m/s), so the reference is continuous in the follower's position: a follower on the zone's edge,
+  /// switched in and out by its own motion, swung its reference by up to 1.5 m/s between control steps.
   void give_way(const LeaderState<S>& L, const Vec2<S>& p_i, SlotReference<S>& o) const {
     if (!L.v_nominal_W.allFinite()) return;
     const FormationParams<S>& f = p_.formation;
@@ -243,7 +244,8 @@ class TrailSteering {
   }
 
   /// Whether the straight way from a to b is clear of this step's obstacle points by
-  /// formation.trail_clearance (“The followers' slots lie along the leader's trail”, “Following the trail out of sight”).
+  /// formation.trail_clearance (“The followers' slots lie along the leader's trail”, “Following the trail out
+  /// of sight”).
   bool way_clear(const Vec2<S>& a, const Vec2<S>& b) const {
     const auto& old = memory_.recalled();  // the obstacle_memory stage: what a teammate hides
     return segment_clear(a, b, pts_, n_pts_, p_.formation.trail_clearance) &&

@@ -36,11 +36,11 @@ namespace imavm::sim {
 /// A recorded force stream: samples of the slave's feedback force, as the slave computed it.
 struct ForceStream {
   std::string name;
-  double dt = 1e-3;               ///< sample period [s]
-  std::vector<V2> F;              ///< F_final of Eq. (44), leader body frame [N]
-  std::vector<V2> f_h;            ///< the operator force of the recorded run [N]
-  std::vector<V2> F_recv;         ///< what the master received [N]
-  std::vector<V2> F_target;       ///< Eq. (43)'s input at the slave (“The master leads the received force”) [N]
+  double dt = 1e-3;          ///< sample period [s]
+  std::vector<V2> F;         ///< F_final of Eq. (44), leader body frame [N]
+  std::vector<V2> f_h;       ///< the operator force of the recorded run [N]
+  std::vector<V2> F_recv;    ///< what the master received [N]
+  std::vector<V2> F_target;  ///< Eq. (43)'s input at the slave (“The master leads the received force”) [N]
   std::vector<V2> F_target_recv;  ///< Eq. (43)'s input the master received with F_recv [N]
   std::vector<double> since;      ///< time since the master's feedback arrived [s]
   std::vector<double> rtt;
@@ -75,8 +75,8 @@ struct HapticEnvironment {
   const ForceStream* stream = nullptr;  ///< Kind::stream
   /// The environment force at time t on a slave at x_s [N], before saturation.
   V2 force(double t, const V2& x_s) const;
-  /// Eq. (43)'s input the slave sends with the force (“The master leads the received force”): the stream's; NaN for a wall or a
-  /// spring, which have no output filter.
+  /// Eq. (43)'s input the slave sends with the force (“The master leads the received force”): the stream's;
+  /// NaN for a wall or a spring, which have no output filter.
   V2 target(double t) const;
 };
 

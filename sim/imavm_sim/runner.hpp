@@ -55,12 +55,13 @@ struct RunSummary {
 
 /// One haptic tick as the master saw it (RunOptions::haptic_trace).
 struct HapticTraceSample {
-  double t = 0;                    ///< [s]
-  V2 f_h = V2::Zero();             ///< operator force on the device [N]
-  V2 xdot = V2::Zero();            ///< device velocity before the tick [m/s]
-  V2 F_recv = V2::Zero();          ///< feedback force the master holds, as received over the channel [N]
-  V2 F_slave = V2::Zero();         ///< feedback force the slave computed last, undelayed [N]
-  V2 F_target_recv = V2::Zero();   ///< Eq. (43)'s input sent with F_recv [N] (“The master leads the received force”)
+  double t = 0;             ///< [s]
+  V2 f_h = V2::Zero();      ///< operator force on the device [N]
+  V2 xdot = V2::Zero();     ///< device velocity before the tick [m/s]
+  V2 F_recv = V2::Zero();   ///< feedback force the master holds, as received over the channel [N]
+  V2 F_slave = V2::Zero();  ///< feedback force the slave computed last, undelayed [N]
+  V2 F_target_recv =
+      V2::Zero();  ///< Eq. (43)'s input sent with F_recv [N] (“The master leads the received force”)
   V2 F_target_slave = V2::Zero();  ///< Eq. (43)'s input the slave computed last [N]
   double since = 0;                ///< time since the feedback the master holds arrived [s]
   Mode mode = Mode::assist;        ///< mode of the received feedback

@@ -23,8 +23,8 @@ struct SimParams {
   VelocityTrackerParams<double> tracker{};
   TeleopMappingParams<double> teleop{};
   MasterDeviceParams<double> master{};
-  /// The received force led along Eq. (43) (“The master leads the received force”); its model of the slave's filter (lambda,
-  /// period, F_max) is the leader's own, set by master_station_params.
+  /// The received force led along Eq. (43) (“The master leads the received force”); its model of the slave's
+  /// filter (lambda, period, F_max) is the leader's own, set by master_station_params.
   ForceLeadParams<double> lead{};
   /// Eq. (45) at the paper's gains (K_h, k_guide); K = 0 with the force_lead stage (finalize).
   SmithPredictorParams<double> smith = SmithPredictorParams<double>::paper();

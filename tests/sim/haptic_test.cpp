@@ -61,7 +61,8 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
     tdpa.layer.damping.passivity_control = PassivityControl::tdpa;
     tdpa.layer.damping.b_base = 0.0;
     tdpa.layer.damping.b_max = 200.0;
-    tdpa.layer.lead.share = 0.0;  // the published TDPA: no lead along the slave's filter (“The master leads the received force”)
+    tdpa.layer.lead.share =
+        0.0;  // the published TDPA: no lead along the slave's filter (“The master leads the received force”)
     changed_tdpa += run_haptic(tdpa).changed_fraction;
     EXPECT_GE(r.min_energy_j, -1e-9) << "run " << k << " (" << specs[k].env.name << ", RTT " << specs[k].rtt
                                      << ")";
@@ -93,9 +94,9 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
 //   slave's filter) and with the paper's predictor gains;
 // - in free motion (no force anywhere in the run) the TDPA renders nothing, so its error is 0 and
 //   the default's is the damping b_base xdot it renders to fill the tank: with the delay term in
-//   proportion to the force (“The default's delay term”) that is the same at every round trip (the run at its round
-//   trip equals the run at none), while Eq. (47) as printed brakes the hand more the longer the
-//   round trip. That b_base xdot is where the default stays above the TDPA (docs/performance.md).
+//   proportion to the force (“The default's delay term”) that is the same at every round trip (the run at its
+//   round trip equals the run at none), while Eq. (47) as printed brakes the hand more the longer the round
+//   trip. That b_base xdot is where the default stays above the TDPA (docs/performance.md).
 TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
   const ForceStream stream = record_stream(data_dir() + "/config/scenarios/u_trap_escape.yaml", 8.0);
   const auto specs = seeded_sweep(600, stream, 7331);
@@ -112,7 +113,8 @@ TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
       tdpa.layer.damping.passivity_control = PassivityControl::tdpa;
       tdpa.layer.damping.b_base = 0.0;
       tdpa.layer.damping.b_max = 200.0;  // alpha up to 2 M_m / dt, as in imavm_bench_haptic
-      tdpa.layer.lead.share = 0.0;       // as published: F* = the received force (no lead, “The master leads the received force”)
+      tdpa.layer.lead.share =
+          0.0;  // as published: F* = the received force (no lead, “The master leads the received force”)
       if (paper_gains) tdpa.layer.smith = paper;
       const HapticRunResult base = run_haptic(tdpa);
       const HapticRunResult& def = defaults[k];
@@ -162,9 +164,9 @@ TEST(Haptic, DefaultIsAtOrBelowTdpaUnderForceAndRoundTripFreeInFreeMotion) {
 // obstacles, which the hand does not set within a round trip: the paper's gains move F* away from
 // the slave's present force, farther than the delayed force itself (why their defaults are 0,
 // docs/equations.md, “The predictor (45)”). The default chain leads the received force along the slave's
-// output filter (“The master leads the received force”) and is closer to the slave's present force than the delayed force is,
-// by 5 % or more at one-way delays of 0.05-0.25 s and closer at 0.5 s, on streams from u_trap and
-// sixteen, which the lead's parameters were not chosen on (imavm_bench_haptic's tuning streams are
+// output filter (“The master leads the received force”) and is closer to the slave's present force than the
+// delayed force is, by 5 % or more at one-way delays of 0.05-0.25 s and closer at 0.5 s, on streams from
+// u_trap and sixteen, which the lead's parameters were not chosen on (imavm_bench_haptic's tuning streams are
 // u_trap_escape, corridor, comprehensive and four_robots).
 TEST(Haptic, SmithPredictorIsExactUnderItsModelAndTheDefaultLeadsRecordedStreams) {
   const double dt = 1e-3;

@@ -171,8 +171,9 @@ TEST(Scenario, UTrapImavmPassesApfDoesNot) {
 // detector confirms it (D_lock > D_th for T_trig) and the escape takes over; alpha = 1 and the
 // avoidance force is blocked during ESCAPE, the guidance force has the magnitude k_guide; the
 // formation leaves the trap and reaches the goal. (Before the net-progress index and the
-// boundary-following escape, docs/equations.md, “Deadlocks the one-second indices miss” and “Leaving a trap instead of looping”, this took exactly one escape and the
-// operator's own steering; the count is now a figure of docs/results.md, not a claim.)
+// boundary-following escape, docs/equations.md, “Deadlocks the one-second indices miss” and “Leaving a trap
+// instead of looping”, this took exactly one escape and the operator's own steering; the count is now a
+// figure of docs/results.md, not a claim.)
 TEST(Scenario, DeepTrapTriggersEscapeAndTheFormationLeavesIt) {
   const fs::path out = scratch("u_trap_escape");
   const RunSummary s = run("u_trap_escape.yaml", {}, out);
@@ -317,18 +318,18 @@ TEST(Scenario, SixteenFollowersPassWithoutContact) {
 // formation has arrived (goal.formation_tolerance). Every follower passes the obstacle on the
 // leader's side, the whole formation arrives, and nobody touches anything: with 1, 2 and 4
 // followers, for operator seeds 3-5 (seeds 1-20 all pass: measured with imavm_sim on these
-// scenarios). The slots are laid along the leader's trail (docs/equations.md, “The followers' slots lie along the leader's trail”); with the
-// rigid slots of Eq. (16) the rear-right one of 4 went round the U-trap's other end. The
-// 16-follower grid keeps Eq. (16) (formation.trail_max_followers), seed 3: it keeps the side the
-// leader last took (“The followers keep the side the leader last took”; before it two to five of sixteen went round the wall's other end in
-// 16 of operator seeds 1-20), and, with formation.trail_sight: 1 (“Following the trail out of sight”, the default), a
-// follower whose slot is hidden follows the leader's trail (without it one to three of the rear
-// rows were still short of the wall when the run ended in 12 seeds of 20). Its sight tests
-// remember what a teammate hides (“A follower remembers what a teammate hides”): without that, at the U-trap, f13 took the other side
-// in 4 seeds of 20 and one to four followers were held inside the trap's mouth, pulling at slots
-// that looked in sight through the trap's far wall, in 7 (seed 3 among them); with it every
-// follower passes on the leader's side and the formation arrives in all 20 seeds, at the wall and
-// at the post too (the grid is split for 7.5-10.8 s while it goes round the post).
+// scenarios). The slots are laid along the leader's trail (docs/equations.md, “The followers' slots lie along
+// the leader's trail”); with the rigid slots of Eq. (16) the rear-right one of 4 went round the U-trap's
+// other end. The 16-follower grid keeps Eq. (16) (formation.trail_max_followers), seed 3: it keeps the side
+// the leader last took (“The followers keep the side the leader last took”; before it two to five of sixteen
+// went round the wall's other end in 16 of operator seeds 1-20), and, with formation.trail_sight: 1
+// (“Following the trail out of sight”, the default), a follower whose slot is hidden follows the leader's
+// trail (without it one to three of the rear rows were still short of the wall when the run ended in 12 seeds
+// of 20). Its sight tests remember what a teammate hides (“A follower remembers what a teammate hides”):
+// without that, at the U-trap, f13 took the other side in 4 seeds of 20 and one to four followers were held
+// inside the trap's mouth, pulling at slots that looked in sight through the trap's far wall, in 7 (seed 3
+// among them); with it every follower passes on the leader's side and the formation arrives in all 20 seeds,
+// at the wall and at the post too (the grid is split for 7.5-10.8 s while it goes round the post).
 TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   const std::vector<std::vector<V2>> formations = {
       {{-1.0, 0.0}}, {{-1.0, 0.8}, {-1.0, -0.8}}, {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.8}, {-2.0, -0.8}}, {}};
@@ -389,16 +390,15 @@ TEST(Scenario, FollowersPassWideObstaclesOnTheLeadersSide) {
   }
 }
 
-// Single file through a passage narrower than the formation at sigma_min (issue 14, “The followers' slots lie along the leader's trail”): a
-// wall across the way with a 1.0 m gap (d_off + sigma_min w_nom = 1.36 m), a line of two and a
-// wedge of three behind the leader, the naive goal operator aiming through the gap. Every robot
-// passes through the gap, one at a time (no two inside the wall's band |x - 8| < 0.5 m at once),
-// in the order of the column, nobody touches anything, and no follower ever loses sight of the
-// leader round the wall (formation_split_s = 0). With the rigid slots of Eq. (16)
-// (formation.trail = 0) the line of two is split for 8.9 s. Five seeds of the operator's noise
-// and the channel each: until the net-progress index stopped counting while the way ahead is open
-// (docs/equations.md, “Slow is not stuck”), the leader crawling into the gap's mouth was judged stuck in 8 of
-// 16 seeds and escaped round the wall's far end.
+// Single file through a passage narrower than the formation at sigma_min (issue 14, “The followers' slots lie
+// along the leader's trail”): a wall across the way with a 1.0 m gap (d_off + sigma_min w_nom = 1.36 m), a
+// line of two and a wedge of three behind the leader, the naive goal operator aiming through the gap. Every
+// robot passes through the gap, one at a time (no two inside the wall's band |x - 8| < 0.5 m at once), in the
+// order of the column, nobody touches anything, and no follower ever loses sight of the leader round the wall
+// (formation_split_s = 0). With the rigid slots of Eq. (16) (formation.trail = 0) the line of two is split
+// for 8.9 s. Five seeds of the operator's noise and the channel each: until the net-progress index stopped
+// counting while the way ahead is open (docs/equations.md, “Slow is not stuck”), the leader crawling into the
+// gap's mouth was judged stuck in 8 of 16 seeds and escaped round the wall's far end.
 TEST(Scenario, AFormationPassesANarrowGapInSingleFile) {
   const std::vector<std::vector<V2>> formations = {{{-1.2, 0.7}, {-1.2, -0.7}},
                                                    {{-1.0, 0.8}, {-1.0, -0.8}, {-2.0, 0.0}}};
@@ -680,7 +680,8 @@ TEST(TeleopLoop, OneTickOrderForEveryProcess) {
 // Closed-loop safety on the real physics (ODE, the velocity loop, disturbances): one robot driven
 // at 0.3, 0.5 and 0.8 m/s, head-on and at +-30 degrees, past a wall's end, a box's corner and a
 // cylinder, and pushed into the corner of a pocket. The safety filter keeps its margin d_safe to
-// within one control step's travel (docs/equations.md, “Theorem 2 for the rectangular robot”): clearance >= d_safe - v dt.
+// within one control step's travel (docs/equations.md, “Theorem 2 for the rectangular robot”): clearance >=
+// d_safe - v dt.
 TEST(Scenario, SlidingPastWallEndsCornersAndCirclesKeepsTheMargin) {
   const fs::path dir = scratch("slide");
   const SimParams defaults;
