@@ -1,6 +1,6 @@
 // imavm_sim: runs YAML scenarios headless, much faster than real time.
 //   imavm_sim SCENARIO.yaml... [--out DIR] [--controller NAME] [--set KEY=VALUE]... [--params FILE]
-//             [--max-output BYTES] [--quiet] [--print-params] [--help] [--version]
+//             [--max-output BYTES] [--quiet] [--print-params] [--print-params-doc] [--help] [--version]
 // Exit codes: 0 every run completed (reaching the goal or not is in summary.json), 2 bad input,
 // 1 internal failure.
 #include <unistd.h>
@@ -38,7 +38,7 @@ int usage_error(const std::string& msg) {
 int main(int argc, char** argv) {
   std::vector<std::string> files, sets;
   std::string out = "out", controller, params;
-  bool quiet = false, print_params = false, list_stages = false;
+  bool quiet = false, print_params = false, print_params_doc = false, list_stages = false;
   double max_output = 2e9;
   CLI::App app{kAbout, "imavm_sim"};
   app.footer(kFooter);
@@ -59,6 +59,8 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "no progress output");
   app.add_flag("--print-params", print_params,
                "print every parameter with its built-in default (YAML) and exit");
+  app.add_flag("--print-params-doc", print_params_doc,
+               "print every parameter as the Markdown tables of docs/parameters.md and exit");
   app.add_flag("--stages", list_stages,
                "print every controller base and every stage (name, where it sits, what it does) and exit");
   if (const int rc = imavm::apps::parse_command_line(app, argc, argv, "imavm_sim"); rc >= 0) return rc;
@@ -73,8 +75,9 @@ int main(int argc, char** argv) {
       std::printf("stage\t%s\t%s\t%s\n", st.name, st.where, st.summary);
     return 0;
   }
-  if (print_params) {
-    std::fputs(imavm::sim::default_params_yaml().c_str(), stdout);
+  if (print_params || print_params_doc) {
+    std::fputs((print_params ? imavm::sim::default_params_yaml() : imavm::sim::params_markdown()).c_str(),
+               stdout);
     return 0;
   }
   if (!(max_output > 0) || !std::isfinite(max_output))

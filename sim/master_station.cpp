@@ -37,7 +37,7 @@ DeviceSample VirtualDevice::read(double t, const Pose2<double>& leader) {
   DeviceSample s;
   s.intent = op_.intent(t, leader, device_.f_m());
   const V2 target = saturate_norm(mapping_.displacement_for(s.intent), sp_.master.max_displacement);
-  f_h_ = sp_.hand_stiffness * (target - device_.x()) - sp_.hand_damping * device_.xdot();
+  f_h_ = sp_.hand.stiffness * (target - device_.x()) - sp_.hand.damping * device_.xdot();
   s.x = device_.x();
   s.xdot = device_.xdot();
   s.f_h = f_h_;

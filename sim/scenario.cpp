@@ -131,26 +131,6 @@ void apply_override(YAML::Node& root, const std::string& spec) {
   }
 }
 
-/// Flattens nested parameter maps into "a.b" keys and applies them.
-void apply_params(const Reader& r, const YAML::Node& n, const std::string& prefix, const std::string& path,
-                  SimParams& sp) {
-  if (!n.IsMap()) r.fail(n, path, "expected a mapping of parameter groups (see config/params/default.yaml)");
-  for (const auto& kv : n) {
-    const std::string k = kv.first.as<std::string>();
-    const std::string key = prefix.empty() ? k : prefix + "." + k;
-    const std::string p = Reader::join(path, k);
-    if (kv.second.IsMap()) {
-      apply_params(r, kv.second, key, p, sp);
-      continue;
-    }
-    const auto& b = param_bindings();
-    const auto it = std::find_if(b.begin(), b.end(), [&](const ParamBinding& x) { return x.key == key; });
-    if (it == b.end())
-      r.fail(kv.first, p, "unknown parameter '" + key + "' (see config/params/default.yaml)");
-    it->ref(sp) = r.number(kv.second, p, -1e9, 1e9, false, false, it->unit);
-  }
-}
-
 const char* obstacle_kind(const Obstacle& o) {
   return o.type == Obstacle::Type::box ? "box" : o.type == Obstacle::Type::cylinder ? "cylinder" : "wall";
 }
@@ -215,7 +195,7 @@ YAML::Node v2node(const V2& v) {
 }
 
 /// yaml-cpp stores doubles with 17 significant digits (0.29999999999999999); rewrite every
-/// numeric scalar with 12, which round-trips every value a scenario can hold.
+/// numeric scalar with the fewest digits (from 12) that read back as the same double.
 void tidy_numbers(YAML::Node n) {
   if (n.IsScalar()) {
     const std::string& v = n.Scalar();
@@ -223,7 +203,10 @@ void tidy_numbers(YAML::Node n) {
     const double d = std::strtod(v.c_str(), &end);
     if (!v.empty() && end && *end == '\0' && v.find_first_of(".eE") != std::string::npos) {
       char buf[32];
-      std::snprintf(buf, sizeof buf, "%.12g", d);
+      for (int digits = 12; digits <= 17; ++digits) {
+        std::snprintf(buf, sizeof buf, "%.*g", digits, d);
+        if (std::strtod(buf, nullptr) == d) break;
+      }
       n = std::string(buf);
     }
     return;
@@ -311,11 +294,7 @@ YAML::Node resolved_tree(const Scenario& s) {
   n["sensors"]["odometry"]["velocity_noise"] = s.odom_vel_noise;
   n["rates"]["physics"] = s.physics_rate;
   n["rates"]["control"] = s.control_rate;
-  SimParams sp = s.params;
-  for (const auto& b : param_bindings()) {
-    const auto dot = b.key.find('.');
-    n["params"][b.key.substr(0, dot)][b.key.substr(dot + 1)] = b.ref(sp);
-  }
+  n["params"] = params_node(s.params);
   tidy_numbers(n);
   return n;
 }
@@ -383,10 +362,14 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
          "channel", "disturbance", "sensors", "rates", "params"});
 
   // defaults of every parameter, then the scenario's overrides
+  const Reader pr{params_file};
+  std::vector<ParamSource> param_sources;
   {
     const YAML::Node d = load_file(params_file);
-    const Reader pr{params_file};
-    if (!d.IsNull()) apply_params(pr, d, "", "", s.params);
+    if (!d.IsNull()) {
+      read_params(pr, d, "", s.params);
+      param_sources.push_back({&pr, d, ""});
+    }
   }
 
   s.name = root["name"] ? r.text(root["name"], "name") : fs::path(path).stem().string();
@@ -570,8 +553,12 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     }
   }
   if (const YAML::Node p = root["params"]) {
-    if (!p.IsNull()) apply_params(r, p, "", "params", s.params);
+    if (!p.IsNull()) {
+      read_params(r, p, "params", s.params);
+      param_sources.push_back({&r, p, "params"});
+    }
   }
+  check_params(param_sources, s.params);
   check_start(r, root, s, model);
   s.params.leader.strategy = s.controller;
   s.params.leader.dt = 1.0 / s.control_rate;

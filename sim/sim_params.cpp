@@ -1,17 +1,20 @@
 #include "imavm_sim/sim_params.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 namespace imavm::sim {
 
-void SimParams::finalize() {
+void SimParams::link() {
   // one knob per paper symbol: rho_0 of Eqs. (15) and (21) is the field's
   leader.modulation.rho_0 = leader.field.rho_0;
-  if (passivity_control != 0.0 && passivity_control != 1.0 && passivity_control != 2.0)
-    throw Error("SimParams.damping.passivity_control = " + std::to_string(passivity_control) +
-                " is out of range: allowed 0 (off), 1 (energy tank) or 2 (TDPA)");
-  damping.passivity_control = static_cast<PassivityControl>(int(passivity_control));
+}
+
+void SimParams::finalize() {
+  link();
   // the master's stages: the lead replaces the internal model of Eq. (45); without the passivity
   // layer the port has the paper's damping injection (46)-(47) alone
   if (leader.strategy.has(Stage::force_lead)) {
@@ -32,156 +35,310 @@ void SimParams::finalize() {
   lead.validate();
   smith.validate();
   damping.validate();
-  check_positive("SimParams", "hand_stiffness", hand_stiffness, "N/m");
-  check_non_negative("SimParams", "hand_damping", hand_damping, "N s/m");
+  hand.validate();
 }
 
-const std::vector<ParamBinding>& param_bindings() {
-#define IMAVM_P(key, unit, expr)                            \
-  ParamBinding {                                            \
-    key, unit, [](SimParams& s) -> double& { return expr; } \
+namespace {
+
+/// The shortest of %.10g .. %.17g that reads back as x, so that a file written from the defaults
+/// loads as the defaults.
+std::string number_text(double x) {
+  char v[32];
+  for (int digits = 10; digits <= 17; ++digits) {
+    std::snprintf(v, sizeof v, "%.*g", digits, x);
+    if (std::strtod(v, nullptr) == x) break;
   }
-  static const std::vector<ParamBinding> b = {
-      IMAVM_P("field.eta", "", s.leader.field.eta),
-      IMAVM_P("field.rho_0", "m", s.leader.field.rho_0),
-      IMAVM_P("field.lambda_long", "", s.leader.field.lambda_long),
-      IMAVM_P("field.lambda_lat", "", s.leader.field.lambda_lat),
-      IMAVM_P("field.d_floor", "m", s.leader.field.d_floor),
-      IMAVM_P("field.reference_length", "m", s.leader.field.reference_length),
-      IMAVM_P("field.spacing_cap", "m", s.leader.field.spacing_cap),
-      IMAVM_P("linking.w_safe", "m", s.leader.linking.w_safe),
-      IMAVM_P("linking.delta_res", "m", s.leader.linking.delta_res),
-      IMAVM_P("linking.min_spacing", "m", s.leader.linking.min_spacing),
-      IMAVM_P("linking.pocket_width", "m", s.leader.linking.pocket_width),
-      IMAVM_P("linking.pocket_depth", "m", s.leader.linking.pocket_depth),
-      IMAVM_P("modulation.r_safe", "m", s.leader.modulation.r_safe),
-      IMAVM_P("modulation.kappa_t", "", s.leader.modulation.kappa_t),
-      IMAVM_P("modulation.phi_max", "rad", s.leader.modulation.phi_max),
-      IMAVM_P("modulation.delta_hyst", "", s.leader.modulation.delta_hyst),
-      IMAVM_P("modulation.intent_memory", "s", s.leader.modulation.intent_memory),
-      IMAVM_P("modulation.corner_band", "m", s.leader.modulation.corner_band),
-      IMAVM_P("deadlock.r_max", "m", s.leader.deadlock.r_max),
-      IMAVM_P("deadlock.omega_window", "rad", s.leader.deadlock.omega_window),
-      IMAVM_P("deadlock.omega_saturation", "", s.leader.deadlock.omega_saturation),
-      IMAVM_P("deadlock.t_w", "s", s.leader.deadlock.t_w),
-      IMAVM_P("deadlock.epsilon", "m", s.leader.deadlock.epsilon),
-      IMAVM_P("deadlock.k_s", "", s.leader.deadlock.k_s),
-      IMAVM_P("deadlock.min_intent", "m/s", s.leader.deadlock.min_intent),
-      IMAVM_P("deadlock.d_th", "", s.leader.deadlock.d_th),
-      IMAVM_P("deadlock.t_trig", "s", s.leader.deadlock.t_trig),
-      IMAVM_P("deadlock.d_exit", "", s.leader.deadlock.d_exit),
-      IMAVM_P("deadlock.t_exit_hold", "s", s.leader.deadlock.t_exit_hold),
-      IMAVM_P("deadlock.exit_distance", "m", s.leader.deadlock.exit_distance),
-      IMAVM_P("deadlock.t_escape_max", "s", s.leader.deadlock.t_escape_max),
-      IMAVM_P("deadlock.t_progress", "s", s.leader.deadlock.t_progress),
-      IMAVM_P("deadlock.min_progress_path", "m", s.leader.deadlock.min_progress_path),
-      IMAVM_P("deadlock.open_way_length", "m", s.leader.deadlock.open_way_length),
-      IMAVM_P("deadlock.open_way_margin", "m", s.leader.deadlock.open_way_margin),
-      IMAVM_P("deadlock.open_way_max_stagnation", "", s.leader.deadlock.open_way_max_stagnation),
-      IMAVM_P("escape.window", "rad", s.leader.escape.window),
-      IMAVM_P("escape.r_view", "m", s.leader.escape.r_view),
-      IMAVM_P("escape.v_base", "m/s", s.leader.escape.v_base),
-      IMAVM_P("escape.eta_boost", "", s.leader.escape.eta_boost),
-      IMAVM_P("escape.follow_distance", "m", s.leader.escape.follow_distance),
-      IMAVM_P("escape.clear_range", "m", s.leader.escape.clear_range),
-      IMAVM_P("escape.clear_window", "rad", s.leader.escape.clear_window),
-      IMAVM_P("escape.t_follow_max", "s", s.leader.escape.t_follow_max),
-      IMAVM_P("escape.side_hold", "s", s.leader.escape.side_hold),
-      IMAVM_P("escape.pass_distance", "m", s.leader.escape.pass_distance),
-      IMAVM_P("arbitration.w1", "", s.leader.arbitration.w1),
-      IMAVM_P("arbitration.w2", "", s.leader.arbitration.w2),
-      IMAVM_P("arbitration.w3", "", s.leader.arbitration.w3),
-      IMAVM_P("arbitration.tau_alpha", "s", s.leader.arbitration.tau_alpha),
-      IMAVM_P("arbitration.k_alpha", "", s.leader.arbitration.k_alpha),
-      IMAVM_P("haptic.K_h", "N", s.leader.haptic.K_h),
-      IMAVM_P("haptic.k_guide", "N", s.leader.haptic.k_guide),
-      IMAVM_P("haptic.lambda", "", s.leader.haptic.lambda),
-      IMAVM_P("haptic.F_max", "N", s.leader.haptic.F_max),
-      IMAVM_P("formation.k_p", "1/s", s.leader.formation.k_p),
-      IMAVM_P("formation.lambda_c", "1/N", s.leader.formation.lambda_c),
-      IMAVM_P("formation.d_off", "m", s.leader.formation.d_off),
-      IMAVM_P("formation.w_nom", "m", s.leader.formation.w_nom),
-      IMAVM_P("formation.sigma_min", "", s.leader.formation.sigma_min),
-      IMAVM_P("formation.beta", "", s.leader.formation.beta),
-      IMAVM_P("formation.max_speed", "m/s", s.leader.formation.max_speed),
-      IMAVM_P("formation.trail_max_followers", "", s.leader.formation.trail_max_followers),
-      IMAVM_P("formation.trail_spacing", "m", s.leader.formation.trail_spacing),
-      IMAVM_P("formation.trail_erase", "m", s.leader.formation.trail_erase),
-      IMAVM_P("formation.trail_chord", "m", s.leader.formation.trail_chord),
-      IMAVM_P("formation.trail_lookahead", "m", s.leader.formation.trail_lookahead),
-      IMAVM_P("formation.column_spacing", "m", s.leader.formation.column_spacing),
-      IMAVM_P("formation.trail_clearance", "m", s.leader.formation.trail_clearance),
-      IMAVM_P("formation.ahead_distance", "m", s.leader.formation.ahead_distance),
-      IMAVM_P("formation.give_way_range", "m", s.leader.formation.give_way_range),
-      IMAVM_P("formation.give_way_width", "m", s.leader.formation.give_way_width),
-      IMAVM_P("formation.give_way_ramp", "m", s.leader.formation.give_way_ramp),
-      IMAVM_P("formation.accel_max", "m/s^2", s.leader.formation.accel_max),
-      IMAVM_P("formation.team_margin", "m", s.leader.formation.team_margin),
-      IMAVM_P("memory.time", "s", s.follower.memory.time),
-      IMAVM_P("memory.cell", "m", s.follower.memory.cell),
-      IMAVM_P("safety.d_safe", "m", s.leader.safety.d_safe),
-      IMAVM_P("safety.gamma", "1/s", s.leader.safety.gamma),
-      IMAVM_P("leader.k_apf", "m/s", s.leader.k_apf),
-      IMAVM_P("anftsmc.c1", "1/s", s.tracker.anftsmc.c1),
-      IMAVM_P("anftsmc.c2", "", s.tracker.anftsmc.c2),
-      IMAVM_P("anftsmc.mu", "", s.tracker.anftsmc.mu),
-      IMAVM_P("anftsmc.Phi", "", s.tracker.anftsmc.Phi),
-      IMAVM_P("anftsmc.eta", "N", s.tracker.anftsmc.eta),
-      IMAVM_P("anftsmc.delta_max", "N", s.tracker.anftsmc.delta_max),
-      IMAVM_P("anftsmc.integral_max", "m/s; unbounded without the bounded_integral stage",
-              s.tracker.anftsmc.integral_max),
-      IMAVM_P("td.r", "m/s^2", s.tracker.td.r),
-      IMAVM_P("td.h0", "s", s.tracker.td.h0),
-      IMAVM_P("tracker.k_yaw", "1/s", s.tracker.k_yaw),
-      IMAVM_P("teleop.gamma_x", "1/s", s.teleop.gamma_x),
-      IMAVM_P("teleop.gamma_y", "1/s", s.teleop.gamma_y),
-      IMAVM_P("teleop.dead_zone_waist", "rad", s.teleop.dead_zone_waist),
-      IMAVM_P("teleop.dead_zone_shoulder", "rad", s.teleop.dead_zone_shoulder),
-      IMAVM_P("teleop.max_speed", "m/s", s.teleop.max_speed),
-      IMAVM_P("master.m_x", "kg", s.master.m_x),
-      IMAVM_P("master.m_y", "kg", s.master.m_y),
-      IMAVM_P("master.b_x", "N s/m", s.master.b_x),
-      IMAVM_P("master.b_y", "N s/m", s.master.b_y),
-      IMAVM_P("lead.share", "0 without the force_lead stage", s.lead.share),
-      IMAVM_P("lead.target_smoothing", "", s.lead.target_smoothing),
-      IMAVM_P("lead.noise_weight", "", s.lead.noise_weight),
-      IMAVM_P("lead.noise_smoothing", "", s.lead.noise_smoothing),
-      IMAVM_P("smith.k_assist", "N s/m; 0 with the force_lead stage", s.smith.k_assist),
-      IMAVM_P("smith.k_escape", "N s/m; 0 with the force_lead stage", s.smith.k_escape),
-      IMAVM_P("damping.b_base", "N s/m", s.damping.b_base),
-      IMAVM_P("damping.gamma_T", "1/s", s.damping.gamma_T),
-      IMAVM_P("damping.force_scale", "N; 0 without the force_scaled_damping stage", s.damping.force_scale),
-      IMAVM_P("damping.b_max", "N s/m", s.damping.b_max),
-      IMAVM_P("damping.passivity_control",
-              "0 off, 1 energy tank, 2 TDPA; 0 without the passivity_layer stage", s.passivity_control),
-      IMAVM_P("operator_hand.stiffness", "N/m", s.hand_stiffness),
-      IMAVM_P("operator_hand.damping", "N s/m", s.hand_damping),
-  };
-#undef IMAVM_P
-  return b;
+  return v;
+}
+
+template <std::size_t N>
+std::string names_text(ChoiceNames<N> names) {
+  std::string s;
+  for (std::size_t k = 0; k < N; ++k) s += (k ? " | " : "") + std::string(names[k]);
+  return s;
+}
+
+std::string stage_text(Stage s) { return s == kPaperPipeline ? std::string() : stage_name(s); }
+
+/// One row per user-facing field of a block: the visitor behind the YAML text and the docs page.
+struct Row {
+  std::string key, value, unit, allowed, stage, doc;
+};
+
+class RowCollector {
+ public:
+  explicit RowCollector(std::vector<Row>& rows) : rows_(rows) {}
+  template <typename T>
+  void number(const char* name, const T& value, const char* unit, Bounds b, const char* doc,
+              Stage st = kPaperPipeline) {
+    std::string allowed = b.text();
+    if constexpr (std::is_integral_v<T>) allowed = "integer in " + allowed;
+    rows_.push_back({name, number_text(double(value)), unit, allowed, stage_text(st), doc});
+  }
+  template <typename T>
+  void internal(const char*, const T&, const char*, Bounds, const char*) {}
+  void flag(const char* name, const bool& value, const char* doc, Stage st = kPaperPipeline) {
+    rows_.push_back({name, value ? "true" : "false", "", "true | false", stage_text(st), doc});
+  }
+  template <typename E, std::size_t N>
+  void choice(const char* name, const E& value, ChoiceNames<N> names, const char* doc,
+              Stage st = kPaperPipeline) {
+    rows_.push_back({name, names[std::size_t(value)], "", names_text(names), stage_text(st), doc});
+  }
+  /// A relation is part of the allowed values of the key it names.
+  void require(bool, const char* name, const char* rule) {
+    for (Row& r : rows_)
+      if (r.key == name) r.allowed += "; " + std::string(rule);
+  }
+
+ private:
+  std::vector<Row>& rows_;
+};
+
+struct Group {
+  std::string name, doc;
+  std::vector<Row> rows;
+};
+
+struct GroupCollector {
+  std::vector<Group> out;
+  template <class P>
+  void group(const char* name, const P& block, const char* doc) {
+    out.push_back({name, doc, {}});
+    RowCollector rc(out.back().rows);
+    P::fields(block, rc);
+  }
+};
+
+std::vector<Group> collect(const SimParams& s) {
+  GroupCollector v;
+  SimParams::groups(s, v);
+  return v.out;
+}
+
+/// The visitor that writes a block's fields into a YAML mapping.
+class NodeWriter {
+ public:
+  explicit NodeWriter(YAML::Node n) : n_(n) {}
+  template <typename T>
+  void number(const char* name, const T& value, const char*, Bounds, const char*, Stage = kPaperPipeline) {
+    n_[name] = value;
+  }
+  template <typename T>
+  void internal(const char*, const T&, const char*, Bounds, const char*) {}
+  void flag(const char* name, const bool& value, const char*, Stage = kPaperPipeline) { n_[name] = value; }
+  template <typename E, std::size_t N>
+  void choice(const char* name, const E& value, ChoiceNames<N> names, const char*, Stage = kPaperPipeline) {
+    n_[name] = names[std::size_t(value)];
+  }
+  void require(bool, const char*, const char*) {}
+
+ private:
+  YAML::Node n_;
+};
+
+/// The visitor that reads a block's fields from a YAML mapping, each checked at its own line.
+class NodeReader {
+ public:
+  NodeReader(const Reader& r, const YAML::Node& n, const std::string& path) : r_(r), n_(n), path_(path) {}
+  template <typename T>
+  void number(const char* name, T& value, const char* unit, Bounds b, const char*, Stage = kPaperPipeline) {
+    known_.push_back(name);
+    const YAML::Node x = n_[name];
+    if (!x) return;
+    const std::string p = Reader::join(path_, name);
+    const double v = r_.number(x, p, b.lo, b.hi, b.lo_open, b.hi_open, unit);
+    if constexpr (std::is_integral_v<T>) {
+      if (v != std::floor(v)) r_.fail(x, p, "expected an integer, got '" + x.Scalar() + "'");
+    }
+    value = static_cast<T>(v);
+  }
+  template <typename T>
+  void internal(const char*, T&, const char*, Bounds, const char*) {}
+  void flag(const char* name, bool& value, const char*, Stage = kPaperPipeline) {
+    known_.push_back(name);
+    const YAML::Node x = n_[name];
+    if (!x) return;
+    const std::string p = Reader::join(path_, name);
+    const std::string t = x.IsScalar() ? x.Scalar() : std::string();
+    if (t == "true") {
+      value = true;
+    } else if (t == "false") {
+      value = false;
+    } else {
+      r_.fail(x, p, "expected true or false" + (t.empty() ? std::string() : ", got '" + t + "'"));
+    }
+  }
+  template <typename E, std::size_t N>
+  void choice(const char* name, E& value, ChoiceNames<N> names, const char*, Stage = kPaperPipeline) {
+    known_.push_back(name);
+    const YAML::Node x = n_[name];
+    if (!x) return;
+    const std::string p = Reader::join(path_, name);
+    const std::string t = x.IsScalar() ? x.Scalar() : std::string();
+    for (std::size_t k = 0; k < N; ++k)
+      if (t == names[k]) {
+        value = static_cast<E>(k);
+        return;
+      }
+    r_.fail(x, p, "'" + t + "' is not allowed (allowed: " + names_text(names) + ")");
+  }
+  void require(bool, const char*, const char*) {}
+
+  /// Every key of the mapping is a field of the block.
+  void check_keys(const std::string& group) const {
+    for (const auto& kv : n_) {
+      const std::string k = kv.first.as<std::string>();
+      if (std::find(known_.begin(), known_.end(), k) != known_.end()) continue;
+      std::string list;
+      for (const auto& a : known_) list += (list.empty() ? "" : ", ") + a;
+      r_.fail(kv.first, Reader::join(path_, k),
+              "unknown parameter '" + group + "." + k + "' (allowed: " + list +
+                  "; see config/params/default.yaml)");
+    }
+  }
+
+ private:
+  const Reader& r_;
+  const YAML::Node& n_;
+  std::string path_;
+  std::vector<std::string> known_;
+};
+
+/// Reads each group's mapping with a NodeReader.
+struct GroupReader {
+  const Reader& r;
+  const YAML::Node& n;
+  const std::string& path;
+  std::vector<std::string> names{};
+  template <class P>
+  void group(const char* name, P& block, const char*) {
+    names.push_back(name);
+    const YAML::Node g = n[name];
+    if (!g) return;
+    const std::string p = Reader::join(path, name);
+    if (!g.IsMap())
+      r.fail(g, p, "expected a mapping of the group's parameters (see config/params/default.yaml)");
+    NodeReader nr(r, g, p);
+    P::fields(block, nr);
+    nr.check_keys(name);
+  }
+};
+
+/// A relation that fails is reported at the key in the last source that sets it.
+struct RelationChecker {
+  const std::vector<ParamSource>& sources;
+  const char* group_name = "";
+  void locate_and_fail(const char* key, const char* rule) const {
+    for (auto it = sources.rbegin(); it != sources.rend(); ++it) {
+      const YAML::Node g = it->node.IsMap() ? it->node[group_name] : YAML::Node();
+      if (!g || !g.IsMap()) continue;
+      const std::string gp = Reader::join(it->path, group_name);
+      if (const YAML::Node x = g[key]) {
+        const std::string v = x.IsScalar() ? x.Scalar() : std::string("this value");
+        it->reader->fail(x, Reader::join(gp, key), v + " is out of range (allowed: " + rule + ")");
+      }
+      it->reader->fail(g, gp,
+                       "the values given break " + std::string(rule) + " (" + key + " is not set here)");
+    }
+    const ParamSource& last = sources.back();
+    last.reader->fail(last.node, last.path,
+                      std::string(group_name) + "." + key + ": the values given break " + rule);
+  }
+  template <typename T>
+  void number(const char*, const T&, const char*, Bounds, const char*, Stage = kPaperPipeline) {}
+  template <typename T>
+  void internal(const char*, const T&, const char*, Bounds, const char*) {}
+  void flag(const char*, const bool&, const char*, Stage = kPaperPipeline) {}
+  template <typename E, std::size_t N>
+  void choice(const char*, const E&, ChoiceNames<N>, const char*, Stage = kPaperPipeline) {}
+  void require(bool ok, const char* key, const char* rule) const {
+    if (!ok) locate_and_fail(key, rule);
+  }
+  template <class P>
+  void group(const char* name, const P& block, const char*) {
+    group_name = name;
+    P::fields(block, *this);
+  }
+};
+
+/// Writes each group's mapping with a NodeWriter.
+struct GroupWriter {
+  YAML::Node& n;
+  template <class P>
+  void group(const char* name, const P& block, const char*) {
+    YAML::Node g(YAML::NodeType::Map);
+    NodeWriter w(g);
+    P::fields(block, w);
+    n[name] = g;
+  }
+};
+
+}  // namespace
+
+void read_params(const Reader& r, const YAML::Node& n, const std::string& path, SimParams& s) {
+  if (!n.IsMap()) r.fail(n, path, "expected a mapping of parameter groups (see config/params/default.yaml)");
+  GroupReader v{r, n, path};
+  SimParams::groups(s, v);
+  for (const auto& kv : n) {
+    const std::string k = kv.first.as<std::string>();
+    if (std::find(v.names.begin(), v.names.end(), k) != v.names.end()) continue;
+    std::string list;
+    for (const auto& a : v.names) list += (list.empty() ? "" : ", ") + a;
+    r.fail(kv.first, Reader::join(path, k), "unknown parameter group '" + k + "' (allowed: " + list + ")");
+  }
+}
+
+void check_params(const std::vector<ParamSource>& sources, SimParams& s) {
+  s.link();
+  RelationChecker c{sources};
+  if (sources.empty()) return;
+  SimParams::groups(static_cast<const SimParams&>(s), c);
 }
 
 std::string default_params_yaml() {
-  SimParams s;
+  const SimParams s;
   std::ostringstream o;
   o << "# imavm parameters: the built-in defaults (the paper's Tables 1-2 where it gives values).\n"
        "# A scenario's `params:` overrides any of these keys, e.g. params: {field: {eta: 1.5}}.\n"
-       "# Regenerate with: imavm_sim --print-params > config/params/default.yaml\n";
-  std::string group;
-  for (const auto& b : param_bindings()) {
-    const auto dot = b.key.find('.');
-    const std::string g = b.key.substr(0, dot), k = b.key.substr(dot + 1);
-    if (g != group) {
-      o << g << ":\n";
-      group = g;
+       "# Each key: its meaning (and the stage that uses it, where one does) above it; its unit and\n"
+       "# allowed values after it. docs/parameters.md has the same as tables.\n"
+       "# Generated: imavm_sim --print-params > config/params/default.yaml\n";
+  for (const Group& g : collect(s)) {
+    o << "\n# " << g.doc << "\n" << g.name << ":\n";
+    for (const Row& r : g.rows) {
+      o << "  # " << (r.stage.empty() ? "" : "(" + r.stage + ") ") << r.doc << "\n";
+      o << "  " << r.key << ": " << r.value << "  # " << (r.unit.empty() ? "" : r.unit + ", ") << r.allowed
+        << "\n";
     }
-    char v[32];
-    std::snprintf(v, sizeof v, "%.10g", b.ref(s));
-    o << "  " << k << ": " << v;
-    if (!b.unit.empty()) o << "  # " << b.unit;
-    o << "\n";
   }
   return o.str();
+}
+
+std::string params_markdown() {
+  const SimParams s;
+  std::ostringstream o;
+  o << "# Parameters\n\n"
+       "Every parameter a scenario's `params:` (or `--set params.GROUP.KEY=VALUE`) can set, with its\n"
+       "default, unit, allowed values and the stage that uses it (docs/stages.md); a blank stage is the\n"
+       "paper's pipeline. Each Params struct declares its fields once (`fields()`, param_schema.hpp);\n"
+       "this page, config/params/default.yaml, the loader's checks and the resolved scenario.yaml all\n"
+       "come from that declaration. Generated: `imavm_sim --print-params-doc > docs/parameters.md`.\n";
+  for (const Group& g : collect(s)) {
+    o << "\n## `" << g.name << "`: " << g.doc << "\n\n";
+    o << "| key | default | unit | allowed | stage | meaning |\n|---|---|---|---|---|---|\n";
+    for (const Row& r : g.rows)
+      o << "| `" << g.name << '.' << r.key << "` | " << r.value << " | " << r.unit << " | " << r.allowed
+        << " | " << r.stage << " | " << r.doc << " |\n";
+  }
+  return o.str();
+}
+
+YAML::Node params_node(const SimParams& s) {
+  YAML::Node n(YAML::NodeType::Map);
+  GroupWriter v{n};
+  SimParams::groups(s, v);
+  return n;
 }
 
 }  // namespace imavm::sim

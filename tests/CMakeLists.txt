@@ -20,6 +20,7 @@ add_executable(imavm_core_tests
   formation_test.cpp
   leader_trail_test.cpp
   obstacle_memory_test.cpp
+  param_schema_test.cpp
   team_filter_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp
@@ -53,7 +54,7 @@ set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 300 LABELS "integr
 
 # Simulator and imavm_sim: closed-loop scenarios, determinism, the command-line contract.
 if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET imavm_campaign AND TARGET imavm_render_app)
-  add_executable(imavm_sim_tests sim/sim_test.cpp sim/haptic_test.cpp sim/render_test.cpp sim/campaign_test.cpp
+  add_executable(imavm_sim_tests sim/sim_test.cpp sim/params_test.cpp sim/haptic_test.cpp sim/render_test.cpp sim/campaign_test.cpp
                                  test_main.cpp)
   target_include_directories(imavm_sim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(imavm_sim_tests PRIVATE imavm::sim imavm::render GTest::gtest imavm_warnings_basic)

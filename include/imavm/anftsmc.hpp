@@ -39,6 +39,7 @@
 #include <cmath>
 
 #include "imavm/mecanum.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -54,19 +55,22 @@ struct AnftsmcParams {
   S delta_max = S(50.0);    ///< Upper bound of delta^ [N], >= 0.
   S integral_max = S(0.1);  ///< Bound of each component of the integral of (56) [m/s, rad/s], > 0.
 
-  void validate() const {
-    const char* o = "AnftsmcParams";
-    check_positive(o, "c1", c1, "1/s");
-    check_positive(o, "c2", c2);
-    if (p <= 0 || q <= 0 || p >= q)
-      throw Error("AnftsmcParams.p/q = " + std::to_string(p) + "/" + std::to_string(q) +
-                  " is out of range: allowed 0 < p < q (finite-time condition of Eq. (84))");
-    check_non_negative(o, "mu", mu);
-    check_positive(o, "Phi", Phi);
-    check_non_negative(o, "eta", eta, "N");
-    check_non_negative(o, "delta_max", delta_max, "N");
-    check_positive(o, "integral_max", integral_max, "m/s");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("c1", s.c1, "1/s", above(0), "c1 (alpha of Eq. (56)) (Table 2)");
+    v.number("c2", s.c2, "", above(0), "c2 (beta of Eq. (56)) (Table 2)");
+    v.number("p", s.p, "", closed(1, 99), "exponent numerator of Eq. (56)");
+    v.number("q", s.q, "", closed(2, 100), "exponent denominator of Eq. (56)");
+    v.number("mu", s.mu, "", at_least(0), "adaptation rate mu of Eq. (59) (Table 2)");
+    v.number("Phi", s.Phi, "", above(0), "boundary layer Phi of Eq. (58) (Table 2)");
+    v.number("eta", s.eta, "N", at_least(0), "switching gain eta of Eq. (58)");
+    v.number("delta_max", s.delta_max, "N", at_least(0), "upper bound of delta^ of Eq. (59)");
+    v.number("integral_max", s.integral_max, "m/s", above(0),
+             "bound of each component of the integral of Eq. (56)", Stage::bounded_integral);
+    v.require(s.p < s.q, "p", "p < q (the finite-time condition of Eq. (84))");
   }
+  void validate() const { validate_fields(*this, "AnftsmcParams"); }
   S rho() const { return S(p) / S(q); }
 };
 

@@ -27,6 +27,7 @@
 #include <cstddef>
 #include <limits>
 
+#include "imavm/param_schema.hpp"
 #include "imavm/scan.hpp"
 
 namespace imavm {
@@ -41,17 +42,22 @@ struct AnisotropicFieldParams {
   S reference_length = S(1.0);  ///< Boundary length that weighs as one point of Eq. (15) [m], > 0.
   S spacing_cap = S(0.1);       ///< Largest neighbour spacing counted as one surface [m], > 0.
 
-  void validate() const {
-    const char* o = "AnisotropicFieldParams";
-    check_positive(o, "eta", eta);
-    check_positive(o, "rho_0", rho_0, "m");
-    check_positive(o, "lambda_lat", lambda_lat);
-    check_range(o, "lambda_long", lambda_long, lambda_lat, std::numeric_limits<S>::infinity(), false, true,
-                "(must be >= lambda_lat)");
-    check_range(o, "d_floor", d_floor, S(0), rho_0, true, true, "m");
-    check_positive(o, "reference_length", reference_length, "m");
-    check_positive(o, "spacing_cap", spacing_cap, "m");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("eta", s.eta, "N m^2", above(0),
+             "eta, repulsion gain of Eq. (15) per reference_length of boundary (Table 1)");
+    v.number("rho_0", s.rho_0, "m", above(0), "rho_0, influence radius of Eqs. (15) and (21) (Table 1)");
+    v.number("lambda_long", s.lambda_long, "", above(0), "longitudinal sensitivity scaling of Eq. (13a)");
+    v.number("lambda_lat", s.lambda_lat, "", above(0), "lateral sensitivity scaling of Eq. (13a)");
+    v.number("d_floor", s.d_floor, "m", above(0), "smallest D_i used in Eq. (15): bounds the force");
+    v.number("reference_length", s.reference_length, "m", above(0),
+             "boundary length that weighs as one point of Eq. (15)");
+    v.number("spacing_cap", s.spacing_cap, "m", above(0), "largest neighbour spacing counted as one surface");
+    v.require(s.lambda_long >= s.lambda_lat, "lambda_long", "lambda_long >= lambda_lat");
+    v.require(s.d_floor < s.rho_0, "d_floor", "d_floor < rho_0");
   }
+  void validate() const { validate_fields(*this, "AnisotropicFieldParams"); }
 };
 
 /// One local minimum of D_i along the boundary order: a wall's or an object's nearest point. Where

@@ -3,6 +3,7 @@
 /// Dynamic authority arbitration, Eq. (38), and the leader reference of Eq. (39).
 
 #include "imavm/deadlock.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -15,17 +16,20 @@ struct ArbitrationParams {
   S k_alpha = S(0.5);    ///< k_alpha of Eq. (39), in [0, 1): at alpha = 1 the operator keeps
                          ///< (1 - k_alpha) of the vortex velocity.
 
-  void validate() const {
-    const char* o = "ArbitrationParams";
-    check_non_negative(o, "w1", w1);
-    check_non_negative(o, "w2", w2);
-    check_non_negative(o, "w3", w3);
-    if (std::abs(w1 + w2 + w3 - S(1)) > S(1e-6))
-      throw Error("ArbitrationParams.w1 + w2 + w3 = " + detail::to_str(w1 + w2 + w3) +
-                  " is out of range: allowed 1 (the weights of Eq. (38) must sum to one)");
-    check_non_negative(o, "tau_alpha", tau_alpha, "s");
-    check_range(o, "k_alpha", k_alpha, S(0), S(1), false, true);
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("w1", s.w1, "", at_least(0), "weight of Omega in Eq. (38)");
+    v.number("w2", s.w2, "", at_least(0), "weight of lambda_stagnation in Eq. (38)");
+    v.number("w3", s.w3, "", at_least(0), "weight of lambda_conflict in Eq. (38)");
+    v.number("tau_alpha", s.tau_alpha, "s", at_least(0),
+             "time constant of S_smooth, the first-order filter of Eq. (38)");
+    v.number("k_alpha", s.k_alpha, "", right_open(0, 1),
+             "k_alpha of Eq. (39): at alpha = 1 the operator keeps 1 - k_alpha of the vortex velocity");
+    v.require(std::abs(s.w1 + s.w2 + s.w3 - 1) <= 1e-6, "w3",
+              "w1 + w2 + w3 = 1 (the weights of Eq. (38) sum to one)");
   }
+  void validate() const { validate_fields(*this, "ArbitrationParams"); }
 };
 
 /// Eq. (38): alpha = S_smooth(w1 Omega + w2 lambda_stag + w3 lambda_conf); in ESCAPE alpha is held

@@ -18,6 +18,7 @@
 
 #include "imavm/common.hpp"
 #include "imavm/delay_line.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -36,14 +37,17 @@ struct ChannelParams {
   S jitter = S(0.0);     ///< Width of the uniform jitter added per read [s], >= 0.
   S loss = S(0.0);       ///< Probability that a sample is lost, in [0, 1].
 
-  void validate() const {
-    const char* o = "ChannelParams";
-    check_non_negative(o, "delay", delay, "s");
-    check_range(o, "amplitude", amplitude, S(0), delay, false, false);
-    check_positive(o, "period", period, "s");
-    check_non_negative(o, "jitter", jitter, "s");
-    check_range(o, "loss", loss, S(0), S(1), false, false);
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("delay", s.delay, "s", at_least(0), "T_0, the mean one-way delay");
+    v.number("amplitude", s.amplitude, "s", at_least(0), "A, amplitude of the slow variation");
+    v.number("period", s.period, "s", above(0), "P, period of the variation");
+    v.number("jitter", s.jitter, "s", at_least(0), "width of the uniform jitter added per read");
+    v.number("loss", s.loss, "", closed(0, 1), "probability that a sample is lost");
+    v.require(s.amplitude <= s.delay, "amplitude", "amplitude <= delay");
   }
+  void validate() const { validate_fields(*this, "ChannelParams"); }
   /// T(t) with the draw u.
   S delay_at(S t, S u) const { return channel_delay_at(delay, amplitude, period, jitter, t, u); }
   /// The longest delay the law can give [s].

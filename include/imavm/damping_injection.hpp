@@ -28,6 +28,7 @@
 #include <cstdint>
 
 #include "imavm/master_device.hpp"
+#include "imavm/param_schema.hpp"
 #include "imavm/time_domain_passivity.hpp"
 
 namespace imavm {
@@ -38,6 +39,8 @@ enum class PassivityControl : std::uint8_t {
   energy_tank = 1,  ///< Predictive tank: raise b, then scale F, so every tank stays >= 0.
   tdpa = 2,         ///< Ryu & Hannaford's reactive passivity observer and controller.
 };
+/// PassivityControl's values as parameter files spell them.
+inline constexpr const char* kPassivityControlNames[] = {"off", "energy_tank", "tdpa"};
 
 template <typename S = double>
 struct DampingInjectionParams {
@@ -62,17 +65,23 @@ struct DampingInjectionParams {
   /// P_diss = xdot^T (B_m + B_inj) xdot does: passive as long as the real B_m is not below the model's.
   bool credit_device_damping = false;
 
-  void validate() const {
-    const char* o = "DampingInjectionParams";
-    check_non_negative(o, "b_base", b_base, "N s/m");
-    check_non_negative(o, "gamma_T", gamma_T, "1/s");
-    check_non_negative(o, "force_scale", force_scale, "N");
-    check_positive(o, "b_max", b_max, "N s/m");
-    const auto c = static_cast<int>(passivity_control);
-    if (c < 0 || c > 2)
-      throw Error(std::string(o) + ".passivity_control = " + std::to_string(c) +
-                  " is out of range: allowed 0 (off), 1 (energy_tank) or 2 (tdpa)");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("b_base", s.b_base, "N s/m", at_least(0), "b_base of Eq. (47)");
+    v.number("gamma_T", s.gamma_T, "1/s", at_least(0),
+             "gamma of Eq. (47): B_inj doubles at a 1/gamma_T round trip");
+    v.choice("passivity_control", s.passivity_control, kPassivityControlNames,
+             "the passivity layer: off, the energy tank or Ryu and Hannaford's TDPA", Stage::passivity_layer);
+    v.number("b_max", s.b_max, "N s/m", above(0),
+             "upper bound of the total injected damping (also the TDPA's alpha_max)");
+    v.number("force_scale", s.force_scale, "N", at_least(0),
+             "the delay term of Eq. (47) in proportion to min(1, |F*| / force_scale) (0: as printed)",
+             Stage::force_scaled_damping);
+    v.flag("credit_device_damping", s.credit_device_damping,
+           "the energy tank counts the device's own damping B_m as dissipation", Stage::passivity_layer);
   }
+  void validate() const { validate_fields(*this, "DampingInjectionParams"); }
 };
 
 /// Eq. (47): the scalar of B_inj = b_inj I, with the force rendered |F*| = `force` [N] (the delay

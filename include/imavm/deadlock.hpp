@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "imavm/param_schema.hpp"
 #include "imavm/scan.hpp"
 
 namespace imavm {
@@ -42,27 +43,39 @@ struct DeadlockParams {
   S open_way_max_stagnation = S(0.7);    ///< ... while the robot moves: lambda_stag of Eq. (25) at
                                          ///< or below this, (0, 1] (1: whether or not it moves).
 
-  void validate() const {
-    const char* o = "DeadlockParams";
-    check_positive(o, "r_max", r_max, "m");
-    check_range(o, "omega_window", omega_window, S(0), S(2) * pi<S>() + S(1e-9), true, false, "rad");
-    check_range(o, "omega_saturation", omega_saturation, S(0), S(1), true, false);
-    check_positive(o, "t_w", t_w, "s");
-    check_positive(o, "epsilon", epsilon, "m");
-    check_positive(o, "k_s", k_s);
-    check_non_negative(o, "min_intent", min_intent, "m/s");
-    check_range(o, "d_th", d_th, S(0), S(1), true, true);
-    check_non_negative(o, "t_trig", t_trig, "s");
-    check_range(o, "d_exit", d_exit, S(0), d_th, false, false);
-    check_non_negative(o, "t_exit_hold", t_exit_hold, "s");
-    check_non_negative(o, "exit_distance", exit_distance, "m");
-    check_positive(o, "t_escape_max", t_escape_max, "s");
-    check_positive(o, "t_progress", t_progress, "s");
-    check_positive(o, "min_progress_path", min_progress_path, "m");
-    check_non_negative(o, "open_way_length", open_way_length, "m");
-    check_non_negative(o, "open_way_margin", open_way_margin, "m");
-    check_range(o, "open_way_max_stagnation", open_way_max_stagnation, S(0), S(1), true, false);
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("r_max", s.r_max, "m", above(0), "R_max of Eq. (23): obstacles beyond it do not count");
+    v.number("omega_window", s.omega_window, "rad", left_open(0, 2 * pi<double>() + 1e-9),
+             "perception window of Eq. (23) about the intended direction");
+    v.number("omega_saturation", s.omega_saturation, "", left_open(0, 1),
+             "sigma(.) of Eq. (23) reaches 1 at (R_max - d) / R_max = this");
+    v.number("t_w", s.t_w, "s", above(0), "T_w of Eq. (24)");
+    v.number("epsilon", s.epsilon, "m", above(0), "epsilon of Eq. (24)");
+    v.number("k_s", s.k_s, "", above(0), "k_s of Eq. (25): lambda_stag = exp(-k_s eta_motion)");
+    v.number("min_intent", s.min_intent, "m/s", at_least(0),
+             "commanded speed below which the operator is not asking: no conflict, no stagnation");
+    v.number("d_th", s.d_th, "", open(0, 1), "D_th of Eq. (32) (Table 1)");
+    v.number("t_trig", s.t_trig, "s", at_least(0), "T_trig of Eq. (32) (Table 1)");
+    v.number("d_exit", s.d_exit, "", closed(0, 1), "leave ESCAPE only once D_lock < d_exit ...");
+    v.number("t_exit_hold", s.t_exit_hold, "s", at_least(0), "... held for this long ...");
+    v.number("exit_distance", s.exit_distance, "m", at_least(0),
+             "... and this far from the entry point (Fig. 6's retreat)");
+    v.number("t_escape_max", s.t_escape_max, "s", above(0), "ESCAPE ends after this long in any case");
+    v.number("t_progress", s.t_progress, "s", above(0), "window of the net-progress index", Stage::progress);
+    v.number("min_progress_path", s.min_progress_path, "m", above(0),
+             "commanded path over the window below which the progress index is 0", Stage::progress);
+    v.number("open_way_length", s.open_way_length, "m", at_least(0),
+             "the progress index counts only while a return lies this far ahead along the intent (0: always)",
+             Stage::progress);
+    v.number("open_way_margin", s.open_way_margin, "m", at_least(0),
+             "... within half the width + safety.d_safe + this of its line", Stage::progress);
+    v.number("open_way_max_stagnation", s.open_way_max_stagnation, "", left_open(0, 1),
+             "... while lambda_stag of Eq. (25) is at or below this (1: moving or not)", Stage::progress);
+    v.require(s.d_exit <= s.d_th, "d_exit", "d_exit <= d_th");
   }
+  void validate() const { validate_fields(*this, "DeadlockParams"); }
 };
 
 /// sigma(.) of Eq. (23): the smoothstep 3u^2 - 2u^3 of u = clamp(x / x_sat, 0, 1): 0 at R_max, 1

@@ -25,6 +25,7 @@
 #include <cmath>
 
 #include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -44,16 +45,22 @@ struct ForceLeadParams {
   S period = S(0.05);  ///< The slave's control period Delta [s], > 0.
   S F_max = S(2.0);    ///< The slave's F_max of Eq. (44) [N], > 0.
 
-  void validate() const {
-    const char* o = "ForceLeadParams";
-    check_range(o, "share", share, S(0), S(1), false, false);
-    check_range(o, "target_smoothing", target_smoothing, S(0), S(1), true, false);
-    check_non_negative(o, "noise_weight", noise_weight, "");
-    check_range(o, "noise_smoothing", noise_smoothing, S(0), S(1), true, false);
-    check_range(o, "lambda", lambda, S(0), S(1), false, false);
-    check_positive(o, "period", period, "s");
-    check_positive(o, "F_max", F_max, "N");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("share", s.share, "", closed(0, 1),
+             "share of the sample's estimated age the force is led by (0: no lead)", Stage::force_lead);
+    v.number("target_smoothing", s.target_smoothing, "", left_open(0, 1),
+             "beta: weight of a new target in u_bar", Stage::force_lead);
+    v.number("noise_weight", s.noise_weight, "", at_least(0),
+             "c: weight of the target's noise against the gap (0: no shrink)", Stage::force_lead);
+    v.number("noise_smoothing", s.noise_smoothing, "", left_open(0, 1), "mu: weight of a new step in sigma^2",
+             Stage::force_lead);
+    v.internal("lambda", s.lambda, "", closed(0, 1), "the slave's lambda of Eq. (43), from haptic.lambda");
+    v.internal("period", s.period, "s", above(0), "the slave's control period, from rates.control");
+    v.internal("F_max", s.F_max, "N", above(0), "the slave's F_max of Eq. (44), from haptic.F_max");
   }
+  void validate() const { validate_fields(*this, "ForceLeadParams"); }
 };
 
 template <typename S = double>

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "imavm/param_schema.hpp"
 #include "imavm/scan.hpp"
 
 namespace imavm {
@@ -30,54 +31,72 @@ struct FormationParams {
   S sector_half_width = S(0.5236);          ///< Half width of each lateral sector [rad], in (0, pi/2].
   S max_speed = S(1.2);                     ///< Every robot's speed limit: |v_L| and v_raw [m/s], > 0.
   // The trail and trail_sight stages (leader_trail.hpp):
-  S trail_max_followers = S(8);  ///< Formations of more followers keep Eq. (16) (a file of many
-                                 ///< lengths must back out whole from a dead end), >= 0.
-  S trail_spacing = S(0.2);      ///< A trail point is kept every this much of the leader's travel [m], > 0.
-  S trail_erase = S(0.3);        ///< The leader back within this of its trail cuts the loop [m], > 0.
-  S trail_chord = S(0.5);      ///< Half chord of the trail's tangent [m], > 0: smooths the leader's chatter.
-  S trail_lookahead = S(1.0);  ///< A follower compresses / closes up for what the trail meets this far
-                               ///< ahead of its slot [m], >= 0.
-  S column_spacing = S(1.0);   ///< Arc length between robots in single file [m], > 0.
-  S trail_clearance = S(0.3);  ///< A slot is laid off the trail only as far as this clears the
-                               ///< obstacle points; a follower that cannot see its slot with this
-                               ///< clearance steers for the trail [m], > 0.
-  S ahead_distance = S(2.0);   ///< The passage ahead of the leader is measured this far along its
-                               ///< nominal motion (0: not at all) [m], >= 0.
-  S give_way_range = S(2.0);   ///< A follower this far or nearer ahead of the leader's nominal motion ...
-  S give_way_width = S(0.8);   ///< ... and this near its line gives way (moves on ahead) [m], > 0 both.
-  S accel_max = S(4.0);        ///< The slew_limit stage: a follower's command changes by at most
-                               ///< this [m/s^2] before its safety filter, > 0.
-  S give_way_ramp = S(0.2);    ///< Beyond the give-way zone's edges the rule fades out linearly
-                               ///< over this (“A follower's reference changes continuously”) [m], > 0.
-  S team_margin = S(0.1);      ///< Returns this near a teammate's footprint are its own, not an
-                               ///< obstacle's (“The robots are not obstacles of each other's scans”,
-                               ///< team_filter.hpp) [m], >= 0.
+  int trail_max_followers = 8;  ///< Formations of more followers keep Eq. (16) (a file of many
+                                ///< lengths must back out whole from a dead end), >= 0.
+  S trail_spacing = S(0.2);     ///< A trail point is kept every this much of the leader's travel [m], > 0.
+  S trail_erase = S(0.3);       ///< The leader back within this of its trail cuts the loop [m], > 0.
+  S trail_chord = S(0.5);       ///< Half chord of the trail's tangent [m], > 0: smooths the leader's chatter.
+  S trail_lookahead = S(1.0);   ///< A follower compresses / closes up for what the trail meets this far
+                                ///< ahead of its slot [m], >= 0.
+  S column_spacing = S(1.0);    ///< Arc length between robots in single file [m], > 0.
+  S trail_clearance = S(0.3);   ///< A slot is laid off the trail only as far as this clears the
+                                ///< obstacle points; a follower that cannot see its slot with this
+                                ///< clearance steers for the trail [m], > 0.
+  S ahead_distance = S(2.0);    ///< The passage ahead of the leader is measured this far along its
+                                ///< nominal motion (0: not at all) [m], >= 0.
+  S give_way_range = S(2.0);    ///< A follower this far or nearer ahead of the leader's nominal motion ...
+  S give_way_width = S(0.8);    ///< ... and this near its line gives way (moves on ahead) [m], > 0 both.
+  S accel_max = S(4.0);         ///< The slew_limit stage: a follower's command changes by at most
+                                ///< this [m/s^2] before its safety filter, > 0.
+  S give_way_ramp = S(0.2);     ///< Beyond the give-way zone's edges the rule fades out linearly
+                                ///< over this (“A follower's reference changes continuously”) [m], > 0.
+  S team_margin = S(0.1);       ///< Returns this near a teammate's footprint are its own, not an
+                                ///< obstacle's (“The robots are not obstacles of each other's scans”,
+                                ///< team_filter.hpp) [m], >= 0.
 
-  void validate() const {
-    const char* o = "FormationParams";
-    check_positive(o, "k_p", k_p, "1/s");
-    check_non_negative(o, "lambda_c", lambda_c, "1/N");
-    check_non_negative(o, "d_off", d_off, "m");
-    check_positive(o, "w_nom", w_nom, "m");
-    check_range(o, "sigma_min", sigma_min, S(0), S(1), true, false);
-    check_range(o, "beta", beta, S(0), S(1), true, false);
-    check_range(o, "sector_center", sector_center, S(0), pi<S>(), true, true, "rad");
-    check_range(o, "sector_half_width", sector_half_width, S(0), pi<S>() / S(2), true, false, "rad");
-    check_positive(o, "max_speed", max_speed, "m/s");
-    check_non_negative(o, "trail_max_followers", trail_max_followers);
-    check_positive(o, "trail_spacing", trail_spacing, "m");
-    check_positive(o, "trail_erase", trail_erase, "m");
-    check_positive(o, "trail_chord", trail_chord, "m");
-    check_non_negative(o, "trail_lookahead", trail_lookahead, "m");
-    check_positive(o, "column_spacing", column_spacing, "m");
-    check_positive(o, "trail_clearance", trail_clearance, "m");
-    check_non_negative(o, "ahead_distance", ahead_distance, "m");
-    check_positive(o, "give_way_range", give_way_range, "m");
-    check_positive(o, "give_way_width", give_way_width, "m");
-    check_positive(o, "give_way_ramp", give_way_ramp, "m");
-    check_positive(o, "accel_max", accel_max, "m/s^2");
-    check_non_negative(o, "team_margin", team_margin, "m");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("k_p", s.k_p, "1/s", above(0), "k_p of Eq. (18) (Table 2)");
+    v.number("lambda_c", s.lambda_c, "1/N", at_least(0), "lambda_c of Eq. (51)");
+    v.number("d_off", s.d_off, "m", at_least(0),
+             "d_off of Eq. (49): twice r_safe, so a compressed slot stays outside the safety boundary");
+    v.number("w_nom", s.w_nom, "m", above(0), "w_nom of Eq. (49) (Table 2)");
+    v.number("sigma_min", s.sigma_min, "", left_open(0, 1), "sigma_min of Eq. (49)");
+    v.number("beta", s.beta, "", left_open(0, 1), "beta of Eq. (50) per formation step");
+    v.number("sector_center", s.sector_center, "rad", open(0, pi<double>()),
+             "centre of the left sector of Eq. (48); the right one is its mirror");
+    v.number("sector_half_width", s.sector_half_width, "rad", left_open(0, pi<double>() / 2),
+             "half width of each lateral sector of Eq. (48)");
+    v.number("max_speed", s.max_speed, "m/s", above(0), "every robot's speed limit: |v_L| and v_raw");
+    v.number("trail_max_followers", s.trail_max_followers, "", closed(0, 1024),
+             "formations of more followers keep Eq. (16)'s slots", Stage::trail);
+    v.number("trail_spacing", s.trail_spacing, "m", above(0),
+             "a trail point is kept every this much of the leader's travel", Stage::trail);
+    v.number("trail_erase", s.trail_erase, "m", above(0),
+             "the leader back within this of its trail cuts the loop", Stage::trail);
+    v.number("trail_chord", s.trail_chord, "m", above(0),
+             "half chord of the trail's tangent: smooths the leader's chatter", Stage::trail);
+    v.number("trail_lookahead", s.trail_lookahead, "m", at_least(0),
+             "a follower compresses for what the trail meets this far ahead of its slot", Stage::trail);
+    v.number("column_spacing", s.column_spacing, "m", above(0), "arc length between robots in single file",
+             Stage::trail);
+    v.number("trail_clearance", s.trail_clearance, "m", above(0),
+             "a slot is laid off the trail only as far as this clears the obstacle points", Stage::trail);
+    v.number("ahead_distance", s.ahead_distance, "m", at_least(0),
+             "the passage ahead of the leader is measured this far along its nominal motion (0: not at all)");
+    v.number("give_way_range", s.give_way_range, "m", above(0),
+             "a follower this far or nearer ahead of the leader's nominal motion ...", Stage::give_way);
+    v.number("give_way_width", s.give_way_width, "m", above(0), "... and this near its line gives way",
+             Stage::give_way);
+    v.number("give_way_ramp", s.give_way_ramp, "m", above(0),
+             "beyond the give-way zone's edges the rule fades out over this", Stage::give_way);
+    v.number("accel_max", s.accel_max, "m/s^2", above(0),
+             "a follower's command changes by at most this before its safety filter", Stage::slew_limit);
+    v.number("team_margin", s.team_margin, "m", at_least(0),
+             "returns this near a teammate's footprint are its own, not an obstacle's", Stage::team_filter);
   }
+  void validate() const { validate_fields(*this, "FormationParams"); }
 };
 
 /// What the follower knows of the leader (over the formation network).

@@ -40,7 +40,8 @@ struct FormationControllerParams {
   /// Whether the followers hold slots along the leader's trail: the strategy has the trail stage
   /// and the formation has at most formation.trail_max_followers.
   bool trail_slots() const {
-    return leader.strategy.has(Stage::trail) && S(offsets.size()) <= leader.formation.trail_max_followers;
+    return leader.strategy.has(Stage::trail) &&
+           offsets.size() <= std::size_t(leader.formation.trail_max_followers);
   }
 
   /// A follower's Params before its offset and column place: `follower` with the leader's shared

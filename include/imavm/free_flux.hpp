@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include "imavm/param_schema.hpp"
 #include "imavm/scan.hpp"
 
 namespace imavm {
@@ -29,19 +30,29 @@ struct EscapeParams {
   S t_follow_max = S(30.0);    ///< ... or this long [s], > 0.
   S side_hold = S(4.0);        ///< After it, the detour side is held this long [s], >= 0.
 
-  void validate() const {
-    const char* o = "EscapeParams";
-    check_range(o, "window", window, S(0), S(2) * pi<S>(), true, false, "rad");
-    check_positive(o, "r_view", r_view, "m");
-    check_positive(o, "v_base", v_base, "m/s");
-    check_range(o, "eta_boost", eta_boost, S(1), S(10), false, false);
-    check_positive(o, "follow_distance", follow_distance, "m");
-    check_positive(o, "clear_range", clear_range, "m");
-    check_range(o, "clear_window", clear_window, S(0), pi<S>(), true, false, "rad");
-    check_non_negative(o, "pass_distance", pass_distance, "m");
-    check_positive(o, "t_follow_max", t_follow_max, "s");
-    check_non_negative(o, "side_hold", side_hold, "s");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("window", s.window, "rad", left_open(0, 2 * pi<double>()),
+             "angular width of the window 1_W of Eq. (33)");
+    v.number("r_view", s.r_view, "m", above(0), "R_view of Eq. (33)");
+    v.number("v_base", s.v_base, "m/s", above(0), "v_base of Eq. (36)");
+    v.number("eta_boost", s.eta_boost, "", closed(1, 10), "eta_boost of Eq. (36)");
+    v.number("follow_distance", s.follow_distance, "m", above(0),
+             "after the retreat, the boundary is followed at this D_min ...", Stage::boundary_follow);
+    v.number("clear_range", s.clear_range, "m", above(0),
+             "... until every beam within clear_window of the operator's direction reaches this far ...",
+             Stage::boundary_follow);
+    v.number("clear_window", s.clear_window, "rad", left_open(0, pi<double>()), "... (that window) ...",
+             Stage::boundary_follow);
+    v.number("pass_distance", s.pass_distance, "m", at_least(0),
+             "... and the robot is this far past its entry point along the operator's direction ...",
+             Stage::boundary_follow);
+    v.number("t_follow_max", s.t_follow_max, "s", above(0), "... or this long", Stage::boundary_follow);
+    v.number("side_hold", s.side_hold, "s", at_least(0), "after it the detour side is held this long",
+             Stage::boundary_follow);
   }
+  void validate() const { validate_fields(*this, "EscapeParams"); }
 };
 
 template <typename S = double>

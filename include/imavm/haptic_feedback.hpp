@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "imavm/deadlock.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -18,13 +19,15 @@ struct HapticFeedbackParams {
   S lambda = S(0.3);    ///< lambda of Eq. (43) per control step, in (0, 1].
   S F_max = S(2.0);     ///< F_max of Eq. (44) [N], > 0.
 
-  void validate() const {
-    const char* o = "HapticFeedbackParams";
-    check_non_negative(o, "K_h", K_h, "N");
-    check_non_negative(o, "k_guide", k_guide, "N");
-    check_range(o, "lambda", lambda, S(0), S(1), true, false);
-    check_positive(o, "F_max", F_max, "N");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("K_h", s.K_h, "N", at_least(0), "K_h of Eq. (41) (Table 1)");
+    v.number("k_guide", s.k_guide, "N", at_least(0), "k_guide of Eq. (42) (Table 1)");
+    v.number("lambda", s.lambda, "", left_open(0, 1), "lambda of Eq. (43) per control step");
+    v.number("F_max", s.F_max, "N", above(0), "F_max of Eq. (44)");
   }
+  void validate() const { validate_fields(*this, "HapticFeedbackParams"); }
 };
 
 /// Eq. (40): F_B = R_G^B(theta) F_W = R(theta)^T F_W.

@@ -28,6 +28,7 @@
 #include "imavm/model_haptic_device.hpp"
 #include "imavm/modulation.hpp"
 #include "imavm/obstacle_memory.hpp"
+#include "imavm/param_schema.hpp"
 #include "imavm/passivity_observer.hpp"
 #include "imavm/perception.hpp"
 #include "imavm/scan.hpp"

@@ -4,6 +4,7 @@
 /// integrated at the haptic rate (semi-implicit Euler).
 
 #include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -15,14 +16,17 @@ struct MasterDeviceParams {
   S b_y = S(0.5);               ///< Physical damping along y [N s/m], >= 0.
   S max_displacement = S(0.1);  ///< Workspace half-width [m], > 0: the stylus stops at the edge.
 
-  void validate() const {
-    const char* o = "MasterDeviceParams";
-    check_positive(o, "m_x", m_x, "kg");
-    check_positive(o, "m_y", m_y, "kg");
-    check_non_negative(o, "b_x", b_x, "N s/m");
-    check_non_negative(o, "b_y", b_y, "N s/m");
-    check_positive(o, "max_displacement", max_displacement, "m");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("m_x", s.m_x, "kg", above(0), "equivalent inertia along x (Eq. (10))");
+    v.number("m_y", s.m_y, "kg", above(0), "equivalent inertia along y (Eq. (10))");
+    v.number("b_x", s.b_x, "N s/m", at_least(0), "physical damping along x (Eq. (10))");
+    v.number("b_y", s.b_y, "N s/m", at_least(0), "physical damping along y (Eq. (10))");
+    v.number("max_displacement", s.max_displacement, "m", above(0),
+             "workspace half-width: the stylus stops at the edge");
   }
+  void validate() const { validate_fields(*this, "MasterDeviceParams"); }
   Mat2<S> M() const { return Vec2<S>(m_x, m_y).asDiagonal(); }
   Mat2<S> B() const { return Vec2<S>(b_x, b_y).asDiagonal(); }
 };

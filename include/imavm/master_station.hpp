@@ -17,6 +17,7 @@
 #include "imavm/force_lead.hpp"
 #include "imavm/haptic_device.hpp"
 #include "imavm/master_device.hpp"
+#include "imavm/param_schema.hpp"
 #include "imavm/passivity_observer.hpp"
 #include "imavm/smith_predictor.hpp"
 #include "imavm/teleop_mapping.hpp"
@@ -34,13 +35,20 @@ struct MasterStationParams {
   S fade_s = S(0.1);  ///< How long the environment force takes to fade out (and back in) when the
                       ///< feedback link is declared lost (and found) [s], > 0.
 
+  /// The leaves of this block (the sub-blocks declare their own).
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.internal("fade_s", s.fade_s, "s", above(0),
+               "how long the environment force fades out (and in) when the link is lost (found)");
+  }
   void validate() const {
     teleop.validate();
     device.validate();
     lead.validate();
     smith.validate();
     damping.validate();
-    check_positive("MasterStationParams", "fade_s", fade_s, "s");
+    validate_fields(*this, "MasterStationParams");
   }
 };
 

@@ -17,6 +17,7 @@
 #include <limits>
 
 #include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -34,19 +35,23 @@ struct MecanumParams {
   S max_wheel_torque = S(3.0);   ///< Wheel torque limit [N m], > 0.
   S footprint_radius = S(0.30);  ///< Radius of the circle enclosing the chassis [m], > 0.
 
-  void validate() const {
-    const char* o = "MecanumParams";
-    check_positive(o, "wheel_radius", wheel_radius, "m");
-    check_positive(o, "l_x", l_x, "m");
-    check_positive(o, "l_y", l_y, "m");
-    check_positive(o, "mass", mass, "kg");
-    check_positive(o, "inertia_z", inertia_z, "kg m^2");
-    check_non_negative(o, "damping_lin", damping_lin, "N s/m");
-    check_non_negative(o, "damping_yaw", damping_yaw, "N m s/rad");
-    check_positive(o, "max_wheel_speed", max_wheel_speed, "rad/s");
-    check_positive(o, "max_wheel_torque", max_wheel_torque, "N m");
-    check_positive(o, "footprint_radius", footprint_radius, "m");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("wheel_radius", s.wheel_radius, "m", above(0), "wheel radius r of Eq. (4)");
+    v.number("l_x", s.l_x, "m", above(0), "half wheelbase of Eq. (4)");
+    v.number("l_y", s.l_y, "m", above(0), "half track width of Eq. (4)");
+    v.number("mass", s.mass, "kg", above(0), "mass m of Eq. (5)");
+    v.number("inertia_z", s.inertia_z, "kg m^2", above(0), "yaw inertia I_z of Eq. (5)");
+    v.number("damping_lin", s.damping_lin, "N s/m", at_least(0),
+             "viscous damping along the body x and y axes");
+    v.number("damping_yaw", s.damping_yaw, "N m s/rad", at_least(0), "viscous yaw damping");
+    v.number("max_wheel_speed", s.max_wheel_speed, "rad/s", above(0), "wheel speed limit");
+    v.number("max_wheel_torque", s.max_wheel_torque, "N m", above(0), "wheel torque limit");
+    v.number("footprint_radius", s.footprint_radius, "m", above(0),
+             "radius of the circle enclosing the chassis");
   }
+  void validate() const { validate_fields(*this, "MecanumParams"); }
 };
 
 /// Eq. (2): R(theta), the full 3x3 rotation from body velocities to world rates.

@@ -32,6 +32,7 @@
 
 #include "imavm/anisotropic_field.hpp"
 #include "imavm/half_planes.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -60,19 +61,30 @@ struct ModulationParams {
                              ///< constrains the modulated velocity (modulated_velocity(): the
                              ///< speed towards it is cut in proportion to h_j / corner_band). > 0.
 
-  void validate() const {
-    const char* o = "ModulationParams";
-    check_positive(o, "rho_0", rho_0, "m");
-    check_range(o, "r_safe", r_safe, S(0), rho_0, false, true, "m (must be < rho_0)");
-    check_non_negative(o, "kappa_t", kappa_t);
-    check_range(o, "phi_max", phi_max, S(0), S(1.4), false, false, "rad");
-    check_range(o, "delta_hyst", delta_hyst, S(0), S(1), false, true);
-    check_non_negative(o, "intent_memory", intent_memory, "s");
-    check_positive(o, "corner_band", corner_band, "m");
-    if (initial_k_chi != 1 && initial_k_chi != -1)
-      throw Error("ModulationParams.initial_k_chi = " + std::to_string(initial_k_chi) +
-                  " is out of range: allowed -1 or 1");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.internal("rho_0", s.rho_0, "m", above(0), "M = I for D_min >= rho_0; set from field.rho_0");
+    v.number("r_safe", s.r_safe, "m", at_least(0), "safety radius: the boundary dS is D_min = r_safe");
+    v.number("kappa_t", s.kappa_t, "", at_least(0),
+             "tangential gain: lambda_t = 1 + kappa_t on the boundary (Eq. (21))");
+    v.number("phi_max", s.phi_max, "rad", closed(0, 1.4), "chiral tilt on the boundary (Eq. (20))");
+    v.number("delta_hyst", s.delta_hyst, "", right_open(0, 1),
+             "delta_hyst of Eq. (19) on the normalised command (Table 1)");
+    v.number("initial_k_chi", s.initial_k_chi, "", closed(-1, 1),
+             "k_chi before the operator first leans to a side");
+    v.number("intent_memory", s.intent_memory, "s", at_least(0),
+             "a lean given with no obstacle in range picks the side of the next one met within this long",
+             Stage::early_intent);
+    v.flag("tail_effect", s.tail_effect,
+           "damp the normal component also when moving away (Eq. (22) without the tail rule)");
+    v.number("corner_band", s.corner_band, "m", above(0),
+             "clearance beyond r_safe within which a second wall in range constrains the velocity (Theorem 2 "
+             "at corners)");
+    v.require(s.r_safe < s.rho_0, "r_safe", "r_safe < field.rho_0");
+    v.require(s.initial_k_chi != 0, "initial_k_chi", "initial_k_chi = -1 or 1");
   }
+  void validate() const { validate_fields(*this, "ModulationParams"); }
 };
 
 /// rho_0 is one symbol of Eqs. (15) and (21): the field acts where the modulation does. Throws

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
 #include "imavm/scan.hpp"
 
 namespace imavm {
@@ -35,14 +36,17 @@ struct ObstacleMemoryParams {
   S cell = S(0.1);   ///< One point is kept per square cell of this side [m], > 0.
   std::size_t capacity = 4096;  ///< Points held at most, >= 1 (further ones are not kept).
 
-  void validate() const {
-    const char* o = "ObstacleMemoryParams";
-    check_non_negative(o, "time", time, "s");
-    check_positive(o, "cell", cell, "m");
-    if (capacity == 0 || capacity > (std::size_t(1) << 30))
-      throw Error("ObstacleMemoryParams.capacity = " + std::to_string(capacity) +
-                  " is out of range: allowed [1, 2^30]");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("time", s.time, "s", at_least(0),
+             "a point not seen again for this long is forgotten (0: no memory)", Stage::obstacle_memory);
+    v.number("cell", s.cell, "m", above(0), "one point is kept per square cell of this side",
+             Stage::obstacle_memory);
+    v.number("capacity", s.capacity, "", closed(1, double(std::size_t(1) << 30)),
+             "points held at most (further ones are not kept)", Stage::obstacle_memory);
   }
+  void validate() const { validate_fields(*this, "ObstacleMemoryParams"); }
 };
 
 template <typename S = double>

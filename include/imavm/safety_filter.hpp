@@ -48,6 +48,7 @@
 
 #include "imavm/common.hpp"
 #include "imavm/half_planes.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -61,21 +62,27 @@ struct SafetyFilterParams {
   int sectors = 12;   ///< Direction sectors, one constraint each, in [4, kMaxSectors].
   int max_extra = 8;  ///< Further constraints added after the check over all points, [0, 12].
 
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("d_safe", s.d_safe, "m", at_least(0),
+             "margin kept between the footprint and every obstacle point", Stage::safety_filter);
+    v.number("gamma", s.gamma, "1/s", above(0), "CBF rate, gamma dt <= 1", Stage::safety_filter);
+    v.internal("half_length", s.half_length, "m", above(0),
+               "footprint half extent along the body x axis, from the URDF");
+    v.internal("half_width", s.half_width, "m", above(0),
+               "footprint half extent along the body y axis, from the URDF");
+    v.number("sectors", s.sectors, "", closed(4, kMaxSectors), "direction sectors, one constraint each",
+             Stage::safety_filter);
+    v.number("max_extra", s.max_extra, "", closed(0, 12),
+             "further constraints added after the check over all points", Stage::safety_filter);
+  }
+  /// The fields, and gamma dt <= 1 at the control period dt.
   void validate(S dt) const {
-    const char* o = "SafetyFilterParams";
-    check_non_negative(o, "d_safe", d_safe, "m");
-    check_positive(o, "gamma", gamma, "1/s");
+    validate_fields(*this, "SafetyFilterParams");
     if (gamma * dt > S(1) + S(1e-12))
       throw Error("SafetyFilterParams.gamma = " + std::to_string(gamma) +
                   " is out of range: allowed (0, 1/dt] = (0, " + std::to_string(S(1) / dt) + "] 1/s");
-    check_positive(o, "half_length", half_length, "m");
-    check_positive(o, "half_width", half_width, "m");
-    if (sectors < 4 || sectors > kMaxSectors)
-      throw Error("SafetyFilterParams.sectors = " + std::to_string(sectors) +
-                  " is out of range: allowed [4, " + std::to_string(kMaxSectors) + "]");
-    if (max_extra < 0 || max_extra > 12)
-      throw Error("SafetyFilterParams.max_extra = " + std::to_string(max_extra) +
-                  " is out of range: allowed [0, 12]");
   }
 };
 

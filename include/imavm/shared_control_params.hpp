@@ -47,16 +47,25 @@ struct SharedControlParams {
     return t;
   }
 
+  /// The leaves of this block (the sub-blocks declare their own).
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("k_apf", s.k_apf, "m/s", at_least(0), "the apf baseline's velocity per unit repulsion");
+    v.internal("dt", s.dt, "s", above(0), "control period, from rates.control");
+    v.internal("max_beams", s.max_beams, "", above(0), "largest scan accepted");
+    v.internal("max_points", s.max_points, "", above(0), "capacity of the augmented point set");
+  }
+
   /// The shared blocks as a part of `owner`'s Params (named in the errors).
   void validate_shared(const char* owner) const {
+    validate_fields(static_cast<const SharedControlParams&>(*this), owner);
     field.validate();
     linking.validate();
     modulation.validate();
     check_one_rho_0(owner, field, modulation);
     formation.validate();
-    check_positive(owner, "dt", dt, "s");
     safety.validate(dt);
-    check_non_negative(owner, "k_apf", k_apf, "m/s");
     check_capacity(owner, max_beams, max_points);
   }
 };

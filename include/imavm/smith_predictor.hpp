@@ -22,6 +22,7 @@
 
 #include "imavm/deadlock.hpp"
 #include "imavm/master_device.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -44,12 +45,16 @@ struct SmithPredictorParams {
     return p;
   }
 
-  void validate() const {
-    const char* o = "SmithPredictorParams";
-    check_non_negative(o, "k_assist", k_assist, "N s/m");
-    check_non_negative(o, "k_escape", k_escape, "N s/m");
-    check_positive(o, "max_rtt", max_rtt, "s");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("k_assist", s.k_assist, "N s/m", at_least(0),
+             "K of Eq. (45) in ASSIST; 0 with the force_lead stage");
+    v.number("k_escape", s.k_escape, "N s/m", at_least(0),
+             "K of Eq. (45) in ESCAPE; 0 with the force_lead stage");
+    v.number("max_rtt", s.max_rtt, "s", above(0), "longest round trip the predictor's ring covers");
   }
+  void validate() const { validate_fields(*this, "SmithPredictorParams"); }
 };
 
 template <typename S = double>

@@ -13,6 +13,7 @@
 #include <cmath>
 
 #include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -29,16 +30,19 @@ struct TeleopMappingParams {
   S gamma_y = S(10.0);
   S max_speed = S(1.0);  ///< Saturation of |v_s| [m/s], > 0 (keeps the direction).
 
-  void validate() const {
-    const char* o = "TeleopMappingParams";
-    check_positive(o, "l_1", l_1, "m");
-    check_positive(o, "l_2", l_2, "m");
-    check_non_negative(o, "dead_zone_waist", dead_zone_waist, "rad");
-    check_non_negative(o, "dead_zone_shoulder", dead_zone_shoulder, "rad");
-    check_positive(o, "gamma_x", gamma_x, "1/s");
-    check_positive(o, "gamma_y", gamma_y, "1/s");
-    check_positive(o, "max_speed", max_speed, "m/s");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("l_1", s.l_1, "m", above(0), "waist lever arm of Eq. (8)");
+    v.number("l_2", s.l_2, "m", above(0), "shoulder lever arm of Eq. (8)");
+    v.number("dead_zone_waist", s.dead_zone_waist, "rad", at_least(0), "delta_w of Eq. (7)");
+    v.number("dead_zone_shoulder", s.dead_zone_shoulder, "rad", at_least(0), "delta_s of Eq. (7)");
+    v.number("gamma_x", s.gamma_x, "1/s", above(0),
+             "Gamma of Eq. (11), x: stylus displacement to slave velocity");
+    v.number("gamma_y", s.gamma_y, "1/s", above(0), "Gamma of Eq. (11), y");
+    v.number("max_speed", s.max_speed, "m/s", above(0), "saturation of |v_s| (keeps the direction)");
   }
+  void validate() const { validate_fields(*this, "TeleopMappingParams"); }
 };
 
 /// Eq. (7): phi(q, delta) = q - sgn(q) delta if |q| > delta, else 0.

@@ -21,6 +21,7 @@
 #include <cmath>
 
 #include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -29,11 +30,13 @@ struct TimeDomainPassivityParams {
   S alpha_max = S(20.0);  ///< Largest PC damping [N s/m], > 0 (what the device can render).
   S v_min = S(1e-4);      ///< Speed below which the PC does not act [m/s], > 0.
 
-  void validate() const {
-    const char* o = "TimeDomainPassivityParams";
-    check_positive(o, "alpha_max", alpha_max, "N s/m");
-    check_positive(o, "v_min", v_min, "m/s");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("alpha_max", s.alpha_max, "N s/m", above(0), "largest PC damping (what the device can render)");
+    v.number("v_min", s.v_min, "m/s", above(0), "speed below which the PC does not act");
   }
+  void validate() const { validate_fields(*this, "TimeDomainPassivityParams"); }
 };
 
 template <typename S = double>

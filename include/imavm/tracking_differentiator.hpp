@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
 
 namespace imavm {
 
@@ -18,11 +19,14 @@ struct TrackingDifferentiatorParams {
                    ///< filter assumes it; at 4 a reversal of 1.4 m/s took 1.2 s and 0.6 m).
   S h0 = S(0.01);  ///< Filter factor [s], >= the step h; larger smooths more. > 0.
 
-  void validate() const {
-    const char* o = "TrackingDifferentiatorParams";
-    check_positive(o, "r", r);
-    check_positive(o, "h0", h0, "s");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("r", s.r, "m/s^2", above(0),
+             "speed factor: the largest |d x2/dt| of the tracking differentiator");
+    v.number("h0", s.h0, "s", above(0), "filter factor, >= the step; larger smooths more");
   }
+  void validate() const { validate_fields(*this, "TrackingDifferentiatorParams"); }
 };
 
 /// Han's time-optimal synthesis function fhan(x1, x2, r, h).

@@ -10,6 +10,7 @@
 /// boundary-layer dynamics (gain (delta^ + eta) / Phi) are far below the Nyquist limit.
 
 #include "imavm/anftsmc.hpp"
+#include "imavm/param_schema.hpp"
 #include "imavm/tracking_differentiator.hpp"
 
 namespace imavm {
@@ -21,11 +22,18 @@ struct VelocityTrackerParams {
   S k_yaw = S(2.0);  ///< Yaw hold gain: omega_ref = k_yaw wrap(theta_ref - theta) [1/s], >= 0.
   S dt = S(0.001);   ///< Torque loop period [s], > 0.
 
+  /// The leaves of this block (anftsmc and td declare their own).
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("k_yaw", s.k_yaw, "1/s", at_least(0),
+             "yaw hold gain: omega_ref = k_yaw wrap(theta_ref - theta)");
+    v.internal("dt", s.dt, "s", above(0), "torque loop period, from rates.physics");
+  }
   void validate() const {
     anftsmc.validate();
     td.validate();
-    check_non_negative("VelocityTrackerParams", "k_yaw", k_yaw, "1/s");
-    check_positive("VelocityTrackerParams", "dt", dt, "s");
+    validate_fields(*this, "VelocityTrackerParams");
   }
 };
 

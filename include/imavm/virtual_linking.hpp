@@ -28,6 +28,7 @@
 #include <utility>
 #include <vector>
 
+#include "imavm/param_schema.hpp"
 #include "imavm/scan.hpp"
 
 namespace imavm {
@@ -44,14 +45,23 @@ struct VirtualLinkingParams {
   S pocket_depth = S(0.3);          ///< Range jump that opens a pocket [m], > 0.
   std::size_t max_lookahead = 200;  ///< Points scanned for a pocket's far side.
 
-  void validate() const {
-    const char* o = "VirtualLinkingParams";
-    check_positive(o, "w_safe", w_safe, "m");
-    check_range(o, "delta_res", delta_res, S(0), w_safe, true, false, "m");
-    check_range(o, "min_spacing", min_spacing, S(0), delta_res, false, false, "m");
-    check_non_negative(o, "pocket_width", pocket_width, "m");
-    check_positive(o, "pocket_depth", pocket_depth, "m");
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("w_safe", s.w_safe, "m", above(0), "W_safe of Eq. (14): gaps narrower than this are closed");
+    v.number("delta_res", s.delta_res, "m", above(0), "delta_res of Eq. (14): spacing of the virtual points");
+    v.number("min_spacing", s.min_spacing, "m", at_least(0),
+             "returns closer than this to the previous point are merged");
+    v.number("pocket_width", s.pocket_width, "m", at_least(0),
+             "pockets with a mouth narrower than this are closed", Stage::pocket_closing);
+    v.number("pocket_depth", s.pocket_depth, "m", above(0), "range jump that opens a pocket",
+             Stage::pocket_closing);
+    v.number("max_lookahead", s.max_lookahead, "", closed(1, 1e6), "points scanned for a pocket's far side",
+             Stage::pocket_closing);
+    v.require(s.delta_res <= s.w_safe, "delta_res", "delta_res <= w_safe");
+    v.require(s.min_spacing <= s.delta_res, "min_spacing", "min_spacing <= delta_res");
   }
+  void validate() const { validate_fields(*this, "VirtualLinkingParams"); }
 };
 
 /// Per-point working arrays of link_points (allocated once by the caller, so that the real-time
