@@ -21,9 +21,10 @@
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
 #include "imavm/channel.hpp"
+#include "imavm/teleop/loop.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/master_station.hpp"
-#include "imavm_sim/teleop_loop.hpp"
+#include "imavm_sim/slave_station.hpp"
 
 namespace {
 
@@ -396,7 +397,8 @@ int main(int argc, char** argv) {
     DdsMasterTransport transport(link, master, sc, o, timer, cap);
     timer.start();
     TeleopClock clock(timer, false);
-    sim::run_teleop({nullptr, &master, sc.leader_pose}, transport, clock, std::numeric_limits<long>::max());
+    imavm::run_teleop(imavm::TeleopStations<sim::SlaveStation, sim::MasterStation>{nullptr, &master},
+                      transport, clock, std::numeric_limits<long>::max());
     transport.send_bye();
 
     const LoopStats ls = timer.stats();

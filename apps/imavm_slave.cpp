@@ -13,9 +13,10 @@
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
 #include "imavm/channel.hpp"
+#include "imavm/teleop/loop.hpp"
 #include "imavm_sim/input_error.hpp"
+#include "imavm_sim/master_station.hpp"
 #include "imavm_sim/slave_station.hpp"
-#include "imavm_sim/teleop_loop.hpp"
 
 namespace {
 
@@ -276,8 +277,9 @@ int main(int argc, char** argv) {
     timer.start();
     DdsSlaveTransport transport(link, *slave, sc, o, first, first_arrival, timer);
     TeleopClock clock(timer, true);
-    const sim::TeleopRecord rec =
-        sim::run_teleop({slave.get(), nullptr, sc.leader_pose}, transport, clock, slave->steps());
+    const imavm::TeleopRecord rec =
+        imavm::run_teleop(imavm::TeleopStations<sim::SlaveStation, sim::MasterStation>{slave.get(), nullptr},
+                          transport, clock, slave->steps());
     const bool interrupted = g_stop.load();
     // the run is over: say so, then write
     transport.send_finished(rec.t_end);

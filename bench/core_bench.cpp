@@ -88,11 +88,11 @@ void BM_MasterHapticStep(benchmark::State& st) {
   MasterStation<double> master(MasterStationParams<double>{}, device, 1e-3, 0.2);
   MasterFeedback<double> fb;
   fb.F = V2(-0.3, 0.05);
-  master.step(0.0, pose(0, 0), &fb);
+  master.step(0.0, &fb);
   double t = 0;
   for (auto _ : st) {
     t += 1e-3;
-    auto v = master.step(t, pose(0, 0), nullptr);
+    auto v = master.step(t, nullptr);
     benchmark::DoNotOptimize(v);
   }
 }

@@ -107,7 +107,7 @@ class HandDevice final : public HapticDevice {
  public:
   HandDevice(const HandModel& hand, const MasterDeviceParams<double>& m) : hand_(hand), dev_(m) {}
   const char* name() const override { return "hand model"; }
-  DeviceSample read(double t, const Pose2<double>&) override {
+  DeviceSample read(double t) override {
     DeviceSample s;
     s.x = dev_.x();
     s.xdot = dev_.xdot();
@@ -196,7 +196,7 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
     // a feedback sample enters the master once, when it arrives (as in imavm_sim and imavm_master)
     const Feedback& fb = backward.receive(t);
     const Feedback* arrived = backward.fresh() ? &fb : nullptr;
-    const V2 v_s = master.step(t, Pose2<double>{}, arrived);
+    const V2 v_s = master.step(t, arrived);
     Command cmd;
     cmd.v_s = v_s;
     cmd.stamp = t;

@@ -6,10 +6,10 @@
 #include <random>
 
 #include "imavm/channel.hpp"
+#include "imavm/teleop/loop.hpp"
 #include "imavm_sim/json_out.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/slave_station.hpp"
-#include "imavm_sim/teleop_loop.hpp"
 
 namespace imavm::sim {
 
@@ -158,8 +158,9 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
   VirtualDevice device(sc, sp);
   MasterStation master(master_station_params(sp), device, slave.dt(), sc.forward_delay + sc.backward_delay);
   InProcessTransport transport(sc, slave.dt(), slave.control_ratio(), device, master, opt, slave.steps());
-  SimulatedClock clock{slave.dt()};
-  const TeleopRecord rec = run_teleop({&slave, &master, sc.leader_pose}, transport, clock, slave.steps());
+  imavm::SimulatedClock clock{slave.dt()};
+  const imavm::TeleopRecord rec = imavm::run_teleop(
+      imavm::TeleopStations<SlaveStation, MasterStation>{&slave, &master}, transport, clock, slave.steps());
   if (opt.progress) opt.progress(1.0);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return slave.finish(wall, rec.operator_lateral_effort, rec.min_passivity_margin);

@@ -21,6 +21,7 @@ add_executable(imavm_core_tests
   leader_trail_test.cpp
   obstacle_memory_test.cpp
   param_schema_test.cpp
+  robot_station_test.cpp
   team_filter_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp

@@ -130,10 +130,78 @@ TEST(Allocation, FormationControllerMasterStationAndChannelDoNotAllocate) {
     }
     for (std::size_t i = 0; i < 3; ++i) formation.step_torque(i, Vec3<double>(0, 0, 0), vels[i]);
     const MasterFeedback<double>& fb = backward.receive(t);
-    forward.send(t, master.step(t, poses[0], backward.has_sample() ? &fb : nullptr));
+    forward.send(t, master.step(t, backward.has_sample() ? &fb : nullptr));
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_TRUE(is_ok(formation.status())) << to_string(formation.status());
+}
+
+/// Robots that replay the U-trap's scans while the leader advances (wheel-torque actuation, so
+/// the station's inner loop runs too).
+class ReplayRobots final : public FormationRobots<double> {
+ public:
+  explicit ReplayRobots(const std::vector<Scan>& scans) : scans_(scans) {}
+  std::size_t size() const override { return 3; }
+  Actuation actuation() const override { return Actuation::wheel_torque; }
+  bool sense(double, ScanView<double>* scans, Pose2<double>* poses, Vec3<double>* velocities) override {
+    for (std::size_t i = 0; i < 3; ++i) {
+      scans[i] = scans_[(k_ + i) % scans_.size()].view();
+      velocities[i] = Vec3<double>(0.1, 0, 0);
+    }
+    poses[0] = pose(0.05 * double(k_ % 20), 0.0);
+    poses[1] = pose(-1, 0.8);
+    poses[2] = pose(-1, -0.8);
+    ++k_;
+    return k_ % 40 != 39;  // a reading missing now and then
+  }
+  void apply_velocity(std::size_t, const V2&) override {}
+  void joint_state(std::size_t, Vec3<double>& q, Vec3<double>& qdot) override {
+    q.setZero();
+    qdot = Vec3<double>(0.1, 0, 0);
+  }
+  void apply_torque(std::size_t, const Vec4<double>& tau) override { sum_ += tau.sum(); }
+
+ private:
+  const std::vector<Scan>& scans_;
+  std::size_t k_ = 0;
+  double sum_ = 0;
+};
+
+/// A zero-delay link in memory for run_teleop.
+struct LoopbackLink {
+  SlaveCommand<double> cmd;
+  MasterFeedback<double> fb;
+  bool have_cmd = false, fresh = false;
+  bool poll(long, double) { return true; }
+  const MasterFeedback<double>* feedback(double) { return fresh ? (fresh = false, &fb) : nullptr; }
+  void send_command(long, double, const SlaveCommand<double>& c) { cmd = c, have_cmd = true; }
+  const SlaveCommand<double>* command(double) { return have_cmd ? &cmd : nullptr; }
+  void send_feedback(long, double, const MasterFeedback<double>& f) { fb = f, fresh = true; }
+  void idle(long, double) {}
+};
+
+// The library's tick loop with its robot station and master station: no allocation per tick.
+TEST(Allocation, TeleopLoopWithTheRobotStationDoesNotAllocate) {
+  const World trap = World::u_trap(2.0, 0.8, 2.0);
+  std::vector<Scan> scans;
+  for (int i = 0; i < 20; ++i) scans.push_back(make_scan(trap, pose(0.05 * i, 0.0)));
+  ReplayRobots robots(scans);
+  RobotStationParams<double> rp;
+  rp.formation.offsets = {V2(-1.0, 0.8), V2(-1.0, -0.8)};
+  rp.control_ratio = 50;
+  rp.duration = 3.0;
+  RobotStation<double> slave(rp, robots);
+  ModelHapticDevice<double> device;
+  device.set_hand_force(V2(0.5, 0.0));
+  MasterStation<double> master(MasterStationParams<double>{}, device, slave.dt(), 0.1);
+  LoopbackLink link;
+  SimulatedClock clock{slave.dt()};
+  const TeleopStations<RobotStation<double>, MasterStation<double>> st{&slave, &master};
+  run_teleop(st, link, clock, 100);  // the first steps (reset) outside the count
+  const long before = g_allocations.load();
+  const TeleopRecord rec = run_teleop(st, link, clock, 3000);
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(rec.ticks, 3000);
 }
 
 }  // namespace

@@ -24,7 +24,7 @@ JoystickDevice::~JoystickDevice() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-sim::DeviceSample JoystickDevice::read(double t, const Pose2<double>&) {
+sim::DeviceSample JoystickDevice::read(double t) {
   js_event e{};
   while (fd_ >= 0) {
     const ssize_t n = ::read(fd_, &e, sizeof e);

@@ -30,7 +30,7 @@ class JoystickDevice final : public sim::HapticDevice {
   JoystickDevice& operator=(const JoystickDevice&) = delete;
 
   const char* name() const override { return "joystick"; }
-  sim::DeviceSample read(double t, const Pose2<double>& leader) override;
+  sim::DeviceSample read(double t) override;
   void command(const sim::V2& F, const sim::V2& b, double dt) override;
   sim::V2 position() const override { return x_; }
   sim::V2 velocity() const override { return xdot_; }

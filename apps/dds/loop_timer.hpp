@@ -75,7 +75,7 @@ class LoopTimer {
   PeriodStats stats_;
 };
 
-/// A LoopTimer as the teleoperation loop's clock (run_teleop, sim/imavm_sim/teleop_loop.hpp).
+/// A LoopTimer as the teleoperation loop's clock (run_teleop, imavm/teleop/loop.hpp).
 /// `simulated`: tick k is at k periods (a simulation paced to the wall clock: its time never jumps,
 /// a late tick is caught up); otherwise tick k is at the seconds since start() (a haptic loop on the
 /// wall clock).

@@ -7,6 +7,7 @@
 /// operator holding the impedance model of Eq. (10).
 
 #include "imavm/common.hpp"
+#include "imavm/teleop/link.hpp"
 
 namespace imavm {
 
@@ -24,9 +25,11 @@ class HapticDevice {
  public:
   virtual ~HapticDevice() = default;
   virtual const char* name() const = 0;
-  /// Samples the device at time t [s]; `leader` is the latest leader pose that reached the master
-  /// (a simulated operator steers by it; hardware ignores it). Called once per haptic tick.
-  virtual DeviceSample<S> read(S t, const Pose2<S>& leader) = 0;
+  /// Samples the device at time t [s]. Called once per haptic tick.
+  virtual DeviceSample<S> read(S t) = 0;
+  /// What reached the master of the remote site, when a feedback arrives (before that tick's
+  /// read()). Hardware ignores it; a simulated operator steers by its leader pose.
+  virtual void observe(const MasterFeedback<S>&) {}
   /// Renders the force F [N] with the injected damping b [N s/m] per axis for the next dt [s].
   virtual void command(const Vec2<S>& F, const Vec2<S>& b, S dt) = 0;
   /// Displacement and velocity after the last command().

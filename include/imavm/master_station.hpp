@@ -20,6 +20,7 @@
 #include "imavm/param_schema.hpp"
 #include "imavm/passivity_observer.hpp"
 #include "imavm/smith_predictor.hpp"
+#include "imavm/teleop/link.hpp"
 #include "imavm/teleop_mapping.hpp"
 
 namespace imavm {
@@ -52,26 +53,6 @@ struct MasterStationParams {
   }
 };
 
-/// Slave -> master: what the master needs of the environment feedback.
-template <typename S = double>
-struct MasterFeedback {
-  Vec2<S> F = Vec2<S>::Zero();  ///< F_final of Eq. (44), leader body frame [N].
-  /// The target the slave's low-pass of Eq. (43) was converging to at that step (F_avoid + F_guide,
-  /// leader body frame) [N]; not finite: unknown (F_recv is not led, “The master leads the received force”).
-  Vec2<S> F_target = Vec2<S>::Constant(std::numeric_limits<S>::quiet_NaN());
-  Mode mode = Mode::assist;
-  S echo_stamp = S(-1);  ///< Stamp of the command the slave used, on the master's clock [s]; < 0: none.
-};
-
-/// Master -> slave, with the command: what the master measured, for the slave's log.
-template <typename S = double>
-struct MasterTelemetry {
-  Vec2<S> intent = Vec2<S>::Zero();  ///< Operator intent, body frame [m/s].
-  Vec2<S> f_m = Vec2<S>::Zero();     ///< Force on the operator's hand [N].
-  S rtt = S(0);                      ///< Round-trip delay the master uses [s].
-  S passivity_margin = S(0);         ///< The passivity observer's margin [J].
-};
-
 template <typename S = double>
 class MasterStation {
  public:
@@ -89,11 +70,12 @@ class MasterStation {
     tel_.rtt = rtt0;
   }
 
-  /// One haptic tick at time t [s] (the master's clock). `leader`: the newest leader pose that
-  /// reached the master. `fb`: the feedback that arrived since the last tick, or nullptr. Returns
-  /// the command v_s of Eq. (8) to send.
-  Vec2<S> step(S t, const Pose2<S>& leader, const MasterFeedback<S>* fb) {
-    sample_ = device_.read(t, leader);
+  /// One haptic tick at time t [s] (the master's clock). `fb`: the feedback that arrived since
+  /// the last tick, or nullptr; the device observe()s it before it is read. Returns the command
+  /// v_s of Eq. (8) to send.
+  Vec2<S> step(S t, const MasterFeedback<S>* fb) {
+    if (fb) device_.observe(*fb);
+    sample_ = device_.read(t);
     const DeviceSample<S>& s = sample_;
     if (fb) {
       fb_ = *fb;

@@ -19,7 +19,7 @@ class ModelHapticDevice final : public HapticDevice<S> {
   void set_hand_force(const Vec2<S>& f_h) { f_h_ = f_h; }
 
   const char* name() const override { return "model"; }
-  DeviceSample<S> read(S, const Pose2<S>&) override {
+  DeviceSample<S> read(S) override {
     DeviceSample<S> s;
     s.x = device_.x();
     s.xdot = device_.xdot();

@@ -33,16 +33,16 @@
 
 namespace imavm {
 
-/// The values a number may take: an interval, each end open or closed (an infinite end is open).
+/// The values a number may take: an interval, each end open or closed.
 struct Bounds {
   double lo = -std::numeric_limits<double>::infinity();
   double hi = std::numeric_limits<double>::infinity();
   bool lo_open = true;
   bool hi_open = true;
 
+  /// NaN is never inside; an infinity only at a closed infinite end.
   constexpr bool contains(double x) const {
-    return x == x && (lo_open ? x > lo : x >= lo) && (hi_open ? x < hi : x <= hi) &&
-           x != std::numeric_limits<double>::infinity() && x != -std::numeric_limits<double>::infinity();
+    return x == x && (lo_open ? x > lo : x >= lo) && (hi_open ? x < hi : x <= hi);
   }
   /// "(0, inf)", "[0, 1]", ...
   std::string text() const {

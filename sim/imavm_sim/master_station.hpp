@@ -40,12 +40,15 @@ class OperatorModel {
 };
 
 /// The scenario's operator holding a simulated device of the impedance model (10): the hand is a
-/// spring-damper pulling the handle to the displacement that maps to the intent.
+/// spring-damper pulling the handle to the displacement that maps to the intent. The operator
+/// steers by the leader pose of the last feedback that reached the master (the scenario's start
+/// before the first).
 class VirtualDevice final : public HapticDevice {
  public:
   VirtualDevice(const Scenario& sc, const SimParams& sp);
   const char* name() const override { return "virtual"; }
-  DeviceSample read(double t, const Pose2<double>& leader) override;
+  DeviceSample read(double t) override;
+  void observe(const Feedback& fb) override;
   void command(const V2& F, const V2& b, double dt) override;
   V2 position() const override { return device_.x(); }
   V2 velocity() const override { return device_.xdot(); }
@@ -57,6 +60,7 @@ class VirtualDevice final : public HapticDevice {
   TeleopMapping<double> mapping_;
   MasterDevice<double> device_;
   V2 f_h_ = V2::Zero();
+  Pose2<double> leader_seen_;
 };
 
 }  // namespace imavm::sim

@@ -715,20 +715,19 @@ TEST(Joystick, AxisEventsMoveTheHandle) {
     e.value = value;
     ASSERT_EQ(::write(wfd, &e, sizeof e), ssize_t(sizeof e));
   };
-  imavm::Pose2<double> leader{};
   send(1, -32767);  // stick fully up
   send(0, 16384);   // half right
-  auto s = js.read(0.0, leader);
+  auto s = js.read(0.0);
   EXPECT_NEAR(s.x.x(), 0.05, 1e-9);
   EXPECT_NEAR(s.x.y(), -0.025, 1e-5);
   send(1, 1000);  // inside the 5 % dead zone
-  s = js.read(0.001, leader);
+  s = js.read(0.001);
   EXPECT_EQ(s.x.x(), 0.0);
   EXPECT_LT(s.xdot.x(), 0.0);  // the handle moved back
   js.command(imavm::sim::V2(1.0, 0.0), imavm::sim::V2::Zero(), 1e-3);
   EXPECT_EQ(js.force().x(), 1.0);  // recorded, not rendered
   ::close(wfd);                    // unplugged
-  s = js.read(0.002, leader);
+  s = js.read(0.002);
   EXPECT_FALSE(js.connected());
   EXPECT_EQ(s.x.norm(), 0.0);
 }

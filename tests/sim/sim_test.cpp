@@ -18,13 +18,13 @@
 #include <sstream>
 #include <string>
 
+#include "imavm/teleop/loop.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/physics_world.hpp"
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
 #include "imavm_sim/slave_station.hpp"
-#include "imavm_sim/teleop_loop.hpp"
 #include "scan_fixtures.hpp"
 #include "test_files.hpp"
 
@@ -491,7 +491,7 @@ TEST(MasterStation, ALostFeedbackLinkFadesTheForceOutAndBackIn) {
   fb.F = V2(-3.0, 1.5);
   double t = 0;
   auto tick = [&](bool with_feedback) {
-    m.step(t, sc.leader_pose, with_feedback ? &fb : nullptr);
+    m.step(t, with_feedback ? &fb : nullptr);
     t += dt;
   };
   for (int k = 0; k < 1000; ++k) tick(k % 50 == 0);  // the 20 Hz feedback of a live link
@@ -525,12 +525,15 @@ TEST(MasterStation, ALostFeedbackLinkFadesTheForceOutAndBackIn) {
 
 namespace {
 
-/// A device that records the leader pose each read() is given (what the operator is shown).
+/// A device that records, at each read(), the leader pose of the last feedback it observe()d (what
+/// the operator is shown), `start` before the first.
 class RecordingDevice final : public HapticDevice {
  public:
+  explicit RecordingDevice(const imavm::Pose2<double>& start) : seen_(start) {}
   const char* name() const override { return "recording"; }
-  DeviceSample read(double, const imavm::Pose2<double>& leader) override {
-    shown.push_back(leader.p_W.x());
+  void observe(const Feedback& fb) override { seen_ = fb.leader; }
+  DeviceSample read(double) override {
+    shown.push_back(seen_.p_W.x());
     DeviceSample s;
     s.x = V2(0.02, 0.0);  // a steady push forward
     return s;
@@ -540,6 +543,9 @@ class RecordingDevice final : public HapticDevice {
   V2 velocity() const override { return V2::Zero(); }
   V2 force() const override { return V2::Zero(); }
   std::vector<double> shown;
+
+ private:
+  imavm::Pose2<double> seen_;
 };
 
 /// A transport that logs every call of a tick and loops the master's commands to the slave and
@@ -597,7 +603,7 @@ struct CountingClock {
 
 }  // namespace
 
-// The one loop of imavm_sim, imavm_slave and imavm_master (teleop_loop.hpp): the order of a tick,
+// The one loop of imavm_sim, imavm_slave and imavm_master (imavm/teleop/loop.hpp): the order of a tick,
 // the control step every control_ratio() ticks, the slave echoing the stamp of the command it
 // used, the operator shown the leader pose of the newest feedback (and the start before any), a
 // transport ending the run before the tick's stations run, and the operator's figures from the
@@ -610,7 +616,7 @@ TEST(TeleopLoop, OneTickOrderForEveryProcess) {
   SlaveStation slave(sc, noise, opt);
   SimParams sp = sc.params;
   sp.finalize();
-  RecordingDevice device;
+  RecordingDevice device(sc.leader_pose);
   MasterStation master(master_station_params(sp), device, slave.dt(), 0.1);
   const int ratio = slave.control_ratio();
   ASSERT_GT(ratio, 1);
@@ -618,7 +624,8 @@ TEST(TeleopLoop, OneTickOrderForEveryProcess) {
   RecordingTransport tr;
   tr.end_at = 5 * ratio + 3;
   CountingClock clock{slave.dt()};
-  const TeleopRecord rec = run_teleop({&slave, &master, sc.leader_pose}, tr, clock, slave.steps());
+  const imavm::TeleopRecord rec = imavm::run_teleop(
+      imavm::TeleopStations<SlaveStation, MasterStation>{&slave, &master}, tr, clock, slave.steps());
   EXPECT_TRUE(rec.ended_by_transport);
   EXPECT_EQ(rec.ticks, tr.end_at);
   EXPECT_EQ(clock.waits, tr.end_at);
@@ -659,7 +666,8 @@ TEST(TeleopLoop, OneTickOrderForEveryProcess) {
   remote.fixed.telemetry.intent = V2(0.3, -0.2);
   remote.fixed.telemetry.passivity_margin = 0.7;
   remote.end_at = 4 * ratio;
-  const TeleopRecord r2 = run_teleop({&slave2, nullptr, sc.leader_pose}, remote, clock, slave2.steps());
+  const imavm::TeleopRecord r2 = imavm::run_teleop(
+      imavm::TeleopStations<SlaveStation, MasterStation>{&slave2, nullptr}, remote, clock, slave2.steps());
   EXPECT_EQ(std::count(remote.calls.begin(), remote.calls.end(), "feedback"), 0);
   EXPECT_NEAR(r2.operator_lateral_effort, 4 * 0.2 * ratio * slave2.dt(), 1e-12);
   EXPECT_DOUBLE_EQ(r2.min_passivity_margin, 0.7);
@@ -670,7 +678,8 @@ TEST(TeleopLoop, OneTickOrderForEveryProcess) {
   remote.end_at = -1;
   std::mt19937_64 noise3(sc.seed);
   SlaveStation slave3(sc, noise3, opt);
-  const TeleopRecord r3 = run_teleop({&slave3, nullptr, sc.leader_pose}, remote, clock, 3 * ratio);
+  const imavm::TeleopRecord r3 = imavm::run_teleop(
+      imavm::TeleopStations<SlaveStation, MasterStation>{&slave3, nullptr}, remote, clock, 3 * ratio);
   EXPECT_FALSE(r3.ended_by_transport);
   EXPECT_EQ(r3.ticks, 3 * ratio);
   for (double e : remote.echoes) EXPECT_LT(e, 0.0);
