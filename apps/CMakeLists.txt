@@ -42,7 +42,7 @@ if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
   endif()
   target_compile_definitions(imavm_dds PRIVATE IMAVM_DDS_SECURITY_LIBDIR="${imavm_dds_security_libdir}")
   target_link_libraries(imavm_dds
-    PUBLIC imavm::sim CycloneDDS::ddsc
+    PUBLIC imavm::scenario CycloneDDS::ddsc
     PRIVATE imavm_link_idl CLI11::CLI11 imavm_warnings_basic)
   # the protocol, for a user's own slave (or master) speaking to ours
   install(FILES dds/imavm_link.idl DESTINATION ${CMAKE_INSTALL_DATADIR}/imavm/idl)
@@ -51,4 +51,6 @@ if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
     target_link_libraries(imavm_${role} PRIVATE imavm_dds imavm_warnings_basic)
     install(TARGETS imavm_${role} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endforeach()
+  # the robot side runs the simulator; the master links the core, yaml-cpp and DDS alone
+  target_link_libraries(imavm_slave PRIVATE imavm::sim)
 endif()

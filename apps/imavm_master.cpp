@@ -22,9 +22,9 @@
 #include "dds/session.hpp"
 #include "imavm/channel.hpp"
 #include "imavm/teleop/loop.hpp"
+#include "imavm/teleop/robot_station.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/master_station.hpp"
-#include "imavm_sim/slave_station.hpp"
 
 namespace {
 
@@ -336,7 +336,13 @@ class DdsMasterTransport {
 int main(int argc, char** argv) {
   SessionOptions o;
   sim::Scenario sc;
-  if (const int rc = begin_session(argc, argv, "imavm_master", kAbout, true, o, sc); rc >= 0) return rc;
+  if (const int rc = begin_session(
+          argc, argv, "imavm_master", kAbout, true, nullptr,
+          // the 1 kHz log: a row of at most 18 fields of 14 bytes per haptic tick, for the
+          // duration and its 30 s of margin
+          [](const sim::Scenario& s) { return (s.duration + 30.0) * s.physics_rate * 18 * 14; }, o, sc);
+      rc >= 0)
+    return rc;
   try {
     sim::SimParams sp = sc.params;
     sp.finalize();
@@ -397,8 +403,9 @@ int main(int argc, char** argv) {
     DdsMasterTransport transport(link, master, sc, o, timer, cap);
     timer.start();
     TeleopClock clock(timer, false);
-    imavm::run_teleop(imavm::TeleopStations<sim::SlaveStation, sim::MasterStation>{nullptr, &master},
-                      transport, clock, std::numeric_limits<long>::max());
+    imavm::run_teleop(
+        imavm::TeleopStations<imavm::RobotStation<double>, sim::MasterStation>{nullptr, &master}, transport,
+        clock, std::numeric_limits<long>::max());
     transport.send_bye();
 
     const LoopStats ls = timer.stats();

@@ -16,6 +16,7 @@
 #include "imavm/teleop/loop.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/master_station.hpp"
+#include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/slave_station.hpp"
 
 namespace {
@@ -234,7 +235,10 @@ class DdsSlaveTransport {
 int main(int argc, char** argv) {
   SessionOptions o;
   sim::Scenario sc;
-  if (const int rc = begin_session(argc, argv, "imavm_slave", kAbout, false, o, sc); rc >= 0) return rc;
+  if (const int rc = begin_session(argc, argv, "imavm_slave", kAbout, false, &sim::load_robot_model,
+                                   &sim::estimated_output_bytes, o, sc);
+      rc >= 0)
+    return rc;
   try {
     std::mt19937_64 noise(sc.seed);
     sim::RunOptions ro;

@@ -6,13 +6,25 @@ find_package(urdfdom REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
-add_library(imavm_sim STATIC
+# The scenario and parameter loader and the simulated operator's device: yaml-cpp and the core
+# only, so that a process that runs no robot (imavm_master) links neither ODE, FCL nor urdfdom.
+add_library(imavm_scenario STATIC
   scenario.cpp
   sim_params.cpp
+  master_station.cpp)
+add_library(imavm::scenario ALIAS imavm_scenario)
+target_include_directories(imavm_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(imavm_scenario
+  PUBLIC imavm::core yaml-cpp nlohmann_json::nlohmann_json
+  PRIVATE $<BUILD_INTERFACE:imavm_warnings_basic>)
+target_compile_definitions(imavm_scenario PRIVATE
+  IMAVM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  IMAVM_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imavm")
+
+add_library(imavm_sim STATIC
   robot_model.cpp
   physics_world.cpp
   clearance.cpp
-  master_station.cpp
   haptic_loop.cpp
   slave_station.cpp
   runner.cpp
@@ -20,7 +32,7 @@ add_library(imavm_sim STATIC
 add_library(imavm::sim ALIAS imavm_sim)
 target_include_directories(imavm_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(imavm_sim
-  PUBLIC imavm::core yaml-cpp nlohmann_json::nlohmann_json
+  PUBLIC imavm_scenario
   PRIVATE PkgConfig::ODE fcl urdfdom::urdfdom_model $<BUILD_INTERFACE:imavm_warnings_basic>)
 target_compile_definitions(imavm_sim PRIVATE
   IMAVM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

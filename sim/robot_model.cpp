@@ -8,8 +8,14 @@
 #include <sstream>
 
 #include "imavm_sim/input_error.hpp"
+#include "imavm_sim/scenario.hpp"
 
 namespace imavm::sim {
+
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
+                       const std::string& params_file) {
+  return read_scenario(path, overrides, params_file, &load_robot_model);
+}
 
 namespace {
 [[noreturn]] void fail(const std::string& file, const std::string& what) {

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -349,8 +350,8 @@ void check_start(const Reader& r, const YAML::Node& root, const Scenario& s, con
         r.fail(root["goal"]["position"], "goal.position", "inside " + describe(long(k)));
 }
 
-Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
-                       const std::string& params_file) {
+Scenario read_scenario(const std::string& path, const std::vector<std::string>& overrides,
+                       const std::string& params_file, RobotModelLoader load_model) {
   Scenario s;
   s.file = path;
   YAML::Node root = load_file(path);
@@ -396,7 +397,9 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   } else {
     s.robot = (fs::path(data_dir()) / "urdf" / "mecanum.urdf").string();
   }
-  const RobotModel model = load_robot_model(s.robot);  // a bad URDF is bad input: report it first
+  // a bad URDF is bad input: report it first
+  const std::optional<RobotModel> model =
+      load_model ? std::optional<RobotModel>(load_model(s.robot)) : std::optional<RobotModel>();
 
   if (const YAML::Node f = root["formation"]) {
     r.map(f, "formation", {"leader", "followers"});
@@ -559,7 +562,7 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
     }
   }
   check_params(param_sources, s.params);
-  check_start(r, root, s, model);
+  if (model) check_start(r, root, s, *model);
   s.params.leader.strategy = s.controller;
   s.params.leader.dt = 1.0 / s.control_rate;
   s.params.tracker.dt = 1.0 / s.physics_rate;

@@ -72,11 +72,16 @@ endif()
 if(TARGET imavm_master AND TARGET imavm_slave)
   add_executable(imavm_dds_tests dds/dds_test.cpp dds/sample_check_test.cpp test_main.cpp)
   target_include_directories(imavm_dds_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(imavm_dds_tests PRIVATE imavm_dds GTest::gtest imavm_warnings_basic)
+  target_link_libraries(imavm_dds_tests PRIVATE imavm_dds imavm::sim GTest::gtest imavm_warnings_basic)
   target_compile_definitions(imavm_dds_tests PRIVATE
     IMAVM_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     IMAVM_MASTER_EXE="$<TARGET_FILE:imavm_master>"
     IMAVM_SLAVE_EXE="$<TARGET_FILE:imavm_slave>")
   add_dependencies(imavm_dds_tests imavm_master imavm_slave)
   gtest_discover_tests(imavm_dds_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS "dds")
+  # the operator's side links the core, yaml-cpp and Cyclone DDS: no simulator library
+  add_test(NAME master_links_no_simulator
+    COMMAND sh -c "ldd \"$1\" > \"$2\" && grep -q libddsc \"$2\" && ! grep -E 'libode|libfcl|liburdfdom' \"$2\""
+            sh $<TARGET_FILE:imavm_master> ${CMAKE_CURRENT_BINARY_DIR}/imavm_master.ldd)
+  set_tests_properties(master_links_no_simulator PROPERTIES LABELS "dds")
 endif()

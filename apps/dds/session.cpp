@@ -1,7 +1,5 @@
 #include "session.hpp"
 
-#include "imavm_sim/runner.hpp"
-
 #include <sched.h>
 #include <unistd.h>
 
@@ -140,9 +138,10 @@ int parse_session(int argc, char** argv, const char* program, const char* about,
   return -1;
 }
 
-bool load_session_scenario(const SessionOptions& o, const char* program, sim::Scenario& sc) {
+bool load_session_scenario(const SessionOptions& o, const char* program, sim::RobotModelLoader load_model,
+                           sim::Scenario& sc) {
   try {
-    sc = sim::load_scenario(o.scenario_file, o.sets, o.params);
+    sc = sim::read_scenario(o.scenario_file, o.sets, o.params, load_model);
     return true;
   } catch (const sim::InputError& e) {
     std::fprintf(stderr, "%s: error: %s\n", program, e.what());
@@ -152,13 +151,11 @@ bool load_session_scenario(const SessionOptions& o, const char* program, sim::Sc
 }  // namespace
 
 int begin_session(int argc, char** argv, const char* program, const char* about, bool master,
+                  sim::RobotModelLoader load_model, double (*output_bytes)(const sim::Scenario&),
                   SessionOptions& o, sim::Scenario& sc) {
   if (const int rc = parse_session(argc, argv, program, about, master, o); rc >= 0) return rc;
-  if (!load_session_scenario(o, program, sc)) return exit_bad_input;
-  // the slave writes the run's log (a row per control step), the master its 1 kHz log (a row of
-  // at most 18 fields of 14 bytes per haptic tick, for the duration and its 30 s of margin)
-  const double bytes =
-      master ? (sc.duration + 30.0) * sc.physics_rate * 18 * 14 : sim::estimated_output_bytes(sc);
+  if (!load_session_scenario(o, program, load_model, sc)) return exit_bad_input;
+  const double bytes = output_bytes(sc);
   if (bytes > o.max_output) {
     std::fprintf(
         stderr,

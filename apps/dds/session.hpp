@@ -42,10 +42,13 @@ struct SessionOptions {
 };
 
 /// The start of both executables: parses argv into `o` (CLI11; `about` heads --help), loads the scenario with
-/// the options' overrides into `sc` and installs the SIGINT / SIGTERM handlers. Returns -1 to go on, else the
+/// the options' overrides into `sc` (reading the robot's URDF with `load_model`, the slave's; the master,
+/// which runs no robot, passes nullptr), refuses a session whose files could exceed --max-output
+/// (`output_bytes` estimates them) and installs the SIGINT / SIGTERM handlers. Returns -1 to go on, else the
 /// exit code: after --help/--version, or on a usage error or a bad scenario, printed as
 /// "PROGRAM: ..." (for a scenario: file, line, key, allowed range).
 int begin_session(int argc, char** argv, const char* program, const char* about, bool master,
+                  sim::RobotModelLoader load_model, double (*output_bytes)(const sim::Scenario&),
                   SessionOptions& o, sim::Scenario& sc);
 
 /// SCHED_FIFO priority of Cyclone's threads in both executables: above both loops (master 80,

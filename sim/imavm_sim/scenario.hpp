@@ -129,8 +129,19 @@ double point_segment_distance(const V2& p, const V2& a, const V2& b);
 /// Signed distance from p to the obstacle's solid [m] (<= 0: inside).
 double obstacle_distance(const Obstacle& o, const V2& p);
 
+struct RobotModel;
+/// Reads a robot's URDF (robot_model.hpp's load_robot_model, in imavm::sim).
+using RobotModelLoader = RobotModel (*)(const std::string& urdf_path);
+
 /// Loads `path`, applies the "KEY=VALUE" overrides (as --set gives them), validates everything.
-/// `params_file` is the defaults file (config/params/default.yaml). Throws InputError.
+/// `params_file` is the defaults file (config/params/default.yaml). With a `load_model`, the
+/// robot's URDF is read and no robot may start inside an obstacle or another robot; without one
+/// (a process that runs no robot, e.g. imavm_master) the URDF is neither read nor linked. Throws
+/// InputError.
+Scenario read_scenario(const std::string& path, const std::vector<std::string>& overrides,
+                       const std::string& params_file, RobotModelLoader load_model);
+
+/// read_scenario() with the URDF read (libimavm_sim).
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
                        const std::string& params_file);
 
