@@ -20,7 +20,7 @@
 #include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
-#include "imavm/channel.hpp"
+#include "imavm/teleop/channel.hpp"
 #include "imavm/teleop/loop.hpp"
 #include "imavm/teleop/robot_station.hpp"
 #include "imavm_sim/input_error.hpp"

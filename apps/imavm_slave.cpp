@@ -12,7 +12,7 @@
 #include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
-#include "imavm/channel.hpp"
+#include "imavm/teleop/channel.hpp"
 #include "imavm/teleop/loop.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/master_station.hpp"

@@ -29,8 +29,8 @@
 #include <thread>
 #include <vector>
 
-#include "imavm/smith_predictor.hpp"
-#include "imavm/strategy_registry.hpp"
+#include "imavm/control/strategy_registry.hpp"
+#include "imavm/haptics/smith_predictor.hpp"
 #include "imavm_sim/haptic_loop.hpp"
 #include "imavm_sim/master_station.hpp"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "imavm/teleop_mapping.hpp"
+#include "imavm/haptics/teleop_mapping.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/scenario.hpp"
 

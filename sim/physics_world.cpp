@@ -5,7 +5,7 @@
 #include <limits>
 #include <mutex>
 
-#include "imavm/scan.hpp"
+#include "imavm/perception/scan.hpp"
 
 namespace imavm::sim {
 

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <random>
 
-#include "imavm/channel.hpp"
+#include "imavm/teleop/channel.hpp"
 #include "imavm/teleop/loop.hpp"
 #include "imavm_sim/json_out.hpp"
 #include "imavm_sim/master_station.hpp"

@@ -1,8 +1,8 @@
-#include "imavm/anftsmc.hpp"
+#include "imavm/tracking/anftsmc.hpp"
 
 #include <random>
 
-#include "imavm/velocity_tracker.hpp"
+#include "imavm/tracking/velocity_tracker.hpp"
 #include "test_util.hpp"
 
 namespace imavm::test {

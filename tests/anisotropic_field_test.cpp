@@ -1,4 +1,4 @@
-#include "imavm/anisotropic_field.hpp"
+#include "imavm/perception/anisotropic_field.hpp"
 
 #include "test_util.hpp"
 

@@ -1,4 +1,4 @@
-#include "imavm/arbitration.hpp"
+#include "imavm/deadlock/arbitration.hpp"
 
 #include "test_util.hpp"
 

@@ -1,8 +1,8 @@
 #include <functional>
 #include <limits>
 #include <random>
-#include "imavm/follower_controller.hpp"
-#include "imavm/leader_controller.hpp"
+#include "imavm/control/follower_controller.hpp"
+#include "imavm/control/leader_controller.hpp"
 
 #include "test_util.hpp"
 

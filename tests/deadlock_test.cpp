@@ -1,4 +1,4 @@
-#include "imavm/deadlock.hpp"
+#include "imavm/deadlock/deadlock.hpp"
 
 #include "test_util.hpp"
 

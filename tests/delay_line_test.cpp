@@ -1,6 +1,6 @@
-#include "imavm/delay_line.hpp"
+#include "imavm/teleop/delay_line.hpp"
 
-#include "imavm/channel.hpp"
+#include "imavm/teleop/channel.hpp"
 
 #include "test_util.hpp"
 

@@ -1,4 +1,4 @@
-#include "imavm/formation.hpp"
+#include "imavm/formation/formation.hpp"
 
 #include "test_util.hpp"
 

@@ -1,4 +1,4 @@
-#include "imavm/free_flux.hpp"
+#include "imavm/deadlock/free_flux.hpp"
 
 #include <Eigen/LU>
 

@@ -1,4 +1,4 @@
-#include "imavm/half_planes.hpp"
+#include "imavm/shaping/half_planes.hpp"
 
 #include <random>
 

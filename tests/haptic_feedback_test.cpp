@@ -1,4 +1,4 @@
-#include "imavm/haptic_feedback.hpp"
+#include "imavm/haptics/haptic_feedback.hpp"
 
 #include "test_util.hpp"
 

@@ -1,11 +1,11 @@
 // The leader's trail and the slots laid along it (docs/equations.md, “The followers' slots lie along the
 // leader's trail”).
-#include "imavm/leader_trail.hpp"
+#include "imavm/formation/leader_trail.hpp"
 
 #include <random>
 
-#include "imavm/follower_controller.hpp"
-#include "imavm/formation.hpp"
+#include "imavm/control/follower_controller.hpp"
+#include "imavm/formation/formation.hpp"
 #include "test_util.hpp"
 
 namespace imavm::test {

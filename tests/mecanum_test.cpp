@@ -1,4 +1,4 @@
-#include "imavm/mecanum.hpp"
+#include "imavm/tracking/mecanum.hpp"
 
 #include "test_util.hpp"
 

@@ -1,6 +1,6 @@
-#include "imavm/modulation.hpp"
+#include "imavm/shaping/modulation.hpp"
 
-#include "imavm/strategy.hpp"
+#include "imavm/control/strategy.hpp"
 #include "test_util.hpp"
 
 namespace imavm::test {

@@ -1,7 +1,7 @@
 // “A follower remembers what a teammate hides” (obstacle_memory.hpp): a robot remembers the obstacle returns
 // it has seen, gives back those a teammate now hides, and forgets those a beam passes through or not seen for
 // `time`.
-#include "imavm/obstacle_memory.hpp"
+#include "imavm/perception/obstacle_memory.hpp"
 
 #include <array>
 #include <cstdio>

@@ -1,10 +1,10 @@
-#include "imavm/safety_filter.hpp"
+#include "imavm/safety/safety_filter.hpp"
 
 #include <array>
 #include <random>
 #include <vector>
 
-#include "imavm/leader_controller.hpp"
+#include "imavm/control/leader_controller.hpp"
 #include "test_util.hpp"
 
 namespace imavm::test {

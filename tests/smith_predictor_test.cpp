@@ -1,12 +1,12 @@
-#include "imavm/smith_predictor.hpp"
+#include "imavm/haptics/smith_predictor.hpp"
 
-#include "imavm/damping_injection.hpp"
-#include "imavm/delay_line.hpp"
-#include "imavm/force_lead.hpp"
-#include "imavm/haptic_feedback.hpp"
-#include "imavm/passivity_observer.hpp"
-#include "imavm/teleop_mapping.hpp"
-#include "imavm/time_domain_passivity.hpp"
+#include "imavm/haptics/damping_injection.hpp"
+#include "imavm/haptics/force_lead.hpp"
+#include "imavm/haptics/haptic_feedback.hpp"
+#include "imavm/haptics/passivity_observer.hpp"
+#include "imavm/haptics/teleop_mapping.hpp"
+#include "imavm/haptics/time_domain_passivity.hpp"
+#include "imavm/teleop/delay_line.hpp"
 #include "test_util.hpp"
 
 #include <random>

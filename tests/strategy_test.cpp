@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "imavm/follower_controller.hpp"
-#include "imavm/leader_controller.hpp"
-#include "imavm/strategy_registry.hpp"
+#include "imavm/control/follower_controller.hpp"
+#include "imavm/control/leader_controller.hpp"
+#include "imavm/control/strategy_registry.hpp"
 #include "scan_fixtures.hpp"
 #include "test_util.hpp"
 

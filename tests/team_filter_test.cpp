@@ -1,6 +1,6 @@
 // “The robots are not obstacles of each other's scans” (team_filter.hpp): the returns on the teammates'
 // footprints are dropped, and only them.
-#include "imavm/team_filter.hpp"
+#include "imavm/perception/team_filter.hpp"
 
 #include <array>
 #include <random>

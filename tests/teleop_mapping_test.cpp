@@ -1,6 +1,6 @@
-#include "imavm/teleop_mapping.hpp"
+#include "imavm/haptics/teleop_mapping.hpp"
 
-#include "imavm/master_device.hpp"
+#include "imavm/haptics/master_device.hpp"
 #include "test_util.hpp"
 
 namespace imavm::test {

@@ -1,4 +1,4 @@
-#include "imavm/tracking_differentiator.hpp"
+#include "imavm/tracking/tracking_differentiator.hpp"
 
 #include "test_util.hpp"
 

@@ -1,6 +1,6 @@
-#include "imavm/virtual_linking.hpp"
+#include "imavm/perception/virtual_linking.hpp"
 
-#include "imavm/perception.hpp"
+#include "imavm/perception/perception.hpp"
 
 #include "test_util.hpp"
 

@@ -28,8 +28,8 @@
 #include <string>
 #include <type_traits>
 
+#include "imavm/control/strategy.hpp"
 #include "imavm/error.hpp"
-#include "imavm/strategy.hpp"
 
 namespace imavm {
 

@@ -24,10 +24,10 @@
 #include <string>
 #include <vector>
 
-#include "imavm/channel.hpp"
-#include "imavm/damping_injection.hpp"
-#include "imavm/force_lead.hpp"
-#include "imavm/smith_predictor.hpp"
+#include "imavm/haptics/damping_injection.hpp"
+#include "imavm/haptics/force_lead.hpp"
+#include "imavm/haptics/smith_predictor.hpp"
+#include "imavm/teleop/channel.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/sim_params.hpp"
 

@@ -8,9 +8,9 @@
 #include <cstdint>
 #include <random>
 
-#include "imavm/master_device.hpp"
-#include "imavm/master_station.hpp"
-#include "imavm/teleop_mapping.hpp"
+#include "imavm/haptics/master_device.hpp"
+#include "imavm/haptics/master_station.hpp"
+#include "imavm/haptics/teleop_mapping.hpp"
 #include "imavm_sim/link.hpp"
 #include "imavm_sim/scenario.hpp"
 

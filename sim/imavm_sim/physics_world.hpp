@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "imavm/mecanum.hpp"
+#include "imavm/tracking/mecanum.hpp"
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/scenario.hpp"
 

@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "imavm/mecanum.hpp"
+#include "imavm/tracking/mecanum.hpp"
 
 namespace imavm::sim {
 

@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
-#include "imavm/channel.hpp"
 #include "imavm/common.hpp"
-#include "imavm/strategy_registry.hpp"
+#include "imavm/control/strategy_registry.hpp"
+#include "imavm/teleop/channel.hpp"
 #include "imavm_sim/sim_params.hpp"
 
 namespace imavm::sim {

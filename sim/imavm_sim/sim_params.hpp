@@ -11,12 +11,12 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "imavm/damping_injection.hpp"
-#include "imavm/follower_controller.hpp"
-#include "imavm/force_lead.hpp"
-#include "imavm/leader_controller.hpp"
-#include "imavm/smith_predictor.hpp"
-#include "imavm/teleop_mapping.hpp"
+#include "imavm/control/follower_controller.hpp"
+#include "imavm/control/leader_controller.hpp"
+#include "imavm/haptics/damping_injection.hpp"
+#include "imavm/haptics/force_lead.hpp"
+#include "imavm/haptics/smith_predictor.hpp"
+#include "imavm/haptics/teleop_mapping.hpp"
 #include "imavm_sim/yaml_reader.hpp"
 
 namespace imavm::sim {

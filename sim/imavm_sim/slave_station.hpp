@@ -12,7 +12,7 @@
 #include <random>
 #include <string>
 
-#include "imavm/leader_controller.hpp"
+#include "imavm/control/leader_controller.hpp"
 #include "imavm_sim/link.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"

@@ -6,7 +6,7 @@
 
 #include <random>
 
-#include "imavm/smith_predictor.hpp"
+#include "imavm/haptics/smith_predictor.hpp"
 #include "imavm_sim/haptic_loop.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/scenario.hpp"

@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "imavm/common.hpp"
-#include "imavm/deadlock.hpp"
+#include "imavm/deadlock/deadlock.hpp"
 
 namespace imavm {
 

@@ -15,8 +15,8 @@
 #include <limits>
 #include <vector>
 
+#include "imavm/control/formation_controller.hpp"
 #include "imavm/error.hpp"
-#include "imavm/formation_controller.hpp"
 #include "imavm/param_schema.hpp"
 #include "imavm/teleop/link.hpp"
 

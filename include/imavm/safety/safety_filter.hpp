@@ -1,0 +1,377 @@
+#pragma once
+/// @file safety_filter.hpp
+/// The final safety filter on a robot's commanded velocity: a discrete-time control barrier
+/// function over the obstacle points, for the robot's rectangular footprint. What makes Theorem 2
+/// (forward invariance of the free set, Eqs. (69)-(74)) true for the real robot; see
+/// docs/equations.md, "Safety filter".
+///
+/// For obstacle point p_i let d_i(x) be the distance from p_i to the footprint rectangle placed at
+/// position x (heading held; negative inside) and n_i the unit vector from the rectangle's closest
+/// point to p_i, so that grad_x d_i = -n_i. The filter returns the velocity closest to v_des that
+/// satisfies, for every point,
+///
+///   n_i . v <= gamma (d_i - d_safe)                                    (CBF)
+///
+/// i.e. d_i' >= -gamma (d_i - d_safe). Because the distance from a point to a translated convex set
+/// is a convex function of the translation, d_i(x + v dt) >= d_i(x) - dt n_i . v, so a velocity
+/// held for one period dt satisfies d_i(t + dt) - d_safe >= (1 - gamma dt) (d_i(t) - d_safe) for
+/// every point: with gamma dt <= 1 no point that is outside the margin gets inside it, and one
+/// inside it is never approached (d_i is non-decreasing). That is exact for the points of the scan
+/// (and the virtual points of Eq. (14)); between samples the margin d_safe covers the sampling,
+/// and the velocity tracker's error and the heading's drift are covered by it too.
+///
+/// The problem min |v - v_des|^2 subject to the half-planes and the speed disc |v| <= r is solved
+/// exactly in closed form: the optimum is v_des, its projection onto one constraint line, the
+/// intersection of two, or where one line meets the disc's circle. The disc, r = max(|v_des|,
+/// 2 gamma d_safe), changes nothing while standing still is feasible (the optimum is then no faster
+/// than v_des, as the projection onto a convex set holding 0); inside the margin it bounds the way
+/// out to twice the fastest retreat one constraint asks of a robot that touches nothing (without it
+/// two nearly opposite constraints, a wall behind and a neighbour ahead, meet in a vertex metres per
+/// second away, and the robot was sent there: docs/equations.md, “The safety filter's speed disc”). Only
+/// constraints that can be active enter it: the tightest point per direction sector (`sectors`)
+/// plus, after a check over every point, the most violated remaining ones (at most `max_extra`;
+/// should that not suffice, v is shrunk until every constraint holds). The first pass skips points
+/// with b_i >= a_i . v_des + |v_des| (when standing still is feasible, every v the solves return
+/// lies within |v_des| of v_des, so these hold for it and cannot be active; points behind the
+/// motion mostly go); the check skips only those with b_i >= |v|, which v satisfies. When the
+/// constraints cannot all hold (squeezed inside the margin from opposite sides) the problem is
+/// solved with the largest margin that can be kept, never below the present clearance (which
+/// standing still keeps), and the output says so. No allocation, no exception.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <utility>
+#include <vector>
+
+#include "imavm/common.hpp"
+#include "imavm/param_schema.hpp"
+#include "imavm/shaping/half_planes.hpp"
+
+namespace imavm {
+
+template <typename S = double>
+struct SafetyFilterParams {
+  S d_safe = S(0.10);       ///< Margin kept between the footprint and every obstacle point [m], >= 0.
+  S gamma = S(2.0);         ///< CBF rate [1/s], > 0 and gamma dt <= 1.
+  S half_length = S(0.25);  ///< Footprint half extent along the body x axis [m], > 0 (the URDF's).
+  S half_width = S(0.20);   ///< Footprint half extent along the body y axis [m], > 0.
+  static constexpr int kMaxSectors = 16;
+  int sectors = 12;   ///< Direction sectors, one constraint each, in [4, kMaxSectors].
+  int max_extra = 8;  ///< Further constraints added after the check over all points, [0, 12].
+
+  template <class Self, class V>
+  static void fields(Self& s, V& v) {
+    using namespace bounds;
+    v.number("d_safe", s.d_safe, "m", at_least(0),
+             "margin kept between the footprint and every obstacle point", Stage::safety_filter);
+    v.number("gamma", s.gamma, "1/s", above(0), "CBF rate, gamma dt <= 1", Stage::safety_filter);
+    v.internal("half_length", s.half_length, "m", above(0),
+               "footprint half extent along the body x axis, from the URDF");
+    v.internal("half_width", s.half_width, "m", above(0),
+               "footprint half extent along the body y axis, from the URDF");
+    v.number("sectors", s.sectors, "", closed(4, kMaxSectors), "direction sectors, one constraint each",
+             Stage::safety_filter);
+    v.number("max_extra", s.max_extra, "", closed(0, 12),
+             "further constraints added after the check over all points", Stage::safety_filter);
+  }
+  /// The fields, and gamma dt <= 1 at the control period dt.
+  void validate(S dt) const {
+    validate_fields(*this, "SafetyFilterParams");
+    if (gamma * dt > S(1) + S(1e-12))
+      throw Error("SafetyFilterParams.gamma = " + std::to_string(gamma) +
+                  " is out of range: allowed (0, 1/dt] = (0, " + std::to_string(S(1) / dt) + "] 1/s");
+  }
+};
+
+/// Distance from a point to the footprint rectangle, and the outward direction.
+template <typename S = double>
+struct FootprintDistance {
+  S d = std::numeric_limits<S>::infinity();  ///< [m], negative inside the rectangle.
+  Vec2<S> n_W = Vec2<S>::UnitX();            ///< Unit vector from the rectangle towards the point.
+};
+
+/// Point p (world) in the body frame of a rectangle of half extents (hx, hy) at pose (x, theta):
+/// q, and its offset from the rectangle's nearest point (zero inside).
+template <typename S>
+struct FootprintOffset {
+  S qx, qy, nx, ny;
+  S outside2() const { return nx * nx + ny * ny; }  ///< squared distance outside, 0 inside
+};
+
+template <typename S>
+FootprintOffset<S> footprint_offset(const Vec2<S>& p, const Vec2<S>& x, S cos_t, S sin_t, S hx, S hy) {
+  const S dx = p.x() - x.x(), dy = p.y() - x.y();
+  const S qx = cos_t * dx + sin_t * dy, qy = -sin_t * dx + cos_t * dy;  // body frame
+  return {qx, qy, qx - clamp(qx, -hx, hx), qy - clamp(qy, -hy, hy)};
+}
+
+/// d and n from the offset of footprint_offset().
+template <typename S>
+FootprintDistance<S> footprint_distance(const FootprintOffset<S>& o, S cos_t, S sin_t, S hx, S hy) {
+  const S qx = o.qx, qy = o.qy;
+  S nx = o.nx, ny = o.ny;
+  FootprintDistance<S> out;
+  const S r2 = o.outside2();
+  if (r2 > S(0)) {
+    const S r = std::sqrt(r2);
+    out.d = r;
+    nx /= r;
+    ny /= r;
+  } else {  // inside: the nearest face
+    const S ex = hx - std::abs(qx), ey = hy - std::abs(qy);
+    if (ex < ey) {
+      out.d = -ex;
+      nx = qx >= S(0) ? S(1) : S(-1);
+      ny = S(0);
+    } else {
+      out.d = -ey;
+      nx = S(0);
+      ny = qy >= S(0) ? S(1) : S(-1);
+    }
+  }
+  out.n_W = Vec2<S>(cos_t * nx - sin_t * ny, sin_t * nx + cos_t * ny);
+  return out;
+}
+
+/// d and n for point p (world) and a rectangle of half extents (hx, hy) at pose (x, theta).
+template <typename S>
+FootprintDistance<S> footprint_distance(const Vec2<S>& p, const Vec2<S>& x, S cos_t, S sin_t, S hx, S hy) {
+  return footprint_distance(footprint_offset(p, x, cos_t, sin_t, hx, hy), cos_t, sin_t, hx, hy);
+}
+
+/// Signed distance between two footprints (rectangles of half extents hx, hy) at poses a and b,
+/// and the unit gradient of that distance with respect to a's position (pointing from b to a). For
+/// disjoint rectangles the distance is attained at a vertex of one of them, so it is the smallest of
+/// the eight vertex-to-rectangle distances; overlapping, the deepest vertex gives it.
+template <typename S>
+FootprintDistance<S> footprint_separation(const Pose2<S>& a, const Pose2<S>& b, S hx, S hy) {
+  const S ca = std::cos(a.theta), sa = std::sin(a.theta), cb = std::cos(b.theta), sb = std::sin(b.theta);
+  FootprintDistance<S> best;
+  const S sx[4] = {hx, hx, -hx, -hx}, sy[4] = {hy, -hy, -hy, hy};
+  for (int k = 0; k < 4; ++k) {
+    // a vertex of a against b: moving a moves the vertex, d grows along n (from b to the vertex)
+    const Vec2<S> va = a.p_W + Vec2<S>(ca * sx[k] - sa * sy[k], sa * sx[k] + ca * sy[k]);
+    const FootprintDistance<S> fa = footprint_distance(va, b.p_W, cb, sb, hx, hy);
+    if (fa.d < best.d) best = fa;
+    // a vertex of b against a: moving a towards it shrinks d, so the gradient is -n
+    const Vec2<S> vb = b.p_W + Vec2<S>(cb * sx[k] - sb * sy[k], sb * sx[k] + cb * sy[k]);
+    FootprintDistance<S> fb = footprint_distance(vb, a.p_W, ca, sa, hx, hy);
+    fb.n_W = -fb.n_W;
+    if (fb.d < best.d) best = fb;
+  }
+  return best;
+}
+
+template <typename S = double>
+struct SafetyOutput {
+  Vec2<S> v_W = Vec2<S>::Zero();                 ///< The filtered velocity.
+  bool modified = false;                         ///< v_W differs from the input.
+  bool feasible = true;                          ///< Every constraint holds (false: squeezed).
+  bool shrunk = false;                           ///< The extra constraints ran out and v was scaled down.
+  bool relaxed = false;                          ///< Squeezed: solved with the margin lowered to `margin`.
+  S margin = S(0);                               ///< The margin kept [m]: d_safe unless relaxed.
+  int constraints = 0;                           ///< Constraints in the final solve.
+  S d_min = std::numeric_limits<S>::infinity();  ///< Smallest footprint distance to a point or robot [m].
+};
+
+template <typename S = double>
+class SafetyFilter {
+ public:
+  static constexpr int kMax = 28;
+  static constexpr int kBisections = 12;  ///< of the squeezed margin: to (d_safe - d_min) / 4096
+
+  /// `capacity`: constraints kept from the first pass for the checks (allocated here, once); a
+  /// scene with more near points than that is checked by recomputing every point.
+  SafetyFilter(const SafetyFilterParams<S>& p, S dt, std::size_t capacity = 4096)
+      : p_((p.validate(dt), p)), near_(capacity) {
+    const S w = S(2) * pi<S>() / S(p_.sectors);
+    for (int k = 0; k <= p_.sectors; ++k)
+      bound_[std::size_t(k)] = Vec2<S>(std::cos(-pi<S>() + S(k) * w), std::sin(-pi<S>() + S(k) * w));
+  }
+
+  /// Filters v_des (world frame) for the robot at `pose` among the points pts[0..n) (world frame)
+  /// and the other robots' footprints at poses robots[0..n_robots) (from the formation network).
+  /// Against another robot the filter takes half the barrier, n . v <= gamma / 2 (d - d_safe): when
+  /// both robots run it, their relative velocity keeps the full barrier (the reciprocal form of
+  /// Wang, Ames and Egerstedt 2017), with the same one-step guarantee, since the distance between
+  /// two convex sets is convex in their relative translation.
+  ///
+  /// Squeezed (the constraints cannot all hold: inside the margin from opposite sides), the problem
+  /// is solved with the margin d_safe lowered to the largest m that can be kept (found by bisection
+  /// between d_safe and the robot's present clearance d_min, its smallest distance to a point or a
+  /// robot, where every b_i >= 0 and standing still is feasible). The one-step argument with m for
+  /// d_safe gives d_i(t + dt) >= m + (1 - gamma dt) (d_i(t) - m) >= min(d_i(t), m) >= d_min(t): the
+  /// clearance never shrinks, no point is approached below m, and the robot may still slide along
+  /// the squeeze or leave it (docs/equations.md, “Squeezed: the largest margin that can be kept”).
+  SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
+                         const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) {
+    SafetyOutput<S> out;
+    out.v_W = v_des;
+    if (!v_des.allFinite()) {  // nothing sensible to keep: stand still
+      out.v_W = Vec2<S>::Zero();
+      out.modified = true;
+      out.feasible = false;
+      return out;
+    }
+    out = solve_all(v_des, pose, pts, n, robots, n_robots, p_.d_safe);
+    if (out.feasible) return out;
+    // squeezed: the largest margin in [min(d_safe, d_min), d_safe] that can be kept, by bisection
+    // (feasibility only grows as the margin falls; at d_min standing still is feasible)
+    S lo = std::min(p_.d_safe, out.d_min), hi = p_.d_safe;
+    SafetyOutput<S> kept;
+    bool found = false;  // a feasible margin above lo; else the solve at lo (always feasible)
+    for (int k = 0; k < kBisections; ++k) {
+      const S mid = S(0.5) * (lo + hi);
+      const SafetyOutput<S> o = solve_all(v_des, pose, pts, n, robots, n_robots, mid);
+      if (o.feasible) {
+        lo = mid;
+        kept = o;
+        found = true;
+      } else {
+        hi = mid;
+      }
+    }
+    if (!found) kept = solve_all(v_des, pose, pts, n, robots, n_robots, lo);
+    kept.feasible = false;
+    kept.relaxed = true;  // kept.margin: the margin it was solved with
+    return kept;
+  }
+
+  const SafetyFilterParams<S>& params() const { return p_; }
+
+  /// The sector k of a unit direction a: its angle lies in [-pi + k w, -pi + (k + 1) w), w = 2 pi /
+  /// sectors (as floor((atan2(a) + pi) / w), without atan2). A pseudo-angle within 0.071 rad of the
+  /// angle picks a sector at most one away (w >= pi / 8); the sector boundaries then settle it.
+  int sector_of(const Vec2<S>& a) const {
+    const int last = p_.sectors - 1;
+    const S l1 = std::abs(a.x()) + std::abs(a.y());
+    if (!(l1 > S(0))) return p_.sectors / 2;  // atan2(0, 0) = 0
+    const S q = a.y() / l1 * (S(0.5) * pi<S>());
+    const S phi = a.x() >= S(0) ? q : (a.y() >= S(0) ? pi<S>() - q : -pi<S>() - q);
+    int k = std::min(std::max(int((phi + pi<S>()) * (S(p_.sectors) / (S(2) * pi<S>()))), 0), last);
+    auto past = [&](int b) {  // a at or counter-clockwise of boundary b (they are < pi apart)
+      const Vec2<S>& e = bound_[std::size_t(b)];
+      return e.x() * a.y() - e.y() * a.x() >= S(0);
+    };
+    while (k > 0 && !past(k)) --k;
+    while (k < last && past(k + 1)) ++k;
+    return k;
+  }
+
+ private:
+  using Constraint = HalfPlane<S>;  ///< a . v <= b, a the unit normal
+
+  /// The filter's problem over every point and robot, with the barrier's margin `margin`.
+  SafetyOutput<S> solve_all(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
+                            const Pose2<S>* robots, std::size_t n_robots, S margin) {
+    SafetyOutput<S> out;
+    out.v_W = v_des;
+    out.margin = margin;
+    const S c = std::cos(pose.theta), s = std::sin(pose.theta);
+    const S vmax = v_des.norm();
+    // constraint i: the points first, then the robots
+    auto of_point = [&](const FootprintDistance<S>& f) {
+      return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - margin)}, f.d);
+    };
+    auto constraint = [&](std::size_t i) {
+      if (i < n) return of_point(footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width));
+      const FootprintDistance<S> f = footprint_separation(pose, robots[i - n], p_.half_length, p_.half_width);
+      return std::make_pair(Constraint{Vec2<S>(-f.n_W), S(0.5) * p_.gamma * (f.d - margin)}, f.d);
+    };
+    const std::size_t total = n + (robots ? n_robots : 0);
+    // tightest constraint per sector: smallest b_i = gamma (d_i - margin)
+    std::array<Constraint, SafetyFilterParams<S>::kMaxSectors> sector{};
+    for (auto& k : sector) k.b = std::numeric_limits<S>::infinity();
+    // The near constraints are kept for the checks below. With standing still feasible (every
+    // b_i >= 0) the solves return v within |v_des| of v_des, for which a_i . v <= a_i . v_des +
+    // |v_des|: a constraint with b_i at or above that holds and is not kept.
+    const S ball = vmax + S(1e-9);
+    std::size_t n_near = 0;
+    bool overflow = false, zero_feasible = true;
+    // Such a constraint has b_i >= 2 |v_des| at most, so a point farther than max(d_min, d_near)
+    // + R from the centre (R: the footprint's circumradius) changes neither d_min nor the near set,
+    // and is passed over on its squared centre distance (1e-9 m covers the bound's round-off).
+    const S circumradius = std::sqrt(p_.half_length * p_.half_length + p_.half_width * p_.half_width);
+    const S d_near = margin + S(2) * ball / p_.gamma;  // beyond it gamma (d - margin) >= 2 |v_des|
+    // (and the same bound without R on the distance outside the footprint, before its root)
+    S far2 = std::numeric_limits<S>::infinity(), out2 = far2;
+    for (std::size_t i = 0; i < total; ++i) {
+      std::pair<Constraint, S> cd;
+      if (i < n) {
+        const S dx = pts[i].x() - pose.p_W.x(), dy = pts[i].y() - pose.p_W.y();
+        if (dx * dx + dy * dy > far2) continue;
+        const FootprintOffset<S> o = footprint_offset(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
+        if (o.outside2() > out2) continue;
+        cd = of_point(footprint_distance(o, c, s, p_.half_length, p_.half_width));
+      } else {
+        cd = constraint(i);
+      }
+      const auto& [con, d] = cd;
+      if (d < out.d_min) {
+        out.d_min = d;
+        const S bound = std::max(d, d_near) + S(1e-9), far = bound + circumradius;
+        far2 = far * far;
+        out2 = bound * bound;
+      }
+      if (con.b < S(0)) zero_feasible = false;
+      if (con.b >= con.a.dot(v_des) + ball) continue;
+      if (n_near < near_.size())
+        near_[n_near++] = con;
+      else
+        overflow = true;
+      const std::size_t k = std::size_t(sector_of(con.a));
+      if (con.b < sector[k].b) sector[k] = con;
+    }
+    std::array<Constraint, kMax> set{};
+    int m = 0;
+    for (int k = 0; k < p_.sectors; ++k)
+      if (std::isfinite(sector[std::size_t(k)].b)) set[std::size_t(m++)] = sector[std::size_t(k)];
+    if (m == 0) return out;
+    const S r = std::max(vmax, S(2) * p_.gamma * p_.d_safe);  // the speed disc
+    Vec2<S> v = closest_in_half_planes(v_des, set.data(), m, r, out.feasible);
+    if (!out.feasible) return out;  // squeezed at this margin (never at d_min: 0 satisfies all)
+    // every point in range must hold; add the most violated ones and solve again
+    const bool near_only = zero_feasible && !overflow;
+    for (int extra = 0;; ++extra) {
+      S worst = S(1e-9), scale = S(1);
+      Constraint add{};
+      const S v_norm = v.norm();
+      for (std::size_t i = 0, end = near_only ? n_near : total; i < end; ++i) {
+        const Constraint con = near_only ? near_[i] : constraint(i).first;
+        const S b = con.b;
+        if (b >= v_norm) continue;  // a . v <= |v| <= b: holds
+        const S nv = con.a.dot(v), viol = nv - b;
+        if (viol > S(1e-9) && b >= S(0)) scale = std::min(scale, b / nv);
+        if (viol > worst) {
+          worst = viol;
+          add = con;
+        }
+      }
+      if (!(worst > S(1e-9))) break;
+      if (extra >= p_.max_extra || m >= kMax) {
+        // the extra constraints ran out: shrink v until every constraint holds (possible whenever
+        // standing still is feasible, since then each holds for small enough a multiple of v)
+        if (zero_feasible) v *= scale;
+        out.feasible = zero_feasible;
+        out.shrunk = zero_feasible;
+        break;
+      }
+      set[std::size_t(m++)] = add;
+      v = closest_in_half_planes(v_des, set.data(), m, r, out.feasible);
+      if (!out.feasible) return out;
+    }
+    out.constraints = m;
+    out.modified = (v - v_des).squaredNorm() > S(1e-24);
+    out.v_W = v;
+    return out;
+  }
+
+  SafetyFilterParams<S> p_;
+  std::vector<Constraint> near_;  ///< scratch of filter(): the first pass's near constraints
+  std::array<Vec2<S>, SafetyFilterParams<S>::kMaxSectors + 1> bound_{};  ///< sector boundaries, -pi to pi
+};
+
+}  // namespace imavm
