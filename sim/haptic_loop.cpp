@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "imavm/haptics/teleop_mapping.hpp"
+#include "imavm/teleop/loop.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/scenario.hpp"
 
@@ -152,6 +153,117 @@ class HighPass {
   double b0_, b1_, b2_, a1_, a2_, x1_ = 0, x2_ = 0, y1_ = 0, y2_ = 0;
 };
 
+/// The master's two channels of Eq. (12) as run_teleop's transport, and the loss-free
+/// constant-delay line of the ideal slave the drift is measured against.
+class HapticTransport {
+ public:
+  HapticTransport(const ChannelParams<double>& cp, double dt, double dt_c, std::uint64_t seed)
+      : forward_(cp, dt, seed * 2 + 1),
+        backward_(cp, dt_c, seed * 2 + 2),
+        ideal_(static_cast<std::size_t>(cp.delay / dt) + 16) {}
+  bool poll(long, double) { return true; }
+  /// A feedback sample enters the master once, when it arrives (as in imavm_sim and imavm_master).
+  const Feedback* feedback(double t) {
+    const Feedback& fb = backward_.receive(t);
+    return backward_.fresh() ? &fb : nullptr;
+  }
+  void send_command(long, double t, const Command& c) {
+    forward_.send(t, c);
+    ideal_.push(t, c.v_s);
+  }
+  const Command* command(double t) {
+    const Command& c = forward_.receive(t);
+    return forward_.has_sample() ? &c : nullptr;
+  }
+  void send_feedback(long, double t, const Feedback& f) { backward_.send(t, f); }
+  void idle(long, double) {}
+  /// The ideal slave's command at t: the master's, through the constant delay and no loss.
+  V2 ideal_command(double t, double delay) { return ideal_.read(t, delay); }
+
+ private:
+  Channel<Command> forward_;
+  Channel<Feedback> backward_;
+  DelayLine<V2> ideal_;
+};
+
+/// The slave of the benchmark: a point that integrates the commands at the control rate in the
+/// environment's force field, beside the ideal slave; its physics() measures the tick.
+class EnvironmentSlave {
+ public:
+  EnvironmentSlave(const HapticRunSpec& spec, const SimParams& sp, HapticTransport& tr, HandDevice& hand,
+                   const MasterStation& master, double dt, int ratio, double delay)
+      : spec_(spec),
+        sp_(sp),
+        tr_(tr),
+        hand_(hand),
+        master_(master),
+        dt_(dt),
+        ratio_(ratio),
+        delay_(delay),
+        hp_x_(2.0, dt),
+        hp_y_(2.0, dt) {}
+  int control_ratio() const { return ratio_; }
+  double dt() const { return dt_; }
+  bool done(double) const { return false; }
+  void sense() {}
+  Feedback control(double t, const V2& v_s, double stamp, const MasterTelemetry&) {
+    const double dt_c = double(ratio_) * dt_;
+    x_s_ += v_s * dt_c;
+    x_ideal_ += tr_.ideal_command(t, delay_) * dt_c;
+    F_env_ = saturate_norm(spec_.env.force(t, x_s_), sp_.leader.haptic.F_max);
+    Feedback out;
+    out.F = F_env_;
+    out.F_target = spec_.env.target(t);
+    out.echo_stamp = stamp;
+    return out;
+  }
+  /// What the hand felt over this tick against the environment's force now.
+  void physics(double) {
+    const V2 xdot = hand_.velocity();
+    energy_ += hand_.f_h().dot(xdot) * dt_;
+    r_.min_energy_j = std::min(r_.min_energy_j, energy_);
+    const double e = (hand_.force() - F_env_).norm();
+    sum_e2_ += e * e;
+    sum_F2_ += F_env_.squaredNorm();
+    r_.peak_error_n = std::max(r_.peak_error_n, e);
+    r_.max_drift_m = std::max(r_.max_drift_m, (x_s_ - x_ideal_).norm());
+    const double ox = hp_x_.step(xdot.x()), oy = hp_y_.step(xdot.y());
+    sum_osc2_ += ox * ox + oy * oy;
+    // changed: the rendered force differs from F* or the damping from Eq. (47)'s B_inj
+    const double b_inj =
+        std::min(injected_damping(sp_.damping, master_.telemetry().rtt, master_.predicted_force().norm()),
+                 sp_.damping.b_max);
+    if ((master_.rendered_force() - master_.predicted_force()).norm() > 1e-12 ||
+        ((master_.rendered_damping().array() - b_inj).abs() > 1e-12).any())
+      ++changed_;
+  }
+  HapticRunResult result(long ticks) const {
+    HapticRunResult r = r_;
+    const double n = double(std::max(1L, ticks));
+    r.rms_error_n = std::sqrt(sum_e2_ / n);
+    r.rms_env_force_n = std::sqrt(sum_F2_ / n);
+    r.oscillation_mps = std::sqrt(sum_osc2_ / n);
+    r.changed_fraction = double(changed_) / n;
+    r.hand_energy_j = energy_;
+    return r;
+  }
+
+ private:
+  const HapticRunSpec& spec_;
+  const SimParams& sp_;
+  HapticTransport& tr_;
+  HandDevice& hand_;
+  const MasterStation& master_;
+  double dt_;
+  int ratio_;
+  double delay_;
+  V2 x_s_ = V2::Zero(), x_ideal_ = V2::Zero(), F_env_ = V2::Zero();
+  HighPass hp_x_, hp_y_;
+  HapticRunResult r_;
+  double energy_ = 0, sum_e2_ = 0, sum_F2_ = 0, sum_osc2_ = 0;
+  long changed_ = 0;
+};
+
 }  // namespace
 
 HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
@@ -164,7 +276,6 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
   check_non_negative("HapticRunSpec", "rtt", spec.rtt, "s");
   const double dt = 1.0 / spec.haptic_rate;
   const long ratio = std::max(1L, std::lround(spec.haptic_rate / spec.control_rate));
-  const double dt_c = double(ratio) * dt;
 
   MasterDeviceParams<double> real = sp.master;
   real.b_x *= spec.device_damping_scale;
@@ -179,67 +290,13 @@ HapticRunResult run_haptic(const HapticRunSpec& spec, const SimParams& params) {
   cp.period = 5.0;
   cp.jitter = spec.jitter;
   cp.loss = spec.loss;
-  Channel<Command> forward(cp, dt, spec.seed * 2 + 1);
-  Channel<Feedback> backward(cp, dt_c, spec.seed * 2 + 2);
-  // the loss-free constant-delay slave the drift is measured against
-  DelayLine<V2> ideal_cmd(static_cast<std::size_t>(cp.delay / dt) + 16);
-  const double F_max = sp.leader.haptic.F_max;
-
-  V2 x_s = V2::Zero(), x_ideal = V2::Zero(), F_env = V2::Zero();
-  HighPass hp_x(2.0, dt), hp_y(2.0, dt);
-  HapticRunResult r;
-  double energy = 0, sum_e2 = 0, sum_F2 = 0, sum_osc2 = 0;
-  long changed = 0;
+  HapticTransport transport(cp, dt, double(ratio) * dt, spec.seed);
+  EnvironmentSlave slave(spec, sp, transport, hand, master, dt, int(ratio), cp.delay);
+  SimulatedClock clock{dt};
   const long steps = std::lround(spec.duration / dt);
-  for (long k = 0; k < steps; ++k) {
-    const double t = double(k) * dt;
-    // a feedback sample enters the master once, when it arrives (as in imavm_sim and imavm_master)
-    const Feedback& fb = backward.receive(t);
-    const Feedback* arrived = backward.fresh() ? &fb : nullptr;
-    const V2 v_s = master.step(t, arrived);
-    Command cmd;
-    cmd.v_s = v_s;
-    cmd.stamp = t;
-    forward.send(t, cmd);
-    // the ideal slave integrates the same commands through a constant delay, without loss
-    ideal_cmd.push(t, v_s);
-    if (k % ratio == 0) {
-      const Command& c = forward.receive(t);
-      if (forward.has_sample()) x_s += c.v_s * dt_c;
-      x_ideal += ideal_cmd.read(t, cp.delay) * dt_c;
-      F_env = saturate_norm(spec.env.force(t, x_s), F_max);
-      Feedback out;
-      out.F = F_env;
-      out.F_target = spec.env.target(t);
-      out.echo_stamp = forward.has_sample() ? c.stamp : -1.0;
-      backward.send(t, out);
-    }
-    // what the hand felt over this tick against the environment's force now
-    const V2 xdot = hand.velocity();
-    energy += hand.f_h().dot(xdot) * dt;
-    r.min_energy_j = std::min(r.min_energy_j, energy);
-    const double e = (hand.force() - F_env).norm();
-    sum_e2 += e * e;
-    sum_F2 += F_env.squaredNorm();
-    r.peak_error_n = std::max(r.peak_error_n, e);
-    r.max_drift_m = std::max(r.max_drift_m, (x_s - x_ideal).norm());
-    const double ox = hp_x.step(xdot.x()), oy = hp_y.step(xdot.y());
-    sum_osc2 += ox * ox + oy * oy;
-    // changed: the rendered force differs from F* or the damping from Eq. (47)'s B_inj
-    const double b_inj =
-        std::min(injected_damping(sp.damping, master.telemetry().rtt, master.predicted_force().norm()),
-                 sp.damping.b_max);
-    if ((master.rendered_force() - master.predicted_force()).norm() > 1e-12 ||
-        ((master.rendered_damping().array() - b_inj).abs() > 1e-12).any())
-      ++changed;
-  }
-  const double n = double(std::max(1L, steps));
-  r.rms_error_n = std::sqrt(sum_e2 / n);
-  r.rms_env_force_n = std::sqrt(sum_F2 / n);
-  r.oscillation_mps = std::sqrt(sum_osc2 / n);
-  r.changed_fraction = double(changed) / n;
-  r.hand_energy_j = energy;
-  return r;
+  const TeleopRecord rec =
+      run_teleop(TeleopStations<EnvironmentSlave, MasterStation>{&slave, &master}, transport, clock, steps);
+  return slave.result(rec.ticks);
 }
 
 }  // namespace imavm::sim

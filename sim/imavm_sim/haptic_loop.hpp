@@ -5,7 +5,9 @@
 /// MasterStation as imavm_sim and imavm_master (Smith predictor (45), damping injection (46)-(47)
 /// and the selected passivity layer) turns its displacement into a rate command (8); a Channel per
 /// direction (12) carries it to a kinematic slave at the control rate, whose environment returns a
-/// force saturated at F_max (44) over the backward channel.
+/// force saturated at F_max (44) over the backward channel. It runs the library's one tick loop
+/// (run_teleop, imavm/teleop/loop.hpp): the channels are the transport, the slave and its
+/// measurements are a station.
 ///
 /// Environments: virtual walls (stiff, soft) and a spring, functions of the slave's position, and
 /// force streams recorded from the simulator's scenarios, replayed as they were (exogenous).
