@@ -100,13 +100,22 @@ const LeaderColumn kLeaderColumns[] = {
     {"leader_err_y", [](TickRef k) { return k.leader_err.y(); }},
 };
 
+RobotStationParams<double> station_params(const Scenario& sc, const SimParams& sp, const RobotModel& model) {
+  RobotStationParams<double> p;
+  p.formation = formation_params(sc, sp, model);
+  p.control_ratio = int(std::lround(sc.physics_rate / sc.control_rate));
+  return p;
+}
+
 }  // namespace
 
 std::size_t signals_columns(std::size_t robots) {
   return 1 + 6 * robots + std::size(kLeaderColumns) + 5 * (robots - 1) + 1;
 }
 
-struct SlaveStation::Impl {
+/// The ODE world as the robot station's robots: the LiDARs and the odometry (with the scenario's
+/// noise) at the control rate, the wheel torques with the disturbance at the physics rate.
+struct SlaveStation::Impl final : FormationRobots<double> {
   Impl(const Scenario& s, std::mt19937_64& noise, const RunOptions& o)
       : sc(s),
         opt(o),
@@ -120,7 +129,7 @@ struct SlaveStation::Impl {
         n(1 + n_f),
         world(sc, model, plant_spec(sc)),
         clearance(sc, model),
-        formation(formation_params(sc, sp, model)),
+        station(station_params(sc, sp, model), *this),
         lidar{sc.lidar_beams, sc.lidar_range, sc.lidar_noise, sc.lidar_fov},
         beam_inc(sc.lidar_fov / sc.lidar_beams),
         beam_min(-0.5 * sc.lidar_fov),
@@ -128,16 +137,14 @@ struct SlaveStation::Impl {
         steps(long(std::ceil(sc.duration / dt - 1e-9))) {
     const auto start = start_poses(sc);
     for (const auto& p : start) world.add_robot(p);
-    formation.reset(start.data());
-    trail_slots = formation.trail_slots();
+    station.reset(start.data());
+    trail_slots = formation().trail_slots();
     for (std::size_t i = 0; i < n_f; ++i) slot.push_back(start[1 + i].p_W);
     ranges.resize(n);
-    scans.resize(n);
     poses.resize(n);
     vels.resize(n);
     odom_p.resize(n);
     odom_v.resize(n);
-    team.resize(n);
     in_collision.assign(n, false);
     obstacle_contact.assign(n, false);
     pair_contact.assign(n * n, false);
@@ -199,12 +206,14 @@ struct SlaveStation::Impl {
     return ScanView<double>{ranges[i].data(), ranges[i].size(), beam_min, beam_inc, sc.lidar_range};
   }
 
-  void set_braking(bool on) { formation.set_braking(on); }
+  void set_braking(bool on) { station.set_braking(on); }
+  const FormationController<double>& formation() const { return station.formation(); }
 
-  Feedback control(double t, const V2& v_cmd_in, double cmd_stamp, const MasterTelemetry& m) {
-    const bool brake = formation.braking();
+  // FormationRobots: the world's robots
+  std::size_t size() const override { return n; }
+  Actuation actuation() const override { return Actuation::wheel_torque; }
+  bool sense(double t, ScanView<double>* sv, Pose2<double>* ps, V3* vs) override {
     const long tick = long(std::lround(t / dt)) / ratio;
-    const V2 v_cmd = brake ? V2::Zero() : v_cmd_in;
     if (tick % lidar_every == 0) {
       // every LiDAR sees the other robots too; the controllers drop those returns (“The robots are not
       // obstacles of each other's scans”)
@@ -219,24 +228,36 @@ struct SlaveStation::Impl {
             V3(sc.odom_noise * gauss(rng), sc.odom_noise * gauss(rng), 0.1 * sc.odom_noise * gauss(rng));
       if (sc.odom_vel_noise > 0)
         odom_v[i] += V3(sc.odom_vel_noise * gauss(rng), sc.odom_vel_noise * gauss(rng), 0.0);
-      team[i].p_W = odom_p[i].head<2>();
-      team[i].theta = odom_p[i](2);
-      scans[i] = view(i);
+      ps[i].p_W = odom_p[i].head<2>();
+      ps[i].theta = odom_p[i](2);
+      sv[i] = view(i);
+      vs[i] = odom_v[i];
     }
-    FormationInput<double> in;
-    in.scans = scans.data();
-    in.poses = team.data();
-    in.velocities = odom_v.data();
-    in.v_cmd_B = v_cmd;
-    formation.step(in);
-    lo = formation.leader_output();
+    return true;
+  }
+  void apply_velocity(std::size_t, const V2&) override {}
+  void joint_state(std::size_t i, V3& q, V3& qdot) override {
+    q = poses[i];
+    qdot = vels[i];
+  }
+  void apply_torque(std::size_t i, const TorqueOutput<double>& o) override {
+    if (i > 0) f_tau[i] = o.tau_W;
+    world.apply(i, o.tau_wheels,
+                V3(sc.dist_force * gauss(rng), sc.dist_force * gauss(rng), sc.dist_torque * gauss(rng)));
+  }
+
+  Feedback control(double t, const V2& v_cmd_in, double cmd_stamp, const MasterTelemetry& m) {
+    const bool brake = station.braking();
+    const V2 v_cmd = brake ? V2::Zero() : v_cmd_in;
+    Feedback fb = station.control(t, v_cmd, cmd_stamp, m);
+    lo = formation().leader_output();
     if (!is_ok(lo.status))
       throw Error(std::string("leader controller rejected its input: ") + to_string(lo.status));
-    sum.escape_activations = formation.escape_activations();
+    sum.escape_activations = formation().escape_activations();
     const Pose2<double> lp = leader_pose();
     for (std::size_t i = 0; i < n_f; ++i) {
-      if (!brake && trail_slots && formation.follower_output(i).p_d_W.allFinite())
-        slot[i] = formation.follower_output(i).p_d_W;
+      if (!brake && trail_slots && formation().follower_output(i).p_d_W.allFinite())
+        slot[i] = formation().follower_output(i).p_d_W;
       // true formation error: to the slot of Eq. (16), or to the slot on the leader's trail (“The followers'
       // slots lie along the leader's trail”)
       const V2 pd =
@@ -245,12 +266,7 @@ struct SlaveStation::Impl {
       formation_sq += f_err[1 + i] * f_err[1 + i];
       ++formation_samples;
     }
-    Feedback fb;
-    fb.F = lo.haptic.F_final_B;
-    fb.F_target = lo.haptic.F_target_B;
-    fb.mode = lo.mode;
-    fb.echo_stamp = cmd_stamp;
-    fb.leader = lp;
+    fb.leader = lp;  // the operator watches the scene: the leader's true pose
 
     // metrics
     const double min_c = update_contacts(v_cmd, brake);
@@ -345,7 +361,7 @@ struct SlaveStation::Impl {
       put(f_tau[i](0));
       put(f_tau[i](1));
       // the velocity reference its torque loop tracks (after the safety filter); zero while braking
-      const V2 v_ref = formation.braking() ? V2::Zero() : V2(formation.follower_output(i - 1).v_safe_W);
+      const V2 v_ref = station.reference(i);
       put(v_ref.x());
       put(v_ref.y());
     }
@@ -359,12 +375,7 @@ struct SlaveStation::Impl {
   }
 
   void physics(double t) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto o = formation.step_torque(i, poses[i], vels[i]);
-      if (i > 0) f_tau[i] = o.tau_W;
-      world.apply(i, o.tau_wheels,
-                  V3(sc.dist_force * gauss(rng), sc.dist_force * gauss(rng), sc.dist_torque * gauss(rng)));
-    }
+    station.physics(t);
     world.step(dt);
     sum.sim_time_s = t + dt;
   }
@@ -423,19 +434,17 @@ struct SlaveStation::Impl {
   std::size_t n_f, n;
   PhysicsWorld world;
   ClearanceMonitor clearance;
-  FormationController<double> formation;
+  RobotStation<double> station;
   LidarSpec lidar;
   double beam_inc, beam_min;
   double stop_at;
   long steps;
   std::vector<std::vector<double>> ranges;
   std::vector<V3> poses, vels, odom_p, odom_v;
-  std::vector<ScanView<double>> scans;  ///< every robot's latest scan
-  std::vector<Pose2<double>> team;      ///< every robot's odometry pose (the formation network)
-  std::vector<bool> in_collision;       ///< per robot: touching an obstacle or another robot now
-  std::vector<bool> obstacle_contact;   ///< per robot: touching an obstacle now
-  std::vector<bool> pair_contact;       ///< [i * n + j], i < j: robots i and j touching now
-  std::vector<V2> progress;             ///< leader positions of the last 10 s (ring)
+  std::vector<bool> in_collision;      ///< per robot: touching an obstacle or another robot now
+  std::vector<bool> obstacle_contact;  ///< per robot: touching an obstacle now
+  std::vector<bool> pair_contact;      ///< [i * n + j], i < j: robots i and j touching now
+  std::vector<V2> progress;            ///< leader positions of the last 10 s (ring)
   std::size_t progress_head = 0, progress_count = 0;
   double footprint_radius = 0;
   std::vector<double> f_err;
@@ -483,7 +492,7 @@ Feedback SlaveStation::control(double t, const V2& v_cmd, double cmd_stamp, cons
   return d_->control(t, v_cmd, cmd_stamp, m);
 }
 void SlaveStation::set_braking(bool on) { d_->set_braking(on); }
-bool SlaveStation::braking() const { return d_->formation.braking(); }
+bool SlaveStation::braking() const { return d_->station.braking(); }
 void SlaveStation::physics(double t) { d_->physics(t); }
 RunSummary SlaveStation::finish(double wall, double lateral_effort, double min_passivity) {
   return d_->finish(wall, lateral_effort, min_passivity);

@@ -159,7 +159,7 @@ class ReplayRobots final : public FormationRobots<double> {
     q.setZero();
     qdot = Vec3<double>(0.1, 0, 0);
   }
-  void apply_torque(std::size_t, const Vec4<double>& tau) override { sum_ += tau.sum(); }
+  void apply_torque(std::size_t, const TorqueOutput<double>& out) override { sum_ += out.tau_wheels.sum(); }
 
  private:
   const std::vector<Scan>& scans_;

@@ -1,7 +1,8 @@
 #pragma once
 /// @file slave_station.hpp
-/// The robot side of Fig. 1: the ODE world with its robots and LiDARs, the leader controller and
-/// the follower controllers at the control rate, the ANFTSMC torque loops at the physics rate, the
+/// The robot side of Fig. 1: the ODE world with its robots and LiDARs as the core's
+/// FormationRobots, driven by the core's RobotStation (the leader controller and the follower
+/// controllers at the control rate, the ANFTSMC torque loops at the physics rate), plus the
 /// metrics (clearance, collisions, formation error) and the run's log. Used by imavm_sim (with the
 /// master station in the same process) and by imavm_slave (with the master across Cyclone DDS).
 ///

@@ -8,8 +8,9 @@
 /// with its own transport and clock.
 ///
 /// A missing reading (sense() returns false) or a controller that rejects its input stops every
-/// robot (zero velocity, heading held; Status in status()) until the readings return; no command
-/// yet (stamp < 0) is a zero command. control() and physics() neither allocate nor throw.
+/// robot (zero velocity, heading held; Status in status()) until the readings return; so does a
+/// lost link (set_braking(), from the transport's watchdog) until it is back. No command yet
+/// (stamp < 0) is a zero command. control() and physics() neither allocate nor throw.
 
 #include <cstddef>
 #include <limits>
@@ -46,8 +47,8 @@ class FormationRobots {
     q.setZero();
     qdot.setZero();
   }
-  /// ... and its wheel torques [N m].
-  virtual void apply_torque(std::size_t, const Vec4<S>&) {}
+  /// ... and the torque loop's output: apply out.tau_wheels [N m] (zero when !is_ok(out.status)).
+  virtual void apply_torque(std::size_t, const TorqueOutput<S>&) {}
 };
 
 template <typename S = double>
@@ -89,6 +90,18 @@ class RobotStation {
                   std::to_string(n_) + " (1 + formation.offsets)");
   }
 
+  /// Starts the controllers from these poses (leader first); without it the first readings do.
+  void reset(const Pose2<S>* poses) {
+    formation_.reset(poses);
+    started_ = true;
+  }
+  /// The link is lost (on) or back (off): every robot stops at once, Eq. (37)'s reset, until off.
+  void set_braking(bool on) {
+    link_lost_ = on;
+    formation_.set_braking(on || stopped_);
+  }
+  bool braking() const { return formation_.braking(); }
+
   // run_teleop's Slave
   int control_ratio() const { return p_.control_ratio; }
   /// The loop's tick [s].
@@ -101,12 +114,9 @@ class RobotStation {
   /// returns the feedback for the master (the stamp echoed).
   MasterFeedback<S> control(S t, const Vec2<S>& v_cmd_B, S stamp, const MasterTelemetry<S>&) {
     const bool read = robots_.sense(t, scans_.data(), poses_.data(), velocities_.data());
-    if (read && !started_) {
-      formation_.reset(poses_.data());
-      started_ = true;
-    }
+    if (read && !started_) reset(poses_.data());
     if (read) {
-      if (formation_.braking()) formation_.set_braking(false);
+      if (stopped_ && !link_lost_) formation_.set_braking(false);
       FormationInput<S> in;
       in.scans = scans_.data();
       in.poses = poses_.data();
@@ -119,8 +129,7 @@ class RobotStation {
     stopped_ = !is_ok(status_);
     if (stopped_) formation_.set_braking(true);  // zero references, integrals reset (Eq. (37))
     if (robots_.actuation() == Actuation::body_velocity)
-      for (std::size_t i = 0; i < n_; ++i)
-        robots_.apply_velocity(i, stopped_ ? Vec2<S>::Zero() : reference(i));
+      for (std::size_t i = 0; i < n_; ++i) robots_.apply_velocity(i, reference(i));
     MasterFeedback<S> fb;
     const LeaderOutput<S>& lo = formation_.leader_output();
     if (!stopped_) {
@@ -139,13 +148,13 @@ class RobotStation {
     for (std::size_t i = 0; i < n_; ++i) {
       Vec3<S> q, qdot;
       robots_.joint_state(i, q, qdot);
-      const TorqueOutput<S> out = formation_.step_torque(i, q, qdot);
-      robots_.apply_torque(i, is_ok(out.status) ? out.tau_wheels : Vec4<S>::Zero());
+      robots_.apply_torque(i, formation_.step_torque(i, q, qdot));
     }
   }
 
-  /// Robot i's velocity reference of the last control step (W) [m/s].
+  /// Robot i's velocity reference of the last control step (W) [m/s]; zero while braking.
   Vec2<S> reference(std::size_t i) const {
+    if (formation_.braking()) return Vec2<S>::Zero();
     return i == 0 ? formation_.leader_output().v_L_W : formation_.follower_output(i - 1).v_safe_W;
   }
   /// ok, or why the robots were stopped in the last control step.
@@ -162,7 +171,7 @@ class RobotStation {
   std::vector<Pose2<S>> poses_;
   std::vector<Vec3<S>> velocities_;
   Status status_ = Status::ok;
-  bool started_ = false, stopped_ = false;
+  bool started_ = false, stopped_ = false, link_lost_ = false;
 };
 
 }  // namespace imavm
