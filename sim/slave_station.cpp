@@ -100,6 +100,42 @@ const LeaderColumn kLeaderColumns[] = {
     {"leader_err_y", [](TickRef k) { return k.leader_err.y(); }},
 };
 
+/// Every robot's block of signals.csv (leader_x, ..., f1_x, ...): name suffix and value.
+struct RobotTick {
+  const V3& pose;  ///< [x, y, theta] (W), the truth
+  const V3& vel;   ///< [vx, vy, omega] (W), the truth
+};
+struct RobotColumn {
+  const char* suffix;
+  double (*value)(const RobotTick&);
+};
+const RobotColumn kRobotColumns[] = {
+    {"x", [](const RobotTick& r) { return r.pose(0); }},
+    {"y", [](const RobotTick& r) { return r.pose(1); }},
+    {"theta", [](const RobotTick& r) { return r.pose(2); }},
+    {"vx", [](const RobotTick& r) { return r.vel(0); }},
+    {"vy", [](const RobotTick& r) { return r.vel(1); }},
+    {"omega", [](const RobotTick& r) { return r.vel(2); }},
+};
+
+/// Every follower's block after the leader's (f1_formation_err, ...).
+struct FollowerTick {
+  double formation_err;  ///< to its slot [m]
+  const V3& tau;         ///< the torque loop's generalized force (W)
+  V2 v_ref;  ///< the reference its torque loop tracks (after the safety filter); zero while braking
+};
+struct FollowerColumn {
+  const char* suffix;
+  double (*value)(const FollowerTick&);
+};
+const FollowerColumn kFollowerColumns[] = {
+    {"formation_err", [](const FollowerTick& f) { return f.formation_err; }},
+    {"tau_x", [](const FollowerTick& f) { return f.tau(0); }},
+    {"tau_y", [](const FollowerTick& f) { return f.tau(1); }},
+    {"vref_x", [](const FollowerTick& f) { return f.v_ref.x(); }},
+    {"vref_y", [](const FollowerTick& f) { return f.v_ref.y(); }},
+};
+
 RobotStationParams<double> station_params(const Scenario& sc, const SimParams& sp, const RobotModel& model) {
   RobotStationParams<double> p;
   p.formation = formation_params(sc, sp, model);
@@ -110,7 +146,8 @@ RobotStationParams<double> station_params(const Scenario& sc, const SimParams& s
 }  // namespace
 
 std::size_t signals_columns(std::size_t robots) {
-  return 1 + 6 * robots + std::size(kLeaderColumns) + 5 * (robots - 1) + 1;
+  return 1 + std::size(kRobotColumns) * robots + std::size(kLeaderColumns) +
+         std::size(kFollowerColumns) * (robots - 1) + 1;
 }
 
 /// The ODE world as the robot station's robots: the LiDARs and the odometry (with the scenario's
@@ -176,14 +213,11 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     csv << "t";
     for (std::size_t i = 0; i < n; ++i) {
       const std::string r = i == 0 ? "leader" : "f" + std::to_string(i);
-      csv << "," << r << "_x," << r << "_y," << r << "_theta," << r << "_vx," << r << "_vy," << r << "_omega";
+      for (const RobotColumn& c : kRobotColumns) csv << "," << r << "_" << c.suffix;
     }
     for (const LeaderColumn& c : kLeaderColumns) csv << "," << c.name;
-    for (std::size_t i = 1; i < n; ++i) {
-      const std::string r = "f" + std::to_string(i);
-      csv << "," << r << "_formation_err," << r << "_tau_x," << r << "_tau_y," << r << "_vref_x," << r
-          << "_vref_y";
-    }
+    for (std::size_t i = 1; i < n; ++i)
+      for (const FollowerColumn& c : kFollowerColumns) csv << ",f" << i << "_" << c.suffix;
     csv << ",min_clearance\n";
     {
       // removed when the run finishes; after a kill it says what the directory holds
@@ -350,20 +384,13 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     // one buffer for every row: its capacity is kept, so a row allocates nothing after the first
     row_.clear();
     put(t);
-    for (std::size_t i = 0; i < n; ++i) {
-      for (int c = 0; c < 3; ++c) put(poses[i](c));
-      for (int c = 0; c < 3; ++c) put(vels[i](c));
-    }
+    for (std::size_t i = 0; i < n; ++i)
+      for (const RobotColumn& c : kRobotColumns) put(c.value(RobotTick{poses[i], vels[i]}));
     const Tick tick{v_cmd, m, lo, vels[0].head<2>() - lo.v_L_W};
     for (const LeaderColumn& c : kLeaderColumns) put(c.value(tick));
     for (std::size_t i = 1; i < n; ++i) {
-      put(f_err[i]);
-      put(f_tau[i](0));
-      put(f_tau[i](1));
-      // the velocity reference its torque loop tracks (after the safety filter); zero while braking
-      const V2 v_ref = station.reference(i);
-      put(v_ref.x());
-      put(v_ref.y());
+      const FollowerTick f{f_err[i], f_tau[i], station.reference(i)};
+      for (const FollowerColumn& c : kFollowerColumns) put(c.value(f));
     }
     put(min_c);
     row_.back() = '\n';
