@@ -48,8 +48,6 @@ double obstacle_distance(const Obstacle& o, const V2& p) {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
 /// A copy of n without source marks, so that errors about it say "(from --set)" instead of
 /// pointing at line 1 of the scenario file.
 YAML::Node without_marks(const YAML::Node& n) {
