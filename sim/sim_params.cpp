@@ -65,7 +65,7 @@ struct Row {
   std::string key, value, unit, allowed, stage, doc;
 };
 
-class RowCollector {
+class RowCollector : public IgnoreFields {
  public:
   explicit RowCollector(std::vector<Row>& rows) : rows_(rows) {}
   template <typename T>
@@ -75,8 +75,6 @@ class RowCollector {
     if constexpr (std::is_integral_v<T>) allowed = "integer in " + allowed;
     rows_.push_back({name, number_text(double(value)), unit, allowed, stage_text(st), doc});
   }
-  template <typename T>
-  void internal(const char*, const T&, const char*, Bounds, const char*) {}
   void flag(const char* name, const bool& value, const char* doc, Stage st = kPaperPipeline) {
     rows_.push_back({name, value ? "true" : "false", "", "true | false", stage_text(st), doc});
   }
@@ -117,28 +115,25 @@ std::vector<Group> collect(const SimParams& s) {
 }
 
 /// The visitor that writes a block's fields into a YAML mapping.
-class NodeWriter {
+class NodeWriter : public IgnoreFields {
  public:
   explicit NodeWriter(YAML::Node n) : n_(n) {}
   template <typename T>
   void number(const char* name, const T& value, const char*, Bounds, const char*, Stage = kPaperPipeline) {
     n_[name] = value;
   }
-  template <typename T>
-  void internal(const char*, const T&, const char*, Bounds, const char*) {}
   void flag(const char* name, const bool& value, const char*, Stage = kPaperPipeline) { n_[name] = value; }
   template <typename E, std::size_t N>
   void choice(const char* name, const E& value, ChoiceNames<N> names, const char*, Stage = kPaperPipeline) {
     n_[name] = names[std::size_t(value)];
   }
-  void require(bool, const char*, const char*) {}
 
  private:
   YAML::Node n_;
 };
 
 /// The visitor that reads a block's fields from a YAML mapping, each checked at its own line.
-class NodeReader {
+class NodeReader : public IgnoreFields {
  public:
   NodeReader(const Reader& r, const YAML::Node& n, const std::string& path) : r_(r), n_(n), path_(path) {}
   template <typename T>
@@ -153,8 +148,6 @@ class NodeReader {
     }
     value = static_cast<T>(v);
   }
-  template <typename T>
-  void internal(const char*, T&, const char*, Bounds, const char*) {}
   void flag(const char* name, bool& value, const char*, Stage = kPaperPipeline) {
     known_.push_back(name);
     const YAML::Node x = n_[name];
@@ -183,7 +176,6 @@ class NodeReader {
       }
     r_.fail(x, p, "'" + t + "' is not allowed (allowed: " + names_text(names) + ")");
   }
-  void require(bool, const char*, const char*) {}
 
   /// Every key of the mapping is a field of the block.
   void check_keys(const std::string& group) const {
@@ -226,7 +218,7 @@ struct GroupReader {
 };
 
 /// A relation that fails is reported at the key in the last source that sets it.
-struct RelationChecker {
+struct RelationChecker : IgnoreFields {
   const std::vector<ParamSource>& sources;
   const char* group_name = "";
   void locate_and_fail(const char* key, const char* rule) const {
@@ -245,13 +237,6 @@ struct RelationChecker {
     last.reader->fail(last.node, last.path,
                       std::string(group_name) + "." + key + ": the values given break " + rule);
   }
-  template <typename T>
-  void number(const char*, const T&, const char*, Bounds, const char*, Stage = kPaperPipeline) {}
-  template <typename T>
-  void internal(const char*, const T&, const char*, Bounds, const char*) {}
-  void flag(const char*, const bool&, const char*, Stage = kPaperPipeline) {}
-  template <typename E, std::size_t N>
-  void choice(const char*, const E&, ChoiceNames<N>, const char*, Stage = kPaperPipeline) {}
   void require(bool ok, const char* key, const char* rule) const {
     if (!ok) locate_and_fail(key, rule);
   }
@@ -291,7 +276,7 @@ void read_params(const Reader& r, const YAML::Node& n, const std::string& path, 
 
 void check_params(const std::vector<ParamSource>& sources, SimParams& s) {
   s.link();
-  RelationChecker c{sources};
+  RelationChecker c{{}, sources};
   if (sources.empty()) return;
   SimParams::groups(static_cast<const SimParams&>(s), c);
 }

@@ -15,7 +15,7 @@ namespace imavm {
 namespace {
 
 /// Sets the target-th number or internal field outside its bounds (or to NaN), and records its name.
-class Perturber {
+class Perturber : public IgnoreFields {
  public:
   enum class Where { below, above, nan };
   Perturber(int target, Where where) : target_(target), where_(where) {}
@@ -28,10 +28,6 @@ class Perturber {
   void internal(const char* name, T& value, const char*, Bounds b, const char*) {
     perturb(name, value, b);
   }
-  void flag(const char*, bool&, const char*, Stage = kPaperPipeline) {}
-  template <typename E, std::size_t N>
-  void choice(const char*, E&, ChoiceNames<N>, const char*, Stage = kPaperPipeline) {}
-  void require(bool, const char*, const char*) {}
 
   int count() const { return index_; }
   bool applied() const { return applied_; }

@@ -70,6 +70,19 @@ constexpr Stage kPaperPipeline = Stage::count_;
 template <std::size_t N>
 using ChoiceNames = const char* const (&)[N];
 
+/// A visitor's default for each kind of field: nothing. A visitor derives from it and declares the
+/// members it acts on (a member it declares hides the base's of that name).
+struct IgnoreFields {
+  template <typename T>
+  void number(const char*, const T&, const char*, Bounds, const char*, Stage = kPaperPipeline) {}
+  template <typename T>
+  void internal(const char*, const T&, const char*, Bounds, const char*) {}
+  void flag(const char*, const bool&, const char*, Stage = kPaperPipeline) {}
+  template <typename E, std::size_t N>
+  void choice(const char*, const E&, ChoiceNames<N>, const char*, Stage = kPaperPipeline) {}
+  void require(bool, const char*, const char*) {}
+};
+
 namespace detail {
 
 /// The visitor behind validate_fields(): every number, internal field and choice within its

@@ -29,18 +29,13 @@ struct FieldInfo {
   bool integral;
 };
 
-struct FieldLister {
+struct FieldLister : IgnoreFields {
   std::string group;
   std::vector<FieldInfo>* out;
   template <typename T>
   void number(const char* name, const T&, const char*, Bounds b, const char*, Stage = kPaperPipeline) {
     out->push_back({group, name, b, std::is_integral_v<T>});
   }
-  template <typename T>
-  void internal(const char*, const T&, const char*, Bounds, const char*) {}
-  void flag(const char*, const bool&, const char*, Stage = kPaperPipeline) {}
-  template <typename E, std::size_t N>
-  void choice(const char*, const E&, ChoiceNames<N>, const char*, Stage = kPaperPipeline) {}
   void require(bool, const char*, const char*) {}
 };
 
@@ -50,7 +45,7 @@ struct GroupLister {
   template <class P>
   void group(const char* name, const P& block, const char*) {
     groups.push_back(name);
-    FieldLister l{name, &fields};
+    FieldLister l{{}, name, &fields};
     P::fields(block, l);
   }
 };
