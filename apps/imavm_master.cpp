@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "dds/codec.hpp"
 #include "dds/joystick_device.hpp"
 #include "dds/link.hpp"
 #include "dds/link_watchdog.hpp"
@@ -213,30 +214,14 @@ class DdsMasterTransport {
     fresh_ = backward_.has_sample() && a.fb.seq != last_fb_seq_;
     if (!fresh_) return nullptr;
     last_fb_seq_ = a.fb.seq;
-    fb_.F = sim::V2(a.fb.F_final[0], a.fb.F_final[1]);
-    // Eq. (43)'s input, F_avoid + F_guide (HapticOutput::F_target_B), for the predictor's lead
-    fb_.F_target = sim::V2(a.fb.F_avoid[0] + a.fb.F_guide[0], a.fb.F_avoid[1] + a.fb.F_guide[1]);
-    fb_.mode = a.fb.mode == 1 ? Mode::escape : Mode::assist;
-    fb_.echo_stamp = a.fb.echo_stamp;
-    fb_.leader.p_W = sim::V2(a.fb.leader_pose[0], a.fb.leader_pose[1]);
-    fb_.leader.theta = a.fb.leader_pose[2];
+    fb_ = decode(a.fb);
     if (a.fb.echo_stamp >= 0 && rtt_control_.size() < rtt_control_.capacity())
       rtt_control_.push_back(float(t - a.fb.echo_stamp));
     return &fb_;
   }
   void send_command(long k, double t, const sim::Command& cmd) {
-    imavm_msgs_OperatorCommand c{};
-    c.seq = seq_++;
-    c.stamp = cmd.stamp;
-    c.v_s[0] = cmd.v_s.x();
-    c.v_s[1] = cmd.v_s.y();
+    imavm_msgs_OperatorCommand c = encode(cmd, seq_++);
     const auto& tel = cmd.telemetry;
-    c.intent[0] = tel.intent.x();
-    c.intent[1] = tel.intent.y();
-    c.f_m[0] = tel.f_m.x();
-    c.f_m[1] = tel.f_m.y();
-    c.rtt = tel.rtt;
-    c.passivity_margin = tel.passivity_margin;
     c.sent = monotonic_now();
     if (!link_.send(c)) ++send_failures_;
     // the tick for master_signals.csv, after the write (off the command's path)

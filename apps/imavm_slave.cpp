@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <random>
 
+#include "dds/codec.hpp"
 #include "dds/link.hpp"
 #include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
@@ -110,36 +111,14 @@ class DdsSlaveTransport {
     const Arrived& a = forward_.receive(now_ - timer_.start_time());
     control_start_ = monotonic_now();
     if (!forward_.has_sample()) return nullptr;
-    cmd_.v_s = sim::V2(a.cmd.v_s[0], a.cmd.v_s[1]);
-    cmd_.stamp = a.cmd.stamp;
-    cmd_.telemetry.intent = sim::V2(a.cmd.intent[0], a.cmd.intent[1]);
-    cmd_.telemetry.f_m = sim::V2(a.cmd.f_m[0], a.cmd.f_m[1]);
-    cmd_.telemetry.rtt = a.cmd.rtt;
-    cmd_.telemetry.passivity_margin = a.cmd.passivity_margin;
+    cmd_ = decode(a.cmd);
     return &cmd_;
   }
   void send_feedback(long k, double t, const sim::Feedback& f) {
     if (control_cost_.size() < control_cost_.capacity())
       control_cost_.push_back(float(monotonic_now() - control_start_));
     const auto& lo = slave_.leader_output();
-    fb_.seq = fb_seq_++;
-    fb_.stamp = t;
-    fb_.echo_stamp = f.echo_stamp;
-    fb_.F_final[0] = f.F.x();
-    fb_.F_final[1] = f.F.y();
-    fb_.F_avoid[0] = lo.haptic.F_avoid_B.x();
-    fb_.F_avoid[1] = lo.haptic.F_avoid_B.y();
-    fb_.F_guide[0] = lo.haptic.F_guide_B.x();
-    fb_.F_guide[1] = lo.haptic.F_guide_B.y();
-    fb_.mode = int(f.mode);
-    fb_.lambda_stagnation = lo.lambda_stagnation;
-    fb_.lambda_conflict = lo.lambda_conflict;
-    fb_.d_lock = lo.D_lock;
-    fb_.alpha = lo.alpha;
-    fb_.sigma = lo.sigma;
-    fb_.leader_pose[0] = f.leader.p_W.x();
-    fb_.leader_pose[1] = f.leader.p_W.y();
-    fb_.leader_pose[2] = f.leader.theta;
+    fb_ = encode(f, lo, fb_seq_++, t);
     resend_feedback();
     imavm_msgs_FormationState st{};
     st.seq = state_seq_++;

@@ -26,6 +26,8 @@ add_library(imavm_sim STATIC
   physics_world.cpp
   clearance.cpp
   haptic_loop.cpp
+  run_metrics.cpp
+  run_log.cpp
   slave_station.cpp
   runner.cpp
   campaign.cpp)

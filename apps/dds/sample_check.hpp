@@ -24,6 +24,7 @@
 #include <cstdio>
 #include <string>
 
+#include "codec.hpp"
 #include "imavm_link.h"
 #include "imavm_sim/json_out.hpp"
 
@@ -73,14 +74,57 @@ struct SampleLimits {
 };
 
 namespace detail {
-inline bool finite(double v) { return std::isfinite(v); }
-template <std::size_t N>
-bool finite(const double (&a)[N]) {
-  for (double v : a)
-    if (!std::isfinite(v)) return false;
-  return true;
+
+/// Every floating-point field the codec declares is finite.
+struct FiniteFields {
+  bool ok = true;
+  void operator()(const char*, const double* x, int n, Bound) {
+    for (int k = 0; k < n; ++k) ok = ok && std::isfinite(x[k]);
+  }
+  void mode(const char*, std::int32_t) {}
+};
+
+/// Every field the codec declares is within what the protocol can mean (its Bound).
+struct FieldsInRange {
+  const SampleLimits& l;
+  bool ok = true;
+  void operator()(const char*, const double* x, int n, Bound b) {
+    const double norm = n == 2 ? std::hypot(x[0], x[1]) : std::abs(x[0]);
+    switch (b) {
+      case Bound::stamp:
+        ok = ok && x[0] >= 0 && x[0] <= l.max_stamp;
+        break;
+      case Bound::echo_stamp:
+        ok = ok && x[0] <= l.max_stamp;
+        break;
+      case Bound::speed:
+        ok = ok && norm <= l.max_speed;
+        break;
+      case Bound::force:
+        ok = ok && norm <= l.max_force;
+        break;
+      case Bound::rtt:
+        ok = ok && x[0] >= 0 && x[0] <= l.max_rtt;
+        break;
+      case Bound::clock:
+      case Bound::any:
+        break;
+    }
+  }
+  void mode(const char*, std::int32_t m) { ok = ok && (m == 0 || m == 1); }
+};
+
+/// non_finite before out_of_range, whatever the field.
+template <class Msg>
+Reject field_verdict(const Msg& m, const SampleLimits& l) {
+  FiniteFields fin;
+  fields(m, fin);
+  if (!fin.ok) return Reject::non_finite;
+  FieldsInRange range{l};
+  fields(m, range);
+  return range.ok ? Reject::none : Reject::out_of_range;
 }
-inline double norm2(const double (&a)[2]) { return std::hypot(a[0], a[1]); }
+
 }  // namespace detail
 
 /// Binds to the first valid writer; seq and stamp must not go back.
@@ -126,14 +170,8 @@ class CommandCheck {
 
  private:
   Reject verdict(const imavm_msgs_OperatorCommand& c, std::uint64_t writer) const {
-    using namespace detail;
     if (guard_.foreign(writer)) return Reject::foreign_writer;
-    if (!finite(c.stamp) || !finite(c.sent) || !finite(c.v_s) || !finite(c.intent) || !finite(c.f_m) ||
-        !finite(c.rtt) || !finite(c.passivity_margin))
-      return Reject::non_finite;
-    if (c.stamp < 0 || c.stamp > l_.max_stamp || norm2(c.v_s) > l_.max_speed ||
-        norm2(c.intent) > l_.max_speed || norm2(c.f_m) > l_.max_force || c.rtt < 0 || c.rtt > l_.max_rtt)
-      return Reject::out_of_range;
+    if (const Reject r = detail::field_verdict(c, l_); r != Reject::none) return r;
     return guard_.order(c.seq, c.stamp);
   }
   SampleLimits l_;
@@ -155,17 +193,8 @@ class FeedbackCheck {
 
  private:
   Reject verdict(const imavm_msgs_EnvironmentFeedback& f, std::uint64_t writer) const {
-    using namespace detail;
     if (guard_.foreign(writer)) return Reject::foreign_writer;
-    if (!finite(f.stamp) || !finite(f.echo_stamp) || !finite(f.echo_sent) || !finite(f.hold) ||
-        !finite(f.sent) || !finite(f.forward_leg) || !finite(f.F_final) || !finite(f.F_avoid) ||
-        !finite(f.F_guide) || !finite(f.lambda_stagnation) || !finite(f.lambda_conflict) ||
-        !finite(f.d_lock) || !finite(f.alpha) || !finite(f.sigma) || !finite(f.leader_pose))
-      return Reject::non_finite;
-    if (f.stamp < 0 || f.stamp > l_.max_stamp || f.echo_stamp > l_.max_stamp ||
-        norm2(f.F_final) > l_.max_force || norm2(f.F_avoid) > l_.max_force ||
-        norm2(f.F_guide) > l_.max_force || (f.mode != 0 && f.mode != 1))
-      return Reject::out_of_range;
+    if (const Reject r = detail::field_verdict(f, l_); r != Reject::none) return r;
     return guard_.order(f.seq, f.stamp);
   }
   SampleLimits l_;
@@ -176,6 +205,7 @@ class FeedbackCheck {
 /// imavm/formation_state, on the master.
 class StateCheck {
  public:
+  explicit StateCheck(const SampleLimits& l = {}) : l_(l) {}
   Reject check(const imavm_msgs_FormationState& s, std::uint64_t writer) {
     const Reject r = verdict(s, writer);
     counts_.add(r);
@@ -186,15 +216,12 @@ class StateCheck {
 
  private:
   Reject verdict(const imavm_msgs_FormationState& s, std::uint64_t writer) const {
-    using namespace detail;
     if (guard_.foreign(writer)) return Reject::foreign_writer;
-    if (!finite(s.t) || !finite(s.sigma)) return Reject::non_finite;
-    if (s.robot_count < 1 || s.robot_count > imavm_msgs_MAX_ROBOTS || s.t < 0 || (s.mode != 0 && s.mode != 1))
-      return Reject::out_of_range;
-    for (std::uint32_t i = 0; i < s.robot_count; ++i)
-      if (!finite(s.robots[i].pose) || !finite(s.robots[i].velocity)) return Reject::non_finite;
+    if (s.robot_count < 1 || s.robot_count > imavm_msgs_MAX_ROBOTS) return Reject::out_of_range;
+    if (const Reject r = detail::field_verdict(s, l_); r != Reject::none) return r;
     return guard_.order(s.seq, s.t);
   }
+  SampleLimits l_;
   SessionGuard guard_{true};
   RejectCounts counts_;
 };

@@ -8,6 +8,7 @@
 namespace imavm::sim {
 
 using V2 = Vec2<double>;
+using V3 = Vec3<double>;
 
 /// Slave -> master: the environment feedback and the leader's pose.
 using Feedback = imavm::MasterFeedback<double>;

@@ -22,6 +22,7 @@
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/physics_world.hpp"
 #include "imavm_sim/robot_model.hpp"
+#include "imavm_sim/run_metrics.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
 #include "imavm_sim/slave_station.hpp"
@@ -69,8 +70,6 @@ const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchClea
 
 }  // namespace
 
-// Section 5.2: a symmetric U-trap straight ahead. IM-AVM passes it with one transient lateral
-// intent and no collision; the APF baseline does not reach the goal in the same time.
 // The simulator's LiDAR against the analytic ray caster of the core tests (an independent one:
 // rectangles as four segments): boxes, cylinders, walls and the other robots, full and partial
 // fields of view, 400 random scenes, every beam equal to 1e-9 m.
@@ -156,6 +155,78 @@ TEST(Physics, LidarMatchesAnIndependentRayCaster) {
   EXPECT_GT(checked, 200);
 }
 
+// RunMetrics from the true poses, against geometry computed here: over 60 seeded random walks of
+// a robot near a cylinder, every contact onset is counted once (a stretch in contact is one
+// contact), the leader's minimum clearance is the footprint-rectangle-to-circle distance, and the
+// run ends 2 s after the leader first enters the goal circle.
+TEST(Metrics, ContactOnsetsClearanceAndTheGoalFromTheTruePoses) {
+  const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 60; ++trial) {
+    Scenario sc;
+    sc.follower_offsets.clear();
+    sc.duration = 1e4;
+    Obstacle o;
+    o.type = Obstacle::Type::cylinder;
+    o.center = V2(2.0 + u(rng), u(rng));
+    o.radius = 0.2 + 0.3 * std::abs(u(rng));
+    sc.obstacles.push_back(o);
+    sc.has_goal = true;
+    sc.goal = V2(-3.0, 0.0);
+    sc.goal_radius = 0.5;
+    PhysicsWorld world(sc, robot, PlantSpec{});
+    world.add_robot(imavm::test::pose(0, 0, 0));
+    RunMetrics metrics(sc, robot, world);
+    std::vector<V3> poses{V3::Zero()};
+    const std::vector<V2> slots;
+    const V2 v_cmd = V2::Zero();
+    const imavm::LeaderOutput<double> lo{};
+    // a walk to the cylinder and back out, four times, then to the goal
+    V3 p(0.0, 0.0, 0.0);
+    bool was_in = false;
+    int onsets = 0;
+    double min_d = std::numeric_limits<double>::infinity(), t_goal = -1;
+    const int ticks = 640;
+    for (int k = 0; k < ticks; ++k) {
+      const double t = 0.05 * k;
+      const V2 target = k >= 480 ? sc.goal : (k / 60) % 2 == 0 ? o.center : V2(0.0, 0.0);
+      const V2 step = 0.08 * (target - p.head<2>()).normalized() + V2(0.06 * u(rng), 0.06 * u(rng));
+      p += V3(step.x(), step.y(), 0.2 * u(rng));
+      poses[0] = p;
+      // the footprint rectangle's distance to the circle
+      const V2 q = imavm::rotation(p(2)).transpose() * (o.center - p.head<2>());
+      const double dx = std::max(std::abs(q.x()) - 0.5 * robot.length, 0.0),
+                   dy = std::max(std::abs(q.y()) - 0.5 * robot.width, 0.0);
+      const double d = std::hypot(dx, dy) - o.radius;
+      const bool in = d <= 0.0;
+      if (in && !was_in) ++onsets;
+      was_in = in;
+      min_d = std::min(min_d, std::max(d, 0.0));
+      if (t_goal < 0 && (p.head<2>() - sc.goal).norm() <= sc.goal_radius) t_goal = t;
+      metrics.control_tick({t, poses, slots, v_cmd, false, lo, 0.0, 0});
+      ASSERT_EQ(metrics.in_contact(0), in) << "trial " << trial << " tick " << k << " d " << d;
+    }
+    const RunSummary& s = metrics.summary();
+    EXPECT_EQ(s.contacts_leader_obstacle, onsets) << "trial " << trial;
+    EXPECT_EQ(s.collisions, onsets);
+    EXPECT_EQ(s.contacts_follower_obstacle + s.contacts_robot_robot, 0);
+    EXPECT_NEAR(std::max(s.min_clearance_leader_m, 0.0), min_d, 1e-6) << "trial " << trial;
+    EXPECT_GE(onsets, 2) << "trial " << trial;  // the walk enters the cylinder more than once
+    if (t_goal >= 0) {
+      EXPECT_TRUE(s.success);
+      EXPECT_DOUBLE_EQ(s.time_to_goal_s, t_goal);
+      EXPECT_FALSE(metrics.done(t_goal + 1.99));
+      EXPECT_TRUE(metrics.done(t_goal + 2.0));
+    } else {
+      EXPECT_FALSE(s.success);
+      EXPECT_FALSE(metrics.done(0.05 * ticks));
+    }
+  }
+}
+
+// Section 5.2: a symmetric U-trap straight ahead. IM-AVM passes it with one transient lateral
+// intent and no collision; the APF baseline does not reach the goal in the same time.
 TEST(Scenario, UTrapImavmPassesApfDoesNot) {
   const fs::path out = scratch("u_trap");
   const RunSummary im = run("u_trap.yaml", {}, out / "imavm");

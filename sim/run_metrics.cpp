@@ -1,0 +1,116 @@
+#include "imavm_sim/run_metrics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace imavm::sim {
+
+RunMetrics::RunMetrics(const Scenario& sc, const RobotModel& model, const PhysicsWorld& world)
+    : sc_(sc),
+      world_(world),
+      clearance_(sc, model),
+      n_(1 + sc.follower_offsets.size()),
+      footprint_radius_(0.5 * std::hypot(model.length, model.width)),
+      stop_at_(sc.duration),
+      f_err_(n_, 0.0),
+      in_collision_(n_, false),
+      obstacle_contact_(n_, false),
+      pair_contact_(n_ * n_, false),
+      progress_(std::size_t(std::lround(10.0 * sc.control_rate)) + 1, sc.leader_pose.p_W),
+      last_leader_(sc.leader_pose.p_W) {
+  const double inf = std::numeric_limits<double>::infinity();
+  sum_.scenario = sc.name;
+  sum_.controller = sc.controller.name;
+  sum_.min_clearance_m = sum_.min_clearance_leader_m = sum_.min_clearance_followers_m =
+      sum_.min_robot_separation_m = inf;
+}
+
+double RunMetrics::control_tick(const Tick& k) {
+  sum_.escape_activations = k.escape_activations;
+  for (std::size_t i = 1; i < n_; ++i) {
+    f_err_[i] = (k.slots[i - 1] - k.poses[i].head<2>()).norm();
+    formation_sq_ += f_err_[i] * f_err_[i];
+    ++formation_samples_;
+  }
+  const double min_c = update_contacts(k.poses, k.v_cmd, k.braking);
+  sum_.min_clearance_m = std::min(sum_.min_clearance_m, min_c);
+  sum_.max_haptic_force_n = std::max(sum_.max_haptic_force_n, k.lo.haptic.F_final_B.norm());
+  sum_.sigma_min = std::min(sum_.sigma_min, k.lo.sigma);
+  sum_.max_rtt_s = std::max(sum_.max_rtt_s, k.rtt);
+  const V2 leader = k.poses[0].head<2>();
+  path_len_ += (leader - last_leader_).norm();
+  last_leader_ = leader;
+  if (sc_.has_goal && !sum_.success && (leader - sc_.goal).norm() <= sc_.goal_radius) {
+    sum_.success = true;
+    sum_.time_to_goal_s = k.t;
+    if (!(sc_.formation_tolerance > 0.0)) stop_at_ = std::min(sc_.duration, k.t + 2.0);
+  }
+  // goal.formation_tolerance: the run lasts until the formation has arrived too (every follower
+  // within the tolerance of its slot, none split from the leader), then 2 s
+  if (sum_.success && sc_.formation_tolerance > 0.0 && sum_.formation_arrival_s < 0.0 &&
+      !(split_stretch_s_ > 0.0) &&
+      std::all_of(f_err_.begin() + 1, f_err_.end(), [&](double e) { return e <= sc_.formation_tolerance; })) {
+    sum_.formation_arrival_s = k.t;
+    stop_at_ = std::min(sc_.duration, k.t + 2.0);
+  }
+  return min_c;
+}
+
+double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake) {
+  const double tick = 1.0 / sc_.control_rate;
+  double min_c = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double co = clearance_.obstacle_clearance(poses[i]);
+    const bool hit = co <= 0.0 || world_.touched_obstacle(i);
+    if (hit && !obstacle_contact_[i])
+      ++(i == 0 ? sum_.contacts_leader_obstacle : sum_.contacts_follower_obstacle);
+    obstacle_contact_[i] = hit;
+    double& worst = i == 0 ? sum_.min_clearance_leader_m : sum_.min_clearance_followers_m;
+    worst = std::min(worst, co);
+    min_c = std::min(min_c, co);
+    for (std::size_t j = i + 1; j < n_; ++j) {
+      // far apart: the centre distance less two bounding radii is a lower bound, and exact enough
+      const double centres = (poses[j].head<2>() - poses[i].head<2>()).norm();
+      const double sep = centres > 2 * footprint_radius_ + 1.0 ? centres - 2 * footprint_radius_
+                                                               : clearance_.separation(poses[i], poses[j]);
+      const bool touch = sep <= 0.0;
+      if (touch && !pair_contact_[i * n_ + j]) ++sum_.contacts_robot_robot;
+      pair_contact_[i * n_ + j] = touch;
+      sum_.min_robot_separation_m = std::min(sum_.min_robot_separation_m, sep);
+      min_c = std::min(min_c, sep);
+    }
+  }
+  for (std::size_t i = 0; i < n_; ++i) in_collision_[i] = obstacle_contact_[i];
+  for (std::size_t i = 0; i < n_; ++i)
+    for (std::size_t j = i + 1; j < n_; ++j)
+      if (pair_contact_[i * n_ + j]) in_collision_[i] = in_collision_[j] = true;
+  sum_.collisions =
+      sum_.contacts_leader_obstacle + sum_.contacts_follower_obstacle + sum_.contacts_robot_robot;
+  // progress checker: net displacement over the last 10 s
+  const V2 p = poses[0].head<2>();
+  const bool full = progress_count_ >= progress_.size();
+  const V2 old = progress_[progress_head_];
+  progress_[progress_head_] = p;
+  progress_head_ = (progress_head_ + 1) % progress_.size();
+  ++progress_count_;
+  if (full && !brake && v_cmd.norm() > 0.05 && (p - old).norm() < 0.5) sum_.stuck_time_s += tick;
+  bool split = false;
+  for (std::size_t i = 1; i < n_ && !split; ++i) split = clearance_.segment_blocked(poses[i].head<2>(), p);
+  split_stretch_s_ = split ? split_stretch_s_ + tick : 0.0;
+  if (split) sum_.formation_split_s += tick;
+  sum_.formation_rejoin_s = std::max(sum_.formation_rejoin_s, split_stretch_s_);
+  return min_c;
+}
+
+RunSummary& RunMetrics::finish(double wall_s, double lateral_effort, double min_passivity) {
+  sum_.formation_rms_m = formation_samples_ > 0 ? std::sqrt(formation_sq_ / double(formation_samples_)) : 0.0;
+  sum_.mean_speed_mps = sum_.sim_time_s > 0 ? path_len_ / sum_.sim_time_s : 0.0;
+  sum_.operator_lateral_effort = lateral_effort;
+  sum_.min_passivity_margin_j = min_passivity;
+  sum_.wall_time_s = wall_s;
+  sum_.real_time_factor = wall_s > 0 ? sum_.sim_time_s / wall_s : 0.0;
+  return sum_;
+}
+
+}  // namespace imavm::sim
