@@ -4,7 +4,8 @@
 /// reach a mailbox: a sample that fails is dropped and counted by reason, never an exit.
 ///
 ///  - non_finite: any floating-point field NaN or infinite;
-///  - out_of_range: a field outside what the protocol can mean (limits below);
+///  - out_of_range: a field outside what the protocol can mean (the limits below, by the Bound the
+///    codec declares for each field, codec.hpp);
 ///  - seq_back: a sequence number that does not increase (commands, state) or decreases (feedback,
 ///    whose content repeats between control steps);
 ///  - stamp_back: a stamp older than the last accepted one;

@@ -1,11 +1,14 @@
 // The checks every received sample passes before it reaches a mailbox (apps/dds/sample_check.hpp).
 #include "dds/sample_check.hpp"
 
+#include "imavm/haptics/haptic_feedback.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <limits>
+#include <random>
 #include <vector>
 
 namespace imavm::dds {
@@ -112,6 +115,85 @@ TEST(SampleCheck, FeedbackMayRepeatItsStepButNotGoBack) {
   f.F_final[1] = 0.0;
   EXPECT_EQ(check.check(f, 2), Reject::foreign_writer);
   EXPECT_EQ(check.check(f, 1), Reject::none);
+}
+
+// Every floating-point field of a feedback sample, as a pointer to it.
+std::vector<double*> fields(imavm_msgs_EnvironmentFeedback& f) {
+  std::vector<double*> p = {&f.stamp,       &f.echo_stamp,        &f.echo_sent,       &f.hold,   &f.sent,
+                            &f.forward_leg, &f.lambda_stagnation, &f.lambda_conflict, &f.d_lock, &f.alpha,
+                            &f.sigma};
+  for (double* a : {f.F_final, f.F_avoid, f.F_guide})
+    for (int k = 0; k < 2; ++k) p.push_back(a + k);
+  for (int k = 0; k < 3; ++k) p.push_back(f.leader_pose + k);
+  return p;
+}
+
+TEST(SampleCheck, AFeedbackWithAnyNonFiniteFieldIsDropped) {
+  FeedbackCheck check;
+  imavm_msgs_EnvironmentFeedback good{};
+  good.stamp = 1.0;
+  const std::size_t n = fields(good).size();
+  ASSERT_EQ(n, 20u);
+  for (std::size_t i = 0; i < n; ++i) {
+    imavm_msgs_EnvironmentFeedback f = good;
+    *fields(f)[i] = std::nan("");
+    EXPECT_EQ(check.check(f, 1), Reject::non_finite) << "field " << i;
+    *fields(f)[i] = std::numeric_limits<double>::infinity();
+    EXPECT_EQ(check.check(f, 1), Reject::non_finite) << "field " << i;
+  }
+  EXPECT_EQ(check.check(good, 1), Reject::none);
+}
+
+// The codec (codec.hpp): over 2000 seeded samples, a command survives encode and decode bit for
+// bit, and so does the feedback, whose F_target comes back as the slave's HapticOutput::F_target_B
+// (computed here by the haptic stage itself, in either mode).
+TEST(Codec, CommandsAndFeedbackRoundTripExactly) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  HapticFeedback<double> haptic;
+  for (int k = 0; k < 2000; ++k) {
+    SlaveCommand<double> c;
+    c.v_s = Vec2<double>(u(rng), u(rng));
+    c.stamp = 10.0 + u(rng);
+    c.telemetry.intent = Vec2<double>(u(rng), u(rng));
+    c.telemetry.f_m = Vec2<double>(u(rng), u(rng));
+    c.telemetry.rtt = std::abs(u(rng));
+    c.telemetry.passivity_margin = u(rng);
+    const imavm_msgs_OperatorCommand m = encode(c, std::uint64_t(k));
+    EXPECT_EQ(m.seq, std::uint64_t(k));
+    const SlaveCommand<double> back = decode(m);
+    ASSERT_EQ(back.v_s, c.v_s);
+    ASSERT_EQ(back.stamp, c.stamp);
+    ASSERT_EQ(back.telemetry.intent, c.telemetry.intent);
+    ASSERT_EQ(back.telemetry.f_m, c.telemetry.f_m);
+    ASSERT_EQ(back.telemetry.rtt, c.telemetry.rtt);
+    ASSERT_EQ(back.telemetry.passivity_margin, c.telemetry.passivity_margin);
+
+    LeaderOutput<double> lo;
+    lo.mode = k % 2 ? Mode::escape : Mode::assist;
+    lo.haptic = haptic.update(lo.mode, Vec2<double>(u(rng), u(rng)), Vec2<double>(u(rng), u(rng)), u(rng));
+    lo.lambda_stagnation = std::abs(u(rng));
+    lo.sigma = 0.5 + 0.1 * u(rng);
+    MasterFeedback<double> f;
+    f.F = lo.haptic.F_final_B;
+    f.F_target = lo.haptic.F_target_B;
+    f.mode = lo.mode;
+    f.echo_stamp = 5.0 + u(rng);
+    f.leader.p_W = Vec2<double>(u(rng), u(rng));
+    f.leader.theta = u(rng);
+    const imavm_msgs_EnvironmentFeedback fm = encode(f, lo, std::uint64_t(k), 7.0);
+    EXPECT_EQ(fm.lambda_stagnation, lo.lambda_stagnation);
+    EXPECT_EQ(fm.sigma, lo.sigma);
+    const MasterFeedback<double> fb = decode(fm);
+    ASSERT_EQ(fb.F, f.F);
+    ASSERT_EQ(fb.F_target, f.F_target) << "sample " << k;
+    ASSERT_EQ(fb.mode, f.mode);
+    ASSERT_EQ(fb.echo_stamp, f.echo_stamp);
+    ASSERT_EQ(fb.leader.p_W, f.leader.p_W);
+    ASSERT_EQ(fb.leader.theta, f.leader.theta);
+    FeedbackCheck check;  // and what the codec writes, the check accepts
+    EXPECT_EQ(check.check(fm, 1), Reject::none);
+  }
 }
 
 TEST(SampleCheck, StateCarriesOneToMaxRobotsOfFinitePoses) {
