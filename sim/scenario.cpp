@@ -14,6 +14,7 @@
 
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/robot_model.hpp"
+#include "imavm_sim/schema_yaml.hpp"
 #include "imavm_sim/yaml_reader.hpp"
 
 namespace fs = std::filesystem;
@@ -147,6 +148,42 @@ long footprint_hit(const std::vector<Obstacle>& obs, const Pose2<double>& pose, 
   return -1;
 }
 
+/// The scenario's blocks of plain values (ScenarioBlocks), as visitor-generic callables.
+constexpr auto kChannel = [](auto& s, auto& v) { ScenarioBlocks::channel(s, v); };
+constexpr auto kDisturbance = [](auto& s, auto& v) { ScenarioBlocks::disturbance(s, v); };
+constexpr auto kRates = [](auto& s, auto& v) { ScenarioBlocks::rates(s, v); };
+constexpr auto kLidar = [](auto& s, auto& v) { ScenarioBlocks::lidar(s, v); };
+constexpr auto kOdometry = [](auto& s, auto& v) { ScenarioBlocks::odometry(s, v); };
+
+/// A relation of a block that fails: reported at the key when the file sets it, else at the block.
+struct BlockRelations : IgnoreFields {
+  const Reader& r;
+  const YAML::Node& block;
+  const std::string& path;
+  BlockRelations(const Reader& rd, const YAML::Node& b, const std::string& p) : r(rd), block(b), path(p) {}
+  void require(bool ok, const char* key, const char* rule) const {
+    if (ok) return;
+    if (const YAML::Node x = block[key]) {
+      const std::string v = x.IsScalar() ? x.Scalar() : std::string("this value");
+      r.fail(x, Reader::join(path, key), v + " is out of range (allowed: " + rule + ")");
+    }
+    r.fail(block, path, std::string("the values given break ") + key + " " + rule);
+  }
+};
+
+/// Reads the block at `path` (its last part a key of `parent`; absent: the defaults stay), each
+/// key at its own line, then checks the block's relations.
+template <class Fields>
+void read_block(const Reader& r, const YAML::Node& parent, const std::string& path, Scenario& s,
+                Fields fields) {
+  const std::size_t dot = path.rfind('.');
+  const YAML::Node n = parent[dot == std::string::npos ? path : path.substr(dot + 1)];
+  if (!n) return;
+  schema_yaml::read_block(r, n, path, s, fields);
+  BlockRelations rel(r, n, path);
+  fields(static_cast<const Scenario&>(s), rel);
+}
+
 Obstacle read_obstacle(const Reader& r, const YAML::Node& n, const std::string& p) {
   if (!n.IsMap()) r.fail(n, p, "expected a mapping with a 'type'");
   if (!n["type"]) r.fail(n, p, "missing key 'type' (allowed: box | cylinder | wall)");
@@ -275,24 +312,12 @@ YAML::Node resolved_tree(const Scenario& s) {
     n["goal"]["formation_tolerance"] = s.formation_tolerance;
   }
   n["controller"] = s.controller.name;
-  n["channel"]["forward_delay"] = s.forward_delay;
-  n["channel"]["backward_delay"] = s.backward_delay;
-  n["channel"]["jitter"] = s.jitter;
-  n["channel"]["loss"] = s.loss;
-  n["channel"]["delay_amplitude"] = s.delay_amplitude;
-  n["channel"]["delay_period"] = s.delay_period;
-  n["disturbance"]["force"] = s.dist_force;
-  n["disturbance"]["torque"] = s.dist_torque;
-  n["disturbance"]["load"] = s.load;
-  n["sensors"]["lidar"]["beams"] = s.lidar_beams;
-  n["sensors"]["lidar"]["range"] = s.lidar_range;
-  n["sensors"]["lidar"]["noise"] = s.lidar_noise;
-  n["sensors"]["lidar"]["rate"] = s.lidar_rate;
-  n["sensors"]["lidar"]["fov"] = s.lidar_fov;
-  n["sensors"]["odometry"]["noise"] = s.odom_noise;
-  n["sensors"]["odometry"]["velocity_noise"] = s.odom_vel_noise;
-  n["rates"]["physics"] = s.physics_rate;
-  n["rates"]["control"] = s.control_rate;
+  using schema_yaml::write_block;
+  n["channel"] = write_block(s, kChannel);
+  n["disturbance"] = write_block(s, kDisturbance);
+  n["sensors"]["lidar"] = write_block(s, kLidar);
+  n["sensors"]["odometry"] = write_block(s, kOdometry);
+  n["rates"] = write_block(s, kRates);
   n["params"] = params_node(s.params);
   tidy_numbers(n);
   return n;
@@ -488,70 +513,15 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     if (!spec) r.fail(root["controller"], "controller", why);
     s.controller = *spec;
   }
-  if (const YAML::Node c = root["channel"]) {
-    r.map(c, "channel",
-          {"forward_delay", "backward_delay", "jitter", "loss", "delay_amplitude", "delay_period"});
-    if (c["forward_delay"])
-      s.forward_delay = r.number(c["forward_delay"], "channel.forward_delay", 0, 1, false, false, "s");
-    if (c["backward_delay"])
-      s.backward_delay = r.number(c["backward_delay"], "channel.backward_delay", 0, 1, false, false, "s");
-    if (c["jitter"]) s.jitter = r.number(c["jitter"], "channel.jitter", 0, 0.5, false, false, "s");
-    if (c["loss"]) s.loss = r.number(c["loss"], "channel.loss", 0, 1, false, true);
-    if (c["delay_period"])
-      s.delay_period = r.number(c["delay_period"], "channel.delay_period", 0, 1e4, true, false, "s");
-    if (c["delay_amplitude"]) {
-      s.delay_amplitude = r.number(c["delay_amplitude"], "channel.delay_amplitude", 0, 1, false, false, "s");
-      const double lim = std::min(s.forward_delay, s.backward_delay);
-      if (s.delay_amplitude > lim) {
-        std::ostringstream m;
-        m << s.delay_amplitude
-          << " is out of range (allowed: 0 .. min(forward_delay, backward_delay) = " << lim
-          << " s, so the delay never goes negative)";
-        r.fail(c["delay_amplitude"], "channel.delay_amplitude", m.str());
-      }
-    }
-  }
-  if (const YAML::Node d = root["disturbance"]) {
-    r.map(d, "disturbance", {"force", "torque", "load"});
-    if (d["force"]) s.dist_force = r.number(d["force"], "disturbance.force", 0, 100, false, false, "N");
-    if (d["torque"]) s.dist_torque = r.number(d["torque"], "disturbance.torque", 0, 100, false, false, "N m");
-    if (d["load"])
-      s.load = r.number(d["load"], "disturbance.load", -0.5, 2, true, false, "(fraction of the mass)");
-  }
-  if (const YAML::Node rt = root["rates"]) {
-    r.map(rt, "rates", {"physics", "control"});
-    if (rt["physics"])
-      s.physics_rate = r.number(rt["physics"], "rates.physics", 100, 10000, false, false, "Hz");
-    if (rt["control"])
-      s.control_rate = r.number(rt["control"], "rates.control", 1, s.physics_rate, false, false, "Hz");
-    const double ratio = s.physics_rate / s.control_rate;
-    if (std::abs(ratio - std::round(ratio)) > 1e-9)
-      r.fail(rt, "rates", "physics / control must be an integer (got " + std::to_string(ratio) + ")");
-  }
+  read_block(r, root, "channel", s, kChannel);
+  read_block(r, root, "disturbance", s, kDisturbance);
+  read_block(r, root, "rates", s, kRates);
   s.lidar_rate = s.control_rate;
   if (const YAML::Node se = root["sensors"]) {
     r.map(se, "sensors", {"lidar", "odometry"});
-    if (const YAML::Node od = se["odometry"]) {
-      r.map(od, "sensors.odometry", {"noise", "velocity_noise"});
-      if (od["noise"])
-        s.odom_noise = r.number(od["noise"], "sensors.odometry.noise", 0, 1, false, false, "m");
-      if (od["velocity_noise"])
-        s.odom_vel_noise =
-            r.number(od["velocity_noise"], "sensors.odometry.velocity_noise", 0, 1, false, false, "m/s");
-    }
-    if (const YAML::Node l = se["lidar"]) {
-      r.map(l, "sensors.lidar", {"beams", "range", "noise", "rate", "fov"});
-      if (l["fov"])
-        s.lidar_fov = std::min(
-            r.number(l["fov"], "sensors.lidar.fov", 0.1, 2 * pi<double>() + 1e-9, false, false, "rad"),
-            2 * pi<double>());
-      if (l["beams"]) s.lidar_beams = int(r.integer(l["beams"], "sensors.lidar.beams", 8, 4096));
-      if (l["range"]) s.lidar_range = r.number(l["range"], "sensors.lidar.range", 0, 50, true, false, "m");
-      if (l["noise"]) s.lidar_noise = r.number(l["noise"], "sensors.lidar.noise", 0, 1, false, false, "m");
-      if (l["rate"])
-        s.lidar_rate = r.number(l["rate"], "sensors.lidar.rate", 0, s.control_rate, true, false,
-                                "Hz (at most the control rate)");
-    }
+    read_block(r, se, "sensors.odometry", s, kOdometry);
+    read_block(r, se, "sensors.lidar", s, kLidar);
+    s.lidar_fov = std::min(s.lidar_fov, 2 * pi<double>());
   }
   if (const YAML::Node p = root["params"]) {
     if (!p.IsNull()) {

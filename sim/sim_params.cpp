@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "imavm_sim/schema_yaml.hpp"
+
 namespace imavm::sim {
 
 void SimParams::link() {
@@ -40,6 +42,10 @@ void SimParams::finalize() {
 
 namespace {
 
+using schema_yaml::names_text;
+using schema_yaml::NodeReader;
+using schema_yaml::NodeWriter;
+
 /// The shortest of %.10g .. %.17g that reads back as x, so that a file written from the defaults
 /// loads as the defaults.
 std::string number_text(double x) {
@@ -49,13 +55,6 @@ std::string number_text(double x) {
     if (std::strtod(v, nullptr) == x) break;
   }
   return v;
-}
-
-template <std::size_t N>
-std::string names_text(ChoiceNames<N> names) {
-  std::string s;
-  for (std::size_t k = 0; k < N; ++k) s += (k ? " | " : "") + std::string(names[k]);
-  return s;
 }
 
 std::string stage_text(Stage s) { return s == kPaperPipeline ? std::string() : stage_name(s); }
@@ -113,89 +112,6 @@ std::vector<Group> collect(const SimParams& s) {
   SimParams::groups(s, v);
   return v.out;
 }
-
-/// The visitor that writes a block's fields into a YAML mapping.
-class NodeWriter : public IgnoreFields {
- public:
-  explicit NodeWriter(YAML::Node n) : n_(n) {}
-  template <typename T>
-  void number(const char* name, const T& value, const char*, Bounds, const char*, Stage = kPaperPipeline) {
-    n_[name] = value;
-  }
-  void flag(const char* name, const bool& value, const char*, Stage = kPaperPipeline) { n_[name] = value; }
-  template <typename E, std::size_t N>
-  void choice(const char* name, const E& value, ChoiceNames<N> names, const char*, Stage = kPaperPipeline) {
-    n_[name] = names[std::size_t(value)];
-  }
-
- private:
-  YAML::Node n_;
-};
-
-/// The visitor that reads a block's fields from a YAML mapping, each checked at its own line.
-class NodeReader : public IgnoreFields {
- public:
-  NodeReader(const Reader& r, const YAML::Node& n, const std::string& path) : r_(r), n_(n), path_(path) {}
-  template <typename T>
-  void number(const char* name, T& value, const char* unit, Bounds b, const char*, Stage = kPaperPipeline) {
-    known_.push_back(name);
-    const YAML::Node x = n_[name];
-    if (!x) return;
-    const std::string p = Reader::join(path_, name);
-    const double v = r_.number(x, p, b.lo, b.hi, b.lo_open, b.hi_open, unit);
-    if constexpr (std::is_integral_v<T>) {
-      if (v != std::floor(v)) r_.fail(x, p, "expected an integer, got '" + x.Scalar() + "'");
-    }
-    value = static_cast<T>(v);
-  }
-  void flag(const char* name, bool& value, const char*, Stage = kPaperPipeline) {
-    known_.push_back(name);
-    const YAML::Node x = n_[name];
-    if (!x) return;
-    const std::string p = Reader::join(path_, name);
-    const std::string t = x.IsScalar() ? x.Scalar() : std::string();
-    if (t == "true") {
-      value = true;
-    } else if (t == "false") {
-      value = false;
-    } else {
-      r_.fail(x, p, "expected true or false" + (t.empty() ? std::string() : ", got '" + t + "'"));
-    }
-  }
-  template <typename E, std::size_t N>
-  void choice(const char* name, E& value, ChoiceNames<N> names, const char*, Stage = kPaperPipeline) {
-    known_.push_back(name);
-    const YAML::Node x = n_[name];
-    if (!x) return;
-    const std::string p = Reader::join(path_, name);
-    const std::string t = x.IsScalar() ? x.Scalar() : std::string();
-    for (std::size_t k = 0; k < N; ++k)
-      if (t == names[k]) {
-        value = static_cast<E>(k);
-        return;
-      }
-    r_.fail(x, p, "'" + t + "' is not allowed (allowed: " + names_text(names) + ")");
-  }
-
-  /// Every key of the mapping is a field of the block.
-  void check_keys(const std::string& group) const {
-    for (const auto& kv : n_) {
-      const std::string k = kv.first.as<std::string>();
-      if (std::find(known_.begin(), known_.end(), k) != known_.end()) continue;
-      std::string list;
-      for (const auto& a : known_) list += (list.empty() ? "" : ", ") + a;
-      r_.fail(kv.first, Reader::join(path_, k),
-              "unknown parameter '" + group + "." + k + "' (allowed: " + list +
-                  "; see config/params/default.yaml)");
-    }
-  }
-
- private:
-  const Reader& r_;
-  const YAML::Node& n_;
-  std::string path_;
-  std::vector<std::string> known_;
-};
 
 /// Reads each group's mapping with a NodeReader.
 struct GroupReader {

@@ -6,6 +6,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -13,6 +14,7 @@
 
 #include "imavm/common.hpp"
 #include "imavm/control/strategy_registry.hpp"
+#include "imavm/param_schema.hpp"
 #include "imavm/teleop/channel.hpp"
 #include "imavm_sim/sim_params.hpp"
 
@@ -62,6 +64,69 @@ struct OperatorSpec {
   double reaction_time = 0.3;  ///< goal operator [s]
   double noise = 0.02;         ///< goal operator: std dev of the intent [m/s]
   double force_yield = 0.3;    ///< goal operator: lateral intent per newton felt [m/s/N]
+};
+
+struct Scenario;
+
+/// The scenario's blocks of plain values, each field declared once in the visitor form of
+/// param_schema.hpp (name, value, unit, bounds, one-line doc; relations as `require`): the loader
+/// reads them at each key's own line, and the resolved scenario.yaml and the campaign's world
+/// files write them. The structured keys (formation, world, operator, goal) are read and written
+/// by scenario.cpp.
+struct ScenarioBlocks {
+  /// `channel:` the two directions of the channel of Eq. (12).
+  template <class S, class V>
+  static void channel(S& s, V& v) {
+    using namespace bounds;
+    v.number("forward_delay", s.forward_delay, "s", closed(0, 1), "master -> slave delay T0");
+    v.number("backward_delay", s.backward_delay, "s", closed(0, 1), "slave -> master delay T0");
+    v.number("jitter", s.jitter, "s", closed(0, 0.5), "extra delay, uniform in [0, jitter) per sample");
+    v.number("loss", s.loss, "", right_open(0, 1), "probability that a sample is lost");
+    v.number("delay_amplitude", s.delay_amplitude, "s", closed(0, 1), "A of T0 + A sin(2 pi t / P)");
+    v.number("delay_period", s.delay_period, "s", left_open(0, 1e4), "P of T0 + A sin(2 pi t / P)");
+    v.require(s.delay_amplitude <= std::min(s.forward_delay, s.backward_delay), "delay_amplitude",
+              "<= min(forward_delay, backward_delay), so the delay never goes negative");
+  }
+  /// `disturbance:` what the plant meets that the controllers do not model.
+  template <class S, class V>
+  static void disturbance(S& s, V& v) {
+    using namespace bounds;
+    v.number("force", s.dist_force, "N", closed(0, 100), "std dev of a random force on each robot per tick");
+    v.number("torque", s.dist_torque, "N m", closed(0, 100), "std dev of a random yaw torque per tick");
+    v.number("load", s.load, "(fraction of the mass)", left_open(-0.5, 2),
+             "extra mass the controllers do not know");
+  }
+  /// `rates:` the physics (and torque loop, haptic loop) rate and the control rate.
+  template <class S, class V>
+  static void rates(S& s, V& v) {
+    using namespace bounds;
+    v.number("physics", s.physics_rate, "Hz", closed(100, 10000),
+             "physics, torque loops and the 1 kHz haptic loop");
+    v.number("control", s.control_rate, "Hz", closed(1, 10000), "leader and formation control");
+    v.require(s.control_rate <= s.physics_rate, "control", "<= rates.physics");
+    const double ratio = s.physics_rate / s.control_rate;
+    v.require(std::abs(ratio - std::round(ratio)) <= 1e-9, "control",
+              "rates.physics / rates.control is an integer");
+  }
+  /// `sensors.lidar:` every robot's LiDAR, at its centre, the FOV centred on the body x axis.
+  template <class S, class V>
+  static void lidar(S& s, V& v) {
+    using namespace bounds;
+    v.number("beams", s.lidar_beams, "", closed(8, 4096), "beams per scan, evenly over the FOV");
+    v.number("range", s.lidar_range, "m", left_open(0, 50), "maximum range");
+    v.number("noise", s.lidar_noise, "m", closed(0, 1), "std dev of the range noise");
+    v.number("rate", s.lidar_rate, "Hz", left_open(0, 10000), "scan rate (default: the control rate)");
+    v.number("fov", s.lidar_fov, "rad", closed(0.1, 2 * 3.14159265358979323846 + 1e-9), "field of view");
+    v.require(s.lidar_rate <= s.control_rate, "rate", "<= rates.control");
+  }
+  /// `sensors.odometry:` the pose and velocity the controllers read.
+  template <class S, class V>
+  static void odometry(S& s, V& v) {
+    using namespace bounds;
+    v.number("noise", s.odom_noise, "m", closed(0, 1),
+             "std dev of the position noise (yaw: a tenth, in rad)");
+    v.number("velocity_noise", s.odom_vel_noise, "m/s", closed(0, 1), "std dev of the velocity noise");
+  }
 };
 
 /// The most followers a scenario may have (the link's bound, imavm_link.idl MAX_ROBOTS, is one more).
