@@ -218,29 +218,6 @@ struct Builder {
   }
 };
 
-std::string point(const V2& p) { return "[" + fmt(p.x()) + ", " + fmt(p.y()) + "]"; }
-
-/// One obstacle as a scenario line, turned by phi about the origin.
-std::string obstacle_line(const Obstacle& o, double phi) {
-  const Mat2<double> R = rotation(phi);
-  std::string s = "    - {type: ";
-  switch (o.type) {
-    case Obstacle::Type::wall:
-      s += "wall, thickness: " + fmt(o.thickness) + ", points: [";
-      for (std::size_t i = 0; i < o.points.size(); ++i) s += (i ? ", " : "") + point(R * o.points[i]);
-      s += "]}";
-      break;
-    case Obstacle::Type::box:
-      s += "box, center: " + point(R * o.center) + ", size: " + point(o.size) +
-           ", yaw: " + fmt(std::remainder(o.yaw + phi, 2 * kPi)) + "}";
-      break;
-    case Obstacle::Type::cylinder:
-      s += "cylinder, center: " + point(R * o.center) + ", radius: " + fmt(o.radius) + "}";
-      break;
-  }
-  return s + "\n";
-}
-
 std::vector<V2> formation_offsets(const std::string& shape, long n, double s) {
   std::vector<V2> o;
   for (long k = 1; k <= n; ++k) {
@@ -467,35 +444,52 @@ World generate_world(const CampaignSpec& c, long index) {
   const double duration = f.duration_factor * D / speed + f.duration_extra;
   const V2 goal_w = rotation(phi) * goal;
 
+  // the world as a scenario, every value as the world file carries it (fmt's digits), written by
+  // the loader's own writer (scenario_node): the file reads back as exactly these values
+  auto q = [](double v, const char* f = "%.4f") { return std::strtod(fmt(v, f).c_str(), nullptr); };
+  auto q2 = [&](const V2& v) { return V2(q(v.x()), q(v.y())); };
+  const Mat2<double> R = rotation(phi);
+  Scenario sc;
+  sc.name = w.name;
+  sc.duration = q(duration, "%.2f");
+  sc.seed = (c.seed + std::uint64_t(index)) & 0xffffffffull;
+  sc.leader_pose.theta = q(phi, "%.6f");
+  sc.follower_offsets.clear();
+  for (const auto& o : offsets) sc.follower_offsets.push_back(q2(o));
+  for (Obstacle o : b.obstacles) {
+    o.center = q2(R * o.center);
+    o.size = q2(o.size);
+    o.radius = q(o.radius);
+    o.thickness = q(o.thickness);
+    o.yaw = o.type == Obstacle::Type::box ? q(std::remainder(o.yaw + phi, 2 * kPi)) : 0.0;
+    for (V2& p : o.points) p = q2(R * p);
+    sc.obstacles.push_back(o);
+  }
+  if (push) {
+    sc.op.type = OperatorSpec::Type::script;
+    sc.op.commands = {{0.0, V2(q(speed), 0.0)}};
+  } else {
+    sc.op.type = OperatorSpec::Type::goal;
+    sc.op.goal = q2(goal_w);
+    sc.op.speed = q(speed);
+    sc.op.reaction_time = q(reaction);
+    sc.op.noise = q(noise);
+    sc.op.force_yield = q(yield);
+  }
+  sc.has_goal = true;
+  sc.goal = q2(goal_w);
+  sc.goal_radius = 1.0;
+  sc.formation_tolerance = f.formation_tolerance > 0 ? q(f.formation_tolerance) : 0.0;
+  sc.forward_delay = q(fwd);
+  sc.backward_delay = q(bwd);
+  sc.jitter = q(jitter);
+  sc.loss = q(loss);
+  sc.dist_force = q(dforce);
+  sc.dist_torque = q(dtorque);
   std::ostringstream y;
   y << "# world " << index << " of campaign '" << c.name << "' (family " << f.name << ", "
     << kind_name(f.kind) << "), drawn from seed " << (c.seed + std::uint64_t(index)) << "\n";
-  y << "name: " << w.name << "\n";
-  y << "duration: " << fmt(duration, "%.2f") << "\n";
-  y << "seed: " << ((c.seed + std::uint64_t(index)) & 0xffffffffull) << "\n";
-  y << "formation:\n  leader: {pose: [0.0, 0.0, " << fmt(phi, "%.6f") << "]}\n";
-  if (offsets.empty()) {
-    y << "  followers: []\n";
-  } else {
-    y << "  followers:\n";
-    for (const auto& o : offsets) y << "    - {offset: [" << fmt(o.x()) << ", " << fmt(o.y()) << "]}\n";
-  }
-  y << "world:\n  obstacles:" << (b.obstacles.empty() ? " []\n" : "\n");
-  for (const auto& o : b.obstacles) y << obstacle_line(o, phi);
-  if (push) {
-    y << "operator:\n  type: script\n  commands:\n    - {t: 0.0, v: [" << fmt(speed) << ", 0.0]}\n";
-  } else {
-    y << "operator: {type: goal, goal: [" << fmt(goal_w.x()) << ", " << fmt(goal_w.y())
-      << "], speed: " << fmt(speed) << ", reaction_time: " << fmt(reaction) << ", noise: " << fmt(noise)
-      << ", force_yield: " << fmt(yield) << "}\n";
-  }
-  y << "goal: {position: [" << fmt(goal_w.x()) << ", " << fmt(goal_w.y()) << "], radius: 1.0";
-  if (f.formation_tolerance > 0) y << ", formation_tolerance: " << fmt(f.formation_tolerance);
-  y << "}\n";
-  y << "channel: {forward_delay: " << fmt(fwd) << ", backward_delay: " << fmt(bwd)
-    << ", jitter: " << fmt(jitter) << ", loss: " << fmt(loss) << "}\n";
-  y << "disturbance: {force: " << fmt(dforce) << ", torque: " << fmt(dtorque) << "}\n";
-  w.scenario = y.str();
+  w.scenario = y.str() + yaml_text(scenario_node(sc, ScenarioKeys::world));
 
   const double band_area = f.band * (D + 3.0);
   w.columns = {{"world", std::to_string(index)},

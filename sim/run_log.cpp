@@ -3,6 +3,7 @@
 #include <iterator>
 
 #include "imavm_sim/input_error.hpp"
+#include "imavm_sim/scenario.hpp"
 
 namespace fs = std::filesystem;
 
@@ -167,11 +168,8 @@ std::string RunLog::commit(const RunSummary& sum, const YAML::Node& resolved) {
   {
     std::ofstream js(tmp_dir_ / "summary.json");
     js << summary_json(sum);
-    YAML::Emitter e;
-    e.SetDoublePrecision(12);  // 0.3, not 0.29999999999999999
-    e << resolved;
     std::ofstream ys(tmp_dir_ / "scenario.yaml");
-    ys << "# resolved scenario: every key with the value this run used\n" << e.c_str() << "\n";
+    ys << "# resolved scenario: every key with the value this run used\n" << yaml_text(resolved);
     if (!js || !ys) throw Error("writing the run's files in " + tmp_dir_.string() + " failed");
   }
   std::error_code ec;

@@ -251,12 +251,15 @@ void tidy_numbers(YAML::Node n) {
     for (auto it = n.begin(); it != n.end(); ++it) tidy_numbers(n.IsMap() ? it->second : *it);
 }
 
-YAML::Node resolved_tree(const Scenario& s) {
+}  // namespace
+
+YAML::Node scenario_node(const Scenario& s, ScenarioKeys keys) {
+  const bool all = keys == ScenarioKeys::resolved;
   YAML::Node n;
   n["name"] = s.name;
   n["duration"] = s.duration;
   n["seed"] = s.seed;
-  n["robot"] = s.robot;
+  if (all) n["robot"] = s.robot;
   YAML::Node pose;
   pose.SetStyle(YAML::EmitterStyle::Flow);
   pose.push_back(s.leader_pose.p_W.x());
@@ -311,19 +314,26 @@ YAML::Node resolved_tree(const Scenario& s) {
     n["goal"]["radius"] = s.goal_radius;
     n["goal"]["formation_tolerance"] = s.formation_tolerance;
   }
-  n["controller"] = s.controller.name;
+  if (all) n["controller"] = s.controller.name;
   using schema_yaml::write_block;
   n["channel"] = write_block(s, kChannel);
   n["disturbance"] = write_block(s, kDisturbance);
-  n["sensors"]["lidar"] = write_block(s, kLidar);
-  n["sensors"]["odometry"] = write_block(s, kOdometry);
-  n["rates"] = write_block(s, kRates);
-  n["params"] = params_node(s.params);
+  if (all) {
+    n["sensors"]["lidar"] = write_block(s, kLidar);
+    n["sensors"]["odometry"] = write_block(s, kOdometry);
+    n["rates"] = write_block(s, kRates);
+    n["params"] = params_node(s.params);
+  }
   tidy_numbers(n);
   return n;
 }
 
-}  // namespace
+std::string yaml_text(const YAML::Node& n) {
+  YAML::Emitter e;
+  e.SetDoublePrecision(12);  // 0.3, not 0.29999999999999999
+  e << n;
+  return std::string(e.c_str()) + "\n";
+}
 
 std::string data_dir() {
   if (const char* env = std::getenv("IMAVM_DATA_DIR")) return env;
@@ -541,7 +551,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
   } catch (const Error& e) {
     r.fail(root["params"] ? root["params"] : root, "params", e.what());
   }
-  s.resolved = resolved_tree(s);
+  s.resolved = scenario_node(s, ScenarioKeys::resolved);
   return s;
 }
 

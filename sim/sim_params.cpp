@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "imavm_sim/scenario.hpp"
 #include "imavm_sim/schema_yaml.hpp"
 
 namespace imavm::sim {
@@ -232,6 +233,30 @@ std::string params_markdown() {
       o << "| `" << g.name << '.' << r.key << "` | " << r.value << " | " << r.unit << " | " << r.allowed
         << " | " << r.stage << " | " << r.doc << " |\n";
   }
+  // the scenario's own blocks of plain values (ScenarioBlocks), declared the same way
+  o << "\n# Scenario blocks\n\n"
+       "The blocks of plain values at a scenario's top level (docs/scenarios.md has the structured\n"
+       "keys), declared in `ScenarioBlocks` (scenario.hpp) and read, checked and written from there.\n";
+  const Scenario sc;
+  auto block = [&o](const char* name, const char* doc, auto fields) {
+    std::vector<Row> rows;
+    RowCollector rc(rows);
+    fields(rc);
+    o << "\n## `" << name << "`: " << doc
+      << "\n\n| key | default | unit | allowed | meaning |\n|---|---|---|---|---|\n";
+    for (const Row& r : rows)
+      o << "| `" << name << '.' << r.key << "` | " << r.value << " | " << r.unit << " | " << r.allowed
+        << " | " << r.doc << " |\n";
+  };
+  block("channel", "the two directions of the channel of Eq. (12), T(t) = T0 + A sin(2 pi t / P) + jitter u",
+        [&](RowCollector& v) { ScenarioBlocks::channel(sc, v); });
+  block("disturbance", "what the plant meets that the controllers do not model",
+        [&](RowCollector& v) { ScenarioBlocks::disturbance(sc, v); });
+  block("rates", "the loop rates", [&](RowCollector& v) { ScenarioBlocks::rates(sc, v); });
+  block("sensors.lidar", "every robot's 2-D LiDAR, at its centre, the FOV centred on the body x axis",
+        [&](RowCollector& v) { ScenarioBlocks::lidar(sc, v); });
+  block("sensors.odometry", "the pose and velocity the controllers read (the metrics use the truth)",
+        [&](RowCollector& v) { ScenarioBlocks::odometry(sc, v); });
   return o.str();
 }
 

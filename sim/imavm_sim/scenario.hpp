@@ -210,6 +210,18 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,
                        const std::string& params_file);
 
+/// Which keys scenario_node() writes.
+enum class ScenarioKeys {
+  world,     ///< a world as a campaign draws it: name, duration, seed, formation, world, operator,
+             ///< goal, channel, disturbance (the rest keeps the loader's defaults)
+  resolved,  ///< every key with its value, params included (DIR/NAME/scenario.yaml)
+};
+/// The scenario as YAML, written from the same declarations the loader reads (ScenarioBlocks, the
+/// parameter schema): what read_scenario() reads back as the same values.
+YAML::Node scenario_node(const Scenario& s, ScenarioKeys keys);
+/// A node as YAML text, each number with the fewest digits (from 12) that read back the same.
+std::string yaml_text(const YAML::Node& n);
+
 /// Where imavm looks for config/ and urdf/: IMAVM_DATA_DIR from the environment, else the
 /// installed share directory, else the source tree.
 std::string data_dir();

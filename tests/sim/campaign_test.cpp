@@ -108,7 +108,8 @@ double point_segment(const V2& p, const V2& a, const V2& b) {
 
 // The generator's guarantees, over 2000 worlds of every kind: each world is a valid scenario (the
 // strict loader accepts it), nothing overlaps a robot's start footprint or the goal, the gap of a
-// gap world has the drawn width, and the same index gives the same text.
+// gap world has the drawn width, the same index gives the same text, and the text read and written
+// again is the same text.
 TEST(CampaignWorlds, EveryWorldIsValidAndKeepsTheStartAndGoalFree) {
   const fs::path dir = scratch("worlds");
   const fs::path file = write(dir / "c.yaml", R"(name: sweep
@@ -134,6 +135,10 @@ families:
     Scenario sc;
     ASSERT_NO_THROW(sc = load_scenario(f.string(), {}, kParams)) << "world " << i << ":\n" << w.scenario;
     ASSERT_TRUE(sc.has_goal);
+    // the world file is the loader's own writer's text: read and written again, it is the same
+    // text (no key lost, no value changed on the way)
+    const std::string text = yaml_text(scenario_node(sc, ScenarioKeys::world));
+    ASSERT_EQ(w.scenario.substr(w.scenario.find('\n') + 1), text) << "world " << i;
     const ClearanceMonitor mon(sc, robot);
     // the start footprints: the leader and every follower (offsets in the leader's frame)
     std::vector<Vec3<double>> starts{
