@@ -430,6 +430,10 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
   } else {
     s.robot = (fs::path(data_dir()) / "urdf" / "mecanum.urdf").string();
   }
+  // the operator side (no robot model to load) reads only what it uses: the world, the followers,
+  // the sensors and the disturbance are the robot side's to read and check
+  const bool robot_side = load_model != nullptr;
+  const YAML::Node absent(YAML::NodeType::Undefined);  // as a key the file does not have
   // a bad URDF is bad input: report it first
   const std::optional<RobotModel> model =
       load_model ? std::optional<RobotModel>(load_model(s.robot)) : std::optional<RobotModel>();
@@ -445,7 +449,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
         s.leader_pose.theta = r.number(p[2], "formation.leader.pose[2]", -10, 10, false, false, "rad");
       }
     }
-    if (const YAML::Node fs_ = f["followers"]) {
+    if (const YAML::Node fs_ = robot_side ? f["followers"] : absent) {
       if (!fs_.IsSequence()) r.fail(fs_, "formation.followers", "expected a list of {offset: [x, y]}");
       if (fs_.size() > kMaxFollowers)
         r.fail(fs_, "formation.followers", "at most " + std::to_string(kMaxFollowers) + " followers");
@@ -462,7 +466,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
       }
     }
   }
-  if (const YAML::Node w = root["world"]) {
+  if (const YAML::Node w = robot_side ? root["world"] : absent) {
     r.map(w, "world", {"obstacles"});
     if (const YAML::Node obs = w["obstacles"]) {
       if (!obs.IsSequence()) r.fail(obs, "world.obstacles", "expected a list of obstacles");
@@ -524,10 +528,10 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     s.controller = *spec;
   }
   read_block(r, root, "channel", s, kChannel);
-  read_block(r, root, "disturbance", s, kDisturbance);
+  if (robot_side) read_block(r, root, "disturbance", s, kDisturbance);
   read_block(r, root, "rates", s, kRates);
   s.lidar_rate = s.control_rate;
-  if (const YAML::Node se = root["sensors"]) {
+  if (const YAML::Node se = robot_side ? root["sensors"] : absent) {
     r.map(se, "sensors", {"lidar", "odometry"});
     read_block(r, se, "sensors.odometry", s, kOdometry);
     read_block(r, se, "sensors.lidar", s, kLidar);

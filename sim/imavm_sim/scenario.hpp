@@ -200,9 +200,11 @@ using RobotModelLoader = RobotModel (*)(const std::string& urdf_path);
 
 /// Loads `path`, applies the "KEY=VALUE" overrides (as --set gives them), validates everything.
 /// `params_file` is the defaults file (config/params/default.yaml). With a `load_model`, the
-/// robot's URDF is read and no robot may start inside an obstacle or another robot; without one
-/// (a process that runs no robot, e.g. imavm_master) the URDF is neither read nor linked. Throws
-/// InputError.
+/// robot's URDF is read and no robot may start inside an obstacle or another robot. Without one,
+/// the operator side (a process that runs no robot, e.g. imavm_master) reads only the blocks it
+/// uses: the URDF is neither read nor linked, and `world`, `formation.followers`, `sensors` and
+/// `disturbance` are left to the robot side to read and check (the top level's keys are still
+/// checked). Throws InputError.
 Scenario read_scenario(const std::string& path, const std::vector<std::string>& overrides,
                        const std::string& params_file, RobotModelLoader load_model);
 

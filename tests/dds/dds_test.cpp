@@ -638,6 +638,28 @@ TEST(MasterSlave, NoPeerIsALinkErrorAndWritesNothing) {
   EXPECT_NE(master.output().find("no imavm_slave on DDS domain 23"), std::string::npos) << master.output();
 }
 
+// The master reads only the blocks it uses: a world, followers, sensors or disturbance that only
+// the robot side reads are the slave's to reject (exit 2 there), and the master goes on to wait
+// for its peer (exit 3 alone). What both sides read, both reject.
+TEST(MasterSlave, EachSideReadsAndChecksOnlyTheBlocksItUses) {
+  const fs::path out = scratch("sides");
+  const std::vector<std::string> robot_only{"world.obstacles[0].radius=-1", "sensors.lidar.beams=3",
+                                            "disturbance.force=-2"};
+  int i = 0;
+  for (const std::string& set : robot_only) {
+    Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out / "m", 25, {"--wait", "0.5", "--set", set}),
+              out.parent_path() / ("sides_m" + std::to_string(i) + ".log"));
+    EXPECT_EQ(m.wait(20), 3) << set << ": " << m.output();
+    Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 25, {"--wait", "0.5", "--set", set}),
+              out.parent_path() / ("sides_s" + std::to_string(i++) + ".log"));
+    EXPECT_EQ(s.wait(20), 2) << set << ": " << s.output();
+    EXPECT_FALSE(fs::exists(out / "s")) << "nothing is written on bad input";
+  }
+  Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out / "m", 25, {"--wait", "0.5", "--set", "rates.control=30"}),
+            out.parent_path() / "sides_both.log");
+  EXPECT_EQ(m.wait(20), 2) << m.output();
+}
+
 // Bad input: exit 2 and a message naming what is wrong and what is allowed.
 TEST(MasterSlave, BadInputIsExit2WithAClearMessage) {
   const fs::path out = scratch("bad");
