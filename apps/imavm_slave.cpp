@@ -120,25 +120,13 @@ class DdsSlaveTransport {
     const auto& lo = slave_.leader_output();
     fb_ = encode(f, lo, fb_seq_++, t);
     resend_feedback();
-    imavm_msgs_FormationState st{};
-    st.seq = state_seq_++;
-    st.t = t;
-    st.sigma = lo.sigma;
-    st.mode = int(lo.mode);
-    st.braking = slave_.braking();
-    st.goal_reached = slave_.summary().success;
     static_assert(sim::kMaxFollowers + 1 <= imavm_msgs_MAX_ROBOTS, "the link must carry every robot");
-    st.robot_count = std::uint32_t(slave_.robots());
+    const imavm_msgs_FormationState st =
+        encode_state(state_seq_++, t, lo, slave_.braking(), slave_.summary().success, slave_.robots(),
+                     [this](std::size_t i) { return slave_.robot(i); });
     double vmax = 0;
-    for (std::uint32_t i = 0; i < st.robot_count; ++i) {
-      const sim::RobotState r = slave_.robot(i);
-      for (int c = 0; c < 3; ++c) {
-        st.robots[i].pose[c] = r.pose(c);
-        st.robots[i].velocity[c] = r.velocity(c);
-      }
-      st.robots[i].in_contact = r.in_contact;
-      vmax = std::max(vmax, r.velocity.head<2>().norm());
-    }
+    for (std::size_t i = 0; i < slave_.robots(); ++i)
+      vmax = std::max(vmax, slave_.robot(i).velocity.head<2>().norm());
     link_.send(st);
     if (LinkWatchdog::Trip* trip = watchdog_.tripped() ? watchdog_.current_record() : nullptr;
         trip && trip->stopped_after_s < 0 && vmax < 0.02)

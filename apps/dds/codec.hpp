@@ -8,6 +8,7 @@
 /// A declaration calls v(name, values, count, kind) for each floating-point field (a scalar or an
 /// array) and v.mode(name, value) for a mode; sequence numbers and flags are not bounded.
 
+#include <algorithm>
 #include <cstdint>
 
 #include "imavm/control/leader_controller.hpp"
@@ -136,6 +137,30 @@ inline MasterFeedback<double> decode(const imavm_msgs_EnvironmentFeedback& m) {
   f.leader.p_W = Vec2<double>(m.leader_pose[0], m.leader_pose[1]);
   f.leader.theta = m.leader_pose[2];
   return f;
+}
+
+/// Slave -> any: the formation at a control step. `robot(i)` gives robot i's pose, velocity
+/// (Vec3, world) and contact flag, leader first; at most MAX_ROBOTS are carried.
+template <class Robot>
+imavm_msgs_FormationState encode_state(std::uint64_t seq, double t, const LeaderOutput<double>& lo,
+                                       bool braking, bool goal_reached, std::size_t robots, Robot robot) {
+  imavm_msgs_FormationState st{};
+  st.seq = seq;
+  st.t = t;
+  st.sigma = lo.sigma;
+  st.mode = int(lo.mode);
+  st.braking = braking;
+  st.goal_reached = goal_reached;
+  st.robot_count = std::uint32_t(std::min<std::size_t>(robots, imavm_msgs_MAX_ROBOTS));
+  for (std::uint32_t i = 0; i < st.robot_count; ++i) {
+    const auto r = robot(i);
+    for (int c = 0; c < 3; ++c) {
+      st.robots[i].pose[c] = r.pose(c);
+      st.robots[i].velocity[c] = r.velocity(c);
+    }
+    st.robots[i].in_contact = r.in_contact;
+  }
+  return st;
 }
 
 }  // namespace imavm::dds

@@ -196,6 +196,35 @@ TEST(Codec, CommandsAndFeedbackRoundTripExactly) {
   }
 }
 
+// The state codec carries every robot up to the link's bound, and what it writes the check accepts.
+TEST(Codec, StateCarriesEveryRobotUpToTheBound) {
+  struct R {
+    Vec3<double> pose, velocity;
+    bool in_contact;
+  };
+  LeaderOutput<double> lo;
+  lo.sigma = 0.7;
+  lo.mode = Mode::escape;
+  for (std::size_t n : {std::size_t(1), std::size_t(3), std::size_t(imavm_msgs_MAX_ROBOTS)}) {
+    auto robot = [](std::size_t i) {
+      const double x = double(i);
+      return R{Vec3<double>(x, -x, 0.1 * x), Vec3<double>(0.5, 0.0, -0.1 * x), i % 2 == 1};
+    };
+    const imavm_msgs_FormationState st = encode_state(9, 2.5, lo, true, false, n, robot);
+    ASSERT_EQ(st.robot_count, n);
+    EXPECT_EQ(st.sigma, 0.7);
+    EXPECT_EQ(st.mode, 1);
+    EXPECT_TRUE(st.braking);
+    for (std::size_t i = 0; i < n; ++i) {
+      EXPECT_EQ(st.robots[i].pose[1], -double(i));
+      EXPECT_EQ(st.robots[i].velocity[2], -0.1 * double(i));
+      EXPECT_EQ(st.robots[i].in_contact, i % 2 == 1);
+    }
+    StateCheck check;
+    EXPECT_EQ(check.check(st, 1), Reject::none);
+  }
+}
+
 TEST(SampleCheck, StateCarriesOneToMaxRobotsOfFinitePoses) {
   StateCheck check;
   imavm_msgs_FormationState s{};
