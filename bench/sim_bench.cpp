@@ -4,10 +4,15 @@
 //   full run with logging (the imavm_sim path), full run without writing files, and a bare ODE loop
 //   of the same world and robots (collisions + dWorldQuickStep with constant wheel torques), and
 //   their ratio.
+// Then the scaling table: the same 3-robot formation driving 10 s down an open lane, with 0, 100,
+// 1000, 2000 and 10 000 small cylinders placed more than 15 m from the lane (out of the 5 m LiDAR's
+// range), each run's real-time factor and its ratio to the empty world's (target: 2000 far
+// obstacles >= 0.8x), median of 3 runs.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -71,5 +76,41 @@ int main(int argc, char** argv) {
   std::printf("full run (no files):       %8.3f s wall  real-time factor %6.1fx\n", n, sim_time / n);
   std::printf("bare ODE loop, same world: %8.3f s wall  real-time factor %6.1fx\n", b, sim_time / b);
   std::printf("full / bare ODE:           %8.2fx\n", f / b);
+
+  // scaling with obstacles out of range
+  Scenario lane = load_scenario(src + "/config/scenarios/corridor.yaml",
+                                {"duration=10", "goal.radius=0.01", "world.obstacles=[]"},
+                                src + "/config/params/default.yaml");
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::printf("\nfar obstacles (> 15 m from the lane, 5 m LiDAR), 3 robots, 10 s, no files:\n");
+  std::printf("%10s %12s %10s\n", "obstacles", "real-time", "vs empty");
+  double empty_rtf = 0;
+  for (const long count : {0L, 100L, 1000L, 2000L, 10000L}) {
+    Scenario sc_n = lane;
+    sc_n.obstacles.clear();
+    for (long k = 0; k < count; ++k) {
+      Obstacle o;
+      o.type = Obstacle::Type::cylinder;
+      o.radius = 0.1 + 0.2 * u(rng);
+      // a ring 15..115 m from the lane's start, never within 15 m of the 10 s drive
+      const double a = 2 * 3.14159265358979 * u(rng), r = 20.0 + 100.0 * u(rng);
+      o.center = V2(r * std::cos(a), r * std::sin(a));
+      if (std::abs(o.center.y()) < 16.0 && o.center.x() > -16.0 && o.center.x() < 26.0) o.center.y() += 40.0;
+      sc_n.obstacles.push_back(o);
+    }
+    std::vector<double> wall;
+    double simulated = 0;
+    for (int rep = 0; rep < 3; ++rep) {
+      RunOptions o;
+      o.write = false;
+      const auto t0 = clk::now();
+      simulated = run_scenario(sc_n, o).sim_time_s;
+      wall.push_back(std::chrono::duration<double>(clk::now() - t0).count());
+    }
+    const double rtf = simulated / median(wall);
+    if (count == 0) empty_rtf = rtf;
+    std::printf("%10ld %11.1fx %9.2fx\n", count, rtf, rtf / empty_rtf);
+  }
   return 0;
 }

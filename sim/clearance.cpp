@@ -9,6 +9,8 @@
 #include <cmath>
 #include <limits>
 
+#include "imavm_sim/disc_grid.hpp"
+
 namespace imavm::sim {
 
 namespace {
@@ -43,7 +45,10 @@ bool segment_meets_box(const V2& p, const V2& d, const V2& half) {
 
 struct ClearanceMonitor::Impl {
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> obstacles;
-  std::vector<Shape2> shapes;  ///< the same obstacles, in the same order
+  std::vector<Shape2> shapes;                              ///< the same obstacles, in the same order
+  DiscGrid grid;                                           ///< the shapes' bounding discs
+  std::vector<std::pair<double, std::size_t>> candidates;  ///< a query's, reused
+  V2 lo = V2::Zero(), hi = V2::Zero();                     ///< the box of every bounding disc
   std::shared_ptr<fcl::Boxd> footprint;
   double robot_radius = 0;  ///< the footprint's bounding radius
   // query objects, moved to each pose instead of built per call
@@ -100,6 +105,17 @@ ClearanceMonitor::ClearanceMonitor(const Scenario& sc, const RobotModel& robot)
       for (const Box2& w : wall_boxes(o)) impl_->add_box(w.center, w.size, w.yaw);
     }
   }
+  std::vector<V2> centres;
+  std::vector<double> radii;
+  for (const Shape2& s : impl_->shapes) {
+    centres.push_back(s.c);
+    radii.push_back(s.r);
+    impl_->lo =
+        centres.size() == 1 ? V2(s.c - V2::Constant(s.r)) : impl_->lo.cwiseMin(s.c - V2::Constant(s.r));
+    impl_->hi =
+        centres.size() == 1 ? V2(s.c + V2::Constant(s.r)) : impl_->hi.cwiseMax(s.c + V2::Constant(s.r));
+  }
+  impl_->grid = DiscGrid(centres, radii);
 }
 
 ClearanceMonitor::~ClearanceMonitor() = default;
@@ -108,13 +124,37 @@ double ClearanceMonitor::obstacle_clearance(const Vec3<double>& q) const {
   Impl& m = *impl_;
   Impl::place(*m.me, q);
   double best = std::numeric_limits<double>::infinity();
-  for (std::size_t k = 0; k < m.obstacles.size(); ++k) {
-    // broad phase: the bounding circles bound the distance from below
-    const double lower = (m.shapes[k].c - q.head<2>()).norm() - m.shapes[k].r - m.robot_radius;
-    if (lower >= best) continue;
-    best = std::min(best, Impl::distance(*m.me, *m.obstacles[k]));
+  // the bounding circles bound the distance from below: the exact distances are taken nearest
+  // bound first, and only while a bound is below the best found
+  auto lower = [&](std::size_t k) {
+    return (m.shapes[k].c - q.head<2>()).norm() - m.shapes[k].r - m.robot_radius;
+  };
+  m.candidates.clear();
+  auto exact = [&](std::size_t k) { m.candidates.emplace_back(lower(k), k); };
+  auto settle = [&] {
+    std::sort(m.candidates.begin(), m.candidates.end());
+    for (const auto& [bound, k] : m.candidates) {
+      if (bound >= best) break;
+      best = std::min(best, Impl::distance(*m.me, *m.obstacles[k]));
+    }
+    m.candidates.clear();
+  };
+  // broad phase: the discs that meet a square of half side r about the robot; any other lies
+  // farther than r from its centre, so farther than r - robot_radius from the footprint. The
+  // square doubles until that bound proves the best found the smallest, or it holds every disc.
+  const V2 p = q.head<2>();
+  if (!p.allFinite()) {  // no square holds it: every obstacle
+    for (std::size_t k = 0; k < m.shapes.size(); ++k)
+      best = std::min(best, Impl::distance(*m.me, *m.obstacles[k]));
+    return best;
   }
-  return best;
+  for (double r = 2.0 * m.robot_radius + 1.0;; r *= 2.0) {
+    m.grid.visit(p - V2::Constant(r), p + V2::Constant(r), exact);
+    settle();
+    const bool all = (p - V2::Constant(r)).cwiseMin(m.lo) == p - V2::Constant(r) &&
+                     (p + V2::Constant(r)).cwiseMax(m.hi) == p + V2::Constant(r);
+    if (best <= r - m.robot_radius || all || m.shapes.empty()) return best;
+  }
 }
 
 double ClearanceMonitor::separation(const Vec3<double>& a, const Vec3<double>& b) const {
@@ -138,16 +178,22 @@ double ClearanceMonitor::clearance(std::size_t i, const std::vector<Vec3<double>
 bool ClearanceMonitor::segment_blocked(const V2& a, const V2& b) const {
   const V2 d = b - a;
   const double len2 = d.squaredNorm();
-  for (const Shape2& s : impl_->shapes) {
+  bool blocked = false;
+  impl_->grid.visit(a.cwiseMin(b), a.cwiseMax(b), [&](std::size_t k) {
+    const Shape2& s = impl_->shapes[k];
+    if (blocked) return;
     // distance from the shape's centre to the segment, against its bounding radius
     const double u = len2 > 0 ? std::clamp((s.c - a).dot(d) / len2, 0.0, 1.0) : 0.0;
     const double dc = (a + u * d - s.c).norm();
-    if (dc > s.r) continue;
-    if (s.disc) return true;
+    if (dc > s.r) return;
+    if (s.disc) {
+      blocked = true;
+      return;
+    }
     const Mat2<double> Rt = rotation(s.yaw).transpose();
-    if (segment_meets_box(Rt * (a - s.c), Rt * d, s.half)) return true;
-  }
-  return false;
+    blocked = segment_meets_box(Rt * (a - s.c), Rt * d, s.half);
+  });
+  return blocked;
 }
 
 }  // namespace imavm::sim

@@ -34,21 +34,22 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
   world_ = dWorldCreate();
   dWorldSetGravity(world_, 0, 0, 0);            // planar: weight enters through the friction model
   dWorldSetQuickStepNumIterations(world_, 10);  // contacts are rare; the plane joints converge fast
-  space_ = dHashSpaceCreate(nullptr);
+  robots_space_ = dSimpleSpaceCreate(nullptr);
   contacts_ = dJointGroupCreate(0);
   for (const auto& o : sc.obstacles) {
     std::vector<dGeomID> made;
     if (o.type == Obstacle::Type::box) {
-      made.push_back(make_box(space_, o.center, o.size.x(), o.size.y(), o.yaw));
+      made.push_back(make_box(nullptr, o.center, o.size.x(), o.size.y(), o.yaw));
     } else if (o.type == Obstacle::Type::cylinder) {
-      dGeomID g = dCreateCylinder(space_, o.radius, kHeight);  // axis along z
+      dGeomID g = dCreateCylinder(nullptr, o.radius, kHeight);  // axis along z
       dGeomSetPosition(g, o.center.x(), o.center.y(), 0.0);
       made.push_back(g);
     } else {
       for (const Box2& w : wall_boxes(o))
-        made.push_back(make_box(space_, w.center, w.size.x(), w.size.y(), w.yaw));
+        made.push_back(make_box(nullptr, w.center, w.size.x(), w.size.y(), w.yaw));
     }
     for (dGeomID g : made) {  // the LiDAR's 2-D copy of the geom
+      static_geoms_.push_back(g);
       Shape sh;
       const dReal* p = dGeomGetPosition(g);
       sh.c = V2(p[0], p[1]);
@@ -69,11 +70,19 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
       statics_.push_back(sh);
     }
   }
+  std::vector<V2> centres;
+  std::vector<double> radii;
+  for (const Shape& sh : statics_) {
+    centres.push_back(sh.c);
+    radii.push_back(sh.bound);
+  }
+  statics_grid_ = DiscGrid(centres, radii);
 }
 
 PhysicsWorld::~PhysicsWorld() {
   dJointGroupDestroy(contacts_);
-  dSpaceDestroy(space_);
+  for (dGeomID g : static_geoms_) dGeomDestroy(g);
+  dSpaceDestroy(robots_space_);
   dWorldDestroy(world_);
 }
 
@@ -90,7 +99,7 @@ std::size_t PhysicsWorld::add_robot(const Pose2<double>& pose) {
   dMatrix3 R;
   dRFromAxisAndAngle(R, 0, 0, 1, pose.theta);
   dBodySetRotation(r.body, R);
-  r.geom = dCreateBox(space_, model_.length, model_.width, model_.height);
+  r.geom = dCreateBox(robots_space_, model_.length, model_.width, model_.height);
   dGeomSetBody(r.geom, r.body);
   dJointID plane = dJointCreatePlane2D(world_, nullptr);
   dJointAttach(plane, r.body, nullptr);
@@ -160,7 +169,19 @@ void PhysicsWorld::near_callback(void* data, dGeomID a, dGeomID b) {
 
 void PhysicsWorld::step(double dt) {
   for (auto& r : robots_) r.touched_obstacle = r.touched_robot = false;
-  dSpaceCollide(space_, this, &PhysicsWorld::near_callback);
+  dSpaceCollide(robots_space_, this, &PhysicsWorld::near_callback);
+  // each robot against the obstacles whose bounding discs meet its footprint's, in index order
+  const double reach = 0.5 * std::hypot(model_.length, model_.width);
+  for (const Robot& r : robots_) {
+    const dReal* p = dBodyGetPosition(r.body);
+    const V2 c(p[0], p[1]);
+    near_.clear();
+    statics_grid_.visit(c - V2::Constant(reach), c + V2::Constant(reach), [&](std::size_t k) {
+      if ((statics_[k].c - c).norm() <= statics_[k].bound + reach) near_.push_back(k);
+    });
+    std::sort(near_.begin(), near_.end());
+    for (std::size_t k : near_) near_callback(this, r.geom, static_geoms_[k]);
+  }
   dWorldQuickStep(world_, dt);
   dJointGroupEmpty(contacts_);
 }
@@ -235,7 +256,8 @@ void PhysicsWorld::scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& r
       return true;
     });
   };
-  for (const Shape& sh : statics_) cast(sh);
+  statics_grid_.visit(o - V2::Constant(spec.range), o + V2::Constant(spec.range),
+                      [&](std::size_t k) { cast(statics_[k]); });
   for (std::size_t j = 0; j < robots_.size(); ++j) {  // the other robots' footprints
     if (j == i) continue;
     const V3 p = pose(j);

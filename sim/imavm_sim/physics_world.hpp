@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "imavm/tracking/mecanum.hpp"
+#include "imavm_sim/disc_grid.hpp"
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/scenario.hpp"
 
@@ -71,7 +72,10 @@ class PhysicsWorld {
   RobotModel model_;
   PlantSpec plant_;
   dWorldID world_ = nullptr;
-  dSpaceID space_ = nullptr;  ///< robots and obstacles
+  dSpaceID robots_space_ = nullptr;  ///< the robots (every pair tested)
+  /// The obstacles' geoms, in no space: a step tests each robot against those whose bounding disc
+  /// meets its own (statics_grid_), so the cost does not grow with what is far away.
+  std::vector<dGeomID> static_geoms_;
   dJointGroupID contacts_ = nullptr;
   std::vector<Robot> robots_;
   /// The LiDAR's view of the world: each obstacle geom's footprint in the plane (the beams run at
@@ -83,6 +87,8 @@ class PhysicsWorld {
     double bound = 0;                                 ///< radius of the bounding circle
   };
   std::vector<Shape> statics_;
+  DiscGrid statics_grid_;          ///< the statics' bounding discs: the broad phase of contacts and the LiDAR
+  std::vector<std::size_t> near_;  ///< a step's candidate statics, reused
   std::vector<double> beam_cos_, beam_sin_;  ///< body-frame beam directions for dir_beams_, dir_fov_
   int dir_beams_ = -1;
   double dir_fov_ = 0;

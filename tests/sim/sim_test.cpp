@@ -14,11 +14,14 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
 
 #include "imavm/teleop/loop.hpp"
+#include "imavm_sim/clearance.hpp"
+#include "imavm_sim/disc_grid.hpp"
 #include "imavm_sim/master_station.hpp"
 #include "imavm_sim/physics_world.hpp"
 #include "imavm_sim/robot_model.hpp"
@@ -211,7 +214,7 @@ TEST(Metrics, ContactOnsetsClearanceAndTheGoalFromTheTruePoses) {
     EXPECT_EQ(s.contacts_leader_obstacle, onsets) << "trial " << trial;
     EXPECT_EQ(s.collisions, onsets);
     EXPECT_EQ(s.contacts_follower_obstacle + s.contacts_robot_robot, 0);
-    EXPECT_NEAR(std::max(s.min_clearance_leader_m, 0.0), min_d, 1e-6) << "trial " << trial;
+    EXPECT_NEAR(std::max(s.min_clearance_leader_m, 0.0), min_d, 1e-4) << "trial " << trial;  // FCL's GJK
     EXPECT_GE(onsets, 2) << "trial " << trial;  // the walk enters the cylinder more than once
     if (t_goal >= 0) {
       EXPECT_TRUE(s.success);
@@ -221,6 +224,99 @@ TEST(Metrics, ContactOnsetsClearanceAndTheGoalFromTheTruePoses) {
     } else {
       EXPECT_FALSE(s.success);
       EXPECT_FALSE(metrics.done(0.05 * ticks));
+    }
+  }
+}
+
+// The broad phase of the LiDAR, the contacts and the metrics (disc_grid.hpp): over 3000 seeded
+// queries on grids of 1 to 2000 discs spread over 1 m to 500 m, a query visits every disc that
+// meets its box, and each only once.
+TEST(Metrics, TheDiscGridVisitsEveryDiscThatMeetsTheBoxOnce) {
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 60; ++trial) {
+    const std::size_t n = 1 + std::size_t(2000 * u(rng) * u(rng));
+    const double spread = 1.0 + 500.0 * u(rng) * u(rng);
+    std::vector<V2> c(n);
+    std::vector<double> r(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      c[k] = V2(spread * (u(rng) - 0.5), spread * (u(rng) - 0.5));
+      r[k] = k % 17 == 0 ? 30.0 * u(rng) : 0.05 + 0.5 * u(rng);  // a few long walls' discs
+    }
+    const DiscGrid grid(c, r, 0.5 + 3.0 * u(rng));
+    for (int q = 0; q < 50; ++q) {
+      const V2 p(1.5 * spread * (u(rng) - 0.5), 1.5 * spread * (u(rng) - 0.5));
+      const V2 half(10.0 * u(rng), 10.0 * u(rng));
+      std::vector<int> seen(n, 0);
+      grid.visit(p - half, p + half, [&](std::size_t k) { ++seen[k]; });
+      for (std::size_t k = 0; k < n; ++k) {
+        // the disc meets the box: the box's nearest point to its centre is within its radius
+        const V2 near = c[k].cwiseMax(p - half).cwiseMin(p + half);
+        const bool meets = (near - c[k]).norm() <= r[k];
+        ASSERT_LE(seen[k], 1) << "trial " << trial << " disc " << k;
+        if (meets) {
+          ASSERT_EQ(seen[k], 1) << "trial " << trial << " query " << q << " disc " << k;
+        }
+      }
+    }
+  }
+}
+
+// The clearance metric's broad phase keeps the exact answer: over 200 seeded worlds of up to 600
+// cylinders spread up to 200 m, the footprint's clearance equals the narrow phase's over every
+// cylinder one by one (and, near, the rectangle-to-circle distance), and the split test equals a
+// brute-force segment-to-circle test.
+TEST(Metrics, TheClearanceBroadPhaseKeepsTheExactMinimum) {
+  const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
+  std::mt19937_64 rng(43);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    Scenario sc;
+    const std::size_t n = std::size_t(600 * u(rng));
+    const double spread = 2.0 + 200.0 * u(rng) * u(rng);
+    for (std::size_t k = 0; k < n; ++k) {
+      Obstacle o;
+      o.type = Obstacle::Type::cylinder;
+      o.center = V2(spread * (u(rng) - 0.5), spread * (u(rng) - 0.5));
+      o.radius = 0.05 + 0.6 * u(rng);
+      sc.obstacles.push_back(o);
+    }
+    const ClearanceMonitor mon(sc, robot);
+    std::vector<std::unique_ptr<ClearanceMonitor>> singles;
+    for (const Obstacle& o : sc.obstacles) {
+      Scenario one;
+      one.obstacles = {o};
+      singles.push_back(std::make_unique<ClearanceMonitor>(one, robot));
+    }
+    for (int q = 0; q < 10; ++q) {
+      const V3 p(spread * (u(rng) - 0.5), spread * (u(rng) - 0.5), 6.3 * u(rng));
+      double want = std::numeric_limits<double>::infinity();
+      for (const Obstacle& o : sc.obstacles) {
+        const V2 l = imavm::rotation(p(2)).transpose() * (o.center - p.head<2>());
+        const double dx = std::max(std::abs(l.x()) - 0.5 * robot.length, 0.0),
+                     dy = std::max(std::abs(l.y()) - 0.5 * robot.width, 0.0);
+        want = std::min(want, std::max(std::hypot(dx, dy) - o.radius, 0.0));
+      }
+      const double got = mon.obstacle_clearance(p);
+      // the same narrow phase over every obstacle, one at a time: what the broad phase must keep
+      double every = std::numeric_limits<double>::infinity();
+      for (const auto& m : singles) every = std::min(every, m->obstacle_clearance(p));
+      ASSERT_EQ(got, every) << "trial " << trial << " query " << q;
+      if (std::isinf(want)) {
+        ASSERT_TRUE(std::isinf(got));
+      } else if (want < 0.5) {
+        // near, where it matters, FCL's GJK agrees with the geometry to about 1e-6 m (far off it
+        // drifts: 2 cm at 9 m)
+        ASSERT_NEAR(got, want, 1e-4) << "trial " << trial << " query " << q;
+      }
+      const V2 a = p.head<2>(), b = a + V2(8.0 * (u(rng) - 0.5), 8.0 * (u(rng) - 0.5));
+      bool blocked = false;
+      for (const Obstacle& o : sc.obstacles) {
+        const V2 d = b - a;
+        const double s = std::clamp((o.center - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+        blocked = blocked || (a + s * d - o.center).norm() <= o.radius;
+      }
+      ASSERT_EQ(mon.segment_blocked(a, b), blocked) << "trial " << trial << " query " << q;
     }
   }
 }
