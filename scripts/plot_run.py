@@ -55,7 +55,52 @@ def footprint(ax, x, y, th, color, length, width):
     ax.plot(xs, ys, color=color, lw=0.8)
 
 
+def read_pgm(path):
+    """A map_server PGM (P5 or P2) as a 2-D array of 0..255, first row the top."""
+    data = open(path, "rb").read()
+    fields, pos = [], 2
+    while len(fields) < 3:
+        while data[pos:pos + 1].isspace():
+            pos += 1
+        if data[pos:pos + 1] == b"#":
+            pos = data.index(b"\n", pos) + 1
+            continue
+        end = pos
+        while data[end:end + 1].isdigit():
+            end += 1
+        fields.append(int(data[pos:end]))
+        pos = end
+    w, h, maxval = fields
+    if data[1:2] == b"5":
+        dtype = np.uint8 if maxval < 256 else ">u2"
+        img = np.frombuffer(data[pos + 1:], dtype=dtype, count=w * h).reshape(h, w)
+    else:
+        img = np.array(data[pos:].split()[:w * h], dtype=float).reshape(h, w)
+    return np.asarray(img, dtype=float) * 255.0 / maxval
+
+
+def draw_map(ax, map_yaml):
+    """world.map: the map_server image, occupied (and unknown) cells grey, as the simulator reads it."""
+    with open(map_yaml) as f:
+        m = yaml.safe_load(f)
+    image = os.path.join(os.path.dirname(map_yaml), m["image"])
+    if open(image, "rb").read(1) == b"P":
+        img = read_pgm(image)
+    else:  # PNG: matplotlib reads it as floats in 0..1, grey or colour
+        png = np.asarray(plt.imread(image), dtype=float)
+        img = 255.0 * (png[..., :3].mean(axis=-1) if png.ndim == 3 else png)
+    occ = img / 255.0 if m.get("negate", 0) else 1.0 - img / 255.0
+    blocked = occ >= m.get("free_thresh", 0.196)
+    res = m["resolution"]
+    x0, y0 = m["origin"][0], m["origin"][1]
+    h, w = blocked.shape
+    ax.imshow(np.where(blocked, 0.5, 1.0), cmap="gray", vmin=0, vmax=1, origin="upper", interpolation="nearest",
+              extent=(x0, x0 + w * res, y0, y0 + h * res), zorder=0)
+
+
 def draw_obstacles(ax, scenario):
+    if scenario.get("world", {}).get("map"):
+        draw_map(ax, scenario["world"]["map"])
     for o in scenario.get("world", {}).get("obstacles", []) or []:
         t = o["type"]
         if t == "box":

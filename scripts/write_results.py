@@ -33,6 +33,12 @@ EXPERIMENTS = [
      "lateral intents, keeps its connectivity, no robot falls behind or collides."),
     ("four_robots", "5.5 Four robots, n = 3 followers (Fig. 19)",
      "The framework scales to three followers: the formation passes the obstacles and keeps its shape."),
+    ("office", "Site map: an office floor (not in the paper)",
+     "No claim: a ROS map_server map (config/maps/office.yaml) as the world. The operator steers down "
+     "a 2.4 m corridor past ten doors for a goal 2.4 m short of its closed end."),
+    ("warehouse", "Site map: a warehouse (not in the paper)",
+     "No claim: a map_server map (config/maps/warehouse.yaml) as the world. The operator steers for a "
+     "goal in the next aisle over; the way is along an aisle, through the cut in the racks and on."),
 ]
 
 
@@ -186,6 +192,15 @@ DEVIATIONS = {
     "mapping": "the formation RMS (0.17 m; 0.15 m before “A follower's reference changes continuously”, 0.20 m before “The ANFTSMC's integral is bounded”) is to the slots along the leader's trail (docs/equations.md "
                "“The followers' slots lie along the leader's trail”): when the leader backs up or moves sideways the slots follow its way, where the "
                "rigid slots of Eq. (16) would translate with it (0.009 m to those before step 10).",
+    "office": "imavm does not reach this goal and the paper as printed does: near the corridor's closed "
+              "end imavm's deadlock detector fires and ESCAPE backs the formation out along the maximum "
+              "free-flux heading, back down the corridor, before the operator drives in again. Three of "
+              "imavm's stages take part: without any one of pocket_closing (it closes pockets whose mouth is "
+              "under linking.pocket_width = 2.6 m, and the 2.4 m dead-end corridor is one), progress or "
+              "boundary_follow, imavm reaches the goal "
+              "(`imavm_sim config/scenarios/office.yaml --controller imavm-pocket_closing`, and so on). A "
+              "goal in a cul-de-sac is what these stages take for a trap; nothing here is tuned to this "
+              "map.",
     "u_trap_escape": "ESCAPE fires more than once: after the free-flux retreat of Eqs. (33)-(36) the "
                      "leader follows the trap's boundary (“Leaving a trap instead of looping”) instead of handing back to the operator "
                      "0.5 m out of the mouth. The formation RMS (0.87 m; 0.51 m before “A follower's reference changes continuously”, 0.70 m before “The ANFTSMC's integral is bounded”, 0.83 m in step 10) is to the slots along the "

@@ -5,18 +5,20 @@ find_package(fcl 0.7 REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(PNG REQUIRED)
 
 # The scenario and parameter loader and the simulated operator's device: yaml-cpp and the core
 # only, so that a process that runs no robot (imavm_master) links neither ODE, FCL nor urdfdom.
 add_library(imavm_scenario STATIC
   scenario.cpp
+  occupancy_map.cpp
   sim_params.cpp
   master_station.cpp)
 add_library(imavm::scenario ALIAS imavm_scenario)
 target_include_directories(imavm_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(imavm_scenario
   PUBLIC imavm::core yaml-cpp nlohmann_json::nlohmann_json
-  PRIVATE $<BUILD_INTERFACE:imavm_warnings_basic>)
+  PRIVATE PNG::PNG $<BUILD_INTERFACE:imavm_warnings_basic>)
 target_compile_definitions(imavm_scenario PRIVATE
   IMAVM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   IMAVM_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imavm")
@@ -42,7 +44,6 @@ target_compile_definitions(imavm_sim PRIVATE
 
 # Headless renderer (OSMesa + libpng): snapshots of runs.
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
-find_package(PNG REQUIRED)
 add_library(imavm_render STATIC renderer.cpp)
 add_library(imavm::render ALIAS imavm_render)
 target_include_directories(imavm_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

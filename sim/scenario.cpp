@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "imavm_sim/input_error.hpp"
+#include "imavm_sim/occupancy_map.hpp"
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/schema_yaml.hpp"
 #include "imavm_sim/yaml_reader.hpp"
@@ -273,7 +274,9 @@ YAML::Node scenario_node(const Scenario& s, ScenarioKeys keys) {
     n["formation"]["followers"].push_back(e);
   }
   n["world"]["obstacles"] = YAML::Node(YAML::NodeType::Sequence);
-  for (const auto& o : s.obstacles) {
+  if (!s.map_file.empty()) n["world"]["map"] = s.map_file;
+  for (std::size_t k = 0; k + s.map_boxes < s.obstacles.size(); ++k) {
+    const Obstacle& o = s.obstacles[k];
     YAML::Node e;
     if (o.type == Obstacle::Type::box) {
       e["type"] = "box";
@@ -358,6 +361,11 @@ void check_start(const Reader& r, const YAML::Node& root, const Scenario& s, con
   auto describe = [&](long k) {
     const Obstacle& o = s.obstacles[std::size_t(k)];
     std::ostringstream m;
+    if (std::size_t(k) + s.map_boxes >= s.obstacles.size()) {
+      m << "an occupied cell of world.map (" << s.map_file << ", the cells about (" << o.center.x() << ", "
+        << o.center.y() << "))";
+      return m.str();
+    }
     m << "world.obstacles[" << k << "] (a " << obstacle_kind(o) << ")";
     return m.str();
   };
@@ -467,11 +475,18 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     }
   }
   if (const YAML::Node w = robot_side ? root["world"] : absent) {
-    r.map(w, "world", {"obstacles"});
+    r.map(w, "world", {"obstacles", "map"});
     if (const YAML::Node obs = w["obstacles"]) {
       if (!obs.IsSequence()) r.fail(obs, "world.obstacles", "expected a list of obstacles");
       for (std::size_t i = 0; i < obs.size(); ++i)
         s.obstacles.push_back(read_obstacle(r, obs[i], "world.obstacles[" + std::to_string(i) + "]"));
+    }
+    if (const YAML::Node m = w["map"]) {
+      const fs::path mp(r.text(m, "world.map"));
+      s.map_file = (mp.is_absolute() ? mp : base / mp).lexically_normal().string();
+      const std::vector<Obstacle> boxes = read_occupancy_map(s.map_file, r, m).boxes();
+      s.obstacles.insert(s.obstacles.end(), boxes.begin(), boxes.end());
+      s.map_boxes = boxes.size();
     }
   }
   if (const YAML::Node o = root["operator"]) {

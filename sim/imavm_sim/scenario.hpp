@@ -140,7 +140,10 @@ struct Scenario {
   std::string robot;  ///< resolved URDF path
   Pose2<double> leader_pose{};
   std::vector<V2> follower_offsets{V2(-1.0, 0.8), V2(-1.0, -0.8)};
+  /// world.obstacles, then the boxes of world.map's occupied cells (the last map_boxes of them).
   std::vector<Obstacle> obstacles;
+  std::string map_file;       ///< world.map, resolved ("" : none)
+  std::size_t map_boxes = 0;  ///< how many of `obstacles` come from the map
   OperatorSpec op;
   bool has_goal = false;
   V2 goal = V2::Zero();
