@@ -7,7 +7,8 @@
 // Then the scaling table: the same 3-robot formation driving 10 s down an open lane, with 0, 100,
 // 1000, 2000 and 10 000 small cylinders placed more than 15 m from the lane (out of the 5 m LiDAR's
 // range), each run's real-time factor and its ratio to the empty world's (target: 2000 far
-// obstacles >= 0.8x), median of 3 runs.
+// obstacles >= 0.8x), median of 3 runs; then maps of 400 x 400 to 2000 x 2000 cells (target: the
+// 400 x 400 map, 20 x 20 m, >= 50x real time).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "imavm_sim/occupancy_map.hpp"
 #include "imavm_sim/physics_world.hpp"
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/runner.hpp"
@@ -111,6 +113,42 @@ int main(int argc, char** argv) {
     const double rtf = simulated / median(wall);
     if (count == 0) empty_rtf = rtf;
     std::printf("%10ld %11.1fx %9.2fx\n", count, rtf, rtf / empty_rtf);
+  }
+
+  // maps: an office-like floor of rooms (walls 0.15 m, doors 1 m) at 0.05 m cells, the formation
+  // driving 10 s down its central corridor
+  std::printf("\nmaps (0.05 m cells, rooms off a central corridor), 3 robots, 10 s, no files:\n");
+  std::printf("%12s %8s %12s %10s\n", "cells", "boxes", "real-time", "vs empty");
+  for (const long side : {400L, 1000L, 2000L}) {
+    OccupancyMap m;
+    m.resolution = 0.05;
+    m.width = m.height = side;
+    m.origin = V2(-10.0, -0.5 * 0.05 * double(side));
+    m.occupied.assign(std::size_t(side * side), 0);
+    const long wall = 3, room = 120, mid = side / 2;  // 6 m rooms
+    for (long r = 0; r < side; ++r)
+      for (long c = 0; c < side; ++c) {
+        const bool corridor = std::abs(r - mid) < 24;             // 2.4 m
+        const bool hwall = std::abs(r - mid) >= 24 && std::abs(r - mid) < 24 + wall;
+        const bool vwall = !corridor && c % room < wall;
+        const bool door = hwall && (c % room) > 40 && (c % room) < 60;
+        const bool edge = r < wall || c < wall || r >= side - wall || c >= side - wall;
+        m.occupied[std::size_t(r * side + c)] = (edge || ((hwall || vwall) && !door)) ? 1 : 0;
+      }
+    Scenario sc_m = lane;
+    sc_m.obstacles = m.boxes();
+    sc_m.leader_pose.p_W = V2(-10.0 + 2.0, 0.0);
+    std::vector<double> wall_s;
+    double simulated = 0;
+    for (int rep = 0; rep < 3; ++rep) {
+      RunOptions o;
+      o.write = false;
+      const auto t0 = clk::now();
+      simulated = run_scenario(sc_m, o).sim_time_s;
+      wall_s.push_back(std::chrono::duration<double>(clk::now() - t0).count());
+    }
+    const double rtf = simulated / median(wall_s);
+    std::printf("%5ld x %-5ld %8zu %11.1fx %9.2fx\n", side, side, sc_m.obstacles.size(), rtf, rtf / empty_rtf);
   }
   return 0;
 }
