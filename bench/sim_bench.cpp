@@ -128,7 +128,7 @@ int main(int argc, char** argv) {
     const long wall = 3, room = 120, mid = side / 2;  // 6 m rooms
     for (long r = 0; r < side; ++r)
       for (long c = 0; c < side; ++c) {
-        const bool corridor = std::abs(r - mid) < 24;             // 2.4 m
+        const bool corridor = std::abs(r - mid) < 24;  // 2.4 m
         const bool hwall = std::abs(r - mid) >= 24 && std::abs(r - mid) < 24 + wall;
         const bool vwall = !corridor && c % room < wall;
         const bool door = hwall && (c % room) > 40 && (c % room) < 60;
@@ -148,7 +148,8 @@ int main(int argc, char** argv) {
       wall_s.push_back(std::chrono::duration<double>(clk::now() - t0).count());
     }
     const double rtf = simulated / median(wall_s);
-    std::printf("%5ld x %-5ld %8zu %11.1fx %9.2fx\n", side, side, sc_m.obstacles.size(), rtf, rtf / empty_rtf);
+    std::printf("%5ld x %-5ld %8zu %11.1fx %9.2fx\n", side, side, sc_m.obstacles.size(), rtf,
+                rtf / empty_rtf);
   }
   return 0;
 }

@@ -74,6 +74,13 @@ def stats(rows):
     out["clear_p5"] = float(np.percentile(clear, 5)) if clear.size else math.nan
     ttg = [num(r["time_to_goal_s"]) for r in ok if r["success"] == "1"]
     out["ttg_med"] = float(np.median(ttg)) if ttg else math.nan
+    # against the yardstick (shortest_path.hpp): medians over the runs that reached the goal (a
+    # results.csv written before the figures existed has no column: nan)
+    eff = np.array([num(r.get("path_efficiency", "nan")) for r in ok if r["success"] == "1"])
+    teff = np.array([num(r.get("time_efficiency", "nan")) for r in ok if r["success"] == "1"])
+    out["path_eff"] = float(np.median(eff[np.isfinite(eff)])) if np.isfinite(eff).any() else math.nan
+    # the time to goal against the shortest path at the operator's speed (target: within 1.3x)
+    out["time_ratio"] = float(np.median(1.0 / teff[np.isfinite(teff)])) if np.isfinite(teff).any() else math.nan
     out["escapes"] = float(np.mean([num(r["escape_activations"]) for r in ok]))
     out["stuck"] = float(np.mean([num(r["stuck_time_s"]) for r in ok]))
     split = [num(r["formation_split_s"]) / max(num(r["sim_time_s"]), 1e-9) for r in ok]
@@ -96,7 +103,8 @@ def stats(rows):
 
 
 HEAD = ("| {key} | runs | goal | contact-free | leader-obstacle | follower-obstacle | robot-robot | "
-        "clearance median / p5 [m] | time to goal (median) [s] | escapes / run | stuck [s / run] | "
+        "clearance median / p5 [m] | time to goal (median) [s] | shortest path / path (median) | "
+        "time to goal / shortest at the operator's speed (median) | escapes / run | stuck [s / run] | "
         "split [% of time] | split < 1 % of time | rejoin p95 / max [s] |")
 ARRIVAL_HEAD = " formation arrived / after the leader p95 [s] |"
 
@@ -113,10 +121,11 @@ def fmt_row(label, s, with_arrival=False):
     if s.get("completed", 0) == 0:
         return "| %s | %d | (no completed run) |" % (label, s["runs"])
     runs = "%d" % s["runs"] if s["completed"] == s["runs"] else "%d (%d completed)" % (s["runs"], s["completed"])
-    return ("| %s | %s | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.3f / %.3f | %.1f | %.2f | %.1f | %.2f | "
-            "%.1f %% | %.1f / %.1f |") % (label, runs, s["goal"], s["contact_free"], s["leader_obstacle"],
+    return ("| %s | %s | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.3f / %.3f | %.1f | %.3f | %.2fx | %.2f | "
+            "%.1f | %.2f | %.1f %% | %.1f / %.1f |") % (label, runs, s["goal"], s["contact_free"], s["leader_obstacle"],
                                           s["follower_obstacle"], s["robot_robot"], s["clear_med"], s["clear_p5"],
-                                          s["ttg_med"], s["escapes"], s["stuck"], s["split_pct"], s["split_ok"],
+                                          s["ttg_med"], s["path_eff"], s["time_ratio"], s["escapes"], s["stuck"],
+                                          s["split_pct"], s["split_ok"],
                                           s["rejoin_p95"], s["rejoin_max"]) + (" %s |" % arrival(s) if with_arrival else "")
 
 

@@ -29,6 +29,7 @@ add_library(imavm_sim STATIC
   clearance.cpp
   haptic_loop.cpp
   run_metrics.cpp
+  shortest_path.cpp
   run_log.cpp
   slave_station.cpp
   runner.cpp

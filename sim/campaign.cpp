@@ -1,5 +1,7 @@
 #include "imavm_sim/campaign.hpp"
 
+#include "imavm_sim/shortest_path.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -330,9 +332,12 @@ std::vector<std::string> world_columns() {
           "duration"};
 }
 
-World generate_world(const CampaignSpec& c, long index) {
+namespace {
+
+/// World `index` drawn from `draw_seed`; `reachable` says whether the goal can be reached.
+World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, bool& reachable) {
   const FamilySpec& f = c.family_of(index);
-  Draw draw(c.seed + std::uint64_t(index));
+  Draw draw(draw_seed);
   World w;
   w.index = index;
   char nm[32];
@@ -431,6 +436,14 @@ World generate_world(const CampaignSpec& c, long index) {
     }
   }
 
+  // a world whose goal no robot can reach (single file, the default robot's half width) is drawn again
+  {
+    ShortestPathParams sp;
+    sp.radius = 0.2;
+    sp.cell = 0.1;  // coarser than the runs' yardstick: cheaper, and it only ever redraws more
+    reachable = shortest_path(b.obstacles, V2::Zero(), goal, sp).found;
+  }
+
   // the whole world turned by a random angle about the start
   const double phi = f.rotate ? 2.0 * kPi * draw.u() - kPi : 0.0;
 
@@ -511,6 +524,25 @@ World generate_world(const CampaignSpec& c, long index) {
                {"operator_speed", fmt(speed, "%.3f")},
                {"duration", fmt(duration, "%.2f")}};
   return w;
+}
+
+}  // namespace
+
+World generate_world(const CampaignSpec& c, long index) {
+  // the first draw from seed + index, as always; a world with no way to its goal is drawn again
+  // from a stream of its own (SplitMix64 of seed + index and the attempt)
+  const std::uint64_t base = c.seed + std::uint64_t(index);
+  for (std::uint64_t attempt = 0; attempt < 50; ++attempt) {
+    std::uint64_t z = base ^ (attempt * 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    bool reachable = false;
+    World w = draw_world(c, index, attempt == 0 ? base : z ^ (z >> 31), reachable);
+    if (reachable) return w;
+  }
+  throw InputError("campaign '" + c.name + "': world " + std::to_string(index) + " (family " +
+                   c.family_of(index).name +
+                   "): 50 draws in a row left no way to the goal; widen the family's gaps");
 }
 
 }  // namespace imavm::sim

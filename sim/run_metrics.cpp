@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "imavm_sim/shortest_path.hpp"
+
 namespace imavm::sim {
 
 RunMetrics::RunMetrics(const Scenario& sc, const RobotModel& model, const PhysicsWorld& world)
@@ -24,6 +26,13 @@ RunMetrics::RunMetrics(const Scenario& sc, const RobotModel& model, const Physic
   sum_.controller = sc.controller.name;
   sum_.min_clearance_m = sum_.min_clearance_leader_m = sum_.min_clearance_followers_m =
       sum_.min_robot_separation_m = inf;
+  if (sc.has_goal) {
+    ShortestPathParams sp;
+    sp.radius = 0.5 * model.width;  // single file: the narrowest way one robot fits
+    // to the goal circle: the path to its centre less its radius (the circle is free)
+    sum_.shortest_path_m =
+        std::max(0.0, shortest_path(sc.obstacles, sc.leader_pose.p_W, sc.goal, sp).length_m - sc.goal_radius);
+  }
 }
 
 double RunMetrics::control_tick(const Tick& k) {
@@ -41,6 +50,7 @@ double RunMetrics::control_tick(const Tick& k) {
   const V2 leader = k.poses[0].head<2>();
   path_len_ += (leader - last_leader_).norm();
   last_leader_ = leader;
+  if (!sum_.success) sum_.path_length_m = path_len_;
   if (sc_.has_goal && !sum_.success && (leader - sc_.goal).norm() <= sc_.goal_radius) {
     sum_.success = true;
     sum_.time_to_goal_s = k.t;
@@ -110,6 +120,13 @@ RunSummary& RunMetrics::finish(double wall_s, double lateral_effort, double min_
   sum_.min_passivity_margin_j = min_passivity;
   sum_.wall_time_s = wall_s;
   sum_.real_time_factor = wall_s > 0 ? sum_.sim_time_s / wall_s : 0.0;
+  if (sum_.success && std::isfinite(sum_.shortest_path_m)) {
+    sum_.path_efficiency = sum_.path_length_m > 0 ? sum_.shortest_path_m / sum_.path_length_m : std::nan("");
+    const double speed =
+        sc_.op.type == OperatorSpec::Type::goal ? sc_.op.speed : sc_.op.commands.front().v.norm();
+    if (speed > 0 && sum_.time_to_goal_s > 0)
+      sum_.time_efficiency = sum_.shortest_path_m / speed / sum_.time_to_goal_s;
+  }
   return sum_;
 }
 

@@ -53,6 +53,10 @@ const std::vector<SummaryFigure>& summary_figures() {
       {"min_passivity_margin_j", K::real, [](R s) { return s.min_passivity_margin_j; }},
       {"max_rtt_s", K::real, [](R s) { return s.max_rtt_s; }},
       {"sim_time_s", K::real, [](R s) { return s.sim_time_s; }},
+      {"shortest_path_m", K::real, [](R s) { return s.shortest_path_m; }},
+      {"path_length_m", K::real, [](R s) { return s.path_length_m; }},
+      {"path_efficiency", K::real, [](R s) { return s.path_efficiency; }},
+      {"time_efficiency", K::real, [](R s) { return s.time_efficiency; }},
   };
   return figures;
 }

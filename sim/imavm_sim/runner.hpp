@@ -6,6 +6,7 @@
 /// ODE. Writes DIR/NAME/{signals.csv, summary.json, scenario.yaml} atomically (a temporary
 /// directory renamed at the end), so a failed run leaves nothing half-written.
 
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -50,6 +51,15 @@ struct RunSummary {
   double sigma_min = 1;
   double min_passivity_margin_j = 0;
   double max_rtt_s = 0;
+  /// The yardstick (shortest_path.hpp): the shortest path a robot of the formation could take from
+  /// the leader's start into the goal circle, single file among the obstacles [m]; NaN without a
+  /// goal, +inf when there is none.
+  double shortest_path_m = std::nan("");
+  double path_length_m = 0;  ///< the leader's path, to the goal when it reached it [m]
+  /// shortest_path_m / path_length_m when the goal was reached (1: the shortest path), else NaN.
+  double path_efficiency = std::nan("");
+  /// (shortest_path_m / the operator's speed) / time_to_goal_s when the goal was reached, else NaN.
+  double time_efficiency = std::nan("");
   std::string output_dir;
 };
 

@@ -20,6 +20,7 @@
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "imavm_sim/shortest_path.hpp"
 #include "test_files.hpp"
 
 namespace fs = std::filesystem;
@@ -135,6 +136,9 @@ families:
     Scenario sc;
     ASSERT_NO_THROW(sc = load_scenario(f.string(), {}, kParams)) << "world " << i << ":\n" << w.scenario;
     ASSERT_TRUE(sc.has_goal);
+    ShortestPathParams coarse;  // the generator's guarantee, checked on a coarser grid
+    coarse.cell = 0.1;
+    EXPECT_TRUE(shortest_path(sc.obstacles, sc.leader_pose.p_W, sc.goal, coarse).found) << "world " << i;
     // the world file is the loader's own writer's text: read and written again, it is the same
     // text (no key lost, no value changed on the way)
     const std::string text = yaml_text(scenario_node(sc, ScenarioKeys::world));

@@ -28,6 +28,7 @@
 #include "imavm_sim/run_metrics.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "imavm_sim/shortest_path.hpp"
 #include "imavm_sim/slave_station.hpp"
 #include "scan_fixtures.hpp"
 #include "test_files.hpp"
@@ -317,6 +318,51 @@ TEST(Metrics, TheClearanceBroadPhaseKeepsTheExactMinimum) {
         blocked = blocked || (a + s * d - o.center).norm() <= o.radius;
       }
       ASSERT_EQ(mon.segment_blocked(a, b), blocked) << "trial " << trial << " query " << q;
+    }
+  }
+}
+
+// The yardstick (shortest_path.hpp) against geometry: with nothing in the way it is the straight
+// line; round one cylinder it is the analytic shortest path round the inflated circle (two
+// tangents and the arc between them), from above and within 2 % over 300 seeded placements; a
+// wall with a gap narrower than the robot, closed beyond the search box, leaves no path, and the
+// same wall with a wide gap one through it.
+TEST(Metrics, TheShortestPathIsTheGeometrysShortestPath) {
+  std::mt19937_64 rng(91);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  ShortestPathParams p;
+  p.radius = 0.2;
+  const V2 a(0.0, 0.0);
+  for (int trial = 0; trial < 300; ++trial) {
+    const double d = 3.0 + 10.0 * u(rng);  // half the distance start-goal
+    const V2 s(-d, 0.0), g(d, 0.0);
+    const ShortestPath free_path = shortest_path({}, s, g, p);
+    ASSERT_TRUE(free_path.found);
+    ASSERT_NEAR(free_path.length_m, 2 * d, 1e-9);
+    Obstacle o;
+    o.type = Obstacle::Type::cylinder;
+    o.radius = 0.2 + 1.5 * u(rng);
+    o.center = a;
+    const double rho = o.radius + p.radius;  // the inflated circle
+    // two tangents from start and goal, and the arc between their tangent points
+    const double tangent = std::sqrt(d * d - rho * rho),
+                 arc = rho * (imavm::test::kPi - 2.0 * std::acos(rho / d));
+    const double want = 2.0 * tangent + arc;
+    const ShortestPath round = shortest_path({o}, s, g, p);
+    ASSERT_TRUE(round.found);
+    EXPECT_GE(round.length_m, want - 0.05) << "trial " << trial;  // a grid cell's worth of slack
+    EXPECT_LE(round.length_m, 1.02 * want) << "trial " << trial;
+  }
+  Obstacle left, right;
+  left.type = right.type = Obstacle::Type::wall;
+  left.thickness = right.thickness = 0.15;
+  for (const double gap : {0.3, 1.2}) {
+    left.points = {V2(5.0, -100.0), V2(5.0, -0.5 * gap - 0.075)};
+    right.points = {V2(5.0, 0.5 * gap + 0.075), V2(5.0, 100.0)};
+    const ShortestPath through = shortest_path({left, right}, V2(0.0, 3.0), V2(10.0, -3.0), p);
+    EXPECT_EQ(through.found, gap > 2 * p.radius) << "gap " << gap;
+    if (through.found) {
+      EXPECT_NEAR(through.length_m, 2.0 * std::hypot(5.0, 3.0), 0.05);
     }
   }
 }
