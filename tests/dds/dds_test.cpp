@@ -190,6 +190,32 @@ struct UTrapPair {
 // Two processes over Cyclone DDS complete the U-trap with the outcome imavm_sim gives: goal
 // reached past the trap, no collision, the same time within the jitter of a real clock; the master
 // measures the round trip from its echoed stamps (the scenario's 50 + 50 ms channel plus the link).
+// A site map over the link: the slave reads world.map (the master does not read the world at all)
+// and the formation drives the warehouse's aisle for 4 s, touching nothing, with the map's yardstick
+// in the summary as imavm_sim has it.
+TEST(MasterSlave, ASiteMapRunsOverDds) {
+  const fs::path out = scratch("map");
+  const std::string warehouse = kSource + "/config/scenarios/warehouse.yaml";
+  const imavm::sim::Scenario sc = imavm::sim::load_scenario(warehouse, {"duration=4"}, kParams);
+  imavm::sim::RunOptions opt;
+  opt.write = false;
+  const imavm::sim::RunSummary ref = imavm::sim::run_scenario(sc, opt);
+  Process slave(cmd(IMAVM_SLAVE_EXE, warehouse, out / "dds", 26, {"--set", "duration=4"}), out / "slave.log");
+  Process master(cmd(IMAVM_MASTER_EXE, warehouse, out / "master", 26, {"--set", "duration=4"}),
+                 out / "master.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  ASSERT_EQ(master.wait(40), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+  const std::string s = slurp(out / "dds/warehouse/summary.json");
+  EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+  EXPECT_NEAR(json_number(s, "sim_time_s"), 4.0, 1e-6) << s;
+  EXPECT_NEAR(json_number(s, "shortest_path_m"), ref.shortest_path_m, 1e-3) << s;  // summary.json: 6 digits
+  EXPECT_GT(json_number(s, "min_clearance_m"), 0.0) << s;
+  EXPECT_NE(
+      slurp(out / "dds/warehouse/scenario.yaml").find("map: " + kSource + "/config/maps/warehouse.yaml"),
+      std::string::npos);
+}
+
 TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   const fs::path out = scratch("utrap");
   const imavm::sim::Scenario sc = imavm::sim::load_scenario(kUTrap, {}, kParams);
