@@ -31,6 +31,41 @@ void BM_LeaderStep(benchmark::State& st) {
 }
 BENCHMARK(BM_LeaderStep);
 
+// A dense map scan: the leader in a 2.4 m corridor of a floor map, 3 m short of its closed end,
+// with doors into rooms either side; every one of the 360 beams returns within the 5 m range.
+const Scan& map_scan() {
+  static const Scan s = [] {
+    World w;
+    for (const double y : {-1.2, 1.2}) {  // the corridor's walls, a 1 m door in each
+      w.segments.push_back({{-4.5, y}, {-1.0, y}});
+      w.segments.push_back({{0.0, y}, {3.0, y}});
+    }
+    w.segments.push_back({{3.0, -1.2}, {3.0, 1.2}});  // the closed end
+    for (const double y : {-1.0, 1.0}) {              // the rooms behind the doors
+      w.segments.push_back({{-3.0, 4.0 * y}, {2.0, 4.0 * y}});
+      w.segments.push_back({{-3.0, 1.2 * y}, {-3.0, 4.0 * y}});
+      w.segments.push_back({{2.0, 1.2 * y}, {2.0, 4.0 * y}});
+    }
+    w.segments.push_back({{-4.5, -1.2}, {-4.5, 1.2}});
+    return make_scan(w, pose(0.0, 0.1), 360);
+  }();
+  return s;
+}
+
+void BM_LeaderStepMapScan(benchmark::State& st) {
+  LeaderController<double> leader;
+  LeaderInput<double> in;
+  in.scan = map_scan().view();
+  in.pose = pose(0.0, 0.1);
+  in.v_cmd_B = V2(0.5, 0.0);
+  in.v_W = V2(0.4, 0.0);
+  for (auto _ : st) {
+    auto out = leader.step(in);
+    benchmark::DoNotOptimize(out);
+  }
+}
+BENCHMARK(BM_LeaderStepMapScan);
+
 void BM_FollowerFormationStep(benchmark::State& st) {
   FollowerController<double> f;
   f.reset(pose(0.2, 0.1));

@@ -31,6 +31,20 @@ static double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+/// The real-time factor of a run without files, median of 3.
+static double real_time_factor(const Scenario& sc) {
+  std::vector<double> wall;
+  double simulated = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    RunOptions o;
+    o.write = false;
+    const auto t0 = clk::now();
+    simulated = run_scenario(sc, o).sim_time_s;
+    wall.push_back(std::chrono::duration<double>(clk::now() - t0).count());
+  }
+  return simulated / median(wall);
+}
+
 int main(int argc, char** argv) {
   const std::string src = IMAVM_BENCH_SOURCE_DIR;
   const std::string file = argc > 1 ? argv[1] : src + "/config/scenarios/corridor.yaml";
@@ -101,16 +115,7 @@ int main(int argc, char** argv) {
       if (std::abs(o.center.y()) < 16.0 && o.center.x() > -16.0 && o.center.x() < 26.0) o.center.y() += 40.0;
       sc_n.obstacles.push_back(o);
     }
-    std::vector<double> wall;
-    double simulated = 0;
-    for (int rep = 0; rep < 3; ++rep) {
-      RunOptions o;
-      o.write = false;
-      const auto t0 = clk::now();
-      simulated = run_scenario(sc_n, o).sim_time_s;
-      wall.push_back(std::chrono::duration<double>(clk::now() - t0).count());
-    }
-    const double rtf = simulated / median(wall);
+    const double rtf = real_time_factor(sc_n);
     if (count == 0) empty_rtf = rtf;
     std::printf("%10ld %11.1fx %9.2fx\n", count, rtf, rtf / empty_rtf);
   }
@@ -138,16 +143,7 @@ int main(int argc, char** argv) {
     Scenario sc_m = lane;
     sc_m.obstacles = m.boxes();
     sc_m.leader_pose.p_W = V2(-10.0 + 2.0, 0.0);
-    std::vector<double> wall_s;
-    double simulated = 0;
-    for (int rep = 0; rep < 3; ++rep) {
-      RunOptions o;
-      o.write = false;
-      const auto t0 = clk::now();
-      simulated = run_scenario(sc_m, o).sim_time_s;
-      wall_s.push_back(std::chrono::duration<double>(clk::now() - t0).count());
-    }
-    const double rtf = simulated / median(wall_s);
+    const double rtf = real_time_factor(sc_m);
     std::printf("%5ld x %-5ld %8zu %11.1fx %9.2fx\n", side, side, sc_m.obstacles.size(), rtf,
                 rtf / empty_rtf);
   }

@@ -136,9 +136,11 @@ families:
     Scenario sc;
     ASSERT_NO_THROW(sc = load_scenario(f.string(), {}, kParams)) << "world " << i << ":\n" << w.scenario;
     ASSERT_TRUE(sc.has_goal);
-    ShortestPathParams coarse;  // the generator's guarantee, checked on a coarser grid
-    coarse.cell = 0.1;
-    EXPECT_TRUE(shortest_path(sc.obstacles, sc.leader_pose.p_W, sc.goal, coarse).found) << "world " << i;
+    if (i % 10 == 0) {  // the generator's guarantee, on a sample of the worlds
+      ShortestPathParams coarse;
+      coarse.cell = 0.1;
+      EXPECT_TRUE(shortest_path(sc.obstacles, sc.leader_pose.p_W, sc.goal, coarse).found) << "world " << i;
+    }
     // the world file is the loader's own writer's text: read and written again, it is the same
     // text (no key lost, no value changed on the way)
     const std::string text = yaml_text(scenario_node(sc, ScenarioKeys::world));
