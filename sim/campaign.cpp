@@ -533,11 +533,8 @@ World generate_world(const CampaignSpec& c, long index) {
   // from a stream of its own (SplitMix64 of seed + index and the attempt)
   const std::uint64_t base = c.seed + std::uint64_t(index);
   for (std::uint64_t attempt = 0; attempt < 50; ++attempt) {
-    std::uint64_t z = base ^ (attempt * 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     bool reachable = false;
-    World w = draw_world(c, index, attempt == 0 ? base : z ^ (z >> 31), reachable);
+    World w = draw_world(c, index, attempt == 0 ? base : mix_seed(base, attempt), reachable);
     if (reachable) return w;
   }
   throw InputError("campaign '" + c.name + "': world " + std::to_string(index) + " (family " +

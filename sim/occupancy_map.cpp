@@ -88,10 +88,11 @@ Grey read_png(const std::string& image) {
   if (!f) image_error(image, "cannot read the image");
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
-  Grey g;
-  std::string failure;
   if (!png || !info) image_error(image, "cannot read the image (libpng)");
+  // everything a libpng error's longjmp may cross is declared before setjmp
+  Grey g;
   std::vector<png_bytep> rows;
+  std::vector<png_byte> data;
   if (setjmp(png_jmpbuf(png))) {
     png_destroy_read_struct(&png, &info, nullptr);
     image_error(image, "not a valid PNG image");
@@ -110,7 +111,7 @@ Grey read_png(const std::string& image) {
   png_set_rgb_to_gray_fixed(png, 1, -1, -1);
   png_read_update_info(png, info);
   const std::size_t stride = png_get_rowbytes(png, info);
-  std::vector<png_byte> data(stride * std::size_t(h));
+  data.resize(stride * std::size_t(h));
   rows.resize(std::size_t(h));
   for (long y = 0; y < h; ++y) rows[std::size_t(y)] = data.data() + std::size_t(y) * stride;
   png_read_image(png, rows.data());

@@ -156,32 +156,21 @@ constexpr auto kRates = [](auto& s, auto& v) { ScenarioBlocks::rates(s, v); };
 constexpr auto kLidar = [](auto& s, auto& v) { ScenarioBlocks::lidar(s, v); };
 constexpr auto kOdometry = [](auto& s, auto& v) { ScenarioBlocks::odometry(s, v); };
 
-/// A relation of a block that fails: reported at the key when the file sets it, else at the block.
-struct BlockRelations : IgnoreFields {
-  const Reader& r;
-  const YAML::Node& block;
-  const std::string& path;
-  BlockRelations(const Reader& rd, const YAML::Node& b, const std::string& p) : r(rd), block(b), path(p) {}
-  void require(bool ok, const char* key, const char* rule) const {
-    if (ok) return;
-    if (const YAML::Node x = block[key]) {
-      const std::string v = x.IsScalar() ? x.Scalar() : std::string("this value");
-      r.fail(x, Reader::join(path, key), v + " is out of range (allowed: " + rule + ")");
-    }
-    r.fail(block, path, std::string("the values given break ") + key + " " + rule);
-  }
-};
-
 /// Reads the block at `path` (its last part a key of `parent`; absent: the defaults stay), each
-/// key at its own line, then checks the block's relations.
+/// key at its own line, then checks the block's relations (reported at the key when the file sets
+/// it, else at the block).
 template <class Fields>
 void read_block(const Reader& r, const YAML::Node& parent, const std::string& path, Scenario& s,
                 Fields fields) {
   const std::size_t dot = path.rfind('.');
-  const YAML::Node n = parent[dot == std::string::npos ? path : path.substr(dot + 1)];
+  const std::string key = dot == std::string::npos ? path : path.substr(dot + 1);
+  const YAML::Node n = parent[key];
   if (!n) return;
   schema_yaml::read_block(r, n, path, s, fields);
-  BlockRelations rel(r, n, path);
+  // the parameters' relation checker, with the scenario as its one source
+  const std::vector<ParamSource> source{{&r, parent, dot == std::string::npos ? "" : path.substr(0, dot)}};
+  schema_yaml::RelationChecker rel{{}, source};
+  rel.group_name = key.c_str();
   fields(static_cast<const Scenario&>(s), rel);
 }
 

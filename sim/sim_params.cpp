@@ -46,6 +46,7 @@ namespace {
 using schema_yaml::names_text;
 using schema_yaml::NodeReader;
 using schema_yaml::NodeWriter;
+using schema_yaml::RelationChecker;
 
 /// The shortest of %.10g .. %.17g that reads back as x, so that a file written from the defaults
 /// loads as the defaults.
@@ -131,36 +132,6 @@ struct GroupReader {
     NodeReader nr(r, g, p);
     P::fields(block, nr);
     nr.check_keys(name);
-  }
-};
-
-/// A relation that fails is reported at the key in the last source that sets it.
-struct RelationChecker : IgnoreFields {
-  const std::vector<ParamSource>& sources;
-  const char* group_name = "";
-  void locate_and_fail(const char* key, const char* rule) const {
-    for (auto it = sources.rbegin(); it != sources.rend(); ++it) {
-      const YAML::Node g = it->node.IsMap() ? it->node[group_name] : YAML::Node();
-      if (!g || !g.IsMap()) continue;
-      const std::string gp = Reader::join(it->path, group_name);
-      if (const YAML::Node x = g[key]) {
-        const std::string v = x.IsScalar() ? x.Scalar() : std::string("this value");
-        it->reader->fail(x, Reader::join(gp, key), v + " is out of range (allowed: " + rule + ")");
-      }
-      it->reader->fail(g, gp,
-                       "the values given break " + std::string(rule) + " (" + key + " is not set here)");
-    }
-    const ParamSource& last = sources.back();
-    last.reader->fail(last.node, last.path,
-                      std::string(group_name) + "." + key + ": the values given break " + rule);
-  }
-  void require(bool ok, const char* key, const char* rule) const {
-    if (!ok) locate_and_fail(key, rule);
-  }
-  template <class P>
-  void group(const char* name, const P& block, const char*) {
-    group_name = name;
-    P::fields(block, *this);
   }
 };
 

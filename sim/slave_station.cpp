@@ -173,11 +173,8 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     const double min_c =
         metrics.control_tick({t, poses, slot_now, v_cmd, brake, lo, m.rtt, formation().escape_activations()});
     if (log) {
-      for (std::size_t i = 1; i < n; ++i) {
-        f_err[i] = metrics.formation_error(i);
-        v_ref[i] = station.reference(i);
-      }
-      log->write({t, poses, vels, v_cmd, m, lo, f_err, f_tau, v_ref, min_c});
+      for (std::size_t i = 1; i < n; ++i) v_ref[i] = station.reference(i);
+      log->write({t, poses, vels, v_cmd, m, lo, metrics.formation_errors(), f_tau, v_ref, min_c});
     }
     return fb;
   }
@@ -214,7 +211,6 @@ struct SlaveStation::Impl final : FormationRobots<double> {
   std::vector<V3> poses, vels, odom_p, odom_v;
   std::vector<V3> f_tau;  ///< each follower's generalized force of the last torque step (W)
   std::vector<V2> v_ref;  ///< each follower's filtered reference, for the log
-  std::vector<double> f_err = std::vector<double>(n, 0.0);  ///< for the log
   LeaderOutput<double> lo;
   /// each follower's latest slot on the trail (“The followers' slots lie along the leader's trail”)
   std::vector<V2> slot;

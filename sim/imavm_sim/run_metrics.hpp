@@ -40,8 +40,8 @@ class RunMetrics {
   /// arrival, with goal.formation_tolerance).
   bool done(double t) const { return t >= stop_at_; }
 
-  /// Robot i's distance to its slot at the last tick [m] (0 for the leader).
-  double formation_error(std::size_t i) const { return f_err_[i]; }
+  /// Each robot's distance to its slot at the last tick [m] (the leader's: 0).
+  const std::vector<double>& formation_errors() const { return f_err_; }
   /// Robot i touches an obstacle or another robot at the last tick.
   bool in_contact(std::size_t i) const { return in_collision_[i]; }
   const RunSummary& summary() const { return sum_; }

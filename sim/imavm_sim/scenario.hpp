@@ -132,6 +132,14 @@ struct ScenarioBlocks {
 /// The most followers a scenario may have (the link's bound, imavm_link.idl MAX_ROBOTS, is one more).
 constexpr std::size_t kMaxFollowers = 64;
 
+/// SplitMix64's finaliser over seed ^ stream: well-separated random streams from one seed.
+inline std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream) {
+  std::uint64_t z = seed ^ (stream * 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
 struct Scenario {
   std::string file;  ///< path it was read from
   std::string name;
@@ -182,13 +190,6 @@ struct Scenario {
     c.jitter = jitter;
     c.loss = loss;
     return c;
-  }
-  /// SplitMix64's finaliser over seed ^ stream: well-separated streams from one scenario seed.
-  static std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream) {
-    std::uint64_t z = seed ^ (stream * 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
   }
 };
 

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "imavm/param_schema.hpp"
+#include "imavm_sim/sim_params.hpp"
 #include "imavm_sim/yaml_reader.hpp"
 
 namespace imavm::sim::schema_yaml {
@@ -108,6 +109,36 @@ class NodeReader : public IgnoreFields {
   const YAML::Node& n_;
   std::string path_;
   std::vector<std::string> known_;
+};
+
+/// A relation that fails is reported at the key in the last source that sets it.
+struct RelationChecker : IgnoreFields {
+  const std::vector<ParamSource>& sources;
+  const char* group_name = "";
+  void locate_and_fail(const char* key, const char* rule) const {
+    for (auto it = sources.rbegin(); it != sources.rend(); ++it) {
+      const YAML::Node g = it->node.IsMap() ? it->node[group_name] : YAML::Node();
+      if (!g || !g.IsMap()) continue;
+      const std::string gp = Reader::join(it->path, group_name);
+      if (const YAML::Node x = g[key]) {
+        const std::string v = x.IsScalar() ? x.Scalar() : std::string("this value");
+        it->reader->fail(x, Reader::join(gp, key), v + " is out of range (allowed: " + rule + ")");
+      }
+      it->reader->fail(g, gp,
+                       "the values given break " + std::string(rule) + " (" + key + " is not set here)");
+    }
+    const ParamSource& last = sources.back();
+    last.reader->fail(last.node, last.path,
+                      std::string(group_name) + "." + key + ": the values given break " + rule);
+  }
+  void require(bool ok, const char* key, const char* rule) const {
+    if (!ok) locate_and_fail(key, rule);
+  }
+  template <class P>
+  void group(const char* name, const P& block, const char*) {
+    group_name = name;
+    P::fields(block, *this);
+  }
 };
 
 /// Reads a block's fields from the mapping `n` at `path`, rejecting keys it does not declare.
