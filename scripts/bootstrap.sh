@@ -10,7 +10,7 @@ set -euo pipefail
 
 declare -A pkgs=(
   [core]="build-essential cmake ninja-build pkg-config libeigen3-dev"
-  [tests]="libgtest-dev libgmock-dev parallel"
+  [tests]="libgtest-dev libgmock-dev parallel slurmctld slurmd slurm-client munge openssh-server openssh-client"
   [bench]="libbenchmark-dev"
   [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev libcli11-dev nlohmann-json3-dev"
   [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev openssl"

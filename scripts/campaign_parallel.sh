@@ -7,16 +7,18 @@
 # Environment:
 #   IMAVM_CAMPAIGN   the imavm_campaign executable (default: build/release/apps/imavm_campaign, else PATH)
 #   HOSTS            GNU parallel --sshlogin list, e.g. "8/node1,8/node2" (default: this host only).
+#                    Each entry may be a whole ssh command, e.g. "2/ssh -p 2222 -i KEY user@node1".
 #                    Every host needs imavm installed at the same path and OUT on a shared file system.
 #   JOBS             shards run at once per host (default: one per CPU); each shard runs one process.
 # Exit code: that of the merge (0, or 100 + n when n runs failed to complete; 2 bad input).
 set -euo pipefail
 if [ $# -lt 3 ] || [ "$1" = "-h" ] || [ "$1" = "--help" ]; then
-  sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'
   [ $# -ge 1 ] && { [ "$1" = "-h" ] || [ "$1" = "--help" ]; } && exit 0
   exit 2
 fi
-campaign=$1 out=$2 n=$3
+# absolute paths: a remote host runs each shard in its login directory
+campaign=$(realpath -m "$1") out=$(realpath -m "$2") n=$3
 shift 3
 here=$(cd "$(dirname "$0")/.." && pwd)
 bin=${IMAVM_CAMPAIGN:-}

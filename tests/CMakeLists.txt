@@ -86,3 +86,15 @@ if(TARGET imavm_master AND TARGET imavm_slave)
             sh $<TARGET_FILE:imavm_master> ${CMAKE_CURRENT_BINARY_DIR}/imavm_master.ldd)
   set_tests_properties(master_links_no_simulator PROPERTIES LABELS "dds")
 endif()
+
+# Campaigns across machines, for real: a single-node Slurm cluster and an sshd on loopback, each
+# brought up in a scratch directory by the test itself (tests/cluster/). Exit 77: a service could
+# not start here, said in the output.
+if(TARGET imavm_campaign)
+  foreach(way slurm ssh)
+    add_test(NAME cluster_${way}_campaign
+      COMMAND env "IMAVM_CAMPAIGN=$<TARGET_FILE:imavm_campaign>" "IMAVM_SOURCE=${PROJECT_SOURCE_DIR}"
+              bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster/${way}_campaign_test.sh)
+    set_tests_properties(cluster_${way}_campaign PROPERTIES TIMEOUT 1200 SKIP_RETURN_CODE 77 LABELS "cluster")
+  endforeach()
+endif()
