@@ -92,10 +92,10 @@ void BM_FollowerTorqueStep(benchmark::State& st) {
 }
 BENCHMARK(BM_FollowerTorqueStep);
 
-// The safety filter alone between two walls of “Eigenvalue schedules of (21)” cm apart (242 points), the
-// robot driven along them: with the walls 0.3 m off its sides (the common step: every barrier can be kept)
-// and squeezed 0.05 m off them (inside d_safe of both: the margin found by bisection, “Squeezed: the largest
-// margin that can be kept”).
+// The safety filter alone between two walls of 121 points each (242 points, 5 cm apart), the robot
+// driven along them: with the walls 0.3 m off its sides (the common step: every barrier can be kept)
+// and squeezed 0.05 m off them (inside d_safe of both: the largest margin that can be kept, found by
+// bisection).
 void safety_filter_between_walls(benchmark::State& st, double gap) {
   SafetyFilter<double> sf(SafetyFilterParams<double>{}, 0.05);
   std::vector<V2> pts;

@@ -162,24 +162,10 @@ def why(r):
     return ", ".join(parts) + "; clearance %.3f m, stuck %.0f s" % (num(r["min_clearance_m"]), num(r["stuck_time_s"]))
 
 
-def draw_obstacles(ax, scenario):
-    for o in (scenario.get("world") or {}).get("obstacles") or []:
-        if o["type"] == "cylinder":
-            ax.add_patch(plt.Circle(o["center"], o["radius"], color="0.4"))
-        elif o["type"] == "box":
-            cx, cy = o["center"]
-            sx, sy = o["size"]
-            yaw = o.get("yaw", 0.0)
-            c, s = math.cos(yaw), math.sin(yaw)
-            pts = [(cx + c * px - s * py, cy + s * px + c * py)
-                   for px, py in ((-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2))]
-            ax.add_patch(plt.Polygon(pts, color="0.4"))
-        else:
-            xs, ys = zip(*o["points"])
-            ax.plot(xs, ys, color="0.4", lw=2.5 * o.get("thickness", 0.15) / 0.15)
-
-
 def plots(dirname, rows, manifest):
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from plot_run import draw_obstacles  # the run plots' drawing of obstacles and maps
+
     out = os.path.join(dirname, "plots")
     os.makedirs(out, exist_ok=True)
     ctrls = manifest["controllers"]
@@ -249,6 +235,7 @@ def plots(dirname, rows, manifest):
             fig, axes = plt.subplots(nrows, cols, figsize=(4 * cols, 3.6 * nrows), squeeze=False)
             for ax, name in zip(axes.flat, names):
                 drawn = False
+                seen = []  # the trajectories' and the goal's points: a map's view is cut to them
                 for c in ctrls:
                     run = os.path.join(worst, c, name)
                     if not os.path.exists(os.path.join(run, "signals.csv")):
@@ -261,13 +248,21 @@ def plots(dirname, rows, manifest):
                         if "position" in g:
                             ax.add_patch(plt.Circle(g["position"], g.get("radius", 0.6), fill=False, ls="--",
                                                     color="k"))
+                            seen.append(np.array([g["position"]], dtype=float))
                         drawn = True
+                        on_map = bool((sc.get("world") or {}).get("map"))
                     data = np.genfromtxt(os.path.join(run, "signals.csv"), delimiter=",", names=True)
                     ax.plot(data["leader_x"], data["leader_y"], color=COLORS.get(c), lw=1.4, label=c)
+                    seen.append(np.column_stack([data["leader_x"], data["leader_y"]]))
                     k = 1
                     while "f%d_x" % k in data.dtype.names:
                         ax.plot(data["f%d_x" % k], data["f%d_y" % k], color=COLORS.get(c), lw=0.5, alpha=0.6)
                         k += 1
+                if drawn and on_map and seen:
+                    pts = np.vstack(seen)
+                    lo, hi = pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0
+                    ax.set_xlim(lo[0], hi[0])
+                    ax.set_ylim(lo[1], hi[1])
                 ax.set_title(name, fontsize=9)
                 ax.set_aspect("equal")
                 ax.tick_params(labelsize=7)

@@ -1,12 +1,14 @@
 #!/usr/bin/python3
-"""Writes the campaign section of docs/results.md from a campaign directory.
+"""Writes a campaign's section of docs/results.md from a campaign directory.
 
     scripts/campaign_results.py CAMPAIGN_DIR DOCS_DIR
 
 Copies the tables of CAMPAIGN_DIR/report.md (by controller, by family) and its plots
-(DOCS_DIR/results/campaign_*.png) between the markers <!-- campaign:begin --> and
-<!-- campaign:end --> of DOCS_DIR/results.md (appended when absent); the rest of the page, written
-by scripts/write_results.py, is kept. scripts/campaign.sh runs it after the held-out campaign.
+(DOCS_DIR/results/campaign_*.png for the standard campaign, NAME_campaign_*.png for campaign NAME)
+between the markers <!-- campaign:begin --> and <!-- campaign:end --> (<!-- campaign-NAME:begin -->
+and <!-- campaign-NAME:end -->) of DOCS_DIR/results.md, appended when absent; the rest of the
+page, written by scripts/write_results.py, is kept. scripts/campaign.sh runs it after each
+held-out campaign.
 """
 import json
 import os
@@ -39,13 +41,21 @@ def main(argv):
         m = json.load(f)
     figdir = os.path.join(docs, "results")
     os.makedirs(figdir, exist_ok=True)
-    L = [BEGIN, "", "## Campaign: %d random worlds, held-out seeds" % m["worlds_run"], ""]
-    L.append("Written by `scripts/campaign.sh` (`imavm_campaign %s --seed %d`): every world of the standard "
+    name = m.get("campaign", "standard")
+    begin, end, prefix = BEGIN, END, "campaign_"
+    if name != "standard":
+        begin, end = "<!-- campaign-%s:begin -->" % name, "<!-- campaign-%s:end -->" % name
+        prefix = name + "_campaign_"
+    title = ("## Campaign: %d random worlds, held-out seeds" % m["worlds_run"] if name == "standard" else
+             "## Campaign `%s`: %d random worlds, held-out seeds" % (name, m["worlds_run"]))
+    L = [begin, "", title, ""]
+    L.append("Written by `scripts/campaign.sh` (`imavm_campaign %s --seed %d`): every world of the %s "
              "campaign (%s) with each controller, %d runs. The seeds start at %d; the parameters were chosen on "
              "seeds below 10^6 and never on these. The operator is the naive goal-seeking model (it heads for "
              "the goal, re-decides every 0.2-0.5 s with noise and yields to the force it feels; it never plans "
              "a path). See `docs/campaigns.md` for the families and the definitions." %
-             (m["file"], m["seed"], ", ".join(m["controllers"]), len(m["controllers"]) * m["worlds_run"], m["seed"]))
+             (m["file"], m["seed"], name, ", ".join(m["controllers"]), len(m["controllers"]) * m["worlds_run"],
+              m["seed"]))
     L.append("")
     L += ["### By controller", ""] + section(report, "By controller") + [""]
     L += ["### By family and controller", ""] + section(report, "By family and controller") + [""]
@@ -53,13 +63,13 @@ def main(argv):
     for png in ("rates_per_family", "rates_per_density", "clearance_cdf", "worst_trajectories"):
         src = os.path.join(cdir, "plots", png + ".png")
         if os.path.exists(src):
-            shutil.copyfile(src, os.path.join(figdir, "campaign_" + png + ".png"))
-            L.append("![%s](results/campaign_%s.png)" % (png, png))
-    L += ["", "The failing worlds, each with the line that reruns it, are in the campaign's `report.md`.", "", END]
+            shutil.copyfile(src, os.path.join(figdir, prefix + png + ".png"))
+            L.append("![%s](results/%s%s.png)" % (png, prefix, png))
+    L += ["", "The failing worlds, each with the line that reruns it, are in the campaign's `report.md`.", "", end]
     path = os.path.join(docs, "results.md")
     text = open(path).read() if os.path.exists(path) else ""
-    if BEGIN in text and END in text:
-        text = text[:text.index(BEGIN)] + "\n".join(L) + text[text.index(END) + len(END):]
+    if begin in text and end in text:
+        text = text[:text.index(begin)] + "\n".join(L) + text[text.index(end) + len(end):]
     else:
         text = text.rstrip("\n") + "\n\n" + "\n".join(L) + "\n"
     with open(path + ".tmp", "w") as f:

@@ -1,10 +1,12 @@
 #include "imavm_sim/campaign.hpp"
 
+#include "imavm_sim/occupancy_map.hpp"
 #include "imavm_sim/shortest_path.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -13,6 +15,33 @@
 #include "imavm_sim/yaml_reader.hpp"
 
 namespace imavm::sim {
+
+struct SiteMap {
+  OccupancyMap grid;
+  std::vector<Obstacle> boxes;  ///< the occupied cells, as the scenario loader makes them
+
+  /// Whether every cell within r of p lies on the map and is free.
+  bool clear(const V2& p, double r) const {
+    const double res = grid.resolution;
+    const V2 q = rotation(grid.origin_yaw).transpose() * (p - grid.origin);
+    const long c0 = long(std::floor((q.x() - r) / res)), c1 = long(std::floor((q.x() + r) / res));
+    const long r0 = long(std::floor((q.y() - r) / res)), r1 = long(std::floor((q.y() + r) / res));
+    if (c0 < 0 || r0 < 0 || c1 >= grid.width || r1 >= grid.height) return false;
+    for (long row = r0; row <= r1; ++row) {
+      const double dy = std::max({res * double(row) - q.y(), 0.0, q.y() - res * double(row + 1)});
+      for (long col = c0; col <= c1; ++col) {
+        const double dx = std::max({res * double(col) - q.x(), 0.0, q.x() - res * double(col + 1)});
+        if (dx * dx + dy * dy <= r * r && grid.occupied_cell(col, row)) return false;
+      }
+    }
+    return true;
+  }
+  /// The point at fractions (u, v) of the map's width and height.
+  V2 point(double u, double v) const {
+    return grid.origin + rotation(grid.origin_yaw) * V2(u * double(grid.width) * grid.resolution,
+                                                        v * double(grid.height) * grid.resolution);
+  }
+};
 
 namespace {
 
@@ -70,13 +99,15 @@ const NumberKey kNumberKeys[] = {
     {"duration_factor", &FamilySpec::duration_factor, 1, 20, ""},
     {"duration_extra", &FamilySpec::duration_extra, 0, 1000, "s"},
     {"formation_tolerance", &FamilySpec::formation_tolerance, 0, 10, "m"},
+    {"start_clearance", &FamilySpec::start_clearance, 0.2, 5, "m"},
+    {"max_detour", &FamilySpec::max_detour, 1, 100, "(shortest way / straight distance)"},
 };
 
 std::string allowed_family_keys(bool with_identity) {
   std::string s = with_identity ? "name, kind, count, " : "";
   for (const auto& k : kRangeKeys) s += std::string(k.key) + ", ";
   for (const auto& k : kNumberKeys) s += std::string(k.key) + ", ";
-  return s + "shapes, rotate";
+  return s + "shapes, rotate, map";
 }
 
 std::string fmt(double v, const char* f = "%.4f") {
@@ -112,12 +143,13 @@ void read_family_keys(const Reader& r, const YAML::Node& n, const std::string& p
       if (f.name.empty() || f.name.find_first_of("/,\" \t") != std::string::npos)
         r.fail(v, p, "must be non-empty, without '/', ',', '\"' or spaces");
     } else if (identity && k == "kind") {
-      const std::string s = r.choice(v, p, {"clutter", "wall", "u_trap", "gap", "corridor"});
-      f.kind = s == "clutter"  ? FamilySpec::Kind::clutter
-               : s == "wall"   ? FamilySpec::Kind::wall
-               : s == "u_trap" ? FamilySpec::Kind::u_trap
-               : s == "gap"    ? FamilySpec::Kind::gap
-                               : FamilySpec::Kind::corridor;
+      const std::string s = r.choice(v, p, {"clutter", "wall", "u_trap", "gap", "corridor", "map_patch"});
+      f.kind = s == "clutter"    ? FamilySpec::Kind::clutter
+               : s == "wall"     ? FamilySpec::Kind::wall
+               : s == "u_trap"   ? FamilySpec::Kind::u_trap
+               : s == "gap"      ? FamilySpec::Kind::gap
+               : s == "corridor" ? FamilySpec::Kind::corridor
+                                 : FamilySpec::Kind::map_patch;
     } else if (identity && k == "count") {
       f.count = r.integer(v, p, 1, 10000000);
     } else if (k == "shapes") {
@@ -128,6 +160,17 @@ void read_family_keys(const Reader& r, const YAML::Node& n, const std::string& p
       for (std::size_t i = 0; i < list.size(); ++i)
         f.shapes.push_back(
             r.choice(list[i], p + "[" + std::to_string(i) + "]", {"wedge", "column", "line", "grid"}));
+    } else if (k == "map") {
+      // relative to the campaign file, made absolute so that a world file runs from anywhere
+      const std::filesystem::path mp(r.text(v, p));
+      f.map =
+          std::filesystem::absolute(mp.is_absolute() ? mp : std::filesystem::path(r.file).parent_path() / mp)
+              .lexically_normal()
+              .string();
+      auto site = std::make_shared<SiteMap>();
+      site->grid = read_occupancy_map(f.map, r, v, p);
+      site->boxes = site->grid.boxes();
+      f.site = std::move(site);
     } else if (k == "rotate") {
       const std::string s = r.choice(v, p, {"true", "false"});
       f.rotate = s == "true";
@@ -251,6 +294,8 @@ const char* kind_name(FamilySpec::Kind k) {
       return "gap";
     case FamilySpec::Kind::corridor:
       return "corridor";
+    case FamilySpec::Kind::map_patch:
+      return "map_patch";
   }
   return "?";
 }
@@ -303,6 +348,12 @@ CampaignSpec load_campaign(const std::string& path, double w_safe) {
     for (const char* need : {"name", "kind", "count"})
       if (!fams[i][need]) r.fail(fams[i], p, std::string("missing key '") + need + "'");
     read_family_keys(r, fams[i], p, f, true);
+    if (f.kind == FamilySpec::Kind::map_patch && !f.site)
+      r.fail(fams[i], p, "a map_patch family needs 'map' (a map_server YAML file)");
+    if (f.kind != FamilySpec::Kind::map_patch && f.site)
+      r.fail(fams[i]["map"] ? fams[i]["map"] : fams[i], p + ".map",
+             "only a map_patch family draws its worlds on a map (this family's kind is " +
+                 std::string(kind_name(f.kind)) + ")");
     for (const auto& g : c.families)
       if (g.name == f.name) r.fail(fams[i]["name"], p + ".name", "'" + f.name + "' names two families");
     c.families.push_back(f);
@@ -348,11 +399,32 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   // a pushing operator drives straight ahead, so its goal lies on the start heading
   const bool push = draw.chance(f.push_fraction);
   const double D = draw.in(f.goal_distance), lateral = draw.in(f.goal_lateral);
-  const V2 goal(D, push ? 0.0 : lateral);
+  const V2 goal(D, push || f.site ? 0.0 : lateral);  // a map world faces its goal
   const long n_f = draw.count(f.followers);
   const std::string shape = f.shapes[draw.pick(f.shapes.size())];
   const double spacing = draw.in(f.spacing);
   const auto offsets = formation_offsets(shape, n_f, spacing);
+  // a map_patch world: the canonical frame sits at a free start on the map, facing a free goal
+  // D ahead; every robot's start and the goal keep start_clearance from the occupied cells
+  V2 origin_w = V2::Zero();
+  double heading = 0.0;
+  if (f.site) {
+    bool placed = false;
+    for (int attempt = 0; attempt < 2000 && !placed; ++attempt) {
+      origin_w = f.site->point(draw.u(), draw.u());
+      heading = 2.0 * kPi * draw.u() - kPi;
+      const Mat2<double> R = rotation(heading);
+      placed =
+          f.site->clear(origin_w, f.start_clearance) && f.site->clear(origin_w + R * goal, f.start_clearance);
+      for (std::size_t k = 0; placed && k < offsets.size(); ++k)
+        placed = f.site->clear(origin_w + R * offsets[k], f.start_clearance);
+    }
+    if (!placed) {
+      reachable = false;
+      return w;
+    }
+  }
+  const Mat2<double> R_site = rotation(heading);
   Builder b;
   b.occ.keep_out.push_back({V2::Zero(), 1.0});
   for (const auto& o : offsets) b.occ.keep_out.push_back({o, 1.0});
@@ -364,6 +436,7 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   const double x_f = draw.in(f.feature_at) * D;
   switch (f.kind) {
     case FamilySpec::Kind::clutter:
+    case FamilySpec::Kind::map_patch:
       break;
     case FamilySpec::Kind::wall: {
       const double L = draw.in(f.wall_length), a = draw.in(f.wall_angle);
@@ -428,6 +501,7 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
       const double x = -1.0 + (D + 3.0) * draw.u();
       const V2 ctr(x, path_y(x) + f.band * (draw.u() - 0.5));
       if (b.occ.room(ctr, bound) < 0.05) continue;
+      if (f.site && !f.site->clear(origin_w + R_site * ctr, bound + 0.05)) continue;
       if (cyl)
         b.cylinder(ctr, 0.5 * s1);
       else
@@ -437,15 +511,30 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   }
 
   // a world whose goal no robot can reach (single file, the default robot's half width) is drawn again
+  double way = D;  // map_patch: the length of that way, which sets the run's duration
   {
     ShortestPathParams sp;
     sp.radius = 0.2;
     sp.cell = 0.1;  // coarser than the runs' yardstick: cheaper, and it only ever redraws more
-    reachable = shortest_path(b.obstacles, V2::Zero(), goal, sp).found;
+    if (f.site) {
+      std::vector<Obstacle> all = f.site->boxes;
+      for (Obstacle o : b.obstacles) {
+        o.center = origin_w + R_site * o.center;
+        o.yaw += heading;
+        for (V2& p : o.points) p = origin_w + R_site * p;
+        all.push_back(o);
+      }
+      const ShortestPath path = shortest_path(all, origin_w, origin_w + R_site * goal, sp);
+      reachable = path.found && path.length_m <= f.max_detour * D;
+      way = path.length_m;
+    } else {
+      reachable = shortest_path(b.obstacles, V2::Zero(), goal, sp).found;
+    }
   }
+  if (!reachable) return w;
 
-  // the whole world turned by a random angle about the start
-  const double phi = f.rotate ? 2.0 * kPi * draw.u() - kPi : 0.0;
+  // the whole world turned by a random angle about the start (a map's worlds face their goal)
+  const double phi = f.site ? heading : f.rotate ? 2.0 * kPi * draw.u() - kPi : 0.0;
 
   // operator and channel
   const double speed = draw.in(f.speed), reaction = draw.in(f.reaction_time), noise = draw.in(f.noise),
@@ -454,8 +543,8 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   const double fwd = draw.in(high ? f.high_delay : f.delay), bwd = draw.in(high ? f.high_delay : f.delay);
   const double jitter = draw.in(f.jitter), loss = draw.in(f.loss);
   const double dforce = draw.in(f.disturbance_force), dtorque = draw.in(f.disturbance_torque);
-  const double duration = f.duration_factor * D / speed + f.duration_extra;
-  const V2 goal_w = rotation(phi) * goal;
+  const double duration = f.duration_factor * way / speed + f.duration_extra;
+  const V2 goal_w = origin_w + rotation(phi) * goal;
 
   // the world as a scenario, every value as the world file carries it (fmt's digits), written by
   // the loader's own writer (scenario_node): the file reads back as exactly these values
@@ -466,16 +555,18 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   sc.name = w.name;
   sc.duration = q(duration, "%.2f");
   sc.seed = (c.seed + std::uint64_t(index)) & 0xffffffffull;
+  sc.leader_pose.p_W = q2(origin_w);
   sc.leader_pose.theta = q(phi, "%.6f");
   sc.follower_offsets.clear();
   for (const auto& o : offsets) sc.follower_offsets.push_back(q2(o));
+  sc.map_file = f.map;
   for (Obstacle o : b.obstacles) {
-    o.center = q2(R * o.center);
+    o.center = q2(origin_w + R * o.center);
     o.size = q2(o.size);
     o.radius = q(o.radius);
     o.thickness = q(o.thickness);
     o.yaw = o.type == Obstacle::Type::box ? q(std::remainder(o.yaw + phi, 2 * kPi)) : 0.0;
-    for (V2& p : o.points) p = q2(R * p);
+    for (V2& p : o.points) p = q2(origin_w + R * p);
     sc.obstacles.push_back(o);
   }
   if (push) {

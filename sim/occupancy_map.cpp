@@ -175,10 +175,11 @@ std::vector<Obstacle> OccupancyMap::boxes() const {
   return out;
 }
 
-OccupancyMap read_occupancy_map(const std::string& yaml_path, const Reader& r, const YAML::Node& at) {
+OccupancyMap read_occupancy_map(const std::string& yaml_path, const Reader& r, const YAML::Node& at,
+                                const std::string& key) {
   OccupancyMap m;
   m.yaml_file = yaml_path;
-  if (!fs::is_regular_file(yaml_path)) r.fail(at, "world.map", "file '" + yaml_path + "' does not exist");
+  if (!fs::is_regular_file(yaml_path)) r.fail(at, key, "file '" + yaml_path + "' does not exist");
   const YAML::Node root = load_file(yaml_path);
   const Reader mr{yaml_path};
   mr.map(root, "", {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode"});

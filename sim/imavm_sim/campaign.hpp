@@ -1,12 +1,13 @@
 #pragma once
 /// @file campaign.hpp
 /// A campaign: families of seeded random worlds (clutter, walls across the path, U-traps, gaps,
-/// corridors), each world a complete imavm_sim scenario. The YAML contract is documented in
-/// docs/campaigns.md; the loader is as strict as the scenario loader (file:line:column, key path,
-/// allowed range). World I is a function of the campaign file and (seed + I) alone: the same
-/// index always gives the same scenario text, on every machine, whatever runs beside it.
+/// corridors, start and goal drawn on a site map), each world a complete imavm_sim scenario. The YAML
+/// contract is documented in docs/campaigns.md; the loader is as strict as the scenario loader
+/// (file:line:column, key path, allowed range). World I is a function of the campaign file and (seed + I)
+/// alone: the same index always gives the same scenario text, on every machine, whatever runs beside it.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -18,9 +19,12 @@ struct Range {
   double lo = 0, hi = 0;
 };
 
+/// A site map a map_patch family draws its worlds on (loaded once, shared by the family's copies).
+struct SiteMap;
+
 /// One family of worlds: what is in them and how they are driven.
 struct FamilySpec {
-  enum class Kind { clutter, wall, u_trap, gap, corridor };
+  enum class Kind { clutter, wall, u_trap, gap, corridor, map_patch };
   std::string name;
   Kind kind = Kind::clutter;
   long count = 0;
@@ -43,6 +47,14 @@ struct FamilySpec {
   double behind_fraction = 0.5;  ///< gap: share with a box 1-2.5 m behind the gap
   Range corridor_width{1.2, 3.0};
   Range corridor_length{4.0, 10.0};
+  // map_patch: the world is a site map; start and goal are drawn in its free space, goal_distance
+  // apart in a straight line, with a way between them; clutter goes into free cells only
+  std::string map;                      ///< map_server YAML, absolute (resolved against the campaign file)
+  std::shared_ptr<const SiteMap> site;  ///< the map, read once by load_campaign
+  double start_clearance = 0.5;         ///< free radius about each robot's start and the goal [m]
+  /// the longest way to the goal drawn, as a multiple of the straight distance: a goal-seeking
+  /// operator steers straight for the goal, so a goal behind a long detour measures the operator
+  double max_detour = 1.5;
   // formation and goal
   Range followers{2, 2};                     ///< number of followers (rounded down), 0..16
   std::vector<std::string> shapes{"wedge"};  ///< wedge | column | line | grid, drawn uniformly

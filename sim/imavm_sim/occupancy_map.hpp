@@ -44,7 +44,9 @@ struct OccupancyMap {
 /// Reads the map_server map `yaml_path` (the image path relative to it). Every problem is an
 /// InputError naming the file and the key: a missing or unreadable image, a resolution or a
 /// threshold out of range, an image over kMaxMapCells or kMaxMapImageBytes, an unknown key or mode.
-/// `r` and `at` name where the scenario referred to the map (its world.map key).
-OccupancyMap read_occupancy_map(const std::string& yaml_path, const Reader& r, const YAML::Node& at);
+/// `r`, `at` and `key` name where the map was referred to (a scenario's world.map, a campaign
+/// family's map).
+OccupancyMap read_occupancy_map(const std::string& yaml_path, const Reader& r, const YAML::Node& at,
+                                const std::string& key = "world.map");
 
 }  // namespace imavm::sim

@@ -173,6 +173,75 @@ families:
   EXPECT_EQ(gaps, 400);
 }
 
+/// The distance from p to a box obstacle (0 inside).
+double point_box(const V2& p, const Obstacle& o) {
+  const V2 q = rotation(o.yaw).transpose() * (p - o.center);
+  const V2 out(std::max(std::abs(q.x()) - 0.5 * o.size.x(), 0.0),
+               std::max(std::abs(q.y()) - 0.5 * o.size.y(), 0.0));
+  return out.norm();
+}
+
+// A map_patch family's guarantees, over 400 worlds on the two shipped maps: each world is a valid
+// scenario on its map (the loader's own footprint checks), every robot's start and the goal keep
+// start_clearance from every occupied cell (distances to the map's boxes computed here), start and
+// goal lie goal_distance apart, a way joins them no longer than max_detour times that, and the
+// starts spread over the whole map.
+TEST(CampaignWorlds, MapPatchWorldsStartAndEndInFreeSpaceWithAWayBetween) {
+  const fs::path dir = scratch("map_patch");
+  const fs::path file = write(dir / "c.yaml",
+                              "name: sites\nseed: 7000\n"
+                              "defaults: {followers: [0, 4], shapes: [wedge, column, line], "
+                              "goal_distance: [6, 14], obstacles: [0, 4], obstacle_size: [0.3, 0.8]}\n"
+                              "families:\n"
+                              "  - {name: o, kind: map_patch, count: 200, max_detour: 1.3, map: " +
+                                  kSource +
+                                  "/config/maps/office.yaml}\n"
+                                  "  - {name: w, kind: map_patch, count: 200, start_clearance: 0.6, map: " +
+                                  kSource + "/config/maps/warehouse.yaml}\n");
+  const CampaignSpec c = load_campaign(file.string(), 0.8);
+  ASSERT_EQ(c.total(), 400);
+  double lo_x = 1e9, hi_x = -1e9;
+  for (long i = 0; i < c.total(); ++i) {
+    const FamilySpec& f = c.family_of(i);
+    const World w = generate_world(c, i);
+    ASSERT_EQ(w.scenario, generate_world(c, i).scenario);
+    const fs::path wf = write(dir / "w.yaml", w.scenario);
+    Scenario sc;
+    ASSERT_NO_THROW(sc = load_scenario(wf.string(), {}, kParams)) << "world " << i << ":\n" << w.scenario;
+    ASSERT_EQ(sc.map_file, f.map);
+    ASSERT_GT(sc.map_boxes, 0u);
+    const std::vector<Obstacle> map_boxes(sc.obstacles.end() - long(sc.map_boxes), sc.obstacles.end());
+    std::vector<V2> points{sc.leader_pose.p_W, sc.goal};
+    for (const auto& o : sc.follower_offsets)
+      points.push_back(sc.leader_pose.p_W + rotation(sc.leader_pose.theta) * o);
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      double nearest = 1e9;
+      for (const Obstacle& b : map_boxes) nearest = std::min(nearest, point_box(points[k], b));
+      EXPECT_GE(nearest, f.start_clearance - 2e-4) << "world " << i << " point " << k;
+    }
+    const double straight = (sc.goal - sc.leader_pose.p_W).norm();
+    EXPECT_GE(straight, 6.0 - 1e-3) << "world " << i;
+    EXPECT_LE(straight, 14.0 + 1e-3) << "world " << i;
+    EXPECT_NEAR(straight, std::stod(w.columns[8].second), 2e-3) << "world " << i;
+    // the leader starts facing its goal
+    EXPECT_NEAR(std::remainder(
+                    std::atan2(sc.goal.y() - sc.leader_pose.p_W.y(), sc.goal.x() - sc.leader_pose.p_W.x()) -
+                        sc.leader_pose.theta,
+                    2 * M_PI),
+                0.0, 1e-3)
+        << "world " << i;
+    ShortestPathParams coarse;
+    coarse.cell = 0.1;
+    const ShortestPath way = shortest_path(sc.obstacles, sc.leader_pose.p_W, sc.goal, coarse);
+    ASSERT_TRUE(way.found) << "world " << i;
+    EXPECT_LE(way.length_m, f.max_detour * straight + 0.05) << "world " << i;
+    lo_x = std::min(lo_x, sc.leader_pose.p_W.x());
+    hi_x = std::max(hi_x, sc.leader_pose.p_W.x());
+  }
+  EXPECT_LT(lo_x, 8.0);  // both maps start at x = 0 and are 30 and 40 m wide
+  EXPECT_GT(hi_x, 30.0);
+}
+
 // Every campaign file shipped in config/campaigns/ loads, and its first and last worlds of every
 // family are scenarios the strict loader accepts.
 TEST(CampaignWorlds, EveryShippedCampaignLoadsAndItsWorldsAreValid) {
@@ -512,7 +581,18 @@ TEST(CampaignCli, BadInputIsExit2AndWritesNothing) {
        "name: t\ndefaults: {goal_distance: [20, 10]}\nfamilies:\n  - {name: a, kind: wall, count: 1}\n", "",
        ":2:27: defaults.goal_distance: [lo, hi] with hi < lo"},
       {"bad_kind", "name: t\nfamilies:\n  - {name: a, kind: maze, count: 1}\n", "",
-       "families[0].kind: 'maze' is not allowed (allowed: clutter | wall | u_trap | gap | corridor)"},
+       "families[0].kind: 'maze' is not allowed (allowed: clutter | wall | u_trap | gap | corridor | "
+       "map_patch)"},
+      {"map_patch_without_map", "name: t\nfamilies:\n  - {name: a, kind: map_patch, count: 1}\n", "",
+       ":3:5: families[0]: a map_patch family needs 'map'"},
+      {"map_on_a_clutter_family",
+       "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, map: " + kSource +
+           "/config/maps/office.yaml}\n",
+       "", "families[0].map: only a map_patch family draws its worlds on a map"},
+      {"missing_map", "name: t\nfamilies:\n  - {name: a, kind: map_patch, count: 1, map: nowhere.yaml}\n", "",
+       ":3:47: families[0].map: file '"},
+      {"bad_detour", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, max_detour: 0.5}\n", "",
+       "families[0].max_detour: 0.5 is out of range (allowed: [1, 100]"},
       {"too_many_followers", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, followers: 80}\n",
        "", "families[0].followers: 80 is out of range (allowed: [0, 64]"},
       {"malformed", "name: t\nfamilies: [\n", "", "malformed YAML"},
