@@ -149,17 +149,20 @@ TEST(FreeFlux, LimitedFieldOfViewCountsOutsideAsBlocked) {
 }
 
 // cut_at_links: every beam ends at the nearest of its return and its crossings with the links,
-// whatever the links and the pose (checked against all beams by brute force, so the window that
-// picks the beams near a link misses none).
+// whatever the links and the pose: the beams a link tests are found from its ends' bearings, and
+// the result is exactly (bit for bit) that of testing every beam with the same arithmetic, and
+// within 1e-9 of the crossing solved independently. Full circles (the run of indices) and partial
+// scans (the window search); long links, links between neighbouring beams, and links passing close
+// by the sensor, where the bearings span nearly half a turn.
 TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
   std::mt19937 rng(21);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int trial = 0; trial < 2000; ++trial) {
+  for (int trial = 0; trial < 3000; ++trial) {
     Scan s;
-    const int beams = trial % 2 ? 360 : 271;
+    const int beams = trial % 3 == 0 ? 271 : trial % 3 == 1 ? 360 : 1080;
     s.range_max = 5.0;
-    s.angle_increment = (trial % 2 ? 2 * kPi : 1.5 * kPi) / beams;
-    s.angle_min = trial % 2 ? -kPi : -0.75 * kPi;
+    s.angle_increment = (trial % 3 == 0 ? 1.5 * kPi : 2 * kPi) / beams;
+    s.angle_min = trial % 3 == 0 ? -0.75 * kPi : (trial % 2 ? -kPi : 0.3);
     s.ranges.assign(std::size_t(beams), 6.0);
     for (auto& r : s.ranges)
       if (u(rng) > 0.5) r = 2.5 + 2 * u(rng);
@@ -168,19 +171,37 @@ TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
     ASSERT_TRUE(dirs.update(view));
     const Pose2<double> pose{V2(u(rng), u(rng)), kPi * u(rng)};
     std::vector<V2> from, to;
-    for (int l = 0; l < 6; ++l) {
+    for (int l = 0; l < 12; ++l) {
       from.push_back(pose.p_W + 3 * V2(u(rng), u(rng)));
-      to.push_back(from.back() + 0.8 * V2(u(rng), u(rng)));
+      const double len = l % 3 == 0 ? 0.8 : l % 3 == 1 ? 0.05 : 2.5;
+      to.push_back(from.back() + len * V2(u(rng), u(rng)));
     }
+    // a link passing within a few millimetres of the sensor
+    const V2 d(u(rng), u(rng));
+    from.push_back(pose.p_W + 0.4 * d + 0.003 * V2(-d.y(), d.x()));
+    to.push_back(pose.p_W - 0.4 * d + 0.003 * V2(-d.y(), d.x()));
     std::vector<double> out(static_cast<std::size_t>(beams));
     cut_at_links(view, dirs, pose, from.data(), to.data(), from.size(), out.data());
+    const Mat2<double> Rt = rotation(pose.theta).transpose();
     for (int k = 0; k < beams; ++k) {
-      double want = s.ranges[std::size_t(k)];
+      // every link against beam k, with cut_at_links' arithmetic
+      double same = s.ranges[std::size_t(k)], want = same;
+      const V2& uk = dirs[std::size_t(k)];
+      for (std::size_t l = 0; l < from.size(); ++l) {
+        const V2 a = Rt * V2(from[l] - pose.p_W), b = Rt * V2(to[l] - pose.p_W), e = b - a;
+        const double den = uk.x() * e.y() - uk.y() * e.x();
+        if (std::abs(den) < 1e-12) continue;
+        const double r = (a.x() * e.y() - a.y() * e.x()) / den,
+                     lambda = (a.x() * uk.y() - a.y() * uk.x()) / den;
+        if (r >= 0 && lambda >= 0 && lambda <= 1 && !(same <= r)) same = r;
+      }
+      ASSERT_EQ(out[std::size_t(k)], same) << "trial " << trial << " beam " << k;
+      // and the crossing solved independently (s + r d = from + t (to - from))
       const double phi = view.angle(std::size_t(k)) + pose.theta;
-      const V2 d(std::cos(phi), std::sin(phi));
-      for (std::size_t l = 0; l < from.size(); ++l) {  // s + r d = from + t (to - from)
+      const V2 dk(std::cos(phi), std::sin(phi));
+      for (std::size_t l = 0; l < from.size(); ++l) {
         Eigen::Matrix2d A;
-        A.col(0) = d;
+        A.col(0) = dk;
         A.col(1) = from[l] - to[l];
         if (std::abs(A.determinant()) < 1e-9) continue;
         const V2 rt = A.inverse() * (from[l] - pose.p_W);
@@ -189,6 +210,23 @@ TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
       ASSERT_NEAR(out[std::size_t(k)], want, 1e-9) << "trial " << trial << " beam " << k;
     }
   }
+}
+
+// The bearing approximation that finds the beams near a link: within its stated error over a
+// million seeded points of every octant and scale, exact on the axes, 0 at the origin.
+TEST(FreeFlux, FastAtan2IsWithinItsStatedError) {
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), e(-12.0, 12.0);
+  double worst = 0;
+  for (int i = 0; i < 1000000; ++i) {
+    const double scale = std::pow(10.0, e(rng)), y = scale * u(rng), x = scale * u(rng);
+    worst = std::max(worst, std::abs(detail::fast_atan2(y, x) - std::atan2(y, x)));
+  }
+  EXPECT_LE(worst, detail::kFastAtan2Error<double>);
+  EXPECT_GT(worst, 0.0);  // an approximation: the bound is what the callers rely on
+  for (const auto& [y, x] : std::vector<std::pair<double, double>>{{0, 1}, {1, 0}, {0, -1}, {-1, 0}})
+    EXPECT_NEAR(detail::fast_atan2(y, x), std::atan2(y, x), 1e-12) << y << ", " << x;
+  EXPECT_EQ(detail::fast_atan2(0.0, 0.0), 0.0);
 }
 
 // A dead end whose far wall has a slot narrower than W_safe, open beyond it: the raw returns see

@@ -173,20 +173,54 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
 /// (docs/equations.md, “The free flux is that of P_aug”). The sensor is at the robot's position; `dirs` holds
 /// the scan's beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
 /// values.
+namespace detail {
+/// atan2(y, x) to within kFastAtan2Error rad (an odd polynomial for atan on [0, 1], folded into
+/// the other octants); 0 at the origin. For finding beams near a bearing, where a window a beam
+/// wide either side absorbs the error and an exact test decides.
+template <typename S>
+S fast_atan2(S y, S x) {
+  const S ax = std::abs(x), ay = std::abs(y);
+  const S hi = ax > ay ? ax : ay, lo = ax > ay ? ay : ax;
+  if (!(hi > S(0))) return S(0);
+  const S a = lo / hi, s = a * a;
+  S r = a * (S(0.99997726) +
+             s * (S(-0.33262347) +
+                  s * (S(0.19354346) + s * (S(-0.11643287) + s * (S(0.05265332) + s * S(-0.01172120))))));
+  if (ay > ax) r = pi<S>() / S(2) - r;
+  if (x < S(0)) r = pi<S>() - r;
+  return y < S(0) ? -r : r;
+}
+/// The largest error of fast_atan2 [rad], with room (the polynomial's is about 1e-5; a test checks
+/// the bound over a million seeded points).
+template <typename S>
+constexpr S kFastAtan2Error = S(2e-5);
+}  // namespace detail
+
+/// The scan's ranges, each beam that crosses one of the segments [from_i, to_i] (world frame; the
+/// virtual links of Eq. (14)) cut where it crosses: the free space of P_aug rather than of the raw
+/// returns, so that a gap closed by virtual linking is not free flux in Eq. (33)
+/// (docs/equations.md, “The free flux is that of P_aug”). The sensor is at the robot's position; `dirs` holds
+/// the scan's beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
+/// values.
+///
+/// Each link tests only the beams between its ends' bearings. On a full circle those are one run
+/// of indices (modulo the count), found from the bearings without the general window search.
+/// Testing more beams than needed cannot change the result (each beam keeps the nearest
+/// crossing), so the result is that of testing every beam.
 template <typename S>
 void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const Pose2<S>& pose,
                   const Vec2<S>* from, const Vec2<S>* to, std::size_t n_links, S* out) {
   for (std::size_t i = 0; i < scan.count; ++i) out[i] = scan.ranges[i];
   const Mat2<S> Rt = rotation(pose.theta).transpose();
+  const long N = static_cast<long>(scan.count);
+  const bool circle =
+      scan.is_full_circle() && scan.angle_increment > S(1e-6) && std::abs(scan.angle_min) < S(1e3);
+  const S inc = scan.angle_increment, inv_inc = S(1) / inc;
   for (std::size_t l = 0; l < n_links; ++l) {
     const Vec2<S> a = Rt * Vec2<S>(from[l] - pose.p_W), b = Rt * Vec2<S>(to[l] - pose.p_W);  // body frame
     const Vec2<S> e = b - a;
-    // the beams between the ends' bearings (the shorter way round), with a beam and a half either
-    // side for round-off: the exact test below decides
-    const S ta = std::atan2(a.y(), a.x()), span = wrap_angle(std::atan2(b.y(), b.x()) - ta);
-    const S half = S(0.5) * std::abs(span) + S(1.5) * scan.angle_increment;
-    for_each_beam_within(scan, ta + S(0.5) * span, half, [&](std::size_t k) {
-      // the ray r u meets a + lambda e for lambda in [0, 1], r >= 0
+    // the ray r u meets a + lambda e for lambda in [0, 1], r >= 0
+    auto cut = [&](std::size_t k) {
       const Vec2<S>& u = dirs[k];
       const S den = u.x() * e.y() - u.y() * e.x();
       if (std::abs(den) < S(1e-12)) return true;  // parallel
@@ -194,7 +228,30 @@ void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const 
       const S lambda = (a.x() * u.y() - a.y() * u.x()) / den;
       if (r >= S(0) && lambda >= S(0) && lambda <= S(1) && !(out[k] <= r)) out[k] = r;
       return true;
-    });
+    };
+    // the beams between the ends' bearings (the shorter way round): the exact test above decides
+    const S ta = detail::fast_atan2(a.y(), a.x());
+    const S span = wrap_angle(detail::fast_atan2(b.y(), b.x()) - ta);
+    const S err = S(2) * detail::kFastAtan2Error<S> + S(1e-9);
+    if (circle && std::abs(span) < S(0.9) * pi<S>()) {
+      // the indices between the ends' bearings (their error and round-off covered), taken modulo
+      // the count
+      const S half = S(0.5) * std::abs(span) + err;
+      const S c = ta + S(0.5) * span - scan.angle_min;
+      const S x_lo = (c - half) * inv_inc, x_hi = (c + half) * inv_inc;
+      long lo = static_cast<long>(x_lo), hi = static_cast<long>(x_hi);  // truncated, then floor and ceil
+      if (S(lo) > x_lo) --lo;
+      if (S(hi) < x_hi) ++hi;
+      long k = lo;
+      while (k < 0) k += N;
+      while (k >= N) k -= N;
+      for (long t = lo; t <= hi; ++t) {
+        cut(std::size_t(k));
+        if (++k == N) k = 0;
+      }
+    } else {  // a beam and a half either side
+      for_each_beam_within(scan, ta + S(0.5) * span, S(0.5) * std::abs(span) + S(1.5) * inc + err, cut);
+    }
   }
 }
 
