@@ -36,7 +36,7 @@ munged -f --socket="$work/munge.sock" --key-file="$work/munge.key" --log-file="$
 mkdir -p "$work/state" "$work/spool"
 cat >"$SLURM_CONF" <<CONF
 ClusterName=imavmtest
-SlurmctldHost=$node
+SlurmctldHost=$node(127.0.0.1)
 SlurmctldPort=$(free_port)
 SlurmdPort=$(free_port)
 SlurmUser=root
@@ -60,7 +60,7 @@ SchedulerType=sched/backfill
 JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/none
 SwitchType=switch/none
-NodeName=$node CPUs=$(nproc) State=UNKNOWN
+NodeName=$node NodeAddr=127.0.0.1 CPUs=$(nproc) State=UNKNOWN
 PartitionName=imavm Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 CONF
 slurmctld -f "$SLURM_CONF" || skip "slurmctld cannot start here: $(tail -n 3 "$work/slurmctld.log" 2>/dev/null)"
