@@ -9,6 +9,7 @@ Uses only the standard library and numpy (Debian's python3-numpy), run with /usr
 """
 import json
 import os
+import re
 import shutil
 import sys
 
@@ -158,17 +159,19 @@ def main(argv):
     return 0
 
 
-BEGIN, END = "<!-- campaign:begin -->", "<!-- campaign:end -->"
+CAMPAIGN_SECTION = re.compile(r"<!-- campaign((?:-[A-Za-z0-9_]+)?):begin -->.*?<!-- campaign\1:end -->", re.S)
 
 
 def kept_campaign_section(path):
+    """The campaign sections of results.md (written by scripts/campaign_results.py), kept as they are."""
     if not os.path.exists(path):
         return []
     with open(path) as f:
         text = f.read()
-    if BEGIN not in text or END not in text:
-        return []
-    return text[text.index(BEGIN):text.index(END) + len(END)].split("\n") + [""]
+    lines = []
+    for m in CAMPAIGN_SECTION.finditer(text):
+        lines += m.group(0).split("\n") + [""]
+    return lines
 
 
 DEVIATIONS = {
@@ -176,22 +179,18 @@ DEVIATIONS = {
               "ahead and never steers back to the centre line, as the paper's operator would; the region "
               "includes the detour lane round an arm (the leader passes it 2.7 m off the centre line). "
               "Unlike Fig. 5 the run is not purely assisted: sliding slowly along the trap's back against "
-              "the command is no net progress, so the net-progress index (docs/equations.md, “Deadlocks the one-second indices miss”) "
-              "hands over to ESCAPE, which retreats and follows the arm until the way ahead is clear. "
-              "The followers now stay with the leader (formation RMS 1.43 m in step 5; no "
-              "follower on the far side of the trap): the safety filter, the boundary following and the "
-              "followers taking the leader's side (docs/equations.md, “A follower takes the leader's side”) keep the formation on one "
-              "side. One ESCAPE since step 7: a pass past the trap resets the net-progress index "
-              "(“The boundary-following escape keeps its phase”). Since step 10 the followers' slots lie along the leader's trail "
-              "(docs/equations.md, “The followers' slots lie along the leader's trail”) and the RMS is to those slots: 0.36 m (as before “A follower's reference changes continuously”; 0.25 m before the torque "
-              "loop's integral was bounded in step 14, “The ANFTSMC's integral is bounded”: a follower no longer catches up its "
-              "lag by outrunning its reference; 0.41 m in step 10, "
-              "before the followers stopped taking each other for obstacles, “The robots are not obstacles of each other's scans”; 0.24 m to the rigid "
-              "slots of Eq. (16) before), the followers closing into single file behind the leader "
-              "and following it out of the trap.",
-    "mapping": "the formation RMS (0.17 m; 0.15 m before “A follower's reference changes continuously”, 0.20 m before “The ANFTSMC's integral is bounded”) is to the slots along the leader's trail (docs/equations.md "
-               "“The followers' slots lie along the leader's trail”): when the leader backs up or moves sideways the slots follow its way, where the "
-               "rigid slots of Eq. (16) would translate with it (0.009 m to those before step 10).",
+              "the command is no net progress, so the net-progress index (docs/equations.md, “Deadlocks the "
+              "one-second indices miss”) hands over to ESCAPE, which retreats and follows the arm until the way "
+              "ahead is clear. It does so once: a pass past the trap resets the net-progress index (“The "
+              "boundary-following escape keeps its phase”). The followers stay with the leader, none on the far "
+              "side of the trap: the safety filter, the boundary following and the followers taking the "
+              "leader's side (docs/equations.md, “A follower takes the leader's side”) keep the formation on one "
+              "side. The followers' slots lie along the leader's trail (docs/equations.md, “The followers' slots "
+              "lie along the leader's trail”) and the formation RMS, 0.36 m, is to those slots: the followers "
+              "close into single file behind the leader and follow it out of the trap.",
+    "mapping": "the formation RMS (0.17 m) is to the slots along the leader's trail (docs/equations.md "
+               "“The followers' slots lie along the leader's trail”): when the leader backs up or moves sideways "
+               "the slots follow its way, where the rigid slots of Eq. (16) would translate with it.",
     "office": "imavm does not reach this goal and the paper as printed does: near the corridor's closed "
               "end imavm's deadlock detector fires and ESCAPE backs the formation out along the maximum "
               "free-flux heading, back down the corridor, before the operator drives in again. Three of "
@@ -202,40 +201,30 @@ DEVIATIONS = {
               "goal in a cul-de-sac is what these stages take for a trap; nothing here is tuned to this "
               "map.",
     "u_trap_escape": "ESCAPE fires more than once: after the free-flux retreat of Eqs. (33)-(36) the "
-                     "leader follows the trap's boundary (“Leaving a trap instead of looping”) instead of handing back to the operator "
-                     "0.5 m out of the mouth. The formation RMS (0.87 m; 0.51 m before “A follower's reference changes continuously”, 0.70 m before “The ANFTSMC's integral is bounded”, 0.83 m in step 10) is to the slots along the "
-                     "leader's trail (“The followers' slots lie along the leader's trail”): the followers enter the trap behind the leader and back "
-                     "out with it, each slot moving back along the trail as the leader retreats. Since “A follower's reference changes continuously” "
-                     "F1 is left beside the leader's way out at the first escape (2.6 m from its slot at 28 s, "
-                     "never split); the run's path is sensitive: each of “A follower's reference changes continuously”'s parts switched off alone "
-                     "gives 0.71-1.07 m. The "
-                     "goal region is past the trap on either side (centre (10, 0), radius 3.5 m; it was "
-                     "above only, (10, 1.5) and 2.5 m, until step 11): the script drives back into "
-                     "the mouth on the trap's axis, and the second escape's side is then a near tie "
-                     "that step 11's team filter (“The robots are not obstacles of each other's scans”) tipped from above to below.",
+                     "leader follows the trap's boundary (“Leaving a trap instead of looping”) instead of handing "
+                     "back to the operator 0.5 m out of the mouth. The formation RMS (0.87 m) is to the slots along "
+                     "the leader's trail (“The followers' slots lie along the leader's trail”): the followers enter "
+                     "the trap behind the leader and back out with it, each slot moving back along the trail as the "
+                     "leader retreats. F1 is left beside the leader's way out at the first escape (2.6 m from its "
+                     "slot at 28 s, never split); the run's path is sensitive: each part of “A follower's reference "
+                     "changes continuously” switched off alone gives 0.71-1.07 m. The goal region is past the trap "
+                     "on either side (centre (10, 0), radius 3.5 m): the script drives back into the mouth on the "
+                     "trap's axis, and the second escape's side is then a near tie.",
     "corridor": "the paper gives no corridor width; ours is 1.85 m between wall faces, narrower than the "
                 "formation's 2.1 m footprint.",
     "comprehensive": "the paper gives no coordinates; the layout here is ours (U at x = 6-8 m, corridor "
                      "x = 16-21 m, 2.25 m between wall faces, long wall at x = 30 m across y = 1.3-7 m). "
                      "ESCAPE takes over at the U opening and at the long wall (net progress stalls there, "
-                     "“Deadlocks the one-second indices miss”) where the paper stays assisted; in exchange the formation stays whole: "
-                     "formation split time 16.5 -> 0 s (follower F1 used to go round the far end of the "
-                     "long wall); RMS 0.24 m to the slots along the leader's trail (“The followers' slots lie along the leader's trail”). The figure moves "
-                     "with what the operator model feels: 0.23 m in steps 16-17, 0.36 m before “The default's delay term” changed "
-                     "the damping and again with “The master leads the received force”'s lead (follower F2 headed up towards the long wall's "
-                     "face before it followed the leader round its lower end, 1.8 m behind its slot at 74 s); "
-                     "since “A follower's reference changes continuously” (give way fades out, the followers' command is slew-limited) F2 no longer "
-                     "heads for the wall's face; its largest error is 1.1 m, at the U (11.5 s) (0.19 m before point "
-                     "58 bounded the torque loop's integral, 0.36 m in step 10, before “The robots are not obstacles of each other's scans”).",
+                     "“Deadlocks the one-second indices miss”) where the paper stays assisted; in exchange the "
+                     "formation stays whole (no split time). RMS 0.24 m to the slots along the leader's trail (“The followers' slots lie "
+                     "along the leader's trail”); the largest error, 1.1 m, is follower F2's at the U (11.5 s). The "
+                     "figure moves with what the operator model feels.",
     "four_robots": "layout ours (the paper shows the trajectory only): the U-trap of Section 5.2 and two "
-                   "pillars. ESCAPE takes over at the U (as in u_trap); every follower stays on the "
-                   "leader's side. Step 10 (slots along the leader's trail, “The followers' slots lie along the leader's trail”) left the "
-                   "formation split for 0.7 s: at 17 s the rear follower, held at the trap's mouth behind "
-                   "the one ahead of it, lost sight of the leader past the end of the upper arm. Since "
-                   "step 11 the followers do not take each other for obstacles (“The robots are not obstacles of each other's scans”) and the "
-                   "split is 0 s; RMS 0.28 m to the trail's slots (as before “A follower's reference changes continuously”; 0.23 m before “The ANFTSMC's integral is bounded”, 0.49 m in step 10), the "
-                   "last pillar 4 m before the goal, so the run ends while the followers, released from "
-                   "single file, close in (the test asserts they do).",
+                   "pillars. ESCAPE takes over at the U (as in u_trap); every follower stays on the leader's side, "
+                   "and the formation never splits: the followers do not take each other for obstacles (“The "
+                   "robots are not obstacles of each other's scans”). RMS 0.28 m to the trail's slots, the last "
+                   "pillar 4 m before the goal, so the run ends while the followers, released from single file, "
+                   "close in (the test asserts they do).",
 }
 
 if __name__ == "__main__":
