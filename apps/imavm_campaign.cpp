@@ -45,6 +45,14 @@ using Clock = std::chrono::steady_clock;
 /// (imavm::sim::summary_figures(), as summary.json), message.
 std::size_t summary_field_count() { return imavm::sim::summary_figures().size(); }
 
+/// The position of sim_time_s among the summary figures (timing.csv reads it from a run's row).
+std::size_t sim_time_field() {
+  const auto& f = imavm::sim::summary_figures();
+  for (std::size_t i = 0; i < f.size(); ++i)
+    if (std::string(f[i].name) == "sim_time_s") return i;
+  return f.size();
+}
+
 std::string summary_fields(const imavm::sim::RunSummary& s) {
   std::string out;
   for (const auto& f : imavm::sim::summary_figures()) {
@@ -240,7 +248,8 @@ std::vector<Outcome> run_pool(const RunContext& rc, const std::vector<Job>& jobs
         while (!f.empty() && f.back() == '\n') f.pop_back();
         o.fields = f;
         const auto parts = split(f, ',');
-        o.sim_s = parts.empty() ? 0 : std::atof(parts.back().c_str());
+        const std::size_t k = sim_time_field();
+        o.sim_s = k < parts.size() ? std::atof(parts[k].c_str()) : 0.0;
       } else if (WIFSIGNALED(st)) {
         o.status = "crashed";
         o.message = "killed by signal " + std::to_string(WTERMSIG(st)) + " (" + strsignal(WTERMSIG(st)) +

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -476,6 +477,23 @@ TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
   for (const char* f : {"report.md", "plots/rates_per_family.png", "plots/clearance_cdf.png",
                         "plots/worst_trajectories.png", "campaign.json", "timing.csv"})
     EXPECT_TRUE(fs::exists(dir / "full" / f)) << f;
+  {  // timing.csv's simulated seconds are each run's sim_time_s, row for row
+    std::istringstream res(results), tim(slurp(dir / "full" / "timing.csv"));
+    std::string r_line, t_line;
+    std::getline(res, r_line);
+    std::getline(tim, t_line);
+    const std::vector<std::string> head = split(r_line, ',');
+    const long col = long(std::find(head.begin(), head.end(), "sim_time_s") - head.begin());
+    ASSERT_LT(col, long(head.size()));
+    int rows = 0;
+    while (std::getline(res, r_line) && std::getline(tim, t_line)) {
+      const double sim = std::stod(split(r_line, ',')[std::size_t(col)]);
+      EXPECT_GT(sim, 1.0) << r_line;
+      EXPECT_NEAR(std::stod(split(t_line, ',').back()), sim, 5e-4) << t_line << "\n" << r_line;
+      ++rows;
+    }
+    EXPECT_EQ(rows, 30 * long(std::size(imavm::kStrategyRegistry)));
+  }
   ASSERT_EQ(sh(base + "-j 2 --worst 0 --shard 1/2 --out " + (dir / "s1").string()).code, 0);
   ASSERT_EQ(sh(base + "-j 1 --worst 0 --shard 2/2 --out " + (dir / "s2").string()).code, 0);
   const Proc m = sh(kCampaign + " merge -q --worst 0 " + (dir / "s1").string() + " " + (dir / "s2").string() +
