@@ -1132,6 +1132,16 @@ const Bad kBad[] = {
      "    - {type: wall, points: [[-2, 0.8], [0, 0.8]], thickness: 0.1}\n",
      "bad.yaml:3:16: formation.followers[0].offset: the robot would start inside world.obstacles[0] (a "
      "wall)"},
+    // a parameter the controller's stages set is not silently replaced
+    {"overridden_by_force_lead", "params:\n  smith: {k_assist: 0.5}\n",
+     "bad.yaml:2:21: params.smith.k_assist: has no effect with controller 'imavm': the force_lead stage "
+     "sets it to 0"},
+    {"unused_without_force_lead", "controller: paper\nparams:\n  lead: {share: 0.5}\n",
+     "bad.yaml:3:17: params.lead.share: has no effect with controller 'paper': without the force_lead "
+     "stage there is no lead"},
+    {"unused_without_passivity_layer",
+     "controller: imavm-passivity_layer\nparams:\n  damping: {passivity_control: tdpa}\n",
+     "params.damping.passivity_control: has no effect with controller 'imavm-passivity_layer'"},
     {"followers_on_each_other",
      "formation:\n  followers:\n    - {offset: [-1.0, 0.5]}\n    - {offset: [-1.0, 0.2]}\n",
      "bad.yaml:4:16: formation.followers[1].offset: closer than 0.5 m to formation.followers[0]"},
@@ -1158,6 +1168,25 @@ TEST(Cli, MalformedScenariosGiveAClearErrorExit2AndWriteNothing) {
 
 // Only regular files of bounded size are read: a directory, a FIFO (which would block) and a file
 // over the 4 MiB cap are bad input, exit 2, nothing written.
+// The master's parameters that stages set (SimParams::finalize) are the scenario's to choose where
+// the controller's stages leave them alone, and a value equal to the stage's is accepted.
+TEST(Scenario, AStageParameterIsTakenWhereTheControllerUsesIt) {
+  const std::string u_trap = kSource + "/config/scenarios/u_trap.yaml";
+  const Scenario paper = load_scenario(
+      u_trap, {"controller=paper", "params.smith.k_assist=0.5", "params.smith.k_escape=0.1"}, kParams);
+  EXPECT_EQ(paper.params.smith.k_assist, 0.5);
+  EXPECT_EQ(paper.params.smith.k_escape, 0.1);
+  EXPECT_EQ(paper.params.lead.share, 0.0);
+  const Scenario imavm = load_scenario(
+      u_trap, {"controller=imavm", "params.smith.k_assist=0", "params.lead.share=0.5"}, kParams);
+  EXPECT_EQ(imavm.params.smith.k_assist, 0.0);
+  EXPECT_EQ(imavm.params.lead.share, 0.5);
+  EXPECT_THROW(load_scenario(u_trap, {"controller=imavm", "params.smith.k_escape=0.3"}, kParams), InputError);
+  const Scenario layer = load_scenario(
+      u_trap, {"controller=paper+passivity_layer", "params.damping.passivity_control=tdpa"}, kParams);
+  EXPECT_EQ(layer.params.damping.passivity_control, imavm::PassivityControl::tdpa);
+}
+
 TEST(Cli, OnlyRegularFilesOfBoundedSizeAreRead) {
   const fs::path dir = scratch("not_files");
   fs::create_directories(dir / "a_directory.yaml");
