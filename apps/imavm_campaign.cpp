@@ -47,10 +47,13 @@ std::size_t summary_field_count() { return imavm::sim::summary_figures().size();
 
 /// The position of sim_time_s among the summary figures (timing.csv reads it from a run's row).
 std::size_t sim_time_field() {
-  const auto& f = imavm::sim::summary_figures();
-  for (std::size_t i = 0; i < f.size(); ++i)
-    if (std::string(f[i].name) == "sim_time_s") return i;
-  return f.size();
+  static const std::size_t k = [] {
+    const auto& f = imavm::sim::summary_figures();
+    return std::size_t(
+        std::find_if(f.begin(), f.end(), [](const auto& x) { return std::string(x.name) == "sim_time_s"; }) -
+        f.begin());
+  }();
+  return k;
 }
 
 std::string summary_fields(const imavm::sim::RunSummary& s) {

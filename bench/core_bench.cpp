@@ -17,17 +17,23 @@ const Scan& trap_scan() {
   return s;
 }
 
-void BM_LeaderStep(benchmark::State& st) {
+/// The leader's step on `scan`, taken at `at`, with the operator's command and the measured velocity.
+void leader_step(benchmark::State& st, const Scan& scan, const Pose2<double>& at, const V2& v_cmd_B,
+                 const V2& v_W) {
   LeaderController<double> leader;
   LeaderInput<double> in;
-  in.scan = trap_scan().view();
-  in.pose = pose(0.2, 0.1);
-  in.v_cmd_B = V2(0.5, 0.05);
-  in.v_W = V2(0.1, 0.0);
+  in.scan = scan.view();
+  in.pose = at;
+  in.v_cmd_B = v_cmd_B;
+  in.v_W = v_W;
   for (auto _ : st) {
     auto out = leader.step(in);
     benchmark::DoNotOptimize(out);
   }
+}
+
+void BM_LeaderStep(benchmark::State& st) {
+  leader_step(st, trap_scan(), pose(0.2, 0.1), V2(0.5, 0.05), V2(0.1, 0.0));
 }
 BENCHMARK(BM_LeaderStep);
 
@@ -53,16 +59,7 @@ const Scan& map_scan() {
 }
 
 void BM_LeaderStepMapScan(benchmark::State& st) {
-  LeaderController<double> leader;
-  LeaderInput<double> in;
-  in.scan = map_scan().view();
-  in.pose = pose(0.0, 0.1);
-  in.v_cmd_B = V2(0.5, 0.0);
-  in.v_W = V2(0.4, 0.0);
-  for (auto _ : st) {
-    auto out = leader.step(in);
-    benchmark::DoNotOptimize(out);
-  }
+  leader_step(st, map_scan(), pose(0.0, 0.1), V2(0.5, 0.0), V2(0.4, 0.0));
 }
 BENCHMARK(BM_LeaderStepMapScan);
 

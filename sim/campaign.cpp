@@ -19,28 +19,6 @@ namespace imavm::sim {
 struct SiteMap {
   OccupancyMap grid;
   std::vector<Obstacle> boxes;  ///< the occupied cells, as the scenario loader makes them
-
-  /// Whether every cell within r of p lies on the map and is free.
-  bool clear(const V2& p, double r) const {
-    const double res = grid.resolution;
-    const V2 q = rotation(grid.origin_yaw).transpose() * (p - grid.origin);
-    const long c0 = long(std::floor((q.x() - r) / res)), c1 = long(std::floor((q.x() + r) / res));
-    const long r0 = long(std::floor((q.y() - r) / res)), r1 = long(std::floor((q.y() + r) / res));
-    if (c0 < 0 || r0 < 0 || c1 >= grid.width || r1 >= grid.height) return false;
-    for (long row = r0; row <= r1; ++row) {
-      const double dy = std::max({res * double(row) - q.y(), 0.0, q.y() - res * double(row + 1)});
-      for (long col = c0; col <= c1; ++col) {
-        const double dx = std::max({res * double(col) - q.x(), 0.0, q.x() - res * double(col + 1)});
-        if (dx * dx + dy * dy <= r * r && grid.occupied_cell(col, row)) return false;
-      }
-    }
-    return true;
-  }
-  /// The point at fractions (u, v) of the map's width and height.
-  V2 point(double u, double v) const {
-    return grid.origin + rotation(grid.origin_yaw) * V2(u * double(grid.width) * grid.resolution,
-                                                        v * double(grid.height) * grid.resolution);
-  }
 };
 
 namespace {
@@ -282,6 +260,16 @@ std::vector<V2> formation_offsets(const std::string& shape, long n, double s) {
   return o;
 }
 
+/// An obstacle of the canonical frame (the leader at the origin facing +x) in the world frame, where
+/// the start lies at `origin` and the canonical frame is turned by `phi`.
+Obstacle placed(Obstacle o, const V2& origin, double phi) {
+  const Mat2<double> R = rotation(phi);
+  o.center = origin + R * o.center;
+  o.yaw += phi;
+  for (V2& p : o.points) p = origin + R * p;
+  return o;
+}
+
 const char* kind_name(FamilySpec::Kind k) {
   switch (k) {
     case FamilySpec::Kind::clutter:
@@ -409,17 +397,17 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   V2 origin_w = V2::Zero();
   double heading = 0.0;
   if (f.site) {
-    bool placed = false;
-    for (int attempt = 0; attempt < 2000 && !placed; ++attempt) {
-      origin_w = f.site->point(draw.u(), draw.u());
+    bool started = false;
+    for (int attempt = 0; attempt < 2000 && !started; ++attempt) {
+      origin_w = f.site->grid.point_at(draw.u(), draw.u());
       heading = 2.0 * kPi * draw.u() - kPi;
       const Mat2<double> R = rotation(heading);
-      placed =
-          f.site->clear(origin_w, f.start_clearance) && f.site->clear(origin_w + R * goal, f.start_clearance);
-      for (std::size_t k = 0; placed && k < offsets.size(); ++k)
-        placed = f.site->clear(origin_w + R * offsets[k], f.start_clearance);
+      started = f.site->grid.free_within(origin_w, f.start_clearance) &&
+                f.site->grid.free_within(origin_w + R * goal, f.start_clearance);
+      for (std::size_t k = 0; started && k < offsets.size(); ++k)
+        started = f.site->grid.free_within(origin_w + R * offsets[k], f.start_clearance);
     }
-    if (!placed) {
+    if (!started) {
       reachable = false;
       return w;
     }
@@ -501,7 +489,7 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
       const double x = -1.0 + (D + 3.0) * draw.u();
       const V2 ctr(x, path_y(x) + f.band * (draw.u() - 0.5));
       if (b.occ.room(ctr, bound) < 0.05) continue;
-      if (f.site && !f.site->clear(origin_w + R_site * ctr, bound + 0.05)) continue;
+      if (f.site && !f.site->grid.free_within(origin_w + R_site * ctr, bound + 0.05)) continue;
       if (cyl)
         b.cylinder(ctr, 0.5 * s1);
       else
@@ -518,12 +506,7 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
     sp.cell = 0.1;  // coarser than the runs' yardstick: cheaper, and it only ever redraws more
     if (f.site) {
       std::vector<Obstacle> all = f.site->boxes;
-      for (Obstacle o : b.obstacles) {
-        o.center = origin_w + R_site * o.center;
-        o.yaw += heading;
-        for (V2& p : o.points) p = origin_w + R_site * p;
-        all.push_back(o);
-      }
+      for (const Obstacle& o : b.obstacles) all.push_back(placed(o, origin_w, heading));
       const ShortestPath path = shortest_path(all, origin_w, origin_w + R_site * goal, sp);
       reachable = path.found && path.length_m <= f.max_detour * D;
       way = path.length_m;
@@ -550,7 +533,6 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   // the loader's own writer (scenario_node): the file reads back as exactly these values
   auto q = [](double v, const char* f = "%.4f") { return std::strtod(fmt(v, f).c_str(), nullptr); };
   auto q2 = [&](const V2& v) { return V2(q(v.x()), q(v.y())); };
-  const Mat2<double> R = rotation(phi);
   Scenario sc;
   sc.name = w.name;
   sc.duration = q(duration, "%.2f");
@@ -560,13 +542,14 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   sc.follower_offsets.clear();
   for (const auto& o : offsets) sc.follower_offsets.push_back(q2(o));
   sc.map_file = f.map;
-  for (Obstacle o : b.obstacles) {
-    o.center = q2(origin_w + R * o.center);
+  for (const Obstacle& canonical : b.obstacles) {
+    Obstacle o = placed(canonical, origin_w, phi);
+    o.center = q2(o.center);
     o.size = q2(o.size);
     o.radius = q(o.radius);
     o.thickness = q(o.thickness);
-    o.yaw = o.type == Obstacle::Type::box ? q(std::remainder(o.yaw + phi, 2 * kPi)) : 0.0;
-    for (V2& p : o.points) p = q2(origin_w + R * p);
+    o.yaw = o.type == Obstacle::Type::box ? q(std::remainder(o.yaw, 2 * kPi)) : 0.0;
+    for (V2& p : o.points) p = q2(p);
     sc.obstacles.push_back(o);
   }
   if (push) {

@@ -3,6 +3,7 @@
 #include <png.h>
 
 #include <cctype>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -133,6 +134,26 @@ bool OccupancyMap::cell_of(const V2& p, long& col, long& row) const {
   col = long(std::floor(q.x() / resolution));
   row = long(std::floor(q.y() / resolution));
   return col >= 0 && row >= 0 && col < width && row < height;
+}
+
+bool OccupancyMap::free_within(const V2& p, double r) const {
+  const V2 q = rotation(origin_yaw).transpose() * (p - origin);
+  const long c0 = long(std::floor((q.x() - r) / resolution)), c1 = long(std::floor((q.x() + r) / resolution));
+  const long r0 = long(std::floor((q.y() - r) / resolution)), r1 = long(std::floor((q.y() + r) / resolution));
+  if (c0 < 0 || r0 < 0 || c1 >= width || r1 >= height) return false;
+  for (long row = r0; row <= r1; ++row) {
+    const double dy = std::max({resolution * double(row) - q.y(), 0.0, q.y() - resolution * double(row + 1)});
+    for (long col = c0; col <= c1; ++col) {
+      const double dx =
+          std::max({resolution * double(col) - q.x(), 0.0, q.x() - resolution * double(col + 1)});
+      if (dx * dx + dy * dy <= r * r && occupied_cell(col, row)) return false;
+    }
+  }
+  return true;
+}
+
+V2 OccupancyMap::point_at(double u, double v) const {
+  return origin + rotation(origin_yaw) * V2(u * double(width) * resolution, v * double(height) * resolution);
 }
 
 std::vector<Obstacle> OccupancyMap::boxes() const {

@@ -339,38 +339,17 @@ std::string data_dir() {
 #endif
 }
 
-/// The master's parameters that the controller's stages set (SimParams::finalize) are input errors
-/// when the scenario (or --set) gives them another value: the value would be replaced without a word.
-/// The defaults file may hold them (it serves every controller); `params:` names the scenario's.
+/// The master's parameters that the controller's stages set (SimParams::stage_settings) are input
+/// errors when the scenario (or --set) gives them another value: the value would be replaced
+/// without a word. The defaults file may hold them (it serves every controller); `params:` names
+/// the scenario's. s.params.leader.strategy must be the scenario's controller.
 void check_stage_overrides(const Reader& r, const YAML::Node& params, const Scenario& s) {
   if (!params || !params.IsMap()) return;
-  const StrategySpec& c = s.controller;
-  const SimParams& p = s.params;
-  const bool lead = c.has(Stage::force_lead);
-  struct Override {
-    const char *block, *key;
-    bool applies, differs;
-    const char* why;
-  };
-  const Override list[] = {
-      {"smith", "k_assist", lead, p.smith.k_assist != 0.0,
-       "the force_lead stage sets it to 0 (the lead along the slave's filter replaces the predictor's "
-       "model)"},
-      {"smith", "k_escape", lead, p.smith.k_escape != 0.0,
-       "the force_lead stage sets it to 0 (the lead along the slave's filter replaces the predictor's "
-       "model)"},
-      {"lead", "share", !lead, p.lead.share != 0.0, "without the force_lead stage there is no lead: it is 0"},
-      {"damping", "passivity_control", !c.has(Stage::passivity_layer),
-       p.damping.passivity_control != PassivityControl::off,
-       "without the passivity_layer stage it is off (Eqs. (46)-(47) alone)"},
-      {"damping", "force_scale", !c.has(Stage::force_scaled_damping), p.damping.force_scale != 0.0,
-       "without the force_scaled_damping stage it is 0 (Eq. (47) as printed)"},
-  };
-  for (const Override& o : list) {
-    const YAML::Node b = params[o.block];
-    if (!o.applies || !o.differs || !b || !b.IsMap() || !b[o.key]) continue;
-    r.fail(b[o.key], std::string("params.") + o.block + "." + o.key,
-           std::string("has no effect with controller '") + c.name + "': " + o.why +
+  for (const SimParams::StageSetting& st : SimParams::stage_settings()) {
+    const YAML::Node b = params[st.group];
+    if (!st.applies(s.params) || st.holds(s.params) || !b || !b.IsMap() || !b[st.key]) continue;
+    r.fail(b[st.key], std::string("params.") + st.group + "." + st.key,
+           std::string("has no effect with controller '") + s.controller.name + "': " + st.why +
                "; drop the key, or choose a controller whose stages use it (imavm_sim --stages)");
   }
 }

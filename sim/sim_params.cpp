@@ -16,17 +16,40 @@ void SimParams::link() {
   leader.modulation.rho_0 = leader.field.rho_0;
 }
 
+const std::vector<SimParams::StageSetting>& SimParams::stage_settings() {
+  using P = SimParams;
+  static const std::vector<StageSetting> list = {
+      // the lead replaces the internal model of Eq. (45)
+      {"smith", "k_assist", [](const P& p) { return p.leader.strategy.has(Stage::force_lead); },
+       [](const P& p) { return p.smith.k_assist == 0.0; }, [](P& p) { p.smith.k_assist = 0.0; },
+       "the force_lead stage sets it to 0 (the lead along the slave's filter replaces the predictor's "
+       "model)"},
+      {"smith", "k_escape", [](const P& p) { return p.leader.strategy.has(Stage::force_lead); },
+       [](const P& p) { return p.smith.k_escape == 0.0; }, [](P& p) { p.smith.k_escape = 0.0; },
+       "the force_lead stage sets it to 0 (the lead along the slave's filter replaces the predictor's "
+       "model)"},
+      {"lead", "share", [](const P& p) { return !p.leader.strategy.has(Stage::force_lead); },
+       [](const P& p) { return p.lead.share == 0.0; }, [](P& p) { p.lead.share = 0.0; },
+       "without the force_lead stage there is no lead: it is 0"},
+      // without the passivity layer the port has the paper's damping injection (46)-(47) alone
+      {"damping", "passivity_control",
+       [](const P& p) { return !p.leader.strategy.has(Stage::passivity_layer); },
+       [](const P& p) { return p.damping.passivity_control == PassivityControl::off; },
+       [](P& p) { p.damping.passivity_control = PassivityControl::off; },
+       "without the passivity_layer stage it is off (Eqs. (46)-(47) alone)"},
+      {"damping", "force_scale",
+       [](const P& p) { return !p.leader.strategy.has(Stage::force_scaled_damping); },
+       [](const P& p) { return p.damping.force_scale == 0.0; }, [](P& p) { p.damping.force_scale = 0.0; },
+       "without the force_scaled_damping stage it is 0 (Eq. (47) as printed)"},
+  };
+  return list;
+}
+
 void SimParams::finalize() {
   link();
-  // the master's stages: the lead replaces the internal model of Eq. (45); without the passivity
-  // layer the port has the paper's damping injection (46)-(47) alone
-  if (leader.strategy.has(Stage::force_lead)) {
-    smith.k_assist = smith.k_escape = 0.0;
-  } else {
-    lead.share = 0.0;
-  }
-  if (!leader.strategy.has(Stage::passivity_layer)) damping.passivity_control = PassivityControl::off;
-  if (!leader.strategy.has(Stage::force_scaled_damping)) damping.force_scale = 0.0;  // Eq. (47) as printed
+  // the master's stages
+  for (const StageSetting& st : stage_settings())
+    if (st.applies(*this)) st.set(*this);
   // every robot runs the leader's shared blocks (strategy, field, linking, modulation, formation,
   // safety filter, period, APF gain, capacities), in one assignment
   static_cast<SharedControlParams<double>&>(follower) = leader;

@@ -37,6 +37,10 @@ struct OccupancyMap {
   bool occupied_cell(long col, long row) const { return occupied[std::size_t(row * width + col)] != 0; }
   /// The cell that holds world point p, or false when p is off the map.
   bool cell_of(const V2& p, long& col, long& row) const;
+  /// Whether every cell within r of world point p lies on the map and is free.
+  bool free_within(const V2& p, double r) const;
+  /// The world point at fractions (u, v) of the map's width and height.
+  V2 point_at(double u, double v) const;
   /// The occupied cells as boxes that cover them exactly, in the world frame.
   std::vector<Obstacle> boxes() const;
 };

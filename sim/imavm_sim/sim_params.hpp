@@ -86,6 +86,19 @@ struct SimParams {
   /// stages of leader.strategy (force_lead, passivity_layer) and validates all.
   void finalize();
 
+  /// A master parameter that the controller's stages set: where `applies` (the stage there, or
+  /// absent), finalize() sets it with `set`; `holds` says whether it has that value already. The
+  /// scenario loader reports a scenario that gives it another value.
+  struct StageSetting {
+    const char *group, *key;
+    bool (*applies)(const SimParams&);
+    bool (*holds)(const SimParams&);
+    void (*set)(SimParams&);
+    const char* why;  ///< what the stage does to it, for the loader's message
+  };
+  /// Every StageSetting, declared once for finalize() and the loader's check.
+  static const std::vector<StageSetting>& stage_settings();
+
   /// The built-in defaults, finalized (the default controller's master stages applied).
   static SimParams finalized_defaults() {
     SimParams s;

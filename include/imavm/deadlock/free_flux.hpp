@@ -167,12 +167,6 @@ FluxHeading<S> max_flux_heading(const ScanView<S>& scan, const EscapeParams<S>& 
   return max_flux_heading(scan, p, robot_yaw, work.data());
 }
 
-/// The scan's ranges, each beam that crosses one of the segments [from_i, to_i] (world frame; the
-/// virtual links of Eq. (14)) cut where it crosses: the free space of P_aug rather than of the raw
-/// returns, so that a gap closed by virtual linking is not free flux in Eq. (33)
-/// (docs/equations.md, “The free flux is that of P_aug”). The sensor is at the robot's position; `dirs` holds
-/// the scan's beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
-/// values.
 namespace detail {
 /// atan2(y, x) to within kFastAtan2Error rad (an odd polynomial for atan on [0, 1], folded into
 /// the other octants); 0 at the origin. For finding beams near a bearing, where a window a beam
