@@ -85,7 +85,7 @@ std::string allowed_family_keys(bool with_identity) {
   std::string s = with_identity ? "name, kind, count, " : "";
   for (const auto& k : kRangeKeys) s += std::string(k.key) + ", ";
   for (const auto& k : kNumberKeys) s += std::string(k.key) + ", ";
-  return s + "shapes, rotate, map";
+  return s + "shapes, rotate, map, sensors";
 }
 
 std::string fmt(double v, const char* f = "%.4f") {
@@ -152,6 +152,8 @@ void read_family_keys(const Reader& r, const YAML::Node& n, const std::string& p
     } else if (k == "rotate") {
       const std::string s = r.choice(v, p, {"true", "false"});
       f.rotate = s == "true";
+    } else if (k == "sensors") {
+      f.sensors = r.choice(v, p, {"lidar360", "front270", "two270"});
     } else {
       const auto rk = std::find_if(std::begin(kRangeKeys), std::end(kRangeKeys),
                                    [&](const RangeKey& x) { return k == x.key; });
@@ -318,35 +320,67 @@ CampaignSpec load_campaign(const std::string& path, double w_safe) {
   const YAML::Node root = load_file(path);
   const Reader r{path};
   if (root.IsNull()) throw InputError(path + ": the campaign is empty (expected name, seed, families)");
-  r.map(root, "", {"name", "seed", "defaults", "families"});
+  r.map(root, "", {"name", "seed", "defaults", "families", "extends", "overrides"});
   if (!root["name"]) r.fail(root, "", "missing key 'name'");
   c.name = r.text(root["name"], "name");
   if (c.name.empty() || c.name.find_first_of("/,\" \t") != std::string::npos)
     r.fail(root["name"], "name", "must be non-empty, without '/', ',', '\"' or spaces");
-  if (root["seed"]) c.seed = std::uint64_t(r.integer(root["seed"], "seed", 0, 4000000000L));
+  // `extends: FILE`: the families (and defaults and seed) of another campaign file, with
+  // `overrides` applied over every family's own keys
+  std::string base_path = path;
+  if (const YAML::Node e = root["extends"]) {
+    for (const char* own : {"families", "defaults"})
+      if (root[own])
+        r.fail(root[own], own,
+               "a campaign that extends another takes its families and defaults (give overrides)");
+    const std::filesystem::path bp(r.text(e, "extends"));
+    base_path =
+        (bp.is_absolute() ? bp : std::filesystem::path(path).parent_path() / bp).lexically_normal().string();
+    if (!std::filesystem::is_regular_file(base_path))
+      r.fail(e, "extends", "file '" + base_path + "' does not exist");
+    std::ifstream in(base_path, std::ios::binary);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    c.text += "\n# extends " + base_path + ":\n" + ss.str();
+  }
+  // (a node of its own: assigning to a YAML::Node copied from root would overwrite root)
+  const YAML::Node base = root["extends"] ? load_file(base_path) : root;
+  const Reader br{base_path};
+  if (root["extends"]) {
+    if (!base.IsMap()) br.fail(base, "", "expected a campaign mapping");
+    br.map(base, "", {"name", "seed", "defaults", "families"});
+  }
+  if (root["seed"])
+    c.seed = std::uint64_t(r.integer(root["seed"], "seed", 0, 4000000000L));
+  else if (base["seed"])
+    c.seed = std::uint64_t(br.integer(base["seed"], "seed", 0, 4000000000L));
   FamilySpec defaults;
-  if (root["defaults"]) read_family_keys(r, root["defaults"], "defaults", defaults, false);
-  const YAML::Node fams = root["families"];
+  if (base["defaults"]) read_family_keys(br, base["defaults"], "defaults", defaults, false);
+  const YAML::Node over = root["overrides"];
+  if (over && !root["extends"])
+    r.fail(over, "overrides", "only a campaign that extends another has overrides");
+  const YAML::Node fams = base["families"];
   if (!fams || !fams.IsSequence() || fams.size() == 0)
-    r.fail(fams ? fams : root, "families", "expected a non-empty list of families");
+    br.fail(fams ? fams : base, "families", "expected a non-empty list of families");
   for (std::size_t i = 0; i < fams.size(); ++i) {
     const std::string p = "families[" + std::to_string(i) + "]";
     FamilySpec f = defaults;
-    if (!fams[i].IsMap()) r.fail(fams[i], p, "expected a mapping with name, kind, count");
+    if (!fams[i].IsMap()) br.fail(fams[i], p, "expected a mapping with name, kind, count");
     for (const char* need : {"name", "kind", "count"})
-      if (!fams[i][need]) r.fail(fams[i], p, std::string("missing key '") + need + "'");
-    read_family_keys(r, fams[i], p, f, true);
+      if (!fams[i][need]) br.fail(fams[i], p, std::string("missing key '") + need + "'");
+    read_family_keys(br, fams[i], p, f, true);
+    if (over) read_family_keys(r, over, "overrides", f, false);
     if (f.kind == FamilySpec::Kind::map_patch && !f.site)
-      r.fail(fams[i], p, "a map_patch family needs 'map' (a map_server YAML file)");
+      br.fail(fams[i], p, "a map_patch family needs 'map' (a map_server YAML file)");
     if (f.kind != FamilySpec::Kind::map_patch && f.site)
-      r.fail(fams[i]["map"] ? fams[i]["map"] : fams[i], p + ".map",
-             "only a map_patch family draws its worlds on a map (this family's kind is " +
-                 std::string(kind_name(f.kind)) + ")");
+      br.fail(fams[i]["map"] ? fams[i]["map"] : fams[i], p + ".map",
+              "only a map_patch family draws its worlds on a map (this family's kind is " +
+                  std::string(kind_name(f.kind)) + ")");
     for (const auto& g : c.families)
-      if (g.name == f.name) r.fail(fams[i]["name"], p + ".name", "'" + f.name + "' names two families");
+      if (g.name == f.name) br.fail(fams[i]["name"], p + ".name", "'" + f.name + "' names two families");
     c.families.push_back(f);
   }
-  if (c.total() > 100000000L) r.fail(fams, "families", "more than 10^8 worlds in all");
+  if (c.total() > 100000000L) br.fail(fams, "families", "more than 10^8 worlds in all");
   return c;
 }
 
@@ -542,6 +576,7 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   sc.follower_offsets.clear();
   for (const auto& o : offsets) sc.follower_offsets.push_back(q2(o));
   sc.map_file = f.map;
+  sc.sensor_layout = f.sensors;
   for (const Obstacle& canonical : b.obstacles) {
     Obstacle o = placed(canonical, origin_w, phi);
     o.center = q2(o.center);

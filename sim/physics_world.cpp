@@ -222,7 +222,10 @@ void PhysicsWorld::scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& r
                         std::vector<double>& ranges) {
   const std::size_t n = std::size_t(spec.beams);
   ranges.assign(n, std::numeric_limits<double>::infinity());
-  const V3 q = pose(i);
+  const V3 body = pose(i);
+  const double cb = std::cos(body(2)), sb = std::sin(body(2));
+  // the scanner's pose in W
+  const V3 q(body(0) + cb * spec.x - sb * spec.y, body(1) + sb * spec.x + cb * spec.y, body(2) + spec.yaw);
   const V2 o(q(0), q(1));
   const double inc = spec.fov / spec.beams;
   if (spec.beams != dir_beams_ || spec.fov != dir_fov_) {  // body-frame directions, once per LiDAR

@@ -241,6 +241,53 @@ void tidy_numbers(YAML::Node n) {
     for (auto it = n.begin(); it != n.end(); ++it) tidy_numbers(n.IsMap() ? it->second : *it);
 }
 
+/// sensors.layout, sensors.lidars and sensors.merged_beams (after sensors.lidar, whose values each
+/// listed LiDAR starts from).
+void read_sensors(const Reader& r, const YAML::Node& se, Scenario& s) {
+  if (se["layout"] && se["lidars"])
+    r.fail(se["lidars"], "sensors.lidars", "give either sensors.layout or sensors.lidars, not both");
+  if (const YAML::Node l = se["layout"]) {
+    s.sensor_layout = r.choice(l, "sensors.layout", {"lidar360", "front270", "two270"});
+  }
+  if (const YAML::Node m = se["merged_beams"])
+    s.merged_beams = int(r.integer(m, "sensors.merged_beams", 36, 4096));
+  const YAML::Node list = se["lidars"];
+  if (!list) return;
+  if (!list.IsSequence() || list.size() == 0 || list.size() > 8)
+    r.fail(list, "sensors.lidars",
+           "expected a list of 1 to 8 LiDARs ({pose: [x, y, yaw], fov, beams, range, noise, rate, "
+           "over_chassis})");
+  s.sensor_layout = "custom";
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string p = "sensors.lidars[" + std::to_string(i) + "]";
+    const YAML::Node e = list[i];
+    r.map(e, p, {"pose", "fov", "beams", "range", "noise", "rate", "over_chassis"});
+    LidarSpec l;
+    l.beams = s.lidar_beams;
+    l.range = s.lidar_range;
+    l.noise = s.lidar_noise;
+    l.fov = s.lidar_fov;
+    l.rate = s.lidar_rate;
+    if (const YAML::Node q = e["pose"]) {
+      if (!q.IsSequence() || q.size() != 3)
+        r.fail(q, p + ".pose", "expected [x, y, yaw] on the robot (body frame)");
+      l.x = r.number(q[0], p + ".pose[0]", -2, 2, false, false, "m");
+      l.y = r.number(q[1], p + ".pose[1]", -2, 2, false, false, "m");
+      l.yaw = r.number(q[2], p + ".pose[2]", -2 * pi<double>(), 2 * pi<double>(), false, false, "rad");
+    }
+    if (e["fov"]) l.fov = r.number(e["fov"], p + ".fov", 0.1, 2 * pi<double>() + 1e-9, false, false, "rad");
+    l.fov = std::min(l.fov, 2 * pi<double>());
+    if (e["beams"]) l.beams = int(r.integer(e["beams"], p + ".beams", 8, 4096));
+    if (e["range"]) l.range = r.number(e["range"], p + ".range", 0, 50, true, false, "m");
+    if (e["noise"]) l.noise = r.number(e["noise"], p + ".noise", 0, 1, false, false, "m");
+    if (e["over_chassis"])
+      l.over_chassis = r.choice(e["over_chassis"], p + ".over_chassis", {"true", "false"}) == "true";
+    if (e["rate"])
+      l.rate = r.number(e["rate"], p + ".rate", 0, s.control_rate, true, false, "Hz (<= rates.control)");
+    s.lidars.push_back(l);
+  }
+}
+
 }  // namespace
 
 YAML::Node scenario_node(const Scenario& s, ScenarioKeys keys) {
@@ -310,9 +357,30 @@ YAML::Node scenario_node(const Scenario& s, ScenarioKeys keys) {
   using schema_yaml::write_block;
   n["channel"] = write_block(s, kChannel);
   n["disturbance"] = write_block(s, kDisturbance);
+  if (!all && s.sensor_layout != "lidar360" && s.lidars.empty()) n["sensors"]["layout"] = s.sensor_layout;
   if (all) {
     n["sensors"]["lidar"] = write_block(s, kLidar);
     n["sensors"]["odometry"] = write_block(s, kOdometry);
+    if (s.lidars.empty()) {
+      n["sensors"]["layout"] = s.sensor_layout;
+    } else {
+      for (const LidarSpec& l : s.lidars) {
+        YAML::Node e, q;
+        q.SetStyle(YAML::EmitterStyle::Flow);
+        q.push_back(l.x);
+        q.push_back(l.y);
+        q.push_back(l.yaw);
+        e["pose"] = q;
+        e["fov"] = l.fov;
+        e["beams"] = l.beams;
+        e["range"] = l.range;
+        e["noise"] = l.noise;
+        e["rate"] = l.rate;
+        e["over_chassis"] = l.over_chassis;
+        n["sensors"]["lidars"].push_back(e);
+      }
+    }
+    n["sensors"]["merged_beams"] = s.merged_beams;
     n["rates"] = write_block(s, kRates);
     n["params"] = params_node(s.params);
   }
@@ -551,10 +619,11 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
   read_block(r, root, "rates", s, kRates);
   s.lidar_rate = s.control_rate;
   if (const YAML::Node se = robot_side ? root["sensors"] : absent) {
-    r.map(se, "sensors", {"lidar", "odometry"});
+    r.map(se, "sensors", {"lidar", "odometry", "layout", "lidars", "merged_beams"});
     read_block(r, se, "sensors.odometry", s, kOdometry);
     read_block(r, se, "sensors.lidar", s, kLidar);
     s.lidar_fov = std::min(s.lidar_fov, 2 * pi<double>());
+    read_sensors(r, se, s);
   }
   if (const YAML::Node p = root["params"]) {
     if (!p.IsNull()) {
@@ -577,6 +646,28 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
   }
   s.resolved = scenario_node(s, ScenarioKeys::resolved);
   return s;
+}
+
+std::vector<LidarSpec> lidar_rig(const Scenario& s, double hx, double hy) {
+  if (!s.lidars.empty()) return s.lidars;
+  LidarSpec l;
+  l.beams = s.lidar_beams;
+  l.range = s.lidar_range;
+  l.noise = s.lidar_noise;
+  l.fov = s.lidar_fov;
+  l.rate = s.lidar_rate;
+  if (s.sensor_layout == "lidar360") return {l};
+  l.fov = 1.5 * pi<double>();
+  l.beams = std::max(8, int(std::lround(0.75 * s.lidar_beams)));
+  if (s.sensor_layout == "front270") {
+    l.x = hx;
+    l.over_chassis = true;
+    return {l};
+  }
+  LidarSpec a = l, b = l;  // two270
+  a.x = hx, a.y = hy, a.yaw = 0.25 * pi<double>();
+  b.x = -hx, b.y = -hy, b.yaw = -0.75 * pi<double>();
+  return {a, b};
 }
 
 }  // namespace imavm::sim

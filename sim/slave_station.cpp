@@ -76,15 +76,12 @@ struct SlaveStation::Impl final : FormationRobots<double> {
         sp(finalized(sc, model)),
         dt(1.0 / sc.physics_rate),
         ratio(int(std::lround(sc.physics_rate / sc.control_rate))),
-        lidar_every(std::max(1, int(std::lround(sc.control_rate / sc.lidar_rate)))),
         n_f(sc.follower_offsets.size()),
         n(1 + n_f),
         world(sc, model, plant_spec(sc)),
         metrics(sc, model, world),
         station(station_params(sc, sp, model), *this),
-        lidar{sc.lidar_beams, sc.lidar_range, sc.lidar_noise, sc.lidar_fov},
-        beam_inc(sc.lidar_fov / sc.lidar_beams),
-        beam_min(-0.5 * sc.lidar_fov),
+        rig(lidar_rig(sc, 0.5 * model.length, 0.5 * model.width)),
         steps(long(std::ceil(sc.duration / dt - 1e-9))) {
     const auto start = start_poses(sc);
     for (const auto& p : start) world.add_robot(p);
@@ -92,7 +89,19 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     trail_slots = formation().trail_slots();
     for (std::size_t i = 0; i < n_f; ++i) slot.push_back(start[1 + i].p_W);
     slot_now.resize(n_f);
-    ranges.resize(n);
+    for (const LidarSpec& l : rig) every.push_back(std::max(1, int(std::lround(sc.control_rate / l.rate))));
+    ranges.assign(n, std::vector<std::vector<double>>(rig.size()));
+    if (!centre()) {  // one merged centre scan per robot (scan_merge.hpp)
+      std::vector<LidarMount<double>> mounts;
+      for (const LidarSpec& l : rig)
+        mounts.push_back({l.x, l.y, l.yaw, l.fov, std::size_t(l.beams), l.range, l.over_chassis});
+      ScanMergeParams<double> mp;
+      mp.beams = std::size_t(sc.merged_beams);
+      mp.half_length = 0.5 * model.length;
+      mp.half_width = 0.5 * model.width;
+      mergers.assign(n, ScanMerger<double>(mounts, mp));
+      merged.resize(n);
+    }
     poses.resize(n);
     vels.resize(n);
     odom_p.resize(n);
@@ -109,8 +118,15 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     return p;
   }
 
+  /// One LiDAR at the centre facing forward over the full circle: its scan is the robot's.
+  bool centre() const {
+    return rig.size() == 1 && rig[0].x == 0.0 && rig[0].y == 0.0 && rig[0].yaw == 0.0 &&
+           rig[0].fov >= 2 * pi<double>() - 1e-12;
+  }
   ScanView<double> view(std::size_t i) const {
-    return ScanView<double>{ranges[i].data(), ranges[i].size(), beam_min, beam_inc, sc.lidar_range};
+    if (!centre()) return merged[i];
+    const LidarSpec& l = rig[0];
+    return ScanView<double>{ranges[i][0].data(), ranges[i][0].size(), -0.5 * l.fov, l.fov / l.beams, l.range};
   }
 
   void set_braking(bool on) { station.set_braking(on); }
@@ -121,10 +137,25 @@ struct SlaveStation::Impl final : FormationRobots<double> {
   Actuation actuation() const override { return Actuation::wheel_torque; }
   bool sense(double t, ScanView<double>* sv, Pose2<double>* ps, V3* vs) override {
     const long tick = long(std::lround(t / dt)) / ratio;
-    if (tick % lidar_every == 0) {
-      // every LiDAR sees the other robots too; the controllers drop those returns (“The robots are not
-      // obstacles of each other's scans”)
-      for (std::size_t i = 0; i < n; ++i) world.scan(i, lidar, rng, ranges[i]);
+    // every LiDAR sees the other robots too; the controllers drop those returns (“The robots are not
+    // obstacles of each other's scans”)
+    bool scanned = false;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t k = 0; k < rig.size(); ++k)
+        if (tick % every[k] == 0) {
+          world.scan(i, rig[k], rng, ranges[i][k]);
+          scanned = true;
+        }
+    if (scanned && !centre()) {
+      const double* data[8];
+      std::size_t counts[8];
+      for (std::size_t i = 0; i < n; ++i) {
+        for (std::size_t k = 0; k < rig.size(); ++k) {
+          data[k] = ranges[i][k].data();
+          counts[k] = ranges[i][k].size();
+        }
+        merged[i] = mergers[i].merge(data, counts);
+      }
     }
     // odometry as the controllers see it (optional noise); the truth stays in poses/vels
     for (std::size_t i = 0; i < n; ++i) {
@@ -199,15 +230,17 @@ struct SlaveStation::Impl final : FormationRobots<double> {
   RobotModel model;
   SimParams sp;
   double dt;
-  int ratio, lidar_every;
+  int ratio;
   std::size_t n_f, n;
   PhysicsWorld world;
   RunMetrics metrics;
   RobotStation<double> station;
-  LidarSpec lidar;
-  double beam_inc, beam_min;
+  std::vector<LidarSpec> rig;  ///< every robot's LiDARs (lidar_rig())
+  std::vector<int> every;      ///< control ticks between two scans of each
   long steps;
-  std::vector<std::vector<double>> ranges;
+  std::vector<std::vector<std::vector<double>>> ranges;  ///< [robot][LiDAR] the last scan
+  std::vector<ScanMerger<double>> mergers;               ///< per robot, unless centre()
+  std::vector<ScanView<double>> merged;                  ///< per robot: the merged scan
   std::vector<V3> poses, vels, odom_p, odom_v;
   std::vector<V3> f_tau;  ///< each follower's generalized force of the last torque step (W)
   std::vector<V2> v_ref;  ///< each follower's filtered reference, for the log

@@ -23,6 +23,8 @@ add_executable(imavm_core_tests
   param_schema_test.cpp
   robot_station_test.cpp
   team_filter_test.cpp
+  scan_merge_test.cpp
+  visibility_memory_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp
   controllers_test.cpp

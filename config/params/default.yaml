@@ -208,6 +208,17 @@ safety:
   # (safety_filter) further constraints added after the check over all points
   max_extra: 8  # integer in [0, 12]
 
+# the unseen_space stage's memory of what the sensors saw
+visibility:
+  # (unseen_space) cell size of the visibility memory
+  cell: 0.1  # m, [0.02, 0.5]
+  # (unseen_space) how long a seen cell is remembered
+  memory: 30  # s, [0, 3600]
+  # (unseen_space) unseen cells within this distance of the footprint count as occupied
+  horizon: 1  # m, [0.05, 10]
+  # (unseen_space) half side of the remembered window around the robot
+  extent: 6  # m, [1, 60]; extent >= horizon + 1 m
+
 # every robot's shared block
 leader:
   # the apf baseline's velocity per unit repulsion

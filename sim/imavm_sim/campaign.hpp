@@ -62,6 +62,7 @@ struct FamilySpec {
   Range goal_distance{15, 25};               ///< [m]
   Range goal_lateral{-2, 2};                 ///< [m]
   bool rotate = true;                        ///< turn the whole world by a random angle
+  std::string sensors = "lidar360";          ///< every robot's sensors.layout (scenario.hpp)
   // operator
   double push_fraction = 0.0;  ///< share of operators that push straight ahead instead of steering
   Range speed{0.5, 0.5};

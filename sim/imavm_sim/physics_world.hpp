@@ -20,13 +20,6 @@ namespace imavm::sim {
 using V3 = Vec3<double>;
 using V4 = Vec4<double>;
 
-struct LidarSpec {
-  int beams = 360;
-  double range = 5.0;
-  double noise = 0.0;                       ///< std dev [m]
-  double fov = 2 * 3.14159265358979323846;  ///< beams over [-fov/2, fov/2) in the body frame [rad]
-};
-
 /// Friction and disturbance of the simulated platform (what the controller does not model).
 struct PlantSpec {
   double coulomb = 0.02;  ///< Coulomb friction as a fraction of the weight (per axis, smoothed)
@@ -56,7 +49,9 @@ class PhysicsWorld {
   /// True when robot i touched another robot during the last step.
   bool touched_robot(std::size_t i) const { return robots_[i].touched_robot; }
 
-  /// Casts the LiDAR of robot i: beams over [-fov/2, fov/2) in its body frame; "no return" = +inf.
+  /// Casts a LiDAR of robot i, at its pose on the robot: beams over [-fov/2, fov/2) about its x axis;
+  /// "no return" = +inf. The robot's own chassis is not in its way (scan_merge.hpp drops the beams
+  /// it would hide).
   void scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& rng, std::vector<double>& ranges);
 
   const RobotModel& robot_model() const { return model_; }

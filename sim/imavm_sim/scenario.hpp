@@ -129,6 +129,18 @@ struct ScenarioBlocks {
   }
 };
 
+/// One LiDAR on every robot (sensors.lidars, or a sensors.layout's): its pose on the robot and its
+/// scan. The beams run over [-fov/2, fov/2) about the scanner's x axis.
+struct LidarSpec {
+  double x = 0.0, y = 0.0, yaw = 0.0;  ///< pose on the robot, body frame [m, m, rad]
+  int beams = 360;
+  double range = 5.0;
+  double noise = 0.0;                       ///< std dev [m]
+  double fov = 2 * 3.14159265358979323846;  ///< [rad]
+  double rate = 20.0;                       ///< scans per second [Hz], <= rates.control
+  bool over_chassis = false;  ///< on the top plate: the chassis hides none of its beams (scan_merge.hpp)
+};
+
 /// The most followers a scenario may have (the link's bound, imavm_link.idl MAX_ROBOTS, is one more).
 constexpr std::size_t kMaxFollowers = 64;
 
@@ -167,6 +179,12 @@ struct Scenario {
   int lidar_beams = 360;
   double lidar_range = 5.0, lidar_noise = 0.01, lidar_rate = 20.0;
   double lidar_fov = 2 * 3.14159265358979323846;  ///< centred on the body x axis [rad]
+  /// sensors.layout: lidar360 (one LiDAR at the centre: sensors.lidar), front270 (one 270 deg
+  /// scanner at the front edge), two270 (two on opposite corners, facing out), or custom when
+  /// sensors.lidars lists them.
+  std::string sensor_layout = "lidar360";
+  std::vector<LidarSpec> lidars;                  ///< sensors.lidars (empty: the layout's, see lidar_rig())
+  int merged_beams = 360;                         ///< sensors.merged_beams: beams of the merged centre scan
   double odom_noise = 0.0, odom_vel_noise = 0.0;  ///< std dev of odometry position [m] and velocity [m/s]
   double physics_rate = 1000.0, control_rate = 20.0;
   /// The two directions of the channel of Eq. (12), T(t) = T0 + A sin(2 pi t / P) + jitter u with u
@@ -192,6 +210,13 @@ struct Scenario {
     return c;
   }
 };
+
+/// Every robot's LiDARs: sensors.lidars when given, else the layout's, placed on a footprint of half
+/// extents (hx, hy): lidar360 is sensors.lidar at the centre; front270 one scanner on the top plate at
+/// (hx, 0) facing forward (its blind sector the rear quarter); two270 one at (hx, hy) facing +45 deg
+/// and one at (-hx, -hy) facing -135 deg, at bumper height. Each 270 deg scanner has three quarters
+/// of sensors.lidar.beams; range, noise and rate are sensors.lidar's.
+std::vector<LidarSpec> lidar_rig(const Scenario& s, double hx, double hy);
 
 /// Distance from p to the segment [a, b] [m].
 double point_segment_distance(const V2& p, const V2& a, const V2& b);

@@ -67,6 +67,7 @@ struct SimParams {
             "the formation, Eqs. (16)-(18) and (48)-(53), and the followers' stages");
     v.group("memory", s.follower.memory, "the followers' obstacle memory");
     v.group("safety", s.leader.safety, "the CBF safety filter");
+    v.group("visibility", s.leader.visibility, "the unseen_space stage's memory of what the sensors saw");
     v.group("leader", static_cast<Shared&>(s.leader), "every robot's shared block");
     v.group("anftsmc", s.tracker.anftsmc, "the ANFTSMC torque law, Eqs. (54)-(59)");
     v.group("td", s.tracker.td, "the tracking differentiator ahead of the ANFTSMC");

@@ -266,6 +266,32 @@ TEST(CampaignWorlds, EveryShippedCampaignLoadsAndItsWorldsAreValid) {
   EXPECT_GE(files, 3);  // smoke, standard, large_formations
 }
 
+// A campaign that extends another draws the same worlds (every draw of every family), with its
+// overrides applied: standard_two270 is the standard campaign with every robot's sensors.layout
+// two270, world for world (the worlds' text equal but for the name and the sensors key).
+TEST(CampaignWorlds, AnExtendingCampaignDrawsTheBasesWorldsWithItsOverrides) {
+  const CampaignSpec base = load_campaign(kSource + "/config/campaigns/standard.yaml", 0.8);
+  for (const char* layout : {"front270", "two270"}) {
+    const CampaignSpec ext =
+        load_campaign(kSource + "/config/campaigns/standard_" + std::string(layout) + ".yaml", 0.8);
+    ASSERT_EQ(ext.total(), base.total());
+    EXPECT_EQ(ext.seed, base.seed);
+    EXPECT_NE(ext.text.find("families:"), std::string::npos);  // the base's bytes, for merge's check
+    for (long i = 0; i < base.total(); i += 17) {
+      const std::string a = generate_world(base, i).scenario;
+      std::string b = generate_world(ext, i).scenario;
+      const std::string tag = std::string("sensors:\n  layout: ") + layout + "\n";
+      const std::size_t at = b.find(tag);
+      ASSERT_NE(at, std::string::npos) << layout << " world " << i;
+      b.erase(at, tag.size());
+      // the header comment and the world's name carry the campaign's name
+      const std::string name = std::string("standard_") + layout;
+      for (std::size_t k; (k = b.find(name)) != std::string::npos;) b.replace(k, name.size(), "standard");
+      EXPECT_EQ(a, b) << layout << " world " << i;
+    }
+  }
+}
+
 // segment_blocked (the formation-split metric) against an exact oracle (orientation tests and
 // point-segment distances), over 20000 seeded segments and obstacles of every type.
 TEST(CampaignMetrics, SegmentBlockedMatchesExactGeometry) {
@@ -614,6 +640,19 @@ TEST(CampaignCli, BadInputIsExit2AndWritesNothing) {
       {"too_many_followers", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, followers: 80}\n",
        "", "families[0].followers: 80 is out of range (allowed: [0, 64]"},
       {"malformed", "name: t\nfamilies: [\n", "", "malformed YAML"},
+      {"bad_sensors", "name: t\nfamilies:\n  - {name: a, kind: clutter, count: 1, sensors: sonar}\n", "",
+       "families[0].sensors: 'sonar' is not allowed (allowed: lidar360 | front270 | two270)"},
+      {"extends_nothing", "name: t\nextends: nowhere.yaml\n", "", ":2:10: extends: file '"},
+      {"extends_with_families",
+       "name: t\nextends: " + kSource +
+           "/config/campaigns/smoke.yaml\nfamilies:\n  - {name: a, kind: wall, count: 1}\n",
+       "", "families: a campaign that extends another takes its families and defaults"},
+      {"overrides_alone",
+       "name: t\noverrides: {sensors: two270}\nfamilies:\n  - {name: a, kind: wall, count: 1}\n", "",
+       ":2:12: overrides: only a campaign that extends another has overrides"},
+      {"bad_override",
+       "name: t\nextends: " + kSource + "/config/campaigns/smoke.yaml\noverrides: {sensors: sonar}\n", "",
+       "overrides.sensors: 'sonar' is not allowed"},
       {"duplicate_family",
        "name: t\nfamilies:\n  - {name: a, kind: wall, count: 1}\n  - {name: a, kind: gap, count: 1}\n", "",
        "families[1].name: 'a' names two families"},

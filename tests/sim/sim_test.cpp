@@ -938,6 +938,46 @@ TEST(Scenario, SlidingPastWallEndsCornersAndCirclesKeepsTheMargin) {
   EXPECT_EQ(runs, 36);
 }
 
+// Unknown is not free, in closed loop (real ODE physics): a robot whose one 270 deg scanner faces
+// forward is told to back up at 0.3-0.8 m/s towards walls, boxes and posts behind it that it has
+// never seen (the rear quarter is blind). With the unseen_space stage it never touches one; without
+// it (the same scans, the filter blind to what it cannot see) it backs into them.
+TEST(Scenario, ABlindRobotDoesNotBackIntoWhatItHasNotSeen) {
+  const fs::path dir = scratch("blind_back");
+  const char* behind[] = {"{type: wall, points: [[-1.0, -3.0], [-1.0, 3.0]], thickness: 0.15}",
+                          "{type: box, center: [-1.2, 0.3], size: [0.6, 0.8], yaw: 0.3}",
+                          "{type: cylinder, center: [-1.0, -0.2], radius: 0.25}"};
+  int kept = 0, hit_without = 0, runs = 0;
+  for (const char* ob : behind) {
+    for (double speed : {0.3, 0.5, 0.8}) {
+      for (double ang : {-0.3, 0.0, 0.3}) {
+        for (const char* controller : {"imavm", "imavm-unseen_space"}) {
+          std::ostringstream y;
+          y << "name: blind\nduration: 8\nformation: {followers: []}\ncontroller: " << controller
+            << "\nworld: {obstacles: [" << ob << "]}\n"
+            << "operator: {type: script, commands: [{t: 0, v: [" << -speed * std::cos(ang) << ", "
+            << speed * std::sin(ang) << "]}]}\nsensors: {layout: front270}\n";
+          const fs::path f = dir / "s.yaml";
+          std::ofstream(f) << y.str();
+          RunOptions opt;
+          opt.write = false;
+          const RunSummary s = run_scenario(load_scenario(f.string(), {}, kParams), opt);
+          if (std::string(controller) == "imavm") {
+            EXPECT_EQ(s.contacts_leader_obstacle, 0) << ob << " at " << speed << " m/s, " << ang << " rad";
+            kept += s.contacts_leader_obstacle == 0;
+          } else {
+            hit_without += s.contacts_leader_obstacle > 0;
+          }
+          ++runs;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(runs, 54);
+  EXPECT_EQ(kept, 27);
+  EXPECT_GE(hit_without, 20) << "without the stage the robot should back into what it cannot see";
+}
+
 TEST(Scenario, DeterministicOutputs) {
   const fs::path out = scratch("determinism");
   run("corridor.yaml", {"duration=12"}, out / "a");
@@ -992,20 +1032,25 @@ TEST(Strategies, LeavingOutAnyStageChangesTheRunItActsIn) {
   auto signals = [](const fs::path& dir, const std::string& name) {
     return slurp(dir / name / "signals.csv");
   };
+  // each stage where it acts: unseen_space needs blind sectors (one front 270 deg scanner)
+  const std::vector<std::string> blind = {"sensors.layout=front270"};
   std::map<std::string, std::string> with;
-  for (const char* sc : {"comprehensive", "sixteen", "u_trap_escape"}) {
+  for (const char* sc : {"comprehensive", "sixteen", "u_trap_escape", "u_trap"}) {
     const fs::path d = scratch(std::string("live_imavm_") + sc);
-    run(std::string(sc) + ".yaml", {}, d);
+    run(std::string(sc) + ".yaml", std::string(sc) == "u_trap" ? blind : std::vector<std::string>{}, d);
     with[sc] = signals(d, sc);
     ASSERT_GT(with[sc].size(), 10000u) << sc;
   }
   for (const imavm::StageInfo& st : imavm::kStages) {
     const std::string sc = st.stage == imavm::Stage::trail_sight       ? "sixteen"
                            : st.stage == imavm::Stage::passivity_layer ? "u_trap_escape"
+                           : st.stage == imavm::Stage::unseen_space    ? "u_trap"
                                                                        : "comprehensive";
     const std::string name = std::string("imavm-") + st.name;
     const fs::path d = scratch("live_" + std::string(st.name));
-    const RunSummary r = run(sc + ".yaml", {"controller=" + name}, d);
+    std::vector<std::string> sets = {"controller=" + name};
+    if (sc == "u_trap") sets.insert(sets.end(), blind.begin(), blind.end());
+    const RunSummary r = run(sc + ".yaml", sets, d);
     EXPECT_EQ(r.controller, name);
     EXPECT_NE(signals(d, sc), with[sc]) << name << " runs " << sc << " exactly as imavm: the stage is dead";
   }
@@ -1107,6 +1152,19 @@ const Bad kBad[] = {
      "bad.yaml:1:11: channel.forward_dalay: unknown key 'forward_dalay' (allowed: forward_delay, "},
     {"lidar_faster_than_control", "rates: {control: 20}\nsensors: {lidar: {rate: 40}}\n",
      "bad.yaml:2:25: sensors.lidar.rate: 40 is out of range (allowed: <= rates.control)"},
+    {"unknown_sensor_layout", "sensors: {layout: front180}\n",
+     "bad.yaml:1:19: sensors.layout: 'front180' is not allowed (allowed: lidar360 | front270 | two270)"},
+    {"layout_and_lidars", "sensors:\n  layout: two270\n  lidars: [{pose: [0, 0, 0]}]\n",
+     "bad.yaml:3:11: sensors.lidars: give either sensors.layout or sensors.lidars, not both"},
+    {"lidar_off_the_robot", "sensors:\n  lidars: [{pose: [3.5, 0, 0]}]\n",
+     "bad.yaml:2:20: sensors.lidars[0].pose[0]: 3.5 is out of range (allowed: [-2, 2] m)"},
+    {"lidar_negative_range", "sensors:\n  lidars: [{pose: [0.25, 0, 0], range: -1}]\n",
+     "sensors.lidars[0].range: -1 is out of range (allowed: (0, 50] m)"},
+    {"lidar_over_chassis_not_a_flag", "sensors:\n  lidars: [{over_chassis: maybe}]\n",
+     "sensors.lidars[0].over_chassis: 'maybe' is not allowed (allowed: true | false)"},
+    {"unknown_lidar_key", "sensors:\n  lidars: [{pose: [0, 0, 0], yaw: 1}]\n",
+     "sensors.lidars[0].yaw: unknown key 'yaw' (allowed: pose, fov, beams, range, noise, rate, "
+     "over_chassis)"},
     {"complex_key", "? [a, b]\n: 1\n", "bad.yaml:1:3: a key must be a plain name, not a list"},
     {"duplicate_key", "duration: 10\nduration: 20\n",
      "bad.yaml:2:1: duplicate key 'duration' (first at line 1)"},

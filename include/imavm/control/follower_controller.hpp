@@ -88,12 +88,14 @@ class FollowerController {
       : p_((p.validate(), p)),
         perception_(p.linking_in_use(), p.max_beams, p.max_points),
         team_(p.max_beams),
+        visibility_(p.visibility, p.max_beams, p.max_points, p.strategy.has(Stage::unseen_space)),
         trail_(trail_params(p)),
         chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
         tracker_(p.tracker_in_use(p.tracker), p.robot),
         safety_(p.safety, p.dt) {}
 
   void reset(const Pose2<S>& pose) {
+    visibility_.reset();
     heading_ = HeadingTracker<S>();
     heading_.reset(pose.theta);
     chirality_.reset();
@@ -125,7 +127,7 @@ class FollowerController {
       o.v_safe_W = last + saturate_norm(Vec2<S>(o.v_safe_W - last), p_.formation.accel_max * p_.dt);
     }
     if (p_.strategy.has(Stage::safety_filter)) {
-      const auto& pts = perception_.augmented();
+      const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
       o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_safe_W = o.safety.v_W;
     }
@@ -153,9 +155,11 @@ class FollowerController {
   Status sense(const FollowerInput<S>& in) {
     const bool whole_team = p_.strategy.has(Stage::team_filter);
     return perception_.sense(
-        team_.apply(in.scan.canonical(), in.pose, whole_team ? in.robots : &in.leader.pose,
-                    whole_team ? in.robot_count : 1,
-                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin}),
+        visibility_.update(  // [unseen_space] blind beams from memory
+            team_.apply(in.scan.canonical(), in.pose, whole_team ? in.robots : &in.leader.pose,
+                        whole_team ? in.robot_count : 1,
+                        {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin}),
+            in.pose, p_.dt, p_.safety.half_length, p_.safety.half_width, p_.safety.d_safe),
         in.pose);
   }
 
@@ -255,6 +259,7 @@ class FollowerController {
   FollowerParams<S> p_;
   ObstaclePerception<S> perception_;
   TeamFilter<S> team_;
+  VisibilityMemory<S> visibility_;
   TrailSteering<S> trail_;
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;

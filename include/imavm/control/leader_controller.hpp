@@ -96,6 +96,7 @@ class LeaderController {
       : p_((p.validate(), p)),
         perception_(p.linking_in_use(), p.max_beams, p.max_points),
         team_(p.max_beams),
+        visibility_(p.visibility, p.max_beams, p.max_points, p.strategy.has(Stage::unseen_space)),
         flux_work_(p.max_beams),
         free_ranges_(p.max_beams),
         chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
@@ -108,6 +109,7 @@ class LeaderController {
         safety_(p.safety, p.dt) {}
 
   void reset() {
+    visibility_.reset();
     heading_ = HeadingTracker<S>();
     chirality_.reset();
     stagnation_.reset();
@@ -132,11 +134,12 @@ class LeaderController {
       o.status = Status::non_finite_input;
       return o;
     }
-    // scan (a repeated last beam and the followers' returns dropped) -> points -> virtual
-    // linking (14) [pocket_closing] -> P_aug
-    const ScanView<S> scan =
+    // scan (a repeated last beam and the followers' returns dropped) [unseen_space: blind beams
+    // from memory] -> points -> virtual linking (14) [pocket_closing] -> P_aug
+    const ScanView<S> scan = visibility_.update(
         team_.apply(in.scan.canonical(), in.pose, in.robots, in.robot_count,
-                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin});
+                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin}),
+        in.pose, p_.dt, p_.safety.half_length, p_.safety.half_width, p_.safety.d_safe);
     const Status st = perception_.sense(scan, in.pose);
     if (!is_ok(st)) {
       o.status = st;
@@ -160,7 +163,7 @@ class LeaderController {
     o.v_nominal_W = o.v_L_W;
     if (p_.strategy.has(
             Stage::safety_filter)) {  // every mode: nothing the arbitration yields can leave the safe set
-      const auto& pts = perception_.augmented();
+      const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
       o.v_L_W = o.safety.v_W;
     }
@@ -184,6 +187,7 @@ class LeaderController {
     const LinkScratch<S>& links = perception_.links();
     cut_at_links(scan, perception_.directions(), pose, links.link_from.data(), links.link_to.data(),
                  links.links, free_ranges_.data());
+    visibility_.cut_free(free_ranges_.data(), scan.count);  // [unseen_space] not seen is not free
     ScanView<S> free_scan = scan;
     free_scan.ranges = free_ranges_.data();
     const FluxHeading<S> flux = max_flux_heading(free_scan, p_.escape, pose.theta, flux_work_.data());
@@ -335,6 +339,7 @@ class LeaderController {
   LeaderParams<S> p_;
   ObstaclePerception<S> perception_;
   TeamFilter<S> team_;
+  VisibilityMemory<S> visibility_;
   std::vector<S> flux_work_;
   std::vector<S> free_ranges_;  ///< the scan's ranges cut at the virtual links (cut_at_links)
   HeadingTracker<S> heading_{};

@@ -13,6 +13,7 @@
 #include "imavm/control/strategy.hpp"
 #include "imavm/formation/formation.hpp"
 #include "imavm/perception/perception.hpp"
+#include "imavm/perception/visibility_memory.hpp"
 #include "imavm/safety/safety_filter.hpp"
 #include "imavm/shaping/modulation.hpp"
 #include "imavm/tracking/velocity_tracker.hpp"
@@ -26,11 +27,12 @@ struct SharedControlParams {
   VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
   ModulationParams<S> modulation{};
   FormationParams<S> formation{};
-  SafetyFilterParams<S> safety{};  ///< The safety_filter stage's.
-  S dt = S(0.05);                  ///< Control period [s] (20 Hz), > 0.
-  S k_apf = S(0.05);               ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
-  std::size_t max_beams = 4096;    ///< Largest scan accepted.
-  std::size_t max_points = 16384;  ///< Capacity of the augmented point set.
+  SafetyFilterParams<S> safety{};    ///< The safety_filter stage's.
+  VisibilityParams<S> visibility{};  ///< The unseen_space stage's.
+  S dt = S(0.05);                    ///< Control period [s] (20 Hz), > 0.
+  S k_apf = S(0.05);                 ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
+  std::size_t max_beams = 4096;      ///< Largest scan accepted.
+  std::size_t max_points = 16384;    ///< Capacity of the augmented point set.
 
   /// The linking the perception runs: `linking`, its pocket closing only with the pocket_closing
   /// stage.
@@ -66,6 +68,14 @@ struct SharedControlParams {
     check_one_rho_0(owner, field, modulation);
     formation.validate();
     safety.validate(dt);
+    visibility.validate();
+    // an unseen cell beyond the horizon is left out of the filter: it must be one that cannot bind
+    // (visibility_memory.hpp), n.v <= max_speed < gamma (horizon - d_safe)
+    if (strategy.has(Stage::unseen_space) && strategy.has(Stage::safety_filter) &&
+        !(visibility.horizon >= safety.d_safe + formation.max_speed / safety.gamma))
+      throw Error(std::string(owner) + ": visibility.horizon = " + std::to_string(visibility.horizon) +
+                  " is out of range: allowed [safety.d_safe + formation.max_speed / safety.gamma, 10] = [" +
+                  std::to_string(safety.d_safe + formation.max_speed / safety.gamma) + ", 10] m");
     check_capacity(owner, max_beams, max_points);
   }
 };

@@ -47,6 +47,7 @@ enum class HapticCue : int {
 enum class Stage : int {
   safety_filter,         ///< Leader, followers: the CBF safety filter on the final velocity.
   team_filter,           ///< Every robot: every teammate's returns dropped, robot barriers in the filter.
+  unseen_space,          ///< Leader, followers: what the sensors have not seen recently counts as occupied.
   pocket_closing,        ///< Perception: pockets narrower than the formation closed like Eq. (14) gaps.
   progress,              ///< Leader: the net-progress index in D_lock, gated by the open way ahead.
   boundary_follow,       ///< Leader: after the escape's retreat, follow the boundary until the way is clear.
@@ -82,6 +83,10 @@ inline constexpr StageInfo kStages[] = {
     {Stage::team_filter, "team_filter", "every robot",
      "every teammate's returns dropped from the scans, the robots kept apart by the filter's robot "
      "barriers (team_filter.hpp)"},
+    {Stage::unseen_space, "unseen_space", "leader, followers",
+     "with blind sectors (scan_merge.hpp), what was seen is remembered as the robot moves and what was "
+     "not seen within visibility.memory counts as occupied within visibility.horizon: points for the "
+     "safety filter, a bound on the escape's free space (visibility_memory.hpp)"},
     {Stage::pocket_closing, "pocket_closing", "perception",
      "pockets with a mouth narrower than linking.pocket_width closed like Eq. (14) gaps "
      "(virtual_linking.hpp)"},

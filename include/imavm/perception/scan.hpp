@@ -26,6 +26,11 @@ struct ScanView {
   S angle_min = S(0);        ///< [rad]
   S angle_increment = S(0);  ///< [rad], > 0
   S range_max = S(5);        ///< [m], > 0
+  /// Which beams the robot's sensors cover this scan (1) and which lie in a blind sector (0), one
+  /// byte per beam; nullptr: every beam is covered (one LiDAR at the centre). A beam that is not
+  /// covered reads +inf unless a return fell in it; the unseen_space stage fills it from memory
+  /// (visibility_memory.hpp). Set by merge_scans() (scan_merge.hpp).
+  const unsigned char* covered = nullptr;
 
   /// True when the beams cover the full circle, so that beam count-1 neighbours beam 0.
   bool is_full_circle() const {
