@@ -37,6 +37,36 @@ void BM_LeaderStep(benchmark::State& st) {
 }
 BENCHMARK(BM_LeaderStep);
 
+// The same scene with the rear quarter blind (one 270 deg scanner at the front, merged): the
+// unseen_space stage remembers and reads out what the scan does not cover. Against BM_LeaderStep,
+// its cost.
+void BM_LeaderStepBlindRear(benchmark::State& st) {
+  static const std::vector<unsigned char> covered = [] {
+    std::vector<unsigned char> c(trap_scan().ranges.size());
+    for (std::size_t b = 0; b < c.size(); ++b)
+      c[b] = std::abs(trap_scan().view().angle(b)) <= 0.75 * kPi ? 1 : 0;
+    return c;
+  }();
+  static const Scan blind = [] {
+    Scan s = trap_scan();
+    for (std::size_t b = 0; b < s.ranges.size(); ++b)
+      if (!covered[b]) s.ranges[b] = std::numeric_limits<double>::infinity();
+    return s;
+  }();
+  LeaderController<double> leader;
+  LeaderInput<double> in;
+  in.scan = blind.view();
+  in.scan.covered = covered.data();
+  in.pose = pose(0.2, 0.1);
+  in.v_cmd_B = V2(0.5, 0.05);
+  in.v_W = V2(0.1, 0.0);
+  for (auto _ : st) {
+    auto out = leader.step(in);
+    benchmark::DoNotOptimize(out);
+  }
+}
+BENCHMARK(BM_LeaderStepBlindRear);
+
 // A dense map scan: the leader in a 2.4 m corridor of a floor map, 3 m short of its closed end,
 // with doors into rooms either side; every one of the 360 beams returns within the 5 m range.
 const Scan& map_scan() {

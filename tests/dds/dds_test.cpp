@@ -216,6 +216,22 @@ TEST(MasterSlave, ASiteMapRunsOverDds) {
       std::string::npos);
 }
 
+// The slave takes the scenario's sensors: two 270 deg scanners on opposite corners, merged, the
+// unseen_space stage on; the run over DDS keeps clear and resolves the layout in its scenario.yaml.
+TEST(MasterSlave, MountedScannersRunOverDds) {
+  const fs::path out = scratch("two270");
+  const std::vector<std::string> sets{"--set", "duration=6", "--set", "sensors.layout=two270"};
+  Process slave(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "dds", 31, sets), out / "slave.log");
+  Process master(cmd(IMAVM_MASTER_EXE, kUTrap, out / "master", 31, sets), out / "master.log");
+  ASSERT_TRUE(slave.started() && master.started());
+  ASSERT_EQ(master.wait(40), 0) << master.output();
+  ASSERT_EQ(slave.wait(10), 0) << slave.output();
+  const std::string s = slurp(out / "dds/u_trap/summary.json");
+  EXPECT_EQ(json_number(s, "collisions"), 0) << s;
+  EXPECT_GT(json_number(s, "mean_speed_mps"), 0.1) << s;  // it drove
+  EXPECT_NE(slurp(out / "dds/u_trap/scenario.yaml").find("layout: two270"), std::string::npos);
+}
+
 TEST(MasterSlave, UTrapOverDdsMatchesImavmSim) {
   const fs::path out = scratch("utrap");
   const imavm::sim::Scenario sc = imavm::sim::load_scenario(kUTrap, {}, kParams);
