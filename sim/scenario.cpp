@@ -262,12 +262,7 @@ void read_sensors(const Reader& r, const YAML::Node& se, Scenario& s) {
     const std::string p = "sensors.lidars[" + std::to_string(i) + "]";
     const YAML::Node e = list[i];
     r.map(e, p, {"pose", "fov", "beams", "range", "noise", "rate", "over_chassis"});
-    LidarSpec l;
-    l.beams = s.lidar_beams;
-    l.range = s.lidar_range;
-    l.noise = s.lidar_noise;
-    l.fov = s.lidar_fov;
-    l.rate = s.lidar_rate;
+    LidarSpec l = s.centre_lidar();
     if (const YAML::Node q = e["pose"]) {
       if (!q.IsSequence() || q.size() != 3)
         r.fail(q, p + ".pose", "expected [x, y, yaw] on the robot (body frame)");
@@ -650,12 +645,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
 
 std::vector<LidarSpec> lidar_rig(const Scenario& s, double hx, double hy) {
   if (!s.lidars.empty()) return s.lidars;
-  LidarSpec l;
-  l.beams = s.lidar_beams;
-  l.range = s.lidar_range;
-  l.noise = s.lidar_noise;
-  l.fov = s.lidar_fov;
-  l.rate = s.lidar_rate;
+  LidarSpec l = s.centre_lidar();
   if (s.sensor_layout == "lidar360") return {l};
   l.fov = 1.5 * pi<double>();
   l.beams = std::max(8, int(std::lround(0.75 * s.lidar_beams)));

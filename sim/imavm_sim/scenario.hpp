@@ -191,6 +191,16 @@ struct Scenario {
   /// a uniform draw in [0, 1) per read, each sample lost with probability `loss`. imavm_sim and the
   /// DDS pair build the same Channel from these, with the same seeds, so a scenario's channel is one
   /// random stream per direction wherever it runs.
+  /// sensors.lidar as a LiDAR at the centre, facing forward (what each of sensors.lidars starts from).
+  LidarSpec centre_lidar() const {
+    LidarSpec l;
+    l.beams = lidar_beams;
+    l.range = lidar_range;
+    l.noise = lidar_noise;
+    l.fov = lidar_fov;
+    l.rate = lidar_rate;
+    return l;
+  }
   ChannelParams<double> forward_channel() const { return channel(forward_delay); }
   ChannelParams<double> backward_channel() const { return channel(backward_delay); }
   std::uint64_t forward_channel_seed() const { return mix_seed(seed, 0xF0D1u); }
