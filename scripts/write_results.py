@@ -37,6 +37,10 @@ EXPERIMENTS = [
     ("office", "Site map: an office floor (not in the paper)",
      "No claim: a ROS map_server map (config/maps/office.yaml) as the world. The operator steers down "
      "a 2.4 m corridor past ten doors for a goal 2.4 m short of its closed end."),
+    ("two_scanners", "Real sensors: the comprehensive course with two corner scanners (not in the paper)",
+     "No claim: the paper's robots see all round from their centre. Here each robot has two 270 deg "
+     "scanners on opposite corners (config/scenarios/two_scanners.yaml, sensors.lidars), merged into one "
+     "centre scan, with what they do not see treated as occupied (the unseen_space stage)."),
     ("warehouse", "Site map: a warehouse (not in the paper)",
      "No claim: a map_server map (config/maps/warehouse.yaml) as the world. The operator steers for a "
      "goal in the next aisle over; the way is along an aisle, through the cut in the racks and on."),

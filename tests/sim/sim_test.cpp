@@ -491,6 +491,18 @@ TEST(Scenario, ComprehensiveCourseImavmCompletesApfStalls) {
 // and restore their formation: every follower ends within 0.25 m of its slot or, released from
 // single file past the last pillar shortly before the goal, is closing in on it over the whole last
 // second (its error falling at every step).
+// Real sensors on the comprehensive course: two 270 deg scanners at bumper height on opposite
+// corners of every robot, merged, with the unseen_space stage. The formation completes the course
+// without a contact, and the robots' scans are the merged ones (the resolved scenario lists the two).
+TEST(Scenario, TwoCornerScannersCompleteTheComprehensiveCourse) {
+  const fs::path out = scratch("two_scanners");
+  const RunSummary s = run("two_scanners.yaml", {}, out);
+  EXPECT_TRUE(s.success);
+  EXPECT_EQ(s.collisions, 0);
+  const std::string resolved = slurp(out / "two_scanners/scenario.yaml");
+  EXPECT_NE(resolved.find("pose: [-0.25, -0.2, -2.3562]"), std::string::npos) << resolved;
+}
+
 TEST(Scenario, FourRobotsKeepTheirFormation) {
   const fs::path out = scratch("four");
   const RunSummary s = run("four_robots.yaml", {}, out);
