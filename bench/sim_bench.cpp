@@ -147,5 +147,19 @@ int main(int argc, char** argv) {
     std::printf("%5ld x %-5ld %8zu %11.1fx %9.2fx\n", side, side, sc_m.obstacles.size(), rtf,
                 rtf / empty_rtf);
   }
+
+  // sensor layouts: the corridor scenario with each robot's LiDARs as sensors.layout gives them
+  // (two scans cast and merged, the unseen_space stage's memory for the blind sectors)
+  std::printf("\nsensor layouts (corridor scenario, 3 robots, 60 s, no files):\n");
+  std::printf("%10s %12s %12s\n", "layout", "real-time", "vs lidar360");
+  double centre_rtf = 0;
+  for (const char* layout : {"lidar360", "front270", "two270"}) {
+    const Scenario sc_l =
+        load_scenario(src + "/config/scenarios/corridor.yaml", {std::string("sensors.layout=") + layout},
+                      src + "/config/params/default.yaml");
+    const double rtf = real_time_factor(sc_l);
+    if (centre_rtf == 0) centre_rtf = rtf;
+    std::printf("%10s %11.1fx %11.2fx\n", layout, rtf, rtf / centre_rtf);
+  }
   return 0;
 }

@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # The campaign figures of docs/results.md: installs what it needs, builds imavm_campaign, runs the
-# standard campaign (config/campaigns/standard.yaml) and the sites campaign (config/campaigns/
-# sites.yaml, worlds on the shipped site maps), every registered controller, all CPUs, on the
-# held-out seeds (2 x 10^6 and up: no parameter was chosen on them and no failure was looked at on
-# them to choose a change) and writes their sections of docs/results.md. About 20 minutes on 2 cores.
+# standard campaign (config/campaigns/standard.yaml), the sites campaign (config/campaigns/
+# sites.yaml, worlds on the shipped site maps), every registered controller, and the standard
+# campaign's worlds with other sensors (standard_front270, standard_two270: every base and
+# imavm-unseen_space), all CPUs, on the held-out seeds (2 x 10^6 and up: no parameter was chosen on
+# them and no failure was looked at on them to choose a change) and writes their sections of
+# docs/results.md. About 80 minutes on 2 cores (20 without the sensor campaigns: SENSORS=0).
 #
 #   scripts/campaign.sh [OUT_DIR] [imavm_campaign options...]     (default: out/campaign_held_out;
-#                                                                  the sites campaign: OUT_DIR_sites)
+#                                                                  the others: OUT_DIR_NAME)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-out/campaign_held_out}"
@@ -15,11 +17,17 @@ scripts/bootstrap.sh core sim apps plots
 cmake --preset release >/dev/null
 cmake --build --preset release --target imavm_campaign
 worst=0
-for c in standard sites; do
+campaigns=(standard sites)
+[ "${SENSORS:-1}" = 0 ] || campaigns+=(standard_front270 standard_two270)
+for c in "${campaigns[@]}"; do
   dir=$out
   [ "$c" = standard ] || dir=${out}_$c
+  extra=()
+  case "$c" in
+    standard_*) extra=(--controllers imavm,paper,modulation,apf,cbf,imavm-unseen_space --worst 6) ;;
+  esac
   set +e
-  build/release/apps/imavm_campaign "config/campaigns/$c.yaml" --seed 2000000 --out "$dir" "$@"
+  build/release/apps/imavm_campaign "config/campaigns/$c.yaml" --seed 2000000 --out "$dir" "${extra[@]}" "$@"
   code=$?
   set -e
   # runs that did not complete are rows of the report too (exit 100 + n); anything else stops here
