@@ -129,7 +129,8 @@ TEST(VisibilityMemory, AWallSeenIsRememberedInTheBlindSector) {
   const auto rear = sector(kPi, 0.25 * kPi);
   for (int k = 0; k <= 60; ++k) {  // turn on the spot from facing the wall to facing away, pi in 3 s
     const Pose2<double> q = pose(0, 0, kPi * k / 60.0);
-    const ScanView<double> out = mem.update(blind_scan(w, q, rear).view(), q, kDt, kHx, kHy, 0.1);
+    const BlindScan scan = blind_scan(w, q, rear);  // outlives `out`, which points into it
+    const ScanView<double> out = mem.update(scan.view(), q, kDt, kHx, kHy, 0.1);
     if (k < 60) continue;
     std::size_t checked = 0;
     for (std::size_t b = 0; b < out.count; ++b) {
