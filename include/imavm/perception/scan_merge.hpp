@@ -72,14 +72,6 @@ struct ScanMergeParams {
   S fill_jump = S(0.3);  ///< Largest range difference across a filled run [m], >= 0.
 };
 
-/// True when the mounts are one full-circle LiDAR at the centre facing forward: its scan is the
-/// centre scan already and needs no merge.
-template <typename S>
-bool is_centre_lidar(const std::vector<LidarMount<S>>& m) {
-  return m.size() == 1 && m[0].x == S(0) && m[0].y == S(0) && m[0].yaw == S(0) &&
-         std::abs(m[0].fov - S(2) * pi<S>()) < S(1e-9);
-}
-
 template <typename S = double>
 class ScanMerger {
  public:
