@@ -2,10 +2,13 @@
 
 #include <urdf_parser/urdf_parser.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/scenario.hpp"
@@ -87,6 +90,36 @@ RobotModel load_robot_model(const std::string& path) {
   r.params.wheel_radius = radius;
   r.params.max_wheel_torque = effort;
   r.params.max_wheel_speed = velocity;
+  // the links fixed to base_link: each one's pose, composed along its chain of fixed joints
+  std::vector<urdf::LinkSharedPtr> links;
+  m->getLinks(links);
+  for (const urdf::LinkSharedPtr& link : links) {
+    const std::string& name = link->name;
+    if (name == "base_link") continue;
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    bool fixed = true;
+    for (urdf::LinkConstSharedPtr l = link; l && l->name != "base_link"; l = l->getParent()) {
+      const urdf::JointConstSharedPtr j = l->parent_joint;
+      if (!j || j->type != urdf::Joint::FIXED) {
+        fixed = false;
+        break;
+      }
+      const urdf::Pose& o = j->parent_to_joint_origin_transform;
+      const Eigen::Quaterniond qj(o.rotation.w, o.rotation.x, o.rotation.y, o.rotation.z);
+      t = qj * t + Eigen::Vector3d(o.position.x, o.position.y, o.position.z);  // child in parent
+      q = qj * q;
+    }
+    if (!fixed) continue;
+    const Eigen::Vector3d x_axis = q * Eigen::Vector3d::UnitX(), z_axis = q * Eigen::Vector3d::UnitZ();
+    RobotModel::Mount mt;
+    mt.x = t.x();
+    mt.y = t.y();
+    mt.z = t.z();
+    mt.yaw = std::atan2(x_axis.y(), x_axis.x());
+    mt.upright = z_axis.z() >= std::cos(1e-3);
+    r.fixed_links[name] = mt;
+  }
   try {
     r.params.validate();
   } catch (const Error& e) {

@@ -243,7 +243,7 @@ void tidy_numbers(YAML::Node n) {
 
 /// sensors.layout, sensors.lidars and sensors.merged_beams (after sensors.lidar, whose values each
 /// listed LiDAR starts from).
-void read_sensors(const Reader& r, const YAML::Node& se, Scenario& s) {
+void read_sensors(const Reader& r, const YAML::Node& se, Scenario& s, const RobotModel& model) {
   if (se["layout"] && se["lidars"])
     r.fail(se["lidars"], "sensors.lidars", "give either sensors.layout or sensors.lidars, not both");
   if (const YAML::Node l = se["layout"]) {
@@ -255,14 +255,35 @@ void read_sensors(const Reader& r, const YAML::Node& se, Scenario& s) {
   if (!list) return;
   if (!list.IsSequence() || list.size() == 0 || list.size() > 8)
     r.fail(list, "sensors.lidars",
-           "expected a list of 1 to 8 LiDARs ({pose: [x, y, yaw], fov, beams, range, noise, rate, "
-           "over_chassis})");
+           "expected a list of 1 to 8 LiDARs ({pose: [x, y, yaw] or link: NAME, fov, beams, range, noise, "
+           "rate, over_chassis})");
   s.sensor_layout = "custom";
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string p = "sensors.lidars[" + std::to_string(i) + "]";
     const YAML::Node e = list[i];
-    r.map(e, p, {"pose", "fov", "beams", "range", "noise", "rate", "over_chassis"});
+    r.map(e, p, {"pose", "link", "fov", "beams", "range", "noise", "rate", "over_chassis"});
     LidarSpec l = s.centre_lidar();
+    if (e["pose"] && e["link"]) r.fail(e["link"], p + ".link", "give either pose or link, not both");
+    if (const YAML::Node k = e["link"]) {  // the pose of a link fixed to base_link in the URDF
+      const std::string name = r.text(k, p + ".link");
+      const auto it = model.fixed_links.find(name);
+      if (it == model.fixed_links.end()) {
+        std::string names;
+        for (const auto& [n, m] : model.fixed_links) names += (names.empty() ? "" : ", ") + n;
+        r.fail(k, p + ".link",
+               "'" + name + "' is not a link fixed to base_link in " + s.robot +
+                   " (allowed: " + (names.empty() ? std::string("none there") : names) + ")");
+      }
+      const RobotModel::Mount& m = it->second;
+      if (!m.upright)
+        r.fail(k, p + ".link", "link '" + name + "' is tilted: a planar LiDAR's z axis must point up");
+      if (std::abs(m.x) > 2 || std::abs(m.y) > 2)
+        r.fail(k, p + ".link", "link '" + name + "' lies more than 2 m from the centre (allowed: [-2, 2] m)");
+      l.x = m.x;
+      l.y = m.y;
+      l.yaw = m.yaw;
+      l.over_chassis = m.z > 0.5 * model.height;  // above the collision box: over the chassis
+    }
     if (const YAML::Node q = e["pose"]) {
       if (!q.IsSequence() || q.size() != 3)
         r.fail(q, p + ".pose", "expected [x, y, yaw] on the robot (body frame)");
@@ -618,7 +639,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     read_block(r, se, "sensors.odometry", s, kOdometry);
     read_block(r, se, "sensors.lidar", s, kLidar);
     s.lidar_fov = std::min(s.lidar_fov, 2 * pi<double>());
-    read_sensors(r, se, s);
+    read_sensors(r, se, s, *model);
   }
   if (const YAML::Node p = root["params"]) {
     if (!p.IsNull()) {

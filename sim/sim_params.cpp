@@ -211,6 +211,16 @@ std::string default_params_yaml() {
   return o.str();
 }
 
+/// A Markdown table cell: a '|' of the text ("true | false") escaped so it does not split the cell.
+static std::string cell(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '|') out += '\\';
+    out += c;
+  }
+  return out;
+}
+
 std::string params_markdown() {
   const SimParams s;
   std::ostringstream o;
@@ -224,8 +234,8 @@ std::string params_markdown() {
     o << "\n## `" << g.name << "`: " << g.doc << "\n\n";
     o << "| key | default | unit | allowed | stage | meaning |\n|---|---|---|---|---|---|\n";
     for (const Row& r : g.rows)
-      o << "| `" << g.name << '.' << r.key << "` | " << r.value << " | " << r.unit << " | " << r.allowed
-        << " | " << r.stage << " | " << r.doc << " |\n";
+      o << "| `" << g.name << '.' << r.key << "` | " << r.value << " | " << r.unit << " | " << cell(r.allowed)
+        << " | " << r.stage << " | " << cell(r.doc) << " |\n";
   }
   // the scenario's own blocks of plain values (ScenarioBlocks), declared the same way
   o << "\n# Scenario blocks\n\n"
@@ -239,8 +249,8 @@ std::string params_markdown() {
     o << "\n## `" << name << "`: " << doc
       << "\n\n| key | default | unit | allowed | meaning |\n|---|---|---|---|---|\n";
     for (const Row& r : rows)
-      o << "| `" << name << '.' << r.key << "` | " << r.value << " | " << r.unit << " | " << r.allowed
-        << " | " << r.doc << " |\n";
+      o << "| `" << name << '.' << r.key << "` | " << r.value << " | " << r.unit << " | " << cell(r.allowed)
+        << " | " << cell(r.doc) << " |\n";
   };
   block("channel", "the two directions of the channel of Eq. (12), T(t) = T0 + A sin(2 pi t / P) + jitter u",
         [&](RowCollector& v) { ScenarioBlocks::channel(sc, v); });

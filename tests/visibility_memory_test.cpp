@@ -224,3 +224,101 @@ TEST(VisibilityMemory, TheFilteredVelocityNeverEntersUnseenSpaceWithinTheStoppin
   EXPECT_GT(moving, 2000);
   EXPECT_GT(samples, 100000);
 }
+
+// Turn first, then back up: over random coverage masks (one to three blind sectors of random width)
+// and random blind targets, turn_to_see() turns the robot so that the target direction lands on a
+// beam with look_margin covered beams on either side, by the least turn that does so; a covered
+// target asks for no turn.
+TEST(VisibilityMemory, TurnToSeeBringsTheTargetIntoViewByTheLeastTurn) {
+  std::mt19937 rng(71);
+  constexpr std::size_t n = 360;
+  const double inc = 2 * kPi / double(n);
+  int turns = 0;
+  for (int trial = 0; trial < 5000; ++trial) {
+    std::vector<unsigned char> cov(n, 1);
+    const int sectors = 1 + int(rng() % 3);
+    for (int k = 0; k < sectors; ++k) {
+      const long c = long(rng() % n), half = 5 + long(rng() % 60);
+      for (long j = -half; j <= half; ++j) cov[std::size_t(((c + j) % long(n) + long(n)) % long(n))] = 0;
+    }
+    const long m = long(rng() % 25);
+    const double yaw = std::uniform_real_distribution<double>(-kPi, kPi)(rng);
+    std::size_t t = rng() % n;  // one trial in ten any beam, else a blind one
+    if (trial % 10 != 0)
+      while (cov[t]) t = (t + 1) % n;
+    const double look = turn_to_see(cov.data(), n, t, m, yaw, inc);
+    auto inside = [&](long k) {
+      for (long j = -m; j <= m; ++j)
+        if (!cov[std::size_t(((k + j) % long(n) + long(n)) % long(n))]) return false;
+      return true;
+    };
+    if (cov[t]) {
+      EXPECT_TRUE(std::isnan(look)) << trial;
+      continue;
+    }
+    long best = -1;  // the least |offset| at which the target would be inside a covered run
+    for (long off = 0; off <= long(n) / 2 && best < 0; ++off)
+      if (inside(long(t) + off) || inside(long(t) - off)) best = off;
+    if (best < 0) {
+      EXPECT_TRUE(std::isnan(look)) << trial;
+      continue;
+    }
+    ASSERT_TRUE(std::isfinite(look)) << trial;
+    ++turns;
+    const double turn = wrap_angle(look - yaw);
+    EXPECT_NEAR(std::abs(turn), double(best) * inc, 1e-9) << trial;
+    // after the turn the target's body bearing is that of a beam inside a covered run
+    const long k = long(t) - std::lround(turn / inc);
+    EXPECT_TRUE(inside(k)) << trial;
+  }
+  EXPECT_GT(turns, 4000);
+}
+
+// Turning in place is clear only when nothing lies within the margin of the circle the footprint's
+// corners sweep: over random point sets, a "clear" answer means no point is within the margin of the
+// footprint at any of 720 yaws, and a "not clear" one that some point is within the circle grown by
+// the margin (so the answer is the circle's, exactly).
+TEST(VisibilityMemory, TurnClearMeansNoPointMeetsTheSweptFootprint) {
+  std::mt19937 rng(72);
+  std::uniform_real_distribution<double> u(-0.6, 0.6);
+  const double radius = std::hypot(kHx, kHy), margin = 0.05;
+  int clear = 0, blocked = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    PointBuffer<double> pts(8);
+    {
+      PointBuffer<double>::Appender out(pts);
+      const int k = 1 + int(rng() % 8);
+      for (int i = 0; i < k; ++i) {
+        const V2 p(u(rng), u(rng));
+        out.push(p, p.norm());
+      }
+    }
+    const V2 x(0.0, 0.0);
+    const bool ok = turn_clear(pts, static_cast<const Pose2<double>*>(nullptr), 0, x, radius, margin);
+    double nearest = 1e9;
+    for (std::size_t i = 0; i < pts.size(); ++i) nearest = std::min(nearest, pts[i].norm());
+    if (ok) {
+      ++clear;
+      for (int a = 0; a < 720; ++a) {
+        const double th = a * kPi / 360, c = std::cos(th), s = std::sin(th);
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+          const V2 b(c * pts[i].x() + s * pts[i].y(), -s * pts[i].x() + c * pts[i].y());
+          const double dx = std::max(std::abs(b.x()) - kHx, 0.0), dy = std::max(std::abs(b.y()) - kHy, 0.0);
+          ASSERT_GE(std::hypot(dx, dy), margin - 1e-9) << trial;
+        }
+      }
+    } else {
+      ++blocked;
+      EXPECT_LT(nearest, radius + margin) << trial;
+    }
+  }
+  EXPECT_GT(clear, 300);
+  EXPECT_GT(blocked, 300);
+  // another robot as near as two footprint radii blocks the turn; one further away does not
+  PointBuffer<double> none(1);
+  Pose2<double> other;
+  other.p_W = V2(2 * radius + margin - 1e-3, 0.0);
+  EXPECT_FALSE(turn_clear(none, &other, 1, V2(0.0, 0.0), radius, margin));
+  other.p_W = V2(2 * radius + margin + 1e-3, 0.0);
+  EXPECT_TRUE(turn_clear(none, &other, 1, V2(0.0, 0.0), radius, margin));
+}

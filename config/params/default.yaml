@@ -218,6 +218,10 @@ visibility:
   horizon: 1  # m, [0.05, 10]
   # (unseen_space) half side of the remembered window around the robot
   extent: 6  # m, [1, 60]; extent >= horizon + 1 m
+  # (unseen_space) in ESCAPE the leader turns until its retreat lies this far inside a covered sector
+  look_margin: 0.35  # rad, [0, 1.5]
+  # (unseen_space) in ESCAPE the leader turns to see unseen space its retreat would enter
+  look: true  # true | false
 
 # every robot's shared block
 leader:

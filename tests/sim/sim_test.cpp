@@ -990,6 +990,118 @@ TEST(Scenario, ABlindRobotDoesNotBackIntoWhatItHasNotSeen) {
   EXPECT_GE(hit_without, 20) << "without the stage the robot should back into what it cannot see";
 }
 
+// Turn first, then back up (the unseen_space stage's escape), in closed loop: a robot whose one
+// 270 deg scanner (at its centre, the rear quarter blind) starts at the closed end of a pocket
+// facing into it, its goal behind it, so that its way out lies in space it has never seen. Over
+// pockets 1.4-2.0 m wide and start yaws of -0.3-0.3 rad it turns until the way out is seen, backs
+// out and reaches the goal without a contact; without the turn (visibility.look false) the unseen
+// space holds it in the pocket every time.
+TEST(Scenario, ABlindRobotTurnsToSeeBeforeItBacksUp) {
+  const fs::path dir = scratch("turn_first");
+  int out_with = 0, out_without = 0, runs = 0;
+  for (double half : {0.7, 0.8, 1.0}) {
+    for (double yaw : {-0.3, 0.0, 0.3}) {
+      for (const char* look : {"true", "false"}) {
+        std::ostringstream y;
+        y << "name: pocket\nduration: 60\nformation: {leader: {pose: [5.3, 0.0, " << yaw
+          << "]}, followers: []}\nworld: {obstacles: [{type: wall, points: [[3.0, " << half << "], [6.0, "
+          << half << "], [6.0, " << -half << "], [3.0, " << -half << "]], thickness: 0.15}]}\n"
+          << "operator: {type: goal, goal: [0.0, 0.0], speed: 0.5}\ngoal: {position: [0.0, 0.0], radius: "
+             "0.5}\n"
+          << "sensors: {lidars: [{pose: [0, 0, 0], fov: 4.712, beams: 270, over_chassis: true}]}\n"
+          << "params: {visibility: {look: " << look << "}}\n";
+        const fs::path f = dir / "s.yaml";
+        std::ofstream(f) << y.str();
+        RunOptions opt;
+        opt.write = false;
+        const RunSummary s = run_scenario(load_scenario(f.string(), {}, kParams), opt);
+        EXPECT_EQ(s.contacts_leader_obstacle, 0)
+            << "half width " << half << ", yaw " << yaw << ", look " << look;
+        if (std::string(look) == "true") {
+          EXPECT_TRUE(s.success) << "half width " << half << ", yaw " << yaw;
+          out_with += s.success;
+        } else {
+          out_without += s.success;
+        }
+        ++runs;
+      }
+    }
+  }
+  EXPECT_EQ(runs, 18);
+  EXPECT_EQ(out_with, 9);
+  EXPECT_EQ(out_without, 0) << "without the turn the robot should not back into what it has not seen";
+}
+
+// The URDF's links fixed to base_link supply LiDAR poses (sensors.lidars[].link): the shipped
+// robot's laser_* links give the front270 and two270 layouts' mounts (over the chassis when above
+// its collision box); fixed joints compose along a chain; a tilted link, a link on a moving joint
+// and an unknown name are bad input naming the key and the links there are.
+TEST(Scenario, LidarsMountOnTheUrdfsFixedLinks) {
+  const fs::path dir = scratch("urdf_links");
+  const fs::path f = dir / "s.yaml";
+  auto load = [&](const std::string& sensors, const std::string& robot = "") {
+    std::ofstream(f) << "name: s\nduration: 1\n"
+                     << (robot.empty() ? "" : "robot: " + robot + "\n") << "sensors:\n"
+                     << sensors;
+    return load_scenario(f.string(), {}, kParams);
+  };
+  const Scenario two = load("  lidars: [{link: laser_fl}, {link: laser_rr}]\n");
+  Scenario ref = two;
+  ref.lidars.clear();
+  ref.sensor_layout = "two270";
+  const auto rig = lidar_rig(ref, 0.25, 0.20);
+  ASSERT_EQ(two.lidars.size(), 2u);
+  ASSERT_EQ(rig.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_NEAR(two.lidars[i].x, rig[i].x, 1e-12) << i;
+    EXPECT_NEAR(two.lidars[i].y, rig[i].y, 1e-12) << i;
+    EXPECT_NEAR(two.lidars[i].yaw, rig[i].yaw, 1e-9) << i;
+    EXPECT_FALSE(two.lidars[i].over_chassis) << i;
+  }
+  const Scenario front = load("  lidars: [{link: laser_front, fov: 4.712, beams: 270}]\n");
+  ASSERT_EQ(front.lidars.size(), 1u);
+  EXPECT_NEAR(front.lidars[0].x, 0.25, 1e-12);
+  EXPECT_NEAR(front.lidars[0].y, 0.0, 1e-12);
+  EXPECT_TRUE(front.lidars[0].over_chassis);
+  EXPECT_EQ(front.lidars[0].beams, 270);
+  // a robot of its own: a mast yawed by 0.5 rad at (-0.1, 0.05), a scanner on it at 0.2 m along
+  // the mast's x, yawed by 0.3 more; and a tilted one
+  std::string urdf = slurp(kSource + "/urdf/mecanum.urdf");
+  urdf.replace(
+      urdf.rfind("</robot>"), 8,
+      "<link name=\"mast\"/><link name=\"scanner\"/><link name=\"tilted\"/>"
+      "<joint name=\"mast_joint\" type=\"fixed\"><parent link=\"base_link\"/><child link=\"mast\"/>"
+      "<origin xyz=\"-0.1 0.05 0.3\" rpy=\"0 0 0.5\"/></joint>"
+      "<joint name=\"scanner_joint\" type=\"fixed\"><parent link=\"mast\"/><child link=\"scanner\"/>"
+      "<origin xyz=\"0.2 0 0\" rpy=\"0 0 0.3\"/></joint>"
+      "<joint name=\"tilted_joint\" type=\"fixed\"><parent link=\"base_link\"/><child link=\"tilted\"/>"
+      "<origin xyz=\"0 0 0.2\" rpy=\"0.2 0 0\"/></joint></robot>");
+  const fs::path robot = dir / "robot.urdf";
+  std::ofstream(robot) << urdf;
+  const Scenario mast = load("  lidars: [{link: scanner}]\n", robot.string());
+  ASSERT_EQ(mast.lidars.size(), 1u);
+  EXPECT_NEAR(mast.lidars[0].x, -0.1 + 0.2 * std::cos(0.5), 1e-12);
+  EXPECT_NEAR(mast.lidars[0].y, 0.05 + 0.2 * std::sin(0.5), 1e-12);
+  EXPECT_NEAR(mast.lidars[0].yaw, 0.8, 1e-12);
+  EXPECT_TRUE(mast.lidars[0].over_chassis);
+  try {
+    load("  lidars: [{link: tilted}]\n", robot.string());
+    ADD_FAILURE() << "a tilted link was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("sensors.lidars[0].link: link 'tilted' is tilted"),
+              std::string::npos)
+        << e.what();
+  }
+  try {
+    load("  lidars: [{link: nowhere}]\n", robot.string());
+    ADD_FAILURE() << "an unknown link was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("(allowed: laser_fl, laser_front, laser_rr, mast, scanner, tilted)"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Scenario, DeterministicOutputs) {
   const fs::path out = scratch("determinism");
   run("corridor.yaml", {"duration=12"}, out / "a");
@@ -1175,8 +1287,14 @@ const Bad kBad[] = {
     {"lidar_over_chassis_not_a_flag", "sensors:\n  lidars: [{over_chassis: maybe}]\n",
      "sensors.lidars[0].over_chassis: 'maybe' is not allowed (allowed: true | false)"},
     {"unknown_lidar_key", "sensors:\n  lidars: [{pose: [0, 0, 0], yaw: 1}]\n",
-     "sensors.lidars[0].yaw: unknown key 'yaw' (allowed: pose, fov, beams, range, noise, rate, "
+     "sensors.lidars[0].yaw: unknown key 'yaw' (allowed: pose, link, fov, beams, range, noise, rate, "
      "over_chassis)"},
+    {"lidar_unknown_link", "sensors:\n  lidars: [{link: laser_top}]\n",
+     "bad.yaml:2:19: sensors.lidars[0].link: 'laser_top' is not a link fixed to base_link in "},
+    {"lidar_on_a_wheel", "sensors:\n  lidars: [{link: wheel_fl}]\n",
+     "'wheel_fl' is not a link fixed to base_link in "},
+    {"lidar_pose_and_link", "sensors:\n  lidars: [{pose: [0, 0, 0], link: laser_fl}]\n",
+     "sensors.lidars[0].link: give either pose or link, not both"},
     {"complex_key", "? [a, b]\n: 1\n", "bad.yaml:1:3: a key must be a plain name, not a list"},
     {"duplicate_key", "duration: 10\nduration: 20\n",
      "bad.yaml:2:1: duplicate key 'duration' (first at line 1)"},

@@ -105,6 +105,8 @@ class FormationController {
     leader_tracker_.reset(p_.leader_heading);
     for (std::size_t i = 0; i < followers_.size(); ++i) followers_[i].reset(poses[1 + i]);
     braking_ = false;
+    looking_ = false;
+    look_yaw_ = p_.leader_heading;
   }
 
   /// One control step. While braking, the leader still runs (its indices and haptics stay live)
@@ -127,11 +129,15 @@ class FormationController {
     if (braking_)
       leader_tracker_.set_reference(Vec2<S>::Zero(), std::numeric_limits<S>::quiet_NaN());
     else
-      leader_tracker_.set_reference(lo_.v_L_W, p_.leader_heading);
+      leader_tracker_.set_reference(lo_.v_L_W, leader_yaw(li.pose.theta));
     if (lo_.escape_entered) reset_integral();  // Eq. (37)
     ls_.pose = li.pose;
     ls_.v_W = lo_.v_L_W;
     ls_.omega = in.velocities[0](2);
+    if (looking_) {  // the leader turns alone: the formation keeps its heading (Eqs. (16)-(17))
+      ls_.pose.theta = p_.leader_heading;
+      ls_.omega = S(0);
+    }
     ls_.sigma = lo_.sigma;
     // “The followers keep the side the leader last took”: the side the leader last took, also once its
     // obstacle is out of its range (the rear rows of a large formation reach the obstacle after the leader
@@ -194,6 +200,22 @@ class FormationController {
   const FormationControllerParams<S>& params() const { return p_; }
 
  private:
+  /// The yaw the leader's torque loop holds: the formation's heading, except that in ESCAPE the leader
+  /// turns to see where it would retreat (LeaderOutput::look_yaw_W, the unseen_space stage: “turn
+  /// first, then back up”), and turns back once in ASSIST. It turns only while the turn is clear
+  /// (LeaderOutput::turn_clear), else it holds the yaw it has.
+  S leader_yaw(S theta) {
+    if (std::isfinite(lo_.look_yaw_W)) {
+      look_yaw_ = lo_.look_yaw_W;
+      looking_ = true;
+    } else if (looking_ && lo_.mode == Mode::assist) {
+      look_yaw_ = p_.leader_heading;
+      if (std::abs(wrap_angle(theta - p_.leader_heading)) < S(0.02)) looking_ = false;
+    }
+    if (!looking_) return p_.leader_heading;
+    return lo_.turn_clear ? look_yaw_ : theta;
+  }
+
   /// Every robot's velocity reference to rest, heading held.
   void stop() {
     leader_tracker_.set_reference(Vec2<S>::Zero(), std::numeric_limits<S>::quiet_NaN());
@@ -213,6 +235,8 @@ class FormationController {
   VelocityTracker<S> leader_tracker_;
   std::vector<FollowerController<S>> followers_;
   bool trail_;
+  bool looking_ = false;  ///< the leader has turned away from the formation's heading (leader_yaw())
+  S look_yaw_ = S(0);
   std::vector<Pose2<S>> neighbours_;
   std::vector<FollowerOutput<S>> follower_out_;
   LeaderOutput<S> lo_{};

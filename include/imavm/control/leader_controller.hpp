@@ -17,7 +17,10 @@
 /// step() does not allocate and does not throw; an unusable input yields v_L = 0, zero force and
 /// a negative status.
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
+#include <limits>
 #include <vector>
 
 #include "imavm/control/shared_control_params.hpp"
@@ -87,6 +90,13 @@ struct LeaderOutput {
   ModulationFrame<S> modulation{};
   HapticOutput<S> haptic{};
   SafetyOutput<S> safety{};  ///< The safety filter's last result (v_L_W is its output).
+  /// [unseen_space] Turn first, then back up: in ESCAPE, when the retreat of Eqs. (33)-(36) over
+  /// the scan with unseen space taken as free would lead into unseen space, the yaw at which that
+  /// direction is seen (turn_to_see()); NaN: no turn asked (FormationController turns the leader).
+  S look_yaw_W = std::numeric_limits<S>::quiet_NaN();
+  /// [unseen_space] Nothing seen lies within d_safe / 2 of the circle the footprint sweeps turning in
+  /// place, nothing unseen inside it, and no other robot within twice its radius (turn_clear()).
+  bool turn_clear = true;
 };
 
 template <typename S = double>
@@ -99,6 +109,9 @@ class LeaderController {
         visibility_(p.visibility, p.max_beams, p.max_points, p.strategy.has(Stage::unseen_space)),
         flux_work_(p.max_beams),
         free_ranges_(p.max_beams),
+        look_(p.strategy.has(Stage::unseen_space) && p.visibility.look),
+        look_ranges_(look_ ? p.max_beams : 0),
+        look_work_(look_ ? p.max_beams : 0),
         chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
         stagnation_(p.deadlock, p.dt),
         progress_(p.deadlock, p.dt),
@@ -150,6 +163,7 @@ class LeaderController {
     o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);  // (13), (15)
     const ScanView<S> free_scan = escape_heading(scan, in.pose, o);  // (33)-(36)
     deadlock(in, scan, free_scan, o);  // (23)-(31) [progress], (32) and the exit rule [boundary_follow]
+    look(scan, in, o);                 // [unseen_space] turn first, then back up
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
     const Vec2<S> v_mod = shape(v_in, o);  // (19)-(22) [early_intent]
     // in ESCAPE, what the operator's command would have become
@@ -187,6 +201,8 @@ class LeaderController {
     const LinkScratch<S>& links = perception_.links();
     cut_at_links(scan, perception_.directions(), pose, links.link_from.data(), links.link_to.data(),
                  links.links, free_ranges_.data());
+    if (look_ && scan.count <= look_ranges_.size())
+      std::copy(free_ranges_.begin(), free_ranges_.begin() + long(scan.count), look_ranges_.begin());
     visibility_.cut_free(free_ranges_.data(), scan.count);  // [unseen_space] not seen is not free
     ScanView<S> free_scan = scan;
     free_scan.ranges = free_ranges_.data();
@@ -194,6 +210,30 @@ class LeaderController {
     o.theta_esc = flux.theta_esc_W;
     o.v_esc_W = escape_velocity(p_.escape, flux.u_esc_W);
     return free_scan;
+  }
+
+  /// [unseen_space] Turn first, then back up (docs/equations.md, “Unknown is not free”). A robot with a
+  /// blind sector cannot back into it (the unseen cells bind the safety filter and cut the free flux), so
+  /// in ESCAPE the heading of Eqs. (33)-(35) is also taken over the scan with unseen space counted as free;
+  /// when it points into unseen space, the leader asks to turn until it is seen (look_yaw_W), and the
+  /// retreat follows once the memory has it. turn_clear says whether the turn in place is safe.
+  void look(const ScanView<S>& scan, const LeaderInput<S>& in, LeaderOutput<S>& o) {
+    if (!look_ || scan.covered == nullptr || scan.count > look_ranges_.size() || !scan.is_full_circle())
+      return;
+    const S hx = p_.safety.half_length, hy = p_.safety.half_width;
+    const S radius = std::sqrt(hx * hx + hy * hy);
+    o.turn_clear = turn_clear(perception_.augmented(), in.robots, in.robot_count, in.pose.p_W, radius,
+                              S(0.5) * p_.safety.d_safe) &&
+                   turn_clear(visibility_.unknown_points(), static_cast<const Pose2<S>*>(nullptr), 0,
+                              in.pose.p_W, radius, S(0));
+    if (o.mode != Mode::escape || visibility_.unknown_points().empty()) return;
+    ScanView<S> uncut = scan;
+    uncut.ranges = look_ranges_.data();
+    const FluxHeading<S> f = max_flux_heading(uncut, p_.escape, in.pose.theta, look_work_.data());
+    if (!std::isfinite(visibility_.known()[f.k_max])) return;  // seen (or remembered) free: back up
+    o.look_yaw_W = turn_to_see(scan.covered, scan.count, f.k_max,
+                               long(std::lround(p_.visibility.look_margin / scan.angle_increment)),
+                               in.pose.theta, scan.angle_increment);
   }
 
   /// Eqs. (23)-(32): the indices (Omega over the scan, the way ahead over its free space) against the
@@ -341,7 +381,9 @@ class LeaderController {
   TeamFilter<S> team_;
   VisibilityMemory<S> visibility_;
   std::vector<S> flux_work_;
-  std::vector<S> free_ranges_;  ///< the scan's ranges cut at the virtual links (cut_at_links)
+  std::vector<S> free_ranges_;              ///< the scan's ranges cut at the virtual links (cut_at_links)
+  bool look_;                               ///< [unseen_space] turn first, then back up (look())
+  std::vector<S> look_ranges_, look_work_;  ///< free_ranges_ before the cut at unseen space, its flux
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   StagnationMonitor<S> stagnation_;

@@ -45,6 +45,10 @@ struct VisibilityParams {
   S memory = S(30.0);  ///< How long a seen cell is remembered [s], in [0, 3600].
   S horizon = S(1.0);  ///< Unseen cells within this distance of the footprint count as occupied [m].
   S extent = S(6.0);   ///< Half side of the remembered window around the robot [m], in [1, 60].
+  /// Turn first, then back up: in ESCAPE, a leader whose retreat would lead into unseen space turns
+  /// until that direction lies this far inside a covered sector [rad], in [0, 1.5]; see turn_to_see().
+  S look_margin = S(0.35);
+  bool look = true;  ///< Whether the leader turns to see where it would retreat (turn_to_see()).
 
   template <class Self, class V>
   static void fields(Self& s, V& v) {
@@ -57,6 +61,11 @@ struct VisibilityParams {
              "unseen cells within this distance of the footprint count as occupied", Stage::unseen_space);
     v.number("extent", s.extent, "m", closed(1, 60), "half side of the remembered window around the robot",
              Stage::unseen_space);
+    v.number("look_margin", s.look_margin, "rad", closed(0, 1.5),
+             "in ESCAPE the leader turns until its retreat lies this far inside a covered sector",
+             Stage::unseen_space);
+    v.flag("look", s.look, "in ESCAPE the leader turns to see unseen space its retreat would enter",
+           Stage::unseen_space);
     v.require(s.extent >= s.horizon + S(1), "extent", "extent >= horizon + 1 m");
   }
   void validate() const { validate_fields(*this, "VisibilityParams"); }
@@ -275,5 +284,45 @@ class VisibilityMemory {
   BeamDirections<S> directions_;
   S t_ = S(0);
 };
+
+/// Turn first, then back up (the unseen_space stage's escape): the yaw at which body direction
+/// `target` (beam index of a merged scan with per-beam coverage `covered`, 1 = covered) falls on the
+/// covered beam nearest to it that has `margin_beams` covered beams on either side, turning the
+/// robot (now at `yaw`) the least; NaN when the target is covered already or no such beam exists.
+/// The scan's beams span a full circle (a merged scan, ScanView::is_full_circle()).
+template <typename S>
+S turn_to_see(const unsigned char* covered, std::size_t count, std::size_t target, long margin_beams, S yaw,
+              S angle_increment) {
+  const long n = long(count);
+  if (covered == nullptr || target >= count || covered[target] || n == 0 || 2 * margin_beams + 1 > n)
+    return std::numeric_limits<S>::quiet_NaN();
+  auto is_covered = [&](long k) { return covered[std::size_t(((k % n) + n) % n)] != 0; };
+  // the run of covered beams around k, tested outwards from the target on both sides at once
+  auto inside = [&](long k) {
+    for (long j = -margin_beams; j <= margin_beams; ++j)
+      if (!is_covered(k + j)) return false;
+    return true;
+  };
+  for (long step = 1; step <= n / 2; ++step) {
+    for (const long k : {long(target) + step, long(target) - step})
+      if (inside(k)) return wrap_angle(yaw + S(long(target) - k) * angle_increment);
+  }
+  return std::numeric_limits<S>::quiet_NaN();
+}
+
+/// Whether the robot can turn in place: nothing in `pts` (obstacle points, seen or unseen, W) lies
+/// within `margin` of the circle of radius `radius` about `x` (what its corners sweep), and no other
+/// robot (`robots`, n of them, each within the same radius of its centre) within 2 radius + margin.
+template <typename S>
+bool turn_clear(const PointBuffer<S>& pts, const Pose2<S>* robots, std::size_t n, const Vec2<S>& x, S radius,
+                S margin) {
+  const S r2 = (radius + margin) * (radius + margin);
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if ((pts[i] - x).squaredNorm() < r2) return false;
+  const S rr = (S(2) * radius + margin) * (S(2) * radius + margin);
+  for (std::size_t i = 0; i < n; ++i)
+    if ((robots[i].p_W - x).squaredNorm() < rr) return false;
+  return true;
+}
 
 }  // namespace imavm
