@@ -106,7 +106,7 @@ int main(int argc, char** argv) {
                    "imavm_sim: error: %s: the run could write up to %.3g bytes (%.0f s x %.0f Hz rows of %zu "
                    "columns), more than --max-output %.3g; raise --max-output or shorten the run\n",
                    sc.file.c_str(), bytes, sc.duration, sc.control_rate,
-                   imavm::sim::signals_columns(1 + sc.follower_offsets.size()), max_output);
+                   imavm::sim::signals_columns(1 + sc.follower_offsets.size(), sc.movers.size()), max_output);
       return 2;
     }
   }

@@ -98,10 +98,28 @@ def draw_map(ax, map_yaml):
               extent=(x0, x0 + w * res, y0, y0 + h * res), zorder=0)
 
 
-def draw_obstacles(ax, scenario):
+def draw_obstacles(ax, scenario, signals=None):
+    """The map, the obstacles at rest (grey) and the moving ones: their track from signals.csv
+    (mover0_x, ...) as a dotted line and their shape hollow at their start."""
     if scenario.get("world", {}).get("map"):
         draw_map(ax, scenario["world"]["map"])
+    k = 0
     for o in scenario.get("world", {}).get("obstacles", []) or []:
+        if o.get("motion") is not None:
+            if signals is not None and ("mover%d_x" % k) in signals:
+                ax.plot(signals["mover%d_x" % k], signals["mover%d_y" % k], ":", color="tab:red", lw=1.0,
+                        label="moving obstacles" if k == 0 else None)
+            cx, cy = o["center"]
+            if o["type"] == "cylinder":
+                ax.add_patch(plt.Circle((cx, cy), o["radius"], fill=False, color="tab:red"))
+            else:
+                sx, sy = o["size"]
+                yaw = o.get("yaw", 0.0)
+                c, s_ = math.cos(yaw), math.sin(yaw)
+                pts = [(-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2), (-sx / 2, -sy / 2)]
+                ax.plot([cx + c * a - s_ * b for a, b in pts], [cy + s_ * a + c * b for a, b in pts], color="tab:red")
+            k += 1
+            continue
         t = o["type"]
         if t == "box":
             cx, cy = o["center"]
@@ -155,7 +173,7 @@ def plot_run(run):
     written = []
 
     fig, ax = plt.subplots(figsize=(9, 6))
-    draw_obstacles(ax, scenario)
+    draw_obstacles(ax, scenario, s)
     for r, col in zip(robots, colors):
         ax.plot(s[r + "_x"], s[r + "_y"], color=col, lw=1.4,
                 label=(r if not many or r == "leader" else ("followers f1-f%d" % (len(robots) - 1) if r == "f1" else None)))

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The README's main job: installs what it needs, builds, runs every experiment of the paper's
 # Section 5 (config/scenarios/: mapping, u_trap, u_trap_escape, corridor, comprehensive, four_robots)
-# the two site maps (office, warehouse: config/maps/) and the course with two corner scanners
-# (two_scanners) with imavm, with the paper as printed (--controller paper) and with the APF baseline, plots every run, renders snapshots of the comprehensive
+# the two site maps (office, warehouse: config/maps/), the course with two corner scanners
+# (two_scanners) and a hall with people and a cart moving (walkers) with imavm, with the paper as printed (--controller paper) and with the APF baseline, plots every run, renders snapshots of the comprehensive
 # run (top-down and 3-D; an MP4 too when ffmpeg is installed), and writes docs/results.md: the
 # paper's claims beside the measured figures, with the figures embedded.
 #
@@ -15,7 +15,7 @@ cmake --preset release >/dev/null
 cmake --build --preset release --target imavm_sim_app imavm_render_app
 sim=build/release/apps/imavm_sim
 render=build/release/apps/imavm_render
-experiments=(mapping u_trap u_trap_escape corridor comprehensive four_robots office warehouse two_scanners)
+experiments=(mapping u_trap u_trap_escape corridor comprehensive four_robots office warehouse two_scanners walkers)
 files=()
 for e in "${experiments[@]}"; do files+=("config/scenarios/$e.yaml"); done
 "$sim" "${files[@]}" --out "$out/imavm" --controller imavm

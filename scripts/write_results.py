@@ -41,6 +41,10 @@ EXPERIMENTS = [
      "No claim: the paper's robots see all round from their centre. Here each robot has two 270 deg "
      "scanners on opposite corners (config/scenarios/two_scanners.yaml, sensors.lidars), merged into one "
      "centre scan, with what they do not see treated as occupied (the unseen_space stage)."),
+    ("walkers", "Moving obstacles: people and a cart on the floor (not in the paper)",
+     "No claim: the paper's obstacles are at rest. Here two people walk across and along the formation's "
+     "way and a cart wanders near the goal (config/scenarios/walkers.yaml, world.obstacles[].motion); they "
+     "do not avoid the robots, and the controllers know them only from the scans, as obstacles at rest."),
     ("warehouse", "Site map: a warehouse (not in the paper)",
      "No claim: a map_server map (config/maps/warehouse.yaml) as the world. The operator steers for a "
      "goal in the next aisle over; the way is along an aisle, through the cut in the racks and on."),
@@ -61,6 +65,10 @@ def figures(summary, d):
     out = {}
     out["goal"] = "yes, %.1f s" % summary["time_to_goal_s"] if summary["success"] else "no (%.0f s)" % summary["sim_time_s"]
     out["collisions"] = "%d" % summary["collisions"]
+    if "mover0_x" in (d.dtype.names or ()):
+        out["contacts with moving obstacles (robot moving towards it)"] = "%d (%d)" % (
+            summary["contacts_moving_obstacle"], summary["contacts_moving_obstacle_at_fault"])
+        out["min clearance to moving obstacles"] = "%.3f m" % summary["min_clearance_moving_m"]
     out["min clearance"] = "%.3f m" % summary["min_clearance_m"]
     f_avoid = np.hypot(d["F_avoid_x"], d["F_avoid_y"])
     f_guide = np.hypot(d["F_guide_x"], d["F_guide_y"])

@@ -26,6 +26,7 @@ target_compile_definitions(imavm_scenario PRIVATE
 add_library(imavm_sim STATIC
   robot_model.cpp
   physics_world.cpp
+  movers.cpp
   clearance.cpp
   haptic_loop.cpp
   run_metrics.cpp

@@ -66,6 +66,8 @@ const RangeKey kRangeKeys[] = {
     {"loss", &FamilySpec::loss, 0, 0.99, ""},
     {"disturbance_force", &FamilySpec::disturbance_force, 0, 100, "N"},
     {"disturbance_torque", &FamilySpec::disturbance_torque, 0, 100, "N m"},
+    {"walkers", &FamilySpec::walkers, 0, 30, ""},
+    {"walker_speed", &FamilySpec::walker_speed, 0.05, 3, "m/s"},
 };
 const NumberKey kNumberKeys[] = {
     {"cylinder_fraction", &FamilySpec::cylinder_fraction, 0, 1, ""},
@@ -85,7 +87,7 @@ std::string allowed_family_keys(bool with_identity) {
   std::string s = with_identity ? "name, kind, count, " : "";
   for (const auto& k : kRangeKeys) s += std::string(k.key) + ", ";
   for (const auto& k : kNumberKeys) s += std::string(k.key) + ", ";
-  return s + "shapes, rotate, map, sensors";
+  return s + "shapes, rotate, map, sensors, walker_pattern";
 }
 
 std::string fmt(double v, const char* f = "%.4f") {
@@ -154,6 +156,8 @@ void read_family_keys(const Reader& r, const YAML::Node& n, const std::string& p
       f.rotate = s == "true";
     } else if (k == "sensors") {
       f.sensors = r.choice(v, p, {"lidar360", "front270", "two270"});
+    } else if (k == "walker_pattern") {
+      f.walker_pattern = r.choice(v, p, {"crossing", "head_on", "overtaking", "crowd"});
     } else {
       const auto rk = std::find_if(std::begin(kRangeKeys), std::end(kRangeKeys),
                                    [&](const RangeKey& x) { return k == x.key; });
@@ -402,7 +406,8 @@ std::vector<std::string> world_columns() {
           "disturbance_force",
           "operator",
           "operator_speed",
-          "duration"};
+          "duration",
+          "walkers"};
 }
 
 namespace {
@@ -563,6 +568,51 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
   const double duration = f.duration_factor * way / speed + f.duration_extra;
   const V2 goal_w = origin_w + rotation(phi) * goal;
 
+  // walkers, drawn last (a family without them draws nothing more: its worlds stay as they were)
+  std::vector<MovingObstacle> walkers;
+  if (f.walkers.hi > 0) {
+    const long n_w = draw.count(f.walkers);
+    for (long k = 0; k < n_w; ++k) {
+      MovingObstacle m;
+      m.shape.type = Obstacle::Type::cylinder;
+      m.shape.radius = 0.25;
+      Motion& mo = m.motion;
+      mo.speed = draw.in(f.walker_speed);
+      const double side = draw.chance(0.5) ? 1.0 : -1.0;
+      for (int attempt = 0; attempt < 50; ++attempt) {
+        if (f.walker_pattern == "crossing") {
+          // across the path at x, from one side to the other and back, timed to reach the path as
+          // the leader does (within +-3 s)
+          const double x = (0.25 + 0.6 * draw.u()) * D, half = 2.5 + 1.5 * draw.u();
+          m.shape.center = V2(x, path_y(x) + side * half);
+          mo.waypoints = {V2(x, path_y(x) - side * half)};
+          mo.loop = true;
+          mo.start = std::max(0.0, x / speed - half / mo.speed + 6.0 * (draw.u() - 0.5));
+        } else if (f.walker_pattern == "head_on") {
+          const double x = (0.6 + 0.4 * draw.u()) * D + 2.0, dy = 1.2 * (draw.u() - 0.5);
+          m.shape.center = V2(x, path_y(x) + dy);
+          mo.waypoints = {V2(-4.0, dy)};
+          mo.start = 2.0 * draw.u();
+        } else if (f.walker_pattern == "overtaking") {
+          const double x = 2.5 + (0.4 * D - 2.5) * draw.u(), dy = 1.2 * (draw.u() - 0.5);
+          m.shape.center = V2(x, path_y(x) + dy);
+          mo.waypoints = {V2(D + 4.0, goal.y() + dy)};
+        } else {  // crowd
+          mo.kind = Motion::Kind::walk;
+          mo.area_lo = V2(0.2 * D, std::min(0.0, goal.y()) - 3.0);
+          mo.area_hi = V2(0.8 * D, std::max(0.0, goal.y()) + 3.0);
+          m.shape.center = mo.area_lo + V2(draw.u(), draw.u()).cwiseProduct(mo.area_hi - mo.area_lo);
+          mo.turn = 1.0;
+        }
+        // clear of the robots' starts, the goal and the obstacles at rest at its own start
+        if (b.occ.room(m.shape.center, 0.35) >= 0.05 && m.shape.center.norm() > 2.5) break;
+        mo.waypoints.clear();
+      }
+      if (mo.kind == Motion::Kind::path && mo.waypoints.empty()) continue;  // no room for it
+      walkers.push_back(m);
+    }
+  }
+
   // the world as a scenario, every value as the world file carries it (fmt's digits), written by
   // the loader's own writer (scenario_node): the file reads back as exactly these values
   auto q = [](double v, const char* f = "%.4f") { return std::strtod(fmt(v, f).c_str(), nullptr); };
@@ -586,6 +636,28 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
     o.yaw = o.type == Obstacle::Type::box ? q(std::remainder(o.yaw, 2 * kPi)) : 0.0;
     for (V2& p : o.points) p = q2(p);
     sc.obstacles.push_back(o);
+  }
+  for (MovingObstacle m : walkers) {  // after the obstacles at rest, in world.obstacles
+    m.index = sc.obstacles.size() + sc.movers.size();
+    m.shape = placed(m.shape, origin_w, phi);
+    m.shape.center = q2(m.shape.center);
+    m.shape.yaw = 0.0;
+    const Mat2<double> R = rotation(phi);
+    for (V2& p : m.motion.waypoints) p = q2(origin_w + R * p);
+    if (m.motion.kind == Motion::Kind::walk) {  // the area stays axis-aligned: the bounding box of the turned one
+      const V2 a = m.motion.area_lo, c = m.motion.area_hi;
+      V2 lo = V2::Constant(1e18), hi = V2::Constant(-1e18);
+      for (const V2& corner : {a, c, V2(a.x(), c.y()), V2(c.x(), a.y())}) {
+        const V2 w_ = origin_w + R * corner;
+        lo = lo.cwiseMin(w_);
+        hi = hi.cwiseMax(w_);
+      }
+      m.motion.area_lo = q2(V2(lo - V2::Constant(1e-3)));  // rounded, the centre stays inside
+      m.motion.area_hi = q2(V2(hi + V2::Constant(1e-3)));
+    }
+    m.motion.speed = q(m.motion.speed);
+    m.motion.start = q(m.motion.start, "%.2f");
+    sc.movers.push_back(m);
   }
   if (push) {
     sc.op.type = OperatorSpec::Type::script;
@@ -631,7 +703,8 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
                {"disturbance_force", fmt(dforce, "%.3f")},
                {"operator", push ? "push" : "goal"},
                {"operator_speed", fmt(speed, "%.3f")},
-               {"duration", fmt(duration, "%.2f")}};
+               {"duration", fmt(duration, "%.2f")},
+               {"walkers", std::to_string(walkers.size())}};
   return w;
 }
 

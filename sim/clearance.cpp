@@ -53,6 +53,9 @@ struct ClearanceMonitor::Impl {
   double robot_radius = 0;  ///< the footprint's bounding radius
   // query objects, moved to each pose instead of built per call
   std::unique_ptr<fcl::CollisionObjectd> me, other;
+  /// The moving obstacles, moved to where they are for each query; yaw and bounding radius.
+  std::vector<std::unique_ptr<fcl::CollisionObjectd>> movers;
+  std::vector<std::pair<double, double>> mover_yaw_bound;
 
   static fcl::Transform3d tf(double x, double y, double yaw) {
     fcl::Transform3d t = fcl::Transform3d::Identity();
@@ -105,6 +108,17 @@ ClearanceMonitor::ClearanceMonitor(const Scenario& sc, const RobotModel& robot)
       for (const Box2& w : wall_boxes(o)) impl_->add_box(w.center, w.size, w.yaw);
     }
   }
+  for (const MovingObstacle& mv : sc.movers) {
+    const Obstacle& o = mv.shape;
+    const bool box = o.type == Obstacle::Type::box;
+    std::shared_ptr<fcl::CollisionGeometryd> g;
+    if (box)
+      g = std::make_shared<fcl::Boxd>(o.size.x(), o.size.y(), 1.0);
+    else
+      g = std::make_shared<fcl::Cylinderd>(o.radius, 1.0);
+    impl_->movers.push_back(std::make_unique<fcl::CollisionObjectd>(g, fcl::Transform3d::Identity()));
+    impl_->mover_yaw_bound.emplace_back(box ? o.yaw : 0.0, box ? 0.5 * o.size.norm() : o.radius);
+  }
   std::vector<V2> centres;
   std::vector<double> radii;
   for (const Shape2& s : impl_->shapes) {
@@ -119,6 +133,16 @@ ClearanceMonitor::ClearanceMonitor(const Scenario& sc, const RobotModel& robot)
 }
 
 ClearanceMonitor::~ClearanceMonitor() = default;
+
+double ClearanceMonitor::mover_clearance(const Vec3<double>& q, std::size_t k, const V2& p) const {
+  Impl& m = *impl_;
+  const auto [yaw, bound] = m.mover_yaw_bound[k];
+  const double lower = (p - q.head<2>()).norm() - bound - m.robot_radius;
+  if (lower > 1.0) return lower;  // far: the bounding circles' gap, a lower bound and exact enough
+  Impl::place(*m.me, q);
+  Impl::place(*m.movers[k], Vec3<double>(p.x(), p.y(), yaw));
+  return Impl::distance(*m.me, *m.movers[k]);
+}
 
 double ClearanceMonitor::obstacle_clearance(const Vec3<double>& q) const {
   Impl& m = *impl_;

@@ -18,6 +18,9 @@ void init_ode_once() {
   std::call_once(once, [] { dInitODE2(0); });
 }
 
+/// Geom data: robots are 1..n, moving obstacles kMoverTag + k, static obstacles 0.
+constexpr std::size_t kMoverTag = std::size_t(1) << 30;
+
 dGeomID make_box(dSpaceID space, const V2& c, double lx, double ly, double yaw) {
   dGeomID g = dCreateBox(space, lx, ly, kHeight);
   dGeomSetPosition(g, c.x(), c.y(), 0.0);
@@ -27,6 +30,27 @@ dGeomID make_box(dSpaceID space, const V2& c, double lx, double ly, double yaw) 
   return g;
 }
 }  // namespace
+
+PhysicsWorld::Shape PhysicsWorld::shape_of(dGeomID g) {
+  Shape sh;
+  const dReal* p = dGeomGetPosition(g);
+  sh.c = V2(p[0], p[1]);
+  if (dGeomGetClass(g) == dBoxClass) {
+    dVector3 len;
+    dGeomBoxGetLengths(g, len);
+    const dReal* R = dGeomGetRotation(g);  // row-major 3x4: the body x axis is column 0
+    sh.hx = 0.5 * len[0];
+    sh.hy = 0.5 * len[1];
+    sh.cos_yaw = R[0];
+    sh.sin_yaw = R[4];
+    sh.bound = std::hypot(sh.hx, sh.hy);
+  } else {
+    dReal rad, l;
+    dGeomCylinderGetParams(g, &rad, &l);
+    sh.r = sh.bound = rad;
+  }
+  return sh;
+}
 
 PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const PlantSpec& plant)
     : model_(robot), plant_(plant) {
@@ -50,25 +74,24 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
     }
     for (dGeomID g : made) {  // the LiDAR's 2-D copy of the geom
       static_geoms_.push_back(g);
-      Shape sh;
-      const dReal* p = dGeomGetPosition(g);
-      sh.c = V2(p[0], p[1]);
-      if (dGeomGetClass(g) == dBoxClass) {
-        dVector3 len;
-        dGeomBoxGetLengths(g, len);
-        const dReal* R = dGeomGetRotation(g);  // row-major 3x4: the body x axis is column 0
-        sh.hx = 0.5 * len[0];
-        sh.hy = 0.5 * len[1];
-        sh.cos_yaw = R[0];
-        sh.sin_yaw = R[4];
-        sh.bound = std::hypot(sh.hx, sh.hy);
-      } else {
-        dReal rad, l;
-        dGeomCylinderGetParams(g, &rad, &l);
-        sh.r = sh.bound = rad;
-      }
-      statics_.push_back(sh);
+      statics_.push_back(shape_of(g));
     }
+  }
+  for (std::size_t k = 0; k < sc.movers.size(); ++k) {  // kinematic bodies: they push, nothing pushes them
+    const Obstacle& o = sc.movers[k].shape;
+    Mover m;
+    m.body = dBodyCreate(world_);
+    dBodySetKinematic(m.body);
+    m.geom = o.type == Obstacle::Type::box ? make_box(nullptr, V2::Zero(), o.size.x(), o.size.y(), 0.0)
+                                           : dCreateCylinder(nullptr, o.radius, kHeight);
+    dGeomSetBody(m.geom, m.body);
+    dBodySetPosition(m.body, o.center.x(), o.center.y(), 0.0);
+    dMatrix3 R;
+    dRFromAxisAndAngle(R, 0, 0, 1, o.type == Obstacle::Type::box ? o.yaw : 0.0);
+    dBodySetRotation(m.body, R);
+    dGeomSetData(m.geom, reinterpret_cast<void*>(kMoverTag + k));
+    m.shape = shape_of(m.geom);
+    movers_.push_back(m);
   }
   std::vector<V2> centres;
   std::vector<double> radii;
@@ -82,6 +105,7 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
 PhysicsWorld::~PhysicsWorld() {
   dJointGroupDestroy(contacts_);
   for (dGeomID g : static_geoms_) dGeomDestroy(g);
+  for (const Mover& m : movers_) dGeomDestroy(m.geom);
   dSpaceDestroy(robots_space_);
   dWorldDestroy(world_);
 }
@@ -103,6 +127,8 @@ std::size_t PhysicsWorld::add_robot(const Pose2<double>& pose) {
   dGeomSetBody(r.geom, r.body);
   dJointID plane = dJointCreatePlane2D(world_, nullptr);
   dJointAttach(plane, r.body, nullptr);
+  r.touched_movers.assign(movers_.size(), 0);
+  r.onset_v.assign(movers_.size(), V2::Zero());
   robots_.push_back(r);
   dGeomSetData(r.geom, reinterpret_cast<void*>(robots_.size()));  // 1-based robot index
   return robots_.size() - 1;
@@ -151,11 +177,23 @@ void PhysicsWorld::near_callback(void* data, dGeomID a, dGeomID b) {
   dContact c[4];
   const int n = dCollide(a, b, 4, &c[0].geom, sizeof(dContact));
   if (n == 0) return;
-  const bool robot_robot = ba && bb;
-  for (dGeomID g : {a, b}) {
-    const auto idx = reinterpret_cast<std::size_t>(dGeomGetData(g));
-    if (idx == 0) continue;
-    (robot_robot ? self->robots_[idx - 1].touched_robot : self->robots_[idx - 1].touched_obstacle) = true;
+  const std::size_t da = reinterpret_cast<std::size_t>(dGeomGetData(a));
+  const std::size_t db = reinterpret_cast<std::size_t>(dGeomGetData(b));
+  auto is_robot = [](std::size_t d) { return d > 0 && d < kMoverTag; };
+  for (const auto& [me, other] : {std::pair(da, db), std::pair(db, da)}) {
+    if (!is_robot(me)) continue;
+    Robot& r = self->robots_[me - 1];
+    if (is_robot(other))
+      r.touched_robot = true;
+    else if (other >= kMoverTag) {
+      char& t = r.touched_movers[other - kMoverTag];
+      if (!t) {
+        const dReal* v = dBodyGetLinearVel(r.body);
+        r.onset_v[other - kMoverTag] = V2(v[0], v[1]);
+      }
+      t = 1;
+    } else
+      r.touched_obstacle = true;
   }
   for (int k = 0; k < n; ++k) {
     c[k].surface.mode = dContactSoftCFM | dContactSoftERP | dContactApprox1;
@@ -165,6 +203,21 @@ void PhysicsWorld::near_callback(void* data, dGeomID a, dGeomID b) {
     dJointID j = dJointCreateContact(self->world_, self->contacts_, &c[k]);
     dJointAttach(j, ba, bb);
   }
+}
+
+void PhysicsWorld::set_mover(std::size_t k, const V2& p, const V2& v) {
+  Mover& m = movers_[k];
+  dBodySetPosition(m.body, p.x(), p.y(), 0.0);
+  dBodySetLinearVel(m.body, v.x(), v.y(), 0.0);
+  m.shape.c = p;
+}
+
+bool PhysicsWorld::take_mover_touch(std::size_t i, std::size_t k, V2& onset_v) {
+  char& t = robots_[i].touched_movers[k];
+  const bool touched = t != 0;
+  if (touched) onset_v = robots_[i].onset_v[k];
+  t = 0;
+  return touched;
 }
 
 void PhysicsWorld::step(double dt) {
@@ -181,6 +234,8 @@ void PhysicsWorld::step(double dt) {
     });
     std::sort(near_.begin(), near_.end());
     for (std::size_t k : near_) near_callback(this, r.geom, static_geoms_[k]);
+    for (const Mover& m : movers_)
+      if ((m.shape.c - c).norm() <= m.shape.bound + reach) near_callback(this, r.geom, m.geom);
   }
   dWorldQuickStep(world_, dt);
   dJointGroupEmpty(contacts_);
@@ -261,6 +316,7 @@ void PhysicsWorld::scan(std::size_t i, const LidarSpec& spec, std::mt19937_64& r
   };
   statics_grid_.visit(o - V2::Constant(spec.range), o + V2::Constant(spec.range),
                       [&](std::size_t k) { cast(statics_[k]); });
+  for (const Mover& m : movers_) cast(m.shape);
   for (std::size_t j = 0; j < robots_.size(); ++j) {  // the other robots' footprints
     if (j == i) continue;
     const V3 p = pose(j);

@@ -5,6 +5,7 @@
 #include <GL/osmesa.h>
 #include <png.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -55,6 +56,12 @@ std::vector<Frame> load_frames(const std::string& run_dir, std::size_t trail_str
     }
     if (robot) cols.push_back(c);
   }
+  std::vector<std::size_t> mover_cols;  // mover0_x, mover1_x, ... (y follows)
+  for (std::size_t k = 0;; ++k) {
+    const auto it = std::find(head.begin(), head.end(), "mover" + std::to_string(k) + "_x");
+    if (it == head.end()) break;
+    mover_cols.push_back(std::size_t(it - head.begin()));
+  }
   std::vector<Frame> frames;
   std::vector<std::vector<V2>> trails(cols.size());
   std::size_t row = 0;
@@ -69,6 +76,7 @@ std::vector<Frame> load_frames(const std::string& run_dir, std::size_t trail_str
       if (row % trail_stride == 0) trails[r].emplace_back(v[cols[r]], v[cols[r] + 1]);
     }
     f.trails = trails;
+    for (std::size_t c : mover_cols) f.movers.emplace_back(v[c], v[c + 1]);
     frames.push_back(std::move(f));
     ++row;
   }
@@ -202,6 +210,15 @@ const std::vector<std::uint8_t>& Renderer::render(const Scenario& sc, const Fram
       for (const Box2& w : wall_boxes(o))
         box_prism(w.center.x(), w.center.y(), w.size.x(), w.size.y(), w.yaw, 0.5, top);
     }
+  }
+  // the moving obstacles where they are
+  glColor3ub(200, 60, 50);
+  for (std::size_t k = 0; k < sc.movers.size() && k < f.movers.size(); ++k) {
+    const Obstacle& o = sc.movers[k].shape;
+    if (o.type == Obstacle::Type::box)
+      box_prism(f.movers[k].x(), f.movers[k].y(), o.size.x(), o.size.y(), o.yaw, 0.5, top);
+    else
+      cylinder(f.movers[k].x(), f.movers[k].y(), o.radius, 0.5, top);
   }
   // trails and robots
   for (std::size_t i = 0; i < f.poses.size(); ++i) {

@@ -91,13 +91,16 @@ const FollowerColumn kFollowerColumns[] = {
 
 }  // namespace
 
-std::size_t signals_columns(std::size_t robots) {
+std::size_t signals_columns(std::size_t robots, std::size_t movers) {
   return 1 + std::size(kRobotColumns) * robots + std::size(kLeaderColumns) +
-         std::size(kFollowerColumns) * (robots - 1) + 1;
+         std::size(kFollowerColumns) * (robots - 1) + 1 + 2 * movers;
 }
 
-RunLog::RunLog(const std::string& out_dir, const std::string& name, std::size_t robots)
-    : final_dir_(fs::path(out_dir) / name), tmp_dir_(fs::path(out_dir) / ("." + name + ".tmp")), n_(robots) {
+RunLog::RunLog(const std::string& out_dir, const std::string& name, std::size_t robots, std::size_t movers)
+    : final_dir_(fs::path(out_dir) / name),
+      tmp_dir_(fs::path(out_dir) / ("." + name + ".tmp")),
+      n_(robots),
+      movers_(movers) {
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   fs::remove_all(tmp_dir_, ec);
@@ -115,7 +118,9 @@ RunLog::RunLog(const std::string& out_dir, const std::string& name, std::size_t 
   for (const LeaderColumn& c : kLeaderColumns) csv_ << "," << c.name;
   for (std::size_t i = 1; i < n_; ++i)
     for (const FollowerColumn& c : kFollowerColumns) csv_ << ",f" << i << "_" << c.suffix;
-  csv_ << ",min_clearance\n";
+  csv_ << ",min_clearance";
+  for (std::size_t k = 0; k < movers_; ++k) csv_ << ",mover" << k << "_x,mover" << k << "_y";
+  csv_ << "\n";
   // removed when the run finishes; after a kill it says what the directory holds
   std::ofstream mark(tmp_dir_ / "PARTIAL");
   mark << "This run did not finish (the process was killed or stopped): signals.csv is valid up to its\n"
@@ -150,6 +155,10 @@ void RunLog::write(const Row& r) {
     for (const FollowerColumn& c : kFollowerColumns) put(c.value(f));
   }
   put(r.min_clearance);
+  for (std::size_t k = 0; k < movers_ && r.movers; ++k) {
+    put((*r.movers)[k].x());
+    put((*r.movers)[k].y());
+  }
   row_.back() = '\n';
   csv_ << row_;
   if (r.t >= next_flush_) {

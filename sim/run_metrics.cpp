@@ -8,7 +8,7 @@
 
 namespace imavm::sim {
 
-RunMetrics::RunMetrics(const Scenario& sc, const RobotModel& model, const PhysicsWorld& world)
+RunMetrics::RunMetrics(const Scenario& sc, const RobotModel& model, PhysicsWorld& world)
     : sc_(sc),
       world_(world),
       clearance_(sc, model),
@@ -19,13 +19,15 @@ RunMetrics::RunMetrics(const Scenario& sc, const RobotModel& model, const Physic
       in_collision_(n_, false),
       obstacle_contact_(n_, false),
       pair_contact_(n_ * n_, false),
+      mover_contact_(n_ * sc.movers.size(), false),
+      last_v_(n_, V2::Zero()),
       progress_(std::size_t(std::lround(10.0 * sc.control_rate)) + 1, sc.leader_pose.p_W),
       last_leader_(sc.leader_pose.p_W) {
   const double inf = std::numeric_limits<double>::infinity();
   sum_.scenario = sc.name;
   sum_.controller = sc.controller.name;
   sum_.min_clearance_m = sum_.min_clearance_leader_m = sum_.min_clearance_followers_m =
-      sum_.min_robot_separation_m = inf;
+      sum_.min_robot_separation_m = sum_.min_clearance_moving_m = inf;
   if (sc.has_goal) {
     ShortestPathParams sp;
     sp.radius = 0.5 * model.width;  // single file: the narrowest way one robot fits
@@ -91,12 +93,36 @@ double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd
       min_c = std::min(min_c, sep);
     }
   }
+  // the moving obstacles: contact onsets, and whose doing (the robot's true velocity at the onset)
+  const std::size_t m = world_.mover_count();
+  for (std::size_t i = 0; i < n_ && m > 0; ++i) {
+    for (std::size_t k = 0; k < m; ++k) {
+      const V2 c = world_.mover_position(k);
+      const double d = clearance_.mover_clearance(poses[i], k, c);
+      V2 v_onset = last_v_[i];  // the physics' touch keeps the velocity it found; else the last tick's
+      const bool touched = world_.take_mover_touch(i, k, v_onset);
+      const bool hit = d <= 0.0 || touched;
+      if (hit && !mover_contact_[i * m + k]) {
+        ++sum_.contacts_moving_obstacle;
+        const V2 to = c - poses[i].head<2>();
+        const double closing = to.norm() > 1e-9 ? v_onset.dot(to / to.norm()) : 0.0;
+        if (closing > 0.05) ++sum_.contacts_moving_obstacle_at_fault;
+      }
+      mover_contact_[i * m + k] = hit;
+      sum_.min_clearance_moving_m = std::min(sum_.min_clearance_moving_m, d);
+      min_c = std::min(min_c, d);
+    }
+  }
+  for (std::size_t i = 0; i < n_ && m > 0; ++i) last_v_[i] = world_.velocity(i).head<2>();
   for (std::size_t i = 0; i < n_; ++i) in_collision_[i] = obstacle_contact_[i];
+  for (std::size_t i = 0; i < n_; ++i)
+    for (std::size_t k = 0; k < m; ++k)
+      if (mover_contact_[i * m + k]) in_collision_[i] = true;
   for (std::size_t i = 0; i < n_; ++i)
     for (std::size_t j = i + 1; j < n_; ++j)
       if (pair_contact_[i * n_ + j]) in_collision_[i] = in_collision_[j] = true;
-  sum_.collisions =
-      sum_.contacts_leader_obstacle + sum_.contacts_follower_obstacle + sum_.contacts_robot_robot;
+  sum_.collisions = sum_.contacts_leader_obstacle + sum_.contacts_follower_obstacle +
+                    sum_.contacts_robot_robot + sum_.contacts_moving_obstacle;
   // progress checker: net displacement over the last 10 s
   const V2 p = poses[0].head<2>();
   const bool full = progress_count_ >= progress_.size();

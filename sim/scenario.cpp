@@ -180,7 +180,7 @@ Obstacle read_obstacle(const Reader& r, const YAML::Node& n, const std::string& 
   Obstacle o;
   const std::string t = r.choice(n["type"], p + ".type", {"box", "cylinder", "wall"});
   if (t == "box") {
-    r.map(n, p, {"type", "center", "size", "yaw"});
+    r.map(n, p, {"type", "center", "size", "yaw", "motion"});
     o.type = Obstacle::Type::box;
     if (!n["center"] || !n["size"]) r.fail(n, p, "a box needs 'center' and 'size'");
     o.center = r.vec2(n["center"], p + ".center");
@@ -190,12 +190,13 @@ Obstacle read_obstacle(const Reader& r, const YAML::Node& n, const std::string& 
                 r.number(s[1], p + ".size[1]", 0, 1e3, true, false, "m"));
     if (n["yaw"]) o.yaw = r.number(n["yaw"], p + ".yaw", -10, 10, false, false, "rad");
   } else if (t == "cylinder") {
-    r.map(n, p, {"type", "center", "radius"});
+    r.map(n, p, {"type", "center", "radius", "motion"});
     o.type = Obstacle::Type::cylinder;
     if (!n["center"] || !n["radius"]) r.fail(n, p, "a cylinder needs 'center' and 'radius'");
     o.center = r.vec2(n["center"], p + ".center");
     o.radius = r.number(n["radius"], p + ".radius", 0, 1e3, true, false, "m");
   } else {
+    if (n["motion"]) r.fail(n["motion"], p + ".motion", "a wall cannot move (a box or a cylinder can)");
     r.map(n, p, {"type", "points", "thickness"});
     o.type = Obstacle::Type::wall;
     const YAML::Node pts = n["points"];
@@ -210,6 +211,55 @@ Obstacle read_obstacle(const Reader& r, const YAML::Node& n, const std::string& 
     if (n["thickness"]) o.thickness = r.number(n["thickness"], p + ".thickness", 0, 10, true, false, "m");
   }
   return o;
+}
+
+/// world.obstacles[k].motion of the box or cylinder `o` read from `n`.
+MovingObstacle read_mover(const Reader& r, const YAML::Node& n, const std::string& p, const Obstacle& o,
+                          std::size_t index) {
+  MovingObstacle m;
+  m.shape = o;
+  m.index = index;
+  const std::string q = p + ".motion";
+  const YAML::Node mo = n["motion"];
+  r.map(mo, q, {"waypoints", "loop", "walk", "speed", "turn", "start"});
+  Motion& mt = m.motion;
+  if (mo["waypoints"] && mo["walk"])
+    r.fail(mo["walk"], q + ".walk", "give either waypoints or walk, not both");
+  if (!mo["waypoints"] && !mo["walk"])
+    r.fail(mo, q, "expected 'waypoints' (a path from the centre) or 'walk' (the area of a random walk)");
+  if (mo["speed"]) mt.speed = r.number(mo["speed"], q + ".speed", 0, 3, true, false, "m/s");
+  if (mo["start"]) mt.start = r.number(mo["start"], q + ".start", 0, 1e4, false, false, "s");
+  if (const YAML::Node w = mo["waypoints"]) {
+    mt.kind = Motion::Kind::path;
+    if (mo["turn"]) r.fail(mo["turn"], q + ".turn", "only a walk turns at random (a path has waypoints)");
+    if (!w.IsSequence() || w.size() == 0 || w.size() > 64)
+      r.fail(w, q + ".waypoints", "expected a list of 1 to 64 points [x, y]");
+    V2 last = o.center;
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      const std::string k = q + ".waypoints[" + std::to_string(i) + "]";
+      mt.waypoints.push_back(r.vec2(w[i], k));
+      if ((mt.waypoints.back() - last).norm() < 1e-6)
+        r.fail(
+            w[i], k,
+            "repeats the point before it (" + std::string(i == 0 ? "the centre" : "a zero-length leg") + ")");
+      last = mt.waypoints.back();
+    }
+    if (mo["loop"]) mt.loop = r.choice(mo["loop"], q + ".loop", {"true", "false"}) == "true";
+  } else {
+    mt.kind = Motion::Kind::walk;
+    if (mo["loop"]) r.fail(mo["loop"], q + ".loop", "only a path loops (a walk has an area)");
+    const YAML::Node a = mo["walk"];
+    if (!a.IsSequence() || a.size() != 2)
+      r.fail(a, q + ".walk", "expected the area [[x_min, y_min], [x_max, y_max]]");
+    mt.area_lo = r.vec2(a[0], q + ".walk[0]");
+    mt.area_hi = r.vec2(a[1], q + ".walk[1]");
+    if (!(mt.area_lo.x() < mt.area_hi.x() && mt.area_lo.y() < mt.area_hi.y()))
+      r.fail(a, q + ".walk", "expected x_min < x_max and y_min < y_max");
+    if ((o.center.array() < mt.area_lo.array()).any() || (o.center.array() > mt.area_hi.array()).any())
+      r.fail(a, q + ".walk", "the obstacle's center must lie in the area");
+    if (mo["turn"]) mt.turn = r.number(mo["turn"], q + ".turn", 0, 10, false, false, "rad/sqrt(s)");
+  }
+  return m;
 }
 
 YAML::Node v2node(const V2& v) {
@@ -327,8 +377,14 @@ YAML::Node scenario_node(const Scenario& s, ScenarioKeys keys) {
   }
   n["world"]["obstacles"] = YAML::Node(YAML::NodeType::Sequence);
   if (!s.map_file.empty()) n["world"]["map"] = s.map_file;
-  for (std::size_t k = 0; k + s.map_boxes < s.obstacles.size(); ++k) {
-    const Obstacle& o = s.obstacles[k];
+  // world.obstacles in their order: those at rest and the moving ones (each at its index)
+  const std::size_t at_rest = s.obstacles.size() - s.map_boxes;
+  std::size_t next_static = 0, next_mover = 0;
+  for (std::size_t i = 0; i < at_rest + s.movers.size(); ++i) {
+    const bool moving = next_mover < s.movers.size() && s.movers[next_mover].index == i;
+    const MovingObstacle* mv = moving ? &s.movers[next_mover++] : nullptr;
+    if (!moving && next_static >= at_rest) break;
+    const Obstacle& o = moving ? mv->shape : s.obstacles[next_static++];
     YAML::Node e;
     if (o.type == Obstacle::Type::box) {
       e["type"] = "box";
@@ -343,6 +399,21 @@ YAML::Node scenario_node(const Scenario& s, ScenarioKeys keys) {
       e["type"] = "wall";
       for (const auto& p : o.points) e["points"].push_back(v2node(p));
       e["thickness"] = o.thickness;
+    }
+    if (mv) {
+      const Motion& m = mv->motion;
+      YAML::Node mo;
+      if (m.kind == Motion::Kind::path) {
+        for (const V2& w : m.waypoints) mo["waypoints"].push_back(v2node(w));
+        mo["loop"] = m.loop;
+      } else {
+        mo["walk"].push_back(v2node(m.area_lo));
+        mo["walk"].push_back(v2node(m.area_hi));
+        mo["turn"] = m.turn;
+      }
+      mo["speed"] = m.speed;
+      mo["start"] = m.start;
+      e["motion"] = mo;
     }
     n["world"]["obstacles"].push_back(e);
   }
@@ -454,18 +525,27 @@ void check_start(const Reader& r, const YAML::Node& root, const Scenario& s, con
         << o.center.y() << "))";
       return m.str();
     }
-    m << "world.obstacles[" << k << "] (a " << obstacle_kind(o) << ")";
+    std::size_t index = std::size_t(k);  // its place in world.obstacles, the movers counted
+    for (const MovingObstacle& mv : s.movers)
+      if (mv.index <= index) ++index;
+    m << "world.obstacles[" << index << "] (a " << obstacle_kind(o) << ")";
     return m.str();
   };
   std::vector<Pose2<double>> start(1 + s.follower_offsets.size(), s.leader_pose);
   for (std::size_t i = 0; i < s.follower_offsets.size(); ++i)
     start[1 + i].p_W = desired_position(s.leader_pose.p_W, s.leader_pose.theta, 1.0, s.follower_offsets[i]);
+  std::vector<Obstacle> moving;
+  for (const MovingObstacle& mv : s.movers) moving.push_back(mv.shape);
   for (std::size_t i = 0; i < start.size(); ++i) {
     const long k = footprint_hit(s.obstacles, start[i], model.length, model.width);
-    if (k >= 0)
+    const long km = footprint_hit(moving, start[i], model.length, model.width);
+    if (k >= 0 || km >= 0)
       r.fail(i == 0 ? leader_node : follower_node(i - 1),
              i == 0 ? "formation.leader.pose" : "formation.followers[" + std::to_string(i - 1) + "].offset",
-             "the robot would start inside " + describe(k));
+             "the robot would start inside " +
+                 (k >= 0 ? describe(k)
+                         : "world.obstacles[" + std::to_string(s.movers[std::size_t(km)].index) +
+                               "] (a moving " + obstacle_kind(moving[std::size_t(km)]) + ", at its start)"));
   }
   for (std::size_t i = 1; i < start.size(); ++i)
     for (std::size_t j = i + 1; j < start.size(); ++j)
@@ -566,8 +646,14 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     r.map(w, "world", {"obstacles", "map"});
     if (const YAML::Node obs = w["obstacles"]) {
       if (!obs.IsSequence()) r.fail(obs, "world.obstacles", "expected a list of obstacles");
-      for (std::size_t i = 0; i < obs.size(); ++i)
-        s.obstacles.push_back(read_obstacle(r, obs[i], "world.obstacles[" + std::to_string(i) + "]"));
+      for (std::size_t i = 0; i < obs.size(); ++i) {
+        const std::string p = "world.obstacles[" + std::to_string(i) + "]";
+        const Obstacle o = read_obstacle(r, obs[i], p);
+        if (obs[i]["motion"])
+          s.movers.push_back(read_mover(r, obs[i], p, o, i));
+        else
+          s.obstacles.push_back(o);
+      }
     }
     if (const YAML::Node m = w["map"]) {
       const fs::path mp(r.text(m, "world.map"));

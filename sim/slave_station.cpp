@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "imavm/imavm.hpp"
+#include "imavm_sim/movers.hpp"
 #include "imavm_sim/physics_world.hpp"
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/run_log.hpp"
@@ -79,6 +80,7 @@ struct SlaveStation::Impl final : FormationRobots<double> {
         n_f(sc.follower_offsets.size()),
         n(1 + n_f),
         world(sc, model, plant_spec(sc)),
+        tracks(sc),
         metrics(sc, model, world),
         station(station_params(sc, sp, model), *this),
         rig(lidar_rig(sc, 0.5 * model.length, 0.5 * model.width)),
@@ -108,7 +110,9 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     odom_v.resize(n);
     f_tau.assign(n, V3::Zero());
     v_ref.assign(n, V2::Zero());
-    if (o.write) log.emplace(o.out_dir, sc.name, n);
+    mover_p.resize(tracks.size());
+    place_movers();
+    if (o.write) log.emplace(o.out_dir, sc.name, n, tracks.size());
   }
 
   Pose2<double> leader_pose() const {
@@ -205,7 +209,8 @@ struct SlaveStation::Impl final : FormationRobots<double> {
         metrics.control_tick({t, poses, slot_now, v_cmd, brake, lo, m.rtt, formation().escape_activations()});
     if (log) {
       for (std::size_t i = 1; i < n; ++i) v_ref[i] = station.reference(i);
-      log->write({t, poses, vels, v_cmd, m, lo, metrics.formation_errors(), f_tau, v_ref, min_c});
+      log->write({t, poses, vels, v_cmd, m, lo, metrics.formation_errors(), f_tau, v_ref, min_c,
+                  tracks.size() ? &mover_p : nullptr});
     }
     return fb;
   }
@@ -214,6 +219,17 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     station.physics(t);
     world.step(dt);
     metrics.physics_tick(t + dt);
+    if (tracks.size()) {  // the moving obstacles, where they are at the next step
+      tracks.advance(t + dt);
+      place_movers();
+    }
+  }
+
+  void place_movers() {
+    for (std::size_t k = 0; k < tracks.size(); ++k) {
+      world.set_mover(k, tracks.position(k), tracks.velocity(k));
+      mover_p[k] = tracks.position(k);
+    }
   }
 
   RunSummary finish(double wall, double lateral_effort, double min_passivity) {
@@ -233,6 +249,8 @@ struct SlaveStation::Impl final : FormationRobots<double> {
   int ratio;
   std::size_t n_f, n;
   PhysicsWorld world;
+  MoverTracks tracks;       ///< the moving obstacles' ground truth
+  std::vector<V2> mover_p;  ///< where they are, for the log
   RunMetrics metrics;
   RobotStation<double> station;
   std::vector<LidarSpec> rig;  ///< every robot's LiDARs (lidar_rig())

@@ -57,7 +57,7 @@ set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 300 LABELS "integr
 
 # Simulator and imavm_sim: closed-loop scenarios, determinism, the command-line contract.
 if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET imavm_campaign AND TARGET imavm_render_app)
-  add_executable(imavm_sim_tests sim/sim_test.cpp sim/map_test.cpp sim/params_test.cpp sim/haptic_test.cpp sim/render_test.cpp sim/campaign_test.cpp
+  add_executable(imavm_sim_tests sim/sim_test.cpp sim/map_test.cpp sim/movers_test.cpp sim/params_test.cpp sim/haptic_test.cpp sim/render_test.cpp sim/campaign_test.cpp
                                  test_main.cpp)
   target_include_directories(imavm_sim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   find_package(PNG REQUIRED)

@@ -77,6 +77,13 @@ struct FamilySpec {
   Range loss{0.0, 0.05};
   Range disturbance_force{0.0, 1.0};
   Range disturbance_torque{0.0, 0.1};
+  // walkers (moving obstacles: people of radius 0.25 m who do not avoid the robots), drawn last
+  Range walkers{0, 0};               ///< number (rounded down), 0..30
+  Range walker_speed{0.3, 1.0};      ///< [m/s]
+  /// crossing: across the path to and fro, timed to meet the leader; head_on: along the path
+  /// towards the start; overtaking: along the path towards the goal, ahead of the formation;
+  /// crowd: random walks in the middle stretch of the path
+  std::string walker_pattern = "crossing";
   // run length: duration = duration_factor * goal_distance / speed + duration_extra
   double duration_factor = 1.8, duration_extra = 15.0;
   // > 0: the run lasts until the formation has arrived too (Scenario::formation_tolerance) [m]

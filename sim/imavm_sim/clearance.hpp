@@ -23,6 +23,8 @@ class ClearanceMonitor {
   /// Smallest distance [m] from a robot's footprint at `pose` [x, y, theta] to the obstacles
   /// (+inf without obstacles).
   double obstacle_clearance(const Vec3<double>& pose) const;
+  /// Distance [m] from a robot's footprint at `pose` to moving obstacle k (Scenario::movers) at `p`.
+  double mover_clearance(const Vec3<double>& pose, std::size_t k, const V2& p) const;
   /// Distance [m] between the footprints of two robots.
   double separation(const Vec3<double>& a, const Vec3<double>& b) const;
   /// Smallest distance [m] from robot i to the obstacles and to the other robots (poses of all).

@@ -1,8 +1,9 @@
 #pragma once
 /// @file physics_world.hpp
-/// The ODE world of a scenario: static obstacles (box, cylinder, wall segments as boxes), Mecanum
-/// robots as planar rigid bodies (dPlane2D) driven through the wheel model, contacts between robots
-/// and obstacles and among robots, and a 2-D LiDAR per robot cast with ODE ray geoms.
+/// The ODE world of a scenario: static obstacles (box, cylinder, wall segments as boxes), moving
+/// obstacles (kinematic bodies: they push and are not pushed), Mecanum robots as planar rigid
+/// bodies (dPlane2D) driven through the wheel model, contacts between robots and obstacles and among
+/// robots, and a 2-D LiDAR per robot.
 
 #include <ode/ode.h>
 
@@ -49,6 +50,16 @@ class PhysicsWorld {
   /// True when robot i touched another robot during the last step.
   bool touched_robot(std::size_t i) const { return robots_[i].touched_robot; }
 
+  /// The moving obstacles (Scenario::movers, in order).
+  std::size_t mover_count() const { return movers_.size(); }
+  /// Places moving obstacle k at p moving at v [m, m/s] (W) for the next step.
+  void set_mover(std::size_t k, const V2& p, const V2& v);
+  V2 mover_position(std::size_t k) const { return movers_[k].shape.c; }
+  /// True when robot i touched moving obstacle k in some step since the last call for (i, k) (a
+  /// touch between two reads is not missed); `onset_v`: robot i's velocity (W) at the first of those
+  /// steps, before the contact acted.
+  bool take_mover_touch(std::size_t i, std::size_t k, V2& onset_v);
+
   /// Casts a LiDAR of robot i, at its pose on the robot: beams over [-fov/2, fov/2) about its x axis;
   /// "no return" = +inf. The robot's own chassis is not in its way (scan_merge.hpp drops the beams
   /// it would hide).
@@ -61,6 +72,8 @@ class PhysicsWorld {
     dBodyID body = nullptr;
     dGeomID geom = nullptr;
     bool touched_obstacle = false, touched_robot = false;
+    std::vector<char> touched_movers;  ///< per moving obstacle: touched since take_mover_touch()
+    std::vector<V2> onset_v;           ///< per moving obstacle: the velocity at the first such touch
   };
   static void near_callback(void* data, dGeomID a, dGeomID b);
 
@@ -81,7 +94,14 @@ class PhysicsWorld {
     double r = 0;                                     ///< circle: radius (0: a rectangle)
     double bound = 0;                                 ///< radius of the bounding circle
   };
+  static Shape shape_of(dGeomID g);  ///< a box or cylinder geom's footprint where it is
   std::vector<Shape> statics_;
+  struct Mover {
+    dBodyID body = nullptr;  ///< kinematic
+    dGeomID geom = nullptr;
+    Shape shape;  ///< at the mover's current position
+  };
+  std::vector<Mover> movers_;
   DiscGrid statics_grid_;          ///< the statics' bounding discs: the broad phase of contacts and the LiDAR
   std::vector<std::size_t> near_;  ///< a step's candidate statics, reused
   std::vector<double> beam_cos_, beam_sin_;  ///< body-frame beam directions for dir_beams_, dir_fov_

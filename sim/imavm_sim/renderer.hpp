@@ -19,6 +19,7 @@ struct Frame {
   double t = 0;
   std::vector<Vec3<double>> poses;      ///< [x, y, theta] per robot (leader first)
   std::vector<std::vector<V2>> trails;  ///< per robot, oldest first
+  std::vector<V2> movers;               ///< where each moving obstacle is (Scenario::movers' order)
 };
 
 /// The frames of a run directory (signals.csv written by imavm_sim).

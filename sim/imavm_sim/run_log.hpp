@@ -32,11 +32,13 @@ class RunLog {
     const std::vector<V3>& tau;        ///< each follower's generalized force (W) ([0] unused)
     const std::vector<V2>& v_ref;      ///< each follower's filtered velocity reference ([0] unused)
     double min_clearance;              ///< smallest clearance of any robot to anything [m]
+    const std::vector<V2>* movers;     ///< each moving obstacle's position (W), or nullptr: none
   };
 
-  /// Creates DIR/.NAME.tmp with signals.csv's header for `robots` robots. Throws InputError when
-  /// the directory or the file cannot be made.
-  RunLog(const std::string& out_dir, const std::string& name, std::size_t robots);
+  /// Creates DIR/.NAME.tmp with signals.csv's header for `robots` robots and `movers` moving
+  /// obstacles (their positions, mover0_x, ..., last). Throws InputError when the directory or the
+  /// file cannot be made.
+  RunLog(const std::string& out_dir, const std::string& name, std::size_t robots, std::size_t movers = 0);
   /// Not committed: removes the temporary directory.
   ~RunLog();
   RunLog(const RunLog&) = delete;
@@ -54,7 +56,7 @@ class RunLog {
   std::filesystem::path final_dir_, tmp_dir_;
   std::ofstream csv_;
   std::string row_;
-  std::size_t n_;
+  std::size_t n_, movers_;
   double next_flush_ = 1.0;
   bool open_ = false;
 };

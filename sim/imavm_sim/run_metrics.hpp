@@ -30,7 +30,7 @@ class RunMetrics {
     int escape_activations;          ///< ASSIST -> ESCAPE switches so far
   };
 
-  RunMetrics(const Scenario& sc, const RobotModel& model, const PhysicsWorld& world);
+  RunMetrics(const Scenario& sc, const RobotModel& model, PhysicsWorld& world);
 
   /// Measures one control tick; returns the smallest clearance of any robot to anything [m].
   double control_tick(const Tick& k);
@@ -52,7 +52,7 @@ class RunMetrics {
   double update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake);
 
   const Scenario& sc_;
-  const PhysicsWorld& world_;
+  PhysicsWorld& world_;  ///< read, and its touches of moving obstacles taken
   ClearanceMonitor clearance_;
   std::size_t n_;
   double footprint_radius_;
@@ -62,6 +62,8 @@ class RunMetrics {
   std::vector<bool> in_collision_;      ///< per robot: touching an obstacle or another robot now
   std::vector<bool> obstacle_contact_;  ///< per robot: touching an obstacle now
   std::vector<bool> pair_contact_;      ///< [i * n + j], i < j: robots i and j touching now
+  std::vector<bool> mover_contact_;     ///< [i * m + k]: robot i touching moving obstacle k now
+  std::vector<V2> last_v_;              ///< each robot's velocity at the last tick (W)
   std::vector<V2> progress_;            ///< leader positions of the last 10 s (ring)
   std::size_t progress_head_ = 0, progress_count_ = 0;
   double formation_sq_ = 0;

@@ -18,15 +18,21 @@ namespace imavm::sim {
 struct RunSummary {
   std::string scenario, controller;
   bool success = false;
-  double time_to_goal_s = -1;            ///< < 0: not reached
-  int collisions = 0;                    ///< contacts of every kind (the three counts below, summed)
-  int contacts_leader_obstacle = 0;      ///< contact onsets of the leader with an obstacle
-  int contacts_follower_obstacle = 0;    ///< contact onsets of any follower with an obstacle
-  int contacts_robot_robot = 0;          ///< contact onsets of any pair of robots
+  double time_to_goal_s = -1;          ///< < 0: not reached
+  int collisions = 0;                  ///< contacts of every kind (the four counts below, summed)
+  int contacts_leader_obstacle = 0;    ///< contact onsets of the leader with an obstacle at rest
+  int contacts_follower_obstacle = 0;  ///< contact onsets of any follower with an obstacle at rest
+  int contacts_robot_robot = 0;        ///< contact onsets of any pair of robots
+  int contacts_moving_obstacle = 0;    ///< contact onsets of any robot with a moving obstacle
+  /// ... of them, those where the robot was moving towards the obstacle at the onset (its velocity
+  /// towards the obstacle's centre above 0.05 m/s at the control tick before the contact was
+  /// seen): the robot's doing, not only the obstacle's.
+  int contacts_moving_obstacle_at_fault = 0;
   double min_clearance_m = 0;            ///< footprint to anything (obstacle or robot) [m]
   double min_clearance_leader_m = 0;     ///< leader footprint to the obstacles [m]
   double min_clearance_followers_m = 0;  ///< followers' footprints to the obstacles (+inf: none) [m]
   double min_robot_separation_m = 0;     ///< between any two footprints (+inf: one robot) [m]
+  double min_clearance_moving_m = 0;     ///< any footprint to any moving obstacle (+inf: none) [m]
   /// Time [s] in which the operator commands motion (|v_cmd| > 0.05 m/s) but the leader's net
   /// displacement over the last 10 s is under 0.5 m (a progress checker as Nav2's counts it).
   double stuck_time_s = 0;
@@ -90,12 +96,12 @@ struct RunOptions {
 /// Columns of signals.csv for `robots` robots (leader included): t, six per robot, the leader's
 /// block (slave_station.cpp declares it once for the header and the rows), three per follower,
 /// min_clearance.
-std::size_t signals_columns(std::size_t robots);
+std::size_t signals_columns(std::size_t robots, std::size_t movers = 0);
 /// An upper bound of the bytes a run of the full duration writes: a signals.csv row per control
 /// step, each number at most 13 characters and its comma (summary and scenario files are a few kB).
 inline double estimated_output_bytes(const Scenario& sc) {
   const double rows = sc.duration * sc.control_rate + 1;
-  return rows * double(signals_columns(1 + sc.follower_offsets.size())) * 14.0 + 65536.0;
+  return rows * double(signals_columns(1 + sc.follower_offsets.size(), sc.movers.size())) * 14.0 + 65536.0;
 }
 
 /// Runs the scenario; throws InputError (bad URDF) or imavm::Error (internal failure).

@@ -51,6 +51,29 @@ inline std::vector<Box2> wall_boxes(const Obstacle& wall) {
   return out;
 }
 
+/// How a moving obstacle moves (world.obstacles[].motion): kinematically (nothing pushes it), its
+/// shape translating without turning, seen by the LiDARs and touched in the physics like any other.
+struct Motion {
+  enum class Kind { path, walk } kind = Kind::path;
+  /// path: from the obstacle's centre through these in order at `speed`; with `loop`, back to the
+  /// centre and round again, else it stops at the last one.
+  std::vector<V2> waypoints;
+  bool loop = false;
+  /// walk: a random walk at `speed` inside the rectangle [area_lo, area_hi] (reflected at its
+  /// edges), the heading diffusing at `turn` rad per sqrt(s), from the scenario's seed.
+  V2 area_lo = V2::Zero(), area_hi = V2::Zero();
+  double turn = 1.0;
+  double speed = 0.5;  ///< [m/s]
+  double start = 0.0;  ///< it stands still until then [s]
+};
+
+/// A world.obstacles entry with a `motion`: a box or a cylinder that moves.
+struct MovingObstacle {
+  Obstacle shape;  ///< at its start (center: where it is at t = 0)
+  Motion motion;
+  std::size_t index = 0;  ///< its place in world.obstacles (for messages)
+};
+
 struct OperatorCommand {
   double t = 0.0;     ///< from this time on [s]
   V2 v = V2::Zero();  ///< body-frame intent [v_long, v_lat] [m/s]
@@ -160,10 +183,11 @@ struct Scenario {
   std::string robot;  ///< resolved URDF path
   Pose2<double> leader_pose{};
   std::vector<V2> follower_offsets{V2(-1.0, 0.8), V2(-1.0, -0.8)};
-  /// world.obstacles, then the boxes of world.map's occupied cells (the last map_boxes of them).
+  /// world.obstacles at rest, then the boxes of world.map's occupied cells (the last map_boxes of them).
   std::vector<Obstacle> obstacles;
-  std::string map_file;       ///< world.map, resolved ("" : none)
-  std::size_t map_boxes = 0;  ///< how many of `obstacles` come from the map
+  std::vector<MovingObstacle> movers;  ///< world.obstacles with a motion (not in `obstacles`)
+  std::string map_file;                ///< world.map, resolved ("" : none)
+  std::size_t map_boxes = 0;           ///< how many of `obstacles` come from the map
   OperatorSpec op;
   bool has_goal = false;
   V2 goal = V2::Zero();

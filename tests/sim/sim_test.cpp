@@ -1241,7 +1241,7 @@ const Bad kBad[] = {
      "world.obstacles[0].type: 'sphere' is not allowed (allowed: box | cylinder | wall)"},
     {"box_unknown_key",
      "world:\n  obstacles:\n    - {type: box, center: [1, 2], size: [1, 1], colour: red}\n",
-     "world.obstacles[0].colour: unknown key 'colour' (allowed: type, center, size, yaw)"},
+     "world.obstacles[0].colour: unknown key 'colour' (allowed: type, center, size, yaw, motion)"},
     {"wall_one_point", "world:\n  obstacles:\n    - {type: wall, points: [[0, 0]]}\n",
      "world.obstacles[0].points: a wall needs 'points': at least two [x, y]"},
     {"center_three_numbers", "world:\n  obstacles:\n    - {type: cylinder, center: [1, 2, 3], radius: 1}\n",
@@ -1295,6 +1295,42 @@ const Bad kBad[] = {
      "'wheel_fl' is not a link fixed to base_link in "},
     {"lidar_pose_and_link", "sensors:\n  lidars: [{pose: [0, 0, 0], link: laser_fl}]\n",
      "sensors.lidars[0].link: give either pose or link, not both"},
+    {"moving_wall",
+     "world:\n  obstacles:\n    - {type: wall, points: [[2, 0], [3, 0]], motion: {walk: [[0, 0], [1, 1]]}}\n",
+     "world.obstacles[0].motion: a wall cannot move (a box or a cylinder can)"},
+    {"motion_without_a_way",
+     "world:\n  obstacles:\n    - {type: cylinder, center: [3, 0], radius: 0.2, motion: {speed: 1}}\n",
+     "world.obstacles[0].motion: expected 'waypoints' (a path from the centre) or 'walk' (the area of a "
+     "random walk)"},
+    {"motion_path_and_walk",
+     "world:\n  obstacles:\n    - {type: cylinder, center: [3, 0], radius: 0.2, motion: {waypoints: [[3, "
+     "2]], walk: [[0, 0], [4, 4]]}}\n",
+     "world.obstacles[0].motion.walk: give either waypoints or walk, not both"},
+    {"motion_too_fast",
+     "world:\n  obstacles:\n    - {type: cylinder, center: [3, 0], radius: 0.2, motion: {waypoints: [[3, "
+     "2]], speed: 5}}\n",
+     "world.obstacles[0].motion.speed: 5 is out of range (allowed: (0, 3] m/s)"},
+    {"motion_repeated_waypoint",
+     "world:\n  obstacles:\n    - {type: cylinder, center: [3, 0], radius: 0.2, motion: {waypoints: [[3, "
+     "0]]}}\n",
+     "world.obstacles[0].motion.waypoints[0]: repeats the point before it (the centre)"},
+    {"walker_outside_its_area",
+     "world:\n  obstacles:\n    - {type: box, center: [3, 0], size: [0.5, 0.5], motion: {walk: [[4, -1], [6, "
+     "1]]}}\n",
+     "world.obstacles[0].motion.walk: the obstacle's center must lie in the area"},
+    {"walk_area_inverted",
+     "world:\n  obstacles:\n    - {type: box, center: [3, 0], size: [0.5, 0.5], motion: {walk: [[4, 1], [2, "
+     "-1]]}}\n",
+     "world.obstacles[0].motion.walk: expected x_min < x_max and y_min < y_max"},
+    {"unknown_motion_key",
+     "world:\n  obstacles:\n    - {type: cylinder, center: [3, 0], radius: 0.2, motion: {waypoints: [[3, "
+     "2]], lop: true}}\n",
+     "world.obstacles[0].motion.lop: unknown key 'lop' (allowed: waypoints, loop, walk, speed, turn, start)"},
+    {"robot_on_a_walker",
+     "world:\n  obstacles:\n    - {type: box, center: [3, 0], size: [0.5, 0.5]}\n"
+     "    - {type: cylinder, center: [0.1, 0], radius: 0.3, motion: {waypoints: [[0.1, 3]]}}\n",
+     "formation.leader.pose: the robot would start inside world.obstacles[1] (a moving cylinder, at its "
+     "start)"},
     {"complex_key", "? [a, b]\n: 1\n", "bad.yaml:1:3: a key must be a plain name, not a list"},
     {"duplicate_key", "duration: 10\nduration: 20\n",
      "bad.yaml:2:1: duplicate key 'duration' (first at line 1)"},

@@ -1,0 +1,242 @@
+// Moving obstacles (world.obstacles[].motion, sim/imavm_sim/movers.hpp): paths and random walks as
+// their kinematics say, seen by the LiDAR where they are, pushing robots as kinematic ODE bodies,
+// and their contacts counted apart, with whose doing each was.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "imavm_sim/movers.hpp"
+#include "imavm_sim/physics_world.hpp"
+#include "imavm_sim/robot_model.hpp"
+#include "imavm_sim/runner.hpp"
+#include "imavm_sim/scenario.hpp"
+#include "test_files.hpp"
+
+namespace fs = std::filesystem;
+using namespace imavm::sim;
+
+namespace {
+
+const std::string kSource = IMAVM_TEST_SOURCE_DIR;
+const std::string kParams = kSource + "/config/params/default.yaml";
+
+fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_sim_test", name); }
+
+RunSummary run_yaml(const std::string& yaml, const std::string& name) {
+  const fs::path dir = scratch(name);
+  const fs::path f = dir / "s.yaml";
+  std::ofstream(f) << yaml;
+  RunOptions opt;
+  opt.write = false;
+  return run_scenario(load_scenario(f.string(), {}, kParams), opt);
+}
+
+/// Distance from p to the polyline through `nodes`.
+double polyline_distance(const std::vector<V2>& nodes, const V2& p) {
+  double best = 1e9;
+  for (std::size_t i = 1; i < nodes.size(); ++i)
+    best = std::min(best, point_segment_distance(p, nodes[i - 1], nodes[i]));
+  return best;
+}
+
+}  // namespace
+
+// Over 300 random paths (1-6 waypoints, 0.1-2 m/s, looped or not, started at 0-3 s), sampled every
+// millisecond for 40 s: every position lies on the path; the way covered is speed x (t - start),
+// up to the path's end when it does not loop; the velocity is the speed along the leg while moving
+// and zero before the start and after the end.
+TEST(Movers, APathIsWhereItsSpeedTakesIt) {
+  std::mt19937_64 rng(91);
+  std::uniform_real_distribution<double> u(-5.0, 5.0);
+  for (int trial = 0; trial < 300; ++trial) {
+    MovingObstacle m;
+    m.shape.type = Obstacle::Type::cylinder;
+    m.shape.center = V2(u(rng), u(rng));
+    m.motion.speed = 0.1 + 1.9 * std::uniform_real_distribution<double>(0, 1)(rng);
+    m.motion.start = 3.0 * std::uniform_real_distribution<double>(0, 1)(rng);
+    m.motion.loop = rng() % 2 == 0;
+    const int n = 1 + int(rng() % 6);
+    for (int i = 0; i < n; ++i) m.motion.waypoints.push_back(V2(u(rng), u(rng)));
+    std::vector<V2> nodes{m.shape.center};
+    nodes.insert(nodes.end(), m.motion.waypoints.begin(), m.motion.waypoints.end());
+    if (m.motion.loop) nodes.push_back(m.shape.center);
+    double length = 0;
+    for (std::size_t i = 1; i < nodes.size(); ++i) length += (nodes[i] - nodes[i - 1]).norm();
+    const double dt = 1e-3, T = 40.0;
+    V2 last, v;
+    MoverTracks::path_state(m, 0.0, last, v);
+    double covered = 0;
+    for (int k = 1; k <= int(T / dt); ++k) {
+      const double t = k * dt;
+      V2 p;
+      MoverTracks::path_state(m, t, p, v);
+      ASSERT_LT(polyline_distance(nodes, p), 1e-9) << trial << " at " << t;
+      covered += (p - last).norm();
+      last = p;
+      const double moving = m.motion.speed * (t - m.motion.start);
+      if (t <= m.motion.start || (!m.motion.loop && moving >= length)) {
+        EXPECT_EQ(v.norm(), 0.0) << trial << " at " << t;
+      } else {
+        EXPECT_NEAR(v.norm(), m.motion.speed, 1e-9) << trial << " at " << t;
+      }
+    }
+    const double expected = m.motion.loop ? m.motion.speed * (T - m.motion.start)
+                                          : std::min(length, m.motion.speed * (T - m.motion.start));
+    // a sample step across a corner cuts it by less than one step's travel, at every corner passed
+    const double corners = double(nodes.size() - 1) * (std::floor(expected / length) + 1.0);
+    EXPECT_NEAR(covered, expected, corners * m.motion.speed * dt + 1e-9) << trial;
+  }
+}
+
+// 200 random walks (0.1-1.5 m/s, turn 0-5 rad/sqrt(s), areas 0.5-6 m a side) advanced 10^4 steps of
+// 1 ms: always inside the area, at its speed, no step longer than speed x dt; the same scenario seed
+// gives the same walk and another seed another.
+TEST(Movers, AWalkStaysInItsAreaAtItsSpeed) {
+  std::mt19937_64 rng(92);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    Scenario sc;
+    sc.seed = 1000 + std::uint64_t(trial);
+    MovingObstacle m;
+    m.shape.type = Obstacle::Type::box;
+    m.motion.kind = Motion::Kind::walk;
+    m.motion.speed = 0.1 + 1.4 * u(rng);
+    m.motion.turn = 5.0 * u(rng);
+    m.motion.area_lo = V2(-3.0 * u(rng), -3.0 * u(rng));
+    m.motion.area_hi = m.motion.area_lo + V2(0.5 + 5.5 * u(rng), 0.5 + 5.5 * u(rng));
+    m.shape.center = m.motion.area_lo + u(rng) * (m.motion.area_hi - m.motion.area_lo);
+    sc.movers.push_back(m);
+    MoverTracks a(sc), b(sc);
+    Scenario other = sc;
+    other.seed += 7777;
+    MoverTracks c(other);
+    const double dt = 1e-3;
+    bool differs = false;
+    V2 last = a.position(0);
+    for (int k = 1; k <= 10000; ++k) {
+      a.advance(k * dt);
+      b.advance(k * dt);
+      c.advance(k * dt);
+      const V2 p = a.position(0);
+      ASSERT_TRUE((p.array() >= m.motion.area_lo.array() - 1e-12).all() &&
+                  (p.array() <= m.motion.area_hi.array() + 1e-12).all())
+          << trial << " step " << k;
+      ASSERT_LE((p - last).norm(), m.motion.speed * dt + 1e-12) << trial << " step " << k;
+      ASSERT_NEAR(a.velocity(0).norm(), m.motion.speed, 1e-9) << trial;
+      ASSERT_EQ(p, b.position(0)) << trial;
+      differs = differs || (c.position(0) - p).norm() > 1e-6;
+      last = p;
+    }
+    EXPECT_TRUE(differs) << trial;
+  }
+}
+
+// The LiDAR sees a moving obstacle where it is now: a cylinder (r = 0.3 m) placed at 2 m ahead, then
+// 1.5 m to the left, then 3 m behind, returns on the beam towards it at the distance to its surface.
+TEST(Movers, TheLidarSeesAMoverWhereItIs) {
+  const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
+  Scenario sc;
+  MovingObstacle m;
+  m.shape.type = Obstacle::Type::cylinder;
+  m.shape.radius = 0.3;
+  m.shape.center = V2(10.0, 10.0);
+  m.motion.waypoints = {V2(11.0, 10.0)};
+  sc.movers.push_back(m);
+  PhysicsWorld world(sc, robot, PlantSpec{});
+  world.add_robot(imavm::Pose2<double>{});
+  LidarSpec l;
+  l.beams = 360;
+  l.range = 5.0;
+  std::mt19937_64 rng(1);
+  std::vector<double> ranges;
+  const struct {
+    V2 at;
+    std::size_t beam;  // the beam towards it: angle -pi + beam deg
+  } cases[] = {{V2(2.0, 0.0), 180}, {V2(0.0, 1.5), 270}, {V2(-3.0, 0.0), 0}};
+  for (const auto& c : cases) {
+    world.set_mover(0, c.at, V2(0.3, 0.0));
+    world.scan(0, l, rng, ranges);
+    EXPECT_NEAR(ranges[c.beam], c.at.norm() - 0.3, 1e-9) << c.at.transpose();
+    int hits = 0;
+    for (double r : ranges) hits += std::isfinite(r);
+    EXPECT_GT(hits, 5);
+    EXPECT_LT(hits, 40);  // only the beams its disc subtends
+  }
+}
+
+// Contacts with moving obstacles are counted apart from those with obstacles at rest, and split by
+// whose doing they were. A robot at rest that a walker runs into: contacts (the walker pushes it
+// ahead, a kinematic body, and catches it up again), none at fault. A robot that cannot see (a 5 cm LiDAR range) driven into
+// a walker standing still: one contact, at fault. Neither counts as a contact with an obstacle at rest.
+TEST(Movers, ContactsAreCountedApartWithWhoseDoingTheyWere) {
+  const std::string base =
+      "name: m\nduration: 8\nformation: {followers: []}\ncontroller: cbf-safety_filter\n"
+      "disturbance: {force: 0, torque: 0}\n";
+  const RunSummary hit =
+      run_yaml(base +
+                   "operator: {type: script, commands: [{t: 0, v: [0, 0]}]}\n"
+                   "world: {obstacles: [{type: cylinder, center: [0.0, -3.0], radius: 0.25, "
+                   "motion: {waypoints: [[0.0, 3.0]], speed: 0.8}}]}\n",
+               "hit");
+  EXPECT_GE(hit.contacts_moving_obstacle, 1);
+  EXPECT_EQ(hit.contacts_moving_obstacle_at_fault, 0);
+  EXPECT_EQ(hit.contacts_leader_obstacle, 0);
+  EXPECT_EQ(hit.collisions, hit.contacts_moving_obstacle);
+  EXPECT_LT(hit.min_clearance_moving_m, 1e-3);
+  EXPECT_GT(hit.path_length_m, 0.05) << "the walker should have pushed the robot aside";
+  const RunSummary fault =
+      run_yaml(base +
+                   "operator: {type: script, commands: [{t: 0, v: [0.4, 0]}]}\n"
+                   "sensors: {lidar: {range: 0.05}}\n"
+                   "world: {obstacles: [{type: cylinder, center: [2.0, 0.0], radius: 0.25, "
+                   "motion: {waypoints: [[2.0, 1.0]], speed: 0.1, start: 1000}}]}\n",
+               "fault");
+  EXPECT_EQ(fault.contacts_moving_obstacle, 1);
+  EXPECT_EQ(fault.contacts_moving_obstacle_at_fault, 1);
+  EXPECT_EQ(fault.contacts_leader_obstacle, 0);
+  // the same world at rest: the contact is an obstacle contact, and no moving one
+  const RunSummary rest =
+      run_yaml(base +
+                   "operator: {type: script, commands: [{t: 0, v: [0.4, 0]}]}\n"
+                   "sensors: {lidar: {range: 0.05}}\n"
+                   "world: {obstacles: [{type: cylinder, center: [2.0, 0.0], radius: 0.25}]}\n",
+               "rest");
+  EXPECT_EQ(rest.contacts_moving_obstacle, 0);
+  EXPECT_EQ(rest.contacts_leader_obstacle, 1);
+  EXPECT_TRUE(std::isinf(rest.min_clearance_moving_m));
+}
+
+// The resolved scenario.yaml writes the motion back in world.obstacles' order, and a run of it is
+// the run of the original (signals.csv, the movers' columns included).
+TEST(Movers, TheResolvedScenarioReplaysTheRun) {
+  const fs::path dir = scratch("mover_replay");
+  std::ofstream(dir / "s.yaml")
+      << "name: w\nduration: 10\nseed: 4\n"
+         "world: {obstacles: [{type: box, center: [3, 2], size: [0.5, 0.5]},"
+         " {type: cylinder, center: [4, -3], radius: 0.25, motion: {waypoints: [[4, 3], [5, 3]], speed: 0.7, "
+         "loop: true, start: 1}},"
+         " {type: box, center: [6, 0], size: [1, 1], yaw: 0.3},"
+         " {type: box, center: [7, 1], size: [0.4, 0.6], motion: {walk: [[6, -1], [9, 2]], speed: 0.5, turn: "
+         "2}}]}\n";
+  RunOptions opt;
+  opt.out_dir = (dir / "a").string();
+  run_scenario(load_scenario((dir / "s.yaml").string(), {}, kParams), opt);
+  const Scenario again = load_scenario((dir / "a/w/scenario.yaml").string(), {}, kParams);
+  ASSERT_EQ(again.movers.size(), 2u);
+  EXPECT_EQ(again.movers[0].index, 1u);
+  EXPECT_EQ(again.movers[1].index, 3u);
+  EXPECT_EQ(again.obstacles.size(), 2u);
+  EXPECT_EQ(again.movers[1].motion.kind, Motion::Kind::walk);
+  opt.out_dir = (dir / "b").string();
+  run_scenario(again, opt);
+  const std::string a = imavm::test::slurp(dir / "a/w/signals.csv"),
+                    b = imavm::test::slurp(dir / "b/w/signals.csv");
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a.find(",mover0_x,mover0_y,mover1_x,mover1_y\n"), std::string::npos);
+}
