@@ -3,9 +3,11 @@
 # standard campaign (config/campaigns/standard.yaml), the sites campaign (config/campaigns/
 # sites.yaml, worlds on the shipped site maps), every registered controller, and the standard
 # campaign's worlds with other sensors (standard_front270, standard_two270: every base and
-# imavm-unseen_space), all CPUs, on the held-out seeds (2 x 10^6 and up: no parameter was chosen on
+# imavm-unseen_space) and the walkers campaign (config/campaigns/walkers.yaml: people crossing,
+# meeting, overtaken, in a crowd; every registered controller), all CPUs, on the held-out seeds (2 x 10^6 and up: no parameter was chosen on
 # them and no failure was looked at on them to choose a change) and writes their sections of
-# docs/results.md. About 80 minutes on 2 cores (20 without the sensor campaigns: SENSORS=0).
+# docs/results.md. About 90 minutes on 2 cores (20 without the sensor and walker campaigns: SENSORS=0
+# WALKERS=0).
 #
 #   scripts/campaign.sh [OUT_DIR] [imavm_campaign options...]     (default: out/campaign_held_out;
 #                                                                  the others: OUT_DIR_NAME)
@@ -19,12 +21,14 @@ cmake --build --preset release --target imavm_campaign
 worst=0
 campaigns=(standard sites)
 [ "${SENSORS:-1}" = 0 ] || campaigns+=(standard_front270 standard_two270)
+[ "${WALKERS:-1}" = 0 ] || campaigns+=(walkers)
 for c in "${campaigns[@]}"; do
   dir=$out
   [ "$c" = standard ] || dir=${out}_$c
   extra=()
   case "$c" in
     standard_*) extra=(--controllers imavm,paper,modulation,apf,cbf,imavm-unseen_space --worst 6) ;;
+    walkers) extra=(--worst 6) ;;
   esac
   set +e
   build/release/apps/imavm_campaign "config/campaigns/$c.yaml" --seed 2000000 --out "$dir" "${extra[@]}" "$@"

@@ -68,6 +68,11 @@ def stats(rows):
     out["leader_obstacle"] = pct(lambda r: contact(r, "contacts_leader_obstacle"))
     out["follower_obstacle"] = pct(lambda r: contact(r, "contacts_follower_obstacle"))
     out["robot_robot"] = pct(lambda r: contact(r, "contacts_robot_robot"))
+    # walkers (moving obstacles): runs with a contact with one, and with one the robot drove into (a
+    # results.csv written before the figures existed has no column: none measured)
+    out["moving_measured"] = any(num(r.get("walkers", "0")) > 0 for r in ok)
+    out["moving"] = pct(lambda r: num(r.get("contacts_moving_obstacle", "0")) > 0)
+    out["moving_at_fault"] = pct(lambda r: num(r.get("contacts_moving_obstacle_at_fault", "0")) > 0)
     clear = np.array([num(r["min_clearance_m"]) for r in ok])
     clear = clear[np.isfinite(clear)]
     out["clear_med"] = float(np.median(clear)) if clear.size else math.nan
@@ -107,6 +112,7 @@ HEAD = ("| {key} | runs | goal | contact-free | leader-obstacle | follower-obsta
         "time to goal / shortest at the operator's speed (median) | escapes / run | stuck [s / run] | "
         "split [% of time] | split < 1 % of time | rejoin p95 / max [s] |")
 ARRIVAL_HEAD = " formation arrived / after the leader p95 [s] |"
+MOVING_HEAD = " moving obstacle | moving obstacle, robot at fault |"
 
 
 def arrival(s):
@@ -117,7 +123,7 @@ def arrival(s):
     return "%.1f %% / %.1f" % (s["arrived"], s["arrival_p95"])
 
 
-def fmt_row(label, s, with_arrival=False):
+def fmt_row(label, s, with_arrival=False, with_moving=False):
     if s.get("completed", 0) == 0:
         return "| %s | %d | (no completed run) |" % (label, s["runs"])
     runs = "%d" % s["runs"] if s["completed"] == s["runs"] else "%d (%d completed)" % (s["runs"], s["completed"])
@@ -126,17 +132,19 @@ def fmt_row(label, s, with_arrival=False):
                                           s["follower_obstacle"], s["robot_robot"], s["clear_med"], s["clear_p5"],
                                           s["ttg_med"], s["path_eff"], s["time_ratio"], s["escapes"], s["stuck"],
                                           s["split_pct"], s["split_ok"],
-                                          s["rejoin_p95"], s["rejoin_max"]) + (" %s |" % arrival(s) if with_arrival else "")
+                                          s["rejoin_p95"], s["rejoin_max"]) + (" %s |" % arrival(s) if with_arrival else "") + (
+        " %.1f %% | %.1f %% |" % (s["moving"], s["moving_at_fault"]) if with_moving else "")
 
 
 def table(key, groups):
     # the arrival column only where the campaign measured it (formation_tolerance)
     st = [(label, stats(rows)) for label, rows in groups]
     with_arrival = any(x.get("arrival_measured", False) for _, x in st)
-    head = HEAD.format(key=key) + (ARRIVAL_HEAD if with_arrival else "")
+    with_moving = any(x.get("moving_measured", False) for _, x in st)
+    head = HEAD.format(key=key) + (ARRIVAL_HEAD if with_arrival else "") + (MOVING_HEAD if with_moving else "")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for label, x in st:
-        lines.append(fmt_row(label, x, with_arrival))
+        lines.append(fmt_row(label, x, with_arrival, with_moving))
     return lines
 
 
@@ -156,8 +164,10 @@ def why(r):
         parts.append("goal missed")
     for key, label in (("contacts_leader_obstacle", "leader-obstacle"), ("contacts_follower_obstacle",
                                                                          "follower-obstacle"),
-                       ("contacts_robot_robot", "robot-robot")):
-        if num(r[key]) > 0:
+                       ("contacts_robot_robot", "robot-robot"),
+                       ("contacts_moving_obstacle", "moving-obstacle"),
+                       ("contacts_moving_obstacle_at_fault", "of them at fault")):
+        if num(r.get(key, "0")) > 0:
             parts.append("%d %s" % (num(r[key]), label))
     return ", ".join(parts) + "; clearance %.3f m, stuck %.0f s" % (num(r["min_clearance_m"]), num(r["stuck_time_s"]))
 
