@@ -644,7 +644,8 @@ World draw_world(const CampaignSpec& c, long index, std::uint64_t draw_seed, boo
     m.shape.yaw = 0.0;
     const Mat2<double> R = rotation(phi);
     for (V2& p : m.motion.waypoints) p = q2(origin_w + R * p);
-    if (m.motion.kind == Motion::Kind::walk) {  // the area stays axis-aligned: the bounding box of the turned one
+    if (m.motion.kind ==
+        Motion::Kind::walk) {  // the area stays axis-aligned: the bounding box of the turned one
       const V2 a = m.motion.area_lo, c = m.motion.area_hi;
       V2 lo = V2::Constant(1e18), hi = V2::Constant(-1e18);
       for (const V2& corner : {a, c, V2(a.x(), c.y()), V2(c.x(), a.y())}) {

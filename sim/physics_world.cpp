@@ -20,6 +20,8 @@ void init_ode_once() {
 
 /// Geom data: robots are 1..n, moving obstacles kMoverTag + k, static obstacles 0.
 constexpr std::size_t kMoverTag = std::size_t(1) << 30;
+constexpr double kMoverMass = 80.0;  // a person, or a loaded cart [kg]
+constexpr double kMoverGain = 5.0;   // how fast a moving obstacle is pulled back onto its track [1/s]
 
 dGeomID make_box(dSpaceID space, const V2& c, double lx, double ly, double yaw) {
   dGeomID g = dCreateBox(space, lx, ly, kHeight);
@@ -77,18 +79,27 @@ PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const Pl
       statics_.push_back(shape_of(g));
     }
   }
-  for (std::size_t k = 0; k < sc.movers.size(); ++k) {  // kinematic bodies: they push, nothing pushes them
+  // moving obstacles: heavy planar bodies servoed to their tracks (drive_mover()), so that they push
+  // robots but a robot caught between one and something else stops it rather than being crushed
+  for (std::size_t k = 0; k < sc.movers.size(); ++k) {
     const Obstacle& o = sc.movers[k].shape;
     Mover m;
     m.body = dBodyCreate(world_);
-    dBodySetKinematic(m.body);
+    dMass mass;
+    if (o.type == Obstacle::Type::box)
+      dMassSetBoxTotal(&mass, kMoverMass, o.size.x(), o.size.y(), kHeight);
+    else
+      dMassSetCylinderTotal(&mass, kMoverMass, 3, o.radius, kHeight);
+    dBodySetMass(m.body, &mass);
     m.geom = o.type == Obstacle::Type::box ? make_box(nullptr, V2::Zero(), o.size.x(), o.size.y(), 0.0)
                                            : dCreateCylinder(nullptr, o.radius, kHeight);
     dGeomSetBody(m.geom, m.body);
+    m.yaw = o.type == Obstacle::Type::box ? o.yaw : 0.0;
     dBodySetPosition(m.body, o.center.x(), o.center.y(), 0.0);
     dMatrix3 R;
-    dRFromAxisAndAngle(R, 0, 0, 1, o.type == Obstacle::Type::box ? o.yaw : 0.0);
+    dRFromAxisAndAngle(R, 0, 0, 1, m.yaw);
     dBodySetRotation(m.body, R);
+    dJointAttach(dJointCreatePlane2D(world_, nullptr), m.body, nullptr);
     dGeomSetData(m.geom, reinterpret_cast<void*>(kMoverTag + k));
     m.shape = shape_of(m.geom);
     movers_.push_back(m);
@@ -205,11 +216,24 @@ void PhysicsWorld::near_callback(void* data, dGeomID a, dGeomID b) {
   }
 }
 
-void PhysicsWorld::set_mover(std::size_t k, const V2& p, const V2& v) {
+void PhysicsWorld::place_mover(std::size_t k, const V2& p) {
   Mover& m = movers_[k];
   dBodySetPosition(m.body, p.x(), p.y(), 0.0);
-  dBodySetLinearVel(m.body, v.x(), v.y(), 0.0);
+  dBodySetLinearVel(m.body, 0.0, 0.0, 0.0);
   m.shape.c = p;
+}
+
+void PhysicsWorld::drive_mover(std::size_t k, const V2& p, const V2& v) {
+  Mover& m = movers_[k];
+  // its track's velocity, and back onto the track where a contact held it up (at most 1 m/s faster)
+  V2 cmd = v + kMoverGain * (p - m.shape.c);
+  const double limit = v.norm() + 1.0;
+  if (cmd.norm() > limit) cmd *= limit / cmd.norm();
+  dBodySetLinearVel(m.body, cmd.x(), cmd.y(), 0.0);
+  dBodySetAngularVel(m.body, 0.0, 0.0, 0.0);  // it translates without turning
+  dMatrix3 R;
+  dRFromAxisAndAngle(R, 0, 0, 1, m.yaw);
+  dBodySetRotation(m.body, R);
 }
 
 bool PhysicsWorld::take_mover_touch(std::size_t i, std::size_t k, V2& onset_v) {
@@ -239,6 +263,10 @@ void PhysicsWorld::step(double dt) {
   }
   dWorldQuickStep(world_, dt);
   dJointGroupEmpty(contacts_);
+  for (Mover& m : movers_) {
+    const dReal* p = dBodyGetPosition(m.body);
+    m.shape.c = V2(p[0], p[1]);
+  }
 }
 
 namespace {

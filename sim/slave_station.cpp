@@ -111,7 +111,8 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     f_tau.assign(n, V3::Zero());
     v_ref.assign(n, V2::Zero());
     mover_p.resize(tracks.size());
-    place_movers();
+    for (std::size_t k = 0; k < tracks.size(); ++k) world.place_mover(k, tracks.position(k));
+    drive_movers();
     if (o.write) log.emplace(o.out_dir, sc.name, n, tracks.size());
   }
 
@@ -219,16 +220,16 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     station.physics(t);
     world.step(dt);
     metrics.physics_tick(t + dt);
-    if (tracks.size()) {  // the moving obstacles, where they are at the next step
+    if (tracks.size()) {  // the moving obstacles, along their tracks for the next step
       tracks.advance(t + dt);
-      place_movers();
+      drive_movers();
     }
   }
 
-  void place_movers() {
+  void drive_movers() {
     for (std::size_t k = 0; k < tracks.size(); ++k) {
-      world.set_mover(k, tracks.position(k), tracks.velocity(k));
-      mover_p[k] = tracks.position(k);
+      world.drive_mover(k, tracks.position(k), tracks.velocity(k));
+      mover_p[k] = world.mover_position(k);
     }
   }
 

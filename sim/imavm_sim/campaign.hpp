@@ -78,8 +78,8 @@ struct FamilySpec {
   Range disturbance_force{0.0, 1.0};
   Range disturbance_torque{0.0, 0.1};
   // walkers (moving obstacles: people of radius 0.25 m who do not avoid the robots), drawn last
-  Range walkers{0, 0};               ///< number (rounded down), 0..30
-  Range walker_speed{0.3, 1.0};      ///< [m/s]
+  Range walkers{0, 0};           ///< number (rounded down), 0..30
+  Range walker_speed{0.3, 1.0};  ///< [m/s]
   /// crossing: across the path to and fro, timed to meet the leader; head_on: along the path
   /// towards the start; overtaking: along the path towards the goal, ahead of the formation;
   /// crowd: random walks in the middle stretch of the path

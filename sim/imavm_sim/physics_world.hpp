@@ -1,7 +1,7 @@
 #pragma once
 /// @file physics_world.hpp
 /// The ODE world of a scenario: static obstacles (box, cylinder, wall segments as boxes), moving
-/// obstacles (kinematic bodies: they push and are not pushed), Mecanum robots as planar rigid
+/// obstacles (heavy bodies servoed to their tracks), Mecanum robots as planar rigid
 /// bodies (dPlane2D) driven through the wheel model, contacts between robots and obstacles and among
 /// robots, and a 2-D LiDAR per robot.
 
@@ -52,8 +52,13 @@ class PhysicsWorld {
 
   /// The moving obstacles (Scenario::movers, in order).
   std::size_t mover_count() const { return movers_.size(); }
-  /// Places moving obstacle k at p moving at v [m, m/s] (W) for the next step.
-  void set_mover(std::size_t k, const V2& p, const V2& v);
+  /// Puts moving obstacle k at p, at rest (W).
+  void place_mover(std::size_t k, const V2& p);
+  /// Drives moving obstacle k for the next step along its track: now at p moving at v (W). It is a
+  /// heavy body (80 kg) with that velocity, plus 5 1/s of the way back to p where a contact held it
+  /// up: it pushes robots, and a robot it pins against something stops it.
+  void drive_mover(std::size_t k, const V2& p, const V2& v);
+  /// Where moving obstacle k is (the physics' truth).
   V2 mover_position(std::size_t k) const { return movers_[k].shape.c; }
   /// True when robot i touched moving obstacle k in some step since the last call for (i, k) (a
   /// touch between two reads is not missed); `onset_v`: robot i's velocity (W) at the first of those
@@ -97,9 +102,10 @@ class PhysicsWorld {
   static Shape shape_of(dGeomID g);  ///< a box or cylinder geom's footprint where it is
   std::vector<Shape> statics_;
   struct Mover {
-    dBodyID body = nullptr;  ///< kinematic
+    dBodyID body = nullptr;
     dGeomID geom = nullptr;
-    Shape shape;  ///< at the mover's current position
+    double yaw = 0;  ///< held
+    Shape shape;     ///< at the mover's current position
   };
   std::vector<Mover> movers_;
   DiscGrid statics_grid_;          ///< the statics' bounding discs: the broad phase of contacts and the LiDAR

@@ -51,8 +51,8 @@ inline std::vector<Box2> wall_boxes(const Obstacle& wall) {
   return out;
 }
 
-/// How a moving obstacle moves (world.obstacles[].motion): kinematically (nothing pushes it), its
-/// shape translating without turning, seen by the LiDARs and touched in the physics like any other.
+/// How a moving obstacle moves (world.obstacles[].motion): a heavy body (80 kg) servoed along its
+/// track, translating without turning, seen by the LiDARs and touched in the physics like any other.
 struct Motion {
   enum class Kind { path, walk } kind = Kind::path;
   /// path: from the obstacle's centre through these in order at `speed`; with `loop`, back to the

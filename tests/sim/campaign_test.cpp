@@ -300,29 +300,39 @@ TEST(CampaignWorlds, AnExtendingCampaignDrawsTheBasesWorldsWithItsOverrides) {
 // but for the walkers.
 TEST(CampaignWorlds, WalkerFamiliesDrawTheirPatternsAndLeaveTheRestAsItWas) {
   const fs::path dir = scratch("walker_worlds");
-  const char* head = "seed: 7000\ndefaults: {followers: [0, 3], obstacles: [0, 4], goal_distance: [12, 20]}\nfamilies:\n";
-  const fs::path with = write(dir / "with.yaml", std::string("name: with\n") + head +
-      "  - {name: x, kind: clutter, count: 200, walkers: [1, 3], walker_speed: [0.3, 1.2], walker_pattern: crossing}\n"
-      "  - {name: h, kind: clutter, count: 200, walkers: [1, 2], walker_pattern: head_on}\n"
-      "  - {name: o, kind: clutter, count: 200, walkers: [1, 3], walker_speed: [0.15, 0.35], walker_pattern: overtaking}\n"
-      "  - {name: c, kind: clutter, count: 200, walkers: [5, 15], walker_pattern: crowd}\n");
-  const fs::path without = write(dir / "without.yaml", std::string("name: with\n") + head +
-      "  - {name: x, kind: clutter, count: 200}\n  - {name: h, kind: clutter, count: 200}\n"
-      "  - {name: o, kind: clutter, count: 200}\n  - {name: c, kind: clutter, count: 200}\n");
+  const char* head =
+      "seed: 7000\ndefaults: {followers: [0, 3], obstacles: [0, 4], goal_distance: [12, 20]}\nfamilies:\n";
+  const fs::path with =
+      write(dir / "with.yaml",
+            std::string("name: with\n") + head +
+                "  - {name: x, kind: clutter, count: 200, walkers: [1, 3], walker_speed: [0.3, 1.2], "
+                "walker_pattern: crossing}\n"
+                "  - {name: h, kind: clutter, count: 200, walkers: [1, 2], walker_pattern: head_on}\n"
+                "  - {name: o, kind: clutter, count: 200, walkers: [1, 3], walker_speed: [0.15, 0.35], "
+                "walker_pattern: overtaking}\n"
+                "  - {name: c, kind: clutter, count: 200, walkers: [5, 15], walker_pattern: crowd}\n");
+  const fs::path without =
+      write(dir / "without.yaml",
+            std::string("name: with\n") + head +
+                "  - {name: x, kind: clutter, count: 200}\n  - {name: h, kind: clutter, count: 200}\n"
+                "  - {name: o, kind: clutter, count: 200}\n  - {name: c, kind: clutter, count: 200}\n");
   const CampaignSpec c = load_campaign(with.string(), 0.8), bare = load_campaign(without.string(), 0.8);
   const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
   int crossings = 0;
   for (long i = 0; i < c.total(); ++i) {
     const World w = generate_world(c, i);
     const Scenario sc = load_scenario(write(dir / "w.yaml", w.scenario).string(), {}, kParams);
-    const Scenario plain = load_scenario(write(dir / "p.yaml", generate_world(bare, i).scenario).string(), {}, kParams);
+    const Scenario plain =
+        load_scenario(write(dir / "p.yaml", generate_world(bare, i).scenario).string(), {}, kParams);
     const FamilySpec& f = c.family_of(i);
     ASSERT_LE(double(sc.movers.size()), f.walkers.hi) << i;
-    EXPECT_GE(double(sc.movers.size()), std::floor(f.walkers.lo) - (f.walker_pattern == "crowd" ? 0 : 1)) << i;
+    EXPECT_GE(double(sc.movers.size()), std::floor(f.walkers.lo) - (f.walker_pattern == "crowd" ? 0 : 1))
+        << i;
     EXPECT_EQ(w.columns.back().second, std::to_string(sc.movers.size()));
     // the rest of the world as it was
     ASSERT_EQ(sc.obstacles.size(), plain.obstacles.size()) << i;
-    for (std::size_t k = 0; k < sc.obstacles.size(); ++k) EXPECT_EQ(sc.obstacles[k].center, plain.obstacles[k].center) << i;
+    for (std::size_t k = 0; k < sc.obstacles.size(); ++k)
+      EXPECT_EQ(sc.obstacles[k].center, plain.obstacles[k].center) << i;
     EXPECT_EQ(sc.goal, plain.goal) << i;
     EXPECT_EQ(sc.leader_pose.p_W, plain.leader_pose.p_W) << i;
     const V2 s0 = sc.leader_pose.p_W, along = (sc.goal - s0).normalized();

@@ -1,5 +1,5 @@
 // Moving obstacles (world.obstacles[].motion, sim/imavm_sim/movers.hpp): paths and random walks as
-// their kinematics say, seen by the LiDAR where they are, pushing robots as kinematic ODE bodies,
+// their kinematics say, seen by the LiDAR where they are, pushing robots as heavy ODE bodies,
 // and their contacts counted apart, with whose doing each was.
 #include <gtest/gtest.h>
 
@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "imavm_sim/campaign.hpp"
 #include "imavm_sim/movers.hpp"
 #include "imavm_sim/physics_world.hpp"
 #include "imavm_sim/robot_model.hpp"
@@ -160,7 +161,7 @@ TEST(Movers, TheLidarSeesAMoverWhereItIs) {
     std::size_t beam;  // the beam towards it: angle -pi + beam deg
   } cases[] = {{V2(2.0, 0.0), 180}, {V2(0.0, 1.5), 270}, {V2(-3.0, 0.0), 0}};
   for (const auto& c : cases) {
-    world.set_mover(0, c.at, V2(0.3, 0.0));
+    world.place_mover(0, c.at);
     world.scan(0, l, rng, ranges);
     EXPECT_NEAR(ranges[c.beam], c.at.norm() - 0.3, 1e-9) << c.at.transpose();
     int hits = 0;
@@ -172,8 +173,9 @@ TEST(Movers, TheLidarSeesAMoverWhereItIs) {
 
 // Contacts with moving obstacles are counted apart from those with obstacles at rest, and split by
 // whose doing they were. A robot at rest that a walker runs into: contacts (the walker pushes it
-// ahead, a kinematic body, and catches it up again), none at fault. A robot that cannot see (a 5 cm LiDAR range) driven into
-// a walker standing still: one contact, at fault. Neither counts as a contact with an obstacle at rest.
+// ahead, a heavy body, and catches it up again), none at fault. A robot that cannot see (a 5 cm LiDAR range)
+// driven into a walker standing still: one contact, at fault. Neither counts as a contact with an obstacle at
+// rest.
 TEST(Movers, ContactsAreCountedApartWithWhoseDoingTheyWere) {
   const std::string base =
       "name: m\nduration: 8\nformation: {followers: []}\ncontroller: cbf-safety_filter\n"
@@ -239,4 +241,50 @@ TEST(Movers, TheResolvedScenarioReplaysTheRun) {
                     b = imavm::test::slurp(dir / "b/w/signals.csv");
   EXPECT_EQ(a, b);
   EXPECT_NE(a.find(",mover0_x,mover0_y,mover1_x,mover1_y\n"), std::string::npos);
+}
+
+// A crowd does not throw the robots about: over 30 worlds of the walkers campaign's crowd family
+// (5-15 walkers, tuning seeds), run with the barrier alone (cbf), no robot ever moves faster than
+// its own limit plus a walker's top speed (1.2 + 1.0 m/s), however the walkers hem it in against
+// each other, the obstacles at rest or the other robots.
+TEST(Movers, ACrowdPushesRobotsButNeverFlingsThem) {
+  const fs::path dir = scratch("crowd");
+  const CampaignSpec c = load_campaign(kSource + "/config/campaigns/walkers.yaml", 0.8);
+  long first = 0;
+  for (const FamilySpec& f : c.families) {
+    if (f.walker_pattern == "crowd") break;
+    first += f.count;
+  }
+  int pushed = 0;
+  for (long i = first; i < first + 30; ++i) {
+    const fs::path w = dir / "w.yaml";
+    std::ofstream(w) << generate_world(c, i).scenario;
+    Scenario sc = load_scenario(w.string(), {"controller=cbf"}, kParams);
+    RunOptions opt;
+    opt.out_dir = (dir / "out").string();
+    const RunSummary s = run_scenario(sc, opt);
+    pushed += s.contacts_moving_obstacle > 0;
+    const std::string csv = imavm::test::slurp(fs::path(s.output_dir) / "signals.csv");
+    std::istringstream in(csv);
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::string> head;
+    {
+      std::istringstream hs(line);
+      for (std::string h; std::getline(hs, h, ',');) head.push_back(h);
+    }
+    std::vector<std::size_t> vx;
+    for (std::size_t k = 0; k < head.size(); ++k)
+      if (head[k].size() > 3 && head[k].compare(head[k].size() - 3, 3, "_vx") == 0) vx.push_back(k);
+    ASSERT_EQ(vx.size(), 1 + sc.follower_offsets.size());
+    double fastest = 0;
+    while (std::getline(in, line)) {
+      std::vector<double> v;
+      std::istringstream ls(line);
+      for (std::string cell; std::getline(ls, cell, ',');) v.push_back(std::stod(cell));
+      for (std::size_t k : vx) fastest = std::max(fastest, std::hypot(v[k], v[k + 1]));
+    }
+    EXPECT_LE(fastest, 2.2) << "world " << i;
+  }
+  EXPECT_GE(pushed, 10);  // the crowd does reach the robots
 }
