@@ -8,7 +8,12 @@
 // 1000, 2000 and 10 000 small cylinders placed more than 15 m from the lane (out of the 5 m LiDAR's
 // range), each run's real-time factor and its ratio to the empty world's (target: 2000 far
 // obstacles >= 0.8x), median of 3 runs; then maps of 400 x 400 to 2000 x 2000 cells (target: the
-// 400 x 400 map, 20 x 20 m, >= 50x real time).
+// 400 x 400 map, 20 x 20 m, >= 50x real time). Then the sensor layouts' real-time factors, and the
+// obstacle tracker (include/imavm/perception/obstacle_tracker.hpp) on the simulator's own LiDAR
+// scans against its truth: a robot at the start of each of 100 worlds of the walkers campaign
+// (tuning seeds) watching its walkers for 20 s; the share of (walker, scan) pairs within 4.4 m with
+// a confirmed track within 0.5 m, the speed error of those flagged moving (median, p90), how long a
+// walker waits for its first confirmed track, the tracks' lifetime, and the cost of an update.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -17,6 +22,9 @@
 #include <string>
 #include <vector>
 
+#include "imavm/perception/obstacle_tracker.hpp"
+#include "imavm_sim/campaign.hpp"
+#include "imavm_sim/movers.hpp"
 #include "imavm_sim/occupancy_map.hpp"
 #include "imavm_sim/physics_world.hpp"
 #include "imavm_sim/robot_model.hpp"
@@ -160,6 +168,100 @@ int main(int argc, char** argv) {
     const double rtf = real_time_factor(sc_l);
     if (centre_rtf == 0) centre_rtf = rtf;
     std::printf("%10s %11.1fx %11.2fx\n", layout, rtf, rtf / centre_rtf);
+  }
+
+  // the obstacle tracker on the simulator's scans against its truth
+  {
+    const CampaignSpec c = load_campaign(src + "/config/campaigns/walkers.yaml", 0.8);
+    std::vector<double> speed_err, confirm_wait, lifetime, update_us;
+    long pairs = 0, covered = 0;
+    std::mt19937_64 rng(7);
+    const double dt = 0.05;
+    for (long i = 0; i < c.total(); i += c.total() / 100) {
+      const std::string w = tmp + "_world.yaml";
+      std::filesystem::create_directories(std::filesystem::path(w).parent_path());
+      {
+        std::FILE* f = std::fopen(w.c_str(), "w");
+        const std::string text = generate_world(c, i).scenario;
+        std::fwrite(text.data(), 1, text.size(), f);
+        std::fclose(f);
+      }
+      const Scenario ws = load_scenario(w, {}, src + "/config/params/default.yaml");
+      PhysicsWorld world(ws, model, PlantSpec{});
+      world.add_robot(ws.leader_pose);
+      MoverTracks tracks(ws);
+      for (std::size_t k = 0; k < tracks.size(); ++k) world.place_mover(k, tracks.position(k));
+      imavm::ObstacleTracker<double> tracker;
+      LidarSpec l = ws.centre_lidar();
+      std::vector<double> ranges;
+      std::vector<double> first_seen(tracks.size(), -1), confirmed_at(tracks.size(), -1);
+      std::vector<std::pair<int, double>> alive;  // confirmed track ids and their ages
+      const int ratio = int(std::lround(ws.physics_rate * dt));
+      for (int step = 0; step < int(20.0 / dt); ++step) {
+        for (int k = 0; k < ratio; ++k) {
+          const double t = (step * ratio + k) / ws.physics_rate;
+          tracks.advance(t);
+          for (std::size_t m = 0; m < tracks.size(); ++m)
+            world.drive_mover(m, tracks.position(m), tracks.velocity(m));
+          world.step(1.0 / ws.physics_rate);
+        }
+        world.scan(0, l, rng, ranges);
+        const V3 q3 = world.pose(0);
+        imavm::Pose2<double> q;
+        q.p_W = V2(q3(0), q3(1));
+        q.theta = q3(2);
+        const imavm::ScanView<double> view{ranges.data(), ranges.size(), -0.5 * l.fov, l.fov / l.beams,
+                                           l.range};
+        const auto t0 = clk::now();
+        tracker.update(view, q, dt);
+        update_us.push_back(1e6 * std::chrono::duration<double>(clk::now() - t0).count());
+        const double t = (step + 1) * dt;
+        for (std::size_t m = 0; m < tracks.size(); ++m) {
+          const V2 p = world.mover_position(m);
+          if ((p - q.p_W).norm() > 4.4 - 0.25) continue;
+          ++pairs;
+          if (first_seen[m] < 0) first_seen[m] = t;
+          const imavm::ObstacleTrack<double>* best = nullptr;
+          for (std::size_t k = 0; k < tracker.size(); ++k) {
+            const auto& tr = tracker.tracks()[k];
+            if (tr.confirmed && (tr.p - p).norm() < 0.5 &&
+                (!best || (tr.p - p).norm() < (best->p - p).norm()))
+              best = &tr;
+          }
+          if (!best) continue;
+          ++covered;
+          if (confirmed_at[m] < 0) confirmed_at[m] = t, confirm_wait.push_back(t - first_seen[m]);
+          if (best->moving && tracks.velocity(m).norm() > 0.05)
+            speed_err.push_back((best->v - tracks.velocity(m)).norm());
+        }
+        // lifetimes: a confirmed track that is gone ended at its last age
+        std::vector<std::pair<int, double>> now;
+        for (std::size_t k = 0; k < tracker.size(); ++k)
+          if (tracker.tracks()[k].confirmed)
+            now.emplace_back(tracker.tracks()[k].id, tracker.tracks()[k].age);
+        for (const auto& [id, age] : alive)
+          if (std::none_of(now.begin(), now.end(), [&](const auto& x) { return x.first == id; }))
+            lifetime.push_back(age);
+        alive = now;
+      }
+    }
+    auto pct = [](std::vector<double> v, double q) {
+      if (v.empty()) return std::nan("");
+      std::sort(v.begin(), v.end());
+      return v[std::size_t(q * double(v.size() - 1))];
+    };
+    std::printf(
+        "\nobstacle tracker on the simulator's scans (100 walkers-campaign worlds, a robot at the start, 20 "
+        "s):\n");
+    std::printf("  walkers within 4.4 m with a confirmed track: %.1f %% of %ld (walker, scan) pairs\n",
+                100.0 * double(covered) / double(std::max(1L, pairs)), pairs);
+    std::printf("  speed error of the moving tracks: median %.3f m/s, p90 %.3f m/s (%zu samples)\n",
+                pct(speed_err, 0.5), pct(speed_err, 0.9), speed_err.size());
+    std::printf("  first confirmed track after a walker comes within range: median %.2f s, p90 %.2f s\n",
+                pct(confirm_wait, 0.5), pct(confirm_wait, 0.9));
+    std::printf("  confirmed tracks' lifetime: median %.1f s, p90 %.1f s (%zu ended)\n", pct(lifetime, 0.5),
+                pct(lifetime, 0.9), lifetime.size());
+    std::printf("  update: median %.1f us, p99 %.1f us\n", pct(update_us, 0.5), pct(update_us, 0.99));
   }
   return 0;
 }

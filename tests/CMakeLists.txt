@@ -25,6 +25,7 @@ add_executable(imavm_core_tests
   team_filter_test.cpp
   scan_merge_test.cpp
   visibility_memory_test.cpp
+  obstacle_tracker_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp
   controllers_test.cpp

@@ -36,6 +36,7 @@
 #include "imavm/perception/scan_merge.hpp"
 #include "imavm/perception/team_filter.hpp"
 #include "imavm/perception/virtual_linking.hpp"
+#include "imavm/perception/obstacle_tracker.hpp"
 #include "imavm/perception/visibility_memory.hpp"
 #include "imavm/safety/safety_filter.hpp"
 #include "imavm/shaping/half_planes.hpp"
