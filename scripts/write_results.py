@@ -154,14 +154,16 @@ def main(argv):
         if notes:
             lines += ["**Where this differs from the paper:** " + notes, ""]
         paper = summaries.get("paper")
-        if paper and paper["collisions"] > 0:
+        if paper and paper["collisions"] > paper.get("contacts_moving_obstacle", 0):
+            moving = paper.get("contacts_moving_obstacle", 0)
             lines += ["**The paper as printed touches here:** %d contact onsets (leader-obstacle %d, "
-                      "follower-obstacle %d, robot-robot %d). Theorem 2 is for a point robot in continuous time: "
+                      "follower-obstacle %d, robot-robot %d%s). Theorem 2 is for a point robot in continuous time: "
                       "without the `safety_filter` stage nothing keeps the 0.5 x 0.4 m footprint, moved "
                       "at 20 Hz and tracked by the torque loop, off the obstacles, nor a robot off a "
                       "teammate (docs/stages.md, Theorem 2)." % (
                           paper["collisions"], paper["contacts_leader_obstacle"],
-                          paper["contacts_follower_obstacle"], paper["contacts_robot_robot"]), ""]
+                          paper["contacts_follower_obstacle"], paper["contacts_robot_robot"],
+                          ", moving obstacle %d" % moving if moving else ""), ""]
     # the campaign section is written by scripts/campaign.sh; keep it when regenerating the rest
     lines += kept_campaign_section(os.path.join(docs, "results.md"))
     with open(os.path.join(docs, "results.md.tmp"), "w") as f:
