@@ -689,15 +689,15 @@ TEST(MasterSlave, EachSideReadsAndChecksOnlyTheBlocksItUses) {
                                             "disturbance.force=-2"};
   int i = 0;
   for (const std::string& set : robot_only) {
-    Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out / "m", 25, {"--wait", "0.5", "--set", set}),
+    Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out / "m", 32, {"--wait", "0.5", "--set", set}),
               out.parent_path() / ("sides_m" + std::to_string(i) + ".log"));
     EXPECT_EQ(m.wait(20), 3) << set << ": " << m.output();
-    Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 25, {"--wait", "0.5", "--set", set}),
+    Process s(cmd(IMAVM_SLAVE_EXE, kUTrap, out / "s", 32, {"--wait", "0.5", "--set", set}),
               out.parent_path() / ("sides_s" + std::to_string(i++) + ".log"));
     EXPECT_EQ(s.wait(20), 2) << set << ": " << s.output();
     EXPECT_FALSE(fs::exists(out / "s")) << "nothing is written on bad input";
   }
-  Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out / "m", 25, {"--wait", "0.5", "--set", "rates.control=30"}),
+  Process m(cmd(IMAVM_MASTER_EXE, kUTrap, out / "m", 32, {"--wait", "0.5", "--set", "rates.control=30"}),
             out.parent_path() / "sides_both.log");
   EXPECT_EQ(m.wait(20), 2) << m.output();
 }
