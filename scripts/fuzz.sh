@@ -16,7 +16,9 @@ root=$PWD
 cd build/fuzz
 rm -f crash-* timeout-* oom-* leak-*
 mkdir -p corpus/scenario corpus/sample_check
-cp "$root"/tests/fuzz/corpus/scenario/* "$root"/config/scenarios/*.yaml "$root"/config/campaigns/*.yaml corpus/scenario/
+cp "$root"/tests/fuzz/corpus/scenario/* "$root"/config/scenarios/*.yaml corpus/scenario/
+# the campaigns under a prefix of their own: a campaign may share a scenario's name (walkers.yaml)
+for f in "$root"/config/campaigns/*.yaml; do cp "$f" "corpus/scenario/campaign_$(basename "$f")"; done
 pids=()
 for t in scenario sample_check; do
   ./tests/fuzz/imavm_fuzz_$t -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
