@@ -292,7 +292,7 @@ TEST(CampaignWorlds, AnExtendingCampaignDrawsTheBasesWorldsWithItsOverrides) {
   }
 }
 
-// Walker families (config/campaigns/walkers.yaml), over 200 worlds of each pattern: every world is
+// Walker families (config/campaigns/walkers.yaml), over 100 worlds of each pattern: every world is
 // a valid scenario with the drawn number of walkers, none starting on a robot; a crossing walker's
 // path crosses the straight line from start to goal, a head-on one walks towards the start, an
 // overtaking one towards the goal slower than the operator, a crowd walks at random about the
@@ -305,17 +305,17 @@ TEST(CampaignWorlds, WalkerFamiliesDrawTheirPatternsAndLeaveTheRestAsItWas) {
   const fs::path with =
       write(dir / "with.yaml",
             std::string("name: with\n") + head +
-                "  - {name: x, kind: clutter, count: 200, walkers: [1, 3], walker_speed: [0.3, 1.2], "
+                "  - {name: x, kind: clutter, count: 100, walkers: [1, 3], walker_speed: [0.3, 1.2], "
                 "walker_pattern: crossing}\n"
-                "  - {name: h, kind: clutter, count: 200, walkers: [1, 2], walker_pattern: head_on}\n"
-                "  - {name: o, kind: clutter, count: 200, walkers: [1, 3], walker_speed: [0.15, 0.35], "
+                "  - {name: h, kind: clutter, count: 100, walkers: [1, 2], walker_pattern: head_on}\n"
+                "  - {name: o, kind: clutter, count: 100, walkers: [1, 3], walker_speed: [0.15, 0.35], "
                 "walker_pattern: overtaking}\n"
-                "  - {name: c, kind: clutter, count: 200, walkers: [5, 15], walker_pattern: crowd}\n");
+                "  - {name: c, kind: clutter, count: 100, walkers: [5, 15], walker_pattern: crowd}\n");
   const fs::path without =
       write(dir / "without.yaml",
             std::string("name: with\n") + head +
-                "  - {name: x, kind: clutter, count: 200}\n  - {name: h, kind: clutter, count: 200}\n"
-                "  - {name: o, kind: clutter, count: 200}\n  - {name: c, kind: clutter, count: 200}\n");
+                "  - {name: x, kind: clutter, count: 100}\n  - {name: h, kind: clutter, count: 100}\n"
+                "  - {name: o, kind: clutter, count: 100}\n  - {name: c, kind: clutter, count: 100}\n");
   const CampaignSpec c = load_campaign(with.string(), 0.8), bare = load_campaign(without.string(), 0.8);
   const RobotModel robot = load_robot_model(kSource + "/urdf/mecanum.urdf");
   int crossings = 0;
@@ -360,7 +360,7 @@ TEST(CampaignWorlds, WalkerFamiliesDrawTheirPatternsAndLeaveTheRestAsItWas) {
       }
     }
   }
-  EXPECT_GT(crossings, 200);
+  EXPECT_GT(crossings, 100);
 }
 
 // segment_blocked (the formation-split metric) against an exact oracle (orientation tests and

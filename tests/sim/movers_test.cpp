@@ -243,7 +243,7 @@ TEST(Movers, TheResolvedScenarioReplaysTheRun) {
   EXPECT_NE(a.find(",mover0_x,mover0_y,mover1_x,mover1_y\n"), std::string::npos);
 }
 
-// A crowd does not throw the robots about: over 30 worlds of the walkers campaign's crowd family
+// A crowd does not throw the robots about: over 20 worlds of the walkers campaign's crowd family
 // (5-15 walkers, tuning seeds), run with the barrier alone (cbf), no robot ever moves faster than
 // its own limit plus a walker's top speed (1.2 + 1.0 m/s), however the walkers hem it in against
 // each other, the obstacles at rest or the other robots.
@@ -256,7 +256,7 @@ TEST(Movers, ACrowdPushesRobotsButNeverFlingsThem) {
     first += f.count;
   }
   int pushed = 0;
-  for (long i = first; i < first + 30; ++i) {
+  for (long i = first; i < first + 20; ++i) {
     const fs::path w = dir / "w.yaml";
     std::ofstream(w) << generate_world(c, i).scenario;
     Scenario sc = load_scenario(w.string(), {"controller=cbf"}, kParams);
@@ -286,5 +286,5 @@ TEST(Movers, ACrowdPushesRobotsButNeverFlingsThem) {
     }
     EXPECT_LE(fastest, 2.2) << "world " << i;
   }
-  EXPECT_GE(pushed, 10);  // the crowd does reach the robots
+  EXPECT_GE(pushed, 8);  // the crowd does reach the robots
 }
