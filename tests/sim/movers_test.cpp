@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -192,23 +191,23 @@ TEST(Movers, ContactsAreCountedApartWithWhoseDoingTheyWere) {
   EXPECT_EQ(hit.collisions, hit.contacts_moving_obstacle);
   EXPECT_LT(hit.min_clearance_moving_m, 1e-3);
   EXPECT_GT(hit.path_length_m, 0.05) << "the walker should have pushed the robot aside";
+  // a robot that cannot see driven into a cylinder at (2, 0): one that stands still until t = 1000 s
+  // (a moving obstacle) or one at rest
+  auto blind_drive = [&](const std::string& motion, const std::string& name) {
+    return run_yaml(base +
+                        "operator: {type: script, commands: [{t: 0, v: [0.4, 0]}]}\n"
+                        "sensors: {lidar: {range: 0.05}}\n"
+                        "world: {obstacles: [{type: cylinder, center: [2.0, 0.0], radius: 0.25" +
+                        motion + "}]}\n",
+                    name);
+  };
   const RunSummary fault =
-      run_yaml(base +
-                   "operator: {type: script, commands: [{t: 0, v: [0.4, 0]}]}\n"
-                   "sensors: {lidar: {range: 0.05}}\n"
-                   "world: {obstacles: [{type: cylinder, center: [2.0, 0.0], radius: 0.25, "
-                   "motion: {waypoints: [[2.0, 1.0]], speed: 0.1, start: 1000}}]}\n",
-               "fault");
+      blind_drive(", motion: {waypoints: [[2.0, 1.0]], speed: 0.1, start: 1000}", "fault");
   EXPECT_EQ(fault.contacts_moving_obstacle, 1);
   EXPECT_EQ(fault.contacts_moving_obstacle_at_fault, 1);
   EXPECT_EQ(fault.contacts_leader_obstacle, 0);
   // the same world at rest: the contact is an obstacle contact, and no moving one
-  const RunSummary rest =
-      run_yaml(base +
-                   "operator: {type: script, commands: [{t: 0, v: [0.4, 0]}]}\n"
-                   "sensors: {lidar: {range: 0.05}}\n"
-                   "world: {obstacles: [{type: cylinder, center: [2.0, 0.0], radius: 0.25}]}\n",
-               "rest");
+  const RunSummary rest = blind_drive("", "rest");
   EXPECT_EQ(rest.contacts_moving_obstacle, 0);
   EXPECT_EQ(rest.contacts_leader_obstacle, 1);
   EXPECT_TRUE(std::isinf(rest.min_clearance_moving_m));
@@ -264,25 +263,13 @@ TEST(Movers, ACrowdPushesRobotsButNeverFlingsThem) {
     opt.out_dir = (dir / "out").string();
     const RunSummary s = run_scenario(sc, opt);
     pushed += s.contacts_moving_obstacle > 0;
-    const std::string csv = imavm::test::slurp(fs::path(s.output_dir) / "signals.csv");
-    std::istringstream in(csv);
-    std::string line;
-    std::getline(in, line);
-    std::vector<std::string> head;
-    {
-      std::istringstream hs(line);
-      for (std::string h; std::getline(hs, h, ',');) head.push_back(h);
-    }
-    std::vector<std::size_t> vx;
-    for (std::size_t k = 0; k < head.size(); ++k)
-      if (head[k].size() > 3 && head[k].compare(head[k].size() - 3, 3, "_vx") == 0) vx.push_back(k);
-    ASSERT_EQ(vx.size(), 1 + sc.follower_offsets.size());
+    const fs::path csv = fs::path(s.output_dir) / "signals.csv";
     double fastest = 0;
-    while (std::getline(in, line)) {
-      std::vector<double> v;
-      std::istringstream ls(line);
-      for (std::string cell; std::getline(ls, cell, ',');) v.push_back(std::stod(cell));
-      for (std::size_t k : vx) fastest = std::max(fastest, std::hypot(v[k], v[k + 1]));
+    for (std::size_t r = 0; r <= sc.follower_offsets.size(); ++r) {
+      const std::string robot = r == 0 ? "leader" : "f" + std::to_string(r);
+      const std::vector<double> vx = imavm::test::column(csv, robot + "_vx"),
+                                vy = imavm::test::column(csv, robot + "_vy");
+      for (std::size_t k = 0; k < vx.size(); ++k) fastest = std::max(fastest, std::hypot(vx[k], vy[k]));
     }
     EXPECT_LE(fastest, 2.2) << "world " << i;
   }

@@ -201,7 +201,8 @@ class LeaderController {
     const LinkScratch<S>& links = perception_.links();
     cut_at_links(scan, perception_.directions(), pose, links.link_from.data(), links.link_to.data(),
                  links.links, free_ranges_.data());
-    if (look_ && scan.count <= look_ranges_.size())
+    if (look_ && !visibility_.unknown_points().empty() &&
+        scan.count <= look_ranges_.size())  // look() reads it
       std::copy(free_ranges_.begin(), free_ranges_.begin() + long(scan.count), look_ranges_.begin());
     visibility_.cut_free(free_ranges_.data(), scan.count);  // [unseen_space] not seen is not free
     ScanView<S> free_scan = scan;
