@@ -4,7 +4,7 @@
 # sites.yaml, worlds on the shipped site maps), every registered controller, and the standard
 # campaign's worlds with other sensors (standard_front270, standard_two270: every base and
 # imavm-unseen_space) and the walkers campaign (config/campaigns/walkers.yaml: people crossing,
-# meeting, overtaken, in a crowd; every registered controller), all CPUs, on the held-out seeds (2 x 10^6 and up: no parameter was chosen on
+# meeting, overtaken, in a crowd; every base, imavm-moving_obstacles and cbf+moving_obstacles), all CPUs, on the held-out seeds (2 x 10^6 and up: no parameter was chosen on
 # them and no failure was looked at on them to choose a change) and writes their sections of
 # docs/results.md. About 90 minutes on 2 cores (20 without the sensor and walker campaigns: SENSORS=0
 # WALKERS=0).
@@ -28,7 +28,7 @@ for c in "${campaigns[@]}"; do
   extra=()
   case "$c" in
     standard_*) extra=(--controllers imavm,paper,modulation,apf,cbf,imavm-unseen_space --worst 6) ;;
-    walkers) extra=(--worst 6) ;;
+    walkers) extra=(--controllers imavm,paper,modulation,apf,cbf,imavm-moving_obstacles,cbf+moving_obstacles --worst 6) ;;
   esac
   set +e
   build/release/apps/imavm_campaign "config/campaigns/$c.yaml" --seed 2000000 --out "$dir" "${extra[@]}" "$@"

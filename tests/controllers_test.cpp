@@ -3,6 +3,7 @@
 #include <random>
 #include "imavm/control/follower_controller.hpp"
 #include "imavm/control/leader_controller.hpp"
+#include "imavm/control/strategy_registry.hpp"
 
 #include "test_util.hpp"
 
@@ -647,6 +648,64 @@ TEST(Params, RhoZeroIsOneSymbol) {
   EXPECT_NO_THROW(fp.validate());
   fp.field.rho_0 = 2.0;
   EXPECT_THROW(fp.validate(), Error);
+}
+
+}  // namespace
+}  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+
+// A passer-by is not a trap (the moving_obstacles stage): 300 seeded encounters in which a walker
+// (a disc of radius 0.2-0.3 m) crosses 1.2-2.5 m ahead of a leader driven straight on at 0.4 m/s,
+// at 0.5-1.2 m/s, before a wall 4-6 m ahead. Both controllers see the same scans (the robot moves
+// with the command). With the stage, Omega (23) is never above what the leader without it reads
+// (the moving returns only leave the window), and in most steps where the walker raises Omega
+// above the static world's (the same scan without the walker), the stage reads the static
+// world's. Without the tracker's flag nothing changes, so the stage cannot lower Omega for a post.
+TEST(LeaderController, APasserByIsNotATrap) {
+  std::mt19937_64 rng(3601);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int raised = 0, static_read = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    LeaderParams<double> p;
+    LeaderController<double> with(p);
+    p.strategy = *parse_strategy("imavm-moving_obstacles");
+    LeaderController<double> without(p);
+    const double ahead = 1.2 + 1.3 * u(rng), speed = 0.5 + 0.7 * u(rng), radius = 0.2 + 0.1 * u(rng);
+    const double side = u(rng) < 0.5 ? 1.0 : -1.0, wall = 4.0 + 2.0 * u(rng);
+    const V2 c0(ahead, side * (1.5 + 0.5 * u(rng))), vel(0.0, -side * speed);
+    World still;
+    still.segments.push_back({{wall, -3.0}, {wall, 3.0}});
+    Pose2<double> ps = pose(0, 0);
+    const V2 cmd(0.4, 0.0);
+    for (int k = 0; k < 80; ++k) {
+      const double t = k * p.dt;
+      World w = still;
+      const V2 c = c0 + t * vel;
+      w.circles.push_back({c, radius});
+      const Scan sc = make_scan(w, ps);
+      LeaderInput<double> in;
+      in.scan = sc.view();
+      in.pose = ps;
+      in.v_W = cmd;
+      in.v_cmd_B = cmd;
+      const auto a = with.step(in), b = without.step(in);
+      ASSERT_TRUE(is_ok(a.status) && is_ok(b.status));
+      ASSERT_LE(a.omega, b.omega + 1e-12) << trial << " " << t;
+      ASSERT_EQ(a.mode, Mode::assist) << trial << " " << t;
+      const double omega_static = entrapment_index(make_scan(still, ps).view(), p.deadlock, 0.0);
+      if (b.omega > omega_static + 1e-9 && (c - ps.p_W).norm() > radius + 0.6) {
+        ++raised;
+        static_read += std::abs(a.omega - omega_static) <= 1e-9;
+      }
+      ps.p_W += cmd * p.dt;
+    }
+  }
+  ASSERT_GT(raised, 1000);  // the walker is in the window in many steps
+  EXPECT_GE(static_read, 3 * raised / 4) << "of " << raised;
+  RecordProperty("steps_raised", raised);
+  RecordProperty("steps_read_as_static", static_read);
 }
 
 }  // namespace

@@ -275,6 +275,110 @@ TEST(SafetyFilter, SqueezedFromBothSidesTheRobotNeverClosesIn) {
   }
 }
 
+// 20000 seeded encounters with a walker: a disc of radius 0.2-0.35 m, seen as the returns of its
+// near side, up to 0.9 m from a robot's footprint at a random pose, moving at its estimated velocity
+// (up to 1.5 m/s, any direction), among random static points. Moving points and their static copies
+// both enter the filter, as the controllers pass them.
+// - Feasible (the margin and every closing speed kept), the output is the exact QP's optimum over
+//   the moving barrier n.v <= gamma (d - d_safe) - max(0, -n.u), and after one period with the walker
+//   moved by u dt, every one of its points keeps d' >= d_safe + (1 - gamma dt)(d - d_safe): the
+//   barrier of the relative motion holds.
+// - Otherwise (a walker faster than the robot can retreat), every point still keeps the static
+//   barrier at the margin kept, and the closing share kept is the largest one that is feasible (to
+//   the bisection's resolution), and is kept exactly.
+TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier) {
+  SP p;
+  p.max_speed = 1.2;
+  SafetyFilter<double> sf(p, kDt);
+  std::mt19937_64 rng(36);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int feasible = 0, shared = 0, modified = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    Pose2<double> pose;
+    pose.p_W = V2(0.3 * u(rng), 0.3 * u(rng));
+    pose.theta = 3.2 * u(rng);
+    const double bearing = kPi * u(rng), radius = 0.275 + 0.075 * u(rng);
+    const double gap = 0.33 + 0.4 * (1 + u(rng));  // from the centre to the disc: clear of the footprint
+    const V2 centre = pose.p_W + (gap + radius) * V2(std::cos(bearing), std::sin(bearing));
+    const double speed = 0.75 * (1 + u(rng)), heading = kPi * u(rng);
+    const V2 vel = speed * V2(std::cos(heading), std::sin(heading));
+    std::vector<MovingPoint<double>> movers;
+    std::vector<V2> pts = trial % 2 ? random_points(rng) : std::vector<V2>();
+    for (V2& q : pts) q += V2(2.0, 2.0) * (trial % 4 == 1 ? 1.0 : 0.0);  // some scenes have them far away
+    for (int k = -6; k <= 6; ++k) {                                      // the near side's returns
+      const double a = bearing + kPi + 0.2 * k;
+      const V2 q = centre + radius * V2(std::cos(a), std::sin(a));
+      movers.push_back({q, vel});
+      pts.push_back(q);
+    }
+    const V2 v_des = 1.2 * V2(u(rng), u(rng));
+    const auto out = sf.filter(v_des, pose, pts.data(), pts.size(), nullptr, 0, movers.data(), movers.size());
+    modified += out.modified;
+    const double c = std::cos(pose.theta), sn = std::sin(pose.theta);
+    auto constraints = [&](double margin, double share, std::vector<V2>& a, std::vector<double>& b,
+                           double& closing_max) {
+      a.clear();
+      b.clear();
+      closing_max = 0;
+      for (const V2& q : pts) {
+        const auto f = footprint_distance(q, pose.p_W, c, sn, p.half_length, p.half_width);
+        a.push_back(f.n_W);
+        b.push_back(p.gamma * (f.d - margin));
+      }
+      for (const auto& m : movers) {
+        const auto f = footprint_distance(m.p, pose.p_W, c, sn, p.half_length, p.half_width);
+        const double closing = std::max(0.0, -f.n_W.dot(m.v));
+        closing_max = std::max(closing_max, closing);
+        a.push_back(f.n_W);
+        b.push_back(p.gamma * (f.d - margin) - share * closing);
+      }
+    };
+    std::vector<V2> a;
+    std::vector<double> b;
+    double closing_max = 0;
+    constraints(out.margin, out.closing_share, a, b, closing_max);
+    const double r = std::max(
+        {v_des.norm(), 2 * p.gamma * p.d_safe, std::min(out.closing_share * closing_max, p.max_speed)});
+    ASSERT_LE(out.v_W.norm(), r * (1 + 1e-9)) << trial;
+    for (std::size_t i = 0; i < a.size(); ++i) ASSERT_LE(a[i].dot(out.v_W), b[i] + 1e-7) << trial << " " << i;
+    V2 best;
+    if (out.feasible) {
+      ++feasible;
+      ASSERT_EQ(out.margin, p.d_safe);
+      ASSERT_EQ(out.closing_share, 1.0);
+      ASSERT_TRUE(exact_qp(v_des, a, b, r, best)) << trial;
+      if (!out.shrunk) {
+        ASSERT_LE((out.v_W - best).norm(), 1e-7) << trial;
+      }
+      // one period: the robot by v dt, the walker by u dt
+      const V2 next = pose.p_W + kDt * out.v_W;
+      for (const auto& m : movers) {
+        const double d0 = oracle_distance(m.p, pose.p_W, pose.theta, p.half_length, p.half_width);
+        const double d1 = oracle_distance(V2(m.p + kDt * m.v), next, pose.theta, p.half_length, p.half_width);
+        ASSERT_GE(d1, p.d_safe + (1 - p.gamma * kDt) * (d0 - p.d_safe) - 1e-9) << trial;
+      }
+    } else if (out.closing_share < 1.0) {
+      ++shared;
+      // the share kept is the largest feasible one at the margin kept
+      const double step = 1.0 / 4096 * 1.01;
+      std::vector<V2> a2;
+      std::vector<double> b2;
+      double cm2 = 0;
+      constraints(out.margin, std::min(1.0, out.closing_share + step), a2, b2, cm2);
+      const double r2 = std::max({v_des.norm(), 2 * p.gamma * p.d_safe,
+                                  std::min(std::min(1.0, out.closing_share + step) * cm2, p.max_speed)});
+      V2 unused;
+      ASSERT_FALSE(exact_qp(v_des, a2, b2, r2, unused)) << trial;
+    }
+  }
+  // the sample exercises both cases
+  EXPECT_GT(feasible, 10000);
+  EXPECT_GT(shared, 100);
+  EXPECT_GT(modified, 5000);
+  RecordProperty("feasible", feasible);
+  RecordProperty("closing_share_lowered", shared);
+}
+
 // Far from everything the command passes bit for bit; so does one that already satisfies every
 // constraint (moving away from a wall), and a disabled filter changes nothing.
 TEST(SafetyFilter, ACommandThatKeepsTheBarrierIsUnchanged) {

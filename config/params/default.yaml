@@ -223,6 +223,33 @@ visibility:
   # (unseen_space) in ESCAPE the leader turns to see unseen space its retreat would enter
   look: true  # true | false
 
+# the moving_obstacles stage's tracker of the scans' clusters
+movers:
+  # (moving_obstacles) returns this close are one cluster ...
+  cluster_gap: 0.2  # m, (0, inf)
+  # (moving_obstacles) ... or as close as a surface at this angle to the beams puts them
+  breakpoint_angle: 0.17  # rad, (0, 1.5)
+  # (moving_obstacles) wider clusters are structure, not tracked
+  max_extent: 1  # m, (0, inf)
+  # (moving_obstacles) a cluster this near a track's prediction updates it
+  gate: 0.6  # m, (0, inf)
+  # (moving_obstacles) white-acceleration process noise
+  accel_noise: 0.7  # m/s^2, (0, inf)
+  # (moving_obstacles) std dev of a cluster's centroid
+  measurement_noise: 0.03  # m, (0, inf)
+  # (moving_obstacles) hits before a track is confirmed
+  confirm: 3  # integer in [1, 1000]
+  # (moving_obstacles) scans without a hit before a track is dropped
+  max_missed: 5  # integer in [0, 1000]
+  # (moving_obstacles) a confirmed track faster than this moves
+  moving_speed: 0.2  # m/s, [0, inf)
+  # (moving_obstacles) tracks held at most
+  capacity: 32  # integer in [1, 4096]
+  # (moving_obstacles) a mover's returns lay in space seen free this many scans back ...
+  history: 8  # integer in [1, 64]
+  # (moving_obstacles) ... by at least this much short of that scan's return
+  free_margin: 0.1  # m, (0, inf)
+
 # every robot's shared block
 leader:
   # the apf baseline's velocity per unit repulsion

@@ -31,6 +31,14 @@ struct Pose2 {
   S theta = S(0);
 };
 
+/// An obstacle point that moves (world frame): where it is and its velocity, as the obstacle
+/// tracker estimates them (perception/obstacle_tracker.hpp).
+template <typename S>
+struct MovingPoint {
+  Vec2<S> p = Vec2<S>::Zero();  ///< [m]
+  Vec2<S> v = Vec2<S>::Zero();  ///< [m/s]
+};
+
 /// Blocks template argument deduction (so that Vec2<S> parameters accept Eigen expressions such
 /// as Vec2d::Zero() when S is deduced from another argument).
 template <typename T>

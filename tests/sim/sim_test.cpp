@@ -1150,7 +1150,8 @@ TEST(Strategies, EveryRegisteredStrategyIsListedLoadedAndRun) {
 
 // No stage is dead: leaving any one out of imavm changes the run it acts in (the paper's
 // comprehensive course for most; sixteen followers, more than trail_max_followers, for
-// trail_sight; the deep trap's escape for the passivity layer). A stage whose gate were never
+// trail_sight; the deep trap's escape for the passivity layer; people crossing the way for
+// moving_obstacles). A stage whose gate were never
 // read would leave signals.csv byte-identical.
 TEST(Strategies, LeavingOutAnyStageChangesTheRunItActsIn) {
   auto signals = [](const fs::path& dir, const std::string& name) {
@@ -1159,17 +1160,18 @@ TEST(Strategies, LeavingOutAnyStageChangesTheRunItActsIn) {
   // each stage where it acts: unseen_space needs blind sectors (one front 270 deg scanner)
   const std::vector<std::string> blind = {"sensors.layout=front270"};
   std::map<std::string, std::string> with;
-  for (const char* sc : {"comprehensive", "sixteen", "u_trap_escape", "u_trap"}) {
+  for (const char* sc : {"comprehensive", "sixteen", "u_trap_escape", "u_trap", "walkers"}) {
     const fs::path d = scratch(std::string("live_imavm_") + sc);
     run(std::string(sc) + ".yaml", std::string(sc) == "u_trap" ? blind : std::vector<std::string>{}, d);
     with[sc] = signals(d, sc);
     ASSERT_GT(with[sc].size(), 10000u) << sc;
   }
   for (const imavm::StageInfo& st : imavm::kStages) {
-    const std::string sc = st.stage == imavm::Stage::trail_sight       ? "sixteen"
-                           : st.stage == imavm::Stage::passivity_layer ? "u_trap_escape"
-                           : st.stage == imavm::Stage::unseen_space    ? "u_trap"
-                                                                       : "comprehensive";
+    const std::string sc = st.stage == imavm::Stage::trail_sight        ? "sixteen"
+                           : st.stage == imavm::Stage::passivity_layer  ? "u_trap_escape"
+                           : st.stage == imavm::Stage::unseen_space     ? "u_trap"
+                           : st.stage == imavm::Stage::moving_obstacles ? "walkers"
+                                                                        : "comprehensive";
     const std::string name = std::string("imavm-") + st.name;
     const fs::path d = scratch("live_" + std::string(st.name));
     std::vector<std::string> sets = {"controller=" + name};

@@ -13,6 +13,7 @@
 #include "imavm/formation/formation.hpp"
 #include "imavm/formation/trail_steering.hpp"
 #include "imavm/perception/obstacle_memory.hpp"
+#include "imavm/perception/obstacle_tracker.hpp"
 #include "imavm/perception/perception.hpp"
 #include "imavm/perception/team_filter.hpp"
 #include "imavm/safety/safety_filter.hpp"
@@ -92,10 +93,12 @@ class FollowerController {
         trail_(trail_params(p)),
         chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
         tracker_(p.tracker_in_use(p.tracker), p.robot),
-        safety_(p.safety, p.dt) {}
+        movers_(p.movers, p.max_beams, p.strategy.has(Stage::moving_obstacles)),
+        safety_(p.safety_in_use(), p.dt) {}
 
   void reset(const Pose2<S>& pose) {
     visibility_.reset();
+    movers_.reset();
     heading_ = HeadingTracker<S>();
     heading_.reset(pose.theta);
     chirality_.reset();
@@ -128,7 +131,8 @@ class FollowerController {
     }
     if (p_.strategy.has(Stage::safety_filter)) {
       const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
-      o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
+      o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count,
+                                movers_.points(), movers_.count());  // [moving_obstacles]
       o.v_safe_W = o.safety.v_W;
     }
     tracker_.set_reference(o.v_safe_W, L.pose.theta);  // (54)-(59) at the torque rate
@@ -154,12 +158,14 @@ class FollowerController {
   /// perception of the leader's: points, virtual linking (14), P_aug.
   Status sense(const FollowerInput<S>& in) {
     const bool whole_team = p_.strategy.has(Stage::team_filter);
+    const ScanView<S> own =
+        team_.apply(in.scan.canonical(), in.pose, whole_team ? in.robots : &in.leader.pose,
+                    whole_team ? in.robot_count : 1,
+                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin});
+    movers_.update(own, in.scan.canonical(), in.pose, p_.dt);  // [moving_obstacles]
     return perception_.sense(
-        visibility_.update(  // [unseen_space] blind beams from memory
-            team_.apply(in.scan.canonical(), in.pose, whole_team ? in.robots : &in.leader.pose,
-                        whole_team ? in.robot_count : 1,
-                        {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin}),
-            in.pose, p_.dt, p_.safety.half_length, p_.safety.half_width, p_.safety.d_safe),
+        visibility_.update(own, in.pose, p_.dt, p_.safety.half_length, p_.safety.half_width,
+                           p_.safety.d_safe),  // [unseen_space] blind beams from memory
         in.pose);
   }
 
@@ -264,6 +270,7 @@ class FollowerController {
   HeadingTracker<S> heading_{};
   ChiralitySelector<S> chirality_;
   VelocityTracker<S> tracker_;
+  MovingObstacles<S> movers_;
   SafetyFilter<S> safety_;
 };
 

@@ -4,7 +4,8 @@
 /// odometry -> leader reference v_L (Eq. (39)), mode, deadlock indices, haptic force and the
 /// formation scaling sigma. step() is the paper's pipeline (Fig. 3), the strategy's stages
 /// (strategy.hpp, docs/stages.md) in brackets:
-///   scan -> points -> virtual linking (14) [pocket_closing] -> anisotropic field (13), (15)
+///   scan [moving_obstacles] -> points -> virtual linking (14) [pocket_closing] -> anisotropic field (13),
+///   (15)
 ///   -> escape heading (33)-(36) over P_aug's free space
 ///   -> Omega (23), stagnation (24)-(25), conflict (26)-(30), D_lock (31) [progress], trigger (32)
 ///      and exit rule [boundary_follow]
@@ -31,6 +32,7 @@
 #include "imavm/deadlock/free_flux.hpp"
 #include "imavm/formation/formation.hpp"
 #include "imavm/haptics/haptic_feedback.hpp"
+#include "imavm/perception/obstacle_tracker.hpp"
 #include "imavm/perception/perception.hpp"
 #include "imavm/perception/team_filter.hpp"
 #include "imavm/safety/safety_filter.hpp"
@@ -119,10 +121,12 @@ class LeaderController {
         arbitrator_(p.arbitration),
         haptic_(p.haptic),
         scaler_(p.formation),
-        safety_(p.safety, p.dt) {}
+        movers_(p.movers, p.max_beams, p.strategy.has(Stage::moving_obstacles)),
+        safety_(p.safety_in_use(), p.dt) {}
 
   void reset() {
     visibility_.reset();
+    movers_.reset();
     heading_ = HeadingTracker<S>();
     chirality_.reset();
     stagnation_.reset();
@@ -147,12 +151,15 @@ class LeaderController {
       o.status = Status::non_finite_input;
       return o;
     }
-    // scan (a repeated last beam and the followers' returns dropped) [unseen_space: blind beams
-    // from memory] -> points -> virtual linking (14) [pocket_closing] -> P_aug
-    const ScanView<S> scan = visibility_.update(
+    // scan (a repeated last beam and the followers' returns dropped) [moving_obstacles: its
+    // clusters tracked] [unseen_space: blind beams from memory] -> points -> virtual linking (14)
+    // [pocket_closing] -> P_aug
+    const ScanView<S> own =
         team_.apply(in.scan.canonical(), in.pose, in.robots, in.robot_count,
-                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin}),
-        in.pose, p_.dt, p_.safety.half_length, p_.safety.half_width, p_.safety.d_safe);
+                    {p_.safety.half_length, p_.safety.half_width, p_.formation.team_margin});
+    movers_.update(own, in.scan.canonical(), in.pose, p_.dt);
+    const ScanView<S> scan = visibility_.update(own, in.pose, p_.dt, p_.safety.half_length,
+                                                p_.safety.half_width, p_.safety.d_safe);
     const Status st = perception_.sense(scan, in.pose);
     if (!is_ok(st)) {
       o.status = st;
@@ -178,7 +185,8 @@ class LeaderController {
     if (p_.strategy.has(
             Stage::safety_filter)) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
-      o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count);
+      o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count,
+                                movers_.points(), movers_.count());  // [moving_obstacles]
       o.v_L_W = o.safety.v_W;
     }
     scaling(scan, in.pose, o);  // (48)-(50), and the passage ahead for the trail stages
@@ -250,7 +258,9 @@ class LeaderController {
     const Vec2<S> intent_B = rotation(in.pose.theta).transpose() * intent;
     const S heading_B =
         intent_B.norm() > p_.deadlock.min_intent ? std::atan2(intent_B.y(), intent_B.x()) : S(0);
-    o.omega = entrapment_index(scan, p_.deadlock, heading_B);
+    // [moving_obstacles] a passer-by is not a trap: Omega and the open way over the scan without it
+    o.omega = entrapment_index(movers_.without_moving(scan), p_.deadlock, heading_B);
+    movers_.open(free_ranges_.data(), free_scan.count, free_scan.range_max);
     o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
     o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
     o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
@@ -393,6 +403,7 @@ class LeaderController {
   Arbitrator<S> arbitrator_;
   HapticFeedback<S> haptic_;
   FormationScaler<S> scaler_;
+  MovingObstacles<S> movers_;
   SafetyFilter<S> safety_;
 };
 

@@ -12,6 +12,7 @@
 #include "imavm/control/strategies/imavm.hpp"
 #include "imavm/control/strategy.hpp"
 #include "imavm/formation/formation.hpp"
+#include "imavm/perception/obstacle_tracker.hpp"
 #include "imavm/perception/perception.hpp"
 #include "imavm/perception/visibility_memory.hpp"
 #include "imavm/safety/safety_filter.hpp"
@@ -27,12 +28,13 @@ struct SharedControlParams {
   VirtualLinkingParams<S> linking = formation_linking<S>();  ///< See formation_linking().
   ModulationParams<S> modulation{};
   FormationParams<S> formation{};
-  SafetyFilterParams<S> safety{};    ///< The safety_filter stage's.
-  VisibilityParams<S> visibility{};  ///< The unseen_space stage's.
-  S dt = S(0.05);                    ///< Control period [s] (20 Hz), > 0.
-  S k_apf = S(0.05);                 ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
-  std::size_t max_beams = 4096;      ///< Largest scan accepted.
-  std::size_t max_points = 16384;    ///< Capacity of the augmented point set.
+  SafetyFilterParams<S> safety{};     ///< The safety_filter stage's.
+  VisibilityParams<S> visibility{};   ///< The unseen_space stage's.
+  ObstacleTrackerParams<S> movers{};  ///< The moving_obstacles stage's tracker.
+  S dt = S(0.05);                     ///< Control period [s] (20 Hz), > 0.
+  S k_apf = S(0.05);                  ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
+  std::size_t max_beams = 4096;       ///< Largest scan accepted.
+  std::size_t max_points = 16384;     ///< Capacity of the augmented point set.
 
   /// The linking the perception runs: `linking`, its pocket closing only with the pocket_closing
   /// stage.
@@ -40,6 +42,14 @@ struct SharedControlParams {
     VirtualLinkingParams<S> l = linking;
     if (!strategy.has(Stage::pocket_closing)) l.pocket_width = S(0);
     return l;
+  }
+
+  /// The safety filter's parameters as the robots run them: the speed disc bounded by
+  /// formation.max_speed.
+  SafetyFilterParams<S> safety_in_use() const {
+    SafetyFilterParams<S> f = safety;
+    f.max_speed = formation.max_speed;
+    return f;
   }
 
   /// A torque loop's parameters as this strategy runs them: without the bounded_integral stage
@@ -69,6 +79,7 @@ struct SharedControlParams {
     formation.validate();
     safety.validate(dt);
     visibility.validate();
+    movers.validate();
     // an unseen cell beyond the horizon is left out of the filter: it must be one that cannot bind
     // (visibility_memory.hpp), n.v <= max_speed < gamma (horizon - d_safe)
     if (strategy.has(Stage::unseen_space) && strategy.has(Stage::safety_filter) &&

@@ -48,6 +48,8 @@ enum class Stage : int {
   safety_filter,         ///< Leader, followers: the CBF safety filter on the final velocity.
   team_filter,           ///< Every robot: every teammate's returns dropped, robot barriers in the filter.
   unseen_space,          ///< Leader, followers: what the sensors have not seen recently counts as occupied.
+  moving_obstacles,      ///< Leader, followers: tracked obstacles' closing speeds in the filter, passers-by
+                         ///< out of the deadlock indices.
   pocket_closing,        ///< Perception: pockets narrower than the formation closed like Eq. (14) gaps.
   progress,              ///< Leader: the net-progress index in D_lock, gated by the open way ahead.
   boundary_follow,       ///< Leader: after the escape's retreat, follow the boundary until the way is clear.
@@ -87,6 +89,10 @@ inline constexpr StageInfo kStages[] = {
      "with blind sectors (scan_merge.hpp), what was seen is remembered as the robot moves and what was "
      "not seen within visibility.memory counts as occupied within visibility.horizon: points for the "
      "safety filter, a bound on the escape's free space (visibility_memory.hpp)"},
+    {Stage::moving_obstacles, "moving_obstacles", "leader, followers",
+     "the returns' clusters tracked scan to scan (obstacle_tracker.hpp); a moving one's closing speed "
+     "enters the safety filter's barrier (safety_filter.hpp, moving CBF) and its beams leave the "
+     "leader's entrapment index and open-way test, so a passer-by is neither met nor taken for a trap"},
     {Stage::pocket_closing, "pocket_closing", "perception",
      "pockets with a mouth narrower than linking.pocket_width closed like Eq. (14) gaps "
      "(virtual_linking.hpp)"},
@@ -160,7 +166,7 @@ inline const char* stage_name(Stage s) { return kStages[std::size_t(s)].name; }
 struct StrategySpec {
   /// As scenarios, --controller and the campaign spell it: the base's name, then each stage left
   /// out of the base as `-stage` and each one added as `+stage`, in kStages order.
-  char name[256];
+  char name[384];
   const char* summary;  ///< The base's one line for --help and the docs, with its source.
   Shaping shaping;      ///< Leader and followers.
   HapticCue haptics;    ///< The leader's feedback to the master.

@@ -37,6 +37,24 @@
 /// constraints cannot all hold (squeezed inside the margin from opposite sides) the problem is
 /// solved with the largest margin that can be kept, never below the present clearance (which
 /// standing still keeps), and the output says so. No allocation, no exception.
+///
+/// Obstacles that move (the moving_obstacles stage): a point p_j that moves at u_j (the obstacle
+/// tracker's estimate) gets the time-varying barrier of the relative motion, with only its closing
+/// speed c_j = max(0, -n_j . u_j) counted,
+///
+///   n_j . v <= gamma (d_j - d_safe) - c_j                              (moving CBF)
+///
+/// so that d_j' = -n_j . (v - u_j) >= -gamma (d_j - d_safe). The distance between the footprint and
+/// a point is convex in their relative translation, so the one-step argument above holds with
+/// v - u_j for v: a point that keeps its velocity for one period is not approached below the margin
+/// at more than the static rate. A receding point loosens nothing (c_j >= 0: the estimate may be
+/// wrong), so every moving constraint is at least as tight as the static one of the same point. A
+/// closing speed can ask for more than any velocity gives (a walker faster than the robot, straight
+/// at it); the speed disc then widens to the fastest closing speed (at most `max_speed`), and if the
+/// margin cannot be kept even at the present clearance, the largest share s of every closing speed
+/// that can be kept is (s c_j for c_j, by bisection; at s = 0 the static problem at the clearance,
+/// which standing still solves). Every constraint stays at least as tight as the static one: what
+/// the robot cannot outrun, it does not meet half way, and inside the margin it approaches no point.
 
 #include <algorithm>
 #include <array>
@@ -61,6 +79,9 @@ struct SafetyFilterParams {
   static constexpr int kMaxSectors = 16;
   int sectors = 12;   ///< Direction sectors, one constraint each, in [4, kMaxSectors].
   int max_extra = 8;  ///< Further constraints added after the check over all points, [0, 12].
+  /// The robot's speed limit [m/s], > 0 (formation.max_speed): the speed disc's bound when it widens
+  /// for a closing obstacle.
+  S max_speed = S(1.2);
 
   template <class Self, class V>
   static void fields(Self& s, V& v) {
@@ -76,6 +97,8 @@ struct SafetyFilterParams {
              Stage::safety_filter);
     v.number("max_extra", s.max_extra, "", closed(0, 12),
              "further constraints added after the check over all points", Stage::safety_filter);
+    v.internal("max_speed", s.max_speed, "m/s", above(0),
+               "the robot's speed limit, from formation.max_speed");
   }
   /// The fields, and gamma dt <= 1 at the control period dt.
   void validate(S dt) const {
@@ -173,6 +196,7 @@ struct SafetyOutput {
   bool shrunk = false;                           ///< The extra constraints ran out and v was scaled down.
   bool relaxed = false;                          ///< Squeezed: solved with the margin lowered to `margin`.
   S margin = S(0);                               ///< The margin kept [m]: d_safe unless relaxed.
+  S closing_share = S(1);                        ///< The share of the closing speeds kept (moving CBF).
   int constraints = 0;                           ///< Constraints in the final solve.
   S d_min = std::numeric_limits<S>::infinity();  ///< Smallest footprint distance to a point or robot [m].
 };
@@ -207,7 +231,8 @@ class SafetyFilter {
   /// clearance never shrinks, no point is approached below m, and the robot may still slide along
   /// the squeeze or leave it (docs/equations.md, “Squeezed: the largest margin that can be kept”).
   SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
-                         const Pose2<S>* robots = nullptr, std::size_t n_robots = 0) {
+                         const Pose2<S>* robots = nullptr, std::size_t n_robots = 0,
+                         const MovingPoint<S>* movers = nullptr, std::size_t n_movers = 0) {
     SafetyOutput<S> out;
     out.v_W = v_des;
     if (!v_des.allFinite()) {  // nothing sensible to keep: stand still
@@ -216,16 +241,18 @@ class SafetyFilter {
       out.feasible = false;
       return out;
     }
-    out = solve_all(v_des, pose, pts, n, robots, n_robots, p_.d_safe);
+    const Scene sc{pose, pts, n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0};
+    out = solve_all(v_des, sc, p_.d_safe, S(1));
     if (out.feasible) return out;
     // squeezed: the largest margin in [min(d_safe, d_min), d_safe] that can be kept, by bisection
-    // (feasibility only grows as the margin falls; at d_min standing still is feasible)
+    // (feasibility only grows as the margin falls; at d_min standing still is feasible, unless an
+    // obstacle closes in)
     S lo = std::min(p_.d_safe, out.d_min), hi = p_.d_safe;
     SafetyOutput<S> kept;
-    bool found = false;  // a feasible margin above lo; else the solve at lo (always feasible)
+    bool found = false;  // a feasible margin above lo; else the solve at lo
     for (int k = 0; k < kBisections; ++k) {
       const S mid = S(0.5) * (lo + hi);
-      const SafetyOutput<S> o = solve_all(v_des, pose, pts, n, robots, n_robots, mid);
+      const SafetyOutput<S> o = solve_all(v_des, sc, mid, S(1));
       if (o.feasible) {
         lo = mid;
         kept = o;
@@ -234,7 +261,25 @@ class SafetyFilter {
         hi = mid;
       }
     }
-    if (!found) kept = solve_all(v_des, pose, pts, n, robots, n_robots, lo);
+    if (!found) {
+      kept = solve_all(v_des, sc, lo, S(1));
+      if (!kept.feasible && sc.n_movers > 0) {
+        // closing in faster than the margin allows: the largest share of the closing speeds that
+        // can be kept at the clearance (at share 0, the static problem there, which 0 solves)
+        S s_lo = S(0), s_hi = S(1);
+        kept = solve_all(v_des, sc, lo, S(0));
+        for (int k = 0; k < kBisections; ++k) {
+          const S mid = S(0.5) * (s_lo + s_hi);
+          const SafetyOutput<S> o = solve_all(v_des, sc, lo, mid);
+          if (o.feasible) {
+            s_lo = mid;
+            kept = o;
+          } else {
+            s_hi = mid;
+          }
+        }
+      }
+    }
     kept.feasible = false;
     kept.relaxed = true;  // kept.margin: the margin it was solved with
     return kept;
@@ -264,24 +309,49 @@ class SafetyFilter {
  private:
   using Constraint = HalfPlane<S>;  ///< a . v <= b, a the unit normal
 
-  /// The filter's problem over every point and robot, with the barrier's margin `margin`.
-  SafetyOutput<S> solve_all(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
-                            const Pose2<S>* robots, std::size_t n_robots, S margin) {
+  /// What filter() keeps clear of: the robot's pose, the points, the other robots, the moving points.
+  struct Scene {
+    const Pose2<S>& pose;
+    const Vec2<S>* pts;
+    std::size_t n;
+    const Pose2<S>* robots;
+    std::size_t n_robots;
+    const MovingPoint<S>* movers;
+    std::size_t n_movers;
+  };
+
+  /// The filter's problem over every point, robot and moving point, with the barrier's margin
+  /// `margin` and the share `share` of the closing speeds.
+  SafetyOutput<S> solve_all(const Vec2<S>& v_des, const Scene& sc, S margin, S share) {
     SafetyOutput<S> out;
     out.v_W = v_des;
     out.margin = margin;
+    out.closing_share = share;
+    const Pose2<S>& pose = sc.pose;
+    const Vec2<S>* pts = sc.pts;
+    const std::size_t n = sc.n, n_static = sc.n + sc.n_robots;
     const S c = std::cos(pose.theta), s = std::sin(pose.theta);
     const S vmax = v_des.norm();
-    // constraint i: the points first, then the robots
+    // constraint i: the points first, then the robots, then the moving points
     auto of_point = [&](const FootprintDistance<S>& f) {
       return std::make_pair(Constraint{f.n_W, p_.gamma * (f.d - margin)}, f.d);
     };
+    S closing_max = S(0);
     auto constraint = [&](std::size_t i) {
       if (i < n) return of_point(footprint_distance(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width));
-      const FootprintDistance<S> f = footprint_separation(pose, robots[i - n], p_.half_length, p_.half_width);
+      if (i >= n_static) {
+        const MovingPoint<S>& q = sc.movers[i - n_static];
+        auto cd = of_point(footprint_distance(q.p, pose.p_W, c, s, p_.half_length, p_.half_width));
+        const S closing = std::max(S(0), -cd.first.a.dot(q.v));
+        closing_max = std::max(closing_max, closing);
+        cd.first.b -= share * closing;
+        return cd;
+      }
+      const FootprintDistance<S> f =
+          footprint_separation(pose, sc.robots[i - n], p_.half_length, p_.half_width);
       return std::make_pair(Constraint{Vec2<S>(-f.n_W), S(0.5) * p_.gamma * (f.d - margin)}, f.d);
     };
-    const std::size_t total = n + (robots ? n_robots : 0);
+    const std::size_t total = n_static + sc.n_movers;
     // tightest constraint per sector: smallest b_i = gamma (d_i - margin)
     std::array<Constraint, SafetyFilterParams<S>::kMaxSectors> sector{};
     for (auto& k : sector) k.b = std::numeric_limits<S>::infinity();
@@ -294,6 +364,7 @@ class SafetyFilter {
     // Such a constraint has b_i >= 2 |v_des| at most, so a point farther than max(d_min, d_near)
     // + R from the centre (R: the footprint's circumradius) changes neither d_min nor the near set,
     // and is passed over on its squared centre distance (1e-9 m covers the bound's round-off).
+    // Moving points are never passed over (their closing speed lowers b_i).
     const S circumradius = std::sqrt(p_.half_length * p_.half_length + p_.half_width * p_.half_width);
     const S d_near = margin + S(2) * ball / p_.gamma;  // beyond it gamma (d - margin) >= 2 |v_des|
     // (and the same bound without R on the distance outside the footprint, before its root)
@@ -330,7 +401,8 @@ class SafetyFilter {
     for (int k = 0; k < p_.sectors; ++k)
       if (std::isfinite(sector[std::size_t(k)].b)) set[std::size_t(m++)] = sector[std::size_t(k)];
     if (m == 0) return out;
-    const S r = std::max(vmax, S(2) * p_.gamma * p_.d_safe);  // the speed disc
+    // the speed disc, wider for the fastest closing speed (up to the robot's limit)
+    const S r = std::max({vmax, S(2) * p_.gamma * p_.d_safe, std::min(share * closing_max, p_.max_speed)});
     Vec2<S> v = closest_in_half_planes(v_des, set.data(), m, r, out.feasible);
     if (!out.feasible) return out;  // squeezed at this margin (never at d_min: 0 satisfies all)
     // every point in range must hold; add the most violated ones and solve again
