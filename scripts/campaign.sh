@@ -28,7 +28,7 @@ for c in "${campaigns[@]}"; do
   extra=()
   case "$c" in
     standard_*) extra=(--controllers imavm,paper,modulation,apf,cbf,imavm-unseen_space --worst 6) ;;
-    walkers) extra=(--controllers imavm,paper,modulation,apf,cbf,imavm-moving_obstacles,cbf+moving_obstacles --worst 6) ;;
+    walkers) extra=(--controllers imavm,paper,modulation,apf,cbf,orca,imavm-moving_obstacles,cbf+moving_obstacles --worst 6) ;;
   esac
   set +e
   build/release/apps/imavm_campaign "config/campaigns/$c.yaml" --seed 2000000 --out "$dir" "${extra[@]}" "$@"

@@ -44,7 +44,8 @@ EXPERIMENTS = [
     ("walkers", "Moving obstacles: people and a cart on the floor (not in the paper)",
      "No claim: the paper's obstacles are at rest. Here two people walk across and along the formation's "
      "way and a cart wanders near the goal (config/scenarios/walkers.yaml, world.obstacles[].motion); they "
-     "do not avoid the robots, and the controllers know them only from the scans, as obstacles at rest."),
+     "do not avoid the robots, and the controllers know them only from the scans: imavm tracks them there "
+     "(the moving_obstacles stage), the paper and APF take them for obstacles at rest."),
     ("warehouse", "Site map: a warehouse (not in the paper)",
      "No claim: a map_server map (config/maps/warehouse.yaml) as the world. The operator steers for a "
      "goal in the next aisle over; the way is along an aisle, through the cut in the racks and on."),

@@ -26,6 +26,7 @@ add_executable(imavm_core_tests
   scan_merge_test.cpp
   visibility_memory_test.cpp
   obstacle_tracker_test.cpp
+  velocity_obstacles_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp
   controllers_test.cpp

@@ -379,6 +379,66 @@ TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier)
   RecordProperty("closing_share_lowered", shared);
 }
 
+// Soft constraints (the moving_obstacles stage's give-way half-planes): over 5000 seeded scenes of
+// random points and one to four random half-planes, the filter keeps the soft constraints exactly
+// when they fit with the barrier at the full margin (the output is then the exact QP's optimum over
+// both), and otherwise returns what it returns without them. The barrier holds in every case.
+TEST(SafetyFilter, SoftConstraintsAreKeptWhereTheyFitAndNeverBreakTheBarrier) {
+  const SP p;
+  SafetyFilter<double> sf(p, kDt);
+  std::mt19937_64 rng(37);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int kept = 0, dropped = 0;
+  for (int trial = 0; trial < 5000; ++trial) {
+    const auto pts = random_points(rng);
+    Pose2<double> pose;
+    pose.p_W = V2(0.3 * u(rng), 0.3 * u(rng));
+    pose.theta = 3.2 * u(rng);
+    const V2 v_des = 1.2 * V2(u(rng), u(rng));
+    std::vector<HalfPlane<double>> soft(std::size_t(1 + trial % 4));
+    for (auto& h : soft) {
+      const double a = kPi * u(rng);
+      h = HalfPlane<double>{V2(std::cos(a), std::sin(a)), 0.6 * u(rng)};
+    }
+    const auto out =
+        sf.filter(v_des, pose, pts.data(), pts.size(), nullptr, 0, nullptr, 0, soft.data(), int(soft.size()));
+    const auto bare = sf.filter(v_des, pose, pts.data(), pts.size());
+    std::vector<V2> a;
+    std::vector<double> b;
+    for (const auto& q : pts) {
+      const auto f = footprint_distance(q, pose.p_W, std::cos(pose.theta), std::sin(pose.theta),
+                                        p.half_length, p.half_width);
+      a.push_back(f.n_W);
+      b.push_back(p.gamma * (f.d - out.margin));
+    }
+    for (std::size_t i = 0; i < a.size(); ++i) ASSERT_LE(a[i].dot(out.v_W), b[i] + 1e-7) << trial;
+    std::vector<V2> a2 = a;
+    std::vector<double> b2 = b;
+    for (const auto& h : soft) {
+      a2.push_back(h.a);
+      b2.push_back(h.b);
+    }
+    const double r = std::max({v_des.norm(), 2 * p.gamma * p.d_safe});
+    V2 best;
+    const bool fits = out.margin == p.d_safe && exact_qp(v_des, a2, b2, r, best);
+    if (fits) {
+      ++kept;
+      ASSERT_TRUE(out.feasible) << trial;
+      for (const auto& h : soft) ASSERT_LE(h.a.dot(out.v_W), h.b + 1e-7) << trial;
+      if (!out.shrunk) {
+        ASSERT_LE((out.v_W - best).norm(), 1e-7) << trial;
+      }
+    } else {
+      ++dropped;
+      ASSERT_EQ(out.v_W, bare.v_W) << trial;
+    }
+  }
+  EXPECT_GT(kept, 1000);
+  EXPECT_GT(dropped, 500);
+  RecordProperty("soft_kept", kept);
+  RecordProperty("soft_dropped", dropped);
+}
+
 // Far from everything the command passes bit for bit; so does one that already satisfies every
 // constraint (moving away from a wall), and a disabled filter changes nothing.
 TEST(SafetyFilter, ACommandThatKeepsTheBarrierIsUnchanged) {

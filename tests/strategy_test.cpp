@@ -109,7 +109,7 @@ TEST(Strategies, BadNamesAreRefusedNamingWhatIsAllowed) {
     const char* name;
     const char* message;
   } cases[] = {
-      {"magic", "'magic' is not a controller (allowed: imavm | paper | modulation | apf | cbf)"},
+      {"magic", "'magic' is not a controller (allowed: imavm | paper | modulation | apf | cbf | orca)"},
       {"", "'' is not a controller"},
       {"imavm-frobnicate", "'frobnicate' in 'imavm-frobnicate' is not a stage (allowed: safety_filter | "},
       {"imavm-", "'' in 'imavm-' is not a stage"},

@@ -250,6 +250,17 @@ movers:
   # (moving_obstacles) ... by at least this much short of that scan's return
   free_margin: 0.1  # m, (0, inf)
 
+# the orca baseline's velocity obstacles
+orca:
+  # ORCA's horizon for moving obstacles and teammates
+  time_horizon: 2  # s, (0, inf)
+  # ORCA's horizon for points at rest
+  time_horizon_static: 1  # s, (0, inf)
+  # added to every combined radius
+  margin: 0.1  # m, [0, inf)
+  # direction sectors, the nearest point of each
+  sectors: 12  # integer in [4, 16]
+
 # every robot's shared block
 leader:
   # the apf baseline's velocity per unit repulsion

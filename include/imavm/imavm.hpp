@@ -41,6 +41,7 @@
 #include "imavm/safety/safety_filter.hpp"
 #include "imavm/shaping/half_planes.hpp"
 #include "imavm/shaping/modulation.hpp"
+#include "imavm/shaping/velocity_obstacles.hpp"
 #include "imavm/teleop/channel.hpp"
 #include "imavm/teleop/delay_line.hpp"
 #include "imavm/teleop/link.hpp"

@@ -69,6 +69,7 @@ struct SimParams {
     v.group("safety", s.leader.safety, "the CBF safety filter");
     v.group("visibility", s.leader.visibility, "the unseen_space stage's memory of what the sensors saw");
     v.group("movers", s.leader.movers, "the moving_obstacles stage's tracker of the scans' clusters");
+    v.group("orca", s.leader.orca, "the orca baseline's velocity obstacles");
     v.group("leader", static_cast<Shared&>(s.leader), "every robot's shared block");
     v.group("anftsmc", s.tracker.anftsmc, "the ANFTSMC torque law, Eqs. (54)-(59)");
     v.group("td", s.tracker.td, "the tracking differentiator ahead of the ANFTSMC");

@@ -1249,7 +1249,7 @@ const Bad kBad[] = {
     {"center_three_numbers", "world:\n  obstacles:\n    - {type: cylinder, center: [1, 2, 3], radius: 1}\n",
      "world.obstacles[0].center: expected [x, y] (two numbers)"},
     {"bad_controller", "controller: magic\n",
-     "controller: 'magic' is not a controller (allowed: imavm | paper | modulation | apf | cbf)"},
+     "controller: 'magic' is not a controller (allowed: imavm | paper | modulation | apf | cbf | orca)"},
     {"loss_one", "channel: {loss: 1.0}\n", "channel.loss: 1.0 is out of range (allowed: [0, 1))"},
     {"delay_too_long", "channel: {forward_delay: 2.5}\n",
      "channel.forward_delay: 2.5 is out of range (allowed: [0, 1] s)"},

@@ -5,6 +5,7 @@
 /// that reference. step_formation() and step_torque() neither allocate nor throw; unusable input
 /// yields a zero reference (the robot brakes) and a negative status.
 
+#include <array>
 #include <cstddef>
 
 #include "imavm/control/shared_control_params.hpp"
@@ -93,12 +94,14 @@ class FollowerController {
         trail_(trail_params(p)),
         chirality_(p.modulation, p.dt, p.strategy.has(Stage::early_intent)),
         tracker_(p.tracker_in_use(p.tracker), p.robot),
-        movers_(p.movers, p.max_beams, p.strategy.has(Stage::moving_obstacles)),
+        movers_(p.movers, p.max_beams, p.tracks_obstacles()),
+        orca_(p.orca, p.dt),
         safety_(p.safety_in_use(), p.dt) {}
 
   void reset(const Pose2<S>& pose) {
     visibility_.reset();
     movers_.reset();
+    orca_.reset();
     heading_ = HeadingTracker<S>();
     heading_.reset(pose.theta);
     chirality_.reset();
@@ -123,7 +126,7 @@ class FollowerController {
     const S theta_h = heading_.update(Vec2<S>(o.v_ff_W + p_.formation.k_p * o.e_p_W), in.pose.theta);
     o.field = perception_.field_at(p_.field, in.pose.p_W, theta_h);  // (13), (15)
     pull(in.pose.p_W, o);                                            // (51)-(52) [directional_gain]
-    shape(L, o);                                                     // (19), (53) [leader_side]
+    shape(in, o);                                                    // (19), (53) [leader_side]
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
     if (p_.strategy.has(Stage::slew_limit)) {  // by at most accel_max dt from the last reference
       const Vec2<S>& last = tracker_.reference();
@@ -131,8 +134,16 @@ class FollowerController {
     }
     if (p_.strategy.has(Stage::safety_filter)) {
       const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
+      // [moving_obstacles] the closing speeds in the barrier; and giving way (as the leader)
+      const bool relative = p_.strategy.has(Stage::moving_obstacles);
+      std::array<HalfPlane<S>, 16> give{};
+      const int n_give = relative
+                             ? moving_half_planes(movers_.tracker(), in.pose, tracker_.reference(),
+                                                  std::hypot(p_.safety.half_length, p_.safety.half_width),
+                                                  p_.orca, p_.dt, give.data(), 16)
+                             : 0;
       o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count,
-                                movers_.points(), movers_.count());  // [moving_obstacles]
+                                relative ? movers_.points() : nullptr, movers_.count(), give.data(), n_give);
       o.v_safe_W = o.safety.v_W;
     }
     tracker_.set_reference(o.v_safe_W, L.pose.theta);  // (54)-(59) at the torque rate
@@ -217,7 +228,8 @@ class FollowerController {
   /// stage, the leader's. Steering for a trail point in sight, the straight way there is clear
   /// by trail_clearance: no vortex takes it round to either side, and M keeps the normal of
   /// Theorem 2. The baselines shape as they were published.
-  void shape(const LeaderState<S>& L, FollowerOutput<S>& o) {
+  void shape(const FollowerInput<S>& in, FollowerOutput<S>& o) {
+    const LeaderState<S>& L = in.leader;
     switch (p_.strategy.shaping) {
       case Shaping::chiral_modulation:
       case Shaping::symmetric_modulation: {
@@ -236,6 +248,13 @@ class FollowerController {
       case Shaping::repulsion:
         o.v_safe_W = apf_velocity(o.v_raw_W, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
         break;
+      case Shaping::velocity_obstacles: {
+        const auto& pts = perception_.augmented();
+        o.v_safe_W = orca_.filter(o.v_raw_W, in.pose, std::hypot(p_.safety.half_length, p_.safety.half_width),
+                                  p_.formation.max_speed, pts.data(), pts.size(), in.robots, in.robot_count,
+                                  &movers_.tracker());
+        break;
+      }
       case Shaping::none:
         o.v_safe_W = o.v_raw_W;
         break;
@@ -271,6 +290,7 @@ class FollowerController {
   ChiralitySelector<S> chirality_;
   VelocityTracker<S> tracker_;
   MovingObstacles<S> movers_;
+  VelocityObstacleFilter<S> orca_;
   SafetyFilter<S> safety_;
 };
 

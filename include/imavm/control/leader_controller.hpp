@@ -19,6 +19,7 @@
 /// a negative status.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -121,12 +122,15 @@ class LeaderController {
         arbitrator_(p.arbitration),
         haptic_(p.haptic),
         scaler_(p.formation),
-        movers_(p.movers, p.max_beams, p.strategy.has(Stage::moving_obstacles)),
+        relative_(p.strategy.has(Stage::moving_obstacles)),
+        movers_(p.movers, p.max_beams, p.tracks_obstacles()),
+        orca_(p.orca, p.dt),
         safety_(p.safety_in_use(), p.dt) {}
 
   void reset() {
     visibility_.reset();
     movers_.reset();
+    orca_.reset();
     heading_ = HeadingTracker<S>();
     chirality_.reset();
     stagnation_.reset();
@@ -172,7 +176,7 @@ class LeaderController {
     deadlock(in, scan, free_scan, o);  // (23)-(31) [progress], (32) and the exit rule [boundary_follow]
     look(scan, in, o);                 // [unseen_space] turn first, then back up
     const Vec2<S> v_in = o.mode == Mode::escape ? o.v_esc_W : o.v_cmd_W;
-    const Vec2<S> v_mod = shape(v_in, o);  // (19)-(22) [early_intent]
+    const Vec2<S> v_mod = shape(v_in, in, o);  // (19)-(22) [early_intent]
     // in ESCAPE, what the operator's command would have become
     o.v_vortex_W = o.mode == Mode::assist ? v_mod : Vec2<S>(o.modulation.M * o.v_cmd_W);
     o.alpha = arbitrator_.update(o.omega, o.lambda_stagnation, o.lambda_conflict, o.mode, p_.dt);  // (38)
@@ -185,8 +189,14 @@ class LeaderController {
     if (p_.strategy.has(
             Stage::safety_filter)) {  // every mode: nothing the arbitration yields can leave the safe set
       const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
+      // [moving_obstacles] the closing speeds in the barrier; and giving way: ORCA's half-planes of
+      // the moving tracks, kept where they fit with the barrier
+      std::array<HalfPlane<S>, kGiveWay> give{};
+      const int n_give = relative_ ? moving_half_planes(movers_.tracker(), in.pose, in.v_W, circumradius(),
+                                                        p_.orca, p_.dt, give.data(), kGiveWay)
+                                   : 0;
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count,
-                                movers_.points(), movers_.count());  // [moving_obstacles]
+                                relative_ ? movers_.points() : nullptr, movers_.count(), give.data(), n_give);
       o.v_L_W = o.safety.v_W;
     }
     scaling(scan, in.pose, o);  // (48)-(50), and the passage ahead for the trail stages
@@ -259,8 +269,8 @@ class LeaderController {
     const S heading_B =
         intent_B.norm() > p_.deadlock.min_intent ? std::atan2(intent_B.y(), intent_B.x()) : S(0);
     // [moving_obstacles] a passer-by is not a trap: Omega and the open way over the scan without it
-    o.omega = entrapment_index(movers_.without_moving(scan), p_.deadlock, heading_B);
-    movers_.open(free_ranges_.data(), free_scan.count, free_scan.range_max);
+    o.omega = entrapment_index(relative_ ? movers_.without_moving(scan) : scan, p_.deadlock, heading_B);
+    if (relative_) movers_.open(free_ranges_.data(), free_scan.count, free_scan.range_max);
     o.lambda_stagnation = stagnation_.update(x, intent.norm() * p_.dt);
     o.lambda_conflict = conflict_index(intent, in.v_W, p_.deadlock.min_intent);
     o.lambda_progress = progress_.update(x, Vec2<S>(intent * p_.dt));
@@ -279,7 +289,7 @@ class LeaderController {
   /// The nominal velocity, shaped as the strategy asks: Eqs. (19)-(22) for IM-AVM (a strategy
   /// without escape stays in ASSIST). v_esc passes through the modulation too, so that Theorem 2
   /// holds for the leader in both modes.
-  Vec2<S> shape(const Vec2<S>& v_in, LeaderOutput<S>& o) {
+  Vec2<S> shape(const Vec2<S>& v_in, const LeaderInput<S>& in, LeaderOutput<S>& o) {
     switch (p_.strategy.shaping) {
       case Shaping::chiral_modulation:
         o.k_chi = chirality_.update(o.field.n_W, v_in, o.field.has_obstacle());
@@ -291,6 +301,11 @@ class LeaderController {
         return o.modulation.M * v_in;
       case Shaping::repulsion:
         return apf_velocity(v_in, o.field.F_env_W, p_.k_apf, p_.formation.max_speed);
+      case Shaping::velocity_obstacles: {
+        const auto& pts = perception_.augmented();
+        return orca_.filter(v_in, in.pose, circumradius(), p_.formation.max_speed, pts.data(), pts.size(),
+                            in.robots, in.robot_count, &movers_.tracker());
+      }
       case Shaping::none:
         break;
     }
@@ -372,6 +387,9 @@ class LeaderController {
     o.v_esc_W = len > S(1e-9) ? Vec2<S>(e.v_base * d / len) : Vec2<S>::Zero();
   }
 
+  /// The footprint's circumradius: the disc ORCA takes the robot for.
+  S circumradius() const { return std::hypot(p_.safety.half_length, p_.safety.half_width); }
+
   /// The free flux of Eq. (33) of the beam nearest body angle a.
   S flux_at(const ScanView<S>& scan, S a) const {
     if (scan.count == 0) return S(0);
@@ -403,7 +421,10 @@ class LeaderController {
   Arbitrator<S> arbitrator_;
   HapticFeedback<S> haptic_;
   FormationScaler<S> scaler_;
+  static constexpr int kGiveWay = 16;  ///< [moving_obstacles] moving tracks given way to at most
+  bool relative_;  ///< [moving_obstacles] the closing speeds in the filter, passers-by out of Omega
   MovingObstacles<S> movers_;
+  VelocityObstacleFilter<S> orca_;
   SafetyFilter<S> safety_;
 };
 

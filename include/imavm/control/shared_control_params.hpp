@@ -17,6 +17,7 @@
 #include "imavm/perception/visibility_memory.hpp"
 #include "imavm/safety/safety_filter.hpp"
 #include "imavm/shaping/modulation.hpp"
+#include "imavm/shaping/velocity_obstacles.hpp"
 #include "imavm/tracking/velocity_tracker.hpp"
 
 namespace imavm {
@@ -31,6 +32,7 @@ struct SharedControlParams {
   SafetyFilterParams<S> safety{};     ///< The safety_filter stage's.
   VisibilityParams<S> visibility{};   ///< The unseen_space stage's.
   ObstacleTrackerParams<S> movers{};  ///< The moving_obstacles stage's tracker.
+  VelocityObstacleParams<S> orca{};   ///< The orca baseline's (Shaping::velocity_obstacles).
   S dt = S(0.05);                     ///< Control period [s] (20 Hz), > 0.
   S k_apf = S(0.05);                  ///< APF baseline: velocity per unit repulsion [m/s], >= 0.
   std::size_t max_beams = 4096;       ///< Largest scan accepted.
@@ -42,6 +44,12 @@ struct SharedControlParams {
     VirtualLinkingParams<S> l = linking;
     if (!strategy.has(Stage::pocket_closing)) l.pocket_width = S(0);
     return l;
+  }
+
+  /// Whether the robots track obstacle motion: the moving_obstacles stage, or ORCA (which needs the
+  /// moving tracks).
+  bool tracks_obstacles() const {
+    return strategy.has(Stage::moving_obstacles) || strategy.shaping == Shaping::velocity_obstacles;
   }
 
   /// The safety filter's parameters as the robots run them: the speed disc bounded by
@@ -80,6 +88,7 @@ struct SharedControlParams {
     safety.validate(dt);
     visibility.validate();
     movers.validate();
+    orca.validate();
     // an unseen cell beyond the horizon is left out of the filter: it must be one that cannot bind
     // (visibility_memory.hpp), n.v <= max_speed < gamma (horizon - d_safe)
     if (strategy.has(Stage::unseen_space) && strategy.has(Stage::safety_filter) &&

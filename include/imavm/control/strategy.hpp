@@ -34,6 +34,7 @@ enum class Shaping : int {
   symmetric_modulation,  ///< Eq. (22) with a symmetric M and a fixed tangent side.
   repulsion,             ///< Eq. (15) added to the command: v = v_cmd + k_apf F_env.
   none,                  ///< The command unchanged.
+  velocity_obstacles,    ///< ORCA (velocity_obstacles.hpp): the command within every obstacle's half-plane.
 };
 
 /// What the operator feels.

@@ -13,13 +13,15 @@
 #include "imavm/control/strategies/cbf.hpp"
 #include "imavm/control/strategies/imavm.hpp"
 #include "imavm/control/strategies/modulation.hpp"
+#include "imavm/control/strategies/orca.hpp"
 #include "imavm/control/strategies/paper.hpp"
 #include "imavm/control/strategy.hpp"
 
 namespace imavm {
 
 inline constexpr const StrategySpec* kStrategyRegistry[] = {
-    &strategies::imavm, &strategies::paper, &strategies::modulation, &strategies::apf, &strategies::cbf,
+    &strategies::imavm, &strategies::paper, &strategies::modulation,
+    &strategies::apf,   &strategies::cbf,   &strategies::orca,
 };
 
 /// The registered base called `name`, or nullptr.

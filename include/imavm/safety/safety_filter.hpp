@@ -204,7 +204,7 @@ struct SafetyOutput {
 template <typename S = double>
 class SafetyFilter {
  public:
-  static constexpr int kMax = 28;
+  static constexpr int kMax = 44;
   static constexpr int kBisections = 12;  ///< of the squeezed margin: to (d_safe - d_min) / 4096
 
   /// `capacity`: constraints kept from the first pass for the checks (allocated here, once); a
@@ -232,7 +232,8 @@ class SafetyFilter {
   /// the squeeze or leave it (docs/equations.md, “Squeezed: the largest margin that can be kept”).
   SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
                          const Pose2<S>* robots = nullptr, std::size_t n_robots = 0,
-                         const MovingPoint<S>* movers = nullptr, std::size_t n_movers = 0) {
+                         const MovingPoint<S>* movers = nullptr, std::size_t n_movers = 0,
+                         const HalfPlane<S>* soft = nullptr, int n_soft = 0) {
     SafetyOutput<S> out;
     out.v_W = v_des;
     if (!v_des.allFinite()) {  // nothing sensible to keep: stand still
@@ -241,7 +242,13 @@ class SafetyFilter {
       out.feasible = false;
       return out;
     }
-    const Scene sc{pose, pts, n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0};
+    if (soft != nullptr && n_soft > 0) {  // with the soft constraints, where they fit
+      const Scene ss{pose, pts,   n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0,
+                     soft, n_soft};
+      out = solve_all(v_des, ss, p_.d_safe, S(1));
+      if (out.feasible) return out;
+    }
+    const Scene sc{pose, pts, n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0, nullptr, 0};
     out = solve_all(v_des, sc, p_.d_safe, S(1));
     if (out.feasible) return out;
     // squeezed: the largest margin in [min(d_safe, d_min), d_safe] that can be kept, by bisection
@@ -318,6 +325,8 @@ class SafetyFilter {
     std::size_t n_robots;
     const MovingPoint<S>* movers;
     std::size_t n_movers;
+    const HalfPlane<S>* soft;
+    int n_soft;
   };
 
   /// The filter's problem over every point, robot and moving point, with the barrier's margin
@@ -366,7 +375,11 @@ class SafetyFilter {
     // and is passed over on its squared centre distance (1e-9 m covers the bound's round-off).
     // Moving points are never passed over (their closing speed lowers b_i).
     const S circumradius = std::sqrt(p_.half_length * p_.half_length + p_.half_width * p_.half_width);
-    const S d_near = margin + S(2) * ball / p_.gamma;  // beyond it gamma (d - margin) >= 2 |v_des|
+    // With soft constraints (which standing still need not keep) the solution is bounded only by
+    // the speed disc: a constraint with b_i >= reach, the largest disc, holds for it.
+    const bool soft = sc.n_soft > 0;
+    const S reach = std::max({vmax, S(2) * p_.gamma * p_.d_safe, p_.max_speed}) + S(1e-9);
+    const S d_near = margin + (soft ? reach : S(2) * ball) / p_.gamma;  // beyond it b_i >= that bound
     // (and the same bound without R on the distance outside the footprint, before its root)
     S far2 = std::numeric_limits<S>::infinity(), out2 = far2;
     for (std::size_t i = 0; i < total; ++i) {
@@ -388,7 +401,7 @@ class SafetyFilter {
         out2 = bound * bound;
       }
       if (con.b < S(0)) zero_feasible = false;
-      if (con.b >= con.a.dot(v_des) + ball) continue;
+      if (soft ? con.b >= reach : con.b >= con.a.dot(v_des) + ball) continue;
       if (n_near < near_.size())
         near_[n_near++] = con;
       else
@@ -400,6 +413,7 @@ class SafetyFilter {
     int m = 0;
     for (int k = 0; k < p_.sectors; ++k)
       if (std::isfinite(sector[std::size_t(k)].b)) set[std::size_t(m++)] = sector[std::size_t(k)];
+    for (int k = 0; k < sc.n_soft && m < kMax; ++k) set[std::size_t(m++)] = sc.soft[k];
     if (m == 0) return out;
     // the speed disc, wider for the fastest closing speed (up to the robot's limit)
     const S r = std::max({vmax, S(2) * p_.gamma * p_.d_safe, std::min(share * closing_max, p_.max_speed)});
