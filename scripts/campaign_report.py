@@ -73,6 +73,7 @@ def stats(rows):
     out["moving_measured"] = any(num(r.get("walkers", "0")) > 0 for r in ok)
     out["moving"] = pct(lambda r: num(r.get("contacts_moving_obstacle", "0")) > 0)
     out["moving_at_fault"] = pct(lambda r: num(r.get("contacts_moving_obstacle_at_fault", "0")) > 0)
+    out["moving_commanded"] = pct(lambda r: num(r.get("contacts_moving_obstacle_commanded", "0")) > 0)
     clear = np.array([num(r["min_clearance_m"]) for r in ok])
     clear = clear[np.isfinite(clear)]
     out["clear_med"] = float(np.median(clear)) if clear.size else math.nan
@@ -112,7 +113,7 @@ HEAD = ("| {key} | runs | goal | contact-free | leader-obstacle | follower-obsta
         "time to goal / shortest at the operator's speed (median) | escapes / run | stuck [s / run] | "
         "split [% of time] | split < 1 % of time | rejoin p95 / max [s] |")
 ARRIVAL_HEAD = " formation arrived / after the leader p95 [s] |"
-MOVING_HEAD = " moving obstacle | moving obstacle, robot at fault |"
+MOVING_HEAD = " moving obstacle | moving obstacle, robot at fault | moving obstacle, commanded towards it |"
 
 
 def arrival(s):
@@ -133,7 +134,8 @@ def fmt_row(label, s, with_arrival=False, with_moving=False):
                                           s["ttg_med"], s["path_eff"], s["time_ratio"], s["escapes"], s["stuck"],
                                           s["split_pct"], s["split_ok"],
                                           s["rejoin_p95"], s["rejoin_max"]) + (" %s |" % arrival(s) if with_arrival else "") + (
-        " %.1f %% | %.1f %% |" % (s["moving"], s["moving_at_fault"]) if with_moving else "")
+        " %.1f %% | %.1f %% | %.1f %% |" % (s["moving"], s["moving_at_fault"], s["moving_commanded"])
+        if with_moving else "")
 
 
 def table(key, groups):
@@ -166,7 +168,8 @@ def why(r):
                                                                          "follower-obstacle"),
                        ("contacts_robot_robot", "robot-robot"),
                        ("contacts_moving_obstacle", "moving-obstacle"),
-                       ("contacts_moving_obstacle_at_fault", "of them at fault")):
+                       ("contacts_moving_obstacle_at_fault", "of them at fault"),
+                       ("contacts_moving_obstacle_commanded", "of them commanded towards it")):
         if num(r.get(key, "0")) > 0:
             parts.append("%d %s" % (num(r[key]), label))
     return ", ".join(parts) + "; clearance %.3f m, stuck %.0f s" % (num(r["min_clearance_m"]), num(r["stuck_time_s"]))

@@ -67,8 +67,9 @@ def figures(summary, d):
     out["goal"] = "yes, %.1f s" % summary["time_to_goal_s"] if summary["success"] else "no (%.0f s)" % summary["sim_time_s"]
     out["collisions"] = "%d" % summary["collisions"]
     if "mover0_x" in (d.dtype.names or ()):
-        out["contacts with moving obstacles (robot moving towards it)"] = "%d (%d)" % (
-            summary["contacts_moving_obstacle"], summary["contacts_moving_obstacle_at_fault"])
+        out["contacts with moving obstacles (robot moving / commanded towards it)"] = "%d (%d / %d)" % (
+            summary["contacts_moving_obstacle"], summary["contacts_moving_obstacle_at_fault"],
+            summary.get("contacts_moving_obstacle_commanded", 0))
         out["min clearance to moving obstacles"] = "%.3f m" % summary["min_clearance_moving_m"]
     out["min clearance"] = "%.3f m" % summary["min_clearance_m"]
     f_avoid = np.hypot(d["F_avoid_x"], d["F_avoid_y"])

@@ -44,7 +44,7 @@ double RunMetrics::control_tick(const Tick& k) {
     formation_sq_ += f_err_[i] * f_err_[i];
     ++formation_samples_;
   }
-  const double min_c = update_contacts(k.poses, k.v_cmd, k.braking);
+  const double min_c = update_contacts(k.poses, k.v_cmd, k.braking, k.v_refs);
   sum_.min_clearance_m = std::min(sum_.min_clearance_m, min_c);
   sum_.max_haptic_force_n = std::max(sum_.max_haptic_force_n, k.lo.haptic.F_final_B.norm());
   sum_.sigma_min = std::min(sum_.sigma_min, k.lo.sigma);
@@ -69,7 +69,8 @@ double RunMetrics::control_tick(const Tick& k) {
   return min_c;
 }
 
-double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake) {
+double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake,
+                                   const std::vector<V2>* v_refs) {
   const double tick = 1.0 / sc_.control_rate;
   double min_c = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n_; ++i) {
@@ -93,7 +94,8 @@ double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd
       min_c = std::min(min_c, sep);
     }
   }
-  // the moving obstacles: contact onsets, and whose doing (the robot's true velocity at the onset)
+  // the moving obstacles: contact onsets, and whose doing (the robot's true velocity at the onset;
+  // and what its controller commanded then, which a shove does not change)
   const std::size_t m = world_.mover_count();
   for (std::size_t i = 0; i < n_ && m > 0; ++i) {
     for (std::size_t k = 0; k < m; ++k) {
@@ -107,6 +109,8 @@ double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd
         const V2 to = c - poses[i].head<2>();
         const double closing = to.norm() > 1e-9 ? v_onset.dot(to / to.norm()) : 0.0;
         if (closing > 0.05) ++sum_.contacts_moving_obstacle_at_fault;
+        if (v_refs && i < v_refs->size() && to.norm() > 1e-9 && (*v_refs)[i].dot(to / to.norm()) > 0.05)
+          ++sum_.contacts_moving_obstacle_commanded;
       }
       mover_contact_[i * m + k] = hit;
       sum_.min_clearance_moving_m = std::min(sum_.min_clearance_moving_m, d);

@@ -38,6 +38,8 @@ const std::vector<SummaryFigure>& summary_figures() {
       {"contacts_moving_obstacle", K::integer, [](R s) { return double(s.contacts_moving_obstacle); }},
       {"contacts_moving_obstacle_at_fault", K::integer,
        [](R s) { return double(s.contacts_moving_obstacle_at_fault); }},
+      {"contacts_moving_obstacle_commanded", K::integer,
+       [](R s) { return double(s.contacts_moving_obstacle_commanded); }},
       {"min_clearance_m", K::real, [](R s) { return s.min_clearance_m; }},
       {"min_clearance_leader_m", K::real, [](R s) { return s.min_clearance_leader_m; }},
       {"min_clearance_followers_m", K::real, [](R s) { return s.min_clearance_followers_m; }},

@@ -205,11 +205,12 @@ struct SlaveStation::Impl final : FormationRobots<double> {
       slot_now[i] =
           trail_slots ? slot[i] : desired_position(lp.p_W, lp.theta, lo.sigma, sc.follower_offsets[i]);
     }
-    fb.leader = lp;  // the operator watches the scene: the leader's true pose
-    const double min_c =
-        metrics.control_tick({t, poses, slot_now, v_cmd, brake, lo, m.rtt, formation().escape_activations()});
+    fb.leader = lp;                            // the operator watches the scene: the leader's true pose
+    v_ref[0] = brake ? V2::Zero() : lo.v_L_W;  // what each robot was commanded (the log reads [1..n))
+    for (std::size_t i = 1; i < n; ++i) v_ref[i] = station.reference(i);
+    const double min_c = metrics.control_tick(
+        {t, poses, slot_now, v_cmd, brake, lo, m.rtt, formation().escape_activations(), &v_ref});
     if (log) {
-      for (std::size_t i = 1; i < n; ++i) v_ref[i] = station.reference(i);
       log->write({t, poses, vels, v_cmd, m, lo, metrics.formation_errors(), f_tau, v_ref, min_c,
                   tracks.size() ? &mover_p : nullptr});
     }
@@ -262,7 +263,8 @@ struct SlaveStation::Impl final : FormationRobots<double> {
   std::vector<ScanView<double>> merged;                  ///< per robot: the merged scan
   std::vector<V3> poses, vels, odom_p, odom_v;
   std::vector<V3> f_tau;  ///< each follower's generalized force of the last torque step (W)
-  std::vector<V2> v_ref;  ///< each follower's filtered reference, for the log
+  std::vector<V2>
+      v_ref;  ///< each robot's commanded velocity ([0]: the leader's v_L), for the metrics and the log
   LeaderOutput<double> lo;
   /// each follower's latest slot on the trail (“The followers' slots lie along the leader's trail”)
   std::vector<V2> slot;

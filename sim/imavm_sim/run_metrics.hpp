@@ -28,6 +28,9 @@ class RunMetrics {
     const LeaderOutput<double>& lo;  ///< the leader controller's output
     double rtt;                      ///< the round-trip delay the master uses [s]
     int escape_activations;          ///< ASSIST -> ESCAPE switches so far
+    /// Each robot's commanded velocity (W, leader first: v_L after the filter, each follower's
+    /// reference); nullptr: not known.
+    const std::vector<V2>* v_refs = nullptr;
   };
 
   RunMetrics(const Scenario& sc, const RobotModel& model, PhysicsWorld& world);
@@ -49,7 +52,8 @@ class RunMetrics {
   RunSummary& finish(double wall_s, double lateral_effort, double min_passivity);
 
  private:
-  double update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake);
+  double update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake,
+                         const std::vector<V2>* v_refs);
 
   const Scenario& sc_;
   PhysicsWorld& world_;  ///< read, and its touches of moving obstacles taken

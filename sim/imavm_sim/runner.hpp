@@ -28,6 +28,8 @@ struct RunSummary {
   /// towards the obstacle's centre above 0.05 m/s at the control tick before the contact was
   /// seen): the robot's doing, not only the obstacle's.
   int contacts_moving_obstacle_at_fault = 0;
+  /// Of those, the ones where the robot's commanded velocity pointed at the obstacle at over 0.05 m/s.
+  int contacts_moving_obstacle_commanded = 0;
   double min_clearance_m = 0;            ///< footprint to anything (obstacle or robot) [m]
   double min_clearance_leader_m = 0;     ///< leader footprint to the obstacles [m]
   double min_clearance_followers_m = 0;  ///< followers' footprints to the obstacles (+inf: none) [m]

@@ -172,9 +172,9 @@ TEST(Movers, TheLidarSeesAMoverWhereItIs) {
 
 // Contacts with moving obstacles are counted apart from those with obstacles at rest, and split by
 // whose doing they were. A robot at rest that a walker runs into: contacts (the walker pushes it
-// ahead, a heavy body, and catches it up again), none at fault. A robot that cannot see (a 5 cm LiDAR range)
-// driven into a walker standing still: one contact, at fault. Neither counts as a contact with an obstacle at
-// rest.
+// ahead, a heavy body, and catches it up again), none at fault and none commanded towards it. A robot that
+// cannot see (a 5 cm LiDAR range) driven into a walker standing still: one contact, at fault and commanded.
+// Neither counts as a contact with an obstacle at rest.
 TEST(Movers, ContactsAreCountedApartWithWhoseDoingTheyWere) {
   const std::string base =
       "name: m\nduration: 8\nformation: {followers: []}\ncontroller: cbf-safety_filter\n"
@@ -187,6 +187,7 @@ TEST(Movers, ContactsAreCountedApartWithWhoseDoingTheyWere) {
                "hit");
   EXPECT_GE(hit.contacts_moving_obstacle, 1);
   EXPECT_EQ(hit.contacts_moving_obstacle_at_fault, 0);
+  EXPECT_EQ(hit.contacts_moving_obstacle_commanded, 0);
   EXPECT_EQ(hit.contacts_leader_obstacle, 0);
   EXPECT_EQ(hit.collisions, hit.contacts_moving_obstacle);
   EXPECT_LT(hit.min_clearance_moving_m, 1e-3);
@@ -205,6 +206,7 @@ TEST(Movers, ContactsAreCountedApartWithWhoseDoingTheyWere) {
       blind_drive(", motion: {waypoints: [[2.0, 1.0]], speed: 0.1, start: 1000}", "fault");
   EXPECT_EQ(fault.contacts_moving_obstacle, 1);
   EXPECT_EQ(fault.contacts_moving_obstacle_at_fault, 1);
+  EXPECT_EQ(fault.contacts_moving_obstacle_commanded, 1);
   EXPECT_EQ(fault.contacts_leader_obstacle, 0);
   // the same world at rest: the contact is an obstacle contact, and no moving one
   const RunSummary rest = blind_drive("", "rest");
