@@ -30,9 +30,10 @@ class RunLog {
     const LeaderOutput<double>& lo;    ///< the leader controller's output
     const std::vector<double>& f_err;  ///< each robot's distance to its slot [m] (leader: 0)
     const std::vector<V3>& tau;        ///< each follower's generalized force (W) ([0] unused)
-    const std::vector<V2>& v_ref;      ///< each follower's filtered velocity reference ([0]: the leader's, unused)
-    double min_clearance;              ///< smallest clearance of any robot to anything [m]
-    const std::vector<V2>* movers;     ///< each moving obstacle's position (W), or nullptr: none
+    const std::vector<V2>&
+        v_ref;             ///< each follower's filtered velocity reference ([0]: the leader's, unused)
+    double min_clearance;  ///< smallest clearance of any robot to anything [m]
+    const std::vector<V2>* movers;  ///< each moving obstacle's position (W), or nullptr: none
   };
 
   /// Creates DIR/.NAME.tmp with signals.csv's header for `robots` robots and `movers` moving
