@@ -136,11 +136,11 @@ class FollowerController {
       const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
       // [moving_obstacles] the closing speeds in the barrier; and giving way (as the leader)
       const bool relative = p_.strategy.has(Stage::moving_obstacles);
-      std::array<HalfPlane<S>, 16> give{};
+      std::array<HalfPlane<S>, kMaxGiveWay> give{};
       const int n_give = relative
                              ? moving_half_planes(movers_.tracker(), in.pose, tracker_.reference(),
                                                   std::hypot(p_.safety.half_length, p_.safety.half_width),
-                                                  p_.orca, p_.dt, give.data(), 16)
+                                                  p_.orca, p_.dt, give.data(), kMaxGiveWay)
                              : 0;
       o.safety = safety_.filter(o.v_safe_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count,
                                 relative ? movers_.points() : nullptr, movers_.count(), give.data(), n_give);

@@ -191,9 +191,9 @@ class LeaderController {
       const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
       // [moving_obstacles] the closing speeds in the barrier; and giving way: ORCA's half-planes of
       // the moving tracks, kept where they fit with the barrier
-      std::array<HalfPlane<S>, kGiveWay> give{};
+      std::array<HalfPlane<S>, kMaxGiveWay> give{};
       const int n_give = relative_ ? moving_half_planes(movers_.tracker(), in.pose, in.v_W, circumradius(),
-                                                        p_.orca, p_.dt, give.data(), kGiveWay)
+                                                        p_.orca, p_.dt, give.data(), kMaxGiveWay)
                                    : 0;
       o.safety = safety_.filter(o.v_L_W, in.pose, pts.data(), pts.size(), in.robots, in.robot_count,
                                 relative_ ? movers_.points() : nullptr, movers_.count(), give.data(), n_give);
@@ -421,7 +421,6 @@ class LeaderController {
   Arbitrator<S> arbitrator_;
   HapticFeedback<S> haptic_;
   FormationScaler<S> scaler_;
-  static constexpr int kGiveWay = 16;  ///< [moving_obstacles] moving tracks given way to at most
   bool relative_;  ///< [moving_obstacles] the closing speeds in the filter, passers-by out of Omega
   MovingObstacles<S> movers_;
   VelocityObstacleFilter<S> orca_;
