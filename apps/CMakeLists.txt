@@ -19,6 +19,64 @@ if(TARGET imavm_render)
   install(TARGETS imavm_render_app RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 
+# ---------------------------------------------------------------- the browser console
+# The page is built from console/web/ (TypeScript, esbuild, uPlot from npm) into ${CMAKE_BINARY_DIR}/web;
+# the server is civetweb (Debian's libcivetweb-dev). Without npm or civetweb the console is left
+# out with a message (IMAVM_BUILD_CONSOLE=OFF leaves it out on purpose).
+option(IMAVM_BUILD_CONSOLE "Build the browser console (imavm_view, --console)" ON)
+if(IMAVM_BUILD_CONSOLE AND TARGET imavm_sim)
+  # Debian 12's civetweb-config.cmake fails unless the `civetweb` server package is installed too
+  # (its targets file checks /usr/bin/civetweb), so the library is found directly.
+  find_library(IMAVM_CIVETWEB_LIB civetweb)
+  find_path(IMAVM_CIVETWEB_INCLUDE civetweb.h)
+  find_program(IMAVM_NPM npm)
+  find_program(IMAVM_NODE node)
+  if(NOT IMAVM_CIVETWEB_LIB OR NOT IMAVM_CIVETWEB_INCLUDE OR NOT IMAVM_NPM OR NOT IMAVM_NODE)
+    message(WARNING "imavm: the browser console needs libcivetweb-dev, node and npm "
+                    "(scripts/bootstrap.sh web installs them); it is not built")
+  else()
+    set(IMAVM_WEB_SRC ${CMAKE_CURRENT_SOURCE_DIR}/console/web)
+    set(IMAVM_WEB_OUT ${CMAKE_BINARY_DIR}/web)
+    file(GLOB imavm_web_sources CONFIGURE_DEPENDS ${IMAVM_WEB_SRC}/src/*.ts ${IMAVM_WEB_SRC}/src/*.css
+         ${IMAVM_WEB_SRC}/index.html)
+    # node_modules from the lock file (npm ci), once per lock file
+    add_custom_command(
+      OUTPUT ${IMAVM_WEB_SRC}/node_modules/.imavm-stamp
+      COMMAND ${IMAVM_NPM} ci --no-audit --no-fund --loglevel=error
+      COMMAND ${CMAKE_COMMAND} -E touch ${IMAVM_WEB_SRC}/node_modules/.imavm-stamp
+      DEPENDS ${IMAVM_WEB_SRC}/package.json ${IMAVM_WEB_SRC}/package-lock.json
+      WORKING_DIRECTORY ${IMAVM_WEB_SRC}
+      COMMENT "npm ci (the console's front end)")
+    add_custom_command(
+      OUTPUT ${IMAVM_WEB_OUT}/index.html ${IMAVM_WEB_OUT}/app.js
+      COMMAND ${IMAVM_NODE} ${IMAVM_WEB_SRC}/build.mjs ${IMAVM_WEB_OUT}
+      DEPENDS ${imavm_web_sources} ${IMAVM_WEB_SRC}/build.mjs ${IMAVM_WEB_SRC}/tsconfig.json
+              ${IMAVM_WEB_SRC}/node_modules/.imavm-stamp
+      WORKING_DIRECTORY ${IMAVM_WEB_SRC}
+      COMMENT "type-checking and bundling the console (tsc, esbuild)")
+    add_custom_target(imavm_web ALL DEPENDS ${IMAVM_WEB_OUT}/index.html)
+    install(DIRECTORY ${IMAVM_WEB_OUT}/ DESTINATION ${CMAKE_INSTALL_DATADIR}/imavm/web)
+
+    find_package(Threads REQUIRED)
+    add_library(imavm_civetweb INTERFACE)
+    target_include_directories(imavm_civetweb SYSTEM INTERFACE ${IMAVM_CIVETWEB_INCLUDE})
+    target_link_libraries(imavm_civetweb INTERFACE ${IMAVM_CIVETWEB_LIB} Threads::Threads)
+    add_library(imavm_console STATIC console/console_server.cpp console/scene_json.cpp console/signals.cpp)
+    target_include_directories(imavm_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(imavm_console PUBLIC
+      IMAVM_BUILD_WEB_DIR="${IMAVM_WEB_OUT}"
+      IMAVM_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imavm/web")
+    target_link_libraries(imavm_console PUBLIC imavm::sim imavm_civetweb PRIVATE imavm_warnings_basic)
+    add_dependencies(imavm_console imavm_web)
+
+    add_executable(imavm_view imavm_view.cpp)
+    target_link_libraries(imavm_view PRIVATE imavm_console CLI11::CLI11 imavm_warnings_basic)
+    install(TARGETS imavm_view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+    target_link_libraries(imavm_sim_app PRIVATE imavm_console)
+    target_compile_definitions(imavm_sim_app PRIVATE IMAVM_WITH_CONSOLE=1)
+  endif()
+endif()
+
 # ---------------------------------------------------------------- DDS master/slave pair
 option(IMAVM_BUILD_DDS "Build imavm_master and imavm_slave (Cyclone DDS)" ON)
 if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
@@ -53,4 +111,8 @@ if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
   endforeach()
   # the robot side runs the simulator; the master links the core, yaml-cpp and DDS alone
   target_link_libraries(imavm_slave PRIVATE imavm::sim)
+  if(TARGET imavm_console)
+    target_link_libraries(imavm_slave PRIVATE imavm_console)
+    target_compile_definitions(imavm_slave PRIVATE IMAVM_WITH_CONSOLE=1)
+  endif()
 endif()

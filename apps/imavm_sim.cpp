@@ -13,6 +13,15 @@
 #include <vector>
 
 #include "cli_parse.hpp"
+#ifdef IMAVM_WITH_CONSOLE
+#include <csignal>
+#include <thread>
+
+#include "console/console_server.hpp"
+#include "console/scene_json.hpp"
+#include "console/web_dir.hpp"
+#include "imavm_sim/robot_model.hpp"
+#endif
 #include "imavm/version.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/runner.hpp"
@@ -32,6 +41,71 @@ int usage_error(const std::string& msg) {
   std::fprintf(stderr, "imavm_sim: %s\n(try imavm_sim --help)\n", msg.c_str());
   return 2;
 }
+
+#ifdef IMAVM_WITH_CONSOLE
+std::atomic<bool> g_stop{false};
+extern "C" void on_stop_signal(int) { g_stop.store(true); }
+
+/// The live console: the run paced to the wall clock, every row of its log streamed to the pages;
+/// with `web`, the operator's intent is the page's (zero when no page has driven for 0.5 s: a lost
+/// page stops the formation).
+int run_live(const imavm::sim::Scenario& sc, const std::string& out, imavm::console::ConsoleOptions copt,
+             bool web, double pace, bool quiet) {
+  copt.web_root = imavm::console::web_dir();
+  copt.live = true;
+  copt.drivable = web;
+  try {
+    const imavm::sim::RobotModel robot = imavm::sim::load_robot_model(sc.robot);
+    imavm::console::ConsoleServer server(copt);
+    server.set_scene(imavm::console::scene_json(sc, robot));
+    std::signal(SIGINT, on_stop_signal);
+    std::signal(SIGTERM, on_stop_signal);
+    std::printf("imavm_sim: console at %s (%s; Ctrl-C ends the run and writes its files)\n",
+                server.url().c_str(), web ? "drive from the page" : "the scenario's operator drives");
+    std::fflush(stdout);
+    if (web) {
+      if (!quiet) std::fprintf(stderr, "imavm_sim: waiting for a page that may drive ...\n");
+      while (!g_stop.load() && !server.drive().any)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    imavm::sim::RunOptions opt;
+    opt.out_dir = out;
+    opt.pace = pace;
+    opt.stop = &g_stop;
+    opt.row_tap = [&](const std::string& line, bool header) {
+      if (header)
+        server.set_header(line);
+      else
+        server.publish(line);
+    };
+    if (web)
+      opt.intent = [&](double) {
+        const imavm::console::DriveInput d = server.drive();
+        return d.any && d.age_s < 0.5 ? imavm::sim::V2(d.v_long, d.v_lat) : imavm::sim::V2::Zero();
+      };
+    const auto s = imavm::sim::run_scenario(sc, opt);
+    const std::string why = g_stop.load() ? "stopped"
+                            : s.success   ? "goal reached"
+                                          : "run ended, goal not reached";
+    server.publish_end(why);
+    if (!quiet)
+      std::printf("%s: %s, %s at %.1f s, %d collisions -> %s\n", sc.name.c_str(), s.controller.c_str(),
+                  why.c_str(), s.success ? s.time_to_goal_s : s.sim_time_s, s.collisions,
+                  s.output_dir.c_str());
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the pages get the end
+  } catch (const imavm::console::ConsoleError& e) {
+    std::fprintf(stderr, "imavm_sim: error: %s\n", e.what());
+    return 2;
+  } catch (const imavm::sim::InputError& e) {
+    std::fprintf(stderr, "imavm_sim: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "imavm_sim: internal failure in %s: %s\n", sc.name.c_str(), e.what());
+    return 1;
+  }
+  return 0;
+}
+#endif
 
 }  // namespace
 
@@ -63,6 +137,27 @@ int main(int argc, char** argv) {
                "print every parameter as the Markdown tables of docs/parameters.md and exit");
   app.add_flag("--stages", list_stages,
                "print every controller base and every stage (name, where it sits, what it does) and exit");
+#ifdef IMAVM_WITH_CONSOLE
+  bool console = false;
+  std::string device = "model";
+  double pace = -1;
+  imavm::console::ConsoleOptions copt;
+  auto* g = app.add_option_group("console", "the browser console (live, paced to the wall clock)");
+  g->add_flag("--console", console, "serve the live console while the run goes on (one scenario, real time)");
+  g->add_option("--console-port", copt.port, "its TCP port (default 8080; 0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  g->add_option(
+      "--console-bind", copt.bind,
+      "address to listen on (default 127.0.0.1; others are served view-only unless they give the token)");
+  g->add_option("--console-token", copt.token, "a token with which a page from another machine may drive");
+  g->add_option("--device", device,
+                "model: the scenario's operator (default); web: the console's keyboard or gamepad "
+                "(the run starts when a page that may drive connects)")
+      ->check(CLI::IsMember({"model", "web"}));
+  g->add_option("--pace", pace,
+                "simulated seconds per wall-clock second (default 1 with --console; 0: unpaced)")
+      ->check(CLI::Range(0.0, 1000.0));
+#endif
   if (const int rc = imavm::apps::parse_command_line(app, argc, argv, "imavm_sim"); rc >= 0) return rc;
   if (list_stages) {
     for (const imavm::StrategySpec* s : imavm::kStrategyRegistry) {
@@ -110,6 +205,13 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+#ifdef IMAVM_WITH_CONSOLE
+  if (device == "web" && !console) return usage_error("--device web needs --console");
+  if (console) {
+    if (scenarios.size() != 1) return usage_error("--console runs one scenario");
+    return run_live(scenarios.front(), out, copt, device == "web", pace < 0 ? 1.0 : pace, quiet);
+  }
+#endif
   const bool tty = !quiet && isatty(fileno(stderr));
   int index = 0;
   for (const auto& sc : scenarios) {

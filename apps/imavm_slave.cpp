@@ -13,6 +13,12 @@
 #include "dds/link_watchdog.hpp"
 #include "dds/loop_timer.hpp"
 #include "dds/session.hpp"
+#ifdef IMAVM_WITH_CONSOLE
+#include "console/console_server.hpp"
+#include "console/scene_json.hpp"
+#include "console/web_dir.hpp"
+#include "imavm_sim/robot_model.hpp"
+#endif
 #include "imavm/teleop/channel.hpp"
 #include "imavm/teleop/loop.hpp"
 #include "imavm_sim/input_error.hpp"
@@ -210,6 +216,37 @@ int main(int argc, char** argv) {
     std::mt19937_64 noise(sc.seed);
     sim::RunOptions ro;
     ro.out_dir = o.out;
+#ifdef IMAVM_WITH_CONSOLE
+    // the console, view-only: the slave's log streamed line by line (docs/console.md)
+    std::unique_ptr<console::ConsoleServer> page;
+    if (o.console) {
+      console::ConsoleOptions copt;
+      copt.port = o.console_port;
+      copt.bind = o.console_bind;
+      copt.web_root = console::web_dir();
+      try {
+        page = std::make_unique<console::ConsoleServer>(copt);
+        page->set_scene(console::scene_json(sc, sim::load_robot_model(sc.robot)));
+      } catch (const console::ConsoleError& e) {
+        std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());
+        return exit_bad_input;
+      }
+      ro.row_tap = [p = page.get()](const std::string& line, bool header) {
+        if (header)
+          p->set_header(line);
+        else
+          p->publish(line);
+      };
+      std::printf("imavm_slave: console at %s (view only)\n", page->url().c_str());
+      std::fflush(stdout);
+    }
+#else
+    if (o.console) {
+      std::fprintf(stderr,
+                   "imavm_slave: error: --console: this build has no console (libcivetweb-dev, npm)\n");
+      return exit_bad_input;
+    }
+#endif
     std::unique_ptr<sim::SlaveStation> slave;
     try {
       slave = std::make_unique<sim::SlaveStation>(sc, noise, ro);
@@ -267,6 +304,10 @@ int main(int argc, char** argv) {
           sc.name.c_str(), s.controller.c_str(), s.success ? "goal reached" : "goal not reached",
           s.success ? s.time_to_goal_s : s.sim_time_s, s.collisions, s.min_clearance_m,
           1e6 * transport.control_jitter_p99(), transport.watchdog_trips(), s.output_dir.c_str());
+#ifdef IMAVM_WITH_CONSOLE
+    if (page)
+      page->publish_end(interrupted ? "stopped" : s.success ? "goal reached" : "run ended, goal not reached");
+#endif
     return interrupted ? exit_interrupted : exit_ok;
   } catch (const LinkError& e) {
     std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());

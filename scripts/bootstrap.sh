@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages imavm's build needs. Idempotent: when every package is already
 # present it makes no apt call. Works as root or through sudo.
 #
-#   scripts/bootstrap.sh [COMPONENT...]     COMPONENT: core tests bench sim apps plots fuzz all
+#   scripts/bootstrap.sh [COMPONENT...]     COMPONENT: core tests bench sim apps web plots fuzz all
 #                                           (default: all, which leaves out fuzz)
 #
 # Exit codes: 0 all present or installed, 1 installation failed, 2 bad usage.
@@ -14,10 +14,11 @@ declare -A pkgs=(
   [bench]="libbenchmark-dev"
   [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev libcli11-dev nlohmann-json3-dev"
   [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev openssl"
+  [web]="libcivetweb-dev chromium"
   [plots]="python3-matplotlib python3-numpy python3-yaml"
   [fuzz]="clang-14 libclang-rt-14-dev"
 )
-order="core tests bench sim apps plots"
+order="core tests bench sim apps web plots"
 
 usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; }
 
@@ -26,14 +27,18 @@ for arg in "$@"; do
   case "$arg" in
     -h|--help) usage; exit 0 ;;
     all) read -r -a components <<<"$order" ;;
-    core|tests|bench|sim|apps|plots|fuzz) components+=("$arg") ;;
+    core|tests|bench|sim|apps|web|plots|fuzz) components+=("$arg") ;;
     *) echo "bootstrap: unknown component '$arg' (allowed: $order all)" >&2; exit 2 ;;
   esac
 done
 [ ${#components[@]} -gt 0 ] || read -r -a components <<<"$order"
 
 wanted=()
-for c in "${components[@]}"; do for p in ${pkgs[$c]}; do wanted+=("$p"); done; done
+for c in "${components[@]}"; do
+  for p in ${pkgs[$c]}; do wanted+=("$p"); done
+  # the console's front end is built with node and npm: Debian's unless a Node.js is installed
+  if [ "$c" = web ] && ! { command -v node && command -v npm; } >/dev/null 2>&1; then wanted+=(nodejs npm); fi
+done
 
 missing=()
 for p in $(printf '%s\n' "${wanted[@]}" | sort -u); do

@@ -30,14 +30,19 @@ V2 OperatorModel::intent(double t, const Pose2<double>& leader, const V2& felt_B
   return held_;
 }
 
-VirtualDevice::VirtualDevice(const Scenario& sc, const SimParams& sp)
-    : sp_(sp), op_(sc.op, sc.seed), mapping_(sp.teleop), device_(sp.master), leader_seen_(sc.leader_pose) {}
+VirtualDevice::VirtualDevice(const Scenario& sc, const SimParams& sp, const std::function<V2(double)>* intent)
+    : sp_(sp),
+      op_(sc.op, sc.seed),
+      mapping_(sp.teleop),
+      device_(sp.master),
+      leader_seen_(sc.leader_pose),
+      intent_(intent && *intent ? intent : nullptr) {}
 
 void VirtualDevice::observe(const Feedback& fb) { leader_seen_ = fb.leader; }
 
 DeviceSample VirtualDevice::read(double t) {
   DeviceSample s;
-  s.intent = op_.intent(t, leader_seen_, device_.f_m());
+  s.intent = intent_ ? (*intent_)(t) : op_.intent(t, leader_seen_, device_.f_m());
   const V2 target = saturate_norm(mapping_.displacement_for(s.intent), sp_.master.max_displacement);
   f_h_ = sp_.hand.stiffness * (target - device_.x()) - sp_.hand.damping * device_.xdot();
   s.x = device_.x();

@@ -96,8 +96,10 @@ std::size_t signals_columns(std::size_t robots, std::size_t movers) {
          std::size(kFollowerColumns) * (robots - 1) + 1 + 2 * movers;
 }
 
-RunLog::RunLog(const std::string& out_dir, const std::string& name, std::size_t robots, std::size_t movers)
-    : final_dir_(fs::path(out_dir) / name),
+RunLog::RunLog(const std::string& out_dir, const std::string& name, std::size_t robots, std::size_t movers,
+               RowTap tap)
+    : tap_(std::move(tap)),
+      final_dir_(fs::path(out_dir) / name),
       tmp_dir_(fs::path(out_dir) / ("." + name + ".tmp")),
       n_(robots),
       movers_(movers) {
@@ -110,17 +112,19 @@ RunLog::RunLog(const std::string& out_dir, const std::string& name, std::size_t 
   csv_.open(tmp_dir_ / "signals.csv");
   if (!csv_) throw InputError("--out " + out_dir + ": cannot write " + (tmp_dir_ / "signals.csv").string());
   open_ = true;
-  csv_ << "t";
+  std::string header = "t";
   for (std::size_t i = 0; i < n_; ++i) {
     const std::string r = i == 0 ? "leader" : "f" + std::to_string(i);
-    for (const RobotColumn& c : kRobotColumns) csv_ << "," << r << "_" << c.suffix;
+    for (const RobotColumn& c : kRobotColumns) header += "," + r + "_" + c.suffix;
   }
-  for (const LeaderColumn& c : kLeaderColumns) csv_ << "," << c.name;
+  for (const LeaderColumn& c : kLeaderColumns) header += std::string(",") + c.name;
   for (std::size_t i = 1; i < n_; ++i)
-    for (const FollowerColumn& c : kFollowerColumns) csv_ << ",f" << i << "_" << c.suffix;
-  csv_ << ",min_clearance";
-  for (std::size_t k = 0; k < movers_; ++k) csv_ << ",mover" << k << "_x,mover" << k << "_y";
-  csv_ << "\n";
+    for (const FollowerColumn& c : kFollowerColumns) header += ",f" + std::to_string(i) + "_" + c.suffix;
+  header += ",min_clearance";
+  for (std::size_t k = 0; k < movers_; ++k)
+    header += ",mover" + std::to_string(k) + "_x,mover" + std::to_string(k) + "_y";
+  csv_ << header << "\n";
+  if (tap_) tap_(header, true);
   // removed when the run finishes; after a kill it says what the directory holds
   std::ofstream mark(tmp_dir_ / "PARTIAL");
   mark << "This run did not finish (the process was killed or stopped): signals.csv is valid up to its\n"
@@ -161,6 +165,10 @@ void RunLog::write(const Row& r) {
   }
   row_.back() = '\n';
   csv_ << row_;
+  if (tap_) {
+    row_.pop_back();
+    tap_(row_, false);
+  }
   if (r.t >= next_flush_) {
     csv_.flush();
     next_flush_ = r.t + 1.0;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <thread>
 
 #include "imavm/teleop/channel.hpp"
 #include "imavm/teleop/loop.hpp"
@@ -105,7 +106,14 @@ class InProcessTransport {
         opt_(opt),
         steps_(steps) {}
 
-  bool poll(long k, double) {
+  bool poll(long k, double t) {
+    if (opt_.stop && opt_.stop->load(std::memory_order_relaxed)) return false;
+    if (opt_.pace > 0) {
+      const auto due = wall0_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                    std::chrono::duration<double>(t / opt_.pace));
+      if (due - std::chrono::steady_clock::now() > std::chrono::milliseconds(2))
+        std::this_thread::sleep_until(due);
+    }
     if (opt_.progress) {
       const int pct = int(50.0 * double(k) / double(steps_));
       if (pct != last_progress_) {
@@ -153,6 +161,7 @@ class InProcessTransport {
   long steps_;
   HapticTraceSample trace_;
   int last_progress_ = -1;
+  std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace
@@ -165,7 +174,7 @@ RunSummary run_scenario(const Scenario& sc, const RunOptions& opt) {
   SlaveStation slave(sc, rng, opt);
   SimParams sp = sc.params;
   sp.finalize();
-  VirtualDevice device(sc, sp);
+  VirtualDevice device(sc, sp, opt.intent ? &opt.intent : nullptr);
   MasterStation master(master_station_params(sp), device, slave.dt(), sc.forward_delay + sc.backward_delay);
   InProcessTransport transport(sc, slave.dt(), slave.control_ratio(), device, master, opt, slave.steps());
   imavm::SimulatedClock clock{slave.dt()};

@@ -113,7 +113,7 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     mover_p.resize(tracks.size());
     for (std::size_t k = 0; k < tracks.size(); ++k) world.place_mover(k, tracks.position(k));
     drive_movers();
-    if (o.write) log.emplace(o.out_dir, sc.name, n, tracks.size());
+    if (o.write) log.emplace(o.out_dir, sc.name, n, tracks.size(), o.row_tap);
   }
 
   Pose2<double> leader_pose() const {

@@ -102,3 +102,23 @@ if(TARGET imavm_campaign)
     set_tests_properties(cluster_${way}_campaign PROPERTIES TIMEOUT 1200 SKIP_RETURN_CODE 77 LABELS "cluster")
   endforeach()
 endif()
+
+# The browser console in Debian's chromium, headless, driven by playwright-core from web/'s npm
+# packages, against the real imavm_view and imavm_sim --console on loopback (tests/web/). Without
+# chromium the tests fail and say how to install it (scripts/bootstrap.sh web).
+if(TARGET imavm_view)
+  set(imavm_browser_cases replay drive)
+  if(TARGET imavm_slave AND TARGET imavm_master)
+    list(APPEND imavm_browser_cases slave)
+  endif()
+  # the 51-robot rate test needs a simulator that keeps real time: not under the sanitizers
+  if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
+    list(APPEND imavm_browser_cases fifty)
+  endif()
+  foreach(case ${imavm_browser_cases})
+    add_test(NAME console_browser_${case}
+      COMMAND ${IMAVM_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/console_test.mjs ${case}
+              --bin ${PROJECT_BINARY_DIR} --src ${PROJECT_SOURCE_DIR} --tmp ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(console_browser_${case} PROPERTIES TIMEOUT 300 LABELS "browser")
+  endforeach()
+endif()

@@ -129,6 +129,12 @@ int parse_session(int argc, char** argv, const char* program, const char* about,
                    "control step, so N >= 50 means 20 Hz. Repeats carry the last control step's sample: a "
                    "lost datagram costs one tick")
         ->check(in_range(1, 1000, "integer 1..1000 ticks", true));
+  if (!master) {
+    app.add_flag("--console", o.console, "serve the browser console, view-only (docs/console.md)");
+    app.add_option("--console-port", o.console_port, "its TCP port (default 8080; 0: any free port)")
+        ->check(in_range(0, 65535, "integer 0..65535", true));
+    app.add_option("--console-bind", o.console_bind, "address to listen on (default 127.0.0.1)");
+  }
   if (const int rc = apps::parse_command_line(app, argc, argv, program); rc >= 0) return rc;
   o.realtime = !no_realtime;
   o.spin_s = 1e-6 * spin_us;

@@ -39,6 +39,9 @@ struct SessionOptions {
   std::string device = "virtual";  ///< virtual | js[:PATH]
   // slave
   int feedback_every = 1;  ///< physics ticks between feedback samples (1: every tick)
+  bool console = false;    ///< serve the browser console (docs/console.md)
+  int console_port = 8080;
+  std::string console_bind = "127.0.0.1";
 };
 
 /// The start of both executables: parses argv into `o` (CLI11; `about` heads --help), loads the scenario with

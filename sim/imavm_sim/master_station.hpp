@@ -6,6 +6,7 @@
 /// station, so both give the same master behaviour.
 
 #include <cstdint>
+#include <functional>
 #include <random>
 
 #include "imavm/haptics/master_device.hpp"
@@ -45,7 +46,8 @@ class OperatorModel {
 /// before the first).
 class VirtualDevice final : public HapticDevice {
  public:
-  VirtualDevice(const Scenario& sc, const SimParams& sp);
+  /// With `intent` (not null, and set), the intent comes from it instead of the scenario's operator.
+  VirtualDevice(const Scenario& sc, const SimParams& sp, const std::function<V2(double)>* intent = nullptr);
   const char* name() const override { return "virtual"; }
   DeviceSample read(double t) override;
   void observe(const Feedback& fb) override;
@@ -61,6 +63,7 @@ class VirtualDevice final : public HapticDevice {
   MasterDevice<double> device_;
   V2 f_h_ = V2::Zero();
   Pose2<double> leader_seen_;
+  const std::function<V2(double)>* intent_ = nullptr;
 };
 
 }  // namespace imavm::sim

@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -39,7 +40,11 @@ class RunLog {
   /// Creates DIR/.NAME.tmp with signals.csv's header for `robots` robots and `movers` moving
   /// obstacles (their positions, mover0_x, ..., last). Throws InputError when the directory or the
   /// file cannot be made.
-  RunLog(const std::string& out_dir, const std::string& name, std::size_t robots, std::size_t movers = 0);
+  /// Each line written (without its newline) also goes to `tap` when given: the header first
+  /// (`header` true), then every row (the console streams them).
+  using RowTap = std::function<void(const std::string& line, bool header)>;
+  RunLog(const std::string& out_dir, const std::string& name, std::size_t robots, std::size_t movers = 0,
+         RowTap tap = {});
   /// Not committed: removes the temporary directory.
   ~RunLog();
   RunLog(const RunLog&) = delete;
@@ -54,6 +59,7 @@ class RunLog {
  private:
   void put(double v);
 
+  RowTap tap_;
   std::filesystem::path final_dir_, tmp_dir_;
   std::ofstream csv_;
   std::string row_;

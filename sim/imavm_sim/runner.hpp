@@ -6,6 +6,7 @@
 /// ODE. Writes DIR/NAME/{signals.csv, summary.json, scenario.yaml} atomically (a temporary
 /// directory renamed at the end), so a failed run leaves nothing half-written.
 
+#include <atomic>
 #include <cmath>
 #include <functional>
 #include <string>
@@ -93,6 +94,17 @@ struct RunOptions {
   std::function<void(double)> progress;
   /// Called at every haptic tick when set (the haptic benchmark records force streams with it).
   std::function<void(const HapticTraceSample&)> haptic_trace;
+  /// Called with signals.csv's header and then each row as it is written (the console streams them).
+  std::function<void(const std::string& line, bool header)> row_tap;
+  /// > 0: the run is paced to the wall clock, `pace` simulated seconds per second (1: real time);
+  /// 0: as fast as it computes.
+  double pace = 0;
+  /// When set, the operator's body-frame intent [m/s] at time t comes from here (the console's
+  /// keyboard or gamepad) instead of the scenario's operator model.
+  std::function<V2(double t)> intent;
+  /// When set and true, the run ends at the next tick (SIGINT in a live run); its files are
+  /// written as for a run that reached its end.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 /// Columns of signals.csv for `robots` robots (leader included): t, six per robot, the leader's
