@@ -66,11 +66,12 @@ if(IMAVM_BUILD_CONSOLE AND TARGET imavm_sim)
     target_compile_definitions(imavm_console PUBLIC
       IMAVM_BUILD_WEB_DIR="${IMAVM_WEB_OUT}"
       IMAVM_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imavm/web")
-    target_link_libraries(imavm_console PUBLIC imavm::sim imavm_civetweb PRIVATE imavm_warnings_basic)
+    # the server and the scene need the scenario loader only: imavm_master links it without the simulator
+    target_link_libraries(imavm_console PUBLIC imavm::scenario imavm_civetweb PRIVATE imavm_warnings_basic)
     add_dependencies(imavm_console imavm_web)
 
     add_executable(imavm_view imavm_view.cpp)
-    target_link_libraries(imavm_view PRIVATE imavm_console CLI11::CLI11 imavm_warnings_basic)
+    target_link_libraries(imavm_view PRIVATE imavm_console imavm::sim CLI11::CLI11 imavm_warnings_basic)
     install(TARGETS imavm_view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
     target_link_libraries(imavm_sim_app PRIVATE imavm_console)
     target_compile_definitions(imavm_sim_app PRIVATE IMAVM_WITH_CONSOLE=1)
@@ -112,7 +113,9 @@ if(IMAVM_BUILD_DDS AND TARGET imavm_sim)
   # the robot side runs the simulator; the master links the core, yaml-cpp and DDS alone
   target_link_libraries(imavm_slave PRIVATE imavm::sim)
   if(TARGET imavm_console)
-    target_link_libraries(imavm_slave PRIVATE imavm_console)
-    target_compile_definitions(imavm_slave PRIVATE IMAVM_WITH_CONSOLE=1)
+    foreach(role master slave)
+      target_link_libraries(imavm_${role} PRIVATE imavm_console)
+      target_compile_definitions(imavm_${role} PRIVATE IMAVM_WITH_CONSOLE=1)
+    endforeach()
   endif()
 endif()

@@ -26,6 +26,10 @@
 #include "imavm/teleop/robot_station.hpp"
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/master_station.hpp"
+#ifdef IMAVM_WITH_CONSOLE
+#include "console/master_view.hpp"
+#include "console/web_dir.hpp"
+#endif
 
 namespace {
 
@@ -181,6 +185,9 @@ class DdsMasterTransport {
       last_heard_ = t;
       heard_ = true;
       goal_ = state_.goal_reached;
+#ifdef IMAVM_WITH_CONSOLE
+      if (view_) view_->on_state(state_, fb_in_, master_.telemetry(), last_v_s_);
+#endif
       if (state_.finished) {
         finished_ = true;
         return false;
@@ -221,6 +228,7 @@ class DdsMasterTransport {
   }
   void send_command(long k, double t, const sim::Command& cmd) {
     imavm_msgs_OperatorCommand c = encode(cmd, seq_++);
+    last_v_s_ = cmd.v_s;
     const auto& tel = cmd.telemetry;
     c.sent = monotonic_now();
     if (!link_.send(c)) ++send_failures_;
@@ -250,6 +258,11 @@ class DdsMasterTransport {
   const sim::Command* command(double) { return nullptr; }  // the slave is in the other process
   void send_feedback(long, double, const sim::Feedback&) {}
   void idle(long, double) {}
+
+#ifdef IMAVM_WITH_CONSOLE
+  void set_view(console::MasterView* v) { view_ = v; }
+  console::MasterView* view_ = nullptr;
+#endif
 
   /// Tells the slave the session is over (best effort: a few samples) unless it ended it.
   void send_bye() {
@@ -309,6 +322,7 @@ class DdsMasterTransport {
   dds::RejectWarner rejected_st_{"imavm_master", "state samples"};
   imavm_msgs_EnvironmentFeedback fb_in_{};
   imavm_msgs_FormationState state_{};
+  Vec2<double> last_v_s_ = Vec2<double>::Zero();
   sim::Feedback fb_;
   std::uint64_t seq_ = 0, last_fb_seq_ = ~0ull, last_arrived_seq_ = ~0ull, lost_ = 0, send_failures_ = 0;
   std::uint64_t feedback_samples_ = 0;
@@ -333,8 +347,48 @@ int main(int argc, char** argv) {
     sp.finalize();
     const double dt = 1.0 / sc.physics_rate;
     std::unique_ptr<sim::HapticDevice> device;
+#ifdef IMAVM_WITH_CONSOLE
+    // the operator's console (docs/console.md); with --device web its keyboard or gamepad is the
+    // hand: an intent older than 0.5 s counts as zero (dead man)
+    std::unique_ptr<console::ConsoleServer> page;
+    std::unique_ptr<console::MasterView> view;
+    std::function<sim::V2(double)> web_intent;
+    if (o.console) {
+      console::ConsoleOptions copt;
+      copt.port = o.console_port;
+      copt.bind = o.console_bind;
+      copt.token = o.console_token;
+      copt.web_root = console::web_dir();
+      copt.drivable = o.device == "web";
+      try {
+        page = std::make_unique<console::ConsoleServer>(copt);
+      } catch (const console::ConsoleError& e) {
+        std::fprintf(stderr, "imavm_master: error: %s\n", e.what());
+        return exit_bad_input;
+      }
+      page->set_scene(console::scene_json(sc, sim::RobotModel{}));  // the URDF's come with the first state
+      view = std::make_unique<console::MasterView>(*page, sc);
+      web_intent = [p = page.get()](double) {
+        const console::DriveInput d = p->drive();
+        return d.any && d.age_s < 0.5 ? sim::V2(d.v_long, d.v_lat) : sim::V2::Zero();
+      };
+      std::printf("imavm_master: console at %s (%s)\n", page->url().c_str(),
+                  copt.drivable ? "drive from the page" : "view only");
+      std::fflush(stdout);
+    }
+#else
+    if (o.console) {
+      std::fprintf(stderr,
+                   "imavm_master: error: --console: this build has no console (libcivetweb-dev, npm)\n");
+      return exit_bad_input;
+    }
+#endif
     if (o.device == "virtual") {
       device = std::make_unique<sim::VirtualDevice>(sc, sp);
+#ifdef IMAVM_WITH_CONSOLE
+    } else if (o.device == "web") {
+      device = std::make_unique<sim::VirtualDevice>(sc, sp, &web_intent);
+#endif
     } else {
       JoystickParams jp;
       if (o.device.size() > 3 && o.device[2] == ':') jp.path = o.device.substr(3);
@@ -386,6 +440,9 @@ int main(int argc, char** argv) {
                                        "the master has not finished (or was killed): "
                                        "master_signals.csv is valid up to its last complete line"}}));
     DdsMasterTransport transport(link, master, sc, o, timer, cap);
+#ifdef IMAVM_WITH_CONSOLE
+    transport.set_view(view.get());
+#endif
     timer.start();
     TeleopClock clock(timer, false);
     imavm::run_teleop(

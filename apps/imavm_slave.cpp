@@ -2,6 +2,7 @@
 // paced to the wall clock (physics and torque loops at rates.physics, leader and formation control
 // at rates.control), fed by imavm_master's commands over Cyclone DDS, with a watchdog that brakes
 // the formation when the commands stop.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -127,9 +128,11 @@ class DdsSlaveTransport {
     fb_ = encode(f, lo, fb_seq_++, t);
     resend_feedback();
     static_assert(sim::kMaxFollowers + 1 <= imavm_msgs_MAX_ROBOTS, "the link must carry every robot");
-    const imavm_msgs_FormationState st =
+    imavm_msgs_FormationState st =
         encode_state(state_seq_++, t, lo, slave_.braking(), slave_.summary().success, slave_.robots(),
                      [this](std::size_t i) { return slave_.robot(i); });
+    for (int c = 0; c < 2; ++c) st.footprint[c] = geometry_[c];
+    for (int c = 0; c < 3; ++c) st.wheels[c] = geometry_[2 + c];
     double vmax = 0;
     for (std::size_t i = 0; i < slave_.robots(); ++i)
       vmax = std::max(vmax, slave_.robot(i).velocity.head<2>().norm());
@@ -138,6 +141,11 @@ class DdsSlaveTransport {
         trip && trip->stopped_after_s < 0 && vmax < 0.02)
       trip->stopped_after_s = t - trip->t;
     if (k % (slave_.control_ratio() * 2) == 0) link_.heartbeat(true);
+  }
+  /// The robots' geometry the state carries (FormationState::footprint, wheels).
+  void set_geometry(const sim::RobotModel& m) {
+    const double g[5] = {m.length, m.width, m.params.l_x, m.params.l_y, m.params.wheel_radius};
+    std::copy(g, g + 5, geometry_);
   }
   void idle(long k, double) {
     if (fb_seq_ > 0 && k % o_.feedback_every == 0) resend_feedback();
@@ -201,6 +209,7 @@ class DdsSlaveTransport {
   double last_sent_;  ///< the newest command's master-clock write time
   std::uint64_t received_ = 1, dropped_ = 0, fb_seq_ = 0, state_seq_ = 0;
   bool master_stopped_ = false;
+  double geometry_[5] = {0.5, 0.4, 0.2, 0.17, 0.05};
 };
 
 }  // namespace
@@ -284,6 +293,7 @@ int main(int argc, char** argv) {
     timer.set_spin(std::min(o.spin_s, 0.9 * slave->dt()));
     timer.start();
     DdsSlaveTransport transport(link, *slave, sc, o, first, first_arrival, timer);
+    transport.set_geometry(sim::load_robot_model(sc.robot));
     TeleopClock clock(timer, true);
     const imavm::TeleopRecord rec =
         imavm::run_teleop(imavm::TeleopStations<sim::SlaveStation, sim::MasterStation>{slave.get(), nullptr},

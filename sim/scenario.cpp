@@ -560,7 +560,7 @@ void check_start(const Reader& r, const YAML::Node& root, const Scenario& s, con
 }
 
 Scenario read_scenario(const std::string& path, const std::vector<std::string>& overrides,
-                       const std::string& params_file, RobotModelLoader load_model) {
+                       const std::string& params_file, RobotModelLoader load_model, bool with_world) {
   Scenario s;
   s.file = path;
   YAML::Node root = load_file(path);
@@ -609,6 +609,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
   // the operator side (no robot model to load) reads only what it uses: the world, the followers,
   // the sensors and the disturbance are the robot side's to read and check
   const bool robot_side = load_model != nullptr;
+  const bool world_side = robot_side || with_world;    // the world and the formation, for a display
   const YAML::Node absent(YAML::NodeType::Undefined);  // as a key the file does not have
   // a bad URDF is bad input: report it first
   const std::optional<RobotModel> model =
@@ -625,7 +626,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
         s.leader_pose.theta = r.number(p[2], "formation.leader.pose[2]", -10, 10, false, false, "rad");
       }
     }
-    if (const YAML::Node fs_ = robot_side ? f["followers"] : absent) {
+    if (const YAML::Node fs_ = world_side ? f["followers"] : absent) {
       if (!fs_.IsSequence()) r.fail(fs_, "formation.followers", "expected a list of {offset: [x, y]}");
       if (fs_.size() > kMaxFollowers)
         r.fail(fs_, "formation.followers", "at most " + std::to_string(kMaxFollowers) + " followers");
@@ -642,7 +643,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
       }
     }
   }
-  if (const YAML::Node w = robot_side ? root["world"] : absent) {
+  if (const YAML::Node w = world_side ? root["world"] : absent) {
     r.map(w, "world", {"obstacles", "map"});
     if (const YAML::Node obs = w["obstacles"]) {
       if (!obs.IsSequence()) r.fail(obs, "world.obstacles", "expected a list of obstacles");

@@ -109,7 +109,7 @@ endif()
 if(TARGET imavm_view)
   set(imavm_browser_cases replay drive)
   if(TARGET imavm_slave AND TARGET imavm_master)
-    list(APPEND imavm_browser_cases slave)
+    list(APPEND imavm_browser_cases slave master)
   endif()
   # the 51-robot rate test needs a simulator that keeps real time: not under the sanitizers
   if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")

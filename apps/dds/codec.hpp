@@ -65,6 +65,8 @@ void fields(const imavm_msgs_FormationState& s, V& v) {
   v("t", &s.t, 1, Bound::stamp);
   v("sigma", &s.sigma, 1, Bound::any);
   v.mode("mode", s.mode);
+  v("footprint", s.footprint, 2, Bound::any);
+  v("wheels", s.wheels, 3, Bound::any);
   for (std::uint32_t i = 0; i < s.robot_count && i < imavm_msgs_MAX_ROBOTS; ++i) {
     v("robots.pose", s.robots[i].pose, 3, Bound::any);
     v("robots.velocity", s.robots[i].velocity, 3, Bound::any);

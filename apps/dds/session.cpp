@@ -115,12 +115,13 @@ int parse_session(int argc, char** argv, const char* program, const char* about,
   app.add_flag("-q,--quiet", o.quiet, "no progress output");
   if (master)
     app.add_option("--device", o.device,
-                   "virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API)")
+                   "virtual (default) | js (/dev/input/js0) | js:PATH  (Linux joystick API) | web (the "
+                   "console's keyboard or gamepad, with --console)")
         ->check(CLI::Validator(
             [](std::string& s) -> std::string {
-              return s == "virtual" || s == "js" || s.rfind("js:", 0) == 0
+              return s == "virtual" || s == "js" || s.rfind("js:", 0) == 0 || s == "web"
                          ? std::string()
-                         : "'" + s + "' is not allowed (allowed: virtual | js | js:PATH)";
+                         : "'" + s + "' is not allowed (allowed: virtual | js | js:PATH | web)";
             },
             "DEV"));
   else
@@ -129,17 +130,22 @@ int parse_session(int argc, char** argv, const char* program, const char* about,
                    "control step, so N >= 50 means 20 Hz. Repeats carry the last control step's sample: a "
                    "lost datagram costs one tick")
         ->check(in_range(1, 1000, "integer 1..1000 ticks", true));
-  if (!master) {
-    app.add_flag("--console", o.console, "serve the browser console, view-only (docs/console.md)");
-    app.add_option("--console-port", o.console_port, "its TCP port (default 8080; 0: any free port)")
-        ->check(in_range(0, 65535, "integer 0..65535", true));
-    app.add_option("--console-bind", o.console_bind, "address to listen on (default 127.0.0.1)");
-  }
+  app.add_flag("--console", o.console,
+               master ? "serve the operator's browser console (docs/console.md)"
+                      : "serve the browser console, view-only (docs/console.md)");
+  app.add_option("--console-port", o.console_port, "its TCP port (default 8080; 0: any free port)")
+      ->check(in_range(0, 65535, "integer 0..65535", true));
+  app.add_option("--console-bind", o.console_bind,
+                 "address to listen on (default 127.0.0.1; pages from elsewhere are view-only)");
+  if (master)
+    app.add_option("--console-token", o.console_token,
+                   "a token with which a page from another machine may drive");
   if (const int rc = apps::parse_command_line(app, argc, argv, program); rc >= 0) return rc;
   o.realtime = !no_realtime;
   o.spin_s = 1e-6 * spin_us;
   if (!controller.empty()) o.sets.push_back("controller=" + controller);
   if (o.scenario_file.empty()) return usage_error(program, "no scenario given");
+  if (o.device == "web" && !o.console) return usage_error(program, "--device web needs --console");
   if (o.params.empty()) o.params = sim::data_dir() + "/config/params/default.yaml";
   return -1;
 }
@@ -147,7 +153,7 @@ int parse_session(int argc, char** argv, const char* program, const char* about,
 bool load_session_scenario(const SessionOptions& o, const char* program, sim::RobotModelLoader load_model,
                            sim::Scenario& sc) {
   try {
-    sc = sim::read_scenario(o.scenario_file, o.sets, o.params, load_model);
+    sc = sim::read_scenario(o.scenario_file, o.sets, o.params, load_model, o.console);
     return true;
   } catch (const sim::InputError& e) {
     std::fprintf(stderr, "%s: error: %s\n", program, e.what());

@@ -36,12 +36,13 @@ struct SessionOptions {
   /// master fades the force feedback out after this long without feedback.
   double watchdog_s = 0.2;
   // master
-  std::string device = "virtual";  ///< virtual | js[:PATH]
+  std::string device = "virtual";  ///< virtual | js[:PATH] | web (the console's)
   // slave
   int feedback_every = 1;  ///< physics ticks between feedback samples (1: every tick)
   bool console = false;    ///< serve the browser console (docs/console.md)
   int console_port = 8080;
   std::string console_bind = "127.0.0.1";
+  std::string console_token;  ///< master: a token with which a remote page may drive
 };
 
 /// The start of both executables: parses argv into `o` (CLI11; `about` heads --help), loads the scenario with

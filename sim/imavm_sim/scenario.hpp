@@ -267,9 +267,10 @@ using RobotModelLoader = RobotModel (*)(const std::string& urdf_path);
 /// the operator side (a process that runs no robot, e.g. imavm_master) reads only the blocks it
 /// uses: the URDF is neither read nor linked, and `world`, `formation.followers`, `sensors` and
 /// `disturbance` are left to the robot side to read and check (the top level's keys are still
-/// checked). Throws InputError.
+/// checked). With `with_world`, the operator side reads and checks `world` and
+/// `formation.followers` too (a console draws them). Throws InputError.
 Scenario read_scenario(const std::string& path, const std::vector<std::string>& overrides,
-                       const std::string& params_file, RobotModelLoader load_model);
+                       const std::string& params_file, RobotModelLoader load_model, bool with_world = false);
 
 /// read_scenario() with the URDF read (libimavm_sim).
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides,

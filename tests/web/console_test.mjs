@@ -13,6 +13,9 @@
 //           a killed imavm_sim shows as a lost link
 //   slave   imavm_slave --console beside imavm_master over Cyclone DDS on loopback: the page shows
 //           the slave's run live, view-only (a drive message is refused), and the run's end
+//   master  imavm_master --console --device web beside imavm_slave over Cyclone DDS: the page
+//           drives the remote formation (a held key moves the leader the slave simulates, seen
+//           back through the formation state) and a killed slave shows as a lost link
 //   fifty   the 51-robot scenario live: the page receives and draws 20 rows a second; prints the
 //           latency from a row's arrival to the end of the frame that drew it
 // Exit 0: passed; 1: failed (the reason on stderr).
@@ -118,6 +121,15 @@ async function replay() {
   const movers = cols.filter((c) => /^mover\d+_x$/.test(c)).length;
   check(robots.length >= 3 && movers >= 1, `the walkers run should have robots and walkers (${robots}, ${movers})`);
   const { url } = await serve('imavm_view', [run, '--port', '0']);
+  // bad input: exit 2 with the reason, for a port in use and for a directory that is not a run
+  const port = new URL(url).port;
+  for (const [argv, why] of [
+    [[run, '--port', port], /cannot serve the console on 127\.0\.0\.1:\d+: .*port in use/],
+    [[tmp, '--port', '0'], /not a run directory \(no signals\.csv\)/],
+  ]) {
+    const r = spawnSync(join(bin, 'apps', 'imavm_view'), argv, { encoding: 'utf8', timeout: 10000 });
+    check(r.status === 2 && why.test(r.stderr), `imavm_view ${argv.join(' ')}: exit ${r.status}, '${r.stderr}'`);
+  }
   const { b, page } = await browser();
   await open(page, url);
   check((await page.evaluate(() => window.imavm.link())) === 'replay', 'the page does not read as a replay');
@@ -249,15 +261,19 @@ async function drive() {
   await b.close();
 }
 
-async function slave() {
-  // Cyclone DDS confined to loopback, no multicast, on a domain of this test's own
-  const env = {
+// Cyclone DDS confined to loopback, no multicast, on a domain of this test's own
+function ddsEnv() {
+  return {
     ...process.env,
     CYCLONEDDS_URI:
       '<General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false' +
       '</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>' +
       '32</MaxAutoParticipantIndex><Peers><Peer address="127.0.0.1"/></Peers></Discovery>',
   };
+}
+
+async function slave() {
+  const env = ddsEnv();
   const domain = String(100 + (process.pid % 100));
   const scenario = join(src, 'config', 'scenarios', 'u_trap.yaml');
   const common = ['--domain', domain, '--set', 'duration=8', '--no-realtime', '-q'];
@@ -296,6 +312,40 @@ async function slave() {
   await b.close();
 }
 
+async function master() {
+  const env = ddsEnv();
+  const domain = String(100 + (process.pid % 100));
+  const scenario = join(src, 'config', 'scenarios', 'corridor.yaml');
+  const common = ['--domain', domain, '--set', 'duration=40', '--no-realtime', '-q'];
+  const sl = spawn(join(bin, 'apps', 'imavm_slave'), [scenario, '--out', join(tmp, 'slave'), ...common], {
+    stdio: 'ignore',
+    env,
+  });
+  children.push(sl);
+  const { url } = await serve(
+    'imavm_master',
+    [scenario, '--out', join(tmp, 'master'), '--console', '--console-port', '0', '--device', 'web', ...common],
+    env,
+  );
+  const { b, page } = await browser();
+  await open(page, url);
+  await waitFor(page, () => window.imavm.link() === 'live' && window.imavm.rows() > 10, null, 'the remote run live', 30000);
+  check(await page.evaluate(() => window.imavm.mayDrive()), "a loopback page may not drive the master's console");
+  await waitFor(page, () => window.imavm.model().robots.length === 3, null, 'the three robots of the formation state');
+  const x0 = await page.evaluate(() => window.imavm.latest('leader_x'));
+  await page.keyboard.down('ArrowUp');
+  await waitFor(page, () => window.imavm.latest('intent_long') > 0.49, null, 'the intent of the held key');
+  await waitFor(page, () => window.imavm.latest('cmd_long') > 0.3, null, 'the command the master sends');
+  await page.waitForTimeout(2000);
+  await page.keyboard.up('ArrowUp');
+  const x1 = await page.evaluate(() => window.imavm.latest('leader_x'));
+  check(x1 - x0 > 0.3, `the remote leader moved ${x1 - x0} m while the key was held`);
+  sl.kill('SIGKILL');
+  await waitFor(page, () => window.imavm.link() === 'lost', null, 'the lost link after imavm_slave was killed', 3000);
+  console.log(`master: key held -> the slave's leader moved ${(x1 - x0).toFixed(2)} m over DDS; killed slave -> lost`);
+  await b.close();
+}
+
 async function fifty(measureS) {
   const { url } = await serve('imavm_sim', [
     join(src, 'config', 'scenarios', 'fifty.yaml'),
@@ -328,7 +378,7 @@ async function fifty(measureS) {
   await b.close();
 }
 
-const cases = { replay, drive, slave, fifty: () => fifty(4), bench: () => fifty(20) };
+const cases = { replay, drive, slave, master, fifty: () => fifty(4), bench: () => fifty(20) };
 check(cases[kase], `unknown case '${kase}' (allowed: ${Object.keys(cases)})`);
 await cases[kase]();
 for (const c of children) c.kill('SIGTERM');

@@ -89,6 +89,13 @@ class Console {
     window.addEventListener('resize', () => this.redraw());
   }
 
+  async refreshScene(): Promise<void> {
+    this.scene = await (await fetch('api/scene')).json();
+    this.view = new SceneView($('scene'), this.scene);
+    $('title').textContent = `${this.scene.name} · ${this.scene.controller} · ${this.scene.robots.count} robots`;
+    this.pending = true;
+  }
+
   setLink(s: LinkState, detail = ''): void {
     this.link = s;
     const el = $('link');
@@ -299,6 +306,7 @@ class Console {
         this.lastLineAt = performance.now();
       } else if (m.type === 'header') {
         this.startLog(m.columns);
+        void this.refreshScene(); // the master learns the robots' geometry with the first state
       } else if (m.type === 'end') {
         this.setLink('ended', m.why);
         this.stopDriving();
