@@ -15,7 +15,7 @@ declare -A pkgs=(
   [sim]="libode-dev libfcl-dev liburdfdom-dev libyaml-cpp-dev libosmesa6-dev libpng-dev libcli11-dev nlohmann-json3-dev"
   [apps]="cyclonedds-dev cyclonedds-tools libyaml-cpp-dev openssl"
   [web]="libcivetweb-dev chromium"
-  [plots]="python3-matplotlib python3-numpy python3-yaml"
+  [plots]="python3-matplotlib python3-numpy python3-yaml ffmpeg"
   [fuzz]="clang-14 libclang-rt-14-dev"
 )
 order="core tests bench sim apps web plots"

@@ -3,7 +3,7 @@
 # Section 5 (config/scenarios/: mapping, u_trap, u_trap_escape, corridor, comprehensive, four_robots)
 # the two site maps (office, warehouse: config/maps/), the course with two corner scanners
 # (two_scanners) and a hall with people and a cart moving (walkers) with imavm, with the paper as printed (--controller paper) and with the APF baseline, plots every run, renders snapshots of the comprehensive
-# run (top-down and 3-D; an MP4 too when ffmpeg is installed), and writes docs/results.md: the
+# and walkers runs (top-down and 3-D) and an MP4 of the comprehensive run, and writes docs/results.md: the
 # paper's claims beside the measured figures, with the figures embedded.
 #
 #   scripts/run.sh [OUT_DIR]      (default: out)
@@ -24,11 +24,10 @@ for e in "${experiments[@]}"; do files+=("config/scenarios/$e.yaml"); done
 /usr/bin/python3 scripts/plot_run.py "$out"/imavm/* "$out"/paper/* "$out"/apf/* >/dev/null
 "$render" "$out/imavm/comprehensive" --t 12 --t 40 --t 70 >/dev/null
 "$render" "$out/imavm/u_trap" --t 10 --t 20 >/dev/null
-if command -v ffmpeg >/dev/null 2>&1; then
-  "$render" "$out/imavm/comprehensive" --every 4 --view top >/dev/null
-  ffmpeg -loglevel error -y -framerate 25 -pattern_type glob -i "$out/imavm/comprehensive/snapshots/top_t*.png" \
-    -pix_fmt yuv420p "$out/imavm/comprehensive/comprehensive.mp4" && echo "  video: $out/imavm/comprehensive/comprehensive.mp4"
-fi
+"$render" "$out/imavm/walkers" --t 8 --t 16 >/dev/null
+"$render" "$out/imavm/comprehensive" --view perspective --every 2 --fps 25 \
+  --mp4 "$out/imavm/comprehensive/comprehensive.mp4" >/dev/null 2>&1 &&
+  echo "  video: $out/imavm/comprehensive/comprehensive.mp4"
 /usr/bin/python3 scripts/write_results.py "$out" docs >/dev/null
 echo
 echo "results:"

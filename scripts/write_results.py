@@ -147,7 +147,7 @@ def main(argv):
         snap = os.path.join(out_dir, "imavm", name, "snapshots")
         if os.path.isdir(snap):
             for f in sorted(os.listdir(snap)):
-                if f.endswith(".png") and "top" in f:
+                if f.endswith(".png"):
                     dst = "%s_snapshot_%s" % (name, f)
                     shutil.copyfile(os.path.join(snap, f), os.path.join(figdir, dst))
                     lines.append("![%s snapshot](results/%s)" % (name, dst))

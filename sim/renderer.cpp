@@ -4,6 +4,7 @@
 #include <GL/gl.h>
 #include <GL/osmesa.h>
 #include <png.h>
+#include <Eigen/Dense>
 
 #include <algorithm>
 #include <cctype>
@@ -17,8 +18,8 @@ namespace imavm::sim {
 struct Renderer::Impl {
   OSMesaContext ctx = nullptr;
   std::vector<std::uint8_t> buffer;  // bottom-up, as OSMesa writes it
-  std::string robot;                 // the URDF the footprint was read from
-  V2 footprint = V2::Zero();         // its collision box [length, width] [m]
+  std::string robot;                 // the URDF the robot was read from
+  RobotModel model;                  // its collision box and wheels
 };
 
 std::array<std::uint8_t, 3> robot_color(std::size_t i) {
@@ -62,6 +63,11 @@ std::vector<Frame> load_frames(const std::string& run_dir, std::size_t trail_str
     if (it == head.end()) break;
     mover_cols.push_back(std::size_t(it - head.begin()));
   }
+  const auto col = [&](const char* name) {
+    const auto it = std::find(head.begin(), head.end(), name);
+    return it == head.end() ? std::size_t(-1) : std::size_t(it - head.begin());
+  };
+  const std::size_t fx = col("F_master_x"), fy = col("F_master_y");
   std::vector<Frame> frames;
   std::vector<std::vector<V2>> trails(cols.size());
   std::size_t row = 0;
@@ -77,6 +83,7 @@ std::vector<Frame> load_frames(const std::string& run_dir, std::size_t trail_str
     }
     f.trails = trails;
     for (std::size_t c : mover_cols) f.movers.emplace_back(v[c], v[c + 1]);
+    if (fx < v.size() && fy < v.size()) f.force_B = V2(v[fx], v[fy]);
     frames.push_back(std::move(f));
     ++row;
   }
@@ -96,7 +103,13 @@ Renderer::~Renderer() {
 }
 
 namespace {
-void box_prism(double cx, double cy, double lx, double ly, double yaw, double h, bool top_only) {
+
+constexpr double kObstacleHeight = 0.5;  ///< static obstacles and the map's walls [m]
+constexpr double kMoverHeight = 1.2;     ///< moving obstacles (people, carts) [m]
+constexpr std::array<std::uint8_t, 3> kBackground = {247, 247, 242};
+
+/// A prism over a rotated rectangle, from z0 to z1, with outward normals (lit in perspective).
+void box_prism(double cx, double cy, double lx, double ly, double yaw, double z0, double z1, bool top_only) {
   const double c = std::cos(yaw), s = std::sin(yaw);
   double px[4], py[4];
   const double u[4][2] = {{-lx / 2, -ly / 2}, {lx / 2, -ly / 2}, {lx / 2, ly / 2}, {-lx / 2, ly / 2}};
@@ -105,68 +118,208 @@ void box_prism(double cx, double cy, double lx, double ly, double yaw, double h,
     py[k] = cy + s * u[k][0] + c * u[k][1];
   }
   glBegin(GL_QUADS);
-  for (int k = 0; k < 4; ++k) glVertex3d(px[k], py[k], h);
+  glNormal3d(0, 0, 1);
+  for (int k = 0; k < 4; ++k) glVertex3d(px[k], py[k], z1);
   glEnd();
   if (top_only) return;
-  glBegin(GL_QUAD_STRIP);
-  for (int k = 0; k <= 4; ++k) {
-    glVertex3d(px[k % 4], py[k % 4], 0.0);
-    glVertex3d(px[k % 4], py[k % 4], h);
+  glBegin(GL_QUADS);
+  for (int k = 0; k < 4; ++k) {
+    const int j = (k + 1) % 4;
+    const double nx = py[j] - py[k], ny = -(px[j] - px[k]), nn = std::hypot(nx, ny);
+    glNormal3d(nx / nn, ny / nn, 0);
+    glVertex3d(px[k], py[k], z0);
+    glVertex3d(px[j], py[j], z0);
+    glVertex3d(px[j], py[j], z1);
+    glVertex3d(px[k], py[k], z1);
   }
   glEnd();
 }
-void cylinder(double cx, double cy, double r, double h, bool top_only) {
-  glBegin(GL_TRIANGLE_FAN);
-  glVertex3d(cx, cy, h);
-  for (int k = 0; k <= 32; ++k)
-    glVertex3d(cx + r * std::cos(k * 2 * M_PI / 32), cy + r * std::sin(k * 2 * M_PI / 32), h);
-  glEnd();
-  if (top_only) return;
-  glBegin(GL_QUAD_STRIP);
-  for (int k = 0; k <= 32; ++k) {
-    const double x = cx + r * std::cos(k * 2 * M_PI / 32), y = cy + r * std::sin(k * 2 * M_PI / 32);
-    glVertex3d(x, y, 0.0);
-    glVertex3d(x, y, h);
-  }
-  glEnd();
-}
-}  // namespace
 
-const std::vector<std::uint8_t>& Renderer::render(const Scenario& sc, const Frame& f, View view) {
-  // the robots drawn as the URDF's footprint, as the physics and the safety filter use it
-  if (impl_->robot != sc.robot) {
-    const RobotModel m = load_robot_model(sc.robot);
-    impl_->footprint = V2(m.length, m.width);
-    impl_->robot = sc.robot;
+/// A vertical cylinder from z0 to z1.
+void cylinder(double cx, double cy, double r, double z0, double z1, bool top_only) {
+  constexpr int n = 40;
+  glBegin(GL_TRIANGLE_FAN);
+  glNormal3d(0, 0, 1);
+  glVertex3d(cx, cy, z1);
+  for (int k = 0; k <= n; ++k)
+    glVertex3d(cx + r * std::cos(k * 2 * M_PI / n), cy + r * std::sin(k * 2 * M_PI / n), z1);
+  glEnd();
+  if (top_only) return;
+  glBegin(GL_QUAD_STRIP);
+  for (int k = 0; k <= n; ++k) {
+    const double a = k * 2 * M_PI / n;
+    glNormal3d(std::cos(a), std::sin(a), 0);
+    glVertex3d(cx + r * std::cos(a), cy + r * std::sin(a), z0);
+    glVertex3d(cx + r * std::cos(a), cy + r * std::sin(a), z1);
   }
-  const V2 footprint = impl_->footprint;
-  // window: everything (obstacles, trails) with a margin, aspect of the image
-  double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
-  auto grow = [&](double x, double y) {
-    x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+  glEnd();
+}
+
+/// A wheel: a cylinder about the body's y axis at (wx, wy) of a robot at pose q.
+void wheel(const Vec3<double>& q, double wx, double wy, double r, double width) {
+  constexpr int n = 16;
+  const double c = std::cos(q(2)), s = std::sin(q(2));
+  const double x = q(0) + c * wx - s * wy, y = q(1) + s * wx + c * wy;
+  const double ax = -s, ay = c;  // the axle, along the body's y
+  glBegin(GL_QUAD_STRIP);
+  for (int k = 0; k <= n; ++k) {
+    const double a = k * 2 * M_PI / n;
+    // rim point: along the body's x (c, s) and z
+    const double ex = std::cos(a) * c, ey = std::cos(a) * s, ez = std::sin(a);
+    glNormal3d(ex, ey, ez);
+    glVertex3d(x + r * ex - 0.5 * width * ax, y + r * ey - 0.5 * width * ay, r + r * ez);
+    glVertex3d(x + r * ex + 0.5 * width * ax, y + r * ey + 0.5 * width * ay, r + r * ez);
+  }
+  glEnd();
+}
+
+void set_color(const std::array<std::uint8_t, 3>& c) { glColor3ub(c[0], c[1], c[2]); }
+
+/// An arrow from a to b at height z, its head `head` long.
+void arrow(const V2& a, const V2& b, double z, double head) {
+  const V2 d = b - a;
+  const double n = d.norm();
+  if (n < 1e-6) return;
+  const V2 u = d / n, w(-u.y(), u.x());
+  const double h = std::min(head, 0.5 * n);
+  const V2 base = b - h * u;
+  glBegin(GL_LINES);
+  glVertex3d(a.x(), a.y(), z);
+  glVertex3d(base.x(), base.y(), z);
+  glEnd();
+  glBegin(GL_TRIANGLES);
+  glNormal3d(0, 0, 1);
+  glVertex3d(b.x(), b.y(), z);
+  glVertex3d(base.x() + 0.45 * h * w.x(), base.y() + 0.45 * h * w.y(), z);
+  glVertex3d(base.x() - 0.45 * h * w.x(), base.y() - 0.45 * h * w.y(), z);
+  glEnd();
+}
+
+/// The world box [x0, y0, x1, y1] of the obstacles, the goal, the trails, poses and movers of `frames`.
+std::array<double, 4> extent(const Scenario& sc, const Frame* const* frames, std::size_t n) {
+  std::array<double, 4> e{1e18, 1e18, -1e18, -1e18};
+  auto grow = [&](double x, double y, double m) {
+    e[0] = std::min(e[0], x - m), e[1] = std::min(e[1], y - m), e[2] = std::max(e[2], x + m),
+    e[3] = std::max(e[3], y + m);
   };
   for (const auto& o : sc.obstacles) {
     if (o.type == Obstacle::Type::wall) {
-      for (const auto& p : o.points) grow(p.x(), p.y());
+      for (const auto& p : o.points) grow(p.x(), p.y(), 0.5 * o.thickness);
     } else {
-      const double r = o.type == Obstacle::Type::cylinder ? o.radius : 0.5 * o.size.norm();
-      grow(o.center.x() - r, o.center.y() - r);
-      grow(o.center.x() + r, o.center.y() + r);
+      grow(o.center.x(), o.center.y(), o.type == Obstacle::Type::cylinder ? o.radius : 0.5 * o.size.norm());
     }
   }
-  for (const auto& tr : f.trails)
-    for (const auto& p : tr) grow(p.x(), p.y());
-  for (const auto& q : f.poses) grow(q(0), q(1));
-  if (sc.has_goal) grow(sc.goal.x(), sc.goal.y());
+  for (std::size_t k = 0; k < n; ++k) {
+    for (const auto& tr : frames[k]->trails)
+      for (const auto& p : tr) grow(p.x(), p.y(), 0.4);
+    for (const auto& q : frames[k]->poses) grow(q(0), q(1), 0.4);
+    for (const auto& m : frames[k]->movers) grow(m.x(), m.y(), 0.3);
+  }
+  if (sc.has_goal) grow(sc.goal.x(), sc.goal.y(), sc.goal_radius);
+  grow(sc.leader_pose.p_W.x(), sc.leader_pose.p_W.y(), 0.5);
+  return e;
+}
+
+using M4 = Eigen::Matrix4d;
+using V3d = Eigen::Vector3d;
+
+/// gluLookAt's matrix.
+M4 look_at(const V3d& eye, const V3d& target, const V3d& up) {
+  const V3d f = (target - eye).normalized(), s = f.cross(up).normalized(), u = s.cross(f);
+  M4 m = M4::Identity();
+  m.block<1, 3>(0, 0) = s.transpose();
+  m.block<1, 3>(1, 0) = u.transpose();
+  m.block<1, 3>(2, 0) = -f.transpose();
+  m(0, 3) = -s.dot(eye);
+  m(1, 3) = -u.dot(eye);
+  m(2, 3) = f.dot(eye);
+  return m;
+}
+
+}  // namespace
+
+std::vector<V2> scan_ends(const Scenario& sc, const Vec3<double>& pose, const std::vector<V2>& movers,
+                          int beams, double range) {
+  std::vector<V2> ends;
+  const V2 o(pose(0), pose(1));
+  auto dist = [&](const V2& p) {
+    double d = 1e18;
+    for (const auto& ob : sc.obstacles) d = std::min(d, obstacle_distance(ob, p));
+    for (std::size_t k = 0; k < sc.movers.size() && k < movers.size(); ++k) {
+      Obstacle m = sc.movers[k].shape;
+      m.center = movers[k];
+      d = std::min(d, obstacle_distance(m, p));
+    }
+    return d;
+  };
+  for (int b = 0; b < beams; ++b) {
+    const double a = pose(2) + 2 * M_PI * b / beams;
+    const V2 u(std::cos(a), std::sin(a));
+    double t = 0.0;
+    // sphere tracing: the step is the distance to the nearest surface, so no surface is crossed
+    for (int it = 0; it < 200 && t < range; ++it) {
+      const double d = dist(o + t * u);
+      if (d < 2e-3) break;
+      t += d;
+    }
+    ends.push_back(o + std::min(t, range) * u);
+  }
+  return ends;
+}
+
+std::array<double, 4> scene_extent(const Scenario& sc, const std::vector<Frame>& frames) {
+  std::vector<const Frame*> p;
+  for (const auto& f : frames) p.push_back(&f);
+  return extent(sc, p.data(), p.size());
+}
+
+std::array<int, 2> fitted_size(const std::array<double, 4>& e, int width) {
+  const double ratio = (e[3] - e[1]) / std::max(e[2] - e[0], 1e-6);
+  const double h = std::clamp(double(width) * ratio * 1.06, double(width) / 3.0, 1.25 * double(width));
+  return {width + width % 2, 2 * int(std::lround(h / 2.0))};
+}
+
+void Renderer::frame_on(const Scenario& sc, const std::vector<Frame>& frames) {
+  fixed_ = scene_extent(sc, frames);
+  fixed_set_ = true;
+}
+
+std::array<int, 2> Renderer::drawn_columns() const {
+  int first = w_, last = -1;
+  for (int r = 0; r < h_; ++r)
+    for (int c = 0; c < w_; ++c) {
+      const std::uint8_t* px = rgba_.data() + (std::size_t(r) * std::size_t(w_) + std::size_t(c)) * 4;
+      if (std::abs(int(px[0]) - kBackground[0]) + std::abs(int(px[1]) - kBackground[1]) +
+              std::abs(int(px[2]) - kBackground[2]) >
+          12) {
+        first = std::min(first, c);
+        last = std::max(last, c);
+      }
+    }
+  return {first, last};
+}
+
+const std::vector<std::uint8_t>& Renderer::render(const Scenario& sc, const Frame& f, View view) {
+  // the robots drawn from the URDF, as the physics and the safety filter use it
+  if (impl_->robot != sc.robot) {
+    impl_->model = load_robot_model(sc.robot);
+    impl_->robot = sc.robot;
+  }
+  const RobotModel& rm = impl_->model;
+  const Frame* one = &f;
+  const std::array<double, 4> e = fixed_set_ ? fixed_ : extent(sc, &one, 1);
+  const double x0 = e[0], y0 = e[1], x1 = e[2], y1 = e[3];
   const double aspect = double(w_) / double(h_);
   cx_ = 0.5 * (x0 + x1);
   cy_ = 0.5 * (y0 + y1);
-  half_ = std::max(0.5 * (y1 - y0), 0.5 * (x1 - x0) / aspect) + 1.0;
+  // a margin of 3 % of the larger side: the scene fills the frame
+  half_ = std::max(0.5 * (y1 - y0), 0.5 * (x1 - x0) / aspect) * 1.03 + 0.05;
 
   glViewport(0, 0, w_, h_);
-  glClearColor(0.97f, 0.97f, 0.95f, 1.0f);
+  glClearColor(kBackground[0] / 255.0f, kBackground[1] / 255.0f, kBackground[2] / 255.0f, 1.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
+  glDisable(GL_LIGHTING);
   glMatrixMode(GL_PROJECTION);
   glLoadIdentity();
   glMatrixMode(GL_MODELVIEW);
@@ -177,66 +330,198 @@ const std::vector<std::uint8_t>& Renderer::render(const Scenario& sc, const Fram
     glOrtho(cx_ - half_ * aspect, cx_ + half_ * aspect, cy_ - half_, cy_ + half_, -10.0, 10.0);
     glMatrixMode(GL_MODELVIEW);
   } else {
+    // a camera above and behind the scene's lower-left, its window fitted to the projected box of
+    // the scene (an off-axis frustum), at the azimuth that makes the scene widest in the frame
+    const V3d c(cx_, cy_, 0.0);
+    const double diag = std::hypot(x1 - x0, y1 - y0), dist = 1.3 * diag + 2.0, el = 38.0 * M_PI / 180.0;
+    const double near = 0.1;
+    M4 best_view = M4::Identity();
+    double best_fill = -1, bl = 0, br = 0, bb = 0, bt = 0;
+    // azimuths in order of preference (from behind and to the right of the x axis' start); the
+    // first that fills 90 % of the width wins, else the one that fills most
+    for (double az_deg : {240.0, 230.0, 250.0, 220.0, 260.0, 210.0, 200.0}) {
+      if (best_fill >= 0.9) break;
+      const double az = az_deg * M_PI / 180.0;
+      const V3d eye = c + dist * V3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const M4 v = look_at(eye, c, V3d::UnitZ());
+      double xmin = 1e18, xmax = -1e18, ymin = 1e18, ymax = -1e18;
+      for (double X : {x0, x1})
+        for (double Y : {y0, y1})
+          for (double Z : {0.0, kObstacleHeight}) {
+            const Eigen::Vector4d q = v * Eigen::Vector4d(X, Y, Z, 1.0);
+            const double xn = near * q.x() / -q.z(), yn = near * q.y() / -q.z();
+            xmin = std::min(xmin, xn), xmax = std::max(xmax, xn), ymin = std::min(ymin, yn),
+            ymax = std::max(ymax, yn);
+          }
+      double W = (xmax - xmin) * 1.04, H = (ymax - ymin) * 1.04;
+      if (W / H < aspect)
+        W = H * aspect;
+      else
+        H = W / aspect;
+      const double fill = (xmax - xmin) / W;
+      if (fill > best_fill + 1e-9) {
+        best_fill = fill;
+        best_view = v;
+        const double mx = 0.5 * (xmin + xmax), my = 0.5 * (ymin + ymax);
+        bl = mx - W / 2, br = mx + W / 2, bb = my - H / 2, bt = my + H / 2;
+      }
+    }
     glMatrixMode(GL_PROJECTION);
-    const double n = 0.5, fw = n * 0.6;
-    glFrustum(-fw * aspect, fw * aspect, -fw, fw, n, 200.0);
+    glFrustum(bl, br, bb, bt, near, 10.0 * dist);
     glMatrixMode(GL_MODELVIEW);
-    // camera behind-left of the scene, looking at its centre from above
-    const double dist = 2.2 * half_ * std::max(1.0, aspect);
-    glRotated(-55.0, 1, 0, 0);  // pitch down
-    glRotated(30.0, 0, 0, 1);   // yaw around z
-    glTranslated(-cx_ + 0.3 * dist, -cy_ + 0.8 * dist, -0.9 * dist);
+    glLoadMatrixd(best_view.data());
+    // one light from above the camera's left shoulder, colour from glColor
+    glEnable(GL_LIGHTING);
+    glEnable(GL_LIGHT0);
+    glEnable(GL_COLOR_MATERIAL);
+    glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE);
+    glEnable(GL_NORMALIZE);
+    const GLfloat pos[4] = {-0.4f, -0.6f, 1.0f, 0.0f}, amb[4] = {0.45f, 0.45f, 0.45f, 1.0f},
+                  dif[4] = {0.65f, 0.65f, 0.65f, 1.0f}, none[4] = {0, 0, 0, 1};
+    glLightfv(GL_LIGHT0, GL_POSITION, pos);
+    glLightfv(GL_LIGHT0, GL_AMBIENT, none);
+    glLightfv(GL_LIGHT0, GL_DIFFUSE, dif);
+    glLightModelfv(GL_LIGHT_MODEL_AMBIENT, amb);
   }
-  // ground grid
-  glColor3ub(220, 220, 215);
+  auto lighting = [&](bool on) {
+    if (top) return;
+    if (on)
+      glEnable(GL_LIGHTING);
+    else
+      glDisable(GL_LIGHTING);
+  };
+  // ground grid, 1 m
+  lighting(false);
+  glColor3ub(222, 222, 216);
+  glLineWidth(1.0f);
   glBegin(GL_LINES);
-  for (double g = std::floor(x0) - 2; g <= x1 + 2; g += 1.0) {
-    glVertex3d(g, y0 - 2, -0.001);
-    glVertex3d(g, y1 + 2, -0.001);
+  for (double g = std::floor(x0); g <= x1 + 1e-9; g += 1.0) {
+    glVertex3d(g, y0, -0.001);
+    glVertex3d(g, y1, -0.001);
   }
-  for (double g = std::floor(y0) - 2; g <= y1 + 2; g += 1.0) {
-    glVertex3d(x0 - 2, g, -0.001);
-    glVertex3d(x1 + 2, g, -0.001);
+  for (double g = std::floor(y0); g <= y1 + 1e-9; g += 1.0) {
+    glVertex3d(x0, g, -0.001);
+    glVertex3d(x1, g, -0.001);
   }
   glEnd();
-  // obstacles
-  glColor3ub(110, 110, 110);
-  for (const auto& o : sc.obstacles) {
+  // the goal
+  if (sc.has_goal) {
+    glColor3ub(190, 230, 195);
+    glBegin(GL_TRIANGLE_FAN);
+    glVertex3d(sc.goal.x(), sc.goal.y(), 0.0);
+    for (int k = 0; k <= 48; ++k)
+      glVertex3d(sc.goal.x() + sc.goal_radius * std::cos(k * 2 * M_PI / 48),
+                 sc.goal.y() + sc.goal_radius * std::sin(k * 2 * M_PI / 48), 0.0);
+    glEnd();
+  }
+  // trails, on the floor
+  glLineWidth(2.5f);
+  for (std::size_t i = 0; i < f.poses.size() && i < f.trails.size(); ++i) {
+    set_color(robot_color(i));
+    glBegin(GL_LINE_STRIP);
+    for (const auto& p : f.trails[i]) glVertex3d(p.x(), p.y(), 0.005);
+    glVertex3d(f.poses[i](0), f.poses[i](1), 0.005);
+    glEnd();
+  }
+  // the leader's LiDAR beams (every 4th of the centre LiDAR's), faint red
+  if (!f.poses.empty()) {
+    const int beams = std::max(8, sc.lidar_beams / 4);
+    const auto ends = scan_ends(sc, f.poses[0], f.movers, beams, sc.lidar_range);
+    // from the chassis' edge, at half its height (the chassis hides them where they start)
+    const double zb = top ? 0.008 : rm.params.wheel_radius + 0.5 * rm.height, start = 0.5 * rm.length;
+    glEnable(GL_BLEND);
+    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    glColor4ub(220, 60, 50, 90);
+    glLineWidth(1.0f);
+    glBegin(GL_LINES);
+    for (const V2& p : ends) {
+      const V2 o = f.poses[0].head<2>(), d = p - o;
+      if (d.norm() <= start) continue;
+      const V2 a = o + start * d.normalized();
+      glVertex3d(a.x(), a.y(), zb);
+      glVertex3d(p.x(), p.y(), zb);
+    }
+    glEnd();
+    glDisable(GL_BLEND);
+    glColor3ub(205, 45, 35);
+    glPointSize(3.0f);
+    glBegin(GL_POINTS);
+    for (const V2& p : ends)
+      if ((p - f.poses[0].head<2>()).norm() < sc.lidar_range - 1e-3) glVertex3d(p.x(), p.y(), zb);
+    glEnd();
+  }
+  // obstacles: static grey (the map's darker), moving amber, with height; outlined from above
+  lighting(true);
+  const std::size_t first_map = sc.obstacles.size() - sc.map_boxes;
+  auto draw_obstacle = [&](const Obstacle& o, const V2& at, double h) {
     if (o.type == Obstacle::Type::box) {
-      box_prism(o.center.x(), o.center.y(), o.size.x(), o.size.y(), o.yaw, 0.5, top);
+      box_prism(at.x(), at.y(), o.size.x(), o.size.y(), o.yaw, 0.0, h, top);
     } else if (o.type == Obstacle::Type::cylinder) {
-      cylinder(o.center.x(), o.center.y(), o.radius, 0.5, top);
+      cylinder(at.x(), at.y(), o.radius, 0.0, h, top);
     } else {
       for (const Box2& w : wall_boxes(o))
-        box_prism(w.center.x(), w.center.y(), w.size.x(), w.size.y(), w.yaw, 0.5, top);
+        box_prism(w.center.x(), w.center.y(), w.size.x(), w.size.y(), w.yaw, 0.0, h, top);
     }
-  }
-  // the moving obstacles where they are
-  glColor3ub(200, 60, 50);
-  for (std::size_t k = 0; k < sc.movers.size() && k < f.movers.size(); ++k) {
-    const Obstacle& o = sc.movers[k].shape;
-    if (o.type == Obstacle::Type::box)
-      box_prism(f.movers[k].x(), f.movers[k].y(), o.size.x(), o.size.y(), o.yaw, 0.5, top);
+  };
+  for (std::size_t k = 0; k < sc.obstacles.size(); ++k) {
+    if (k >= first_map)
+      glColor3ub(88, 92, 98);
     else
-      cylinder(f.movers[k].x(), f.movers[k].y(), o.radius, 0.5, top);
+      glColor3ub(150, 154, 160);
+    draw_obstacle(sc.obstacles[k], sc.obstacles[k].center, kObstacleHeight);
   }
-  // trails and robots
+  glColor3ub(235, 160, 30);
+  for (std::size_t k = 0; k < sc.movers.size() && k < f.movers.size(); ++k)
+    draw_obstacle(sc.movers[k].shape, f.movers[k], kMoverHeight);
+  // robots: the URDF's collision box on its wheels, a white heading mark on top
+  const double r = rm.params.wheel_radius;
   for (std::size_t i = 0; i < f.poses.size(); ++i) {
-    const auto c = robot_color(i);
-    glColor3ub(c[0], c[1], c[2]);
-    glLineWidth(2.0f);
-    glBegin(GL_LINE_STRIP);
-    for (const auto& p : f.trails[i]) glVertex3d(p.x(), p.y(), 0.01);
+    const Vec3<double>& q = f.poses[i];
+    glColor3ub(40, 40, 44);
+    if (!top)
+      for (double sx : {1.0, -1.0})
+        for (double sy : {1.0, -1.0}) wheel(q, sx * rm.params.l_x, sy * rm.params.l_y, r, 0.05);
+    set_color(robot_color(i));
+    box_prism(q(0), q(1), rm.length, rm.width, q(2), top ? 0.02 : r, top ? 0.02 : r + rm.height, top);
+    if (top) {
+      // the wheels seen from above, at the chassis' corners
+      glColor3ub(40, 40, 44);
+      const double c = std::cos(q(2)), s = std::sin(q(2));
+      for (double sx : {1.0, -1.0})
+        for (double sy : {1.0, -1.0}) {
+          const double wx = sx * rm.params.l_x, wy = sy * rm.params.l_y;
+          box_prism(q(0) + c * wx - s * wy, q(1) + s * wx + c * wy, 2 * r, 0.05, q(2), 0.03, 0.03, true);
+        }
+    }
+    lighting(false);
+    glColor3ub(255, 255, 255);
+    const double c = std::cos(q(2)), s = std::sin(q(2)), L = rm.length,
+                 zt = top ? 0.04 : r + rm.height + 0.003;
+    glBegin(GL_TRIANGLES);
+    glVertex3d(q(0) + c * 0.38 * L, q(1) + s * 0.38 * L, zt);
+    glVertex3d(q(0) + c * 0.12 * L - s * 0.2 * rm.width, q(1) + s * 0.12 * L + c * 0.2 * rm.width, zt);
+    glVertex3d(q(0) + c * 0.12 * L + s * 0.2 * rm.width, q(1) + s * 0.12 * L - c * 0.2 * rm.width, zt);
     glEnd();
-    box_prism(f.poses[i](0), f.poses[i](1), footprint.x(), footprint.y(), f.poses[i](2), 0.25, top);
+    lighting(true);
   }
+  // the force on the operator's hand (F_master, leader body frame) at the leader, 0.15 m per newton
+  if (!f.poses.empty() && f.force_B.norm() > 0.05) {
+    lighting(false);
+    const Vec3<double>& q = f.poses[0];
+    const double c = std::cos(q(2)), s = std::sin(q(2));
+    const V2 F_W(c * f.force_B.x() - s * f.force_B.y(), s * f.force_B.x() + c * f.force_B.y());
+    glColor3ub(200, 20, 60);
+    glLineWidth(3.0f);
+    arrow(q.head<2>(), q.head<2>() + 0.15 * F_W, top ? 0.06 : r + rm.height + 0.05, 0.15);
+  }
+  glDisable(GL_LIGHTING);
   glFinish();
   // flip to row 0 at the top
   rgba_.resize(impl_->buffer.size());
   const std::size_t stride = std::size_t(w_) * 4;
-  for (int r = 0; r < h_; ++r)
-    std::copy_n(impl_->buffer.data() + std::size_t(h_ - 1 - r) * stride, stride,
-                rgba_.data() + std::size_t(r) * stride);
+  for (int row = 0; row < h_; ++row)
+    std::copy_n(impl_->buffer.data() + std::size_t(h_ - 1 - row) * stride, stride,
+                rgba_.data() + std::size_t(row) * stride);
   return rgba_;
 }
 
