@@ -78,6 +78,26 @@ int run_live(const imavm::sim::Scenario& sc, const std::string& out, imavm::cons
       else
         server.publish(line);
     };
+    // the leader's P_aug and virtual links, one "S t n x y ... m ax ay bx by ..." line per tick (cm)
+    std::string scan_line;
+    scan_line.reserve(24576);
+    opt.scan_tap = [&](double t, const double* pts, std::size_t n, const double* links, std::size_t m) {
+      char b[40];
+      scan_line.clear();
+      std::snprintf(b, sizeof b, "S %.3f %zu", t, n);
+      scan_line += b;
+      for (std::size_t i = 0; i < 2 * n; ++i) {
+        std::snprintf(b, sizeof b, " %.2f", pts[i]);
+        scan_line += b;
+      }
+      std::snprintf(b, sizeof b, " %zu", m);
+      scan_line += b;
+      for (std::size_t i = 0; i < 4 * m; ++i) {
+        std::snprintf(b, sizeof b, " %.2f", links[i]);
+        scan_line += b;
+      }
+      server.publish(scan_line);
+    };
     if (web)
       opt.intent = [&](double) {
         const imavm::console::DriveInput d = server.drive();

@@ -114,6 +114,7 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     for (std::size_t k = 0; k < tracks.size(); ++k) world.place_mover(k, tracks.position(k));
     drive_movers();
     if (o.write) log.emplace(o.out_dir, sc.name, n, tracks.size(), o.row_tap);
+    scan_tap = o.scan_tap;
   }
 
   Pose2<double> leader_pose() const {
@@ -214,7 +215,28 @@ struct SlaveStation::Impl final : FormationRobots<double> {
       log->write({t, poses, vels, v_cmd, m, lo, metrics.formation_errors(), f_tau, v_ref, min_c,
                   tracks.size() ? &mover_p : nullptr});
     }
+    if (scan_tap) tap_scan(t);
     return fb;
+  }
+
+  /// The leader's P_aug and virtual links to RunOptions::scan_tap.
+  void tap_scan(double t) {
+    const LeaderController<double>& lc = formation().leader();
+    const auto& pts = lc.augmented_points();
+    const auto& links = lc.virtual_links();
+    scan_xy.resize(2 * pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      scan_xy[2 * i] = pts[i].x();
+      scan_xy[2 * i + 1] = pts[i].y();
+    }
+    link_xy.resize(4 * links.links);
+    for (std::size_t k = 0; k < links.links; ++k) {
+      link_xy[4 * k] = links.link_from[k].x();
+      link_xy[4 * k + 1] = links.link_from[k].y();
+      link_xy[4 * k + 2] = links.link_to[k].x();
+      link_xy[4 * k + 3] = links.link_to[k].y();
+    }
+    scan_tap(t, scan_xy.data(), pts.size(), link_xy.data(), links.links);
   }
 
   void physics(double t) {
@@ -251,8 +273,10 @@ struct SlaveStation::Impl final : FormationRobots<double> {
   int ratio;
   std::size_t n_f, n;
   PhysicsWorld world;
-  MoverTracks tracks;       ///< the moving obstacles' ground truth
-  std::vector<V2> mover_p;  ///< where they are, for the log
+  MoverTracks tracks;                       ///< the moving obstacles' ground truth
+  std::vector<V2> mover_p;                  ///< where they are, for the log
+  decltype(RunOptions::scan_tap) scan_tap;  ///< the console's view of P_aug and the links
+  std::vector<double> scan_xy, link_xy;     ///< their coordinates for it
   RunMetrics metrics;
   RobotStation<double> station;
   std::vector<LidarSpec> rig;  ///< every robot's LiDARs (lidar_rig())

@@ -34,8 +34,9 @@ void send_text(mg_connection* c, int status, const char* mime, const std::string
 
 /// The queue's bound: 10 s of lines at 20 Hz; a page that falls further behind loses the oldest.
 constexpr std::size_t kMaxQueued = 200;
-/// Each queued line's reserved capacity: a row of 64 robots (about 8 kB) fits.
-constexpr std::size_t kRowCapacity = 16384;
+/// Each queued line's reserved capacity: a row of 64 robots (about 8 kB) or a scan line of 1000
+/// points and 300 links fits.
+constexpr std::size_t kRowCapacity = 24576;
 
 }  // namespace
 

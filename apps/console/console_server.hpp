@@ -11,7 +11,9 @@
 ///                          (scene_json.hpp)
 ///   GET /run/NAME          a run file added with add_file() (imavm_view: signals.csv, summary.json)
 ///   WS  /ws                live: {"type":"hello",...}, {"type":"header","columns":...}, then one
-///                          signals.csv line per control tick (the same columns as the run's log);
+///                          signals.csv line per control tick (the same columns as the run's log)
+///                          and, from imavm_sim, a line "S t n x y ... m ax ay bx by ..." of the
+///                          leader's P_aug and virtual links (world, cm);
 ///                          the page sends {"type":"drive","v":[v_long, v_lat]} while a key or a
 ///                          gamepad axis is held
 ///

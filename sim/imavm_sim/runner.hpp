@@ -96,6 +96,11 @@ struct RunOptions {
   std::function<void(const HapticTraceSample&)> haptic_trace;
   /// Called with signals.csv's header and then each row as it is written (the console streams them).
   std::function<void(const std::string& line, bool header)> row_tap;
+  /// Called at each control tick with the leader's P_aug and its virtual links (world frame):
+  /// `points` x, y pairs, `links` ax, ay, bx, by quadruples (the console draws them live).
+  std::function<void(double t, const double* points, std::size_t n_points, const double* links,
+                     std::size_t n_links)>
+      scan_tap;
   /// > 0: the run is paced to the wall clock, `pace` simulated seconds per second (1: real time);
   /// 0: as fast as it computes.
   double pace = 0;

@@ -223,10 +223,41 @@ async function drive() {
     'duration=60',
   ]);
   const { b, page } = await browser();
+  // a gamepad the test holds: the Gamepad API's object, its left stick set from window.__stick
+  await page.addInitScript(() => {
+    window.__stick = null;
+    navigator.getGamepads = () => (window.__stick ? [{ id: 'test pad', axes: window.__stick, buttons: [] }] : []);
+  });
   await open(page, url);
   await waitFor(page, () => window.imavm.link() === 'live' && window.imavm.rows() > 10, null, 'a live link with rows');
   check(await page.evaluate(() => window.imavm.mayDrive()), 'a loopback page may not drive');
   const x0 = await page.evaluate(() => window.imavm.latest('leader_x'));
+  // the leader's P_aug, drawn live: its returns lie on the scene's walls (a wrong frame or a
+  // stale scan would put them in free space)
+  await waitFor(page, () => (window.imavm.model().scan?.points ?? 0) > 50, null, "the leader's P_aug drawn");
+  const onWalls = await page.evaluate(async () => {
+    const scene = await (await fetch('api/scene')).json();
+    const pts = window.imavm.scanPoints();
+    const dist = (x, y) => {
+      let d = Infinity;
+      for (const o of scene.obstacles) {
+        if (o.type === 'cylinder') {
+          d = Math.min(d, Math.abs(Math.hypot(x - o.x, y - o.y) - o.r));
+          continue;
+        }
+        const c = Math.cos(o.yaw);
+        const s = Math.sin(o.yaw);
+        const u = Math.abs(c * (x - o.x) + s * (y - o.y)) - o.w / 2;
+        const v = Math.abs(-s * (x - o.x) + c * (y - o.y)) - o.h / 2;
+        d = Math.min(d, u > 0 || v > 0 ? Math.hypot(Math.max(u, 0), Math.max(v, 0)) : -Math.max(u, v));
+      }
+      return d;
+    };
+    let on = 0;
+    for (let i = 0; i < pts.length; i += 2) if (dist(pts[i], pts[i + 1]) < 0.05) on++;
+    return [on, pts.length / 2];
+  });
+  check(onWalls[0] >= 0.8 * onWalls[1], `of the leader's ${onWalls[1]} P_aug points only ${onWalls[0]} lie on a wall`);
   // no key: no command, the leader stays
   await page.waitForTimeout(1000);
   const still = await page.evaluate(() => [window.imavm.latest('cmd_long'), window.imavm.latest('leader_x')]);
@@ -239,6 +270,11 @@ async function drive() {
   await waitFor(page, () => Math.abs(window.imavm.latest('cmd_long')) < 0.02, null, 'the command back to 0 after release');
   const x1 = await page.evaluate(() => window.imavm.latest('leader_x'));
   check(x1 - x0 > 0.3, `the leader moved ${x1 - x0} m while the key was held`);
+  // the gamepad's left stick: pushed left (axis 0 at -1) is a lateral intent to the left
+  await page.evaluate(() => (window.__stick = [-1, 0, 0, 0]));
+  await waitFor(page, () => window.imavm.latest('intent_lat') > 0.49, null, "the gamepad stick's lateral intent");
+  await page.evaluate(() => (window.__stick = [0, 0, 0, 0]));
+  await waitFor(page, () => Math.abs(window.imavm.latest('intent_lat')) < 1e-9, null, 'the stick back at rest');
   // a malformed message is refused with a reason
   const why = await page.evaluate(
     () =>
@@ -257,7 +293,10 @@ async function drive() {
   // the slave dies: the page says the link is lost
   proc.kill('SIGKILL');
   await waitFor(page, () => window.imavm.link() === 'lost', null, 'the lost link after imavm_sim was killed', 3000);
-  console.log(`drive: key held -> cmd_long ${'>'} 0.4 at the slave, leader moved ${(x1 - x0).toFixed(2)} m; killed slave -> lost`);
+  console.log(
+    `drive: P_aug ${onWalls[0]}/${onWalls[1]} points on the walls; key held -> cmd_long ${'>'} 0.4 at the slave, ` +
+      `leader moved ${(x1 - x0).toFixed(2)} m; killed slave -> lost`,
+  );
   await b.close();
 }
 

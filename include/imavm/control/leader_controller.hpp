@@ -210,6 +210,8 @@ class LeaderController {
   int escape_side() const { return following_ ? side_ : 0; }
   /// The augmented point set of the last step (P_aug), for logging and plots.
   const PointBuffer<S>& augmented_points() const { return perception_.augmented(); }
+  /// The virtual links of the last step (Eq. (14)): link_from[k] -> link_to[k], k < links (W).
+  const LinkScratch<S>& virtual_links() const { return perception_.links(); }
 
  private:
   /// Eqs. (33)-(36): the escape heading over the free space of P_aug (a gap closed by virtual

@@ -10,6 +10,25 @@ interface Info {
   files: string[];
 }
 
+/// The leader's P_aug and virtual links of one control tick (imavm_sim's stream).
+export interface ScanFrame {
+  t: number;
+  points: Float32Array; // x, y pairs (world)
+  links: Float32Array; // ax, ay, bx, by quadruples (world)
+}
+
+function parseScan(text: string): ScanFrame {
+  const v = text.split(' ');
+  const t = Number(v[1]);
+  const n = Number(v[2]);
+  const points = new Float32Array(2 * n);
+  for (let i = 0; i < 2 * n; ++i) points[i] = Number(v[3 + i]);
+  const m = Number(v[3 + 2 * n]);
+  const links = new Float32Array(4 * m);
+  for (let i = 0; i < 4 * m; ++i) links[i] = Number(v[4 + 2 * n + i]);
+  return { t, points, links };
+}
+
 type LinkState = 'connecting' | 'live' | 'lost' | 'ended' | 'replay';
 
 const $ = <T extends HTMLElement>(id: string) => document.getElementById(id) as T;
@@ -91,7 +110,9 @@ class Console {
 
   async refreshScene(): Promise<void> {
     this.scene = await (await fetch('api/scene')).json();
+    const scan = this.view.scan;
     this.view = new SceneView($('scene'), this.scene);
+    this.view.scan = scan;
     $('title').textContent = `${this.scene.name} · ${this.scene.controller} · ${this.scene.robots.count} robots`;
     this.pending = true;
   }
@@ -316,6 +337,10 @@ class Console {
       }
       return;
     }
+    if (text.startsWith('S ')) {
+      this.view.scan = parseScan(text);
+      return;
+    }
     if (!this.log || !this.log.push(text)) return;
     this.linesReceived++;
     this.lastLineAt = performance.now();
@@ -426,6 +451,7 @@ declare global {
       latencies: () => number[];
       scale: () => number;
       footprint: () => [number, number];
+      scanPoints: () => number[];
     };
   }
 }
@@ -436,7 +462,7 @@ async function main(): Promise<void> {
     error: null,
     live: () => false,
     link: () => 'connecting',
-    model: () => ({ t: 0, row: -1, robots: [], movers: [] }),
+    model: () => ({ t: 0, row: -1, robots: [], movers: [], scan: null }),
     seek: () => {},
     rows: () => 0,
     lines: () => 0,
@@ -449,6 +475,7 @@ async function main(): Promise<void> {
     latencies: () => [],
     scale: () => 0,
     footprint: () => [0, 0],
+    scanPoints: () => [],
   };
   try {
     const info: Info = await (await fetch('api/info')).json();
@@ -470,6 +497,7 @@ async function main(): Promise<void> {
       latencies: () => app.latencies.slice(),
       scale: () => app.view.pixelsPerMetre(),
       footprint: () => [scene.robots.length, scene.robots.width],
+      scanPoints: () => (app.view.scan ? Array.from(app.view.scan.points) : []),
     });
     if (info.live) {
       app.connect();

@@ -43,6 +43,13 @@ export interface SceneModel {
   row: number;
   robots: DrawnRobot[];
   movers: { x: number; y: number }[];
+  scan: { t: number; points: number; links: number } | null;
+}
+
+export interface ScanView {
+  t: number;
+  points: Float32Array;
+  links: Float32Array;
 }
 
 export const ROBOT_COLORS = ['#d9480f', '#1971c2', '#2f9e44', '#7048e8', '#c2255c', '#0c8599', '#5c940d', '#e67700'];
@@ -52,7 +59,9 @@ export class SceneView {
   private scale = 1;
   private ox = 0;
   private oy = 0;
-  model: SceneModel = { t: 0, row: -1, robots: [], movers: [] };
+  model: SceneModel = { t: 0, row: -1, robots: [], movers: [], scan: null };
+  /// The leader's latest P_aug and virtual links (live from imavm_sim only: not in the log).
+  scan: ScanView | null = null;
 
   constructor(
     private canvas: HTMLCanvasElement,
@@ -134,7 +143,7 @@ export class SceneView {
       c.stroke();
       c.setLineDash([]);
     }
-    const model: SceneModel = { t: k >= 0 ? log.t(k) : 0, row: k, robots: [], movers: [] };
+    const model: SceneModel = { t: k >= 0 ? log.t(k) : 0, row: k, robots: [], movers: [], scan: null };
     if (k < 0) {
       this.model = model;
       return;
@@ -142,6 +151,10 @@ export class SceneView {
     this.trails(log, k);
     this.slots(log, k);
     this.lidar(log, k);
+    if (this.scan && Math.abs(this.scan.t - log.t(k)) < 0.5) {
+      this.drawScan(this.scan);
+      model.scan = { t: this.scan.t, points: this.scan.points.length / 2, links: this.scan.links.length / 4 };
+    }
     for (let m = 0; m < log.movers; ++m) {
       const x = log.get(k, `mover${m}_x`);
       const y = log.get(k, `mover${m}_y`);
@@ -275,6 +288,28 @@ export class SceneView {
     c.arc(px, py, this.scene.robots.lidar_range * this.scale, 0, 2 * Math.PI);
     c.strokeStyle = 'rgba(217,72,15,0.25)';
     c.setLineDash([2, 4]);
+    c.stroke();
+    c.setLineDash([]);
+  }
+
+  /// P_aug as dots (returns and Eq. (14)'s virtual points), the virtual links as dashed segments.
+  private drawScan(s: ScanView): void {
+    const c = this.ctx;
+    c.fillStyle = '#e03131';
+    for (let i = 0; i < s.points.length; i += 2) {
+      const [px, py] = this.px(s.points[i], s.points[i + 1]);
+      c.fillRect(px - 1.5, py - 1.5, 3, 3);
+    }
+    c.strokeStyle = '#9c36b5';
+    c.lineWidth = 1.5;
+    c.setLineDash([4, 3]);
+    c.beginPath();
+    for (let i = 0; i < s.links.length; i += 4) {
+      const [ax, ay] = this.px(s.links[i], s.links[i + 1]);
+      const [bx, by] = this.px(s.links[i + 2], s.links[i + 3]);
+      c.moveTo(ax, ay);
+      c.lineTo(bx, by);
+    }
     c.stroke();
     c.setLineDash([]);
   }
