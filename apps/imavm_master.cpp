@@ -369,8 +369,8 @@ int main(int argc, char** argv) {
       page->set_scene(console::scene_json(sc, sim::RobotModel{}));  // the URDF's come with the first state
       view = std::make_unique<console::MasterView>(*page, sc);
       web_intent = [p = page.get()](double) {
-        const console::DriveInput d = p->drive();
-        return d.any && d.age_s < 0.5 ? sim::V2(d.v_long, d.v_lat) : sim::V2::Zero();
+        const auto v = p->held_intent();
+        return sim::V2(v[0], v[1]);
       };
       std::printf("imavm_master: console at %s (%s)\n", page->url().c_str(),
                   copt.drivable ? "drive from the page" : "view only");

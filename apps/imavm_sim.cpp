@@ -72,12 +72,7 @@ int run_live(const imavm::sim::Scenario& sc, const std::string& out, imavm::cons
     opt.out_dir = out;
     opt.pace = pace;
     opt.stop = &g_stop;
-    opt.row_tap = [&](const std::string& line, bool header) {
-      if (header)
-        server.set_header(line);
-      else
-        server.publish(line);
-    };
+    opt.row_tap = [&](const std::string& line, bool header) { server.tap(line, header); };
     // the leader's P_aug and virtual links, one "S t n x y ... m ax ay bx by ..." line per tick (cm)
     std::string scan_line;
     scan_line.reserve(24576);
@@ -100,8 +95,8 @@ int run_live(const imavm::sim::Scenario& sc, const std::string& out, imavm::cons
     };
     if (web)
       opt.intent = [&](double) {
-        const imavm::console::DriveInput d = server.drive();
-        return d.any && d.age_s < 0.5 ? imavm::sim::V2(d.v_long, d.v_lat) : imavm::sim::V2::Zero();
+        const auto v = server.held_intent();
+        return imavm::sim::V2(v[0], v[1]);
       };
     const auto s = imavm::sim::run_scenario(sc, opt);
     const std::string why = g_stop.load() ? "stopped"

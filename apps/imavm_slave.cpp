@@ -240,12 +240,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "imavm_slave: error: %s\n", e.what());
         return exit_bad_input;
       }
-      ro.row_tap = [p = page.get()](const std::string& line, bool header) {
-        if (header)
-          p->set_header(line);
-        else
-          p->publish(line);
-      };
+      ro.row_tap = [p = page.get()](const std::string& line, bool header) { p->tap(line, header); };
       std::printf("imavm_slave: console at %s (view only)\n", page->url().c_str());
       std::fflush(stdout);
     }

@@ -25,6 +25,7 @@
 /// threads and a callback API of a dozen calls. Boost.Beast would need an Asio event loop written
 /// here, libwebsockets a protocol table and its own service loop in one of our threads.
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -86,6 +87,22 @@ class ConsoleServer {
   void publish_end(const std::string& why);
   /// The last drive input a permitted page sent.
   DriveInput drive() const;
+  /// The operator's intent [v_long, v_lat] [m/s] a device renders: the last drive input, or zero
+  /// when none came within kDeadMan (a closed or silent page stops the formation).
+  std::array<double, 2> held_intent() const {
+    const DriveInput d = drive();
+    return d.any && d.age_s < kDeadMan ? std::array<double, 2>{d.v_long, d.v_lat}
+                                       : std::array<double, 2>{0, 0};
+  }
+  /// A RunLog tap (RunOptions::row_tap): the header to set_header(), each row to publish().
+  void tap(const std::string& line, bool header) {
+    if (header)
+      set_header(line);
+    else
+      publish(line);
+  }
+  /// How long a drive input holds [s]: 10 control periods at 20 Hz.
+  static constexpr double kDeadMan = 0.5;
 
   int port() const { return port_; }
   std::string url() const;

@@ -131,8 +131,19 @@ async function replay() {
     check(r.status === 2 && why.test(r.stderr), `imavm_view ${argv.join(' ')}: exit ${r.status}, '${r.stderr}'`);
   }
   const { b, page } = await browser();
+  // offline: every request the page makes goes to the console's own address
+  const foreign = [];
+  await page.route('**/*', (route) => {
+    const u = new URL(route.request().url());
+    if (u.host !== new URL(url).host) {
+      foreign.push(u.href);
+      return route.abort();
+    }
+    return route.continue();
+  });
   await open(page, url);
   check((await page.evaluate(() => window.imavm.link())) === 'replay', 'the page does not read as a replay');
+  check(foreign.length === 0, `the page asked for something beyond its console: ${foreign}`);
   check((await page.evaluate(() => window.imavm.rows())) === rows.length, 'the page did not load every row');
   const next = rng(36);
   const tEnd = rows[rows.length - 1][0];
@@ -219,6 +230,10 @@ async function drive() {
     '0',
     '--device',
     'web',
+    '--console-bind',
+    '0.0.0.0',
+    '--console-token',
+    'let-me-drive',
     '--set',
     'duration=60',
   ]);
@@ -290,12 +305,46 @@ async function drive() {
       }),
   );
   check(/two finite numbers/.test(why), `a malformed drive message was not refused with a reason: ${why}`);
+  // from another address the console is view-only, unless the page gives the token
+  const ip = (spawnSync('hostname', ['-I'], { encoding: 'utf8' }).stdout || '')
+    .split(/\s+/)
+    .find((a) => /^\d+\.\d+\.\d+\.\d+$/.test(a) && !a.startsWith('127.'));
+  let remote = 'skipped: this machine has no non-loopback IPv4 address';
+  if (ip) {
+    const other = await b.newPage();
+    await other.goto(url.replace('127.0.0.1', ip));
+    await waitFor(other, () => window.imavm && window.imavm.ready && window.imavm.link() === 'live', null, 'the remote page');
+    check(!(await other.evaluate(() => window.imavm.mayDrive())), 'a page from another address may drive without the token');
+    const answers = await other.evaluate(
+      () =>
+        new Promise((resolve) => {
+          const ws = new WebSocket(`ws://${location.host}/ws`);
+          const got = [];
+          ws.onmessage = (e) => {
+            if (!String(e.data).startsWith('{')) return;
+            const m = JSON.parse(e.data);
+            if (m.type === 'error' || m.type === 'token') got.push(m.type === 'token' ? `token ${m.ok}` : m.why);
+            if (got.length === 1) ws.send(JSON.stringify({ type: 'token', token: 'wrong' }));
+            if (got.length === 2) ws.send(JSON.stringify({ type: 'token', token: 'let-me-drive' }));
+            if (got.length === 3) ws.send(JSON.stringify({ type: 'drive', v: [0, 0] }));
+          };
+          ws.onopen = () => ws.send(JSON.stringify({ type: 'drive', v: [0, 0] }));
+          setTimeout(() => resolve(got), 3000);
+        }),
+    );
+    check(
+      answers.length === 3 && /view only/.test(answers[0]) && answers[1] === 'token false' && answers[2] === 'token true',
+      `remote page: refused, wrong token, right token, then driving expected; got ${JSON.stringify(answers)}`,
+    );
+    remote = `a page from ${ip} was view-only until it gave the token`;
+    await other.close();
+  }
   // the slave dies: the page says the link is lost
   proc.kill('SIGKILL');
   await waitFor(page, () => window.imavm.link() === 'lost', null, 'the lost link after imavm_sim was killed', 3000);
   console.log(
     `drive: P_aug ${onWalls[0]}/${onWalls[1]} points on the walls; key held -> cmd_long ${'>'} 0.4 at the slave, ` +
-      `leader moved ${(x1 - x0).toFixed(2)} m; killed slave -> lost`,
+      `leader moved ${(x1 - x0).toFixed(2)} m; ${remote}; killed slave -> lost`,
   );
   await b.close();
 }
