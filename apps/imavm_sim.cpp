@@ -73,25 +73,8 @@ int run_live(const imavm::sim::Scenario& sc, const std::string& out, imavm::cons
     opt.pace = pace;
     opt.stop = &g_stop;
     opt.row_tap = [&](const std::string& line, bool header) { server.tap(line, header); };
-    // the leader's P_aug and virtual links, one "S t n x y ... m ax ay bx by ..." line per tick (cm)
-    std::string scan_line;
-    scan_line.reserve(24576);
     opt.scan_tap = [&](double t, const double* pts, std::size_t n, const double* links, std::size_t m) {
-      char b[40];
-      scan_line.clear();
-      std::snprintf(b, sizeof b, "S %.3f %zu", t, n);
-      scan_line += b;
-      for (std::size_t i = 0; i < 2 * n; ++i) {
-        std::snprintf(b, sizeof b, " %.2f", pts[i]);
-        scan_line += b;
-      }
-      std::snprintf(b, sizeof b, " %zu", m);
-      scan_line += b;
-      for (std::size_t i = 0; i < 4 * m; ++i) {
-        std::snprintf(b, sizeof b, " %.2f", links[i]);
-        scan_line += b;
-      }
-      server.publish(scan_line);
+      server.publish_scan(t, pts, n, links, m);
     };
     if (web)
       opt.intent = [&](double) {

@@ -241,6 +241,8 @@ int main(int argc, char** argv) {
         return exit_bad_input;
       }
       ro.row_tap = [p = page.get()](const std::string& line, bool header) { p->tap(line, header); };
+      ro.scan_tap = [p = page.get()](double t, const double* pts, std::size_t n, const double* links,
+                                     std::size_t m) { p->publish_scan(t, pts, n, links, m); };
       std::printf("imavm_slave: console at %s (view only)\n", page->url().c_str());
       std::fflush(stdout);
     }

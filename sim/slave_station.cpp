@@ -224,6 +224,9 @@ struct SlaveStation::Impl final : FormationRobots<double> {
     const LeaderController<double>& lc = formation().leader();
     const auto& pts = lc.augmented_points();
     const auto& links = lc.virtual_links();
+    // sized once for the buffers' capacities: no allocation in the control step after the first
+    if (scan_xy.capacity() < 2 * pts.capacity()) scan_xy.reserve(2 * pts.capacity());
+    if (link_xy.capacity() < 4 * links.capacity()) link_xy.reserve(4 * links.capacity());
     scan_xy.resize(2 * pts.size());
     for (std::size_t i = 0; i < pts.size(); ++i) {
       scan_xy[2 * i] = pts[i].x();

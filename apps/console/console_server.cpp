@@ -81,6 +81,7 @@ ConsoleServer::ConsoleServer(const ConsoleOptions& opt) : opt_(opt) {
   mg_set_request_handler(ctx_, "/run/", &ConsoleServer::on_run_file, this);
   mg_set_websocket_handler(ctx_, "/ws$", &ConsoleServer::on_ws_connect, &ConsoleServer::on_ws_ready,
                            &ConsoleServer::on_ws_data, &ConsoleServer::on_ws_close, this);
+  scan_line_.reserve(kRowCapacity);
   ring_.resize(kMaxQueued);
   for (std::string& r : ring_) r.reserve(kRowCapacity);
   sender_ = std::thread([this] { sender(); });
@@ -139,6 +140,20 @@ void ConsoleServer::publish(const std::string& csv_row) {
     ++count_;
   }
   cv_.notify_one();
+}
+
+void ConsoleServer::publish_scan(double t, const double* points, std::size_t n, const double* links,
+                                 std::size_t m) {
+  char b[40];
+  std::string& s = scan_line_;
+  s.clear();
+  s.append(b, std::size_t(std::snprintf(b, sizeof b, "S %.3f %zu", t, n)));
+  for (std::size_t i = 0; i < 2 * n; ++i)
+    s.append(b, std::size_t(std::snprintf(b, sizeof b, " %.2f", points[i])));
+  s.append(b, std::size_t(std::snprintf(b, sizeof b, " %zu", m)));
+  for (std::size_t i = 0; i < 4 * m; ++i)
+    s.append(b, std::size_t(std::snprintf(b, sizeof b, " %.2f", links[i])));
+  publish(s);
 }
 
 void ConsoleServer::publish_end(const std::string& why) {

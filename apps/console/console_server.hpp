@@ -81,6 +81,10 @@ class ConsoleServer {
   /// nothing (the queue's lines are reserved at construction); the sender thread writes. A page
   /// too slow to keep up loses the oldest lines.
   void publish(const std::string& csv_row);
+  /// Queues the leader's P_aug (`n` x, y pairs) and virtual links (`m` ax, ay, bx, by quadruples)
+  /// of the control tick at t, as the line "S t n x y ... m ax ay bx by ..." (world, cm). Formats
+  /// into a reserved line (no allocation up to 1000 points and 300 links) and publishes it.
+  void publish_scan(double t, const double* points, std::size_t n, const double* links, std::size_t m);
   /// Lines dropped so far (lock taken or queue full).
   std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
   /// Tells the pages the run has ended (the page shows it; not a lost link).
@@ -133,6 +137,7 @@ class ConsoleServer {
   std::vector<std::string> ring_;  ///< the queue: count_ lines from head_
   std::size_t head_ = 0, count_ = 0;
   std::string end_;
+  std::string scan_line_;  ///< publish_scan's line (the control thread's)
   std::atomic<std::uint64_t> dropped_{0};
   struct Client {
     bool may_drive = false;

@@ -381,6 +381,7 @@ async function slave() {
   check(!(await page.evaluate(() => window.imavm.mayDrive())), "the slave's console should be view-only");
   const m = await page.evaluate(() => window.imavm.model());
   check(m.robots.length === 3 && Number.isFinite(m.robots[0].x), `the page does not draw the slave's 3 robots: ${JSON.stringify(m)}`);
+  await waitFor(page, () => (window.imavm.model().scan?.points ?? 0) > 20, null, "the slave leader's P_aug drawn", 15000);
   const why = await page.evaluate(
     () =>
       new Promise((resolve) => {
