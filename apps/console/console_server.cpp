@@ -329,6 +329,12 @@ void ConsoleServer::sender() {
       std::unique_lock<std::mutex> l(mu_);
       cv_.wait(l, [&] { return stop_ || count_ > 0 || !fresh_.empty() || !end_.empty(); });
       if (stop_) return;
+    }
+    // send_mu_ before the snapshot of the pages: none of them can close until they are written to
+    // (on_ws_close waits for send_mu_)
+    std::lock_guard<std::mutex> sending(send_mu_);
+    {
+      std::lock_guard<std::mutex> l(mu_);
       for (; count_ > 0; --count_, head_ = (head_ + 1) % ring_.size()) batch[n++].swap(ring_[head_]);
       fresh.assign(fresh_.begin(), fresh_.end());
       fresh_.clear();
@@ -339,7 +345,6 @@ void ConsoleServer::sender() {
       end.swap(end_);
       end_.clear();
     }
-    std::lock_guard<std::mutex> l(send_mu_);
     for (mg_connection* c : fresh) {
       bool may_drive = false;
       {
@@ -359,13 +364,7 @@ void ConsoleServer::sender() {
     for (std::size_t k = 0; k <= n; ++k) {
       const std::string& line = k < n ? batch[k] : end;
       if (line.empty()) continue;
-      for (mg_connection* c : to) {
-        {
-          std::lock_guard<std::mutex> m(mu_);
-          if (!clients_.count(c)) continue;
-        }
-        mg_websocket_write(c, MG_WEBSOCKET_OPCODE_TEXT, line.data(), line.size());
-      }
+      for (mg_connection* c : to) mg_websocket_write(c, MG_WEBSOCKET_OPCODE_TEXT, line.data(), line.size());
     }
   }
 }
