@@ -336,8 +336,13 @@ async function drive() {
       answers.length === 3 && /view only/.test(answers[0]) && answers[1] === 'token false' && answers[2] === 'token true',
       `remote page: refused, wrong token, right token, then driving expected; got ${JSON.stringify(answers)}`,
     );
-    remote = `a page from ${ip} was view-only until it gave the token`;
     await other.close();
+    // the page itself gives the token of its address (?token=T)
+    const tokenPage = await b.newPage();
+    await tokenPage.goto(url.replace('127.0.0.1', ip) + '?token=let-me-drive');
+    await waitFor(tokenPage, () => window.imavm && window.imavm.ready && window.imavm.mayDrive(), null, 'the page with ?token to drive');
+    await tokenPage.close();
+    remote = `a page from ${ip} was view-only until it gave the token (by message and by ?token=)`;
   }
   // the slave dies: the page says the link is lost
   proc.kill('SIGKILL');

@@ -325,6 +325,12 @@ class Console {
         $('drive-state').textContent = this.mayDrive ? 'driving: keyboard / gamepad' : 'view only';
         this.setLink('live');
         this.lastLineAt = performance.now();
+        // from another machine: the token of the page's address (?token=T) asks to drive
+        const token = new URLSearchParams(location.search).get('token');
+        if (!this.mayDrive && m.takes_token && token) this.ws?.send(JSON.stringify({ type: 'token', token }));
+      } else if (m.type === 'token') {
+        this.mayDrive = !!m.ok;
+        $('drive-state').textContent = this.mayDrive ? 'driving: keyboard / gamepad' : 'view only (token refused)';
       } else if (m.type === 'header') {
         this.startLog(m.columns);
         void this.refreshScene(); // the master learns the robots' geometry with the first state
