@@ -86,6 +86,10 @@ int run_live(const imavm::sim::Scenario& sc, const std::string& out, imavm::cons
                             : s.success   ? "goal reached"
                                           : "run ended, goal not reached";
     server.publish_end(why);
+    if (!quiet && server.dropped() > 0)
+      std::fprintf(stderr,
+                   "imavm_sim: the console dropped %llu of the lines it was given (a page fell behind)\n",
+                   static_cast<unsigned long long>(server.dropped()));
     if (!quiet)
       std::printf("%s: %s, %s at %.1f s, %d collisions -> %s\n", sc.name.c_str(), s.controller.c_str(),
                   why.c_str(), s.success ? s.time_to_goal_s : s.sim_time_s, s.collisions,

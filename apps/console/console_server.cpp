@@ -175,11 +175,6 @@ DriveInput ConsoleServer::drive() const {
   return d;
 }
 
-std::size_t ConsoleServer::clients() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return clients_.size();
-}
-
 int ConsoleServer::on_scene(mg_connection* c, void* self) {
   auto* s = static_cast<ConsoleServer*>(self);
   std::string body;

@@ -110,7 +110,6 @@ class ConsoleServer {
 
   int port() const { return port_; }
   std::string url() const;
-  std::size_t clients() const;
 
   /// The drive message's body-frame intent is clamped to this norm [m/s].
   static constexpr double kMaxDriveSpeed = 2.0;
