@@ -2,6 +2,7 @@
 
 #include <Eigen/LU>
 
+#include <algorithm>
 #include <limits>
 #include <random>
 
@@ -148,6 +149,38 @@ TEST(FreeFlux, LimitedFieldOfViewCountsOutsideAsBlocked) {
   EXPECT_NEAR(h.theta_esc_W, s.angle_min + 99.5 * s.angle_increment, 2 * kPi / 180);
 }
 
+// A seeded scan for the cut_at_links sweeps: by trial, 271 beams over 270 deg, 360 or 1080 over a
+// full circle (starting at -pi or 0.3 rad); each beam returns (at 0.5-4.5 m) when a draw exceeds
+// `no_return`, else sees nothing (6 m, beyond range_max).
+Scan links_sweep_scan(int trial, std::mt19937& rng, double no_return) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Scan s;
+  const int beams = trial % 3 == 0 ? 271 : trial % 3 == 1 ? 360 : 1080;
+  s.range_max = 5.0;
+  s.angle_increment = (trial % 3 == 0 ? 1.5 * kPi : 2 * kPi) / beams;
+  s.angle_min = trial % 3 == 0 ? -0.75 * kPi : (trial % 2 ? -kPi : 0.3);
+  s.ranges.assign(std::size_t(beams), 6.0);
+  for (auto& r : s.ranges)
+    if (u(rng) > no_return) r = 2.5 + 2 * u(rng);
+  return s;
+}
+
+// Beam k's range cut at every link, with cut_at_links' arithmetic (the reference: every beam tested).
+double cut_every_link(const Scan& s, const BeamDirections<double>& dirs, const Pose2<double>& pose,
+                      const std::vector<V2>& from, const std::vector<V2>& to, int k) {
+  const Mat2<double> Rt = rotation(pose.theta).transpose();
+  double out = s.ranges[std::size_t(k)];
+  const V2& uk = dirs[std::size_t(k)];
+  for (std::size_t l = 0; l < from.size(); ++l) {
+    const V2 a = Rt * V2(from[l] - pose.p_W), b = Rt * V2(to[l] - pose.p_W), e = b - a;
+    const double den = uk.x() * e.y() - uk.y() * e.x();
+    if (std::abs(den) < 1e-12) continue;
+    const double r = (a.x() * e.y() - a.y() * e.x()) / den, lambda = (a.x() * uk.y() - a.y() * uk.x()) / den;
+    if (r >= 0 && lambda >= 0 && lambda <= 1 && !(out <= r)) out = r;
+  }
+  return out;
+}
+
 // cut_at_links: every beam ends at the nearest of its return and its crossings with the links,
 // whatever the links and the pose: the beams a link tests are found from its ends' bearings, and
 // the result is exactly (bit for bit) that of testing every beam with the same arithmetic, and
@@ -158,14 +191,8 @@ TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
   std::mt19937 rng(21);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 3000; ++trial) {
-    Scan s;
-    const int beams = trial % 3 == 0 ? 271 : trial % 3 == 1 ? 360 : 1080;
-    s.range_max = 5.0;
-    s.angle_increment = (trial % 3 == 0 ? 1.5 * kPi : 2 * kPi) / beams;
-    s.angle_min = trial % 3 == 0 ? -0.75 * kPi : (trial % 2 ? -kPi : 0.3);
-    s.ranges.assign(std::size_t(beams), 6.0);
-    for (auto& r : s.ranges)
-      if (u(rng) > 0.5) r = 2.5 + 2 * u(rng);
+    const Scan s = links_sweep_scan(trial, rng, 0.5);
+    const int beams = int(s.ranges.size());
     const ScanView<double> view = s.view();
     BeamDirections<double> dirs(static_cast<std::size_t>(beams));
     ASSERT_TRUE(dirs.update(view));
@@ -182,20 +209,10 @@ TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
     to.push_back(pose.p_W - 0.4 * d + 0.003 * V2(-d.y(), d.x()));
     std::vector<double> out(static_cast<std::size_t>(beams));
     cut_at_links(view, dirs, pose, from.data(), to.data(), from.size(), out.data());
-    const Mat2<double> Rt = rotation(pose.theta).transpose();
     for (int k = 0; k < beams; ++k) {
-      // every link against beam k, with cut_at_links' arithmetic
-      double same = s.ranges[std::size_t(k)], want = same;
-      const V2& uk = dirs[std::size_t(k)];
-      for (std::size_t l = 0; l < from.size(); ++l) {
-        const V2 a = Rt * V2(from[l] - pose.p_W), b = Rt * V2(to[l] - pose.p_W), e = b - a;
-        const double den = uk.x() * e.y() - uk.y() * e.x();
-        if (std::abs(den) < 1e-12) continue;
-        const double r = (a.x() * e.y() - a.y() * e.x()) / den,
-                     lambda = (a.x() * uk.y() - a.y() * uk.x()) / den;
-        if (r >= 0 && lambda >= 0 && lambda <= 1 && !(same <= r)) same = r;
-      }
-      ASSERT_EQ(out[std::size_t(k)], same) << "trial " << trial << " beam " << k;
+      double want = s.ranges[std::size_t(k)];
+      ASSERT_EQ(out[std::size_t(k)], cut_every_link(s, dirs, pose, from, to, k))
+          << "trial " << trial << " beam " << k;
       // and the crossing solved independently (s + r d = from + t (to - from))
       const double phi = view.angle(std::size_t(k)) + pose.theta;
       const V2 dk(std::cos(phi), std::sin(phi));
@@ -208,6 +225,54 @@ TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
         if (rt.x() >= 0 && rt.y() >= 0 && rt.y() <= 1) want = std::min(want, rt.x());
       }
       ASSERT_NEAR(out[std::size_t(k)], want, 1e-9) << "trial " << trial << " beam " << k;
+    }
+  }
+}
+
+// Links between returns of the scan, with the beams of their ends given (as the leader's
+// virtual links are): the run from one end's beam to the other's, the shorter way round, gives
+// bit for bit what the bearings give and what testing every beam gives. Neighbouring returns,
+// returns across no-return beams, pairs more than half a turn apart in scan order (the shorter way
+// crosses the seam or, on a partial scan, the blind sector), full circles and partial scans, and
+// ends with no beam (-1) mixed in.
+TEST(FreeFlux, LinksBetweenReturnsCutTheSameGivenTheirBeams) {
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const Scan s = links_sweep_scan(trial, rng, -0.6);
+    const int beams = int(s.ranges.size());
+    const ScanView<double> view = s.view();
+    BeamDirections<double> dirs(static_cast<std::size_t>(beams));
+    const Pose2<double> pose{V2(u(rng), u(rng)), kPi * u(rng)};
+    PointBuffer<double> pts(static_cast<std::size_t>(beams));
+    ASSERT_EQ(scan_to_points(view, pose, dirs, pts), Status::ok);
+    ASSERT_GT(pts.size(), 10u);
+    std::vector<V2> from, to;
+    std::vector<int> from_beam, to_beam;
+    std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
+    for (int l = 0; l < 40; ++l) {
+      const std::size_t i = pick(rng);
+      // a neighbour, a return a few further on, or any return (possibly more than half a turn away)
+      const std::size_t k = l % 3 == 0 ? (i + 1) % pts.size() : l % 3 == 1 ? (i + 5) % pts.size() : pick(rng);
+      if (k == i) continue;
+      // a link through the sensor crosses every beam at the sensor itself: none is made within
+      // W_safe / 2 of it (link_points), none is drawn within 5 cm here
+      const V2 e = pts[k] - pts[i];
+      const double t = std::clamp(V2(pose.p_W - pts[i]).dot(e) / e.squaredNorm(), 0.0, 1.0);
+      if ((pts[i] + t * e - pose.p_W).norm() < 0.05) continue;
+      from.push_back(pts[i]);
+      to.push_back(pts[k]);
+      from_beam.push_back(l % 17 == 0 ? -1 : pts.beam(i));
+      to_beam.push_back(pts.beam(k));
+    }
+    std::vector<double> by_bearing(static_cast<std::size_t>(beams)), by_beam(by_bearing);
+    cut_at_links(view, dirs, pose, from.data(), to.data(), from.size(), by_bearing.data());
+    cut_at_links(view, dirs, pose, from.data(), to.data(), from.size(), by_beam.data(), from_beam.data(),
+                 to_beam.data());
+    for (int k = 0; k < beams; ++k) {
+      const double every = cut_every_link(s, dirs, pose, from, to, k);
+      ASSERT_EQ(by_beam[std::size_t(k)], every) << "trial " << trial << " beam " << k;
+      ASSERT_EQ(by_beam[std::size_t(k)], by_bearing[std::size_t(k)]) << "trial " << trial << " beam " << k;
     }
   }
 }

@@ -1,5 +1,7 @@
 #include "imavm/perception/virtual_linking.hpp"
 
+#include <random>
+
 #include "imavm/perception/perception.hpp"
 
 #include "test_util.hpp"
@@ -309,6 +311,49 @@ TEST(VirtualLinking, ClosesAGapNarrowerThanWsafeWhateverLiesBehindIt) {
       EXPECT_EQ(across(0.9, behind), 0) << behind;
     }
   }
+}
+}  // namespace
+}  // namespace imavm::test
+
+namespace imavm::test {
+namespace {
+// Each virtual link records the beams of its ends (LinkScratch::link_from_beam, link_to_beam):
+// the return on that beam is the link's end, over 2000 seeded worlds of walls and posts seen by
+// full and partial scans, with the formation's pocket closing on.
+TEST(VirtualLinking, EachLinkRecordsTheBeamsOfItsEnds) {
+  std::mt19937 rng(14);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::size_t checked = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    World w;
+    for (int i = 0; i < 6; ++i) {
+      const V2 a(4 * u(rng), 4 * u(rng));
+      w.segments.push_back({a, a + 2.5 * V2(u(rng), u(rng))});
+      w.circles.push_back({V2(4 * u(rng), 4 * u(rng)), 0.1 + 0.2 * std::abs(u(rng))});
+    }
+    const Pose2<double> at{V2(0.2 * u(rng), 0.2 * u(rng)), kPi * u(rng)};
+    const bool full = trial % 2 == 0;
+    const Scan s = make_scan(w, at, full ? 360 : 271, 5.0, full ? 2 * kPi : 1.5 * kPi);
+    PointBuffer<double> pts(4096), aug(16384);
+    ASSERT_EQ(scan_to_points(s.view(), at, pts), Status::ok);
+    LinkScratch<double> scratch(pts.size());
+    ASSERT_EQ(link_points(pts, s.view().is_full_circle(), formation_linking<double>(), aug, at.p_W, scratch),
+              Status::ok);
+    std::vector<int> point_of(s.ranges.size(), -1);
+    for (std::size_t i = 0; i < pts.size(); ++i) point_of[std::size_t(pts.beam(i))] = int(i);
+    for (std::size_t l = 0; l < scratch.links; ++l) {
+      const int b_from = scratch.link_from_beam[l], b_to = scratch.link_to_beam[l];
+      ASSERT_GE(b_from, 0);
+      ASSERT_GE(b_to, 0);
+      ASSERT_GE(point_of[std::size_t(b_from)], 0) << "trial " << trial;
+      ASSERT_GE(point_of[std::size_t(b_to)], 0) << "trial " << trial;
+      EXPECT_EQ(scratch.link_from[l], pts[std::size_t(point_of[std::size_t(b_from)])]) << "trial " << trial;
+      EXPECT_LT((scratch.link_to[l] - pts[std::size_t(point_of[std::size_t(b_to)])]).norm(), 1e-12)
+          << "trial " << trial;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 20000u);  // the sweep has links to check
 }
 }  // namespace
 }  // namespace imavm::test

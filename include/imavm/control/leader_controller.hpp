@@ -220,7 +220,7 @@ class LeaderController {
   ScanView<S> escape_heading(const ScanView<S>& scan, const Pose2<S>& pose, LeaderOutput<S>& o) {
     const LinkScratch<S>& links = perception_.links();
     cut_at_links(scan, perception_.directions(), pose, links.link_from.data(), links.link_to.data(),
-                 links.links, free_ranges_.data());
+                 links.links, free_ranges_.data(), links.link_from_beam.data(), links.link_to_beam.data());
     if (look_ && !visibility_.unknown_points().empty() &&
         scan.count <= look_ranges_.size())  // look() reads it
       std::copy(free_ranges_.begin(), free_ranges_.begin() + long(scan.count), look_ranges_.begin());

@@ -197,13 +197,16 @@ constexpr S kFastAtan2Error = S(2e-5);
 /// the scan's beam directions (body frame, BeamDirections::update(scan) done); `out` must hold scan.count
 /// values.
 ///
-/// Each link tests only the beams between its ends' bearings. On a full circle those are one run
-/// of indices (modulo the count), found from the bearings without the general window search.
-/// Testing more beams than needed cannot change the result (each beam keeps the nearest
-/// crossing), so the result is that of testing every beam.
+/// Each link tests only the beams between its ends' bearings. When `from_beam` and `to_beam` give
+/// the beams its ends were returned on (LinkScratch's, -1 for an end that is not a return), those
+/// beams and the ones between them are the run tested. Otherwise the bearings are measured: on a
+/// full circle the beams between them are one run of indices (modulo the count), found without
+/// the general window search. Testing more beams than needed cannot change the result (each beam
+/// keeps the nearest crossing), so the result is that of testing every beam.
 template <typename S>
 void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const Pose2<S>& pose,
-                  const Vec2<S>* from, const Vec2<S>* to, std::size_t n_links, S* out) {
+                  const Vec2<S>* from, const Vec2<S>* to, std::size_t n_links, S* out,
+                  const int* from_beam = nullptr, const int* to_beam = nullptr) {
   for (std::size_t i = 0; i < scan.count; ++i) out[i] = scan.ranges[i];
   const Mat2<S> Rt = rotation(pose.theta).transpose();
   const long N = static_cast<long>(scan.count);
@@ -223,6 +226,25 @@ void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const 
       if (r >= S(0) && lambda >= S(0) && lambda <= S(1) && !(out[k] <= r)) out[k] = r;
       return true;
     };
+    // the ends lie on known beams: those and the ones between them, the shorter way round (a
+    // segment spans less than a half turn seen from a point off it)
+    if (from_beam != nullptr && to_beam != nullptr) {
+      long lo = std::min(from_beam[l], to_beam[l]), hi = std::max(from_beam[l], to_beam[l]);
+      if (lo >= 0 && hi < N) {
+        long d = hi - lo;
+        if (circle && d > N - d) {  // the shorter way crosses the seam: from hi on to lo
+          std::swap(lo, hi);
+          d = N - d;
+        }
+        if (S(d) * inc < S(0.9) * pi<S>()) {
+          for (long t = 0, k = lo; t <= d; ++t) {
+            cut(std::size_t(k));
+            if (++k == N) k = 0;
+          }
+          continue;
+        }
+      }
+    }
     // the beams between the ends' bearings (the shorter way round): the exact test above decides
     const S ta = detail::fast_atan2(a.y(), a.x());
     const S span = wrap_angle(detail::fast_atan2(b.y(), b.x()) - ta);

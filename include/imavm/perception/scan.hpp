@@ -122,18 +122,22 @@ Status check_scan(const ScanView<S>& scan) {
 }
 
 /// A fixed-capacity, ordered set of 2-D points. Memory is reserved once; push() never
-/// allocates and reports false when full.
+/// allocates and reports false when full. Each point may carry its distance from the sensor and
+/// the scan beam it was returned on (scan returns), so that later stages need not recompute them.
 template <typename S = double>
 class PointBuffer {
  public:
-  explicit PointBuffer(std::size_t capacity = 0) : pts_(capacity, Vec2<S>::Zero()), ranges_(capacity, S(0)) {}
+  explicit PointBuffer(std::size_t capacity = 0)
+      : pts_(capacity, Vec2<S>::Zero()), ranges_(capacity, S(0)), beams_(capacity, -1) {}
   void clear() { size_ = 0; }
-  /// Appends p; `range` is its distance from the sensor when known (scan returns), else NaN.
-  bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN()) {
+  /// Appends p; `range` is its distance from the sensor when known (scan returns), else NaN;
+  /// `beam` the index of the beam that returned it, else -1.
+  bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN(), int beam = -1) {
     const std::size_t k = size_;
     if (k == pts_.size()) return false;
     pts_.data()[k] = p;
     ranges_.data()[k] = range;
+    beams_.data()[k] = beam;
     size_ = k + 1;
     return true;
   }
@@ -145,22 +149,31 @@ class PointBuffer {
   /// Distance of point i from the sensor as pushed (NaN when unknown).
   S range(std::size_t i) const { return ranges_[i]; }
   const S* ranges() const { return ranges_.data(); }
+  /// Beam of point i as pushed (-1 when not a scan return).
+  int beam(std::size_t i) const { return beams_[i]; }
+  const int* beams() const { return beams_.data(); }
 
   /// Appends to a cleared buffer from a tight loop: the write position lives in the appender (a
   /// register), not in the buffer, and is committed when the appender goes out of scope.
   class Appender {
    public:
     explicit Appender(PointBuffer& b)
-        : b_(b), p_(b.pts_.data()), r_(b.ranges_.data()), begin_(p_), end_(p_ + b.pts_.size()) {
+        : b_(b),
+          p_(b.pts_.data()),
+          r_(b.ranges_.data()),
+          i_(b.beams_.data()),
+          begin_(p_),
+          end_(p_ + b.pts_.size()) {
       b.size_ = 0;
     }
     Appender(const Appender&) = delete;
     Appender& operator=(const Appender&) = delete;
     ~Appender() { b_.size_ = std::size_t(p_ - begin_); }
-    bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN()) {
+    bool push(const Vec2<S>& p, S range = std::numeric_limits<S>::quiet_NaN(), int beam = -1) {
       if (p_ == end_) return false;
       *p_++ = p;
       *r_++ = range;
+      *i_++ = beam;
       return true;
     }
     bool empty() const { return p_ == begin_; }
@@ -168,12 +181,14 @@ class PointBuffer {
     void clear() {
       p_ = begin_;
       r_ = b_.ranges_.data();
+      i_ = b_.beams_.data();
     }
 
    private:
     PointBuffer& b_;
     Vec2<S>* p_;
     S* r_;
+    int* i_;
     Vec2<S>* begin_;
     Vec2<S>* end_;
   };
@@ -181,6 +196,7 @@ class PointBuffer {
  private:
   std::vector<Vec2<S>> pts_;  // sized once; [0, size_) is in use
   std::vector<S> ranges_;
+  std::vector<int> beams_;
   std::size_t size_ = 0;
 };
 
@@ -233,7 +249,8 @@ Status scan_to_points(const ScanView<S>& scan, const Pose2<S>& pose, PointBuffer
     }
     if (!(r < r_max) || st != Status::ok) continue;
     const Vec2<S> u = dir(i);  // body frame, rotated to the world frame by R(theta) of Eq. (1)
-    if (!sink.push(Vec2<S>(px + r * (c * u.x() - s * u.y()), py + r * (s * u.x() + c * u.y())), r))
+    if (!sink.push(Vec2<S>(px + r * (c * u.x() - s * u.y()), py + r * (s * u.x() + c * u.y())), r,
+                   static_cast<int>(i)))
       st = Status::truncated;
   }
   return st;

@@ -68,8 +68,10 @@ struct VirtualLinkingParams {
 /// path does not allocate): the distance of each return from the sensor, and flags (a chain of
 /// returns starts there; a pocket's lip seen forwards, backwards).
 ///
-/// It also keeps the virtual links of the call, as segments (the first `capacity` of them): what
-/// the free-flux search needs to see a gap closed by Eq. (14) as closed.
+/// It also keeps the virtual links of the call, as segments (the first `capacity` of them), with
+/// the scan beam of each end (PointBuffer::beam; -1 when the input did not say): what the
+/// free-flux search needs to see a gap closed by Eq. (14) as closed, and to find the beams a
+/// link crosses without measuring bearings.
 template <typename S>
 struct LinkScratch {
   explicit LinkScratch(std::size_t capacity = 0)
@@ -78,12 +80,15 @@ struct LinkScratch {
         lips_forward(capacity),
         lips_backward(capacity),
         link_from(capacity),
-        link_to(capacity) {}
+        link_to(capacity),
+        link_from_beam(capacity),
+        link_to_beam(capacity) {}
   std::size_t capacity() const { return flags.size(); }
   std::vector<S> range;  ///< twice over: range[i + n] = range[i] for the n points of a call
   std::vector<unsigned char> flags;
   std::vector<long> lips_forward, lips_backward;  ///< the pockets' lips in each direction, ascending
   std::vector<Vec2<S>> link_from, link_to;        ///< the virtual links of the last call: [0, links)
+  std::vector<int> link_from_beam, link_to_beam;  ///< the beams of their ends (-1: unknown)
   std::size_t links = 0;
 };
 
@@ -107,17 +112,22 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   scratch.links = 0;
   const Vec2<S>* const P = in.data();  // raw views: the writes to `out` cannot alias them
   const S* const R = in.ranges();
+  const int* const B = in.beams();
   typename PointBuffer<S>::Appender sink(out);
   const S dr = p.delta_res, dr2 = dr * dr;
-  // the virtual points from a towards a + d (|d|^2 = len2 > delta_res^2), a and a + d excluded
-  auto bridge = [&](const Vec2<S>& a, const Vec2<S>& d, S len2) -> bool {
+  // the virtual points from a = P[i] towards a + d (d = P[k] - P[i], |d|^2 = len2 > delta_res^2),
+  // a and a + d excluded
+  auto bridge = [&](long i, long k, const Vec2<S>& d, S len2) -> bool {
+    const Vec2<S> a = P[i];
     if (scratch.links < scratch.link_from.size()) {
       scratch.link_from[scratch.links] = a;
+      scratch.link_from_beam[scratch.links] = B[i];
+      scratch.link_to_beam[scratch.links] = B[k];
       scratch.link_to[scratch.links++] = a + d;
     }
     const int n_step = static_cast<int>(std::ceil(std::sqrt(len2) / dr));
-    for (int k = 1; k < n_step; ++k)
-      if (!sink.push(a + (S(k) / S(n_step)) * d)) return false;
+    for (int m = 1; m < n_step; ++m)
+      if (!sink.push(a + (S(m) / S(n_step)) * d)) return false;
     return true;
   };
   const S w2 = p.w_safe * p.w_safe;
@@ -155,9 +165,10 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
     const bool merge = merging && !sink.empty() && !is_last && (a - sink.back()).squaredNorm() < ms2;
     if (!merge && !sink.push(a)) return Status::truncated;
     if (is_last && !cyclic) continue;
-    const Vec2<S> d = P[j + 1 < n ? j + 1 : 0] - a;
+    const std::size_t k = j + 1 < n ? j + 1 : 0;
+    const Vec2<S> d = P[k] - a;
     const S len2 = d.squaredNorm();
-    if (len2 < w2 && len2 > dr2 && !bridge(a, d, len2)) return Status::truncated;
+    if (len2 < w2 && len2 > dr2 && !bridge(long(j), long(k), d, len2)) return Status::truncated;
   }
   if (n < 3) return Status::ok;
   // Index arithmetic: cyclic on a full circle, else within [0, n).
@@ -215,7 +226,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
         std::swap(a, b);
       const Vec2<S> e = P[b] - P[a];
       const S e2 = e.squaredNorm();
-      if (e2 > dr2 && !bridge(P[a], e, e2)) return false;
+      if (e2 > dr2 && !bridge(a, b, e, e2)) return false;
     }
     return true;
   };
@@ -278,7 +289,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       const S g = gap2(j, k);
       if (!(g < w2)) continue;
       if (!keep(Span{dir > 0 ? j : k, step}) && !around_self(j, k)) {  // beyond the table: at once
-        if (g > dr2 && !bridge(P[j], Vec2<S>(P[k] - P[j]), g)) return false;
+        if (g > dr2 && !bridge(j, k, Vec2<S>(P[k] - P[j]), g)) return false;
       }
       break;
     }
@@ -393,7 +404,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       if (!keep(Span{dir > 0 ? j : best, best_step}) && !around_self(j, best)) {  // beyond the table
         const Vec2<S> e = P[best] - P[j];
         const S e2 = e.squaredNorm();
-        if (e2 > dr2 && !bridge(P[j], e, e2)) return Status::truncated;
+        if (e2 > dr2 && !bridge(j, best, e, e2)) return Status::truncated;
       }
     }
   }

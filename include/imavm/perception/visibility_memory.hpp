@@ -180,7 +180,7 @@ class VisibilityMemory {
   const PointBuffer<S>& with_unknown(const PointBuffer<S>& pts) {
     if (unknown_.empty()) return pts;
     typename PointBuffer<S>::Appender out(joined_);
-    for (std::size_t i = 0; i < pts.size(); ++i) out.push(pts[i], pts.range(i));
+    for (std::size_t i = 0; i < pts.size(); ++i) out.push(pts[i], pts.range(i), pts.beam(i));
     for (std::size_t i = 0; i < unknown_.size(); ++i) out.push(unknown_[i], unknown_.range(i));
     return joined_;
   }
