@@ -57,6 +57,10 @@ PhysicsWorld::Shape PhysicsWorld::shape_of(dGeomID g) {
 PhysicsWorld::PhysicsWorld(const Scenario& sc, const RobotModel& robot, const PlantSpec& plant)
     : model_(robot), plant_(plant) {
   init_ode_once();
+  // QuickStep reorders the constraints at random from ODE's one process-wide generator: each world
+  // starts it where a fresh process does, so that a run does not depend on what ran before it in
+  // the same process (imavm_sim runs its scenarios one after another). Worlds step one at a time.
+  dRandSetSeed(0);
   world_ = dWorldCreate();
   dWorldSetGravity(world_, 0, 0, 0);            // planar: weight enters through the friction model
   dWorldSetQuickStepNumIterations(world_, 10);  // contacts are rare; the plane joints converge fast

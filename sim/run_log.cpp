@@ -3,6 +3,7 @@
 #include <iterator>
 
 #include "imavm_sim/input_error.hpp"
+#include "imavm_sim/number_format.hpp"
 #include "imavm_sim/scenario.hpp"
 
 namespace fs = std::filesystem;

@@ -14,12 +14,6 @@
 
 namespace imavm::sim {
 
-void append_number(std::string& out, double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", std::abs(v) < 1e-12 ? 0.0 : v);
-  out += b;
-}
-
 std::string format_number(double v) {
   std::string s;
   append_number(s, v);

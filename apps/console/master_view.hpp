@@ -7,12 +7,12 @@
 /// page reads it as it reads the slave's log. Columns the master does not receive (v_L, Ω, the
 /// followers' errors, clearance, walkers) are absent; the page shows them as missing.
 
-#include <cstdio>
 #include <string>
 
 #include "console/console_server.hpp"
 #include "console/scene_json.hpp"
 #include "dds/codec.hpp"
+#include "imavm_sim/number_format.hpp"
 
 namespace imavm::console {
 
@@ -69,9 +69,8 @@ class MasterView {
     server_.set_header(h);
   }
   void put(double x) {
-    char b[32];
-    const int n = std::snprintf(b, sizeof b, "%.6g,", std::abs(x) < 1e-12 ? 0.0 : x);
-    row_.append(b, std::size_t(n));
+    sim::append_number(row_, x);
+    row_ += ',';
   }
 
   ConsoleServer& server_;

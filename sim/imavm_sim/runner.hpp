@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "imavm_sim/number_format.hpp"
 #include "imavm_sim/scenario.hpp"
 
 namespace imavm::sim {
@@ -126,9 +127,7 @@ inline double estimated_output_bytes(const Scenario& sc) {
 /// Runs the scenario; throws InputError (bad URDF) or imavm::Error (internal failure).
 RunSummary run_scenario(const Scenario& sc, const RunOptions& opt);
 
-/// A number as the run's files write it (%.6g, and 0 for |v| < 1e-12), appended to `out` (no
-/// allocation once `out` has the capacity) or returned.
-void append_number(std::string& out, double v);
+/// A number as the run's files write it (number_format.hpp's append_number), as a string.
 std::string format_number(double v);
 
 /// One figure of a run's summary, as summary.json and the campaign's results.csv write it.

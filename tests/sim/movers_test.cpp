@@ -277,3 +277,27 @@ TEST(Movers, ACrowdPushesRobotsButNeverFlingsThem) {
   }
   EXPECT_GE(pushed, 8);  // the crowd does reach the robots
 }
+
+namespace {
+// A run does not depend on what ran before it in the same process: the shipped walkers scenario
+// (a crowd pushing the robots, where the order in which ODE's QuickStep takes the constraints
+// shows) gives the same log, row for row, alone and after another scenario.
+TEST(Movers, ARunDoesNotDependOnTheRunsBeforeItInTheProcess) {
+  int k = 0;
+  auto log_of = [&](const std::string& file) {
+    RunOptions opt;
+    opt.out_dir = scratch("order_" + std::to_string(k++)).string();
+    const Scenario sc = load_scenario(kSource + "/config/scenarios/" + file, {}, kParams);
+    const RunSummary s = run_scenario(sc, opt);
+    return std::make_pair(imavm::test::slurp(fs::path(opt.out_dir) / sc.name / "signals.csv"),
+                          s.contacts_moving_obstacle + s.collisions);
+  };
+  const auto alone = log_of("walkers.yaml");
+  const auto before = log_of("u_trap.yaml");
+  const auto after = log_of("walkers.yaml");
+  EXPECT_GT(alone.second, 0);  // the crowd does push the robots
+  EXPECT_GT(std::count(alone.first.begin(), alone.first.end(), '\n'), 300);
+  EXPECT_NE(before.first, alone.first);
+  EXPECT_TRUE(after.first == alone.first) << "the walkers run changed after the u_trap run";
+}
+}  // namespace
