@@ -53,13 +53,12 @@ template <typename S = double>
 class ObstacleMemory {
  public:
   explicit ObstacleMemory(const ObstacleMemoryParams<S>& p = {})
-      : p_((p.validate(), p)),
-        entries_(p.capacity),
-        index_(table_size(p.capacity), -1),
-        recalled_(p.capacity) {}
+      : p_((p.validate(), p)), entries_(p.capacity), index_(table_size(p.capacity)), recalled_(p.capacity) {
+    while ((std::size_t(1) << (64 - shift_)) < index_.size()) --shift_;
+  }
 
   void reset() {
-    std::fill(index_.begin(), index_.end(), -1);
+    std::fill(index_.begin(), index_.end(), Slot{});
     n_ = 0;
     now_ = S(0);
     recalled_.clear();
@@ -141,6 +140,12 @@ class ObstacleMemory {
     Vec2<S> p = Vec2<S>::Zero();
     S t = S(0);
   };
+  /// A slot of the index: the cell's key with the entry that holds it (-1: empty), so that a probe
+  /// compares keys without reading the entries.
+  struct Slot {
+    std::uint64_t key = 0;
+    std::int32_t entry = -1;
+  };
 
   static std::size_t table_size(std::size_t capacity) {
     std::size_t n = 8;
@@ -154,29 +159,31 @@ class ObstacleMemory {
     const auto iy = static_cast<std::int64_t>(clamp(std::floor(p.y() * inv), -lim, lim));
     return (static_cast<std::uint64_t>(ix) << 32) ^ (static_cast<std::uint64_t>(iy) & 0xffffffffULL);
   }
+  /// Fibonacci hashing: the top bits of key times 2^64 / golden ratio, which both halves of the
+  /// key (the cell's x in the high 32 bits, its y in the low) reach.
   std::size_t home(std::uint64_t key) const {
     const std::uint64_t h = key * 0x9E3779B97F4A7C15ULL;
-    return static_cast<std::size_t>(h >> 20) & (index_.size() - 1);
+    return static_cast<std::size_t>(h >> shift_);
   }
   /// The table slot that holds entry e.
   std::size_t slot_of(std::size_t e) const {
     const std::size_t mask = index_.size() - 1;
     std::size_t k = home(entries_[e].key);
-    while (index_[k] != static_cast<std::int32_t>(e)) k = (k + 1) & mask;
+    while (index_[k].entry != static_cast<std::int32_t>(e)) k = (k + 1) & mask;
     return k;
   }
   void insert(std::uint64_t key, const Vec2<S>& p) {
     const std::size_t mask = index_.size() - 1;
     for (std::size_t k = home(key);; k = (k + 1) & mask) {
-      const std::int32_t e = index_[k];
-      if (e < 0) {
+      Slot& sl = index_[k];
+      if (sl.entry < 0) {
         if (n_ >= entries_.size()) return;  // full: not kept
         entries_[n_] = Entry{key, p, now_};
-        index_[k] = static_cast<std::int32_t>(n_++);
+        sl = Slot{key, static_cast<std::int32_t>(n_++)};
         return;
       }
-      Entry& m = entries_[std::size_t(e)];
-      if (m.key == key) {
+      if (sl.key == key) {
+        Entry& m = entries_[std::size_t(sl.entry)];
         m.p = p;
         m.t = now_;
         return;
@@ -188,26 +195,27 @@ class ObstacleMemory {
   void erase(std::size_t e) {
     const std::size_t mask = index_.size() - 1;
     std::size_t k = slot_of(e);
-    index_[k] = -1;
-    for (std::size_t j = (k + 1) & mask; index_[j] >= 0; j = (j + 1) & mask) {
-      const std::size_t h = home(entries_[std::size_t(index_[j])].key);
+    index_[k] = Slot{};
+    for (std::size_t j = (k + 1) & mask; index_[j].entry >= 0; j = (j + 1) & mask) {
+      const std::size_t h = home(index_[j].key);
       // j stays when its home lies cyclically in (k, j]
       const bool stays = k <= j ? (k < h && h <= j) : (k < h || h <= j);
       if (stays) continue;
       index_[k] = index_[j];
-      index_[j] = -1;
+      index_[j] = Slot{};
       k = j;
     }
     const std::size_t last = --n_;
     if (e != last) {
-      index_[slot_of(last)] = static_cast<std::int32_t>(e);
+      index_[slot_of(last)].entry = static_cast<std::int32_t>(e);
       entries_[e] = entries_[last];
     }
   }
 
   ObstacleMemoryParams<S> p_;
-  std::vector<Entry> entries_;       ///< the points held, [0, n_)
-  std::vector<std::int32_t> index_;  ///< open addressing on the cell: entry index, -1 empty
+  std::vector<Entry> entries_;  ///< the points held, [0, n_)
+  std::vector<Slot> index_;     ///< open addressing on the cell
+  unsigned shift_ = 64;         ///< 64 - log2(index_.size()): home()'s shift
   PointBuffer<S> recalled_;
   std::size_t n_ = 0;
   S now_ = S(0);
