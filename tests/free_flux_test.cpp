@@ -167,11 +167,21 @@ Scan links_sweep_scan(int trial, std::mt19937& rng, double no_return) {
 
 // Beam k's range cut at every link, with cut_at_links' arithmetic (the reference: every beam tested).
 double cut_every_link(const Scan& s, const BeamDirections<double>& dirs, const Pose2<double>& pose,
-                      const std::vector<V2>& from, const std::vector<V2>& to, int k) {
+                      const std::vector<V2>& from, const std::vector<V2>& to, int k,
+                      const std::vector<int>* from_beam = nullptr,
+                      const std::vector<int>* to_beam = nullptr) {
   const Mat2<double> Rt = rotation(pose.theta).transpose();
   double out = s.ranges[std::size_t(k)];
   const V2& uk = dirs[std::size_t(k)];
   for (std::size_t l = 0; l < from.size(); ++l) {
+    // with the ends' beams given (both known, less than 0.9 pi apart the shorter way round), a
+    // link is not tested on its ends' own beams
+    if (from_beam != nullptr && (*from_beam)[l] >= 0 && (*to_beam)[l] >= 0 &&
+        (k == (*from_beam)[l] || k == (*to_beam)[l])) {
+      const ScanView<double> v = s.view();
+      const long n = long(v.count), d = std::abs((*from_beam)[l] - (*to_beam)[l]);
+      if (double(v.is_full_circle() ? std::min(d, n - d) : d) * v.angle_increment < 0.9 * kPi) continue;
+    }
     const V2 a = Rt * V2(from[l] - pose.p_W), b = Rt * V2(to[l] - pose.p_W), e = b - a;
     const double den = uk.x() * e.y() - uk.y() * e.x();
     if (std::abs(den) < 1e-12) continue;
@@ -230,8 +240,10 @@ TEST(FreeFlux, LinksCutEveryBeamThatCrossesThem) {
 }
 
 // Links between returns of the scan, with the beams of their ends given (as the leader's
-// virtual links are): the run from one end's beam to the other's, the shorter way round, gives
-// bit for bit what the bearings give and what testing every beam gives. Neighbouring returns,
+// virtual links are): the run strictly between one end's beam and the other's, the shorter way
+// round, gives bit for bit what testing every other beam gives, and what the bearings give (and
+// testing every beam) to within round-off on the ends' own beams, where the link meets the beam at
+// its return: those beams keep their range, to 1e-12 m. Neighbouring returns,
 // returns across no-return beams, pairs more than half a turn apart in scan order (the shorter way
 // crosses the seam or, on a partial scan, the blind sector), full circles and partial scans, and
 // ends with no beam (-1) mixed in.
@@ -270,9 +282,11 @@ TEST(FreeFlux, LinksBetweenReturnsCutTheSameGivenTheirBeams) {
     cut_at_links(view, dirs, pose, from.data(), to.data(), from.size(), by_beam.data(), from_beam.data(),
                  to_beam.data());
     for (int k = 0; k < beams; ++k) {
+      const double others = cut_every_link(s, dirs, pose, from, to, k, &from_beam, &to_beam);
+      ASSERT_EQ(by_beam[std::size_t(k)], others) << "trial " << trial << " beam " << k;
       const double every = cut_every_link(s, dirs, pose, from, to, k);
-      ASSERT_EQ(by_beam[std::size_t(k)], every) << "trial " << trial << " beam " << k;
-      ASSERT_EQ(by_beam[std::size_t(k)], by_bearing[std::size_t(k)]) << "trial " << trial << " beam " << k;
+      ASSERT_EQ(every, by_bearing[std::size_t(k)]) << "trial " << trial << " beam " << k;
+      ASSERT_NEAR(by_beam[std::size_t(k)], every, 1e-12) << "trial " << trial << " beam " << k;
     }
   }
 }

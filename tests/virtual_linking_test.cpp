@@ -46,6 +46,41 @@ TEST(VirtualLinking, InterpolationIsEquation14AndDoesNotDuplicateEndpoints) {
   for (int k = 0; k < 6; ++k) EXPECT_NEAR(out[std::size_t(k)].x(), 0.1 * k, 1e-12);
 }
 
+// Eq. (14) point by point, bit for bit: two returns |d| apart give p_j, p_j + (m / N_step) d for
+// m = 1 .. N_step - 1 with N_step = ceil(|d| / delta_res), then p_{j+1}. 20000 seeded pairs of any
+// direction and spacing up to W_safe, a third of them within 1e-3 .. 1e-15 (relative) of a whole
+// number of delta_res, where N_step changes and rounding decides it.
+TEST(VirtualLinking, VirtualPointsAreEquation14BitForBitOverSeededSpacings) {
+  VirtualLinkingParams<double> p;
+  std::mt19937 rng(14);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  PointBuffer<double> out(1000);
+  for (int trial = 0; trial < 20000; ++trial) {
+    p.delta_res = 0.02 + 0.08 * u(rng);
+    double len = p.delta_res + (0.999 * p.w_safe - p.delta_res) * u(rng);
+    if (trial % 3 == 0) {  // near a multiple of delta_res
+      const double k = std::floor(1.0 + u(rng) * std::min(3.0, p.w_safe / p.delta_res - 1.0));
+      const double rel = std::pow(10.0, -3.0 - 12.0 * u(rng)) * (u(rng) < 0.5 ? -1.0 : 1.0);
+      len = std::min(k * p.delta_res * (1.0 + rel), 0.999 * p.w_safe);
+    }
+    const double phi = 2 * kPi * u(rng);
+    const V2 a(4 * u(rng) - 2, 4 * u(rng) - 2), d = len * V2(std::cos(phi), std::sin(phi));
+    auto b = buffer({a, V2(a + d)});
+    ASSERT_EQ(link_points(b, false, p, out), Status::ok);
+    const V2 dd = b[1] - b[0];
+    const double len2 = dd.squaredNorm();
+    const int n_step = len2 > p.delta_res * p.delta_res ? int(std::ceil(std::sqrt(len2) / p.delta_res)) : 1;
+    ASSERT_EQ(out.size(), std::size_t(n_step + 1))
+        << "trial " << trial << " |d| / delta_res " << len / p.delta_res;
+    EXPECT_EQ(out[0], b[0]);
+    for (int m = 1; m < n_step; ++m) {
+      const V2 want = b[0] + (double(m) / double(n_step)) * dd;
+      ASSERT_EQ(out[std::size_t(m)], want) << "trial " << trial << " point " << m;
+    }
+    EXPECT_EQ(out[std::size_t(n_step)], b[1]);
+  }
+}
+
 TEST(VirtualLinking, WrapsAroundAFullCircle) {
   VirtualLinkingParams<double> p;
   PointBuffer<double> out(1000);

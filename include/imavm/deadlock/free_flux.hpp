@@ -198,11 +198,13 @@ constexpr S kFastAtan2Error = S(2e-5);
 /// values.
 ///
 /// Each link tests only the beams between its ends' bearings. When `from_beam` and `to_beam` give
-/// the beams its ends were returned on (LinkScratch's, -1 for an end that is not a return), those
-/// beams and the ones between them are the run tested. Otherwise the bearings are measured: on a
-/// full circle the beams between them are one run of indices (modulo the count), found without
-/// the general window search. Testing more beams than needed cannot change the result (each beam
-/// keeps the nearest crossing), so the result is that of testing every beam.
+/// the beams its ends were returned on (LinkScratch's, -1 for an end that is not a return; an end
+/// given a beam is that beam's return, at its range), the beams strictly between those two are the
+/// run tested: an end's own beam meets the link at the end itself, at the range it already has.
+/// Otherwise the bearings are measured: on a full circle the beams between them are one run of
+/// indices (modulo the count), found without the general window search. Testing more beams than
+/// needed cannot change the result (each beam keeps the nearest crossing), so the result is that
+/// of testing every beam.
 template <typename S>
 void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const Pose2<S>& pose,
                   const Vec2<S>* from, const Vec2<S>* to, std::size_t n_links, S* out,
@@ -226,8 +228,10 @@ void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const 
       if (r >= S(0) && lambda >= S(0) && lambda <= S(1) && !(out[k] <= r)) out[k] = r;
       return true;
     };
-    // the ends lie on known beams: those and the ones between them, the shorter way round (a
-    // segment spans less than a half turn seen from a point off it)
+    // the ends are returns of known beams: the beams strictly between them, the shorter way round
+    // (a segment spans less than a half turn seen from a point off it). An end's own beam meets
+    // the link at that end, at the beam's range, so it is not cut; a link between neighbouring
+    // beams (most of those of Eq. (14)) cuts nothing.
     if (from_beam != nullptr && to_beam != nullptr) {
       long lo = std::min(from_beam[l], to_beam[l]), hi = std::max(from_beam[l], to_beam[l]);
       if (lo >= 0 && hi < N) {
@@ -237,7 +241,8 @@ void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const 
           d = N - d;
         }
         if (S(d) * inc < S(0.9) * pi<S>()) {
-          for (long t = 0, k = lo; t <= d; ++t) {
+          long k = lo + 1 == N ? 0 : lo + 1;
+          for (long t = 1; t < d; ++t) {
             cut(std::size_t(k));
             if (++k == N) k = 0;
           }

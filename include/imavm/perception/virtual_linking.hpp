@@ -115,6 +115,7 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   const int* const B = in.beams();
   typename PointBuffer<S>::Appender sink(out);
   const S dr = p.delta_res, dr2 = dr * dr;
+  const S lo2 = S(1.01) * dr2, hi2 = S(3.99) * dr2;  // |d| / delta_res in (1.005, 1.9975): N_step = 2
   // the virtual points from a = P[i] towards a + d (d = P[k] - P[i], |d|^2 = len2 > delta_res^2),
   // a and a + d excluded
   auto bridge = [&](long i, long k, const Vec2<S>& d, S len2) -> bool {
@@ -125,6 +126,9 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
       scratch.link_to_beam[scratch.links] = B[k];
       scratch.link_to[scratch.links++] = a + d;
     }
+    // N_step = ceil(|d| / delta_res); most links of a dense scan need one virtual point (N_step =
+    // 2), known without the square root where |d|^2 is clear of the rounding at either end
+    if (len2 > lo2 && len2 < hi2) return sink.push(a + S(0.5) * d);
     const int n_step = static_cast<int>(std::ceil(std::sqrt(len2) / dr));
     for (int m = 1; m < n_step; ++m)
       if (!sink.push(a + (S(m) / S(n_step)) * d)) return false;
