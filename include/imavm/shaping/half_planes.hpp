@@ -7,8 +7,9 @@
 /// min |v - v_des|^2 is solved exactly by enumeration: the optimum of a convex quadratic over a
 /// polygon is v_des itself, its projection onto one constraint line, the intersection of two
 /// lines or, for a finite r, where a line meets the circle |v| = r. Each candidate is checked
-/// against every constraint and the nearest feasible one is returned: O(m^3) for m constraints,
-/// which is what a handful of active ones costs. No allocation, no exception.
+/// against every constraint and the nearest feasible one is returned: O(m^3) for m constraints at
+/// worst, which is what a handful of active ones costs (a candidate no nearer than the best one
+/// found is not checked). No allocation, no exception.
 
 #include <cmath>
 #include <limits>
@@ -43,14 +44,16 @@ Vec2<S> closest_in_half_planes_and_disc(const Vec2<S>& v_des, const HalfPlane<S>
   constexpr S tol = S(1e-9);
   Vec2<S> best = Vec2<S>::Zero();
   S best_cost = std::numeric_limits<S>::infinity();
+  // a candidate no nearer than the best so far is passed over before its O(m) check, and the
+  // check stops at the first constraint it breaks: the candidate taken is the same
   auto consider = [&](const Vec2<S>& v_in) {
     const Vec2<S> v = saturate_norm(v_in, r);  // a candidate outside the disc: on its circle
-    if (half_plane_violation(v, c, m) > tol) return;
     const S cost = (v - v_des).squaredNorm();
-    if (cost < best_cost) {
-      best_cost = cost;
-      best = v;
-    }
+    if (!(cost < best_cost)) return;
+    for (int i = 0; i < m; ++i)
+      if (c[i].a.dot(v) - c[i].b > tol) return;
+    best_cost = cost;
+    best = v;
   };
   consider(v_des);
   if (best_cost == S(0)) {
