@@ -13,6 +13,8 @@ add_executable(imavm_core_tests
   half_planes_test.cpp
   safety_filter_test.cpp
   deadlock_test.cpp
+  progress_test.cpp
+  boundary_follow_test.cpp
   free_flux_test.cpp
   arbitration_test.cpp
   haptic_feedback_test.cpp

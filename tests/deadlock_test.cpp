@@ -81,27 +81,6 @@ TEST(Stagnation, StuckIsHighMovingIsLowIdleIsZero) {
 // place under a steady command moves at every step, so Eqs. (24)-(25) over 1 s see motion, but over 5 s it
 // got nowhere: lambda_progress -> 1. Moving as commanded gives 0, backing away from the command 1, and no
 // command 0.
-TEST(Progress, ChatteringInPlaceIsNoProgressWhereStagnationSeesMotion) {
-  DP p;
-  const double dt = 0.05;
-  ProgressMonitor<double> chatter(p, dt), moving(p, dt), back(p, dt), idle(p, dt);
-  StagnationMonitor<double> chatter_stag(p, dt);
-  const V2 cmd(0.5 * dt, 0.0);
-  for (int k = 0; k < 200; ++k) {
-    const V2 c(0.15 * std::sin(0.8 * k), 0.2 * std::sin(0.5 * k));  // a few cm per step, going nowhere
-    chatter.update(c, cmd);
-    chatter_stag.update(c, cmd.norm());
-    moving.update(V2(0.5 * dt * k, 0.02 * std::sin(0.3 * k)), cmd);
-    back.update(V2(-0.2 * dt * k, 0.0), cmd);
-    idle.update(V2::Zero(), V2::Zero());
-  }
-  EXPECT_GT(chatter.lambda(), 0.95);
-  EXPECT_LT(chatter_stag.lambda(), 0.5);  // what Eqs. (24)-(25) alone see
-  EXPECT_LT(moving.lambda(), 1e-3);
-  EXPECT_EQ(back.lambda(), 1.0);
-  EXPECT_EQ(idle.lambda(), 0.0);
-}
-
 TEST(EscapeSupervisor, FiresOnlyAfterTtrigContinuouslyAbove) {
   DP p;
   const double dt = 0.05;

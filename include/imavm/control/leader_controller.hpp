@@ -29,8 +29,10 @@
 #include "imavm/control/strategies/imavm.hpp"
 #include "imavm/control/strategy.hpp"
 #include "imavm/deadlock/arbitration.hpp"
+#include "imavm/deadlock/boundary_follow.hpp"
 #include "imavm/deadlock/deadlock.hpp"
 #include "imavm/deadlock/free_flux.hpp"
+#include "imavm/deadlock/progress.hpp"
 #include "imavm/formation/formation.hpp"
 #include "imavm/haptics/haptic_feedback.hpp"
 #include "imavm/perception/obstacle_tracker.hpp"
@@ -119,6 +121,7 @@ class LeaderController {
         stagnation_(p.deadlock, p.dt),
         progress_(p.deadlock, p.dt),
         supervisor_(p.deadlock),
+        follow_(p.escape, p.deadlock.min_intent, p.deadlock.exit_distance, p.dt),
         arbitrator_(p.arbitration),
         haptic_(p.haptic),
         scaler_(p.formation),
@@ -139,9 +142,7 @@ class LeaderController {
     arbitrator_.reset();
     haptic_.reset();
     scaler_.reset();
-    following_ = retreated_ = false;
-    side_ = 1;
-    t_follow_ = S(0);
+    follow_.reset();
   }
 
   /// One control step: the paper's leader pipeline, with the strategy's stages in brackets.
@@ -207,7 +208,7 @@ class LeaderController {
   const LeaderParams<S>& params() const { return p_; }
   int escape_activations() const { return supervisor_.activations(); }
   /// The side of the boundary-following escape: +1 left, -1 right, 0 not following.
-  int escape_side() const { return following_ ? side_ : 0; }
+  int escape_side() const { return follow_.side(); }
   /// The augmented point set of the last step (P_aug), for logging and plots.
   const PointBuffer<S>& augmented_points() const { return perception_.augmented(); }
   /// The virtual links of the last step (Eq. (14)): link_from[k] -> link_to[k], k < links (W).
@@ -327,66 +328,19 @@ class LeaderController {
                     : std::numeric_limits<S>::infinity();
   }
 
-  /// Boundary-following escape (docs/equations.md, “Leaving a trap instead of looping”). On entering ESCAPE
-  /// it picks a side: the one with clearly more free flux at +-90 degrees from the operator's direction, else
-  /// the side the operator's chirality already chose. It first retreats along the free-flux heading of Eqs.
-  /// (33)-(36) for exit_distance (the paper's escape); then, until the operator's direction is clear
-  /// (direction_clear), or t_follow_max, v_esc runs along the nearest boundary on that side, regulating D_min
-  /// to follow_distance; the side is handed to the chirality for side_hold after it, so ASSIST does not turn
-  /// back into the obstacle.
+  /// [boundary_follow] After the retreat of Eqs. (33)-(36), along the boundary until the operator's
+  /// way is clear (boundary_follow.hpp); the stage decides, the leader acts.
   void follow_escape(const LeaderInput<S>& in, const ScanView<S>& scan, LeaderOutput<S>& o) {
-    const EscapeParams<S>& e = p_.escape;
-    const Vec2<S>& x = in.pose.p_W;
-    const S yaw = in.pose.theta;
-    const Vec2<S> cmd_B = in.v_cmd_B;
-    const bool intent = cmd_B.norm() > p_.deadlock.min_intent;
-    const S cmd_heading_B = intent ? std::atan2(cmd_B.y(), cmd_B.x()) : S(0);
-    const Vec2<S> cmd_dir_W =
-        rotation(yaw) *
-        Vec2<S>(std::cos(cmd_heading_B), std::sin(cmd_heading_B));  // the operator's direction, world frame
-    if (o.escape_entered) {
-      following_ = true;
-      t_follow_ = S(0);
-      entry_ = x;
-      entry_dir_ = cmd_dir_W;
-      retreated_ = false;
-      const S left = flux_at(scan, cmd_heading_B + pi<S>() / S(2));
-      const S right = flux_at(scan, cmd_heading_B - pi<S>() / S(2));
-      side_ = left > S(1.3) * right ? 1 : right > S(1.3) * left ? -1 : -chirality_.k_chi();
-      chirality_.force(-side_, e.t_follow_max);
-    }
-    if (!following_) return;
-    t_follow_ += p_.dt;
-    // the retreat is done once it has covered exit_distance (latched: following the boundary may
-    // lead back past the entry point without restarting the retreat)
-    if ((x - entry_).norm() >= p_.deadlock.exit_distance) retreated_ = true;
-    const bool travelled = retreated_;
-    // past the obstacle: pass_distance beyond the entry point along the operator's direction at
-    // entry, or the nearest boundary is behind the robot (its normal within 60 degrees of the
-    // operator's direction: a post already gone round)
-    const bool behind = std::isfinite(o.field.D_min) && o.field.n_nearest_W.dot(cmd_dir_W) > S(0.5);
-    const bool passed = (x - entry_).dot(entry_dir_) >= e.pass_distance || behind;
-    const bool clear =
-        intent && passed && direction_clear(scan, cmd_heading_B, e.clear_window, e.clear_range);
-    if (!intent || (travelled && clear) || t_follow_ >= e.t_follow_max) {
-      following_ = false;
+    const BoundaryFollowStep<S> f = follow_.update(
+        o.escape_entered, in.pose, in.v_cmd_B, o.field, scan, [&](S a) { return flux_at(scan, a); },
+        chirality_.k_chi(), supervisor_.mode());
+    if (f.hold_side) chirality_.force(-f.side, f.hold);
+    if (f.end) {
       supervisor_.end_escape();
-      // past the obstacle: the lack of progress that led here is history, not a new deadlock
-      if (travelled && clear) progress_.reset();
-      chirality_.force(-side_, e.side_hold);
-      return;
+      if (f.passed) progress_.reset();
     }
-    if (supervisor_.mode() == Mode::assist) supervisor_.resume_escape();
-    if (!travelled) return;  // first the retreat of Eqs. (33)-(36) (v_esc as computed), as Fig. 6
-    // then along the boundary on the chosen side, pulled to follow_distance
-    const Vec2<S> n = o.field.n_nearest_W;
-    Vec2<S> d =
-        o.field.has_obstacle() || std::isfinite(o.field.D_min)
-            ? Vec2<S>(S(side_) * Vec2<S>(n.y(), -n.x()) - S(2) * (o.field.D_min - e.follow_distance) * n)
-            : cmd_dir_W;
-    if (!(o.field.D_min < e.r_view)) d = cmd_dir_W;
-    const S len = d.norm();
-    o.v_esc_W = len > S(1e-9) ? Vec2<S>(e.v_base * d / len) : Vec2<S>::Zero();
+    if (f.resume) supervisor_.resume_escape();
+    if (f.steer) o.v_esc_W = f.v_esc_W;
   }
 
   /// The footprint's circumradius: the disc ORCA takes the robot for.
@@ -401,12 +355,6 @@ class LeaderController {
     return flux_work_[std::size_t(k)];
   }
 
-  bool following_ = false;
-  bool retreated_ = false;
-  int side_ = 1;
-  S t_follow_ = S(0);
-  Vec2<S> entry_ = Vec2<S>::Zero(), entry_dir_ = Vec2<S>::UnitX();
-
   LeaderParams<S> p_;
   ObstaclePerception<S> perception_;
   TeamFilter<S> team_;
@@ -420,6 +368,7 @@ class LeaderController {
   StagnationMonitor<S> stagnation_;
   ProgressMonitor<S> progress_;
   EscapeSupervisor<S> supervisor_;
+  BoundaryFollower<S> follow_;  ///< [boundary_follow]
   Arbitrator<S> arbitrator_;
   HapticFeedback<S> haptic_;
   FormationScaler<S> scaler_;

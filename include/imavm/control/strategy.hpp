@@ -98,10 +98,10 @@ inline constexpr StageInfo kStages[] = {
      "pockets with a mouth narrower than linking.pocket_width closed like Eq. (14) gaps "
      "(virtual_linking.hpp)"},
     {Stage::progress, "progress", "leader",
-     "the net-progress index joins D_lock of Eq. (31), unless the way ahead is open (deadlock.hpp)"},
+     "the net-progress index joins D_lock of Eq. (31), unless the way ahead is open (progress.hpp)"},
     {Stage::boundary_follow, "boundary_follow", "leader",
      "after the retreat of Eqs. (33)-(36), the escape follows the boundary until the operator's way "
-     "is clear (leader_controller.hpp)"},
+     "is clear (boundary_follow.hpp)"},
     {Stage::early_intent, "early_intent", "leader, followers",
      "a lean given before the obstacle is in range (within modulation.intent_memory) picks the side "
      "Eq. (19) takes when it comes into range (modulation.hpp ChiralitySelector)"},
