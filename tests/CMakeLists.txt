@@ -21,6 +21,7 @@ add_executable(imavm_core_tests
   smith_predictor_test.cpp
   formation_test.cpp
   leader_trail_test.cpp
+  slew_limit_test.cpp
   obstacle_memory_test.cpp
   param_schema_test.cpp
   robot_station_test.cpp

@@ -18,6 +18,7 @@
 #include "imavm/error.hpp"
 #include "imavm/formation/formation.hpp"
 #include "imavm/formation/leader_trail.hpp"
+#include "imavm/formation/slew_limit.hpp"
 #include "imavm/formation/trail_steering.hpp"
 #include "imavm/haptics/damping_injection.hpp"
 #include "imavm/haptics/force_lead.hpp"

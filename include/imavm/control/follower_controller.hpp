@@ -12,6 +12,7 @@
 #include "imavm/control/strategies/imavm.hpp"
 #include "imavm/control/strategy.hpp"
 #include "imavm/formation/formation.hpp"
+#include "imavm/formation/slew_limit.hpp"
 #include "imavm/formation/trail_steering.hpp"
 #include "imavm/perception/obstacle_memory.hpp"
 #include "imavm/perception/obstacle_tracker.hpp"
@@ -128,10 +129,8 @@ class FollowerController {
     pull(in.pose.p_W, o);                                            // (51)-(52) [directional_gain]
     shape(in, o);                                                    // (19), (53) [leader_side]
     o.v_safe_W = saturate_norm(o.v_safe_W, p_.formation.max_speed);
-    if (p_.strategy.has(Stage::slew_limit)) {  // by at most accel_max dt from the last reference
-      const Vec2<S>& last = tracker_.reference();
-      o.v_safe_W = last + saturate_norm(Vec2<S>(o.v_safe_W - last), p_.formation.accel_max * p_.dt);
-    }
+    if (p_.strategy.has(Stage::slew_limit))  // [slew_limit] by at most accel_max dt from the last reference
+      o.v_safe_W = slew_limited(tracker_.reference(), o.v_safe_W, p_.formation.accel_max, p_.dt);
     if (p_.strategy.has(Stage::safety_filter)) {
       const auto& pts = visibility_.with_unknown(perception_.augmented());  // [unseen_space]
       // [moving_obstacles] the closing speeds in the barrier; and giving way (as the leader)
