@@ -216,6 +216,13 @@ void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const 
       scan.is_full_circle() && scan.angle_increment > S(1e-6) && std::abs(scan.angle_min) < S(1e3);
   const S inc = scan.angle_increment, inv_inc = S(1) / inc;
   for (std::size_t l = 0; l < n_links; ++l) {
+    if (from_beam != nullptr && to_beam != nullptr && from_beam[l] >= 0 && to_beam[l] >= 0 &&
+        from_beam[l] < N &&
+        to_beam[l] < N) {  // between neighbouring beams (or on one): no beam strictly between, nothing to cut
+      const long d = std::abs(long(from_beam[l]) - long(to_beam[l]));
+      const long shorter = circle ? std::min(d, N - d) : d;
+      if (shorter <= 1 && S(shorter) * inc < S(0.9) * pi<S>()) continue;
+    }
     const Vec2<S> a = Rt * Vec2<S>(from[l] - pose.p_W), b = Rt * Vec2<S>(to[l] - pose.p_W);  // body frame
     const Vec2<S> e = b - a;
     // the ray r u meets a + lambda e for lambda in [0, 1], r >= 0
