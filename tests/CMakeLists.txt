@@ -20,6 +20,7 @@ add_executable(imavm_core_tests
   haptic_feedback_test.cpp
   smith_predictor_test.cpp
   formation_test.cpp
+  directional_gain_test.cpp
   leader_trail_test.cpp
   slew_limit_test.cpp
   obstacle_memory_test.cpp

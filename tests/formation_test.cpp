@@ -35,28 +35,6 @@ TEST(Formation, CompliantGainEquation51) {
   EXPECT_DOUBLE_EQ(compliant_gain(p, V2(3, 4)), p.k_p / (1 + p.lambda_c * 5));
 }
 
-// Eq. (52) with directional compliance: the relaxed gain acts on the error except on its part
-// against the motion (ahead of the slot), which keeps k_p; at k = k_p it is Eq. (18).
-TEST(Formation, CompliantReferenceNeverRelaxesFallingBack) {
-  FP p;
-  const V2 v_ff(0.5, 0.0);
-  const double k = 0.25 * p.k_p;
-  // ahead of the slot and off to the side: the backward part gets k_p, the lateral part k
-  const V2 ahead(-0.3, 0.2);
-  const V2 v = compliant_reference(p, v_ff, ahead, k);
-  EXPECT_NEAR(v.x(), 0.5 - p.k_p * 0.3, 1e-12);
-  EXPECT_NEAR(v.y(), k * 0.2, 1e-12);
-  // behind the slot: all of it relaxed
-  const V2 behind(0.3, 0.2);
-  EXPECT_NEAR((compliant_reference(p, v_ff, behind, k) - (v_ff + k * behind)).norm(), 0.0, 1e-12);
-  // full gain: Eq. (18) exactly, also at rest
-  EXPECT_NEAR((compliant_reference(p, v_ff, ahead, p.k_p) - (v_ff + p.k_p * ahead)).norm(), 0.0, 1e-12);
-  EXPECT_NEAR((compliant_reference(p, V2::Zero(), ahead, k) - k * ahead).norm(), 0.0, 1e-12);
-  // saturated once, keeping the direction
-  const V2 fast = compliant_reference(p, V2(10.0, 0.0), V2(0.0, 1.0), k);
-  EXPECT_NEAR(fast.norm(), p.max_speed, 1e-12);
-}
-
 TEST(Formation, PassageWidthAndSigmaInACorridor) {
   FP p;
   World corridor;

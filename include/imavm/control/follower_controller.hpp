@@ -11,6 +11,7 @@
 #include "imavm/control/shared_control_params.hpp"
 #include "imavm/control/strategies/imavm.hpp"
 #include "imavm/control/strategy.hpp"
+#include "imavm/formation/directional_gain.hpp"
 #include "imavm/formation/formation.hpp"
 #include "imavm/formation/slew_limit.hpp"
 #include "imavm/formation/trail_steering.hpp"
@@ -216,11 +217,13 @@ class FollowerController {
       o.v_raw_W = raw_reference(f, o.v_ff_W, o.p_d_W, p_i, o.k_p_star);
       return;
     }
-    const bool directional = p_.strategy.has(Stage::directional_gain);
-    const bool away = directional && o.e_p_W.dot(o.field.n_W) >= S(0) && o.field.has_obstacle();
-    o.k_p_star = o.on_trail || away ? f.k_p : compliant_gain(f, o.field.F_env_W);
-    o.v_raw_W = directional ? compliant_reference(f, o.v_ff_W, o.e_p_W, o.k_p_star)
-                            : saturate_norm(Vec2<S>(o.v_ff_W + o.k_p_star * o.e_p_W), f.max_speed);
+    if (p_.strategy.has(Stage::directional_gain)) {  // [directional_gain]
+      o.k_p_star = directional_gain(f, o.e_p_W, o.field, o.on_trail);
+      o.v_raw_W = compliant_reference(f, o.v_ff_W, o.e_p_W, o.k_p_star);
+      return;
+    }
+    o.k_p_star = o.on_trail ? f.k_p : compliant_gain(f, o.field.F_env_W);
+    o.v_raw_W = saturate_norm(Vec2<S>(o.v_ff_W + o.k_p_star * o.e_p_W), f.max_speed);
   }
 
   /// Eq. (53): v_safe = M v_raw, M on the follower's own chirality (19) or, with the leader_side

@@ -119,7 +119,7 @@ inline constexpr StageInfo kStages[] = {
      "a follower on the trail in the way of the leader's nominal motion moves on ahead of it"},
     {Stage::directional_gain, "directional_gain", "followers",
      "Eq. (51)'s compliance relaxes only the pull into the obstacle: a correction away from it, and "
-     "the braking of a follower ahead of its slot, keep k_p (formation.hpp compliant_reference)"},
+     "the braking of a follower ahead of its slot, keep k_p (directional_gain.hpp)"},
     {Stage::slew_limit, "slew_limit", "followers",
      "the follower's reference changes by at most formation.accel_max per second"},
     {Stage::bounded_integral, "bounded_integral", "torque loops",

@@ -165,24 +165,6 @@ Vec2<S> raw_reference(const FormationParams<S>& p, const Vec2<S>& v_ff, const Ve
   return saturate_norm(Vec2<S>(v_ff + k * (p_id - p_i)), p.max_speed);
 }
 
-/// Eq. (52) with the directional compliance of docs/equations.md 26c: the relaxed gain k (k_p* of
-/// Eq. (51), or k_p) acts on the formation error e_p = p_id - p_i, except on its part against the
-/// formation's motion u = v_ff / |v_ff| (the follower is ahead of its slot), which keeps k_p:
-///   v_raw = v_ff + k e_p + (k_p - k) min(e_p . u, 0) u,   saturated at max_speed keeping the direction.
-/// Slowing down cannot drive a follower into an obstacle; with k on that part, lambda_t > 1 along a
-/// wall would carry it ahead of its slot.
-template <typename S>
-Vec2<S> compliant_reference(const FormationParams<S>& p, const nd<Vec2<S>>& v_ff, const nd<Vec2<S>>& e_p,
-                            nd<S> k) {
-  Vec2<S> v = v_ff + k * e_p;
-  const S speed = v_ff.norm();
-  if (speed > S(1e-6) && k < p.k_p) {
-    const Vec2<S> u = v_ff / speed;
-    v += (p.k_p - k) * std::min(e_p.dot(u), S(0)) * u;
-  }
-  return saturate_norm(v, p.max_speed);
-}
-
 /// Eq. (48): w_obs = min(R_left) + min(R_right) over the lateral sectors (beams within
 /// sector_half_width of +-sector_center, the angle taken round the circle). A sector with no beam
 /// counts as range_max.
