@@ -12,13 +12,10 @@ namespace {
 using BF = BoundaryFollower<double>;
 constexpr double kDt = 0.05;
 
-// A scan with every beam at `range` (infinity: no return).
-Scan uniform_scan(double range, int beams = 360) {
-  Scan s;
-  s.angle_increment = 2 * kPi / beams;
-  s.ranges.assign(std::size_t(beams), range);
-  return s;
-}
+// Scans from the centre of a ring of radius 0.5 m (every beam returns well short of clear_range)
+// and of an empty world (no return).
+Scan blocked_scan() { return make_scan(World::ring(V2::Zero(), 0.5), pose(0, 0)); }
+Scan open_scan() { return make_scan(World{}, pose(0, 0)); }
 
 FieldSample<double> field_with(double D_min, const V2& n) {
   FieldSample<double> f;
@@ -35,7 +32,7 @@ TEST(BoundaryFollow, OnEntryTakesTheSideWithClearlyMoreFreeFlux) {
   std::mt19937 rng(41);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const EscapeParams<double> e;
-  const Scan blocked = uniform_scan(0.5);
+  const Scan blocked = blocked_scan();
   for (int trial = 0; trial < 5000; ++trial) {
     BF f(e, 0.05, 0.6, kDt);
     const double left = 3 * u(rng), right = trial % 4 == 0 ? left * (0.8 + 0.4 * u(rng)) : 3 * u(rng);
@@ -80,7 +77,7 @@ TEST(BoundaryFollow, AfterTheRetreatFollowsTheBoundaryAtFollowDistance) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   EscapeParams<double> e;
   const double exit_distance = 0.6;
-  const Scan blocked = uniform_scan(0.5);  // the way is never clear: the escape goes on
+  const Scan blocked = blocked_scan();  // the way is never clear: the escape goes on
   for (int trial = 0; trial < 5000; ++trial) {
     BF f(e, 0.05, exit_distance, kDt);
     const double left = u(rng) < 0.5 ? 3.0 : 1.0;
@@ -127,7 +124,7 @@ TEST(BoundaryFollow, HandsBackWhenTheWayIsClearAtTheTimeLimitOrWithoutIntent) {
   EscapeParams<double> e;
   e.t_follow_max = 2.0;
   const double exit_distance = 0.6;
-  const Scan clear = uniform_scan(std::numeric_limits<double>::infinity()), blocked = uniform_scan(0.5);
+  const Scan clear = open_scan(), blocked = blocked_scan();
   const V2 cmd(0.5, 0.0), n(-1, 0);
   auto flux = [](double) { return 1.0; };
   const Pose2<double> start{V2(0, 0), 0.0};

@@ -107,6 +107,16 @@ S entrapment_index(const ScanView<S>& scan, const DeadlockParams<S>& p, S headin
   return n > 0 ? sum / S(n) : S(0);
 }
 
+/// Eqs. (28)-(30) of the share x of the command achieved: x_in = clamp(x, 0, 1), gamma = 1 +
+/// sin(pi/2 x_in), lambda = (1 + cos(pi x_in^gamma)) / 2; 1 at x <= 0, 0 at x >= 1, monotone in
+/// between. conflict_index() and the net-progress index (progress.hpp) both map through it.
+template <typename S>
+S conflict_of_share(S x) {
+  const S x_in = clamp(x, S(0), S(1));
+  const S gamma = S(1) + std::sin(pi<S>() / S(2) * x_in);
+  return (S(1) + std::cos(pi<S>() * std::pow(x_in, gamma))) / S(2);
+}
+
 /// Eqs. (27)-(30): lambda_conflict from the commanded and the actual velocity (same frame).
 /// x = v_cmd . v_out / |v_cmd|^2, x_in = clamp(x, 0, 1), gamma = 1 + sin(pi/2 x_in),
 /// lambda = (1 + cos(pi x_in^gamma)) / 2: 1 when stuck (x_in = 0), 0 when compliant (x_in = 1),
@@ -116,9 +126,7 @@ S conflict_index(const Vec2<S>& v_cmd, const Vec2<S>& v_out, S min_intent) {
   if (!v_cmd.allFinite() || !v_out.allFinite()) return S(0);  // unusable: no conflict claimed
   const S c2 = v_cmd.squaredNorm();
   if (!(c2 > min_intent * min_intent)) return S(0);
-  const S x_in = clamp(v_cmd.dot(v_out) / c2, S(0), S(1));
-  const S gamma = S(1) + std::sin(pi<S>() / S(2) * x_in);
-  return (S(1) + std::cos(pi<S>() * std::pow(x_in, gamma))) / S(2);
+  return conflict_of_share(v_cmd.dot(v_out) / c2);
 }
 
 /// Eq. (31).

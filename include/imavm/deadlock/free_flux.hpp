@@ -216,12 +216,26 @@ void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const 
       scan.is_full_circle() && scan.angle_increment > S(1e-6) && std::abs(scan.angle_min) < S(1e3);
   const S inc = scan.angle_increment, inv_inc = S(1) / inc;
   for (std::size_t l = 0; l < n_links; ++l) {
-    if (from_beam != nullptr && to_beam != nullptr && from_beam[l] >= 0 && to_beam[l] >= 0 &&
-        from_beam[l] < N &&
-        to_beam[l] < N) {  // between neighbouring beams (or on one): no beam strictly between, nothing to cut
-      const long d = std::abs(long(from_beam[l]) - long(to_beam[l]));
-      const long shorter = circle ? std::min(d, N - d) : d;
-      if (shorter <= 1 && S(shorter) * inc < S(0.9) * pi<S>()) continue;
+    // the ends are returns of known beams: the beams strictly between them, the shorter way round
+    // (a segment spans less than a half turn seen from a point off it), are the run tested. An
+    // end's own beam meets the link at that end, at the beam's range, so it is not cut; a link
+    // between neighbouring beams (most of those of Eq. (14)) cuts nothing and is passed over
+    // before its ends are transformed.
+    long first = -1, run = 0;  // beams first + 1 .. first + run - 1 (mod N); first < 0: by the bearings
+    if (from_beam != nullptr && to_beam != nullptr) {
+      long lo = std::min(from_beam[l], to_beam[l]), hi = std::max(from_beam[l], to_beam[l]);
+      if (lo >= 0 && hi < N) {
+        long d = hi - lo;
+        if (circle && d > N - d) {  // the shorter way crosses the seam: from hi on to lo
+          std::swap(lo, hi);
+          d = N - d;
+        }
+        if (S(d) * inc < S(0.9) * pi<S>()) {
+          if (d <= 1) continue;
+          first = lo;
+          run = d;
+        }
+      }
     }
     const Vec2<S> a = Rt * Vec2<S>(from[l] - pose.p_W), b = Rt * Vec2<S>(to[l] - pose.p_W);  // body frame
     const Vec2<S> e = b - a;
@@ -235,27 +249,13 @@ void cut_at_links(const ScanView<S>& scan, const BeamDirections<S>& dirs, const 
       if (r >= S(0) && lambda >= S(0) && lambda <= S(1) && !(out[k] <= r)) out[k] = r;
       return true;
     };
-    // the ends are returns of known beams: the beams strictly between them, the shorter way round
-    // (a segment spans less than a half turn seen from a point off it). An end's own beam meets
-    // the link at that end, at the beam's range, so it is not cut; a link between neighbouring
-    // beams (most of those of Eq. (14)) cuts nothing.
-    if (from_beam != nullptr && to_beam != nullptr) {
-      long lo = std::min(from_beam[l], to_beam[l]), hi = std::max(from_beam[l], to_beam[l]);
-      if (lo >= 0 && hi < N) {
-        long d = hi - lo;
-        if (circle && d > N - d) {  // the shorter way crosses the seam: from hi on to lo
-          std::swap(lo, hi);
-          d = N - d;
-        }
-        if (S(d) * inc < S(0.9) * pi<S>()) {
-          long k = lo + 1 == N ? 0 : lo + 1;
-          for (long t = 1; t < d; ++t) {
-            cut(std::size_t(k));
-            if (++k == N) k = 0;
-          }
-          continue;
-        }
+    if (first >= 0) {
+      long k = first + 1 == N ? 0 : first + 1;
+      for (long t = 1; t < run; ++t) {
+        cut(std::size_t(k));
+        if (++k == N) k = 0;
       }
+      continue;
     }
     // the beams between the ends' bearings (the shorter way round): the exact test above decides
     const S ta = detail::fast_atan2(a.y(), a.x());

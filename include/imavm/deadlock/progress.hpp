@@ -7,7 +7,6 @@
 /// docs/stages.md (without it the standard campaign loses about a fifth of its goals).
 /// Its parameters are DeadlockParams' t_progress and min_progress_path (`deadlock.*`).
 
-#include <cmath>
 #include <cstddef>
 #include <vector>
 
@@ -18,8 +17,8 @@ namespace imavm {
 /// Net-progress index (an addition to Eqs. (24)-(30), see docs/equations.md, “Deadlocks the one-second
 /// indices miss”): over a window of t_progress, the share of the commanded motion the leader achieved on net,
 ///   x = (P(t) - P(t - T_p)) . c / |c|^2,  c = sum of v_cmd dt over the window,
-/// mapped through the conflict function of Eqs. (28)-(30): lambda_progress = 1 when no net progress
-/// was made along the mean commanded direction (x <= 0), 0 when all of it was (x >= 1). Below
+/// mapped through the conflict function of Eqs. (28)-(30) (conflict_of_share): lambda_progress = 1 when no
+/// net progress was made along the mean commanded direction (x <= 0), 0 when all of it was (x >= 1). Below
 /// min_progress_path of commanded path it is 0 (nobody asked for much). Eqs. (24)-(30) see one
 /// second; a leader that chatters against a wall moves on each step, so they spike and fall, while
 /// its net progress over seconds stays near zero.
@@ -57,10 +56,7 @@ class ProgressMonitor {
       lambda_ = S(0);
       return lambda_;
     }
-    const S x = (pos_[newest] - pos_[oldest]).dot(c) / c.squaredNorm();
-    const S x_in = clamp(x, S(0), S(1));
-    const S gamma = S(1) + std::sin(pi<S>() / S(2) * x_in);
-    lambda_ = (S(1) + std::cos(pi<S>() * std::pow(x_in, gamma))) / S(2);
+    lambda_ = conflict_of_share((pos_[newest] - pos_[oldest]).dot(c) / c.squaredNorm());
     return lambda_;
   }
   S lambda() const { return lambda_; }
