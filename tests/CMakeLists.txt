@@ -10,6 +10,7 @@ add_executable(imavm_core_tests
   anisotropic_field_test.cpp
   virtual_linking_test.cpp
   modulation_test.cpp
+  early_intent_test.cpp
   half_planes_test.cpp
   safety_filter_test.cpp
   deadlock_test.cpp
@@ -19,9 +20,14 @@ add_executable(imavm_core_tests
   arbitration_test.cpp
   haptic_feedback_test.cpp
   smith_predictor_test.cpp
+  energy_tank_test.cpp
+  force_scaled_damping_test.cpp
   formation_test.cpp
+  leader_side_test.cpp
   directional_gain_test.cpp
   leader_trail_test.cpp
+  trail_sight_test.cpp
+  give_way_test.cpp
   slew_limit_test.cpp
   obstacle_memory_test.cpp
   param_schema_test.cpp
@@ -33,6 +39,7 @@ add_executable(imavm_core_tests
   velocity_obstacles_test.cpp
   tracking_differentiator_test.cpp
   anftsmc_test.cpp
+  bounded_integral_test.cpp
   controllers_test.cpp
   strategy_test.cpp
   robustness_test.cpp

@@ -149,63 +149,6 @@ TEST(Anftsmc, IntegralResetEquation37) {
   EXPECT_EQ(c.integral(), V3::Zero());
 }
 
-// “The ANFTSMC's integral is bounded”, anti-windup: a robot held at rest (by a teammate it touches, by an
-// obstacle) for 1-6 s while its reference asks for 0.1-0.6 m/s, then released as the reference drops to zero,
-// over 60 seeded holds, directions and disturbances. The integral of (56) stays within +-integral_max in
-// every component, and after the release the robot never runs faster than its (zero) reference by
-// more than |s| just after the release plus sqrt(2) integral_max: with the bound dV/dt <= s^T
-// (tau_rob - tau_d), so |s| does not grow while delta^ + eta exceeds the disturbance, and e = s -
-// integral. Without the bound the integral winds up to c1 |v_ref| T and the robot pays it back at
-// several times that speed.
-TEST(Anftsmc, AHeldBackRobotDoesNotPayBackItsLagOnRelease) {
-  MecanumParams<double> rp;
-  MecanumDynamics<double> dyn(rp);
-  const double dt = 1e-3;
-  struct Hold {
-    double worst_overshoot = 0, bound = 0, max_integral = 0;
-  };
-  auto run_hold = [&](const AnftsmcParams<double>& p, std::mt19937_64& rng) {
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    Anftsmc<double> c(p, dyn);
-    const double speed = 0.1 + 0.5 * u(rng), dir = 6.283 * u(rng), hold = 1.0 + 5.0 * u(rng);
-    const double d_max = 0.4 * u(rng), phase = 6.283 * u(rng);
-    const V3 v_ref(speed * std::cos(dir), speed * std::sin(dir), 0.0);
-    V3 q = V3::Zero(), qd = V3::Zero();
-    Hold h;
-    for (int k = 0; k < int(hold / dt); ++k) {  // held at rest: the plant does not move
-      c.step(q, qd, v_ref, V3::Zero(), dt);
-      h.max_integral = std::max(h.max_integral, c.integral().cwiseAbs().maxCoeff());
-    }
-    for (int k = 0; k < 4000; ++k) {  // released, the reference now zero
-      const double t = k * dt;
-      const V3 tau = c.step(q, qd, V3::Zero(), V3::Zero(), dt);
-      if (k == 0) h.bound = c.s().norm() + std::sqrt(2.0) * p.integral_max;
-      h.max_integral = std::max(h.max_integral, c.integral().cwiseAbs().maxCoeff());
-      const V3 tau_d = d_max * V3(std::cos(0.7 * t + phase), std::sin(0.7 * t + phase), 0.0);
-      qd += dt * dyn.acceleration(q, qd, tau, tau_d);
-      q += dt * qd;
-      h.worst_overshoot = std::max(h.worst_overshoot, qd.head<2>().norm());
-    }
-    return h;
-  };
-  const AnftsmcParams<double> p;
-  AnftsmcParams<double> unbounded = p;
-  unbounded.integral_max = 1e9;
-  std::mt19937_64 rng(11), rng_unbounded(11);
-  double worst = 0, worst_unbounded = 0;
-  for (int trial = 0; trial < 60; ++trial) {
-    const Hold h = run_hold(p, rng);
-    ASSERT_LE(h.max_integral, p.integral_max + 1e-12) << trial;
-    ASSERT_LE(h.worst_overshoot, h.bound + 1e-3) << trial;  // 1 mm/s: the Euler steps' slack
-    ASSERT_LE(h.bound, (std::sqrt(3.0) + std::sqrt(2.0)) * p.integral_max + 1e-9) << trial;  // s = integral
-    worst = std::max(worst, h.worst_overshoot);
-    worst_unbounded = std::max(worst_unbounded, run_hold(unbounded, rng_unbounded).worst_overshoot);
-  }
-  EXPECT_GT(worst_unbounded, 5 * worst);  // the windup the bound removes
-  RecordProperty("worst_overshoot_mps", std::to_string(worst));
-  RecordProperty("worst_overshoot_unbounded_mps", std::to_string(worst_unbounded));
-}
-
 TEST(VelocityTracker, TracksAStepReferenceOnTheDynamicModel) {
   VelocityTrackerParams<double> tp;
   MecanumParams<double> rp;

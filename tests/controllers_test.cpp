@@ -5,6 +5,7 @@
 #include "imavm/control/leader_controller.hpp"
 #include "imavm/control/strategy_registry.hpp"
 
+#include "follower_fixture.hpp"
 #include "test_util.hpp"
 
 namespace imavm::test {
@@ -393,25 +394,10 @@ TEST(FollowerController, ConvergesToItsSlotOnTheDynamicModel) {
   EXPECT_NEAR(q(2), 0.0, 0.02);
 }
 
-/// One formation step of a default follower at the origin with the scan of `w` from there, the
-/// leader at `leader` moving at `v_L` (with side `k_chi`, 0: none).
+/// One formation step of a follower on Eq. (16)'s slot (follower_fixture.hpp).
 FollowerOutput<double> follower_step_near(const World& w, const Pose2<double>& leader, const V2& v_L,
                                           int k_chi = 0) {
-  // the slot of Eq. (16) as printed, no trail in sight (“Following the trail out of sight”): these tests are
-  // of Eqs. (51)-(53) and “A follower takes the leader's side” on it
-  FollowerParams<double> fp;
-  fp.strategy.stages = fp.strategy.stages.without(Stage::trail).without(Stage::trail_sight);
-  FollowerController<double> f(fp);
-  const Pose2<double> me = pose(0.0, 0.0);
-  f.reset(me);
-  const Scan sc = make_scan(w, me);
-  FollowerInput<double> in;
-  in.scan = sc.view();
-  in.pose = me;
-  in.leader.pose = leader;
-  in.leader.v_W = v_L;
-  in.leader.k_chi = k_chi;
-  return f.step_formation(in);
+  return imavm::test::follower_step_near(slot_follower(), w, leader, v_L, k_chi);
 }
 
 TEST(FollowerController, ModulatesTheFormationCommandNearAnObstacle) {

@@ -421,38 +421,5 @@ TEST(Chirality, NeverFlipsUnderNoiseBelowThreshold) {
   }
 }
 
-// The early_intent stage: a lean given before the obstacle is in range chooses the side of the
-// next obstacle (the same k_chi a lean in range would give), mirrored leans give mirrored sides,
-// the return from a lean is not a lean the other way, and an old lean is forgotten. Without the
-// stage (Eq. (19) as printed) no lean out of range chooses anything.
-TEST(Chirality, ALeanBeforeTheObstacleChoosesItsSide) {
-  MP p;
-  const double dt = 0.05;
-  const V2 n_ahead(-1, 0);  // the obstacle's normal once it is in range, straight ahead
-  auto run = [&](double lat, int wait_steps, bool early = true) {
-    ChiralitySelector<double> c(p, dt, early);
-    for (int i = 0; i < 40; ++i) c.update(n_ahead, V2(0.5, 0.0), false);  // cruising
-    for (int i = 0; i < 10; ++i) c.update(n_ahead, V2(0.5, lat), false);  // a 0.5 s lean
-    for (int i = 0; i < wait_steps; ++i) c.update(n_ahead, V2(0.5, 0.0), false);
-    return c.update(n_ahead, V2(0.5, 0.0), true);  // engages, command straight
-  };
-  // what Eq. (19) gives for the same lean in range
-  auto in_range = [&](double lat) {
-    ChiralitySelector<double> c(p, dt);
-    c.update(n_ahead, V2(0.5, 0.0), true);
-    return c.update(n_ahead, V2(0.5, lat), true);
-  };
-  for (double lat : {0.25, -0.25, 0.4, -0.4}) {
-    EXPECT_EQ(run(lat, 20), in_range(lat)) << lat;           // 1 s later
-    EXPECT_EQ(run(lat, 80), in_range(lat)) << lat;           // 4 s later: still within intent_memory
-    EXPECT_EQ(run(lat, 20), -run(-lat, 20)) << lat;          // mirror symmetry
-    EXPECT_EQ(run(lat, 200), p.initial_k_chi) << lat;        // 10 s later: forgotten
-    EXPECT_EQ(run(lat, 20, false), p.initial_k_chi) << lat;  // without the stage: Eq. (19) alone
-  }
-  // a lean below delta_hyst is not a lean
-  EXPECT_EQ(run(-0.05, 20), p.initial_k_chi);
-  EXPECT_EQ(run(0.05, 20), p.initial_k_chi);
-}
-
 }  // namespace
 }  // namespace imavm::test

@@ -36,31 +36,6 @@ TEST(DampingInjection, BinjIsMonotoneInRtt) {
   EXPECT_DOUBLE_EQ(injected_damping(p, 0.2), p.b_base * (1 + p.gamma_T * 0.2));
 }
 
-// “The delay term of Eq. (47) in proportion to the force”: with force_scale F_s the delay term of (47) is in
-// proportion to |F*|: b_base alone in free space at any round trip, Eq. (47) as printed from |F*| = F_s on,
-// monotone in between, and F_s = 0 is Eq. (47) at any force.
-TEST(DampingInjection, ForceScaledDelayTermIsBbaseInFreeSpaceAndEquation47UnderForce) {
-  DampingInjectionParams<double> p = paper_damping();
-  p.force_scale = 0.2;
-  DampingInjectionParams<double> printed = paper_damping();
-  for (int i = 0; i <= 20; ++i) {
-    const double rtt = 0.05 * i;
-    EXPECT_DOUBLE_EQ(injected_damping(p, rtt, 0.0), p.b_base) << rtt;
-    EXPECT_DOUBLE_EQ(injected_damping(p, rtt, 0.2), injected_damping(printed, rtt)) << rtt;
-    EXPECT_DOUBLE_EQ(injected_damping(p, rtt, 1.7), injected_damping(printed, rtt)) << rtt;
-    EXPECT_DOUBLE_EQ(injected_damping(printed, rtt, 0.0), injected_damping(printed, rtt)) << rtt;
-    double prev = 0;
-    for (int k = 0; k <= 10; ++k) {
-      const double b = injected_damping(p, rtt, 0.03 * k);
-      EXPECT_GE(b, prev);
-      prev = b;
-    }
-  }
-  EXPECT_DOUBLE_EQ(injected_damping(p, 0.4, std::nan("")), injected_damping(printed, 0.4));
-  p.force_scale = -0.1;
-  EXPECT_THROW(p.validate(), Error);
-}
-
 TEST(SmithPredictor, ModelHasTheDcGainAndPoleOfEquation45) {
   SmithPredictorParams<double> sp = paper_smith();
   MasterDeviceParams<double> m;
@@ -274,50 +249,6 @@ TEST(Passivity, ObserverDetectsTheViolationWithoutDampingInjection) {
   // stiff wall returns energy to the hand
   const auto r = run_master_loop(0.7, none, paper_smith());
   EXPECT_LT(r.min_margin, -1e-2);
-}
-
-// The energy tank changes the rendering of (46)-(47) exactly when that rendering would empty a
-// tank, and then minimally: the raised damping leaves the tank at zero, and the force is scaled
-// only at b_max. Checked per axis over 2 x 10^4 random steps of a device driven by random hand and
-// environment forces, round trips and tank states (the tank's level is whatever the past left).
-TEST(DampingInjection, TankActsExactlyWhenNeededAndMinimally) {
-  std::mt19937_64 rng(20261215);
-  std::uniform_real_distribution<double> u(-1.0, 1.0), rtt_d(0.0, 1.0);
-  const double dt = 1e-3;
-  const MasterDeviceParams<double> mp;
-  for (int seq = 0; seq < 20; ++seq) {
-    DampingInjectionParams<double> dp = paper_damping();
-    dp.b_base = seq % 2 ? 1.0 : 0.0;  // with and without Eq. (47)
-    DampingInjection<double> inj(dp, mp);
-    MasterDevice<double> dev(mp);
-    int changed = 0, kept = 0;
-    for (int k = 0; k < 1000; ++k) {
-      const V2 F_star(3 * u(rng), 3 * u(rng)), f_h(5 * u(rng), 5 * u(rng));
-      const double rtt = rtt_d(rng);
-      const V2 E0 = inj.tank(), v = dev.xdot();
-      const double b_inj = std::min(injected_damping(dp, rtt), dp.b_max);
-      const auto c = inj.step(F_star, v, f_h, rtt, dt);
-      for (int i = 0; i < 2; ++i) {
-        // the tank after the unchanged step, from the device's own one-step model
-        const V2 v_nom = dev.next_velocity(v, f_h + F_star, V2::Constant(b_inj), dt);
-        const double E_nom = E0(i) + dt * (b_inj * v_nom(i) * v_nom(i) - F_star(i) * v_nom(i));
-        const bool did_change = c.b(i) > b_inj + 1e-12 || std::abs(c.F(i) - F_star(i)) > 1e-12;
-        EXPECT_EQ(did_change, E_nom < 0) << "seq " << seq << " step " << k << " axis " << i;
-        EXPECT_GE(inj.tank()(i), -1e-12);
-        if (did_change && c.b(i) < dp.b_max - 1e-9) {
-          EXPECT_NEAR(inj.tank()(i), 0.0, 1e-9);  // the smallest b that keeps E >= 0
-          EXPECT_NEAR(c.F(i), F_star(i), 1e-12);  // and the force untouched
-        }
-        if (std::abs(c.F(i)) < std::abs(F_star(i)) - 1e-12) {
-          EXPECT_NEAR(c.b(i), dp.b_max, 1e-9);  // the force is scaled only beyond b_max
-        }
-        (did_change ? changed : kept)++;
-      }
-      dev.step(f_h, c.F, c.b, dt);
-    }
-    EXPECT_GT(changed, 0);  // the sweep reaches both branches
-    EXPECT_GT(kept, 0);
-  }
 }
 
 // Ryu & Hannaford's observer/controller: while the controller is not limited, the observed energy

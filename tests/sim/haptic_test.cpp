@@ -78,7 +78,7 @@ TEST(Haptic, DefaultMasterChainIsPassiveOverASeededSweep) {
   EXPECT_GT(not_passive_without_layer, int(specs.size()) / 5);
   // the layer changes what (46)-(47) render in fewer ticks than the published TDPA changes its
   // own on the same runs (the tank acts only when the port would otherwise turn active:
-  // DampingInjection.TankActsExactlyWhenNeededAndMinimally)
+  // EnergyTank.ActsExactlyWhenNeededAndMinimally)
   EXPECT_LT(changed, changed_tdpa);
   RecordProperty("mean_changed_fraction", std::to_string(changed / double(specs.size())));
   RecordProperty("mean_changed_fraction_tdpa", std::to_string(changed_tdpa / double(specs.size())));

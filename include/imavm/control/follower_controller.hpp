@@ -13,6 +13,7 @@
 #include "imavm/control/strategy.hpp"
 #include "imavm/formation/directional_gain.hpp"
 #include "imavm/formation/formation.hpp"
+#include "imavm/formation/leader_side.hpp"
 #include "imavm/formation/slew_limit.hpp"
 #include "imavm/formation/trail_steering.hpp"
 #include "imavm/perception/obstacle_memory.hpp"
@@ -238,7 +239,8 @@ class FollowerController {
         const bool chiral = p_.strategy.shaping == Shaping::chiral_modulation;
         if (chiral) {
           o.k_chi = chirality_.update(o.field.n_W, o.v_raw_W, o.field.has_obstacle());
-          if (p_.strategy.has(Stage::leader_side) && (L.k_chi == 1 || L.k_chi == -1)) o.k_chi = L.k_chi;
+          if (p_.strategy.has(Stage::leader_side))
+            o.k_chi = follower_chirality(o.k_chi, L.k_chi);  // [leader_side]
         }
         const ModulationVariant variant = !chiral      ? ModulationVariant::symmetric
                                           : o.on_trail ? ModulationVariant::straight

@@ -104,36 +104,39 @@ inline constexpr StageInfo kStages[] = {
      "is clear (boundary_follow.hpp)"},
     {Stage::early_intent, "early_intent", "leader, followers",
      "a lean given before the obstacle is in range (within modulation.intent_memory) picks the side "
-     "Eq. (19) takes when it comes into range (modulation.hpp ChiralitySelector)"},
+     "Eq. (19) takes when it comes into range (early_intent.hpp)"},
     {Stage::leader_side, "leader_side", "followers",
-     "the followers turn to the side the leader took (its k_chi) instead of their own Eq. (19)"},
+     "the followers turn to the side the leader took (its k_chi) instead of their own Eq. (19) "
+     "(leader_side.hpp)"},
     {Stage::trail, "trail", "followers",
      "formations of at most formation.trail_max_followers hold slots along the leader's trail, in "
      "single file through passages narrower than sigma_min allows (leader_trail.hpp)"},
     {Stage::trail_sight, "trail_sight", "followers",
      "larger formations keep Eq. (16)'s slots; a follower whose slot is out of sight steers for the "
-     "last point of the leader's trail in sight"},
+     "last point of the leader's trail in sight (trail_sight.hpp)"},
     {Stage::obstacle_memory, "obstacle_memory", "followers",
      "the trail's sight tests also see what a teammate hid from the scan (obstacle_memory.hpp)"},
     {Stage::give_way, "give_way", "followers",
-     "a follower on the trail in the way of the leader's nominal motion moves on ahead of it"},
+     "a follower on the trail in the way of the leader's nominal motion moves on ahead of it "
+     "(give_way.hpp)"},
     {Stage::directional_gain, "directional_gain", "followers",
      "Eq. (51)'s compliance relaxes only the pull into the obstacle: a correction away from it, and "
      "the braking of a follower ahead of its slot, keep k_p (directional_gain.hpp)"},
     {Stage::slew_limit, "slew_limit", "followers",
-     "the follower's reference changes by at most formation.accel_max per second"},
+     "the follower's reference changes by at most formation.accel_max per second (slew_limit.hpp)"},
     {Stage::bounded_integral, "bounded_integral", "torque loops",
      "each component of the ANFTSMC's integral of Eq. (56) is held within anftsmc.integral_max "
-     "(conditional integration), so a robot held back does not pay back its lag (anftsmc.hpp)"},
+     "(conditional integration), so a robot held back does not pay back its lag (bounded_integral.hpp)"},
     {Stage::force_lead, "force_lead", "master",
      "the received force led along the slave's output filter by the sample's age (force_lead.hpp); "
      "the internal model of Eq. (45) is off"},
     {Stage::passivity_layer, "passivity_layer", "master",
      "the passivity layer of damping.passivity_control (the energy tank) keeps the port passive "
-     "(damping_injection.hpp)"},
+     "(energy_tank.hpp)"},
     {Stage::force_scaled_damping, "force_scaled_damping", "master",
      "the delay term of Eq. (47) grows with the rendered force, b_base (1 + gamma T_RTT min(1, |F*| / "
-     "damping.force_scale)), so free motion is not braked more the longer the round trip"},
+     "damping.force_scale)), so free motion is not braked more the longer the round trip "
+     "(force_scaled_damping.hpp)"},
 };
 static_assert(sizeof(kStages) / sizeof(kStages[0]) == std::size_t(Stage::count_), "one entry per stage");
 

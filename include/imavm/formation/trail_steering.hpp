@@ -2,14 +2,17 @@
 /// @file trail_steering.hpp
 /// The trail stages of a follower (docs/stages.md): where it steers when the leader's trail, not
 /// the rigid slot of Eq. (16), is the way to go.
-///  - trail: in formations of at most formation.trail_max_followers the slot is laid along the
-///    leader's loop-erased trail (leader_trail.hpp), in single file through passages narrower than
-///    sigma_min allows; a hidden slot is reached along the trail.
-///  - trail_sight: in larger formations the slot stays Eq. (16)'s; a follower whose slot is out of
-///    sight steers for the last point of the trail it can see.
-///  - obstacle_memory: the sight tests also see what a teammate hid from the scan.
-///  - give_way: a follower in the way of the leader's nominal motion moves on ahead of it.
-/// Every reference still goes through Eqs. (51)-(53) and the safety filter. No allocation, no
+///  - trail (here): in formations of at most formation.trail_max_followers the slot is laid along
+///    the leader's loop-erased trail (leader_trail.hpp), in single file through passages narrower
+///    than sigma_min allows; a hidden slot is reached along the trail.
+///  - trail_sight (trail_sight.hpp): in larger formations the slot stays Eq. (16)'s; a follower
+///    whose slot is out of sight steers for the last point of the trail it can see.
+///  - obstacle_memory (obstacle_memory.hpp): the sight tests also see what a teammate hid from
+///    the scan.
+///  - give_way (give_way.hpp): a follower in the way of the leader's nominal motion moves on ahead
+///    of it.
+/// TrailSteering records the leader's trail and runs those of the stages the strategy holds. Every
+/// reference still goes through Eqs. (51)-(53) and the safety filter. No allocation, no
 /// exceptions after construction.
 
 #include <algorithm>
@@ -17,24 +20,14 @@
 #include <cstddef>
 
 #include "imavm/formation/formation.hpp"
+#include "imavm/formation/give_way.hpp"
 #include "imavm/formation/leader_trail.hpp"
+#include "imavm/formation/slot_reference.hpp"
+#include "imavm/formation/trail_sight.hpp"
 #include "imavm/perception/obstacle_memory.hpp"
 #include "imavm/perception/scan.hpp"
 
 namespace imavm {
-
-/// Where a follower steers this step, and why.
-template <typename S = double>
-struct SlotReference {
-  Vec2<S> p_d_W = Vec2<S>::Zero();    ///< The slot: Eq. (16), or laid along the trail.
-  Vec2<S> p_ref_W = Vec2<S>::Zero();  ///< Where it steers: p_d, or a trail point in sight.
-  Vec2<S> v_ff_W = Vec2<S>::Zero();   ///< Eq. (17), or the leader's speed along the trail.
-  Vec2<S> e_p_W = Vec2<S>::Zero();    ///< p_ref - p_i (give way drops its part towards the leader).
-  S column = S(0);                    ///< 0 in formation, 1 in single file.
-  bool on_trail = false;              ///< Steering for a trail point in sight.
-  bool giving_way = false;            ///< In the leader's way, moving on ahead of it.
-  S give_way = S(0);                  ///< The give-way rule's weight, in [0, 1].
-};
 
 /// The trail stages' parameters: the follower's (FollowerParams) and which stages run.
 template <typename S = double>
@@ -74,7 +67,7 @@ class TrailSteering {
     else if (p_.sight)
       sight_of_trail(L, pose.p_W, o);
     o.e_p_W = o.p_ref_W - pose.p_W;
-    if (p_.give_way) give_way(L, pose.p_W, o);
+    if (p_.give_way) imavm::give_way(p_.formation, L, pose.p_W, o);
   }
 
   const TrailSteeringParams<S>& params() const { return p_; }
@@ -145,38 +138,14 @@ class TrailSteering {
     steer_in_sight(p_i, s, s_dot, o);
   }
 
-  /// “Following the trail out of sight”: a formation that keeps Eq. (16)'s slots (more followers than
-  /// trail_max_followers) still records the leader's trail, and a follower whose slot is out of
-  /// sight (the way there not clear of the obstacle points by trail_clearance) follows the trail
-  /// instead of finding its own way round: from the trail's point nearest the follower it looks
-  /// forward, towards the leader, one trail_spacing at a time (at most 40 looks, never past the
-  /// slot's arc length), and steers for the last point in sight before the first one hidden, at
-  /// the leader's speed along its trail. The target always lies ahead along the leader's way, so
-  /// a follower left in a dead end the leader backed out of walks out along the trail rather than
-  /// waiting at the point nearest it. In sight, the slot and feedforward are Eq. (16)-(17)'s,
-  /// untouched.
+  /// The trail_sight stage (trail_sight.hpp), on the trail recorded here.
   void sight_of_trail(const LeaderState<S>& L, const Vec2<S>& p_i, SlotReference<S>& o) {
     const FormationParams<S>& f = p_.formation;
     const S s_form = std::max(-p_.offset.x(), S(0));
     trail_.update(L.pose.p_W, L.pose.theta, L.sigma, false, f.trail_spacing, f.trail_erase,
                   s_form + S(2) * f.column_spacing);
     auto clear = [this](const Vec2<S>& a, const Vec2<S>& b) { return way_clear(a, b); };
-    if (clear(p_i, o.p_d_W)) return;
-    const S s_self = trail_.nearest_arc(p_i, s_form + S(50));
-    bool seen = false;
-    TrailSample<S> target;
-    for (int k = 0; k < 40; ++k) {
-      const S a = s_self - S(k) * f.trail_spacing;
-      if (a < s_form && k > 0) break;
-      const TrailSample<S> w = trail_.sample(std::max(a, S(0)), f.trail_chord);
-      if (!clear(p_i, w.p_W)) {
-        if (seen) break;
-        continue;
-      }
-      seen = true;
-      target = w;
-    }
-    if (seen) steer_for(target, p_i, trail_speed(L, trail_.sample(S(0), f.trail_chord).t_W), o);
+    steer_along_trail_in_sight(f, trail_, L, p_i, s_form, clear, o);
   }
 
   /// “The followers' slots lie along the leader's trail”: the trail slot o.p_d_W hidden (the way there not
@@ -195,52 +164,6 @@ class TrailSteering {
       steer_for(w, p_i, s_dot, o);
       return;
     }
-  }
-
-  /// The leader's speed along its trail's tangent t at the leader: the smaller of its actual and
-  /// its nominal (before its safety filter) speed, so that a leader that means to back up towards
-  /// the followers, and is held by them, has them give way (“The followers' slots lie along the leader's
-  /// trail”, “Following the trail out of sight”).
-  static S trail_speed(const LeaderState<S>& L, const Vec2<S>& t) {
-    const S s_dot = L.v_W.dot(t);
-    return L.v_nominal_W.allFinite() ? std::min(s_dot, L.v_nominal_W.dot(t)) : s_dot;
-  }
-
-  /// Steering for the trail point w in sight (“The followers' slots lie along the leader's trail”, “Following
-  /// the trail out of sight”): the reference is w, the feedforward the leader's trail speed s_dot (never
-  /// backwards) along the straight way there.
-  static void steer_for(const TrailSample<S>& w, const Vec2<S>& p_i, S s_dot, SlotReference<S>& o) {
-    o.p_ref_W = w.p_W;
-    const Vec2<S> e = w.p_W - p_i;
-    const S len = e.norm(), v = std::max(s_dot, S(0));
-    o.v_ff_W = len > S(1e-6) ? Vec2<S>(v * e / len) : Vec2<S>(v * w.t_W);
-    o.on_trail = true;
-  }
-
-  /// “The followers' slots lie along the leader's trail”: a follower standing in the way of the leader's
-  /// nominal motion (within give_way_range ahead of it and give_way_width of its line) moves on ahead at the
-  /// leader's nominal velocity and drops the part of its slot correction that points back at the leader;
-  /// otherwise a leader that turns back along its trail (an escape, a retreat from a dead end)
-  /// and the followers on that trail would each wait for the other. “A follower's reference changes
-  /// continuously”: the rule takes full effect in that zone, and outside it with a weight w in [0, 1] that
-  /// falls linearly to 0 over give_way_ramp beyond the zone's edges (and over a nominal speed of 0.05 down to
-  /// 0.025 m/s), so the reference is continuous in the follower's position: a follower on the zone's edge,
-  /// switched in and out by its own motion, swung its reference by up to 1.5 m/s between control steps.
-  void give_way(const LeaderState<S>& L, const Vec2<S>& p_i, SlotReference<S>& o) const {
-    if (!L.v_nominal_W.allFinite()) return;
-    const FormationParams<S>& f = p_.formation;
-    const S vn = L.v_nominal_W.norm();
-    const Vec2<S> u = L.v_nominal_W / std::max(vn, S(1e-9)), r = p_i - L.pose.p_W;
-    const S a = r.dot(u), b = (r - a * u).norm();
-    auto ramp = [](S x) { return clamp(x, S(0), S(1)); };
-    const S g = f.give_way_ramp;
-    const S w = ramp(vn / S(0.025) - S(1)) * ramp((a + g) / g) * ramp((f.give_way_range + g - a) / g) *
-                ramp((f.give_way_width + g - b) / g);
-    if (!(w > S(0))) return;
-    o.v_ff_W += w * (L.v_nominal_W - o.v_ff_W);
-    o.e_p_W -= w * std::min(o.e_p_W.dot(u), S(0)) * u;
-    o.giving_way = true;
-    o.give_way = w;
   }
 
   /// Whether the straight way from a to b is clear of this step's obstacle points by

@@ -4,29 +4,20 @@
 /// B_inj = b_base (1 + gamma_T T_RTT) I, and an energy-based passivity controller that makes
 /// Theorem 1's hypothesis P_diss >= P_active hold instead of assuming it.
 ///
-/// Passivity controller (in the spirit of Ryu & Hannaford's observer/controller and of energy
-/// tanks): per axis, a tank E_i counts the energy the feedback side (channel, predictor, injected
-/// damping) has absorbed from the device, dE_i = dt (b_i xdot_i^2 - F_i xdot_i) with the post-step
-/// velocity. Each step, if the tank would go negative:
-///  1. the damping b_i >= B_inj is raised to the smallest value that keeps E_i >= 0 (closed form:
-///     the larger root of a quadratic in b_i from the device's one-step model
-///     MasterDevice::next_velocity, in the form without cancellation, stepped up by a few ulps
-///     when it rounds below), at most b_max (what the hardware can render);
-///  2. if b_max is not enough, the rendered force is scaled, F_i = kappa_i F*_i with kappa_i in
-///     [0, 1] found by bisection (kappa = 0 always satisfies the tank), so the channel can never
-///     return more energy than it has absorbed.
-/// With every E_i >= 0 and B_m >= 0 the device's energy balance (Eqs. (64)-(68)) gives
-/// int f_h . xdot >= -V(0): the operator port is passive, in discrete time too.
+/// The passivity_layer stage (damping.passivity_control) chooses the layer that makes it hold; the
+/// force_scaled_damping stage (force_scaled_damping.hpp) scales (47)'s delay term with the force.
 ///
-/// The passivity layer is selectable (PassivityControl): the predictive energy tank above (the
-/// default, the one imavm_bench_haptic picks), the reactive observer/controller of Ryu & Hannaford
-/// (time_domain_passivity.hpp, the baseline), or none, in which case (46)-(47) act alone and are
+/// The passivity layer is selectable (PassivityControl): the predictive energy tank
+/// (energy_tank.hpp, the default, the one imavm_bench_haptic picks), the reactive observer/controller of Ryu
+/// & Hannaford (time_domain_passivity.hpp, the baseline), or none, in which case (46)-(47) act alone and are
 /// not passive (docs/equations.md, “Theorem 1 assumes P_diss ≥ P_active” and “The passivity layer is chosen
 /// by measurement”).
 
 #include <cmath>
 #include <cstdint>
 
+#include "imavm/haptics/energy_tank.hpp"
+#include "imavm/haptics/force_scaled_damping.hpp"
 #include "imavm/haptics/master_device.hpp"
 #include "imavm/haptics/time_domain_passivity.hpp"
 #include "imavm/param_schema.hpp"
@@ -89,9 +80,7 @@ struct DampingInjectionParams {
 template <typename S>
 S injected_damping(const DampingInjectionParams<S>& p, S rtt, S force = S(0)) {
   const S T = std::isfinite(rtt) && rtt > S(0) ? rtt : S(0);
-  const S share =
-      p.force_scale > S(0) ? (std::isfinite(force) ? std::min(S(1), force / p.force_scale) : S(1)) : S(1);
-  return p.b_base * (S(1) + p.gamma_T * T * share);
+  return p.b_base * (S(1) + p.gamma_T * T * delay_share(force, p.force_scale));  // [force_scaled_damping]
 }
 
 template <typename S = double>
@@ -106,7 +95,7 @@ class DampingInjection {
       : DampingInjection(p, MasterDeviceParams<S>{}) {}
 
   void reset() {
-    E_.setZero();
+    tank_.reset();
     tdpa_.reset();
     cmd_ = Command{};
   }
@@ -131,38 +120,16 @@ class DampingInjection {
       cmd_.F = F - tdpa_.alpha().cwiseProduct(v);
       for (int i = 0; i < 2; ++i) {  // the same books as the tank keeps, for energy_absorbed()
         const S v_next = (mass[i] * v(i) + dt * (fh(i) + cmd_.F(i))) / (mass[i] + dt * (bm[i] + b_inj_));
-        E_(i) += dt * (b_inj_ * v_next * v_next - cmd_.F(i) * v_next);
+        tank_.book(i, b_inj_, v_next, cmd_.F(i), dt);
       }
       return cmd_;
     }
+    const bool enforce = p_.passivity_control == PassivityControl::energy_tank;  // [passivity_layer]
     for (int i = 0; i < 2; ++i) {
-      // the tank counts the damping c = b + credit, credit the device's own B_m when it is credited
-      const S cr = p_.credit_device_damping ? bm[i] : S(0);
-      const S mp = mass[i] + dt * (bm[i] - cr);  // m' (the part of m + dt B_m not in c)
-      const S mv = mass[i] * v(i) + dt * fh(i);
       S b = b_inj_, Fi = F(i);
-      if (p_.passivity_control == PassivityControl::energy_tank &&
-          !(tank_after(i, b + cr, mp, mv, Fi, dt) >= S(0))) {
-        b = min_damping(i, mp, mv + dt * Fi, Fi, dt, b_inj_ + cr, p_.b_max + cr) - cr;
-        // the root is exact up to round-off: step it up by a few ulps rather than scale the force
-        for (int k = 0; k < 8 && b < p_.b_max && !(tank_after(i, b + cr, mp, mv, Fi, dt) >= S(0)); ++k)
-          b = std::min(p_.b_max, b + (std::abs(b) + S(1)) * S(1e-14) * S(1 << (2 * k)));
-        if (!(tank_after(i, b + cr, mp, mv, Fi, dt) >= S(0))) {
-          S lo = S(0), hi = S(1);  // tank_after(kappa = lo) >= 0 holds
-          for (int it = 0; it < 40; ++it) {
-            const S mid = S(0.5) * (lo + hi);
-            if (tank_after(i, b + cr, mp, mv, mid * Fi, dt) >= S(0))
-              lo = mid;
-            else
-              hi = mid;
-          }
-          Fi *= lo;
-        }
-      }
+      tank_.render(i, mass[i], bm[i], p_.credit_device_damping, v(i), fh(i), dt, p_.b_max, enforce, b, Fi);
       cmd_.b(i) = b;
       cmd_.F(i) = Fi;
-      const S v_next = (mv + dt * Fi) / (mp + dt * (b + cr));
-      E_(i) += dt * ((b + cr) * v_next * v_next - Fi * v_next);
     }
     return cmd_;
   }
@@ -171,41 +138,16 @@ class DampingInjection {
   const Command& command() const { return cmd_; }  ///< Last command.
   /// Energy the feedback side has absorbed from the device, sum over the axes [J]: >= 0 with the
   /// energy tank (its invariant), any sign otherwise.
-  S energy_absorbed() const { return E_.sum(); }
+  S energy_absorbed() const { return tank_.level().sum(); }
   /// The tank of each axis [J].
-  const Vec2<S>& tank() const { return E_; }
+  const Vec2<S>& tank() const { return tank_.level(); }
   const DampingInjectionParams<S>& params() const { return p_; }
 
  private:
-  // Tank of axis i after a step with counted damping b and force F; mv = m xdot + dt f_h, mp the
-  // rest of the step's denominator.
-  S tank_after(int i, S b, S mp, S mv, S F, S dt) const {
-    const S v = (mv + dt * F) / (mp + dt * b);
-    return E_(i) + dt * (b * v * v - F * v);
-  }
-  // Smallest b in [lo, hi] with tank_after >= 0: q(b) = e dt^2 b^2 + (U - phi dt + 2 e m' dt) b
-  // + (e m'^2 - phi m') >= 0, with e = E_i / dt, U = u^2, phi = F u.
-  S min_damping(int i, S mp, S u, S F, S dt, S lo, S hi) const {
-    const S e = std::max(E_(i), S(0)) / dt, U = u * u, phi = F * u;
-    const S qa = e * dt * dt, qb = U - phi * dt + S(2) * e * mp * dt, qc = e * mp * mp - phi * mp;
-    S b = hi;
-    if (qa > S(0)) {
-      const S disc = qb * qb - S(4) * qa * qc;
-      if (disc >= S(0)) {
-        // the larger root, in the form without cancellation (qa is tiny next to qb: e dt^2)
-        const S r = std::sqrt(disc);
-        b = qb >= S(0) ? (qb + r > S(0) ? S(-2) * qc / (qb + r) : S(0)) : (-qb + r) / (S(2) * qa);
-      }
-    } else if (qb > S(0)) {
-      b = -qc / qb;
-    }
-    return clamp(b, lo, hi);
-  }
-
   DampingInjectionParams<S> p_;
   MasterDeviceParams<S> m_;
   TimeDomainPassivity<S> tdpa_;
-  Vec2<S> E_ = Vec2<S>::Zero();
+  EnergyTank<S> tank_{};
   Command cmd_{};
   S b_inj_ = S(0);
 };

@@ -32,6 +32,7 @@
 
 #include "imavm/param_schema.hpp"
 #include "imavm/perception/anisotropic_field.hpp"
+#include "imavm/shaping/early_intent.hpp"
 #include "imavm/shaping/half_planes.hpp"
 
 namespace imavm {
@@ -219,30 +220,29 @@ Vec2<S> modulated_velocity(const ModulationParams<S>& p, const FieldSample<S>& f
 /// oscillates). Holding the engagement normal keeps Eq. (19) a test of the operator's intent, which
 /// is what the paper asks of it ("inheriting the topological detour direction").
 ///
-/// Early intent (the early_intent stage; the paper is silent): an operator leans before the obstacle is in
-/// range (Fig. 15c: a brief lateral intent "before the long wall"). While no obstacle is in range, the
-/// command's lean is measured against its own recent direction (an average over ~1 s of the commands that did
-/// not lean): a lean beyond delta_hyst is remembered, and the next obstacle met within intent_memory takes
-/// that side. With the obstacle ahead (n ~ -forward) this is the k_chi Eq. (19) would give for the same lean
-/// in range.
+/// The early_intent stage (early_intent.hpp): a lean given before the obstacle is in range picks
+/// the side taken when it comes into range.
 template <typename S = double>
 class ChiralitySelector {
  public:
-  /// `early_intent`: remember a lean given before the obstacle is in range (see above).
+  /// `early_intent`: remember a lean given before the obstacle is in range (early_intent.hpp).
   explicit ChiralitySelector(const ModulationParams<S>& p = {}, S dt = S(0.05), bool early_intent = true)
-      : delta_(p.delta_hyst), k0_(p.initial_k_chi), memory_(p.intent_memory), dt_(dt), early_(early_intent) {
+      : k0_(p.initial_k_chi),
+        delta_(p.delta_hyst),
+        dt_(dt),
+        use_early_(early_intent),
+        early_(p.delta_hyst, p.intent_memory, dt) {
     k_ = k0_;
   }
   void reset() {
     k_ = k0_;
     engaged_ = false;
-    pending_age_ = std::numeric_limits<S>::infinity();
-    forward_ = Vec2<S>::Zero();
+    early_.reset();
   }
   int update(const Vec2<S>& n, const Vec2<S>& v_cmd, bool obstacle_in_range) {
     const S speed = v_cmd.norm();
     const bool moving = speed > S(1e-6) && v_cmd.allFinite();
-    pending_age_ += dt_;
+    early_.tick();
     if (hold_ > S(0)) {  // a side handed over by the escape: held, engaged on the current normal
       hold_ -= dt_;
       engaged_ = obstacle_in_range && n.allFinite();
@@ -251,26 +251,14 @@ class ChiralitySelector {
     }
     if (!obstacle_in_range || !n.allFinite()) {
       engaged_ = false;
-      if (moving) {  // a lean against the recent direction of the command
-        const Vec2<S> u = v_cmd / speed;
-        const S fn = forward_.norm();
-        const S c = fn > S(0.5) ? cross2(Vec2<S>(forward_ / fn), u) : S(0);
-        if (std::abs(c) > delta_) {
-          pending_ = c > S(0) ? -1 : 1;
-          pending_age_ = S(0);
-        } else {
-          // the reference direction follows the command only while it does not lean, so the return
-          // from a lean does not read as a lean the other way
-          forward_ += S(0.05) * (u - forward_);  // ~1 s average at 20 Hz
-        }
-      }
+      if (use_early_ && moving) early_.observe(Vec2<S>(v_cmd / speed));  // [early_intent]
       return k_;
     }
     if (!engaged_) {
       n_ref_ = n;
       engaged_ = true;
-      if (early_ && pending_age_ <= memory_) k_ = pending_;
-      pending_age_ = std::numeric_limits<S>::infinity();
+      const int k = early_.take();
+      if (use_early_ && k != 0) k_ = k;  // [early_intent]
     }
     if (!moving) return k_;
     const S c = cross2(n_ref_, Vec2<S>(v_cmd / speed));
@@ -283,20 +271,18 @@ class ChiralitySelector {
   void force(int k, S hold) {
     k_ = k;
     hold_ = hold;
-    pending_age_ = std::numeric_limits<S>::infinity();
+    early_.forget();
   }
 
  private:
-  S hold_ = S(0);
-  S delta_;
   int k0_;
-  S memory_, dt_;
-  bool early_;
-  int k_ = 1, pending_ = 1;
-  S pending_age_ = std::numeric_limits<S>::infinity();
+  S delta_, dt_;
+  bool use_early_;
+  EarlyIntent<S> early_;
+  S hold_ = S(0);
+  int k_ = 1;
   bool engaged_ = false;
   Vec2<S> n_ref_ = Vec2<S>::UnitX();
-  Vec2<S> forward_ = Vec2<S>::Zero();
 };
 
 }  // namespace imavm

@@ -25,20 +25,13 @@
 /// estimate would otherwise drift upwards with noise); Eq. (37): reset_integral() on entering
 /// ESCAPE.
 ///
-/// Anti-windup (docs/equations.md, “The ANFTSMC's integral is bounded”): each component of the integral of
-/// (56) is held within
-/// +-integral_max (conditional integration: a component at its bound stops while its integrand
-/// points outwards). Equation (57) is kept as printed, so on a held axis k, M sdot_k = tau_rob,k -
-/// tau_d,k - M_k w_k with w_k = c1 e_k + c2 sig(e)^rho_k; held, w_k, e_k and s_k = e_k +- integral_max
-/// share one sign, so s_k M_k w_k >= 0 and dV/dt <= s^T (tau_rob - tau_d): the reaching argument of
-/// (76)-(80) holds as an inequality (M is diagonal). On the surface s = 0 no component is held
-/// (there e = -integral, and w, of the sign of e, points inwards), so (84) is unchanged. Without the
-/// bound a robot held back (by the safety filter's neighbour, by a teammate it touches) winds the
-/// integral up, metres per second of it, and pays it back by running faster than its reference.
+/// The bounded_integral stage (bounded_integral.hpp) holds each component of the integral of (56)
+/// within +-integral_max; without it (integral_max = the largest value) the integral is (56)'s.
 
 #include <cmath>
 
 #include "imavm/param_schema.hpp"
+#include "imavm/tracking/bounded_integral.hpp"
 #include "imavm/tracking/mecanum.hpp"
 
 namespace imavm {
@@ -119,10 +112,9 @@ class Anftsmc {
     const S rho = p_.rho();
     const Vec3<S> e = qdot - v_ref;  // (54)
     const Vec3<S> nl = sig_pow(e, rho);
-    const Vec3<S> w = p_.c1 * e + p_.c2 * nl;  // the integrand of (56)
-    for (int k = 0; k < 3; ++k)                // conditional integration within +-integral_max
-      integral_(k) = clamp(integral_(k) + dt * w(k), -p_.integral_max, p_.integral_max);
-    s_ = e + integral_;  // (56)
+    const Vec3<S> w = p_.c1 * e + p_.c2 * nl;              // the integrand of (56)
+    integrate_bounded(integral_, w, dt, p_.integral_max);  // [bounded_integral]
+    s_ = e + integral_;                                    // (56)
     const S sn = s_.norm();
     if (sn > p_.Phi) delta_hat_ = std::min(delta_hat_ + dt * p_.mu * sn, p_.delta_max);
     const Vec3<S> tau_eq =
