@@ -9,6 +9,7 @@ add_executable(imavm_core_tests
   delay_line_test.cpp
   anisotropic_field_test.cpp
   virtual_linking_test.cpp
+  pocket_closing_test.cpp
   modulation_test.cpp
   early_intent_test.cpp
   half_planes_test.cpp

@@ -113,35 +113,6 @@ TEST(VirtualLinking, ValidateRejectsResolutionAboveWsafe) {
 
 namespace imavm::test {
 namespace {
-// Pocket closing: a U-trap mouth narrower than pocket_width is closed when seen from outside; a
-// corridor of the same width (open at the far end) is not.
-TEST(VirtualLinking, ClosesAUTrapMouthButNotACorridor) {
-  VirtualLinkingParams<double> p;
-  p.pocket_width = 2.6;
-  auto mouth_points = [&](const World& w, double x_lip) {
-    const auto s = make_scan(w, pose(2.0, 0.0), 360);
-    PointBuffer<double> pts(4096), aug(16384);
-    scan_to_points(s.view(), pose(2.0, 0.0), pts);
-    EXPECT_EQ(link_points(pts, true, p, aug, V2(2.0, 0.0)), Status::ok);
-    int across = 0;
-    for (std::size_t i = 0; i < aug.size(); ++i)
-      if (std::abs(aug[i].x() - x_lip) < 0.15 && std::abs(aug[i].y()) < 1.0) ++across;
-    return across;
-  };
-  const World trap = World::u_trap(6.0, 1.2, 2.0);  // mouth 2.4 m at x = 4
-  EXPECT_GT(mouth_points(trap, 4.0), 20);
-  World corridor;
-  corridor.segments.push_back({{4.0, 1.2}, {12.0, 1.2}});
-  corridor.segments.push_back({{4.0, -1.2}, {12.0, -1.2}});
-  EXPECT_EQ(mouth_points(corridor, 4.0), 0);
-  // a mouth wider than pocket_width stays open
-  EXPECT_EQ(mouth_points(World::u_trap(6.0, 1.5, 2.0), 4.0), 0);
-}
-}  // namespace
-}  // namespace imavm::test
-
-namespace imavm::test {
-namespace {
 // min_spacing merges dense returns; the point weights keep the repulsion what it was.
 TEST(VirtualLinking, MergingDenseReturnsKeepsTheRepulsion) {
   World w;

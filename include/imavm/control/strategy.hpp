@@ -96,7 +96,7 @@ inline constexpr StageInfo kStages[] = {
      "leader's entrapment index and open-way test, so a passer-by is neither met nor taken for a trap"},
     {Stage::pocket_closing, "pocket_closing", "perception",
      "pockets with a mouth narrower than linking.pocket_width closed like Eq. (14) gaps "
-     "(virtual_linking.hpp)"},
+     "(pocket_closing.hpp)"},
     {Stage::progress, "progress", "leader",
      "the net-progress index joins D_lock of Eq. (31), unless the way ahead is open (progress.hpp)"},
     {Stage::boundary_follow, "boundary_follow", "leader",
