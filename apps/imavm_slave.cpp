@@ -36,7 +36,7 @@ const char* kAbout =
     "Runs the scenario's formation in the ODE simulator paced to the wall clock, commanded by an\n"
     "imavm_master on the same DDS domain. Starts when the first command arrives; ends at the\n"
     "scenario's duration (or 2 s after the goal), or when the master ends the session. Writes the\n"
-    "same DIR/NAME/{signals.csv, summary.json, scenario.yaml} as imavm_sim, plus slave_stats.json.\n"
+    "same DIR/NAME/{signals.csv, contacts.csv, summary.json, scenario.yaml} as imavm_sim, plus slave_stats.json.\n"
     "The forward half of the scenario's channel (delay, variation, jitter, loss) is emulated on\n"
     "receipt; the master emulates the backward half.\n"
     "\n"

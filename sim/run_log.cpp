@@ -1,5 +1,6 @@
 #include "imavm_sim/run_log.hpp"
 
+#include <cmath>
 #include <iterator>
 
 #include "imavm_sim/input_error.hpp"
@@ -176,7 +177,31 @@ void RunLog::write(const Row& r) {
   }
 }
 
-std::string RunLog::commit(const RunSummary& sum, const YAML::Node& resolved) {
+namespace {
+
+/// contacts.csv: a header, then one line per contact onset (closing and commanded speeds empty
+/// where they do not apply).
+std::string contacts_csv(const std::vector<ContactEvent>& contacts) {
+  std::string out = "t,robot,kind,other,closing_mps,commanded_mps,touching_other\n";
+  for (const ContactEvent& e : contacts) {
+    append_number(out, e.t);
+    out += ',' + std::to_string(e.robot) + ',';
+    out += e.kind == ContactEvent::Kind::obstacle ? "obstacle"
+           : e.kind == ContactEvent::Kind::robot  ? "robot"
+                                                  : "moving_obstacle";
+    out += ',' + (e.other >= 0 ? std::to_string(e.other) : std::string()) + ',';
+    if (std::isfinite(e.closing_mps)) append_number(out, e.closing_mps);
+    out += ',';
+    if (std::isfinite(e.commanded_mps)) append_number(out, e.commanded_mps);
+    out += e.kind == ContactEvent::Kind::moving_obstacle ? (e.touching_other ? ",1\n" : ",0\n") : ",\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string RunLog::commit(const RunSummary& sum, const YAML::Node& resolved,
+                           const std::vector<ContactEvent>& contacts) {
   csv_.close();
   {
     std::error_code mark_ec;
@@ -184,11 +209,13 @@ std::string RunLog::commit(const RunSummary& sum, const YAML::Node& resolved) {
   }
   if (!csv_) throw Error("writing " + (tmp_dir_ / "signals.csv").string() + " failed");
   {
+    std::ofstream cs(tmp_dir_ / "contacts.csv");
+    cs << contacts_csv(contacts);
     std::ofstream js(tmp_dir_ / "summary.json");
     js << summary_json(sum);
     std::ofstream ys(tmp_dir_ / "scenario.yaml");
     ys << "# resolved scenario: every key with the value this run used\n" << yaml_text(resolved);
-    if (!js || !ys) throw Error("writing the run's files in " + tmp_dir_.string() + " failed");
+    if (!cs || !js || !ys) throw Error("writing the run's files in " + tmp_dir_.string() + " failed");
   }
   std::error_code ec;
   fs::remove_all(final_dir_, ec);

@@ -44,7 +44,7 @@ double RunMetrics::control_tick(const Tick& k) {
     formation_sq_ += f_err_[i] * f_err_[i];
     ++formation_samples_;
   }
-  const double min_c = update_contacts(k.poses, k.v_cmd, k.braking, k.v_refs);
+  const double min_c = update_contacts(k.t, k.poses, k.v_cmd, k.braking, k.v_refs);
   sum_.min_clearance_m = std::min(sum_.min_clearance_m, min_c);
   sum_.max_haptic_force_n = std::max(sum_.max_haptic_force_n, k.lo.haptic.F_final_B.norm());
   sum_.sigma_min = std::min(sum_.sigma_min, k.lo.sigma);
@@ -69,15 +69,22 @@ double RunMetrics::control_tick(const Tick& k) {
   return min_c;
 }
 
-double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake,
+double RunMetrics::update_contacts(double t, const std::vector<V3>& poses, const V2& v_cmd, bool brake,
                                    const std::vector<V2>* v_refs) {
   const double tick = 1.0 / sc_.control_rate;
   double min_c = std::numeric_limits<double>::infinity();
+  const std::size_t first_event = contacts_.size();
   for (std::size_t i = 0; i < n_; ++i) {
     const double co = clearance_.obstacle_clearance(poses[i]);
     const bool hit = co <= 0.0 || world_.touched_obstacle(i);
-    if (hit && !obstacle_contact_[i])
+    if (hit && !obstacle_contact_[i]) {
       ++(i == 0 ? sum_.contacts_leader_obstacle : sum_.contacts_follower_obstacle);
+      ContactEvent e;
+      e.t = t;
+      e.robot = i;
+      e.kind = ContactEvent::Kind::obstacle;
+      contacts_.push_back(e);
+    }
     obstacle_contact_[i] = hit;
     double& worst = i == 0 ? sum_.min_clearance_leader_m : sum_.min_clearance_followers_m;
     worst = std::min(worst, co);
@@ -88,7 +95,15 @@ double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd
       const double sep = centres > 2 * footprint_radius_ + 1.0 ? centres - 2 * footprint_radius_
                                                                : clearance_.separation(poses[i], poses[j]);
       const bool touch = sep <= 0.0;
-      if (touch && !pair_contact_[i * n_ + j]) ++sum_.contacts_robot_robot;
+      if (touch && !pair_contact_[i * n_ + j]) {
+        ++sum_.contacts_robot_robot;
+        ContactEvent e;
+        e.t = t;
+        e.robot = i;
+        e.kind = ContactEvent::Kind::robot;
+        e.other = long(j);
+        contacts_.push_back(e);
+      }
       pair_contact_[i * n_ + j] = touch;
       sum_.min_robot_separation_m = std::min(sum_.min_robot_separation_m, sep);
       min_c = std::min(min_c, sep);
@@ -109,13 +124,35 @@ double RunMetrics::update_contacts(const std::vector<V3>& poses, const V2& v_cmd
         const V2 to = c - poses[i].head<2>();
         const double closing = to.norm() > 1e-9 ? v_onset.dot(to / to.norm()) : 0.0;
         if (closing > 0.05) ++sum_.contacts_moving_obstacle_at_fault;
-        if (v_refs && i < v_refs->size() && to.norm() > 1e-9 && (*v_refs)[i].dot(to / to.norm()) > 0.05)
-          ++sum_.contacts_moving_obstacle_commanded;
+        const bool commanded_known = v_refs && i < v_refs->size() && to.norm() > 1e-9;
+        const double commanded =
+            commanded_known ? (*v_refs)[i].dot(to / to.norm()) : std::numeric_limits<double>::quiet_NaN();
+        if (commanded_known && commanded > 0.05) ++sum_.contacts_moving_obstacle_commanded;
+        ContactEvent e;
+        e.t = t;
+        e.robot = i;
+        e.kind = ContactEvent::Kind::moving_obstacle;
+        e.other = long(k);
+        e.closing_mps = closing;
+        e.commanded_mps = commanded;
+        contacts_.push_back(e);
       }
       mover_contact_[i * m + k] = hit;
       sum_.min_clearance_moving_m = std::min(sum_.min_clearance_moving_m, d);
       min_c = std::min(min_c, d);
     }
+  }
+  // what else each robot met by a moving obstacle at this tick touches (an obstacle, a robot,
+  // another moving obstacle), all of this tick's contacts known
+  for (std::size_t q = first_event; q < contacts_.size(); ++q) {
+    ContactEvent& e = contacts_[q];
+    if (e.kind != ContactEvent::Kind::moving_obstacle) continue;
+    const std::size_t i = e.robot;
+    e.touching_other = obstacle_contact_[i];
+    for (std::size_t j = 0; j < n_; ++j)
+      if (j != i && pair_contact_[std::min(i, j) * n_ + std::max(i, j)]) e.touching_other = true;
+    for (std::size_t k = 0; k < m; ++k)
+      if (long(k) != e.other && mover_contact_[i * m + k]) e.touching_other = true;
   }
   for (std::size_t i = 0; i < n_ && m > 0; ++i) last_v_[i] = world_.velocity(i).head<2>();
   for (std::size_t i = 0; i < n_; ++i) in_collision_[i] = obstacle_contact_[i];

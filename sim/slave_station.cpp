@@ -262,7 +262,7 @@ struct SlaveStation::Impl final : FormationRobots<double> {
   RunSummary finish(double wall, double lateral_effort, double min_passivity) {
     RunSummary& sum = metrics.finish(wall, lateral_effort, min_passivity);
     if (!log) return sum;
-    sum.output_dir = log->commit(sum, sc.resolved);
+    sum.output_dir = log->commit(sum, sc.resolved, metrics.contacts());
     log.reset();
     return sum;
   }

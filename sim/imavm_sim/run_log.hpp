@@ -1,7 +1,8 @@
 #pragma once
 /// @file run_log.hpp
 /// A run's files: signals.csv (one row per control tick, its columns declared once as tables in
-/// run_log.cpp), summary.json and the resolved scenario.yaml. They are written to DIR/.NAME.tmp,
+/// run_log.cpp), contacts.csv (one row per contact onset), summary.json and the resolved
+/// scenario.yaml. They are written to DIR/.NAME.tmp,
 /// which holds a PARTIAL note until commit() renames it to DIR/NAME: a run that fails or is killed
 /// leaves nothing that looks finished.
 
@@ -53,8 +54,10 @@ class RunLog {
   /// Appends one row; whole lines reach the file at least once per simulated second. Allocates
   /// nothing after the first row.
   void write(const Row& r);
-  /// Writes summary.json and scenario.yaml, and renames the directory into place; returns its path.
-  std::string commit(const RunSummary& sum, const YAML::Node& resolved);
+  /// Writes contacts.csv, summary.json and scenario.yaml, and renames the directory into place;
+  /// returns its path.
+  std::string commit(const RunSummary& sum, const YAML::Node& resolved,
+                     const std::vector<ContactEvent>& contacts = {});
 
  private:
   void put(double v);

@@ -48,11 +48,13 @@ class RunMetrics {
   /// Robot i touches an obstacle or another robot at the last tick.
   bool in_contact(std::size_t i) const { return in_collision_[i]; }
   const RunSummary& summary() const { return sum_; }
+  /// Every contact onset so far, in order (what contacts.csv lists).
+  const std::vector<ContactEvent>& contacts() const { return contacts_; }
   /// Completes the summary with the figures known at the end (the master's and the wall clock's).
   RunSummary& finish(double wall_s, double lateral_effort, double min_passivity);
 
  private:
-  double update_contacts(const std::vector<V3>& poses, const V2& v_cmd, bool brake,
+  double update_contacts(double t, const std::vector<V3>& poses, const V2& v_cmd, bool brake,
                          const std::vector<V2>* v_refs);
 
   const Scenario& sc_;
@@ -68,6 +70,7 @@ class RunMetrics {
   std::vector<bool> pair_contact_;      ///< [i * n + j], i < j: robots i and j touching now
   std::vector<bool> mover_contact_;     ///< [i * m + k]: robot i touching moving obstacle k now
   std::vector<V2> last_v_;              ///< each robot's velocity at the last tick (W)
+  std::vector<ContactEvent> contacts_;  ///< every contact onset
   std::vector<V2> progress_;            ///< leader positions of the last 10 s (ring)
   std::size_t progress_head_ = 0, progress_count_ = 0;
   double formation_sq_ = 0;

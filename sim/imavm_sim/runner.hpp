@@ -3,12 +3,13 @@
 /// One closed-loop run of a scenario: operator model -> virtual haptic device (Eq. (10)) with the
 /// Smith predictor and damping injection at the physics rate -> delayed channel (Eq. (12)) ->
 /// leader and formation control at the control rate -> ANFTSMC torque loop at the physics rate ->
-/// ODE. Writes DIR/NAME/{signals.csv, summary.json, scenario.yaml} atomically (a temporary
+/// ODE. Writes DIR/NAME/{signals.csv, contacts.csv, summary.json, scenario.yaml} atomically (a temporary
 /// directory renamed at the end), so a failed run leaves nothing half-written.
 
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,24 @@
 #include "imavm_sim/scenario.hpp"
 
 namespace imavm::sim {
+
+/// One contact onset, as the run's contacts.csv lists it (the counts of RunSummary are these
+/// onsets counted by kind).
+struct ContactEvent {
+  enum class Kind { obstacle, robot, moving_obstacle };
+  double t = 0;           ///< control tick the contact was seen at [s]
+  std::size_t robot = 0;  ///< 0: the leader, i: follower i
+  Kind kind = Kind::obstacle;
+  long other = -1;  ///< the other robot (robot) or the moving obstacle's index (moving_obstacle); -1: none
+  /// moving_obstacle: the robot's velocity towards the obstacle's centre at the onset [m/s] (> 0.05:
+  /// counted at fault) and its commanded velocity towards it (> 0.05: counted commanded); NaN
+  /// otherwise or not known
+  double closing_mps = std::numeric_limits<double>::quiet_NaN();
+  double commanded_mps = std::numeric_limits<double>::quiet_NaN();
+  /// moving_obstacle: the robot touched something else at the onset (another moving obstacle, an
+  /// obstacle or a robot; what may have pushed it there)
+  bool touching_other = false;
+};
 
 struct RunSummary {
   std::string scenario, controller;

@@ -215,6 +215,68 @@ TEST(Movers, ContactsAreCountedApartWithWhoseDoingTheyWere) {
   EXPECT_TRUE(std::isinf(rest.min_clearance_moving_m));
 }
 
+/// The rows of a run's contacts.csv, each split at its commas (the header dropped).
+std::vector<std::vector<std::string>> contact_rows(const std::string& run_dir) {
+  std::ifstream in(fs::path(run_dir) / "contacts.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "t,robot,kind,other,closing_mps,commanded_mps,touching_other");
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f(1);
+    for (char c : line) {
+      if (c == ',')
+        f.emplace_back();
+      else
+        f.back().push_back(c);
+    }
+    EXPECT_EQ(f.size(), 7u) << line;
+    rows.push_back(f);
+  }
+  return rows;
+}
+
+// contacts.csv lists every contact onset: when, which robot, with what, and for a moving obstacle
+// the robot's true and commanded speeds towards it and whether it touched something else then.
+// A robot told to stand still is pushed by a walker (A, from behind) into another one standing in
+// its way (B): the onset with B is counted at fault (the robot moves towards B, pushed), yet it
+// was not commanded, and the robot touched A at that moment. The rows agree with the summary's
+// counts.
+TEST(Movers, ContactsCsvListsEachOnsetWithWhatElseTheRobotTouched) {
+  const fs::path dir = scratch("contacts_csv");
+  std::ofstream(dir / "s.yaml")
+      << "name: pushed\nduration: 6\nformation: {followers: []}\ncontroller: cbf-safety_filter\n"
+         "disturbance: {force: 0, torque: 0}\n"
+         "operator: {type: script, commands: [{t: 0, v: [0, 0]}]}\n"
+         "world: {obstacles: [{type: cylinder, center: [0.0, -2.0], radius: 0.25, "
+         "motion: {waypoints: [[0.0, 3.0]], speed: 0.8}}, "
+         "{type: cylinder, center: [0.0, 1.2], radius: 0.25, motion: {waypoints: [[1.0, 1.2]], speed: 0.1, "
+         "start: 1000}}]}\n";
+  RunOptions opt;
+  opt.out_dir = dir.string();
+  const RunSummary sum = run_scenario(load_scenario((dir / "s.yaml").string(), {}, kParams), opt);
+  const auto rows = contact_rows(sum.output_dir);
+  int moving = 0, at_fault = 0, commanded = 0, obstacle = 0;
+  bool pushed_into_b = false;
+  for (const auto& r : rows) {
+    EXPECT_EQ(r[1], "0");  // the leader, alone
+    if (r[2] == "obstacle") ++obstacle;
+    if (r[2] != "moving_obstacle") continue;
+    ++moving;
+    const double closing = std::stod(r[4]), cmd = std::stod(r[5]);
+    at_fault += closing > 0.05;
+    commanded += cmd > 0.05;
+    if (r[3] == "1" && closing > 0.05 && cmd <= 0.05 && r[6] == "1") pushed_into_b = true;
+  }
+  EXPECT_TRUE(pushed_into_b) << "the robot pushed into B by A, at fault but not commanded, touching A";
+  EXPECT_EQ(moving, sum.contacts_moving_obstacle);
+  EXPECT_EQ(at_fault, sum.contacts_moving_obstacle_at_fault);
+  EXPECT_EQ(commanded, sum.contacts_moving_obstacle_commanded);
+  EXPECT_EQ(obstacle, sum.contacts_leader_obstacle);
+  EXPECT_GE(sum.contacts_moving_obstacle_at_fault, 1);
+  EXPECT_EQ(sum.contacts_moving_obstacle_commanded, 0);
+}
+
 // The resolved scenario.yaml writes the motion back in world.obstacles' order, and a run of it is
 // the run of the original (signals.csv, the movers' columns included).
 TEST(Movers, TheResolvedScenarioReplaysTheRun) {
