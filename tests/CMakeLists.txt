@@ -21,6 +21,7 @@ add_executable(imavm_core_tests
   arbitration_test.cpp
   haptic_feedback_test.cpp
   smith_predictor_test.cpp
+  force_lead_test.cpp
   energy_tank_test.cpp
   force_scaled_damping_test.cpp
   formation_test.cpp
