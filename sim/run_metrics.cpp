@@ -79,11 +79,7 @@ double RunMetrics::update_contacts(double t, const std::vector<V3>& poses, const
     const bool hit = co <= 0.0 || world_.touched_obstacle(i);
     if (hit && !obstacle_contact_[i]) {
       ++(i == 0 ? sum_.contacts_leader_obstacle : sum_.contacts_follower_obstacle);
-      ContactEvent e;
-      e.t = t;
-      e.robot = i;
-      e.kind = ContactEvent::Kind::obstacle;
-      contacts_.push_back(e);
+      contacts_.push_back(ContactEvent{t, i, ContactEvent::Kind::obstacle});
     }
     obstacle_contact_[i] = hit;
     double& worst = i == 0 ? sum_.min_clearance_leader_m : sum_.min_clearance_followers_m;
@@ -97,12 +93,7 @@ double RunMetrics::update_contacts(double t, const std::vector<V3>& poses, const
       const bool touch = sep <= 0.0;
       if (touch && !pair_contact_[i * n_ + j]) {
         ++sum_.contacts_robot_robot;
-        ContactEvent e;
-        e.t = t;
-        e.robot = i;
-        e.kind = ContactEvent::Kind::robot;
-        e.other = long(j);
-        contacts_.push_back(e);
+        contacts_.push_back(ContactEvent{t, i, ContactEvent::Kind::robot, long(j)});
       }
       pair_contact_[i * n_ + j] = touch;
       sum_.min_robot_separation_m = std::min(sum_.min_robot_separation_m, sep);
@@ -128,14 +119,9 @@ double RunMetrics::update_contacts(double t, const std::vector<V3>& poses, const
         const double commanded =
             commanded_known ? (*v_refs)[i].dot(to / to.norm()) : std::numeric_limits<double>::quiet_NaN();
         if (commanded_known && commanded > 0.05) ++sum_.contacts_moving_obstacle_commanded;
-        ContactEvent e;
-        e.t = t;
-        e.robot = i;
-        e.kind = ContactEvent::Kind::moving_obstacle;
-        e.other = long(k);
-        e.closing_mps = closing;
-        e.commanded_mps = commanded;
-        contacts_.push_back(e);
+        // touching_other is set below, once every contact of this tick is known
+        contacts_.push_back(
+            ContactEvent{t, i, ContactEvent::Kind::moving_obstacle, long(k), closing, commanded});
       }
       mover_contact_[i * m + k] = hit;
       sum_.min_clearance_moving_m = std::min(sum_.min_clearance_moving_m, d);
