@@ -47,6 +47,7 @@ add_executable(imavm_core_tests
   robustness_test.cpp
   allocation_test.cpp)
 target_link_libraries(imavm_core_tests PRIVATE imavm::core GTest::gtest imavm_warnings_basic)
+set_target_properties(imavm_core_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 gtest_discover_tests(imavm_core_tests DISCOVERY_TIMEOUT 60)
 
 # Consumer test: install imavm to a temporary prefix, build tests/consumer against it with
@@ -77,6 +78,7 @@ if(TARGET imavm_sim AND TARGET imavm_render AND TARGET imavm_sim_app AND TARGET 
   target_include_directories(imavm_sim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   find_package(PNG REQUIRED)
   target_link_libraries(imavm_sim_tests PRIVATE imavm::sim imavm::render PNG::PNG GTest::gtest imavm_warnings_basic)
+  set_target_properties(imavm_sim_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
   target_compile_definitions(imavm_sim_tests PRIVATE
     IMAVM_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     IMAVM_SIM_EXE="$<TARGET_FILE:imavm_sim_app>"

@@ -42,7 +42,7 @@ namespace {
 
 TEST(Allocation, CounterSeesAllocations) {
   const long before = g_allocations.load();
-  auto* v = new std::vector<int>(100);
+  std::vector<int>* volatile v = new std::vector<int>(100);  // escapes: neither allocation can be elided
   delete v;
   EXPECT_GE(g_allocations.load() - before, 2);  // the counter works
 }

@@ -10,7 +10,6 @@ namespace imavm::test {
 namespace {
 
 using BF = BoundaryFollower<double>;
-constexpr double kDt = 0.05;
 
 // Scans from the centre of a ring of radius 0.5 m (every beam returns well short of clear_range)
 // and of an empty world (no return).

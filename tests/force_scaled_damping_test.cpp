@@ -11,7 +11,7 @@ namespace imavm::test {
 namespace {
 
 // The paper's values of Eq. (47), the delay term as printed.
-DampingInjectionParams<double> paper_damping() {
+DampingInjectionParams<double> equation47_as_printed() {
   DampingInjectionParams<double> p;
   p.force_scale = 0.0;
   return p;
@@ -24,7 +24,7 @@ TEST(ForceScaledDamping, BinjLiesBetweenBbaseAndEquation47AndGrowsWithTheForce) 
   std::mt19937_64 rng(47);
   std::uniform_real_distribution<double> pos(0.0, 1.0);
   for (int trial = 0; trial < 100000; ++trial) {
-    DampingInjectionParams<double> p = paper_damping();
+    DampingInjectionParams<double> p = equation47_as_printed();
     p.force_scale = 0.05 + 3 * pos(rng);
     const double f = 4 * pos(rng), df = 0.5 * pos(rng), rtt = pos(rng);
     const double share = delay_share(f, p.force_scale);
@@ -32,7 +32,7 @@ TEST(ForceScaledDamping, BinjLiesBetweenBbaseAndEquation47AndGrowsWithTheForce) 
     ASSERT_LE(share, 1.0) << trial;
     ASSERT_NEAR(share, std::min(1.0, f / p.force_scale), 1e-15) << trial;
     ASSERT_LE(share, delay_share(f + df, p.force_scale)) << trial;
-    const double b = injected_damping(p, rtt, f), printed = injected_damping(paper_damping(), rtt, f);
+    const double b = injected_damping(p, rtt, f), printed = injected_damping(equation47_as_printed(), rtt, f);
     ASSERT_GE(b, p.b_base) << trial;
     ASSERT_LE(b, printed * (1 + 1e-15)) << trial;
     ASSERT_LE(b, injected_damping(p, rtt, f + df)) << trial;
@@ -49,9 +49,9 @@ TEST(ForceScaledDamping, BinjLiesBetweenBbaseAndEquation47AndGrowsWithTheForce) 
 // proportion to |F*|: b_base alone in free space at any round trip, Eq. (47) as printed from |F*| = F_s on,
 // monotone in between, and F_s = 0 is Eq. (47) at any force.
 TEST(ForceScaledDamping, IsBbaseInFreeSpaceAndEquation47UnderForce) {
-  DampingInjectionParams<double> p = paper_damping();
+  DampingInjectionParams<double> p = equation47_as_printed();
   p.force_scale = 0.2;
-  DampingInjectionParams<double> printed = paper_damping();
+  DampingInjectionParams<double> printed = equation47_as_printed();
   for (int i = 0; i <= 20; ++i) {
     const double rtt = 0.05 * i;
     EXPECT_DOUBLE_EQ(injected_damping(p, rtt, 0.0), p.b_base) << rtt;

@@ -16,8 +16,6 @@ using namespace imavm::test;
 
 namespace {
 
-constexpr double kHalfLength = 0.25, kHalfWidth = 0.20;
-
 PointBuffer<double> points_of(const ScanView<double>& s, const Pose2<double>& at) {
   PointBuffer<double> out(s.count);
   EXPECT_EQ(scan_to_points(s, at, out), Status::ok);

@@ -12,8 +12,6 @@ using namespace imavm::test;
 
 namespace {
 
-constexpr double kDt = 0.05;
-
 /// A 360-beam scan of w from q with Gaussian range noise.
 Scan noisy_scan(const World& w, const Pose2<double>& q, std::mt19937_64& rng, double noise) {
   Scan s = make_scan(w, q, 360);

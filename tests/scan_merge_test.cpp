@@ -12,12 +12,10 @@ using namespace imavm::test;
 
 namespace {
 
-constexpr double kHx = 0.25, kHy = 0.20;
-
 ScanMergeParams<double> merge_params() {
   ScanMergeParams<double> p;
-  p.half_length = kHx;
-  p.half_width = kHy;
+  p.half_length = kHalfLength;
+  p.half_width = kHalfWidth;
   return p;
 }
 
@@ -66,8 +64,9 @@ double surface_distance(const World& w, const V2& p) {
   return d;
 }
 
-const std::vector<LidarMount<double>> kTwo270 = {mount(kHx, kHy, 0.25 * kPi, 1.5 * kPi, 270),
-                                                 mount(-kHx, -kHy, -0.75 * kPi, 1.5 * kPi, 270)};
+const std::vector<LidarMount<double>> kTwo270 = {
+    mount(kHalfLength, kHalfWidth, 0.25 * kPi, 1.5 * kPi, 270),
+    mount(-kHalfLength, -kHalfWidth, -0.75 * kPi, 1.5 * kPi, 270)};
 
 }  // namespace
 
@@ -103,7 +102,7 @@ TEST(ScanMerge, EveryMergedReturnLiesOnASurface) {
     const Pose2<double> q = pose(0.3 * u(rng), 0.3 * u(rng), kPi * u(rng));
     // keep the robot's own footprint clear of the world
     bool clear = true;
-    for (const auto& c : footprint_corners(q, kHx + 0.05, kHy + 0.05))
+    for (const auto& c : footprint_corners(q, kHalfLength + 0.05, kHalfWidth + 0.05))
       clear = clear && surface_distance(w, c) > 0.05;
     if (!clear || surface_distance(w, q.p_W) < 0.6) continue;
     const ScanView<double> m = merge(merger, {cast_mount(w, q, kTwo270[0]), cast_mount(w, q, kTwo270[1])});
@@ -148,7 +147,7 @@ TEST(ScanMerge, UnfilledReturnsAreExactToHalfABeam) {
 // scanners at bumper height see all round; one at bumper height at the front edge sees only ahead
 // (the chassis hides the rest).
 TEST(ScanMerge, CoverageFollowsTheMounts) {
-  const ScanMerger<double> front({mount(kHx, 0, 0, 1.5 * kPi, 270, true)}, merge_params());
+  const ScanMerger<double> front({mount(kHalfLength, 0, 0, 1.5 * kPi, 270, true)}, merge_params());
   const ScanView<double> f = front.view();
   for (std::size_t b = 0; b < f.count; ++b) {
     const double a = std::abs(f.angle(b));
@@ -168,7 +167,7 @@ TEST(ScanMerge, CoverageFollowsTheMounts) {
   const ScanMerger<double> two(kTwo270, merge_params());
   EXPECT_EQ(two.covered_beams(), two.view().count);
 
-  const ScanMerger<double> bumper({mount(kHx, 0, 0, 2 * kPi, 360, false)}, merge_params());
+  const ScanMerger<double> bumper({mount(kHalfLength, 0, 0, 2 * kPi, 360, false)}, merge_params());
   const ScanView<double> g = bumper.view();
   for (std::size_t b = 0; b < g.count; ++b) {
     const double a = std::abs(g.angle(b));
@@ -186,7 +185,7 @@ TEST(ScanMerge, CoverageFollowsTheMounts) {
 TEST(ScanMerge, TheChassisHidesWhatIsBehindIt) {
   World w;
   w.segments.push_back({V2(-1.0, -3.0), V2(-1.0, 3.0)});  // behind the robot
-  const LidarMount<double> m = mount(kHx, 0, 0, 2 * kPi, 360, false);
+  const LidarMount<double> m = mount(kHalfLength, 0, 0, 2 * kPi, 360, false);
   ScanMerger<double> merger({m}, merge_params());
   const std::vector<double> raw = cast_mount(w, pose(0, 0), m);
   long raw_returns = 0;
@@ -235,8 +234,9 @@ TEST(ScanMerge, FootprintExitLiesOnTheGrownRectangle) {
     const double angle = a(rng);
     const V2 u(std::cos(angle), std::sin(angle));
     const double margin = i % 5 == 0 ? 0.0 : m(rng);
-    const V2 p = footprint_exit(kHx, kHy, u, margin) * u;
-    const double dx = std::max(std::abs(p.x()) - kHx, 0.0), dy = std::max(std::abs(p.y()) - kHy, 0.0);
+    const V2 p = footprint_exit(kHalfLength, kHalfWidth, u, margin) * u;
+    const double dx = std::max(std::abs(p.x()) - kHalfLength, 0.0),
+                 dy = std::max(std::abs(p.y()) - kHalfWidth, 0.0);
     ASSERT_NEAR(std::hypot(dx, dy), margin, 1e-9) << i;
   }
 }

@@ -12,8 +12,6 @@ using namespace imavm::test;
 
 namespace {
 
-constexpr double kHalfLength = 0.25, kHalfWidth = 0.20;
-
 // Signed distance of x from the convex polygon's edges (> 0 inside by that much, < 0 outside),
 // the corners taken counter-clockwise: an independent test from the filter's body-frame one.
 double inside_by(const std::array<V2, 4>& c, const V2& x) {

@@ -5,6 +5,11 @@
 
 #include "scan_fixtures.hpp"
 
+namespace imavm::test {
+inline constexpr double kDt = 0.05;                             ///< the formation loop's period [s]
+inline constexpr double kHalfLength = 0.25, kHalfWidth = 0.20;  ///< the URDF footprint's half extents [m]
+}  // namespace imavm::test
+
 #define EXPECT_EIGEN_NEAR(a, b, tol)                                                       \
   do {                                                                                     \
     const auto _a = (a).eval();                                                            \

@@ -13,8 +13,6 @@ using namespace imavm::test;
 
 namespace {
 
-constexpr double kHx = 0.25, kHy = 0.20, kDt = 0.05;
-
 /// A merged-style scan of world w from `q`: 360 beams round the centre, covered where `seen(a)`
 /// holds for the body-frame bearing a (a blind beam reads +inf).
 struct BlindScan {
@@ -63,7 +61,7 @@ TEST(VisibilityMemory, AFullyCoveredScanIsUnchanged) {
   for (int trial = 0; trial < 200; ++trial) {
     const World w = random_walls_and_post(rng);
     const BlindScan s = blind_scan(w, pose(0, 0), [](double) { return true; });
-    const ScanView<double> out = mem.update(s.view(), pose(0, 0), kDt, kHx, kHy, 0.1);
+    const ScanView<double> out = mem.update(s.view(), pose(0, 0), kDt, kHalfLength, kHalfWidth, 0.1);
     EXPECT_TRUE(mem.unknown_points().empty());
     for (std::size_t b = 0; b < out.count; ++b) {
       ASSERT_EQ(out.ranges[b], s.ranges[b]);
@@ -79,21 +77,23 @@ TEST(VisibilityMemory, NeverSeenIsUnknownAtTheFootprint) {
   VisibilityMemory<double> mem(params(), 360, 1000, true);
   const World empty;
   const BlindScan s = blind_scan(empty, pose(0, 0), sector(kPi, 0.25 * kPi));  // the rear quarter
-  mem.update(s.view(), pose(0, 0), kDt, kHx, kHy, 0.1);
+  mem.update(s.view(), pose(0, 0), kDt, kHalfLength, kHalfWidth, 0.1);
   std::size_t inner = 0;
   for (std::size_t b = 0; b < 360; ++b) {
     bool edge = false;
     for (int k = -3; k <= 3; ++k) edge = edge || s.covered[(b + 360 + std::size_t(k + 3) - 3) % 360];
     if (s.covered[b] || edge) continue;
     ++inner;
-    EXPECT_LE(mem.known()[b], footprint_exit(kHx, kHy, beam_direction(s.view(), b)) + 0.1 * std::sqrt(2.0))
+    EXPECT_LE(mem.known()[b],
+              footprint_exit(kHalfLength, kHalfWidth, beam_direction(s.view(), b)) + 0.1 * std::sqrt(2.0))
         << b;
   }
   EXPECT_GT(inner, 80u);
   EXPECT_GE(mem.unknown_points().size(), inner);
   for (std::size_t i = 0; i < mem.unknown_points().size(); ++i) {
     const V2 p = mem.unknown_points()[i];
-    const double dx = std::max(std::abs(p.x()) - kHx, 0.0), dy = std::max(std::abs(p.y()) - kHy, 0.0);
+    const double dx = std::max(std::abs(p.x()) - kHalfLength, 0.0),
+                 dy = std::max(std::abs(p.y()) - kHalfWidth, 0.0);
     EXPECT_GE(std::hypot(dx, dy), 0.1 - 1e-9) << i;  // never inside the margin
     EXPECT_LT(p.x(), 0.0);
   }
@@ -110,13 +110,13 @@ TEST(VisibilityMemory, WhatWasSeenAheadIsKnownBehindUntilForgotten) {
   const auto rear = sector(kPi, 0.25 * kPi);
   for (int k = 0; k <= 30; ++k) {  // 1.5 m at 1 m/s
     const Pose2<double> q = pose(0.05 * k, 0.0, 0.0);
-    mem.update(blind_scan(empty, q, rear).view(), q, kDt, kHx, kHy, 0.1);
+    mem.update(blind_scan(empty, q, rear).view(), q, kDt, kHalfLength, kHalfWidth, 0.1);
   }
   EXPECT_TRUE(mem.unknown_points().empty()) << mem.unknown_points().size() << " unseen points behind";
   // standing still for longer than `memory`: the cells behind were last seen 5 s ago and more
   const Pose2<double> q = pose(1.5, 0.0, 0.0);
   for (int k = 0; k < int(5.5 / kDt); ++k)
-    mem.update(blind_scan(empty, q, rear).view(), q, kDt, kHx, kHy, 0.1);
+    mem.update(blind_scan(empty, q, rear).view(), q, kDt, kHalfLength, kHalfWidth, 0.1);
   EXPECT_FALSE(mem.unknown_points().empty());
 }
 
@@ -130,7 +130,7 @@ TEST(VisibilityMemory, AWallSeenIsRememberedInTheBlindSector) {
   for (int k = 0; k <= 60; ++k) {  // turn on the spot from facing the wall to facing away, pi in 3 s
     const Pose2<double> q = pose(0, 0, kPi * k / 60.0);
     const BlindScan scan = blind_scan(w, q, rear);  // outlives `out`, which points into it
-    const ScanView<double> out = mem.update(scan.view(), q, kDt, kHx, kHy, 0.1);
+    const ScanView<double> out = mem.update(scan.view(), q, kDt, kHalfLength, kHalfWidth, 0.1);
     if (k < 60) continue;
     std::size_t checked = 0;
     for (std::size_t b = 0; b < out.count; ++b) {
@@ -159,8 +159,8 @@ TEST(VisibilityMemory, TheFilteredVelocityNeverEntersUnseenSpaceWithinTheStoppin
   std::mt19937 rng(97);
   std::uniform_real_distribution<double> u(-1.0, 1.0), m01(0.0, 1.0);
   SafetyFilterParams<double> sp;
-  sp.half_length = kHx;
-  sp.half_width = kHy;
+  sp.half_length = kHalfLength;
+  sp.half_width = kHalfWidth;
   SafetyFilter<double> filter(sp, kDt);
   const double v_max = 1.2, a_stop = 0.5 * sp.gamma * v_max + 0.2;
   long samples = 0, moving = 0;
@@ -170,7 +170,7 @@ TEST(VisibilityMemory, TheFilteredVelocityNeverEntersUnseenSpaceWithinTheStoppin
     const Pose2<double> q = pose(0, 0, kPi * u(rng));
     const auto blind = sector(kPi * u(rng), (kPi / 12) + (kPi / 2 - kPi / 12) * m01(rng));
     const BlindScan s = blind_scan(w, q, blind);
-    const ScanView<double> seen = mem.update(s.view(), q, kDt, kHx, kHy, sp.d_safe);
+    const ScanView<double> seen = mem.update(s.view(), q, kDt, kHalfLength, kHalfWidth, sp.d_safe);
     // the robot starts clear of what it sees (the scan and the
     // returns the memory fills in, a cell nearer at most) by more than the margin (standing still is then
     // feasible: the unseen points are no closer than the margin either)
@@ -180,8 +180,9 @@ TEST(VisibilityMemory, TheFilteredVelocityNeverEntersUnseenSpaceWithinTheStoppin
       if (!(seen.ranges[b] < 5.0)) continue;
       const double a = q.theta + seen.angle(b);
       const V2 p = q.p_W + seen.ranges[b] * V2(std::cos(a), std::sin(a));
-      clear = clear && footprint_distance(footprint_offset(p, q.p_W, ct, st, kHx, kHy), ct, st, kHx, kHy).d >
-                           sp.d_safe + 0.02;
+      clear = clear && footprint_distance(footprint_offset(p, q.p_W, ct, st, kHalfLength, kHalfWidth), ct, st,
+                                          kHalfLength, kHalfWidth)
+                               .d > sp.d_safe + 0.02;
     }
     if (!clear) continue;
     std::vector<V2> pts;
@@ -209,11 +210,15 @@ TEST(VisibilityMemory, TheFilteredVelocityNeverEntersUnseenSpaceWithinTheStoppin
       if (!std::isfinite(k) || edge) continue;
       const V2 dir = beam_direction(seen, b);
       const V2 u_W(c * dir.x() - sn * dir.y(), sn * dir.x() + c * dir.y());
-      for (double d = k; d <= footprint_exit(kHx, kHy, dir) + params().horizon; d += 0.02) {
+      for (double d = k; d <= footprint_exit(kHalfLength, kHalfWidth, dir) + params().horizon; d += 0.02) {
         const V2 p = q.p_W + d * u_W;
-        const double now = footprint_distance(footprint_offset(p, q.p_W, c, sn, kHx, kHy), c, sn, kHx, kHy).d;
+        const double now = footprint_distance(footprint_offset(p, q.p_W, c, sn, kHalfLength, kHalfWidth), c,
+                                              sn, kHalfLength, kHalfWidth)
+                               .d;
         const double after =
-            footprint_distance(footprint_offset(p, q_end.p_W, c, sn, kHx, kHy), c, sn, kHx, kHy).d;
+            footprint_distance(footprint_offset(p, q_end.p_W, c, sn, kHalfLength, kHalfWidth), c, sn,
+                               kHalfLength, kHalfWidth)
+                .d;
         ASSERT_GE(after, std::min(now, sp.d_safe) - 5e-3)
             << "trial " << trial << " beam " << b << " d " << d << " v " << v.transpose() << " feasible "
             << out.feasible;
@@ -281,7 +286,7 @@ TEST(VisibilityMemory, TurnToSeeBringsTheTargetIntoViewByTheLeastTurn) {
 TEST(VisibilityMemory, TurnClearMeansNoPointMeetsTheSweptFootprint) {
   std::mt19937 rng(72);
   std::uniform_real_distribution<double> u(-0.6, 0.6);
-  const double radius = std::hypot(kHx, kHy), margin = 0.05;
+  const double radius = std::hypot(kHalfLength, kHalfWidth), margin = 0.05;
   int clear = 0, blocked = 0;
   for (int trial = 0; trial < 3000; ++trial) {
     PointBuffer<double> pts(8);
@@ -303,7 +308,8 @@ TEST(VisibilityMemory, TurnClearMeansNoPointMeetsTheSweptFootprint) {
         const double th = a * kPi / 360, c = std::cos(th), s = std::sin(th);
         for (std::size_t i = 0; i < pts.size(); ++i) {
           const V2 b(c * pts[i].x() + s * pts[i].y(), -s * pts[i].x() + c * pts[i].y());
-          const double dx = std::max(std::abs(b.x()) - kHx, 0.0), dy = std::max(std::abs(b.y()) - kHy, 0.0);
+          const double dx = std::max(std::abs(b.x()) - kHalfLength, 0.0),
+                       dy = std::max(std::abs(b.y()) - kHalfWidth, 0.0);
           ASSERT_GE(std::hypot(dx, dy), margin - 1e-9) << trial;
         }
       }

@@ -22,6 +22,7 @@
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
 #include "imavm_sim/shortest_path.hpp"
+#include "sim/sim_fixture.hpp"
 #include "test_files.hpp"
 
 namespace fs = std::filesystem;
@@ -32,11 +33,13 @@ using imavm::Vec3;
 
 namespace {
 
-const std::string kSource = IMAVM_TEST_SOURCE_DIR;
-const std::string kParams = kSource + "/config/params/default.yaml";
+using imavm::test::kParams;
+using imavm::test::kSource;
 const std::string kCampaign = IMAVM_CAMPAIGN_EXE;
 
-fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_campaign_test", name); }
+fs::path campaign_scratch(const std::string& name) {
+  return imavm::test::scratch("imavm_campaign_test", name);
+}
 using imavm::test::slurp;
 
 class ScratchCleanup : public ::testing::Environment {
@@ -113,7 +116,7 @@ double point_segment(const V2& p, const V2& a, const V2& b) {
 // gap world has the drawn width, the same index gives the same text, and the text read and written
 // again is the same text.
 TEST(CampaignWorlds, EveryWorldIsValidAndKeepsTheStartAndGoalFree) {
-  const fs::path dir = scratch("worlds");
+  const fs::path dir = campaign_scratch("worlds");
   const fs::path file = write(dir / "c.yaml", R"(name: sweep
 seed: 5000
 defaults: {followers: [0, 16], shapes: [wedge, column, line, grid], rotate: true}
@@ -188,7 +191,7 @@ double point_box(const V2& p, const Obstacle& o) {
 // goal lie goal_distance apart, a way joins them no longer than max_detour times that, and the
 // starts spread over the whole map.
 TEST(CampaignWorlds, MapPatchWorldsStartAndEndInFreeSpaceWithAWayBetween) {
-  const fs::path dir = scratch("map_patch");
+  const fs::path dir = campaign_scratch("map_patch");
   const fs::path file = write(dir / "c.yaml",
                               "name: sites\nseed: 7000\n"
                               "defaults: {followers: [0, 4], shapes: [wedge, column, line], "
@@ -246,7 +249,7 @@ TEST(CampaignWorlds, MapPatchWorldsStartAndEndInFreeSpaceWithAWayBetween) {
 // Every campaign file shipped in config/campaigns/ loads, and its first and last worlds of every
 // family are scenarios the strict loader accepts.
 TEST(CampaignWorlds, EveryShippedCampaignLoadsAndItsWorldsAreValid) {
-  const fs::path dir = scratch("shipped");
+  const fs::path dir = campaign_scratch("shipped");
   int files = 0;
   for (const auto& entry : fs::directory_iterator(kSource + "/config/campaigns")) {
     if (entry.path().extension() != ".yaml") continue;
@@ -299,7 +302,7 @@ TEST(CampaignWorlds, AnExtendingCampaignDrawsTheBasesWorldsWithItsOverrides) {
 // path's middle; and the walkers are drawn last: the same family without them draws the same world
 // but for the walkers.
 TEST(CampaignWorlds, WalkerFamiliesDrawTheirPatternsAndLeaveTheRestAsItWas) {
-  const fs::path dir = scratch("walker_worlds");
+  const fs::path dir = campaign_scratch("walker_worlds");
   const char* head =
       "seed: 7000\ndefaults: {followers: [0, 3], obstacles: [0, 4], goal_distance: [12, 20]}\nfamilies:\n";
   const fs::path with =
@@ -411,7 +414,7 @@ TEST(CampaignMetrics, SegmentBlockedMatchesExactGeometry) {
 TEST(CampaignMetrics, ContactsAreCountedByKind) {
   // two followers on each other and one in a box from the start: the loader refuses such a file
   // (they would be thrown apart), so the overlaps are set on the loaded scenario
-  const fs::path dir = scratch("contacts");
+  const fs::path dir = campaign_scratch("contacts");
   const fs::path f = write(dir / "s.yaml", R"(name: contacts
 duration: 3
 formation:
@@ -441,7 +444,7 @@ operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
 // can never reach 0.5 m) under a constant push, the leader is stuck from the first tick at which the
 // 10 s window is full to the end: duration - 10 s, to one control tick. In the open it is zero.
 TEST(CampaignMetrics, StuckTimeCountsOnlyCommandedMotionWithoutProgress) {
-  const fs::path dir = scratch("stuck");
+  const fs::path dir = campaign_scratch("stuck");
   const std::string head = R"(duration: 40
 formation: {followers: []}
 operator: {type: script, commands: [{t: 0, v: [0.5, 0.0]}]}
@@ -467,7 +470,7 @@ operator: {type: script, commands: [{t: 0, v: [0.5, 0.0]}]}
 // wall's shadow and back after 5 s still: the follower comes into sight and goes out of it again,
 // so the longest stretch (at least the first 5 s) is shorter than the split time.
 TEST(CampaignMetrics, SplitAndRejoinTimeFollowTheirDefinitions) {
-  const fs::path dir = scratch("split");
+  const fs::path dir = campaign_scratch("split");
   const std::string head = R"(duration: 20
 operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
 )";
@@ -513,7 +516,7 @@ operator: {type: script, commands: [{t: 0, v: [0.0, 0.0]}]}
 // the tolerance it ends 2 s after the leader's goal, whatever the follower does. A follower held
 // behind a wall (the leader at its goal from the start) never arrives: the run lasts its duration.
 TEST(CampaignMetrics, AFormationToleranceRunsUntilTheFormationHasArrived) {
-  const fs::path dir = scratch("arrival");
+  const fs::path dir = campaign_scratch("arrival");
   const double tick = 0.05;
   const fs::path drive = write(dir / "d.yaml", R"(name: drive
 duration: 40
@@ -561,7 +564,7 @@ world:
 // to one run of the whole campaign on two processes; GNU parallel with three shards gives the same;
 // merging a shard twice is refused.
 TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
-  const fs::path dir = scratch("shards");
+  const fs::path dir = campaign_scratch("shards");
   const std::string file = kSource + "/config/campaigns/smoke.yaml";
   const std::string base = kCampaign + " " + file + " -q ";
   const Proc full = sh(base + "-j 2 --worst 3 --out " + (dir / "full").string());
@@ -617,7 +620,7 @@ TEST(CampaignCli, SmokeCampaignShardsMergedEqualOneRunByteForByte) {
 
 // A world's repro line (--only I, then imavm_sim) reruns exactly the campaign's run.
 TEST(CampaignCli, OnlyWritesAWorldThatImavmSimRerunsIdentically) {
-  const fs::path dir = scratch("only");
+  const fs::path dir = campaign_scratch("only");
   const fs::path file = write(dir / "t.yaml", kAllKinds);
   ASSERT_EQ(
       sh(kCampaign + " " + file.string() + " -q --worst 0 --controllers imavm --out " + (dir / "c").string())
@@ -649,7 +652,7 @@ TEST(CampaignCli, OnlyWritesAWorldThatImavmSimRerunsIdentically) {
 // A run that crashes or hangs is a failure row with its stderr, the campaign goes on, and the exit
 // code counts the failed runs (100 + n).
 TEST(CampaignCli, CrashedAndHungRunsAreFailureRows) {
-  const fs::path dir = scratch("faults");
+  const fs::path dir = campaign_scratch("faults");
   const fs::path file = write(dir / "t.yaml", kAllKinds);
   // short runs (3 s simulated) and a limit far above their cost, also under the sanitizers
   const std::string cmd = kCampaign + " " + file.string() +
@@ -681,7 +684,7 @@ TEST(CampaignCli, CrashedAndHungRunsAreFailureRows) {
 
 // Bad input: a message naming file:line:column, the key and the allowed range, exit 2, nothing written.
 TEST(CampaignCli, BadInputIsExit2AndWritesNothing) {
-  const fs::path dir = scratch("bad");
+  const fs::path dir = campaign_scratch("bad");
   struct Bad {
     const char* name;
     std::string yaml, args, message;

@@ -16,6 +16,7 @@
 #include "imavm_sim/robot_model.hpp"
 #include "imavm_sim/runner.hpp"
 #include "imavm_sim/scenario.hpp"
+#include "sim/sim_fixture.hpp"
 #include "test_files.hpp"
 
 namespace fs = std::filesystem;
@@ -23,10 +24,10 @@ using namespace imavm::sim;
 
 namespace {
 
-const std::string kSource = IMAVM_TEST_SOURCE_DIR;
-const std::string kParams = kSource + "/config/params/default.yaml";
+using imavm::test::kParams;
+using imavm::test::kSource;
 
-fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_sim_test", name); }
+using imavm::test::scratch;
 
 RunSummary run_yaml(const std::string& yaml, const std::string& name) {
   const fs::path dir = scratch(name);

@@ -13,6 +13,7 @@
 
 #include "imavm_sim/input_error.hpp"
 #include "imavm_sim/sim_params.hpp"
+#include "sim/sim_fixture.hpp"
 #include "test_files.hpp"
 
 using namespace imavm;
@@ -20,7 +21,7 @@ using namespace imavm::sim;
 
 namespace {
 
-const std::string kSource = IMAVM_TEST_SOURCE_DIR;
+using imavm::test::kSource;
 
 /// One declared number field: group, key, bounds and whether it holds an integer.
 struct FieldInfo {

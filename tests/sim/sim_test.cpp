@@ -31,6 +31,7 @@
 #include "imavm_sim/shortest_path.hpp"
 #include "imavm_sim/slave_station.hpp"
 #include "scan_fixtures.hpp"
+#include "sim/sim_fixture.hpp"
 #include "test_files.hpp"
 
 namespace fs = std::filesystem;
@@ -38,10 +39,10 @@ using namespace imavm::sim;
 
 namespace {
 
-const std::string kSource = IMAVM_TEST_SOURCE_DIR;
-const std::string kParams = kSource + "/config/params/default.yaml";
+using imavm::test::kParams;
+using imavm::test::kSource;
 
-fs::path scratch(const std::string& name) { return imavm::test::scratch("imavm_sim_test", name); }
+using imavm::test::scratch;
 
 /// Writes the scenario text to out/scenario.yaml and runs it with the default parameters, logs in out.
 RunSummary run_text(const std::string& yaml, const fs::path& out) {
