@@ -59,17 +59,19 @@ TEST(AnisotropicField, RepulsionIsMinusGradientOfPotential) {
 
 // FieldSample::constraints are the local minima of D_i along the point order (above neither
 // neighbour) with D_i < rho_0, nearest first, at most kMaxConstraints:
-// checked against that definition evaluated point by point, over 3000 seeded point sets (walls
-// with corners, arcs, clusters; sets longer than one of field()'s chunks included).
+// checked against that definition evaluated point by point, over 4000 seeded point sets (walls
+// with corners, arcs, clusters, and runs of points near x between runs beyond rho_0, which field()
+// passes over a chunk at a time; sets longer than one of field()'s chunks included).
 TEST(AnisotropicField, ConstraintsAreTheNearestLocalMinimaAlongTheOrder) {
   Params p;
   std::mt19937_64 rng(13);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::vector<V2> pts;
   int with_two = 0;
-  for (int trial = 0; trial < 3000; ++trial) {
+  for (int trial = 0; trial < 4000; ++trial) {
     pts.clear();
-    const int kind = trial % 3;
+    const int kind = trial % 4;
+    const int run = 20 + trial % 45;  // kind 3: the length of the runs near and far
     const int n = 1 + int(150 * std::abs(u(rng))) + (trial % 7 == 0 ? 300 : 0);
     V2 q(u(rng), u(rng));
     for (int i = 0; i < n; ++i) {
@@ -77,14 +79,16 @@ TEST(AnisotropicField, ConstraintsAreTheNearestLocalMinimaAlongTheOrder) {
         q += 0.03 * V2(1.0, 0.3 * u(rng));  // a wavy wall
       else if (kind == 1)
         q = 0.8 * V2(std::cos(0.05 * i), std::sin(0.05 * i));  // an arc
-      else
+      else if (kind == 2)
         q = V2(u(rng), u(rng));  // a cluster
+      else                       // near x, then 3 m away, by turns
+        q = (i / run) % 2 == 0 ? V2(0.6 * u(rng), 0.6 * u(rng)) : V2(3.0 + u(rng), 3.0 * u(rng));
       pts.push_back(q);
     }
     const V2 x(0.5 * u(rng), 0.5 * u(rng));
     const double th = 3 * u(rng);
     const Mat2<double> A = field_metric(p, th);
-    const bool closed = trial % 2 == 1;  // the order wraps round (a full-circle scan)
+    const bool closed = (trial / 4) % 2 == 1;  // the order wraps round (a full-circle scan)
     const auto f = field(p, x, th, pts.data(), pts.size(), closed);
     std::vector<std::pair<double, std::size_t>> ref;
     const std::size_t m = pts.size();

@@ -135,7 +135,9 @@ S point_weight(const AnisotropicFieldParams<S>& p, const Vec2<S>* pts, std::size
 /// The points are taken in chunks: a first pass over a chunk computes the metric distances, their
 /// reciprocals and the half-segments of w_i with no branch and no loop-carried value (the compiler
 /// vectorises it: the square roots and divisions, the costly part, go two or more at a time), the
-/// second sums the contributions in point order. No allocation; the chunk (8 KiB) lives on the
+/// second sums the contributions in point order. A chunk with no point within rho_0 (most of a
+/// dense map scan, whose walls run on metres beyond the robot's reach) is only searched for D_min:
+/// its square roots and divisions are not computed. No allocation; the chunk (2 KiB) lives on the
 /// stack.
 ///
 /// `closed`: the order wraps round (a full-circle scan), so that the last point neighbours the
@@ -176,18 +178,44 @@ FieldSample<S> field(const AnisotropicFieldParams<S>& p, const nd<Vec2<S>>& x, n
   bool linked01 = false;
   S first2 = S(0), second2 = S(0);
 
-  constexpr std::size_t kChunk = 128;
+  constexpr std::size_t kChunk = 32;
   S adx[kChunk], ady[kChunk], d2[kChunk], dt[kChunk], inv_dt[kChunk], u[kChunk], gains[kChunk];
   S h[kChunk + 1];  // h[k]: w_i's half-segment between points i0 + k - 1 and i0 + k, capped
   for (std::size_t i0 = 0; i0 < n; i0 += kChunk) {
     const std::size_t m = std::min(kChunk, n - i0);
     const Vec2<S>* q = pts + i0;
+    S chunk_min2 = std::numeric_limits<S>::infinity();
     for (std::size_t k = 0; k < m; ++k) {  // Eq. (13a): A d and D_i^2
       const S dx = x0 - q[k].x(), dy = x1 - q[k].y();
       const S ax = a00 * dx + a01 * dy, ay = a10 * dx + a11 * dy;
       adx[k] = ax;
       ady[k] = ay;
       d2[k] = dx * ax + dy * ay;
+      chunk_min2 = std::min(chunk_min2, d2[k]);
+    }
+    if (!(chunk_min2 < rho2)) {
+      // No point of the chunk is within rho_0: none contributes, and none is a local minimum with
+      // D_i < rho_0; only D_min, and a local minimum at the point before the chunk (which lies
+      // below the chunk's first point, so that the link between them does not matter), remain.
+      for (std::size_t k = 0; k < m; ++k) {
+        const S D2 = d2[k];
+        if (D2 < D2_min) {
+          D2_min = D2;
+          nearest = i0 + k;
+        }
+      }
+      if (i0 == 0) {
+        first2 = d2[0];
+        second2 = m > 1 ? d2[1] : second2;
+        linked01 = n > 1 && S(0.5) * (q[1] - q[0]).norm() < half_cap;
+      } else if (i0 > (closed ? 1 : 0) && left_ok && prev2 < rho2) {
+        keep_minimum(prev2, i0 - 1);
+      }
+      // the last point's predecessor test, as below
+      const bool linked = i0 + m > 1 && S(0.5) * (pts[i0 + m - 1] - pts[i0 + m - 2]).norm() < half_cap;
+      left_ok = !linked || d2[m - 1] <= (m > 1 ? d2[m - 2] : prev2);
+      prev2 = d2[m - 1];
+      continue;
     }
     // square roots and reciprocals through Eigen's packets (std::sqrt's errno handling would
     // keep the compiler from vectorising them)
