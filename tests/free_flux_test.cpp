@@ -59,12 +59,17 @@ TEST(Angles, WrapAngleLandsInRangeWholeTurnsAway) {
 }
 
 // The beams for_each_beam_within visits are exactly those the full test over every beam keeps,
-// in ascending order, for any scan layout (partial, full, several turns), heading and window.
+// in ascending order, for any scan layout (partial, full, several turns), heading and window; it
+// stops where its function says so. for_each_beam_run_within passes the same beams as runs of
+// consecutive beams, each as long as it can be (no two adjacent), and nearest_within is the smallest
+// clipped range among them.
 TEST(Angles, BeamsWithinAWindowAreThoseTheFullTestKeeps) {
   std::mt19937 rng(8);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<double> ranges(2000, 1.0);
+  int runs_checked = 0;
   for (int trial = 0; trial < 20000; ++trial) {
+    for (double& r : ranges) r = u(rng) < 0.1 ? std::numeric_limits<double>::infinity() : 6.0 * u(rng);
     ScanView<double> scan;
     scan.ranges = ranges.data();
     scan.count = 1 + std::size_t(u(rng) * 1200);
@@ -72,15 +77,44 @@ TEST(Angles, BeamsWithinAWindowAreThoseTheFullTestKeeps) {
     scan.angle_increment = turns * 2 * kPi / double(scan.count);
     scan.angle_min = (u(rng) - 0.5) * (trial % 5 == 0 ? 200.0 : 8.0);
     const double heading = (u(rng) - 0.5) * 20, half = u(rng) * (trial % 7 == 0 ? 4.0 : 1.5);
-    std::vector<std::size_t> want, got;
+    std::vector<std::size_t> want, got, from_runs;
+    double nearest = scan.range_max;
     for (std::size_t i = 0; i < scan.count; ++i)
-      if (!(std::abs(wrap_angle(scan.angle(i) - heading)) > half)) want.push_back(i);
+      if (!(std::abs(wrap_angle(scan.angle(i) - heading)) > half)) {
+        want.push_back(i);
+        nearest = std::min(nearest, scan.clipped(i));
+      }
     for_each_beam_within(scan, heading, half, [&](std::size_t i) {
       got.push_back(i);
       return true;
     });
     ASSERT_EQ(got, want) << "trial " << trial;
+    std::size_t last_end = 0;
+    bool first_run = true;
+    for_each_beam_run_within(scan, heading, half, [&](std::size_t b, std::size_t e) {
+      EXPECT_LT(b, e) << "trial " << trial;
+      if (!first_run) {
+        EXPECT_GT(b, last_end) << "trial " << trial;  // not adjacent to the run before
+      }
+      for (std::size_t i = b; i < e; ++i) from_runs.push_back(i);
+      first_run = false;
+      last_end = e;
+      ++runs_checked;
+      return true;
+    });
+    ASSERT_EQ(from_runs, want) << "trial " << trial;
+    ASSERT_EQ(nearest_within(scan, heading, half), nearest) << "trial " << trial;
+    if (!want.empty()) {  // stopped after the k-th beam: the first k, nothing after
+      const std::size_t k = 1 + std::size_t(u(rng) * double(want.size() - 1));
+      std::vector<std::size_t> stopped;
+      for_each_beam_within(scan, heading, half, [&](std::size_t i) {
+        stopped.push_back(i);
+        return stopped.size() < k;
+      });
+      ASSERT_EQ(stopped, std::vector<std::size_t>(want.begin(), want.begin() + long(k))) << "trial " << trial;
+    }
   }
+  EXPECT_GT(runs_checked, 20000);
 }
 
 TEST(FreeFlux, AScanRepeatingItsFirstBeamIsAFullCircle) {

@@ -170,15 +170,8 @@ Vec2<S> raw_reference(const FormationParams<S>& p, const Vec2<S>& v_ff, const Ve
 /// counts as range_max.
 template <typename S>
 S passage_width(const ScanView<S>& scan, const FormationParams<S>& p) {
-  auto nearest = [&](S centre) {
-    S m = scan.range_max;
-    for_each_beam_within(scan, centre, p.sector_half_width, [&](std::size_t i) {
-      m = std::min(m, scan.clipped(i));
-      return true;
-    });
-    return m;
-  };
-  return nearest(p.sector_center) + nearest(-p.sector_center);
+  return nearest_within(scan, p.sector_center, p.sector_half_width) +
+         nearest_within(scan, -p.sector_center, p.sector_half_width);
 }
 
 /// “The followers' slots lie along the leader's trail”: the width of the passage ahead, so that the formation

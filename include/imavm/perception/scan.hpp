@@ -57,41 +57,91 @@ struct ScanView {
   }
 };
 
-/// Calls f(i) for every beam i with |wrap_angle(angle(i) - heading)| <= half, in ascending order,
-/// until f returns false. Only the beams near the window are tested (the window, repeated every
-/// turn, maps to index intervals; a beam either side of each covers their round-off), so a narrow
-/// window costs what it holds, not the whole scan.
-template <typename S, typename F>
-void for_each_beam_within(const ScanView<S>& scan, S heading, S half, F&& f) {
+/// Calls g(first, end) for the runs of consecutive beams [first, end) with |wrap_angle(angle(i) -
+/// heading)| <= half, in ascending order, each run as long as it can be, until g returns false.
+/// Only the beams near the window are tested (the window, repeated every turn, maps to index
+/// intervals; a beam either side of each covers their round-off, and the two at each end are
+/// tested, those between lie a whole beam or more inside the window), so a narrow window costs what
+/// it holds, not the whole scan, and the beams between the ends are passed as one run.
+template <typename S, typename G>
+void for_each_beam_run_within(const ScanView<S>& scan, S heading, S half, G&& g) {
   const long n = static_cast<long>(scan.count);
   auto inside = [&](long i) { return !(std::abs(wrap_angle(scan.angle(std::size_t(i)) - heading)) > half); };
   const S inc = scan.angle_increment, two_pi = S(2) * pi<S>();
   if (n == 0) return;
+  long rb = 0, re = 0;  // the run not yet passed to g: [rb, re)
+  // [b, e) within the window, after every beam already taken: joins the pending run when it
+  // continues it, else passes the pending run on
+  auto take = [&](long b, long e) {
+    if (e <= b) return true;
+    if (re == b && re > rb) {
+      re = e;
+      return true;
+    }
+    if (re > rb && !g(std::size_t(rb), std::size_t(re))) return false;
+    rb = b;
+    re = e;
+    return true;
+  };
+  auto finish = [&] {
+    if (re > rb) g(std::size_t(rb), std::size_t(re));
+  };
   // (beyond a few hundred turns, or for a vanishing increment, every beam is tested)
   if (!(inc > S(1e-6)) || !(half < pi<S>()) || !(std::abs(heading) < S(1e3)) ||
       !(std::abs(scan.angle_min) < S(1e3))) {
     for (long i = 0; i < n; ++i)
-      if (inside(i) && !f(std::size_t(i))) return;
-    return;
+      if (inside(i) && !take(i, i + 1)) return;
+    return finish();
   }
   const S a0 = scan.angle_min, a1 = scan.angle(std::size_t(n - 1));
   const long m_lo = long(std::floor((a0 - half - heading) / two_pi)) - 1;
   const long m_hi = long(std::ceil((a1 + half - heading) / two_pi)) + 1;
   long next = 0;  // the intervals ascend with m; none is visited twice
   for (long m = m_lo; m <= m_hi && next < n; ++m) {
-    // [lo, hi] holds the window's beams and one more either side; the two at each end are tested,
-    // those between lie a whole beam or more inside the window
+    // [lo, hi] holds the window's beams and one more either side
     const S c = heading + S(m) * two_pi;
     const long lo = long(std::ceil((c - half - a0) / inc)) - 1,
                hi = long(std::floor((c + half - a0) / inc)) + 1;
     const long first = std::max(next, lo), last = std::min(n - 1, hi);
     if (last < first) continue;
-    for (long i = first; i <= last; ++i) {
-      const bool edge = i < lo + 2 || i > hi - 2;
-      if ((!edge || inside(i)) && !f(std::size_t(i))) return;
-    }
+    // the beams before lo + 2 and after hi - 2 are tested, those between are inside
+    const long inner_b = std::max(first, lo + 2), inner_e = std::max(inner_b, std::min(last, hi - 2) + 1);
+    for (long i = first; i < std::min(inner_b, last + 1); ++i)
+      if (inside(i) && !take(i, i + 1)) return;
+    if (!take(inner_b, inner_e)) return;
+    for (long i = inner_e; i <= last; ++i)
+      if (inside(i) && !take(i, i + 1)) return;
     next = last + 1;
   }
+  finish();
+}
+
+/// Calls f(i) for every beam i with |wrap_angle(angle(i) - heading)| <= half, in ascending order,
+/// until f returns false (for_each_beam_run_within()'s runs, beam by beam).
+template <typename S, typename F>
+void for_each_beam_within(const ScanView<S>& scan, S heading, S half, F&& f) {
+  for_each_beam_run_within(scan, heading, half, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i)
+      if (!f(i)) return false;
+    return true;
+  });
+}
+
+/// The smallest clipped range over the beams within `half` of `heading`, range_max when there is
+/// none (the minimum taken a run at a time, two beams abreast).
+template <typename S>
+S nearest_within(const ScanView<S>& scan, S heading, S half) {
+  S m0 = scan.range_max, m1 = scan.range_max;
+  for_each_beam_run_within(scan, heading, half, [&](std::size_t b, std::size_t e) {
+    std::size_t i = b;
+    for (; i + 1 < e; i += 2) {
+      m0 = std::min(m0, scan.clipped(i));
+      m1 = std::min(m1, scan.clipped(i + 1));
+    }
+    if (i < e) m0 = std::min(m0, scan.clipped(i));
+    return true;
+  });
+  return std::min(m0, m1);
 }
 
 /// True when the scan's description (not its ranges) is usable: data, beams, a positive
