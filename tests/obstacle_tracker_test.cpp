@@ -34,6 +34,28 @@ const ObstacleTrack<double>* nearest(const ObstacleTracker<double>& t, const V2&
 
 }  // namespace
 
+// The clustering's join test compares squares where they decide it (common.hpp's norm_at_most): it is
+// sqrt(x2) <= g bit for bit, over 10^6 seeded pairs of every scale, half of them within a few ulps of
+// x2 = g^2, g = 0 and NaN included.
+TEST(ObstacleTracker, TheJoinTestIsTheComparisonOfTheRootBitForBit) {
+  std::mt19937_64 rng(71);
+  std::uniform_real_distribution<double> u(0.0, 1.0), e(-12.0, 3.0);
+  int near = 0;
+  for (int trial = 0; trial < 1000000; ++trial) {
+    const double g = trial % 1000 == 0 ? 0.0 : u(rng) * std::pow(10.0, e(rng));
+    double x2 = u(rng) * 4.0 * g * g;
+    if (trial % 2 == 1) {  // within a few ulps of g^2
+      x2 = g * g;
+      for (int k = int(u(rng) * 17) - 8; k != 0; k += k > 0 ? -1 : 1)
+        x2 = std::nextafter(x2, k > 0 ? 2.0 * x2 + 1.0 : -1.0);
+      near += std::abs(std::sqrt(x2) - g) <= 4 * std::numeric_limits<double>::epsilon() * g;
+    }
+    if (trial % 100000 == 7) x2 = std::numeric_limits<double>::quiet_NaN();
+    ASSERT_EQ(norm_at_most(x2, g), std::sqrt(x2) <= g) << "x2 " << x2 << " g " << g;
+  }
+  EXPECT_GT(near, 400000);  // not vacuous: most of the near half lands on either side of the root
+}
+
 // 1000 seeded encounters: a robot (at rest or moving at up to 0.5 m/s) watches a walker (a disc of
 // radius 0.2-0.35 m) 2-4 m away cross at 0.3-1.2 m/s in any direction, beside a wall and up to three
 // posts, 20 scans a second with 1 cm of range noise. Where the walker stays in the clear (never

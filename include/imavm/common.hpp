@@ -76,6 +76,16 @@ constexpr S clamp(S x, S lo, S hi) {
   return x < lo ? lo : (x > hi ? hi : x);
 }
 
+/// sqrt(x2) <= g, bit for bit as written so, with the square root taken only where x2 lies within
+/// round-off of g^2 (elsewhere the comparison of the squares decides it).
+template <typename S>
+bool norm_at_most(S x2, S g) {
+  const S g2 = g * g, tol = S(8) * std::numeric_limits<S>::epsilon() * g2;
+  if (x2 < g2 - tol) return true;
+  if (x2 > g2 + tol) return false;
+  return std::sqrt(x2) <= g;
+}
+
 template <typename S>
 constexpr S sgn(S x) {
   return S((S(0) < x) - (x < S(0)));

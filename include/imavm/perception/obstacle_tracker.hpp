@@ -253,7 +253,8 @@ class ObstacleTracker {
       const Vec2<S>& u = dirs_[i];
       const Vec2<S> q(pose.p_W.x() + r * (c * u.x() - s * u.y()), pose.p_W.y() + r * (s * u.x() + c * u.y()));
       const S gap = std::max(p_.cluster_gap, r * grazing + S(3) * p_.measurement_noise);
-      const bool joins = n > 0 && long(i) == last_beam + 1 && (q - pts_[n - 1]).norm() <= gap;
+      const bool joins =
+          n > 0 && long(i) == last_beam + 1 && norm_at_most((q - pts_[n - 1]).squaredNorm(), gap);
       if (!joins) {
         cl_begin_[runs++] = n;
         if (i == 0) starts_at_zero = true;
