@@ -337,8 +337,8 @@ TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier)
     std::vector<double> b;
     double closing_max = 0;
     constraints(out.margin, out.closing_share, a, b, closing_max);
-    const double r = std::max(
-        {v_des.norm(), 2 * p.gamma * p.d_safe, std::min(out.closing_share * closing_max, p.max_speed)});
+    // the speed disc: the robot's limit while a point closes in
+    const double r = std::max({v_des.norm(), 2 * p.gamma * p.d_safe, closing_max > 0 ? p.max_speed : 0.0});
     ASSERT_LE(out.v_W.norm(), r * (1 + 1e-9)) << trial;
     for (std::size_t i = 0; i < a.size(); ++i) ASSERT_LE(a[i].dot(out.v_W), b[i] + 1e-7) << trial << " " << i;
     V2 best;
@@ -365,8 +365,7 @@ TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier)
       std::vector<double> b2;
       double cm2 = 0;
       constraints(out.margin, std::min(1.0, out.closing_share + step), a2, b2, cm2);
-      const double r2 = std::max({v_des.norm(), 2 * p.gamma * p.d_safe,
-                                  std::min(std::min(1.0, out.closing_share + step) * cm2, p.max_speed)});
+      const double r2 = std::max({v_des.norm(), 2 * p.gamma * p.d_safe, cm2 > 0 ? p.max_speed : 0.0});
       V2 unused;
       ASSERT_FALSE(exact_qp(v_des, a2, b2, r2, unused)) << trial;
     }
@@ -379,23 +378,25 @@ TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier)
   RecordProperty("closing_share_lowered", shared);
 }
 
-// Soft constraints (the moving_obstacles stage's give-way half-planes): over 5000 seeded scenes of
-// random points and one to four random half-planes, the filter keeps the soft constraints exactly
-// when they fit with the barrier at the full margin (the output is then the exact QP's optimum over
-// both), and otherwise returns what it returns without them. The barrier holds in every case.
-TEST(SafetyFilter, SoftConstraintsAreKeptWhereTheyFitAndNeverBreakTheBarrier) {
+// Soft constraints (the moving_obstacles stage's give-way half-planes, the most urgent first): over
+// 6000 seeded scenes of random points and one to six random half-planes, the filter keeps every
+// soft constraint when they all fit with the barrier at the full margin, and otherwise each in turn
+// that fits with those kept before it (an exact QP oracle decides each fit). The output is then the
+// exact optimum over the barrier and the kept ones; with none kept, what the filter returns without
+// them. The barrier holds in every case.
+TEST(SafetyFilter, SoftConstraintsAreKeptInTurnWhereTheyFitAndNeverBreakTheBarrier) {
   const SP p;
   SafetyFilter<double> sf(p, kDt);
   std::mt19937_64 rng(37);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  int kept = 0, dropped = 0;
-  for (int trial = 0; trial < 5000; ++trial) {
+  int all = 0, some = 0, none = 0;
+  for (int trial = 0; trial < 6000; ++trial) {
     const auto pts = random_points(rng);
     Pose2<double> pose;
     pose.p_W = V2(0.3 * u(rng), 0.3 * u(rng));
     pose.theta = 3.2 * u(rng);
     const V2 v_des = 1.2 * V2(u(rng), u(rng));
-    std::vector<HalfPlane<double>> soft(std::size_t(1 + trial % 4));
+    std::vector<HalfPlane<double>> soft(std::size_t(1 + trial % 6));
     for (auto& h : soft) {
       const double a = kPi * u(rng);
       h = HalfPlane<double>{V2(std::cos(a), std::sin(a)), 0.6 * u(rng)};
@@ -412,31 +413,49 @@ TEST(SafetyFilter, SoftConstraintsAreKeptWhereTheyFitAndNeverBreakTheBarrier) {
       b.push_back(p.gamma * (f.d - out.margin));
     }
     for (std::size_t i = 0; i < a.size(); ++i) ASSERT_LE(a[i].dot(out.v_W), b[i] + 1e-7) << trial;
-    std::vector<V2> a2 = a;
-    std::vector<double> b2 = b;
-    for (const auto& h : soft) {
-      a2.push_back(h.a);
-      b2.push_back(h.b);
-    }
     const double r = std::max({v_des.norm(), 2 * p.gamma * p.d_safe});
+    // the oracle: all of them, else each in turn that fits with those kept before it
+    auto fits = [&](const std::vector<HalfPlane<double>>& set, V2& best) {
+      std::vector<V2> a2 = a;
+      std::vector<double> b2 = b;
+      for (const auto& h : set) {
+        a2.push_back(h.a);
+        b2.push_back(h.b);
+      }
+      return out.margin == p.d_safe && exact_qp(v_des, a2, b2, r, best);
+    };
     V2 best;
-    const bool fits = out.margin == p.d_safe && exact_qp(v_des, a2, b2, r, best);
-    if (fits) {
-      ++kept;
+    std::vector<HalfPlane<double>> kept;
+    if (fits(soft, best)) {
+      kept = soft;
+    } else if (soft.size() > 1) {
+      for (const auto& h : soft) {
+        kept.push_back(h);
+        V2 v;
+        if (fits(kept, v))
+          best = v;
+        else
+          kept.pop_back();
+      }
+    }
+    if (!kept.empty()) {
+      ++(kept.size() == soft.size() ? all : some);
       ASSERT_TRUE(out.feasible) << trial;
-      for (const auto& h : soft) ASSERT_LE(h.a.dot(out.v_W), h.b + 1e-7) << trial;
+      for (const auto& h : kept) ASSERT_LE(h.a.dot(out.v_W), h.b + 1e-7) << trial;
       if (!out.shrunk) {
         ASSERT_LE((out.v_W - best).norm(), 1e-7) << trial;
       }
     } else {
-      ++dropped;
+      ++none;
       ASSERT_EQ(out.v_W, bare.v_W) << trial;
     }
   }
-  EXPECT_GT(kept, 1000);
-  EXPECT_GT(dropped, 500);
-  RecordProperty("soft_kept", kept);
-  RecordProperty("soft_dropped", dropped);
+  EXPECT_GT(all, 1000);
+  EXPECT_GT(some, 500);
+  EXPECT_GT(none, 300);
+  RecordProperty("soft_all_kept", all);
+  RecordProperty("soft_some_kept", some);
+  RecordProperty("soft_none_kept", none);
 }
 
 // Far from everything the command passes bit for bit; so does one that already satisfies every

@@ -3,7 +3,11 @@
 // given up than needed), and the filter keeps a robot off a walker it tracks.
 #include "imavm/shaping/velocity_obstacles.hpp"
 
+#include <algorithm>
+#include <array>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "test_util.hpp"
 
@@ -99,4 +103,66 @@ TEST(VelocityObstacles, TheFilterKeepsARobotOffATrackedWalker) {
     would_hit += nearest_bare < 0.0;
   }
   EXPECT_GT(would_hit, 100);
+}
+
+// 300 seeded scenes of two to eight walkers (discs of 0.2-0.3 m, 0.8-4 m from the robot in any
+// direction, at 0.4-1.2 m/s), tracked over twelve scans: moving_half_planes gives one half-plane per
+// moving track seen in the last scan, the track's ORCA half-plane bit for bit, ordered by the gap
+// from the robot to the track's disc, nearest first (the order in which the safety filter keeps
+// them when not all fit).
+TEST(VelocityObstacles, GiveWayHalfPlanesAreEveryMovingTrackNearestFirst) {
+  std::mt19937_64 rng(911);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const VelocityObstacleParams<double> p;
+  const double dt = 0.05, radius = 0.32;
+  int planes = 0, reordered = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    ObstacleTracker<double> tracker;
+    Pose2<double> q;
+    q.theta = 6.0 * u(rng);
+    std::vector<V2> c0, vel;
+    std::vector<double> rad;
+    const int n = 2 + trial % 7;
+    while (int(c0.size()) < n) {
+      const double bearing = 6.2832 * u(rng), dist = 0.8 + 3.2 * u(rng), heading = 6.2832 * u(rng);
+      const V2 c = dist * V2(std::cos(bearing), std::sin(bearing));
+      bool apart = true;  // walkers that do not overlap over the scans
+      for (std::size_t k = 0; k < c0.size(); ++k) apart = apart && (c - c0[k]).norm() > 1.2;
+      if (!apart) continue;
+      c0.push_back(c);
+      vel.push_back((0.4 + 0.8 * u(rng)) * V2(std::cos(heading), std::sin(heading)));
+      rad.push_back(0.2 + 0.1 * u(rng));
+    }
+    for (int k = 0; k < 12; ++k) {
+      World w;
+      for (int j = 0; j < n; ++j)
+        w.circles.push_back({V2(c0[std::size_t(j)] + k * dt * vel[std::size_t(j)]), rad[std::size_t(j)]});
+      const Scan sc = make_scan(w, q, 360);
+      ASSERT_EQ(tracker.update(sc.view(), q, dt), Status::ok);
+    }
+    const V2 v_opt(0.3 * u(rng), 0.3 * u(rng));
+    std::array<HalfPlane<double>, kMaxGiveWay> out{};
+    const int m = moving_half_planes(tracker, q, v_opt, radius, p, dt, out.data(), kMaxGiveWay);
+    std::vector<std::pair<double, HalfPlane<double>>> expect;
+    for (std::size_t t = 0; t < tracker.size(); ++t) {
+      const ObstacleTrack<double>& tr = tracker.tracks()[t];
+      if (!tr.moving || tr.cluster < 0) continue;
+      const double combined = radius + std::max(0.5 * tr.extent, 0.1) + p.margin;
+      const V2 rel = tr.p - q.p_W;
+      expect.emplace_back(rel.norm() - combined,
+                          orca_half_plane(rel, tr.v, v_opt, combined, p.time_horizon, dt, 1.0));
+    }
+    reordered += !std::is_sorted(expect.begin(), expect.end(),
+                                 [](const auto& x, const auto& y) { return x.first < y.first; });
+    std::stable_sort(expect.begin(), expect.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    ASSERT_EQ(m, int(expect.size())) << trial;
+    for (int k = 0; k < m; ++k) {
+      ASSERT_EQ(out[std::size_t(k)].a, expect[std::size_t(k)].second.a) << trial << " " << k;
+      ASSERT_EQ(out[std::size_t(k)].b, expect[std::size_t(k)].second.b) << trial << " " << k;
+    }
+    planes += m;
+  }
+  EXPECT_GT(planes, 600);     // most walkers are tracked as moving
+  EXPECT_GT(reordered, 100);  // and the tracker's order is often not the nearest-first one
 }

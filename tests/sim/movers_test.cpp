@@ -343,14 +343,15 @@ TEST(Movers, ACrowdPushesRobotsButNeverFlingsThem) {
 
 namespace {
 // A run does not depend on what ran before it in the same process: the shipped walkers scenario
-// (a crowd pushing the robots, where the order in which ODE's QuickStep takes the constraints
-// shows) gives the same log, row for row, alone and after another scenario.
+// with the cbf baseline (which does not see the walkers move, so the crowd pushes the robots, where
+// the order in which ODE's QuickStep takes the constraints shows) gives the same log, row for row,
+// alone and after another scenario.
 TEST(Movers, ARunDoesNotDependOnTheRunsBeforeItInTheProcess) {
   int k = 0;
   auto log_of = [&](const std::string& file) {
     RunOptions opt;
     opt.out_dir = scratch("order_" + std::to_string(k++)).string();
-    const Scenario sc = load_scenario(kSource + "/config/scenarios/" + file, {}, kParams);
+    const Scenario sc = load_scenario(kSource + "/config/scenarios/" + file, {"controller=cbf"}, kParams);
     const RunSummary s = run_scenario(sc, opt);
     return std::make_pair(imavm::test::slurp(fs::path(opt.out_dir) / sc.name / "signals.csv"),
                           s.contacts_moving_obstacle + s.collisions);

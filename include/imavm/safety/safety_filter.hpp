@@ -50,8 +50,10 @@
 /// at more than the static rate. A receding point loosens nothing (c_j >= 0: the estimate may be
 /// wrong), so every moving constraint is at least as tight as the static one of the same point. A
 /// closing speed can ask for more than any velocity gives (a walker faster than the robot, straight
-/// at it); the speed disc then widens to the fastest closing speed (at most `max_speed`), and if the
-/// margin cannot be kept even at the present clearance, the largest share s of every closing speed
+/// at it). While any point closes in, the speed disc is therefore the robot's limit `max_speed`: the
+/// robot may outrun or sidestep what comes at it faster than it was commanded to move
+/// (docs/equations.md, “Moving obstacles”). If the margin cannot be kept even at the present
+/// clearance, the largest share s of every closing speed
 /// that can be kept is (s c_j for c_j, by bisection; at s = 0 the static problem at the clearance,
 /// which standing still solves). Every constraint stays at least as tight as the static one: what
 /// the robot cannot outrun, it does not meet half way, and inside the margin it approaches no point.
@@ -79,8 +81,8 @@ struct SafetyFilterParams {
   static constexpr int kMaxSectors = 16;
   int sectors = 12;   ///< Direction sectors, one constraint each, in [4, kMaxSectors].
   int max_extra = 8;  ///< Further constraints added after the check over all points, [0, 12].
-  /// The robot's speed limit [m/s], > 0 (formation.max_speed): the speed disc's bound when it widens
-  /// for a closing obstacle.
+  /// The robot's speed limit [m/s], > 0 (formation.max_speed): the speed disc's bound while an
+  /// obstacle closes in.
   S max_speed = S(1.2);
 
   template <class Self, class V>
@@ -205,6 +207,7 @@ template <typename S = double>
 class SafetyFilter {
  public:
   static constexpr int kMax = 44;
+  static constexpr int kMaxSoft = 16;     ///< soft constraints kept one by one at most
   static constexpr int kBisections = 12;  ///< of the squeezed margin: to (d_safe - d_min) / 4096
 
   /// `capacity`: constraints kept from the first pass for the checks (allocated here, once); a
@@ -230,6 +233,11 @@ class SafetyFilter {
   /// d_safe gives d_i(t + dt) >= m + (1 - gamma dt) (d_i(t) - m) >= min(d_i(t), m) >= d_min(t): the
   /// clearance never shrinks, no point is approached below m, and the robot may still slide along
   /// the squeeze or leave it (docs/equations.md, “Squeezed: the largest margin that can be kept”).
+  ///
+  /// Soft constraints soft[0..n_soft) (the moving_obstacles stage's give-way half-planes, the most
+  /// urgent first) are kept where they fit with the barrier at the full margin: all of them when
+  /// they fit together; else each in turn that fits with those kept before it; none fitting, the
+  /// problem is solved without them. The barrier is never traded for them.
   SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
                          const Pose2<S>* robots = nullptr, std::size_t n_robots = 0,
                          const MovingPoint<S>* movers = nullptr, std::size_t n_movers = 0,
@@ -242,11 +250,28 @@ class SafetyFilter {
       out.feasible = false;
       return out;
     }
-    if (soft != nullptr && n_soft > 0) {  // with the soft constraints, where they fit
+    if (soft != nullptr && n_soft > 0) {  // with the soft constraints, as many as fit
       const Scene ss{pose, pts,   n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0,
                      soft, n_soft};
       out = solve_all(v_des, ss, p_.d_safe, S(1));
       if (out.feasible) return out;
+      // not all of them fit: as many as do, in the order given (the most urgent first), each one
+      // kept if it fits with those kept before it
+      std::array<HalfPlane<S>, kMaxSoft> kept{};
+      int n_kept = 0;
+      SafetyOutput<S> best;
+      for (int k = 0; k < n_soft && n_soft > 1 && n_kept < kMaxSoft; ++k) {
+        kept[std::size_t(n_kept)] = soft[k];
+        const Scene sk{
+            pose,        pts,       n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0,
+            kept.data(), n_kept + 1};
+        const SafetyOutput<S> o = solve_all(v_des, sk, p_.d_safe, S(1));
+        if (o.feasible) {
+          best = o;
+          ++n_kept;
+        }
+      }
+      if (n_kept > 0) return best;
     }
     const Scene sc{pose, pts, n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0, nullptr, 0};
     out = solve_all(v_des, sc, p_.d_safe, S(1));
@@ -415,8 +440,8 @@ class SafetyFilter {
       if (std::isfinite(sector[std::size_t(k)].b)) set[std::size_t(m++)] = sector[std::size_t(k)];
     for (int k = 0; k < sc.n_soft && m < kMax; ++k) set[std::size_t(m++)] = sc.soft[k];
     if (m == 0) return out;
-    // the speed disc, wider for the fastest closing speed (up to the robot's limit)
-    const S r = std::max({vmax, S(2) * p_.gamma * p_.d_safe, std::min(share * closing_max, p_.max_speed)});
+    // the speed disc: the robot's limit while a point closes in
+    const S r = std::max({vmax, S(2) * p_.gamma * p_.d_safe, closing_max > S(0) ? p_.max_speed : S(0)});
     Vec2<S> v = closest_in_half_planes(v_des, set.data(), m, r, out.feasible);
     if (!out.feasible) return out;  // squeezed at this margin (never at d_min: 0 satisfies all)
     // every point in range must hold; add the most violated ones and solve again

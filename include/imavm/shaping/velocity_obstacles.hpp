@@ -108,12 +108,21 @@ template <typename S>
 int moving_half_planes(const ObstacleTracker<S>& tracker, const Pose2<S>& pose, const Vec2<S>& v_opt,
                        S radius, const VelocityObstacleParams<S>& p, S dt, HalfPlane<S>* out, int capacity) {
   int m = 0;
-  for (std::size_t t = 0; t < tracker.size() && m < capacity; ++t) {
+  std::array<S, kMaxGiveWay> gap{};  // nearest first: the order in which a filter keeps them
+  for (std::size_t t = 0; t < tracker.size() && m < capacity && m < kMaxGiveWay; ++t) {
     const ObstacleTrack<S>& tr = tracker.tracks()[t];
     if (!tr.moving || tr.cluster < 0) continue;
-    out[m++] =
-        orca_half_plane(Vec2<S>(tr.p - pose.p_W), tr.v, v_opt,
-                        radius + std::max(S(0.5) * tr.extent, S(0.1)) + p.margin, p.time_horizon, dt, S(1));
+    const Vec2<S> rel = tr.p - pose.p_W;
+    const S combined = radius + std::max(S(0.5) * tr.extent, S(0.1)) + p.margin;
+    const HalfPlane<S> h = orca_half_plane(rel, tr.v, v_opt, combined, p.time_horizon, dt, S(1));
+    const S g = rel.norm() - combined;
+    int k = m++;
+    for (; k > 0 && gap[std::size_t(k - 1)] > g; --k) {
+      gap[std::size_t(k)] = gap[std::size_t(k - 1)];
+      out[k] = out[k - 1];
+    }
+    gap[std::size_t(k)] = g;
+    out[k] = h;
   }
   return m;
 }
