@@ -52,7 +52,7 @@
 /// closing speed can ask for more than any velocity gives (a walker faster than the robot, straight
 /// at it). While any point closes in, the speed disc is therefore the robot's limit `max_speed`: the
 /// robot may outrun or sidestep what comes at it faster than it was commanded to move
-/// (docs/equations.md, “Moving obstacles”). If the margin cannot be kept even at the present
+/// (docs/equations.md, “Obstacles that move”). If the margin cannot be kept even at the present
 /// clearance, the largest share s of every closing speed
 /// that can be kept is (s c_j for c_j, by bisection; at s = 0 the static problem at the clearance,
 /// which standing still solves). Every constraint stays at least as tight as the static one: what
