@@ -142,6 +142,45 @@ void BM_SafetyFilterSqueezed(benchmark::State& st) { safety_filter_between_walls
 BENCHMARK(BM_SafetyFilterClear);
 BENCHMARK(BM_SafetyFilterSqueezed);
 
+// The safety filter in a crowd (the moving_obstacles stage): the walls 0.3 m off both sides, six
+// walkers 0.6-0.9 m around the robot closing in at 0.6 m/s (each seen as 13 moving returns, and as
+// the same points at rest), and their eight give-way half-planes, which do not all fit: the first
+// solve with all of them, then one solve per half-plane kept in turn (the worst case of the soft
+// set's rule).
+void BM_SafetyFilterCrowd(benchmark::State& st) {
+  SafetyFilterParams<double> p;
+  SafetyFilter<double> sf(p, 0.05);
+  std::vector<V2> pts;
+  for (int i = -60; i <= 60; ++i) {
+    pts.emplace_back(0.05 * i, 0.5);
+    pts.emplace_back(0.05 * i, -0.5);
+  }
+  std::vector<MovingPoint<double>> movers;
+  for (int w = 0; w < 6; ++w) {
+    const double bearing = kPi / 3 * w + 0.3, dist = 0.6 + 0.05 * w;
+    const V2 c = (dist + 0.25) * V2(std::cos(bearing), std::sin(bearing));
+    for (int k = -6; k <= 6; ++k) {
+      const double a = bearing + kPi + 0.2 * k;
+      const V2 q = c + 0.25 * V2(std::cos(a), std::sin(a));
+      movers.push_back({q, -0.6 * V2(std::cos(bearing), std::sin(bearing))});
+      pts.push_back(q);
+    }
+  }
+  std::vector<HalfPlane<double>> give;
+  for (int k = 0; k < 8; ++k) {
+    const double a = kPi / 4 * k;
+    give.push_back({V2(std::cos(a), std::sin(a)), -0.05});  // every one asks to move away along a
+  }
+  const Pose2<double> at = pose(0.0, 0.0);
+  const V2 v_des(0.4, 0.1);
+  for (auto _ : st) {
+    auto out = sf.filter(v_des, at, pts.data(), pts.size(), nullptr, 0, movers.data(), movers.size(),
+                         give.data(), int(give.size()));
+    benchmark::DoNotOptimize(out);
+  }
+}
+BENCHMARK(BM_SafetyFilterCrowd);
+
 // The 1 kHz master step as imavm_master runs it: MasterStation (Smith predictor (45), damping
 // injection (46)-(47) with the energy tank, passivity observer, mapping (8)) over the device model.
 void BM_MasterHapticStep(benchmark::State& st) {

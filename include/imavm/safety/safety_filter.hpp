@@ -255,12 +255,17 @@ class SafetyFilter {
                      soft, n_soft};
       out = solve_all(v_des, ss, p_.d_safe, S(1));
       if (out.feasible) return out;
-      // not all of them fit: as many as do, in the order given (the most urgent first), each one
-      // kept if it fits with those kept before it
+    }
+    const Scene sc{pose, pts, n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0, nullptr, 0};
+    out = solve_all(v_des, sc, p_.d_safe, S(1));
+    if (out.feasible) {
+      // not all the soft constraints fit: as many as do, in the order given (the most urgent
+      // first), each one kept if it fits with those kept before it. (Where the barrier alone does
+      // not fit, none can: each solve's constraints include those of the solve without them.)
       std::array<HalfPlane<S>, kMaxSoft> kept{};
       int n_kept = 0;
       SafetyOutput<S> best;
-      for (int k = 0; k < n_soft && n_soft > 1 && n_kept < kMaxSoft; ++k) {
+      for (int k = 0; soft != nullptr && n_soft > 1 && k < n_soft && n_kept < kMaxSoft; ++k) {
         kept[std::size_t(n_kept)] = soft[k];
         const Scene sk{
             pose,        pts,       n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0,
@@ -271,11 +276,8 @@ class SafetyFilter {
           ++n_kept;
         }
       }
-      if (n_kept > 0) return best;
+      return n_kept > 0 ? best : out;
     }
-    const Scene sc{pose, pts, n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0, nullptr, 0};
-    out = solve_all(v_des, sc, p_.d_safe, S(1));
-    if (out.feasible) return out;
     // squeezed: the largest margin in [min(d_safe, d_min), d_safe] that can be kept, by bisection
     // (feasibility only grows as the margin falls; at d_min standing still is feasible, unless an
     // obstacle closes in)
