@@ -143,19 +143,19 @@ TEST(VelocityObstacles, GiveWayHalfPlanesAreEveryMovingTrackNearestFirst) {
     const V2 v_opt(0.3 * u(rng), 0.3 * u(rng));
     std::array<HalfPlane<double>, kMaxGiveWay> out{};
     const int m = moving_half_planes(tracker, q, v_opt, radius, p, dt, out.data(), kMaxGiveWay);
-    std::vector<std::pair<double, HalfPlane<double>>> expect;
+    // (gap, the tracker's order) -> half-plane: sorted by gap, ties in the tracker's order
+    std::vector<std::pair<std::pair<double, int>, HalfPlane<double>>> expect;
     for (std::size_t t = 0; t < tracker.size(); ++t) {
       const ObstacleTrack<double>& tr = tracker.tracks()[t];
       if (!tr.moving || tr.cluster < 0) continue;
       const double combined = radius + std::max(0.5 * tr.extent, 0.1) + p.margin;
       const V2 rel = tr.p - q.p_W;
-      expect.emplace_back(rel.norm() - combined,
+      expect.emplace_back(std::make_pair(rel.norm() - combined, int(expect.size())),
                           orca_half_plane(rel, tr.v, v_opt, combined, p.time_horizon, dt, 1.0));
     }
-    reordered += !std::is_sorted(expect.begin(), expect.end(),
-                                 [](const auto& x, const auto& y) { return x.first < y.first; });
-    std::stable_sort(expect.begin(), expect.end(),
-                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    auto by_gap = [](const auto& x, const auto& y) { return x.first < y.first; };
+    reordered += !std::is_sorted(expect.begin(), expect.end(), by_gap);
+    std::sort(expect.begin(), expect.end(), by_gap);
     ASSERT_EQ(m, int(expect.size())) << trial;
     for (int k = 0; k < m; ++k) {
       ASSERT_EQ(out[std::size_t(k)].a, expect[std::size_t(k)].second.a) << trial << " " << k;
