@@ -142,14 +142,11 @@ void BM_SafetyFilterSqueezed(benchmark::State& st) { safety_filter_between_walls
 BENCHMARK(BM_SafetyFilterClear);
 BENCHMARK(BM_SafetyFilterSqueezed);
 
-// The safety filter in a crowd (the moving_obstacles stage): the walls 0.3 m off both sides, six
-// walkers 0.6-0.9 m around the robot closing in at 0.6 m/s (each seen as 13 moving returns, and as
-// the same points at rest), and their eight give-way half-planes, which do not all fit: the first
-// solve with all of them, then one solve per half-plane kept in turn (the worst case of the soft
-// set's rule).
-void BM_SafetyFilterCrowd(benchmark::State& st) {
-  SafetyFilterParams<double> p;
-  SafetyFilter<double> sf(p, 0.05);
+// The safety filter among walkers (the moving_obstacles stage): the walls 0.3 m off both sides, six
+// walkers at `dist` around the robot closing in at 0.6 m/s (each seen as 13 moving returns, and as
+// the same points at rest), and eight give-way half-planes, which do not all fit.
+void safety_filter_among_walkers(benchmark::State& st, double dist) {
+  SafetyFilter<double> sf(SafetyFilterParams<double>{}, 0.05);
   std::vector<V2> pts;
   for (int i = -60; i <= 60; ++i) {
     pts.emplace_back(0.05 * i, 0.5);
@@ -157,8 +154,8 @@ void BM_SafetyFilterCrowd(benchmark::State& st) {
   }
   std::vector<MovingPoint<double>> movers;
   for (int w = 0; w < 6; ++w) {
-    const double bearing = kPi / 3 * w + 0.3, dist = 0.6 + 0.05 * w;
-    const V2 c = (dist + 0.25) * V2(std::cos(bearing), std::sin(bearing));
+    const double bearing = kPi / 3 * w + 0.3, d = dist + 0.05 * w;
+    const V2 c = (d + 0.25) * V2(std::cos(bearing), std::sin(bearing));
     for (int k = -6; k <= 6; ++k) {
       const double a = bearing + kPi + 0.2 * k;
       const V2 q = c + 0.25 * V2(std::cos(a), std::sin(a));
@@ -179,6 +176,13 @@ void BM_SafetyFilterCrowd(benchmark::State& st) {
     benchmark::DoNotOptimize(out);
   }
 }
+// Walkers 1.5-1.75 m away: the barrier holds, so after the solve with every half-plane, one solve
+// per half-plane kept in turn (the soft set's rule at its most expensive).
+void BM_SafetyFilterGiveWay(benchmark::State& st) { safety_filter_among_walkers(st, 1.5); }
+// Walkers 0.6-0.85 m away: the barrier itself cannot be kept, so the half-planes are not tried in
+// turn, and the margin's and then the closing share's bisections run.
+void BM_SafetyFilterCrowd(benchmark::State& st) { safety_filter_among_walkers(st, 0.6); }
+BENCHMARK(BM_SafetyFilterGiveWay);
 BENCHMARK(BM_SafetyFilterCrowd);
 
 // The 1 kHz master step as imavm_master runs it: MasterStation (Smith predictor (45), damping

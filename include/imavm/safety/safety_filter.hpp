@@ -207,7 +207,6 @@ template <typename S = double>
 class SafetyFilter {
  public:
   static constexpr int kMax = 44;
-  static constexpr int kMaxSoft = 16;     ///< soft constraints kept one by one at most
   static constexpr int kBisections = 12;  ///< of the squeezed margin: to (d_safe - d_min) / 4096
 
   /// `capacity`: constraints kept from the first pass for the checks (allocated here, once); a
@@ -236,8 +235,9 @@ class SafetyFilter {
   ///
   /// Soft constraints soft[0..n_soft) (the moving_obstacles stage's give-way half-planes, the most
   /// urgent first) are kept where they fit with the barrier at the full margin: all of them when
-  /// they fit together; else each in turn that fits with those kept before it; none fitting, the
-  /// problem is solved without them. The barrier is never traded for them.
+  /// they fit together; else each in turn (the first kMaxSoftHalfPlanes) that fits with those kept
+  /// before it; none fitting, the problem is solved without them. The barrier is never traded for
+  /// them.
   SafetyOutput<S> filter(const Vec2<S>& v_des, const Pose2<S>& pose, const Vec2<S>* pts, std::size_t n,
                          const Pose2<S>* robots = nullptr, std::size_t n_robots = 0,
                          const MovingPoint<S>* movers = nullptr, std::size_t n_movers = 0,
@@ -262,10 +262,11 @@ class SafetyFilter {
       // not all the soft constraints fit: as many as do, in the order given (the most urgent
       // first), each one kept if it fits with those kept before it. (Where the barrier alone does
       // not fit, none can: each solve's constraints include those of the solve without them.)
-      std::array<HalfPlane<S>, kMaxSoft> kept{};
+      if (soft == nullptr || n_soft < 2) return out;  // none, or the one that did not fit
+      std::array<HalfPlane<S>, kMaxSoftHalfPlanes> kept{};
       int n_kept = 0;
       SafetyOutput<S> best;
-      for (int k = 0; soft != nullptr && n_soft > 1 && k < n_soft && n_kept < kMaxSoft; ++k) {
+      for (int k = 0; k < std::min(n_soft, kMaxSoftHalfPlanes); ++k) {
         kept[std::size_t(n_kept)] = soft[k];
         const Scene sk{
             pose,        pts,       n, robots, robots ? n_robots : 0, movers, movers ? n_movers : 0,

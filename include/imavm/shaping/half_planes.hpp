@@ -18,6 +18,9 @@
 
 namespace imavm {
 
+/// Soft half-planes (the moving_obstacles stage's give-way constraints) a filter takes at most.
+inline constexpr int kMaxSoftHalfPlanes = 16;
+
 /// One constraint a . v <= b, a a unit vector.
 template <typename S = double>
 struct HalfPlane {

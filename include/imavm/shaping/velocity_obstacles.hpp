@@ -98,7 +98,7 @@ HalfPlane<S> orca_half_plane(const Vec2<S>& p, const Vec2<S>& u, const Vec2<S>& 
 }
 
 /// The moving tracks a robot gives way to at most (the moving_obstacles stage's soft half-planes).
-inline constexpr int kMaxGiveWay = 16;
+inline constexpr int kMaxGiveWay = kMaxSoftHalfPlanes;
 
 /// ORCA's half-planes (share 1: walkers do not avoid) of the tracker's moving tracks seen in its
 /// last scan, each a disc of half its extent (at least 0.1 m) at its estimated velocity, for a robot
