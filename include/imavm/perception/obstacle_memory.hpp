@@ -154,10 +154,17 @@ class ObstacleMemory {
   }
   /// The cell of p (coordinates clamped to +-2^40 cells, so the conversion is defined anywhere).
   static std::uint64_t key_of(const Vec2<S>& p, S inv) {
+    const auto ix = static_cast<std::uint64_t>(cell_floor(p.x() * inv));
+    const auto iy = static_cast<std::uint64_t>(cell_floor(p.y() * inv));
+    return (ix << 32) ^ (iy & 0xffffffffULL);
+  }
+  /// floor(x) clamped to +-2^40 (an integer, so clamping first is the same), without the library
+  /// call: truncation, one down for a negative fraction.
+  static std::int64_t cell_floor(S x) {
     const S lim = S(1099511627776.0);
-    const auto ix = static_cast<std::int64_t>(clamp(std::floor(p.x() * inv), -lim, lim));
-    const auto iy = static_cast<std::int64_t>(clamp(std::floor(p.y() * inv), -lim, lim));
-    return (static_cast<std::uint64_t>(ix) << 32) ^ (static_cast<std::uint64_t>(iy) & 0xffffffffULL);
+    const S c = clamp(x, -lim, lim);
+    const auto i = static_cast<std::int64_t>(c);
+    return S(i) > c ? i - 1 : i;
   }
   /// Fibonacci hashing: the top bits of key times 2^64 / golden ratio, which both halves of the
   /// key (the cell's x in the high 32 bits, its y in the low) reach.
