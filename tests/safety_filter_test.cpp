@@ -571,6 +571,8 @@ TEST(SafetyFilter, SectorOfADirectionIsItsAngularSector) {
       const double to_bound = std::abs(std::remainder(phi + kPi, w));
       if (to_bound < 1e-12) continue;  // on a boundary: either side is right
       ASSERT_EQ(f.sector_of(u), want) << "sectors " << sectors << " angle " << a;
+      for (int h = 0; h < sectors; ++h)  // whatever sector is tried first
+        ASSERT_EQ(f.sector_of(u, h), want) << "sectors " << sectors << " angle " << a << " tried " << h;
       ++checked;
     }
   }

@@ -72,7 +72,18 @@ class ObstacleMemory {
     if (!(p_.time > S(0))) return;
     now_ += dt;
     const S inv = S(1) / p_.cell;
-    for (std::size_t i = 0; i < seen.size(); ++i) insert(key_of(seen[i], inv), seen[i]);
+    // neighbouring returns mostly fall in one cell: the entry of the last one is updated in place
+    std::uint64_t last_key = 0;
+    long last = -1;
+    for (std::size_t i = 0; i < seen.size(); ++i) {
+      const std::uint64_t key = key_of(seen[i], inv);
+      if (last >= 0 && key == last_key) {
+        entries_[std::size_t(last)].p = seen[i];
+        continue;
+      }
+      last = insert(key, seen[i]);
+      last_key = key;
+    }
     const bool circle = scan.is_full_circle();
     const long n = static_cast<long>(scan.count);
     const bool can_see = n > 0 && scan.angle_increment > S(0);
@@ -179,21 +190,22 @@ class ObstacleMemory {
     while (index_[k].entry != static_cast<std::int32_t>(e)) k = (k + 1) & mask;
     return k;
   }
-  void insert(std::uint64_t key, const Vec2<S>& p) {
+  /// Keeps p as its cell's point, seen now; returns the cell's entry (-1: full, not kept).
+  long insert(std::uint64_t key, const Vec2<S>& p) {
     const std::size_t mask = index_.size() - 1;
     for (std::size_t k = home(key);; k = (k + 1) & mask) {
       Slot& sl = index_[k];
       if (sl.entry < 0) {
-        if (n_ >= entries_.size()) return;  // full: not kept
+        if (n_ >= entries_.size()) return -1;  // full: not kept
         entries_[n_] = Entry{key, p, now_};
-        sl = Slot{key, static_cast<std::int32_t>(n_++)};
-        return;
+        sl = Slot{key, static_cast<std::int32_t>(n_)};
+        return long(n_++);
       }
       if (sl.key == key) {
         Entry& m = entries_[std::size_t(sl.entry)];
         m.p = p;
         m.t = now_;
-        return;
+        return sl.entry;
       }
     }
   }

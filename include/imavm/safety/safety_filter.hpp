@@ -340,6 +340,13 @@ class SafetyFilter {
     while (k < last && past(k + 1)) ++k;
     return k;
   }
+  /// sector_of(a), first trying sector h (in [0, sectors)): a strictly inside h's wedge is in h
+  /// (from any first guess within one sector, the boundary tests above settle on h).
+  int sector_of(const Vec2<S>& a, int h) const {
+    const Vec2<S>&e0 = bound_[std::size_t(h)], &e1 = bound_[std::size_t(h + 1)];
+    if (e0.x() * a.y() - e0.y() * a.x() > S(0) && e1.x() * a.y() - e1.y() * a.x() < S(0)) return h;
+    return sector_of(a);
+  }
 
  private:
   using Constraint = HalfPlane<S>;  ///< a . v <= b, a the unit normal
@@ -410,18 +417,8 @@ class SafetyFilter {
     const S d_near = margin + (soft ? reach : S(2) * ball) / p_.gamma;  // beyond it b_i >= that bound
     // (and the same bound without R on the distance outside the footprint, before its root)
     S far2 = std::numeric_limits<S>::infinity(), out2 = far2;
-    for (std::size_t i = 0; i < total; ++i) {
-      std::pair<Constraint, S> cd;
-      if (i < n) {
-        const S dx = pts[i].x() - pose.p_W.x(), dy = pts[i].y() - pose.p_W.y();
-        if (dx * dx + dy * dy > far2) continue;
-        const FootprintOffset<S> o = footprint_offset(pts[i], pose.p_W, c, s, p_.half_length, p_.half_width);
-        if (o.outside2() > out2) continue;
-        cd = of_point(footprint_distance(o, c, s, p_.half_length, p_.half_width));
-      } else {
-        cd = constraint(i);
-      }
-      const auto& [con, d] = cd;
+    int hint = 0;  // the sector of the last near point: neighbours in the scan mostly share one
+    auto visit = [&](const Constraint& con, S d) {
       if (d < out.d_min) {
         out.d_min = d;
         const S bound = std::max(d, d_near) + S(1e-9), far = bound + circumradius;
@@ -429,13 +426,61 @@ class SafetyFilter {
         out2 = bound * bound;
       }
       if (con.b < S(0)) zero_feasible = false;
-      if (soft ? con.b >= reach : con.b >= con.a.dot(v_des) + ball) continue;
+      if (soft ? con.b >= reach : con.b >= con.a.dot(v_des) + ball) return;
       if (n_near < near_.size())
         near_[n_near++] = con;
       else
         overflow = true;
-      const std::size_t k = std::size_t(sector_of(con.a));
+      hint = sector_of(con.a, hint);
+      const std::size_t k = std::size_t(hint);
       if (con.b < sector[k].b) sector[k] = con;
+    };
+    // The points in chunks: a chunk whose every point lies beyond the bound is passed over; else
+    // the footprint distances and normals of its points are computed branch-free (footprint_distance's
+    // arithmetic, the square roots through Eigen's packets), then visited in order. Visiting a point
+    // beyond the bound changes nothing, so the result is that of visiting every point.
+    constexpr std::size_t kChunk = 32;
+    S c2[kChunk], qx[kChunk], qy[kChunk], ox[kChunk], oy[kChunk], r2[kChunk], dist[kChunk], dd[kChunk],
+        ax[kChunk], ay[kChunk];
+    const S hx = p_.half_length, hy = p_.half_width, px = pose.p_W.x(), py = pose.p_W.y();
+    for (std::size_t i0 = 0; i0 < n; i0 += kChunk) {
+      const std::size_t m = std::min(kChunk, n - i0);
+      const Vec2<S>* const q = pts + i0;
+      bool any = false;
+      for (std::size_t j = 0; j < m; ++j) {
+        const S dx = q[j].x() - px, dy = q[j].y() - py;
+        c2[j] = dx * dx + dy * dy;
+        any |= !(c2[j] > far2);
+      }
+      if (!any) continue;
+      any = false;
+      for (std::size_t j = 0; j < m; ++j) {  // footprint_offset()
+        const S dx = q[j].x() - px, dy = q[j].y() - py;
+        qx[j] = c * dx + s * dy;
+        qy[j] = -s * dx + c * dy;
+        ox[j] = qx[j] - std::min(std::max(qx[j], -hx), hx);
+        oy[j] = qy[j] - std::min(std::max(qy[j], -hy), hy);
+        r2[j] = ox[j] * ox[j] + oy[j] * oy[j];
+        any |= !(r2[j] > out2);
+      }
+      if (!any) continue;
+      using Arr = Eigen::Array<S, Eigen::Dynamic, 1>;
+      Eigen::Map<Arr>(dist, Eigen::Index(m)) = Eigen::Map<const Arr>(r2, Eigen::Index(m)).sqrt();
+      for (std::size_t j = 0; j < m; ++j) {  // footprint_distance()
+        const S ex = hx - std::abs(qx[j]), ey = hy - std::abs(qy[j]);
+        const bool outside = r2[j] > S(0), x_face = ex < ey;
+        const S nx = outside ? ox[j] / dist[j] : (x_face ? (qx[j] >= S(0) ? S(1) : S(-1)) : S(0));
+        const S ny = outside ? oy[j] / dist[j] : (x_face ? S(0) : (qy[j] >= S(0) ? S(1) : S(-1)));
+        dd[j] = outside ? dist[j] : (x_face ? -ex : -ey);
+        ax[j] = c * nx - s * ny;
+        ay[j] = s * nx + c * ny;
+      }
+      for (std::size_t j = 0; j < m; ++j)
+        visit(Constraint{Vec2<S>(ax[j], ay[j]), p_.gamma * (dd[j] - margin)}, dd[j]);
+    }
+    for (std::size_t i = n; i < total; ++i) {
+      const auto [con, d] = constraint(i);
+      visit(con, d);
     }
     std::array<Constraint, kMax> set{};
     int m = 0;
