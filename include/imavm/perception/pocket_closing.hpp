@@ -84,8 +84,13 @@ bool close_pockets(Pass& L, S pocket_width, S pocket_depth, long* lips_fwd, long
         const S open = ra + pocket_depth;
         const long v0 = dir > 0 ? j : j + N;
         long step = 1;
+        const S* const r0 = rng + v0;
+        for (; step + 3 <= last; step += 4)  // four returns a test: the search is most of the walk
+          if ((r0[dir * step] > open) | (r0[dir * (step + 1)] > open) | (r0[dir * (step + 2)] > open) |
+              (r0[dir * (step + 3)] > open))
+            break;
         for (; step <= last; ++step) {
-          const S rc = rng[v0 + dir * step];
+          const S rc = r0[dir * step];
           if (rc > open) {
             deepest = rc;
             ++step;

@@ -216,6 +216,15 @@ class PointBuffer {
           end_(p_ + b.pts_.size()) {
       b.size_ = 0;
     }
+    struct Resume {};
+    /// An appender that continues after the buffer's points.
+    Appender(PointBuffer& b, Resume)
+        : b_(b),
+          p_(b.pts_.data() + b.size_),
+          r_(b.ranges_.data() + b.size_),
+          i_(b.beams_.data() + b.size_),
+          begin_(b.pts_.data()),
+          end_(begin_ + b.pts_.size()) {}
     Appender(const Appender&) = delete;
     Appender& operator=(const Appender&) = delete;
     ~Appender() { b_.size_ = std::size_t(p_ - begin_); }
@@ -228,6 +237,14 @@ class PointBuffer {
     }
     bool empty() const { return p_ == begin_; }
     const Vec2<S>& back() const { return p_[-1]; }
+    /// Continues after the buffer's points as committed (by another appender since gone out of
+    /// scope): one that lives in memory hands a tight loop to a local one, kept in registers.
+    void resume() {
+      const std::size_t n = b_.size_;
+      p_ = begin_ + n;
+      r_ = b_.ranges_.data() + n;
+      i_ = b_.beams_.data() + n;
+    }
     void clear() {
       p_ = begin_;
       r_ = b_.ranges_.data();

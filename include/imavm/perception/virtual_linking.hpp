@@ -109,6 +109,7 @@ class LinkPass {
         p(params),
         sensor(sensor_W),
         scratch(work),
+        buffer(out),
         sink(out),
         dr2(params.delta_res * params.delta_res),
         lo2(S(1.01) * dr2),
@@ -124,7 +125,10 @@ class LinkPass {
   /// The virtual points from P[i] towards P[i] + d (d = P[k] - P[i], |d|^2 = len2 > delta_res^2),
   /// both ends excluded, N_step = ceil(|d| / delta_res); the link is recorded in the scratch.
   /// False: the output is full.
-  bool bridge(long i, long k, const Vec2<S>& d, S len2) {
+  bool bridge(long i, long k, const Vec2<S>& d, S len2) { return bridge(sink, i, k, d, len2); }
+  /// The same into `out` (an appender on the output).
+  template <class Out>
+  bool bridge(Out& out, long i, long k, const Vec2<S>& d, S len2) {
     const Vec2<S> a = P[i];
     if (scratch.links < scratch.link_from.size()) {
       scratch.link_from[scratch.links] = a;
@@ -134,10 +138,10 @@ class LinkPass {
     }
     // most links of a dense scan need one virtual point (N_step = 2), known without the square
     // root where |d|^2 is clear of the rounding at either end: |d| / delta_res in (1.005, 1.9975)
-    if (len2 > lo2 && len2 < hi2) return sink.push(a + S(0.5) * d);
+    if (len2 > lo2 && len2 < hi2) return out.push(a + S(0.5) * d);
     const int n_step = static_cast<int>(std::ceil(std::sqrt(len2) / p.delta_res));
     for (int m = 1; m < n_step; ++m)
-      if (!sink.push(a + (S(m) / S(n_step)) * d)) return false;
+      if (!out.push(a + (S(m) / S(n_step)) * d)) return false;
     return true;
   }
   /// The index i, wrapped on a full circle, or -1 outside a partial scan.
@@ -216,6 +220,7 @@ class LinkPass {
   const VirtualLinkingParams<S>& p;
   const Vec2<S> sensor;
   LinkScratch<S>& scratch;
+  PointBuffer<S>& buffer;  ///< the output
   typename PointBuffer<S>::Appender sink;
   const S dr2, lo2, hi2, w2, self2;
   const long look;   ///< points scanned for a link's or a pocket's far side
@@ -276,19 +281,28 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
         first = j;
         break;
       }
-  for (std::size_t t = 0; t < n; ++t) {
-    const std::size_t j = first + t < n ? first + t : first + t - n;
-    const Vec2<S> a = P[j];
-    // merge a return into the previous output point when they are closer than min_spacing (the
-    // last return is always kept so that the wrap-around link starts from it)
-    const bool is_last = t + 1 == n;
-    const bool merge = merging && !L.sink.empty() && !is_last && (a - L.sink.back()).squaredNorm() < ms2;
-    if (!merge && !L.sink.push(a)) return Status::truncated;
-    if (is_last && !L.cyclic) continue;
-    const std::size_t k = j + 1 < n ? j + 1 : 0;
-    const Vec2<S> d = P[k] - a;
-    const S len2 = d.squaredNorm();
-    if (len2 < L.w2 && len2 > L.dr2 && !L.bridge(long(j), long(k), d, len2)) return Status::truncated;
+  {
+    // through a local appender (L.sink lives in memory, its address taken by the passes below), so
+    // that the write position stays in a register; L.sink continues after it, truncated or not
+    struct Resume {
+      typename PointBuffer<S>::Appender& after;
+      ~Resume() { after.resume(); }
+    } resume{L.sink};
+    typename PointBuffer<S>::Appender sink(L.buffer, typename PointBuffer<S>::Appender::Resume{});
+    for (std::size_t t = 0; t < n; ++t) {
+      const std::size_t j = first + t < n ? first + t : first + t - n;
+      const Vec2<S> a = P[j];
+      // merge a return into the previous output point when they are closer than min_spacing (the
+      // last return is always kept so that the wrap-around link starts from it)
+      const bool is_last = t + 1 == n;
+      const bool merge = merging && !sink.empty() && !is_last && (a - sink.back()).squaredNorm() < ms2;
+      if (!merge && !sink.push(a)) return Status::truncated;
+      if (is_last && !L.cyclic) continue;
+      const std::size_t k = j + 1 < n ? j + 1 : 0;
+      const Vec2<S> d = P[k] - a;
+      const S len2 = d.squaredNorm();
+      if (len2 < L.w2 && len2 > L.dr2 && !L.bridge(sink, long(j), long(k), d, len2)) return Status::truncated;
+    }
   }
   if (n < 3) return Status::ok;
   const long N = L.N;
