@@ -50,8 +50,11 @@ bool close_pockets(Pass& L, S pocket_width, S pocket_depth, long* lips_fwd, long
     const S ra = rng[j];
     if (j >= 2 && j + 2 < N) {  // away from the ends: the same tests, with no wrapping
       const S r_prev = rng[j - 1], r_next = rng[j + 1];
-      if ((flags[j] & kStart) || (r_prev >= ra && r_next > ra)) lips_fwd[n_fwd++] = j;
-      if ((flags[j + 1] & kStart) || (r_next >= ra && r_prev > ra)) lips_bwd[n_bwd++] = j;
+      // written unconditionally, kept by the count (no branch on the ranges)
+      lips_fwd[n_fwd] = j;
+      n_fwd += (flags[j] & kStart) | ((r_prev >= ra) & (r_next > ra));
+      lips_bwd[n_bwd] = j;
+      n_bwd += (flags[j + 1] & kStart) | ((r_next >= ra) & (r_prev > ra));
       continue;
     }
     for (int dir : {1, -1}) {
