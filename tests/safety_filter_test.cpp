@@ -286,9 +286,10 @@ TEST(SafetyFilter, SqueezedFromBothSidesTheRobotNeverClosesIn) {
 // - Otherwise (a walker faster than the robot can retreat), every point still keeps the static
 //   barrier at the margin kept, and the closing share kept is the largest one that is feasible (to
 //   the bisection's resolution), and is kept exactly.
-TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier) {
+TEST(SafetyFilter, AMovingObstacleWithinItsCountedUncertaintyKeepsTheRelativeBarrier) {
   SP p;
   p.max_speed = 1.2;
+  p.closing_sigmas = 2.0;
   SafetyFilter<double> sf(p, kDt);
   std::mt19937_64 rng(36);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -302,13 +303,17 @@ TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier)
     const V2 centre = pose.p_W + (gap + radius) * V2(std::cos(bearing), std::sin(bearing));
     const double speed = 0.75 * (1 + u(rng)), heading = kPi * u(rng);
     const V2 vel = speed * V2(std::cos(heading), std::sin(heading));
+    // half the walkers' velocities known exactly, half with a random covariance L L^T
+    Eigen::Matrix2d L = Eigen::Matrix2d::Zero();
+    if (trial % 3 != 0) L << 0.2 * (1 + u(rng)), 0.0, 0.2 * u(rng), 0.2 * (1 + u(rng));
+    const Eigen::Matrix2d cov = L * L.transpose();
     std::vector<MovingPoint<double>> movers;
     std::vector<V2> pts = trial % 2 ? random_points(rng) : std::vector<V2>();
     for (V2& q : pts) q += V2(2.0, 2.0) * (trial % 4 == 1 ? 1.0 : 0.0);  // some scenes have them far away
     for (int k = -6; k <= 6; ++k) {                                      // the near side's returns
       const double a = bearing + kPi + 0.2 * k;
       const V2 q = centre + radius * V2(std::cos(a), std::sin(a));
-      movers.push_back({q, vel});
+      movers.push_back({q, vel, cov});
       pts.push_back(q);
     }
     const V2 v_des = 1.2 * V2(u(rng), u(rng));
@@ -327,7 +332,9 @@ TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier)
       }
       for (const auto& m : movers) {
         const auto f = footprint_distance(m.p, pose.p_W, c, sn, p.half_length, p.half_width);
-        const double closing = std::max(0.0, -f.n_W.dot(m.v));
+        // counted closing_sigmas standard deviations above the estimate
+        const double closing =
+            std::max(0.0, -f.n_W.dot(m.v) + p.closing_sigmas * std::sqrt(f.n_W.dot(m.v_cov * f.n_W)));
         closing_max = std::max(closing_max, closing);
         a.push_back(f.n_W);
         b.push_back(p.gamma * (f.d - margin) - share * closing);
@@ -350,11 +357,15 @@ TEST(SafetyFilter, AMovingObstacleAtItsEstimatedVelocityKeepsTheRelativeBarrier)
       if (!out.shrunk) {
         ASSERT_LE((out.v_W - best).norm(), 1e-7) << trial;
       }
-      // one period: the robot by v dt, the walker by u dt
+      // one period: the robot by v dt, the walker by u dt, u anywhere the counted closing speed
+      // covers (the estimate, or up to closing_sigmas standard deviations faster towards the robot)
       const V2 next = pose.p_W + kDt * out.v_W;
       for (const auto& m : movers) {
+        const auto f = footprint_distance(m.p, pose.p_W, c, sn, p.half_length, p.half_width);
+        const double sd = std::sqrt(f.n_W.dot(m.v_cov * f.n_W));
+        const V2 u_true = m.v - 0.5 * (1 + u(rng)) * p.closing_sigmas * sd * f.n_W;
         const double d0 = oracle_distance(m.p, pose.p_W, pose.theta, p.half_length, p.half_width);
-        const double d1 = oracle_distance(V2(m.p + kDt * m.v), next, pose.theta, p.half_length, p.half_width);
+        const double d1 = oracle_distance(V2(m.p + kDt * u_true), next, pose.theta, p.half_length, p.half_width);
         ASSERT_GE(d1, p.d_safe + (1 - p.gamma * kDt) * (d0 - p.d_safe) - 1e-9) << trial;
       }
     } else if (out.closing_share < 1.0) {

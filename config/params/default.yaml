@@ -207,6 +207,8 @@ safety:
   sectors: 12  # integer in [4, 16]
   # (safety_filter) further constraints added after the check over all points
   max_extra: 8  # integer in [0, 12]
+  # (moving_obstacles) a moving point's closing speed counted this many standard deviations above its estimate
+  closing_sigmas: 2  # [0, 5]
 
 # the unseen_space stage's memory of what the sensors saw
 visibility:

@@ -35,8 +35,9 @@ struct Pose2 {
 /// tracker estimates them (perception/obstacle_tracker.hpp).
 template <typename S>
 struct MovingPoint {
-  Vec2<S> p = Vec2<S>::Zero();  ///< [m]
-  Vec2<S> v = Vec2<S>::Zero();  ///< [m/s]
+  Vec2<S> p = Vec2<S>::Zero();      ///< [m]
+  Vec2<S> v = Vec2<S>::Zero();      ///< [m/s]
+  Mat2<S> v_cov = Mat2<S>::Zero();  ///< The velocity's covariance [m^2/s^2] (zero: known exactly).
 };
 
 /// Blocks template argument deduction (so that Vec2<S> parameters accept Eigen expressions such

@@ -175,7 +175,7 @@ class ObstacleTracker {
   std::size_t moving_returns(MovingPoint<S>* out, std::size_t capacity) const {
     std::size_t m = 0;
     for_moving([&](std::size_t j, const ObstacleTrack<S>& t) {
-      if (m < capacity) out[m++] = MovingPoint<S>{pts_[j], t.v};
+      if (m < capacity) out[m++] = MovingPoint<S>{pts_[j], t.v, t.v_cov};
     });
     return m;
   }

@@ -39,8 +39,10 @@
 /// standing still keeps), and the output says so. No allocation, no exception.
 ///
 /// Obstacles that move (the moving_obstacles stage): a point p_j that moves at u_j (the obstacle
-/// tracker's estimate) gets the time-varying barrier of the relative motion, with only its closing
-/// speed c_j = max(0, -n_j . u_j) counted,
+/// tracker's estimate, covariance Sigma_j) gets the time-varying barrier of the relative motion, with
+/// only its closing speed c_j = max(0, -n_j . u_j + kappa sqrt(n_j^T Sigma_j n_j)) counted (kappa =
+/// closing_sigmas: the barrier then holds for every velocity whose closing speed lies within kappa
+/// standard deviations of the estimate),
 ///
 ///   n_j . v <= gamma (d_j - d_safe) - c_j                              (moving CBF)
 ///
@@ -84,6 +86,9 @@ struct SafetyFilterParams {
   /// The robot's speed limit [m/s], > 0 (formation.max_speed): the speed disc's bound while an
   /// obstacle closes in.
   S max_speed = S(1.2);
+  /// A moving point's closing speed is counted this many standard deviations of its estimate (along
+  /// the constraint's normal) above the estimate, >= 0 (the moving_obstacles stage).
+  S closing_sigmas = S(2);
 
   template <class Self, class V>
   static void fields(Self& s, V& v) {
@@ -101,6 +106,9 @@ struct SafetyFilterParams {
              "further constraints added after the check over all points", Stage::safety_filter);
     v.internal("max_speed", s.max_speed, "m/s", above(0),
                "the robot's speed limit, from formation.max_speed");
+    v.number("closing_sigmas", s.closing_sigmas, "", closed(0, 5),
+             "a moving point's closing speed counted this many standard deviations above its estimate",
+             Stage::moving_obstacles);
   }
   /// The fields, and gamma dt <= 1 at the control period dt.
   void validate(S dt) const {
@@ -386,7 +394,10 @@ class SafetyFilter {
       if (i >= n_static) {
         const MovingPoint<S>& q = sc.movers[i - n_static];
         auto cd = of_point(footprint_distance(q.p, pose.p_W, c, s, p_.half_length, p_.half_width));
-        const S closing = std::max(S(0), -cd.first.a.dot(q.v));
+        const Vec2<S>& a = cd.first.a;
+        const S var = a.dot(q.v_cov * a);
+        const S closing =
+            std::max(S(0), -a.dot(q.v) + (var > S(0) ? p_.closing_sigmas * std::sqrt(var) : S(0)));
         closing_max = std::max(closing_max, closing);
         cd.first.b -= share * closing;
         return cd;
