@@ -365,7 +365,8 @@ TEST(SafetyFilter, AMovingObstacleWithinItsCountedUncertaintyKeepsTheRelativeBar
         const double sd = std::sqrt(f.n_W.dot(m.v_cov * f.n_W));
         const V2 u_true = m.v - 0.5 * (1 + u(rng)) * p.closing_sigmas * sd * f.n_W;
         const double d0 = oracle_distance(m.p, pose.p_W, pose.theta, p.half_length, p.half_width);
-        const double d1 = oracle_distance(V2(m.p + kDt * u_true), next, pose.theta, p.half_length, p.half_width);
+        const double d1 =
+            oracle_distance(V2(m.p + kDt * u_true), next, pose.theta, p.half_length, p.half_width);
         ASSERT_GE(d1, p.d_safe + (1 - p.gamma * kDt) * (d0 - p.d_safe) - 1e-9) << trial;
       }
     } else if (out.closing_share < 1.0) {

@@ -284,10 +284,10 @@ Status link_points(const PointBuffer<S>& in, bool wrap, const VirtualLinkingPara
   {
     // through a local appender (L.sink lives in memory, its address taken by the passes below), so
     // that the write position stays in a register; L.sink continues after it, truncated or not
-    struct Resume {
-      typename PointBuffer<S>::Appender& after;
-      ~Resume() { after.resume(); }
-    } resume{L.sink};
+    struct ResumeAfter {  // on every way out of the block
+      typename PointBuffer<S>::Appender& pass;
+      ~ResumeAfter() { pass.resume(); }
+    } resume_after{L.sink};
     typename PointBuffer<S>::Appender sink(L.buffer, typename PointBuffer<S>::Appender::Resume{});
     for (std::size_t t = 0; t < n; ++t) {
       const std::size_t j = first + t < n ? first + t : first + t - n;
